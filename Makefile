@@ -1,0 +1,38 @@
+# ssmr_control: two commands on a fresh clone.
+#   make demo   runs a paper mission over real DDS (fake robot + controller) and shows the result
+#   make test   runs the test suite
+# Both create .venv in the repo root and install what they need (idempotent).
+
+PY      ?= python3
+VENV    := .venv
+VPY     := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+# DDS stays on loopback here; the nodes themselves never hard-code this.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export ROS_DOMAIN_ID ?= 42
+export MPLBACKEND ?= Agg
+
+.PHONY: all venv test demo soak bench clean figures
+
+all: test
+
+$(VPY):
+	$(PY) -m venv $(VENV)
+
+$(STAMP): requirements.txt setup.py | $(VPY)
+	$(VPY) -m pip install -q --disable-pip-version-check --upgrade pip
+	$(VPY) -m pip install -q --disable-pip-version-check -r requirements.txt
+	$(VPY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	$(VPY) -m pytest -q
+
+demo: $(STAMP)
+	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
+	@echo "figure: docs/figures/demo_paper_case2.png"
+
+clean:
+	rm -rf $(VENV) build install log .pytest_cache .hypothesis

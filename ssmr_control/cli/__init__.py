@@ -1,0 +1,1 @@
+"""Command line: ``ssmr <command>``. argparse only; the work is done in core and io."""

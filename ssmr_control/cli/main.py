@@ -1,0 +1,52 @@
+"""``ssmr``: the package's command line.
+
+Sub-commands live in their own modules, each exposing ``register(subparsers)``:
+
+- ``sim`` (:mod:`.sim`): closed-loop simulation, paper reproduction, stability maps;
+- ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
+- ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
+- ``bench`` (:mod:`.bench`): benchmarks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+_MODULES = ("sim", "nodes", "bags", "bench")
+
+
+class CliError(Exception):
+    """A user-facing error: printed as ``ssmr: error: ...`` with exit status 2, no traceback."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ssmr", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in _MODULES:
+        importlib.import_module(f"{__package__}.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # `ssmr node NAME --ros-args ...`: hand everything after NAME to the node untouched.
+    if len(argv) >= 2 and argv[0] == "node":
+        from .nodes import run_node
+
+        return run_node(argv[1], argv[2:])
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except CliError as exc:
+        print(f"ssmr: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,249 @@
+"""Posture laws: errors in, ``(v, w)`` out.
+
+Every law maps the robot pose expressed in the target frame, ``(X~, Y~, theta~)`` of
+eq. 10, to an *unsaturated* body command ``(v [m/s], w [rad/s])``. Saturation
+(Algorithm 2) is applied afterwards, to every law alike (:mod:`.saturation`).
+
+Each law is written once against an ``ops`` namespace, so it runs on floats (the nodes)
+and on numpy arrays (the batch simulator) with the same arithmetic.
+
+Laws:
+
+``paper``
+    Eq. 16-17 exactly as printed, on the signed polar coordinates of eq. 3-4.
+``robust``
+    Ours: a bidirectional Lyapunov polar law applied at the ICR point P. Converges from
+    every start pose for any ``x_ICR``; see :func:`robust_law`.
+``astolfi``
+    Baseline: the forward-only polar law of Aicardi, Casalino, Bicchi and Balestrino (1995)
+    at the ICR point P.
+``graceful``
+    Baseline: the Park-Kuipers smooth law (as in Nav2's graceful controller) at P, with a
+    slow-down radius and a final rotation.
+``pure_pursuit``
+    Baseline: pure pursuit of the goal point P, rotate-in-place when the goal is behind,
+    and a final rotation to the goal heading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from ._ops import ARRAY, SCALAR
+from .params import ControlParams
+from .transforms import signed_polar, wrap_angle
+
+__all__ = [
+    "Law",
+    "LAWS",
+    "LAW_NAMES",
+    "make_law",
+    "paper_law",
+    "robust_law",
+    "astolfi_law",
+    "graceful_law",
+    "pure_pursuit_law",
+]
+
+LawFn = Callable[[Any, Any, Any, ControlParams, Any], tuple[Any, Any]]
+
+#: Below this distance to P_d [m] the baselines stop translating and turn to the goal heading.
+FINAL_ROTATION_RADIUS = 2.5e-4
+#: Park-Kuipers / Nav2 graceful defaults: k_phi, k_delta, beta, lambda, slow-down radius [m].
+GRACEFUL_K_PHI = 2.0
+GRACEFUL_K_DELTA = 1.0
+GRACEFUL_BETA = 0.4
+GRACEFUL_LAMBDA = 2.0
+GRACEFUL_SLOWDOWN = 0.2
+#: Nav2's ``initial_rotation_threshold`` [rad]: turn in place first if the goal bearing is larger.
+GRACEFUL_ROTATE_FIRST = math.pi / 2.0
+
+
+def paper_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+    """Eq. 16-17 as printed, with ``psi + theta = phi`` (eq. 4):
+
+    ``v = rho (k2 phi sin(psi) - k1 cos(psi))``,
+    ``w = (rho / x_ICR)(k2 phi cos(psi) + k1 sin(psi))``.
+
+    With the exact polar kinematics (method.md section 2) this gives ``rho' = -k1 rho``
+    and ``phi' = -k2 phi`` (eq. 13-15). The heading is *not* driven: ``theta' = w`` is
+    proportional to ``rho`` and freezes as ``rho -> 0``, so the final heading error is
+    whatever the path left it at (method.md section 9).
+
+    At ``rho = 0`` the command is zero. Across ``X = 0`` (``Y != 0``) the command is
+    continuous even though ``rho`` and ``phi`` jump (``phi`` jumps by pi where
+    ``phi = +-pi/2``, which leaves eq. 16-17 unchanged).
+    """
+    rho, phi, psi = signed_polar(ex, ey, eth, ops)
+    cp = ops.cos(psi)
+    sp = ops.sin(psi)
+    v = rho * (p.k2 * phi * sp - p.k1 * cp)
+    w = (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+    return v, w
+
+
+def _icr_error(ex: Any, ey: Any, eth: Any, x_icr: float, ops: Any) -> tuple[Any, Any]:
+    """Position of P relative to the goal's P_d, in the target frame.
+
+    The goal COG is the origin with heading 0, so ``P_d = (x_ICR, 0)``.
+    """
+    return ex + x_icr * (ops.cos(eth) - 1.0), ey + x_icr * ops.sin(eth)
+
+
+def _lyapunov_polar(
+    px: Any, py: Any, th: Any, k_e: float, k_a: float, h: float, ops: Any
+) -> tuple[Any, Any]:
+    """Forward Lyapunov polar law for a unicycle at ``(px, py, th)`` going to the origin.
+
+    Coordinates (Aicardi et al. 1995): ``e = |p|``, ``beta = atan2(-py, -px)`` the
+    direction to the goal in the goal frame, ``alpha = wrap(beta - th)`` the bearing of the
+    goal seen from the robot. Kinematics: ``e' = -u cos(alpha)``,
+    ``alpha' = -w + u sin(alpha)/e``, ``beta' = u sin(alpha)/e``.
+
+    Law: ``u = k_e e cos(alpha)``, ``w = k_a alpha + k_e cos(alpha) sinc(alpha)(alpha + h beta)``.
+    With ``V = (e^2 + alpha^2 + h beta^2)/2`` this gives
+    ``V' = -k_e e^2 cos^2(alpha) - k_a alpha^2 <= 0``.
+    """
+    e = ops.hypot(px, py)
+    beta = ops.atan2(-py, -px)
+    alpha = wrap_angle(beta - th, ops)
+    ca = ops.cos(alpha)
+    small = ops.fabs(alpha) < 1e-12
+    sinc = ops.where(small, 1.0, ops.sin(alpha) / ops.where(small, 1.0, alpha))
+    u = k_e * e * ca
+    w = k_a * alpha + k_e * ca * sinc * (alpha + h * beta)
+    return u, w
+
+
+def robust_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+    """Ours: bidirectional signed-polar Lyapunov law at the ICR point P.
+
+    Why it converges from every pose, for any ``x_ICR`` (including ``x_ICR < 0``):
+
+    1. From eq. 2, the point ``P = COG + x_ICR (cos, sin)`` obeys ``P' = v (cos, sin)``,
+       ``theta' = w``: an exact unicycle, no approximation. The goal pose maps to
+       ``P_d = (x_ICR, 0)`` in the target frame with the same heading. ``P -> P_d`` and
+       ``theta -> theta_d`` is the same as ``COG -> goal``.
+    2. For the unicycle at P we use the Lyapunov polar law of :func:`_lyapunov_polar`
+       (gains ``k_rho``, ``k_alpha``, ``k_beta``), whose ``V`` decreases along every trajectory, so
+       ``e, alpha, beta -> 0``: position *and* heading converge, unlike eq. 16-17 which
+       leave the heading free.
+    3. Like the paper's signed polar ``rho``, the sign of the motion is chosen by the half
+       plane: forward when the goal lies ahead of the robot (``cos(alpha) >= 0``), else the
+       same law for the reversed vehicle (``(px, py) -> -(px, py)``, ``v -> -v``). In each
+       mode ``|alpha| <= pi/2`` is invariant (at ``|alpha| = pi/2``, ``u = 0`` and
+       ``alpha' = -k_alpha alpha`` points inwards), and near the boundary both modes push
+       away from it, so the switch happens at most once and does not chatter.
+    4. Algorithm 2 multiplies ``(v, w)`` by ``zeta in (0, 1]``: a time rescaling that keeps
+       the path and the sign of ``V'``, so saturation keeps convergence.
+    """
+    c = ops.cos(eth)
+    s = ops.sin(eth)
+    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    sgn = ops.where(-px * c - py * s >= 0.0, 1.0, -1.0)
+    u, w = _lyapunov_polar(sgn * px, sgn * py, eth, p.k_rho, p.k_alpha, p.k_beta, ops)
+    return sgn * u, w
+
+
+def astolfi_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+    """Baseline: forward-only Aicardi/Astolfi polar law at the ICR point P.
+
+    Same Lyapunov law as ``robust`` (gains ``k_rho``, ``k_alpha``, ``k_beta``) but always forward, so
+    a goal behind the robot costs a turn.
+    """
+    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    return _lyapunov_polar(px, py, eth, p.k_rho, p.k_alpha, p.k_beta, ops)
+
+
+def graceful_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+    """Baseline: Park-Kuipers smooth law at P, as in Nav2's graceful controller.
+
+    Egocentric polar coordinates of P: ``r`` the distance to ``P_d``, ``theta_t`` the goal
+    orientation and ``delta`` the robot heading, both relative to the line of sight.
+    Curvature ``kappa = -(1/r)[k_delta (delta - atan(-k_phi theta_t))
+    + (1 + k_phi/(1 + (k_phi theta_t)^2)) sin(delta)]``, speed
+    ``v = v_cap / (1 + beta |kappa|^lambda)`` with ``v_cap`` ramping down inside a
+    slow-down radius, ``w = kappa v``. As in Nav2, when the goal bearing ``|delta|`` exceeds
+    :data:`GRACEFUL_ROTATE_FIRST` it first turns in place (``w = -k_alpha delta``); without
+    that the forward-only law spirals away from goals behind it, since ``kappa ~ 1/r``.
+    Inside :data:`FINAL_ROTATION_RADIUS` it turns in place to the goal heading.
+    """
+    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    r = ops.hypot(px, py)
+    los = ops.atan2(-py, -px)
+    theta_t = wrap_angle(-los, ops)
+    delta = wrap_angle(eth - los, ops)
+    r_safe = ops.maximum(r, 1e-12)
+    k_phi = GRACEFUL_K_PHI
+    kappa = -(1.0 / r_safe) * (
+        GRACEFUL_K_DELTA * (delta - ops.atan2(-k_phi * theta_t, 1.0))
+        + (1.0 + k_phi / (1.0 + (k_phi * theta_t) ** 2)) * ops.sin(delta)
+    )
+    v_cap = p.v_max * ops.minimum(1.0, r / GRACEFUL_SLOWDOWN)
+    v = v_cap / (1.0 + GRACEFUL_BETA * ops.fabs(kappa) ** GRACEFUL_LAMBDA)
+    w = kappa * v
+    turn = ops.fabs(delta) > GRACEFUL_ROTATE_FIRST
+    v = ops.where(turn, 0.0, v)
+    w = ops.where(turn, -p.k_alpha * delta, w)
+    final = r < FINAL_ROTATION_RADIUS
+    return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
+
+
+def pure_pursuit_law(
+    ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
+) -> tuple[Any, Any]:
+    """Baseline: pure pursuit of P_d with rotate-in-place and a final rotation.
+
+    Speed ``v = min(v_max, k_rho e)``, curvature ``2 sin(alpha) / e``. When the goal is
+    behind (``cos(alpha) < 0``) it turns in place with ``w = k_alpha alpha``; inside
+    :data:`FINAL_ROTATION_RADIUS` it turns to the goal heading with ``w = -k_alpha theta~``.
+    """
+    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    e = ops.hypot(px, py)
+    alpha = wrap_angle(ops.atan2(-py, -px) - eth, ops)
+    v = ops.minimum(p.v_max, p.k_rho * e)
+    w = 2.0 * v * ops.sin(alpha) / ops.maximum(e, 1e-12)
+    behind = ops.cos(alpha) < 0.0
+    v = ops.where(behind, 0.0, v)
+    w = ops.where(behind, p.k_alpha * alpha, w)
+    final = e < FINAL_ROTATION_RADIUS
+    return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
+
+
+LAWS: dict[str, LawFn] = {
+    "paper": paper_law,
+    "robust": robust_law,
+    "astolfi": astolfi_law,
+    "graceful": graceful_law,
+    "pure_pursuit": pure_pursuit_law,
+}
+LAW_NAMES: tuple[str, ...] = tuple(LAWS)
+
+
+@dataclass(frozen=True)
+class Law:
+    """A named law bound to its parameters. Returns unsaturated commands."""
+
+    name: str
+    params: ControlParams
+
+    def __post_init__(self) -> None:
+        if self.name not in LAWS:
+            raise ValueError(f"unknown law {self.name!r}; choose one of {', '.join(LAW_NAMES)}")
+
+    def __call__(self, ex: float, ey: float, eth: float) -> tuple[float, float]:
+        """Scalar path: floats in, floats out."""
+        v, w = LAWS[self.name](ex, ey, eth, self.params, SCALAR)
+        return float(v), float(w)
+
+    def batch(self, ex: Any, ey: Any, eth: Any) -> tuple[Any, Any]:
+        """Array path: numpy arrays in, arrays out."""
+        return LAWS[self.name](ex, ey, eth, self.params, ARRAY)
+
+
+def make_law(name: str, params: ControlParams | None = None) -> Law:
+    """Build a law by name (``paper``, ``robust``, ``astolfi``, ``graceful``, ``pure_pursuit``)."""
+    return Law(name, params or ControlParams())
+

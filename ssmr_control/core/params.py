@@ -1,0 +1,56 @@
+"""Controller and robot parameters (paper Table 1), as frozen dataclasses.
+
+No ROS in sight: the nodes fill these from ROS parameters, the CLI from argparse.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+__all__ = ["ControlParams", "ParamError"]
+
+
+class ParamError(ValueError):
+    """A parameter value is out of its allowed range."""
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    """Gains and platform limits. Defaults are the paper's Table 1.
+
+    Attributes:
+        x_icr: longitudinal ICR offset from the COG, eq. 2 [m]. Non-zero.
+        k1: distance gain of eq. 14 (``paper``) [1/s].
+        k2: angle gain of eq. 15 (``paper``) [1/s].
+        k_rho: distance gain of the Lyapunov polar law (``robust``, ``astolfi``) [1/s].
+        k_alpha: bearing gain of the Lyapunov polar law [1/s].
+        k_beta: approach-angle weight of the Lyapunov polar law [-].
+        c: half the track width, eq. 20 [m].
+        v_max: wheel speed limit of Algorithm 2 [m/s].
+    """
+
+    x_icr: float = 0.045
+    k1: float = 1.2
+    k2: float = 1.5
+    k_rho: float = 1.2
+    k_alpha: float = 3.0
+    k_beta: float = 2.0
+    c: float = 0.1435
+    v_max: float = 0.2
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ParamError(f"{f.name} must be a finite number, got {value!r}")
+        if abs(self.x_icr) < 1e-6:
+            raise ParamError("x_icr must be non-zero: eq. 17 divides by it")
+        for name in ("k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max"):
+            if getattr(self, name) <= 0.0:
+                raise ParamError(f"{name} must be > 0, got {getattr(self, name)}")
+
+    @property
+    def w_max(self) -> float:
+        """Largest yaw rate the rhombus allows, v_max / c [rad/s]."""
+        return self.v_max / self.c

@@ -1,0 +1,1 @@
+"""ROS 2 nodes (rclpy). Thin: parameters -> frozen dataclass -> core -> messages."""
