@@ -1,0 +1,474 @@
+"""Paper-style figures (Figures 8-25 of Ibrahim et al.): XY path, states, Sigma, commands.
+
+matplotlib with the non-interactive Agg backend: nothing here opens a window, every
+function writes a PNG (or draws into axes you pass) and returns.
+
+Building blocks draw into given axes:
+
+- :func:`plot_xy`: the XY path ("phase plane"), start and end marked, equal axes;
+- :func:`plot_waypoints`: way-points with an arrow for each heading, numbered;
+- :func:`plot_states`: X [m], Y [m], theta [rad] over time on three stacked axes;
+- :func:`plot_sigma`: Sigma(t) on a log axis;
+- :func:`plot_commands`: v [m/s] and w [rad/s] over time.
+
+Whole figures:
+
+- :func:`figure_run`: one run, optionally against a reference run on the same axes
+  (simulation vs experiment, as the paper plots them);
+- :func:`figure_compare`: several laws on one mission;
+- :func:`figure_region`: stability maps over start poses (converged or not, and tau).
+
+Run-like objects are anything with attributes (or mapping keys) ``t, x, y, theta`` and
+optionally ``sigma, v, w``: :class:`ssmr_control.core.sim.Trajectory`, a dict, a bag export.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+__all__ = [
+    "DPI",
+    "plot_xy",
+    "plot_waypoints",
+    "plot_states",
+    "plot_sigma",
+    "plot_commands",
+    "figure_run",
+    "figure_compare",
+    "figure_region",
+    "figure_bars",
+    "save",
+]
+
+#: Resolution of the written PNGs [dots per inch].
+DPI = 120
+#: Colours of successive runs (colour-blind safe, Okabe-Ito).
+COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+_STATE_LABELS = ("X [m]", "Y [m]", r"$\theta$ [rad]")
+
+
+def _get(run: Any, key: str) -> Any:
+    """Field ``key`` of a run given as an object with attributes or as a mapping; None if absent."""
+    if isinstance(run, Mapping):
+        value = run.get(key)
+    else:
+        value = getattr(run, key, None)
+    return None if value is None else value
+
+
+def _arr(a: Any) -> np.ndarray:
+    return np.asarray(a, dtype=float).ravel()
+
+
+def _pose_tuple(w: Any) -> tuple[float, float, float]:
+    if isinstance(w, Mapping):
+        return float(w["x"]), float(w["y"]), float(w["theta"])
+    x, y, th = w
+    return float(x), float(y), float(th)
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI` (creating the folder), close it, return the path."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    return p
+
+
+def _span(*arrays: np.ndarray) -> float:
+    vals = [a[np.isfinite(a)] for a in arrays if a.size]
+    vals = [v for v in vals if v.size]
+    if not vals:
+        return 1.0
+    allv = np.concatenate(vals)
+    return float(max(allv.max() - allv.min(), 1e-3))
+
+
+def plot_waypoints(
+    ax: Axes, waypoints: Iterable[Any], *, arrow_len: float | None = None, numbers: bool = True
+) -> None:
+    """Way-points as squares with a heading arrow each (length ``arrow_len`` [m]), numbered from 1."""
+    wps = [_pose_tuple(w) for w in waypoints]
+    if not wps:
+        return
+    wx, wy, wth = (np.array(c) for c in zip(*wps))
+    if arrow_len is None:
+        arrow_len = 0.08 * _span(wx, wy) if len(wps) > 1 else 0.25
+    ax.quiver(
+        wx, wy, np.cos(wth) * arrow_len, np.sin(wth) * arrow_len, angles="xy",
+        scale_units="xy", scale=1.0, color="0.25", width=0.004, zorder=4,
+    )
+    ax.plot(wx, wy, "s", ms=6, mfc="none", mec="0.15", mew=1.2, zorder=5, label="way-points")
+    if numbers and len(wps) > 1:
+        for i, (x, y, _) in enumerate(wps, start=1):
+            ax.annotate(
+                str(i), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, color="0.3"
+            )
+
+
+def plot_xy(
+    ax: Axes,
+    x: Any,
+    y: Any,
+    theta: Any = None,
+    *,
+    label: str | None = None,
+    color: str | None = None,
+    style: str = "-",
+    waypoints: Iterable[Any] = (),
+    mark_ends: bool = True,
+    heading_arrows: bool = True,
+) -> None:
+    """The XY path of the COG (paper Figures 9, 11, ..., 18, 20, 22), equal axes.
+
+    The start is a circle, the end a cross; with ``theta`` given, arrows at start and end
+    show the heading.
+    """
+    x = _arr(x)
+    y = _arr(y)
+    (line,) = ax.plot(x, y, style, color=color, lw=1.6, label=label, zorder=3)
+    col = line.get_color()
+    if mark_ends and x.size:
+        ax.plot(x[0], y[0], "o", color=col, ms=6, mfc="white", mew=1.5, zorder=6)
+        ax.plot(x[-1], y[-1], "X", color=col, ms=7, zorder=6)
+        if theta is not None and heading_arrows:
+            th = _arr(theta)
+            size = 0.06 * _span(x, y)
+            for i in (0, -1):
+                ax.annotate(
+                    "", xy=(x[i] + size * math.cos(th[i]), y[i] + size * math.sin(th[i])),
+                    xytext=(x[i], y[i]),
+                    arrowprops=dict(arrowstyle="->", color=col, lw=1.3), zorder=6,
+                )
+    plot_waypoints(ax, waypoints)
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_states(
+    axes: Sequence[Axes],
+    t: Any,
+    x: Any,
+    y: Any,
+    theta: Any,
+    *,
+    label: str | None = None,
+    color: str | None = None,
+    style: str = "-",
+    goal: Any = None,
+) -> None:
+    """X [m], Y [m] and theta [rad] over time on three stacked axes (paper Figures 8, 10, ...).
+
+    ``goal`` (a pose) draws thin horizontal lines at the target values.
+    """
+    t = _arr(t)
+    for ax, data, ylabel in zip(axes, (x, y, theta), _STATE_LABELS):
+        ax.plot(t, _arr(data), style, color=color, lw=1.4, label=label)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    if goal is not None:
+        for ax, g in zip(axes, _pose_tuple(goal)):
+            ax.axhline(g, color="0.5", lw=0.8, ls=":")
+    axes[-1].set_xlabel("t [s]")
+
+
+def plot_sigma(
+    ax: Axes,
+    t: Any,
+    sigma: Any,
+    *,
+    label: str | None = None,
+    color: str | None = None,
+    style: str = "-",
+    tolerance: float | None = None,
+) -> None:
+    """Sigma(t) on a log axis; ``tolerance`` draws the stopping threshold."""
+    t = _arr(t)
+    s = _arr(sigma)
+    s = np.where(s > 0.0, s, np.nan)
+    ax.semilogy(t, s, style, color=color, lw=1.4, label=label)
+    if tolerance is not None:
+        ax.axhline(tolerance, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"$\Sigma$ [-]")
+    ax.grid(True, which="both", alpha=0.3)
+
+
+def plot_commands(
+    axes: Sequence[Axes],
+    t: Any,
+    v: Any,
+    w: Any,
+    *,
+    label: str | None = None,
+    color: str | None = None,
+    style: str = "-",
+    v_max: float | None = None,
+    w_max: float | None = None,
+) -> None:
+    """Commands over time: v [m/s] on ``axes[0]``, w [rad/s] on ``axes[1]``, with limits dotted."""
+    t = _arr(t)
+    for ax, data, ylabel, lim in zip(axes, (v, w), ("v [m/s]", r"$\omega$ [rad/s]"), (v_max, w_max)):
+        ax.plot(t, _arr(data), style, color=color, lw=1.2, label=label, drawstyle="steps-post")
+        if lim is not None:
+            for s in (-1, 1):
+                ax.axhline(s * lim, color="0.5", lw=0.8, ls=":")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+
+
+def figure_run(
+    path: str | Path,
+    t: Any,
+    x: Any,
+    y: Any,
+    theta: Any,
+    *,
+    waypoints: Iterable[Any] = (),
+    v: Any = None,
+    w: Any = None,
+    sigma: Any = None,
+    reference: Mapping[str, Any] | None = None,
+    title: str = "",
+    labels: tuple[str, str] = ("run", "reference"),
+    tolerance: float | None = None,
+    v_max: float | None = None,
+    w_max: float | None = None,
+) -> Path:
+    """One run as the paper draws it: XY path beside X, Y, theta over time.
+
+    A second row holds Sigma(t) (log) if ``sigma`` is given and v, w over time if both
+    are. ``reference`` (keys ``t, x, y, theta``, optionally ``sigma``, ``v``, ``w``) is a
+    second run drawn dashed on the same axes, e.g. simulation against experiment.
+
+    Returns the written path.
+    """
+    wps = [_pose_tuple(p) for p in waypoints]
+    has_cmd = v is not None and w is not None
+    has_sigma = sigma is not None
+    second_row = has_cmd or has_sigma
+    fig = plt.figure(figsize=(12.0, 8.0 if second_row else 5.2))
+    outer = fig.add_gridspec(2 if second_row else 1, 2, height_ratios=[1.6, 1.0] if second_row else None,
+                             width_ratios=[1.1, 1.0])
+    ax_xy = fig.add_subplot(outer[0, 0])
+    right = outer[0, 1].subgridspec(3, 1, hspace=0.08)
+    ax_s = [fig.add_subplot(right[i]) for i in range(3)]
+    for a in ax_s[:-1]:
+        a.sharex(ax_s[-1])
+        a.tick_params(labelbottom=False)
+    c_run, c_ref = COLORS[0], COLORS[1]
+    goal = wps[-1] if wps else None
+    plot_xy(ax_xy, x, y, theta, label=labels[0], color=c_run, waypoints=wps)
+    plot_states(ax_s, t, x, y, theta, label=labels[0], color=c_run, goal=goal)
+    if reference is not None:
+        rt, rx, ry, rth = (_get(reference, k) for k in ("t", "x", "y", "theta"))
+        plot_xy(ax_xy, rx, ry, rth, label=labels[1], color=c_ref, style="--")
+        plot_states(ax_s, rt, rx, ry, rth, label=labels[1], color=c_ref, style="--")
+    ax_xy.legend(loc="best", fontsize=8)
+    if reference is not None:
+        ax_s[0].legend(loc="best", fontsize=8)
+    ax_xy.set_title("XY path")
+    ax_s[0].set_title("states over time")
+    if second_row:
+        n = int(has_sigma) + int(has_cmd)
+        bottom = outer[1, :].subgridspec(1, n, wspace=0.25)
+        col = 0
+        if has_sigma:
+            ax_sig = fig.add_subplot(bottom[0, col])
+            col += 1
+            plot_sigma(ax_sig, t, sigma, label=labels[0], color=c_run, tolerance=tolerance)
+            if reference is not None and _get(reference, "sigma") is not None:
+                plot_sigma(ax_sig, _get(reference, "t"), _get(reference, "sigma"),
+                           label=labels[1], color=c_ref, style="--")
+                ax_sig.legend(fontsize=8)
+            ax_sig.set_title(r"error norm $\Sigma$")
+        if has_cmd:
+            cmd = bottom[0, col].subgridspec(2, 1, hspace=0.08)
+            ax_c = [fig.add_subplot(cmd[i]) for i in range(2)]
+            ax_c[0].sharex(ax_c[1])
+            ax_c[0].tick_params(labelbottom=False)
+            plot_commands(ax_c, t, v, w, label=labels[0], color=c_run, v_max=v_max, w_max=w_max)
+            if reference is not None and _get(reference, "v") is not None and _get(reference, "w") is not None:
+                plot_commands(ax_c, _get(reference, "t"), _get(reference, "v"), _get(reference, "w"),
+                              label=labels[1], color=c_ref, style="--")
+            ax_c[0].set_title("commands")
+    if title:
+        fig.suptitle(title, fontsize=12)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def figure_compare(
+    path: str | Path,
+    runs: Mapping[str, Any],
+    waypoints: Iterable[Any] = (),
+    title: str = "",
+    *,
+    tolerance: float | None = None,
+) -> Path:
+    """Several runs (e.g. one per law) on one mission: XY paths, theta(t) and Sigma(t).
+
+    ``runs`` maps a label to a run-like object (``t, x, y, theta`` and optionally ``sigma``).
+    """
+    wps = [_pose_tuple(p) for p in waypoints]
+    has_sigma = all(_get(r, "sigma") is not None for r in runs.values()) and bool(runs)
+    fig = plt.figure(figsize=(12.0, 5.6))
+    gs = fig.add_gridspec(1, 2, width_ratios=[1.15, 1.0])
+    ax_xy = fig.add_subplot(gs[0, 0])
+    right = gs[0, 1].subgridspec(2 if has_sigma else 1, 1, hspace=0.1)
+    ax_th = fig.add_subplot(right[0])
+    ax_sig = fig.add_subplot(right[1], sharex=ax_th) if has_sigma else None
+    for i, (name, run) in enumerate(runs.items()):
+        col = COLORS[i % len(COLORS)]
+        style = "-" if i < len(COLORS) else "--"
+        t, x, y, th = (_get(run, k) for k in ("t", "x", "y", "theta"))
+        plot_xy(ax_xy, x, y, th, label=name, color=col, style=style, heading_arrows=False)
+        ax_th.plot(_arr(t), _arr(th), style, color=col, lw=1.3, label=name)
+        if ax_sig is not None:
+            plot_sigma(ax_sig, t, _get(run, "sigma"), label=name, color=col, style=style,
+                       tolerance=tolerance if i == 0 else None)
+    plot_waypoints(ax_xy, wps)
+    ax_xy.set_title("XY path")
+    ax_xy.legend(loc="best", fontsize=8)
+    if wps:
+        ax_th.axhline(wps[-1][2], color="0.5", lw=0.8, ls=":")
+    ax_th.set_ylabel(r"$\theta$ [rad]")
+    ax_th.grid(True, alpha=0.3)
+    ax_th.set_title("heading and error norm" if has_sigma else "heading")
+    if ax_sig is not None:
+        ax_th.tick_params(labelbottom=False)
+    else:
+        ax_th.set_xlabel("t [s]")
+    if title:
+        fig.suptitle(title, fontsize=12)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def figure_region(
+    path: str | Path,
+    xs: Any,
+    ys: Any,
+    thetas: Any,
+    converged: Any,
+    tau: Any,
+    *,
+    title: str = "",
+    goal: Any = (0.0, 0.0, 0.0),
+    tau_max: float | None = None,
+) -> Path:
+    """Stability map over start poses: one panel per start heading.
+
+    Args:
+        xs, ys: grid coordinates of the start positions [m], lengths ``nx``, ``ny``.
+        thetas: the start headings [rad], length ``m``.
+        converged: booleans, shape ``(m, ny, nx)``: Sigma < tol before t_max.
+        tau: tau [s] per start pose, same shape, nan where never reached.
+        goal: the target pose, drawn as an arrow in every panel.
+        tau_max: top of the colour scale [s]; default the largest finite tau.
+
+    Converged starts are coloured by tau; starts that did not converge are red. The panel
+    title gives the heading and the converged fraction.
+    """
+    xs = _arr(xs)
+    ys = _arr(ys)
+    th = _arr(thetas)
+    conv = np.asarray(converged, bool).reshape(th.size, ys.size, xs.size)
+    tu = np.asarray(tau, float).reshape(conv.shape)
+    m = th.size
+    ncol = min(4, m)
+    nrow = int(math.ceil(m / ncol))
+    fig, axs = plt.subplots(nrow, ncol, figsize=(3.3 * ncol + 1.2, 3.2 * nrow + 0.6), squeeze=False,
+                            sharex=True, sharey=True)
+    finite = tu[np.isfinite(tu) & conv]
+    vmax = tau_max if tau_max is not None else (float(finite.max()) if finite.size else 1.0)
+    dx = (xs[1] - xs[0]) / 2 if xs.size > 1 else 0.5
+    dy = (ys[1] - ys[0]) / 2 if ys.size > 1 else 0.5
+    extent = (xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy)
+    fail_cmap = ListedColormap(["#D55E00"])
+    img = None
+    gx, gy, gth = _pose_tuple(goal)
+    arrow = 0.08 * (extent[1] - extent[0])
+    for k in range(nrow * ncol):
+        ax = axs[k // ncol][k % ncol]
+        if k >= m:
+            ax.set_visible(False)
+            continue
+        shown = np.where(conv[k] & np.isfinite(tu[k]), tu[k], np.nan)
+        img = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", vmin=0.0, vmax=vmax,
+                        interpolation="nearest", aspect="equal")
+        fail = np.where(~conv[k], 1.0, np.nan)
+        ax.imshow(fail, origin="lower", extent=extent, cmap=fail_cmap, vmin=0, vmax=1,
+                  interpolation="nearest", aspect="equal")
+        ax.annotate("", xy=(gx + arrow * math.cos(gth), gy + arrow * math.sin(gth)), xytext=(gx, gy),
+                    arrowprops=dict(arrowstyle="->", color="white", lw=1.5))
+        ax.plot(gx, gy, "o", color="white", ms=4)
+        frac = float(conv[k].mean()) if conv[k].size else math.nan
+        ax.set_title(rf"$\theta_0$ = {th[k]:+.2f} rad: {100 * frac:.0f} % conv.", fontsize=9)
+        if k % ncol == 0:
+            ax.set_ylabel("Y$_0$ [m]")
+        if k // ncol == nrow - 1:
+            ax.set_xlabel("X$_0$ [m]")
+    if img is not None:
+        cb = fig.colorbar(img, ax=axs.ravel().tolist(), shrink=0.85, pad=0.02)
+        cb.set_label(r"$\tau$ [s] (red: not converged)")
+    total = float(conv.mean()) if conv.size else math.nan
+    fig.suptitle((title + "  " if title else "") + f"converged: {100 * total:.1f} % of {conv.size} starts",
+                 fontsize=11)
+    return save(fig, path)
+
+
+def figure_bars(
+    path: str | Path,
+    groups: Sequence[str],
+    series: Mapping[str, Sequence[float]],
+    *,
+    ylabel: str,
+    title: str = "",
+    log: bool = False,
+    hline: float | None = None,
+) -> Path:
+    """Grouped bar chart: for each group (e.g. a Table 2 case), one bar per series (e.g. a law).
+
+    Non-finite values are drawn as a hatched stub at the bottom and marked "n/a".
+    """
+    n = len(series)
+    width = 0.8 / max(n, 1)
+    xs = np.arange(len(groups))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(groups) + 2), 4.0))
+    for i, (name, vals) in enumerate(series.items()):
+        vals_a = np.asarray(vals, float)
+        pos = xs - 0.4 + width * (i + 0.5)
+        ok = np.isfinite(vals_a)
+        ax.bar(pos[ok], vals_a[ok], width, color=COLORS[i % len(COLORS)], label=name)
+        for p in pos[~ok]:
+            ax.text(p, 0.02, "n/a", transform=ax.get_xaxis_transform(), ha="center", fontsize=7,
+                    rotation=90, color=COLORS[i % len(COLORS)])
+    if hline is not None:
+        ax.axhline(hline, color="0.3", lw=0.9, ls="--")
+    if log:
+        ax.set_yscale("log")
+    ax.set_xticks(xs, groups)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, axis="y", which="both", alpha=0.3)
+    ax.legend(fontsize=8, ncol=min(n, 4))
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    return save(fig, path)
