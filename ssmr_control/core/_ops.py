@@ -26,7 +26,11 @@ class ScalarOps:
     sqrt = staticmethod(math.sqrt)
     hypot = staticmethod(math.hypot)
     fabs = staticmethod(math.fabs)
-    ceil = staticmethod(math.ceil)
+
+    @staticmethod
+    def ceil(a: float) -> float:
+        # math.ceil raises on inf/nan; numpy passes them through. Do the same.
+        return float(math.ceil(a)) if math.isfinite(a) else a
 
     @staticmethod
     def where(cond: Any, a: Any, b: Any) -> Any:

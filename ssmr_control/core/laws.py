@@ -72,9 +72,10 @@ def paper_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -
     proportional to ``rho`` and freezes as ``rho -> 0``, so the final heading error is
     whatever the path left it at (method.md section 9).
 
-    At ``rho = 0`` the command is zero. Across ``X = 0`` (``Y != 0``) the command is
-    continuous even though ``rho`` and ``phi`` jump (``phi`` jumps by pi where
-    ``phi = +-pi/2``, which leaves eq. 16-17 unchanged).
+    At ``rho = 0`` the command is zero. At ``X = 0`` we take ``sgn(0) = +1`` (see
+    :func:`signed_polar`). Across ``X = 0`` (``Y != 0``) the law is discontinuous, as the
+    paper intends: ``rho`` changes sign and ``phi`` jumps from ``+-pi/2`` to ``-+pi/2``, so
+    the ``k1`` part of the command is continuous while the ``k2 phi`` part flips sign.
     """
     rho, phi, psi = signed_polar(ex, ey, eth, ops)
     cp = ops.cos(psi)

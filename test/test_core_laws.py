@@ -1,0 +1,172 @@
+"""Posture laws: the paper's stated dynamics, the robust law's convergence, saturation."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ssmr_control.core import (
+    LAW_NAMES,
+    ControlParams,
+    ParamError,
+    Pose,
+    PostureSummary,
+    in_rhombus,
+    make_law,
+    posture_command,
+    rk4_step,
+    saturate,
+    signed_polar,
+    simulate_posture,
+)
+
+TABLE2 = [(3, 2, 1), (-2.5, 1.5, -1), (1, 0, math.pi / 2), (2, 1, 0), (-1, -2, math.pi)]
+
+
+@pytest.mark.parametrize("start", [(3, 2, 1), (2, 1, 0), (1, 0.5, 2.0), (-2.5, 1.5, -1), (-1, -2, 3.0)])
+def test_unsaturated_paper_law_gives_rho_dot_minus_k1_rho_and_phi_dot_minus_k2_phi(start):
+    """Eq. 13-15 with the exact polar kinematics: rho' = -k1 rho, phi' = -k2 phi.
+
+    Integrate eq. 2 (not the polar model) under eq. 16-17 with no saturation, then compare
+    log(rho) and phi with the predicted exponentials.
+    """
+    law = make_law("paper")
+    p = law.params
+    x, y, th = start
+    rho0, phi0, _ = signed_polar(x, y, th)
+    dt, n = 1e-4, 5000
+    for _ in range(n):
+        v, w = law(x, y, th)
+        x, y, th = rk4_step(x, y, th, v, w, p.x_icr, dt)
+    rho, phi, _ = signed_polar(x, y, th)
+    t = dt * n
+    assert rho == pytest.approx(rho0 * math.exp(-p.k1 * t), rel=1e-3)
+    assert phi == pytest.approx(phi0 * math.exp(-p.k2 * t), rel=1e-3, abs=1e-9)
+
+
+def test_paper_law_jump_across_x_zero_is_the_k2_term():
+    """At X = 0, rho flips sign and phi jumps by pi: the k1 part of eq. 16-17 is continuous,
+    the k2 phi part changes sign. Both sides stay bounded."""
+    law = make_law("paper")
+    p = law.params
+    k1_only = make_law("paper", ControlParams(k2=1e-12))
+    for y in (-1.5, -0.2, 0.3, 2.0):
+        for th in (-2.0, 0.0, 0.4, 3.0):
+            (vl, wl), (vr, wr) = law(-1e-12, y, th), law(1e-12, y, th)
+            assert k1_only(-1e-12, y, th) == pytest.approx(k1_only(1e-12, y, th), abs=1e-9)
+            rho, phi, psi = signed_polar(1e-12, y, th)
+            # right minus left = 2 * (k2 phi) terms evaluated on the right
+            assert vr - vl == pytest.approx(2 * rho * p.k2 * phi * math.sin(psi), abs=1e-6)
+            assert wr - wl == pytest.approx(2 * rho / p.x_icr * p.k2 * phi * math.cos(psi), abs=1e-6)
+
+
+def test_paper_law_is_zero_at_the_origin():
+    assert make_law("paper")(0.0, 0.0, 1.0) == (0.0, 0.0)
+
+
+def test_paper_law_leaves_heading_free_from_the_left_half_plane():
+    """method.md section 9: from X < 0 (Table 2 case 2) theta goes to about +-pi, not 0."""
+    traj = simulate_posture(make_law("paper"), Pose(-2.5, 1.5, -1.0), t_max=40.0)
+    assert not traj.completed
+    assert math.hypot(traj.x[-1], traj.y[-1]) < 1e-3  # position converges
+    assert abs(abs(traj.theta[-1]) - math.pi) < 0.1  # heading does not
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_robust_meets_sigma_ss_on_table2(case):
+    s = PostureSummary.of(simulate_posture(make_law("robust"), Pose(*TABLE2[case])))
+    assert s.converged and s.sigma_ss < 1e-3
+
+
+def _random_starts(n, seed):
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-4.0, 4.0, size=(n, 2))
+    th = math.pi - rng.uniform(0.0, 2 * math.pi, size=n)  # (-pi, pi]
+    return [Pose(float(a), float(b), float(t)) for (a, b), t in zip(xy, th)]
+
+
+def test_robust_converges_from_200_random_poses():
+    """Sigma < 1e-3 within 120 s from 200 seeded poses, |X|, |Y| <= 4 m, theta in (-pi, pi]."""
+    law = make_law("robust")
+    failures = []
+    for start in _random_starts(200, seed=2024):
+        traj = simulate_posture(law, start, t_max=120.0, dt=5e-3)
+        if not traj.completed:
+            failures.append((start, float(traj.sigma[-1])))
+    assert not failures
+
+
+@pytest.mark.parametrize("x_icr", [-0.045, 0.1, 0.01])
+def test_robust_converges_for_other_icr_offsets(x_icr):
+    law = make_law("robust", ControlParams(x_icr=x_icr))
+    for start in _random_starts(25, seed=7) + [Pose(*c) for c in TABLE2]:
+        assert simulate_posture(law, start, t_max=120.0, dt=5e-3).completed, start
+
+
+def test_robust_converges_at_20hz_control():
+    """The node runs at 20 Hz: a zero-order hold of 50 ms keeps convergence."""
+    law = make_law("robust")
+    for start in [Pose(*c) for c in TABLE2] + _random_starts(10, seed=3):
+        traj = simulate_posture(law, start, t_max=120.0, dt=1e-3, control_dt=0.05)
+        assert traj.completed, start
+
+
+def test_paper_law_fails_where_robust_succeeds():
+    """The comparison is meaningful: the same start, one law converges, the other does not."""
+    start = Pose(-1.0, -2.0, math.pi)
+    assert not simulate_posture(make_law("paper"), start, t_max=60.0).completed
+    assert simulate_posture(make_law("robust"), start, t_max=60.0).completed
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+@given(v=finite, w=finite, c=st.floats(0.01, 1.0), v_max=st.floats(0.01, 5.0))
+def test_saturation_stays_in_rhombus_and_keeps_direction(v, w, c, v_max):
+    vs, ws, zeta = saturate(v, w, c, v_max)
+    assert in_rhombus(vs, ws, c, v_max)
+    assert 0.0 < zeta <= 1.0
+    assert vs == v * zeta and ws == w * zeta
+    if abs(v) + c * abs(w) <= v_max:
+        assert (vs, ws, zeta) == (v, w, 1.0)
+
+
+def test_saturation_on_the_edge_is_nearly_exact():
+    vs, ws, zeta = saturate(1.0, 10.0, 0.1435, 0.2)
+    assert abs(vs) + 0.1435 * abs(ws) == pytest.approx(0.2, rel=1e-9)
+
+
+big = st.floats(-1e4, 1e4, allow_nan=False)
+
+
+@settings(max_examples=300)
+@given(law=st.sampled_from(LAW_NAMES), x=big, y=big, th=st.floats(-100, 100), tx=big, ty=big, tth=st.floats(-10, 10))
+def test_every_law_command_is_finite_and_inside_the_rhombus(law, x, y, th, tx, ty, tth):
+    lw = make_law(law)
+    cmd = posture_command(lw, Pose(x, y, th), Pose(tx, ty, tth))
+    assert math.isfinite(cmd.v) and math.isfinite(cmd.w)
+    assert in_rhombus(cmd.v, cmd.w, lw.params.c, lw.params.v_max)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_pose_gives_zero_command(bad):
+    for name in LAW_NAMES:
+        cmd = posture_command(make_law(name), Pose(bad, 0.0, 0.0), Pose(0.0, 0.0, 0.0))
+        assert (cmd.v, cmd.w) == (0.0, 0.0)
+        cmd = posture_command(make_law(name), Pose(1.0, 0.0, bad), Pose(0.0, 0.0, 0.0))
+        assert (cmd.v, cmd.w) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "kw", [{"k1": 0.0}, {"k2": -1.0}, {"v_max": 0.0}, {"c": -0.1}, {"x_icr": 0.0}, {"k_rho": math.nan}]
+)
+def test_invalid_params_are_rejected(kw):
+    with pytest.raises(ParamError):
+        ControlParams(**kw)
+
+
+def test_unknown_law_is_rejected():
+    with pytest.raises(ValueError, match="unknown law"):
+        make_law("magic")
