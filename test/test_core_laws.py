@@ -170,3 +170,43 @@ def test_invalid_params_are_rejected(kw):
 def test_unknown_law_is_rejected():
     with pytest.raises(ValueError, match="unknown law"):
         make_law("magic")
+
+
+def _quantise(a):
+    """The TurtleBot3 bridge: int32(a * 100) / 100, truncation toward zero."""
+    return math.trunc(a * 100) / 100
+
+
+def _run_quantised(params, start, t_max=60.0):
+    law = make_law("robust", params)
+    x, y, th = start
+    for _ in range(int(t_max / 0.05)):
+        cmd = posture_command(law, Pose(x, y, th), Pose(0.0, 0.0, 0.0))
+        if cmd.sigma < 1e-3:
+            return cmd.sigma
+        v, w = _quantise(cmd.v), _quantise(cmd.w)
+        for _ in range(50):
+            x, y, th = rk4_step(x, y, th, v, w, params.x_icr, 1e-3)
+    return cmd.sigma
+
+
+@pytest.mark.parametrize("case", [0, 1, 4])
+def test_deadband_lift_reaches_1e3_through_the_bridge_quantisation(case):
+    """Without the lift, the dead band leaves Sigma_ss near 0.01 (the paper's experiment)."""
+    plain = _run_quantised(ControlParams(), TABLE2[case])
+    lifted = _run_quantised(ControlParams(deadband_v=0.01, deadband_w=0.01), TABLE2[case])
+    assert 3e-3 < plain < 0.03
+    assert lifted < 1e-3
+
+
+@given(v=st.floats(-0.02, 0.02), w=st.floats(-0.05, 0.05))
+def test_deadband_lift_keeps_direction_and_rhombus(v, w):
+    from ssmr_control.core.saturation import lift_deadband
+
+    lv, lw = lift_deadband(v, w, 0.01, 0.01)
+    assert in_rhombus(lv, lw, 0.1435, 0.2)
+    if v != 0.0 or w != 0.0:
+        assert max(abs(_quantise(lv)), abs(_quantise(lw))) >= 0.01 or max(abs(v), abs(w)) >= 0.01
+        assert lv * w == pytest.approx(lw * v, abs=1e-15)
+    else:
+        assert (lv, lw) == (0.0, 0.0)

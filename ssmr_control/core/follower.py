@@ -8,7 +8,7 @@ from enum import Enum
 from typing import Sequence
 
 from .laws import Law
-from .saturation import saturate
+from .saturation import lift_deadband, saturate
 from .transforms import Pose, target_frame_error
 
 __all__ = ["Command", "FollowerStatus", "FollowerStep", "WaypointFollower", "posture_command"]
@@ -35,7 +35,9 @@ ZERO = Command(0.0, 0.0, 1.0, 0.0)
 
 
 def posture_command(law: Law, pose: Pose, target: Pose) -> Command:
-    """Eq. 10, then the law, then Algorithm 2. Never returns a non-finite command.
+    """Eq. 10, then the law, then Algorithm 2 (and the optional dead-band lift).
+
+    Never returns a non-finite command.
 
     A non-finite pose or target yields zero (the robot stops) with ``sigma = nan``.
     """
@@ -46,6 +48,8 @@ def posture_command(law: Law, pose: Pose, target: Pose) -> Command:
     v, w = law(ex, ey, eth)
     p = law.params
     v, w, zeta = saturate(v, w, p.c, p.v_max)
+    if p.deadband_v > 0.0 or p.deadband_w > 0.0:
+        v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w)
     if not (math.isfinite(v) and math.isfinite(w)):
         return Command(0.0, 0.0, 1.0, s)
     return Command(v, w, zeta, s)

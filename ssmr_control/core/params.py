@@ -28,6 +28,9 @@ class ControlParams:
         k_beta: approach-angle weight of the Lyapunov polar law [-].
         c: half the track width, eq. 20 [m].
         v_max: wheel speed limit of Algorithm 2 [m/s].
+        deadband_v: speed dead band of the motor bridge to lift small commands past, 0 = off
+            [m/s]. The TurtleBot3 bridge sends ``int32(v * 100)``: 0.01 m/s.
+        deadband_w: yaw-rate dead band, 0 = off [rad/s]. TurtleBot3: 0.01 rad/s.
     """
 
     x_icr: float = 0.045
@@ -38,6 +41,8 @@ class ControlParams:
     k_beta: float = 2.0
     c: float = 0.1435
     v_max: float = 0.2
+    deadband_v: float = 0.0
+    deadband_w: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -49,6 +54,12 @@ class ControlParams:
         for name in ("k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max"):
             if getattr(self, name) <= 0.0:
                 raise ParamError(f"{name} must be > 0, got {getattr(self, name)}")
+
+        for name in ("deadband_v", "deadband_w"):
+            if getattr(self, name) < 0.0:
+                raise ParamError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.deadband_v + self.c * self.deadband_w >= self.v_max:
+            raise ParamError("deadband_v + c * deadband_w must be below v_max")
 
     @property
     def w_max(self) -> float:

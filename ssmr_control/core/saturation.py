@@ -6,7 +6,7 @@ from typing import Any
 
 from ._ops import SCALAR
 
-__all__ = ["saturate", "in_rhombus", "SHRINK"]
+__all__ = ["saturate", "lift_deadband", "in_rhombus", "SHRINK", "DEADBAND_MARGIN"]
 
 #: Algorithm 2 scales by ``zeta = v_max / v_req``. We scale by ``zeta * SHRINK`` so that
 #: floating-point rounding can never put the result a few ulps outside the rhombus.
@@ -36,3 +36,28 @@ def saturate(v: Any, w: Any, c: float, v_max: float, ops: Any = SCALAR) -> tuple
 def in_rhombus(v: float, w: float, c: float, v_max: float) -> bool:
     """True when the command is inside the actuator rhombus ``|v| + c |w| <= v_max``."""
     return abs(v) + c * abs(w) <= v_max
+
+
+#: Lifted commands land this fraction past the dead band edge, so truncation keeps them.
+DEADBAND_MARGIN = 1e-4
+
+
+def lift_deadband(v: float, w: float, deadband_v: float, deadband_w: float) -> tuple[float, float]:
+    """Scale a non-zero command that would vanish in the bridge's dead band just past it.
+
+    The TurtleBot3 bridge sends ``int32(v * 100)`` and ``int32(w * 100)`` to the board, so
+    commands under 0.01 m/s and 0.01 rad/s become zero and the robot stops short of the goal
+    (Sigma_ss about 0.01, the paper's experimental value). When both components are inside
+    their dead bands, the command is multiplied by the smallest factor that puts the larger
+    relative component just past its band: the direction (path curvature) is kept, and the
+    result is far inside the rhombus. A zero band disables the lift for that component; both
+    zero disables it entirely. Not part of the paper.
+    """
+    m = 0.0
+    if deadband_v > 0.0:
+        m = abs(v) / (deadband_v * (1.0 + DEADBAND_MARGIN))
+    if deadband_w > 0.0:
+        m = max(m, abs(w) / (deadband_w * (1.0 + DEADBAND_MARGIN)))
+    if 0.0 < m < 1.0:
+        return v / m, w / m
+    return v, w

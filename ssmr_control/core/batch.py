@@ -1,0 +1,319 @@
+"""Batch posture simulation: N robots at once, one goal, per-robot start poses.
+
+The arithmetic is the scalar :func:`ssmr_control.core.sim.simulate` with one way-point
+(:func:`~ssmr_control.core.sim.simulate_posture`), written on numpy arrays: at each
+control step every robot samples its pose, computes eq. 10, the law and Algorithm 2 (the
+same functions with ``ops=ARRAY``), stops once ``Sigma < tol`` (its pose is then frozen
+and ``t_end`` recorded), otherwise holds the command for ``control_dt`` while eq. 2 is
+integrated with ``dt``. Final poses, ``t_end``, ``tau`` and ``converged`` agree with the
+scalar simulator to rounding (tested to 1e-9).
+
+Memory is bounded: only per-robot summaries are kept (a few arrays of length N), robots
+that have stopped are dropped from the working set, and work proceeds in chunks of
+robots. Sub-sampled trajectories can be recorded on request.
+
+numpy only; no ROS imports.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from ._ops import ARRAY
+from .laws import Law
+from .metrics import TAU_FRACTION
+from .model import INTEGRATORS
+from .saturation import saturate
+from .transforms import Pose, target_frame_error
+
+__all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples"]
+
+#: Robots per chunk: large enough to amortise Python overhead, small enough to stay in cache.
+DEFAULT_CHUNK = 8192
+
+ProgressFn = Callable[[int], None]
+
+
+def n_samples(t_max: float, dt: float, control_dt: float | None = None) -> tuple[int, int]:
+    """``(n_max, n_sub)`` as in :func:`~ssmr_control.core.sim.simulate`.
+
+    ``n_sub`` integration steps of ``dt`` per control step, ``n_max`` control samples
+    including ``t = 0``.
+    """
+    n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
+    n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
+    return n_max, n_sub
+
+
+@dataclass(frozen=True)
+class BatchRecord:
+    """Sub-sampled trajectories of the recorded robots.
+
+    ``x[j, i]`` is robot ``robots[i]`` at time ``t[j]``; after a robot stops its last pose
+    is repeated and its ``sigma`` is nan.
+    """
+
+    robots: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    sigma: np.ndarray
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-robot summaries of a batch run, arrays of length N (the numbers of Tables 2-3).
+
+    Attributes:
+        start: (N, 3) start poses [m, m, rad].
+        goal: the target pose.
+        converged: ``Sigma < tol`` before ``t_max``.
+        t_end: time of the last sample [s]: when it stopped, or the last sample before t_max.
+        tau: first time with ``Sigma <= 0.03 Sigma_i`` [s]; nan where never.
+        sigma_i: Sigma at t = 0.
+        sigma_ss: Sigma at the last sample.
+        x, y, theta: final pose [m, m, rad].
+        max_wheel_speed: ``max |v +- c w|`` over the run (eq. 20) [m/s].
+        path_length: length of the sampled XY path [m].
+        record: sub-sampled trajectories if requested, else None.
+    """
+
+    law: str
+    start: np.ndarray
+    goal: Pose
+    tol: float
+    dt: float
+    control_dt: float
+    t_max: float
+    converged: np.ndarray
+    t_end: np.ndarray
+    tau: np.ndarray
+    sigma_i: np.ndarray
+    sigma_ss: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    max_wheel_speed: np.ndarray
+    path_length: np.ndarray
+    record: BatchRecord | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of robots."""
+        return int(self.converged.size)
+
+    @property
+    def converged_fraction(self) -> float:
+        """Fraction of robots that converged."""
+        return float(np.mean(self.converged)) if self.n else math.nan
+
+
+def _as_starts(starts: Any) -> np.ndarray:
+    a = np.asarray(starts, dtype=float)
+    if a.ndim == 1 and a.size == 3:
+        a = a.reshape(1, 3)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"starts must have shape (N, 3) of (x, y, theta), got {a.shape}")
+    return a
+
+
+def simulate_batch(
+    law: Law,
+    starts: Any,
+    goal: Pose = Pose(0.0, 0.0, 0.0),
+    *,
+    tol: float = 1e-3,
+    dt: float = 1e-3,
+    control_dt: float | None = None,
+    t_max: float = 60.0,
+    integrator: str = "rk4",
+    x_icr_plant: float | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    record_every: int | None = None,
+    record_robots: Any = None,
+    progress: ProgressFn | None = None,
+) -> BatchResult:
+    """Point stabilisation of N robots to ``goal``, each from its own start pose.
+
+    Args:
+        law: the posture law with its parameters.
+        starts: (N, 3) start poses ``(x [m], y [m], theta [rad])``.
+        goal: the target pose.
+        tol: a robot stops once ``Sigma < tol``.
+        dt: integration step [s].
+        control_dt: command period [s], a multiple of ``dt``; default ``dt``.
+        t_max: time limit [s].
+        integrator: ``rk4`` or ``euler``.
+        x_icr_plant: the plant's x_ICR [m]; default the law's.
+        chunk: robots simulated together; memory is O(chunk) plus O(N) for the summaries.
+        record_every: keep every this many control samples of the recorded robots.
+        record_robots: indices of the robots to record (default all, only with ``record_every``).
+        progress: called with the number of robot-control-steps done since the last call
+            (the total is ``N * n_max``; robots that stop early report their remaining steps).
+    """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+    if not (dt > 0.0 and math.isfinite(dt)) or not (t_max >= 0.0 and math.isfinite(t_max)):
+        raise ValueError("dt must be > 0 and t_max >= 0, both finite")
+    if control_dt is not None and not (control_dt > 0.0 and math.isfinite(control_dt)):
+        raise ValueError("control_dt must be > 0 and finite")
+    if not tol > 0.0:
+        raise ValueError("tol must be > 0")
+    if chunk < 1:
+        raise ValueError("chunk must be >= 1")
+    st = _as_starts(starts)
+    n = st.shape[0]
+    goal = Pose(*map(float, goal))
+    n_max, n_sub = n_samples(t_max, dt, control_dt)
+    h = dt * n_sub
+    out = {
+        "converged": np.zeros(n, bool),
+        "t_end": np.full(n, (n_max - 1) * h),
+        "tau": np.full(n, np.nan),
+        "sigma_i": np.full(n, np.nan),
+        "sigma_ss": np.full(n, np.nan),
+        "x": st[:, 0].copy(),
+        "y": st[:, 1].copy(),
+        "theta": st[:, 2].copy(),
+        "max_wheel_speed": np.zeros(n),
+        "path_length": np.zeros(n),
+    }
+    rec = None
+    if record_every is not None:
+        if record_every < 1:
+            raise ValueError("record_every must be >= 1")
+        robots = np.arange(n) if record_robots is None else np.asarray(record_robots, int).ravel()
+        ks = np.arange(0, n_max, record_every)
+        shape = (ks.size, robots.size)
+        rec = {"robots": robots, "ks": ks, "x": np.full(shape, np.nan), "y": np.full(shape, np.nan),
+               "theta": np.full(shape, np.nan), "sigma": np.full(shape, np.nan)}
+    with np.errstate(all="ignore"):
+        for lo in range(0, n, chunk):
+            _run_chunk(law, st, lo, min(n, lo + chunk), goal, tol, dt, n_sub, n_max, h,
+                       INTEGRATORS[integrator],
+                       law.params.x_icr if x_icr_plant is None else float(x_icr_plant),
+                       out, rec, record_every, progress)
+    record = None
+    if rec is not None:
+        record = BatchRecord(robots=rec["robots"], t=rec["ks"] * h, x=rec["x"], y=rec["y"],
+                             theta=rec["theta"], sigma=rec["sigma"])
+    return BatchResult(
+        law=law.name, start=st, goal=goal, tol=float(tol), dt=float(dt), control_dt=h,
+        t_max=float(t_max), record=record, **out,
+    )
+
+
+def _run_chunk(
+    law: Law, st: np.ndarray, lo: int, hi: int, goal: Pose, tol: float, dt: float, n_sub: int,
+    n_max: int, h: float, step_fn: Any, x_icr: float, out: dict[str, np.ndarray],
+    rec: dict[str, Any] | None, record_every: int | None, progress: ProgressFn | None,
+) -> None:
+    """Simulate robots ``lo:hi`` to completion, writing their summaries into ``out``."""
+    p = law.params
+    c = p.c
+    idx = np.arange(lo, hi)
+    x = st[lo:hi, 0].copy()
+    y = st[lo:hi, 1].copy()
+    th = st[lo:hi, 2].copy()
+    sig_i = np.empty(0)
+    tau_thr = np.empty(0)
+    vmax_w = np.zeros(hi - lo)
+    plen = np.zeros(hi - lo)
+    px = py = None  # previous sample, for the path length
+    rmap = None
+    if rec is not None:
+        # column in the record for each working robot, -1 if not recorded
+        col = np.full(st.shape[0], -1)
+        col[rec["robots"]] = np.arange(rec["robots"].size)
+        rmap = col[idx]
+    reported = 0
+    for k in range(n_max):
+        if idx.size == 0:
+            break
+        ex, ey, eth = target_frame_error(x, y, th, goal.x, goal.y, goal.theta, ARRAY)
+        s = np.sqrt(ex * ex + ey * ey + eth * eth)
+        v, w = law.batch(ex, ey, eth)
+        v, w, _ = saturate(v, w, c, p.v_max, ARRAY)
+        ok = np.isfinite(s) & np.isfinite(v) & np.isfinite(w)
+        v = np.where(ok, v, 0.0)
+        w = np.where(ok, w, 0.0)
+        done = s < tol
+        v = np.where(done, 0.0, v)
+        w = np.where(done, 0.0, w)
+        if k == 0:
+            sig_i = s.copy()
+            tau_thr = TAU_FRACTION * sig_i
+            out["sigma_i"][idx] = s
+        else:
+            plen += np.hypot(x - px, y - py)
+        hit = s <= tau_thr
+        if hit.any():
+            first = hit & np.isnan(out["tau"][idx])
+            out["tau"][idx[first]] = k * h
+        vmax_w = np.maximum(vmax_w, np.maximum(np.abs(v - c * w), np.abs(v + c * w)))
+        if rec is not None and k % record_every == 0:  # type: ignore[operator]
+            j = k // record_every  # type: ignore[operator]
+            m = rmap >= 0
+            if m.any():
+                cols = rmap[m]
+                rec["x"][j, cols] = x[m]
+                rec["y"][j, cols] = y[m]
+                rec["theta"][j, cols] = th[m]
+                rec["sigma"][j, cols] = s[m]
+        last = k == n_max - 1
+        stop = done | last
+        if stop.any():
+            ids = idx[stop]
+            out["converged"][ids] = done[stop]
+            out["t_end"][ids] = k * h
+            out["sigma_ss"][ids] = s[stop]
+            out["x"][ids] = x[stop]
+            out["y"][ids] = y[stop]
+            out["theta"][ids] = th[stop]
+            out["max_wheel_speed"][ids] = vmax_w[stop]
+            out["path_length"][ids] = plen[stop]
+            if rec is not None:
+                _fill_record_tail(rec, rmap[stop], x[stop], y[stop], th[stop], k, record_every)
+            if progress is not None:
+                # stopped robots account for their remaining steps
+                n_stop = int(np.count_nonzero(stop))
+                progress(n_stop * (n_max - k))
+            keep = ~stop
+            idx, x, y, th, v, w = idx[keep], x[keep], y[keep], th[keep], v[keep], w[keep]
+            tau_thr, vmax_w, plen = tau_thr[keep], vmax_w[keep], plen[keep]
+            if rmap is not None:
+                rmap = rmap[keep]
+            if idx.size == 0:
+                break
+        px, py = x, y
+        for _ in range(n_sub):
+            x, y, th = step_fn(x, y, th, v, w, x_icr, dt, ARRAY)
+        if progress is not None:
+            reported += idx.size
+            if reported >= 1 << 18:
+                progress(reported)
+                reported = 0
+    if progress is not None and reported:
+        progress(reported)
+
+
+def _fill_record_tail(
+    rec: dict[str, Any], cols: np.ndarray, x: np.ndarray, y: np.ndarray, th: np.ndarray, k: int,
+    record_every: int | None,
+) -> None:
+    """After a robot stops, repeat its final pose in the remaining record rows (sigma stays nan)."""
+    m = cols >= 0
+    if not m.any() or record_every is None:
+        return
+    j0 = k // record_every + 1
+    if j0 >= rec["x"].shape[0]:
+        return
+    c = cols[m]
+    rec["x"][j0:, c] = x[m]
+    rec["y"][j0:, c] = y[m]
+    rec["theta"][j0:, c] = th[m]
