@@ -1,13 +1,160 @@
-"""Placeholder: `ssmr nodes` sub-commands are being written. Replace this module whole."""
+"""``ssmr node NAME [--ros-args ...]`` and ``ssmr bringup --mission FILE``.
+
+``node`` runs one of the ROS 2 nodes in this process with the ROS arguments passed through
+unchanged (``ssmr node controller --ros-args -p law:=paper``). ``bringup`` runs the fake
+robot and the controller as child processes over DDS and prints the metrics of
+``ssmr sim mission``, computed from what travelled over DDS.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from ..core.laws import LAW_NAMES
+
+__all__ = ["register", "run_node", "NODES"]
+
+#: Executables: name -> module with ``main(args)``.
+NODES = {"controller": "ssmr_control.nodes.controller", "fake_robot": "ssmr_control.nodes.fake_robot"}
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # noqa: D103
-    pass
+def run_node(name: str, argv: Sequence[str]) -> int:
+    """Run node ``name`` with ``argv`` (``--ros-args ...``) handed to rclpy untouched."""
+    if name in ("-h", "--help"):
+        print(f"usage: ssmr node {{{','.join(NODES)}}} [--ros-args ...]")
+        return 0
+    if name not in NODES:
+        print(f"ssmr: error: unknown node {name!r}; choose one of {', '.join(NODES)}", file=sys.stderr)
+        return 2
+    main = importlib.import_module(NODES[name]).main
+    return int(main([f"ssmr-{name}", *argv]) or 0)
 
 
-def run_node(name: str, ros_args: list[str]) -> int:  # noqa: D103
-    raise SystemExit(f"ssmr: error: node {name!r} is not available yet")
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``node`` (for ``--help``; main.py routes it) and ``bringup``."""
+    n = sub.add_parser("node", help="run a ROS 2 node: controller or fake_robot",
+                       description="Run a node with ROS arguments passed through: "
+                                   "ssmr node controller --ros-args -p law:=paper")
+    n.add_argument("name", choices=sorted(NODES))
+    n.add_argument("ros_args", nargs=argparse.REMAINDER, help="--ros-args ... (passed through)")
+    n.set_defaults(func=lambda a: run_node(a.name, a.ros_args))
+
+    b = sub.add_parser("bringup", help="run fake robot + controller over DDS and report the mission metrics",
+                       description=__doc__.splitlines()[0])
+    b.add_argument("--mission", required=True, type=Path, help="mission YAML file")
+    b.add_argument("--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)")
+    b.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
+                   help="fake robot start pose [m m rad] (default: the mission's start, else 0 0 0)")
+    b.add_argument("--timeout", type=float, default=180.0, help="wall-time bound for the mission [s] (default 180)")
+    b.add_argument("--plot", type=Path, metavar="FILE.png", help="write a figure of the run")
+    b.add_argument("--json", action="store_true", help="print one JSON object (keys of `ssmr sim mission --json`)")
+    b.add_argument("--record", type=Path, metavar="DIR", help="record the run into a rosbag2 (mcap) bag")
+    b.add_argument("--twist", action="store_true", help="cmd_vel as geometry_msgs/Twist (default TwistStamped)")
+    b.add_argument("--quantize", action="store_true", help="fake robot emulates the OpenCR int32(x*100) dead band")
+    b.add_argument("--goal-tolerance", type=float, help="override the mission's goal tolerance")
+    b.add_argument("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra controller parameter (repeatable)")
+    b.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra fake_robot parameter (repeatable)")
+    b.add_argument("--log-dir", type=Path, help="keep the nodes' logs here (default: a temporary directory)")
+    b.set_defaults(func=bringup)
+
+
+def _check_param(spec: str) -> str:
+    from .main import CliError
+
+    if ":=" not in spec or not spec.split(":=", 1)[0].strip():
+        raise CliError(f"parameter {spec!r}: expected NAME:=VALUE")
+    return spec
+
+
+def _fmt(x: Any) -> str:
+    return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
+
+
+def _summary(m: dict[str, Any], state: str, wall_s: float) -> str:
+    lines = [
+        f"mission {m['mission']} with law {m['law']} over DDS: {state}",
+        f"  way-points reached  {m['reached']}/{m['total']}" + ("  (completed)" if m["completed"] else ""),
+        f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each way-point)",
+        f"  t_end               {m['t_end']:.2f} s   (controller time, start to end; wall {wall_s:.1f} s)",
+        f"  path length         {m['path_length']:.3f} m",
+        f"  max wheel speed     {m['max_wheel_speed']:.4f} m/s",
+        "  gamma_pos per way-point [m]: " + " ".join(_fmt(g) for g in m["gamma_pos"]),
+    ]
+    return "\n".join(lines)
+
+
+def bringup(args: argparse.Namespace) -> int:
+    """``ssmr bringup``: see the module docstring. Exit 0 when the mission completed, else 1."""
+    from ..core.transforms import Pose
+    from ..io.mission import MissionError, load_mission
+    from .main import CliError
+
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        raise CliError(str(exc)) from None
+    if args.timeout <= 0 or not math.isfinite(args.timeout):
+        raise CliError(f"--timeout must be > 0, got {args.timeout}")
+    if args.start is not None:
+        if not all(math.isfinite(v) for v in args.start):
+            raise CliError("--start must be three finite numbers")
+        start = Pose(*args.start)
+    else:
+        start = mission.start or Pose(0.0, 0.0, 0.0)
+    if args.record is not None and args.record.exists() and any(args.record.iterdir()):
+        raise CliError(f"--record {args.record}: already exists; a bag is never overwritten")
+    cparams = [_check_param(p) for p in args.controller_param]
+    rparams = [_check_param(p) for p in args.robot_param]
+    if args.goal_tolerance is not None:
+        if not args.goal_tolerance > 0:
+            raise CliError(f"--goal-tolerance must be > 0, got {args.goal_tolerance}")
+        cparams.append(f"goal_tolerance:={float(args.goal_tolerance)!r}")
+    if args.quantize:
+        rparams.append("quantize:=true")
+
+    from ..core.params import ControlParams
+    from ..nodes.bringup import BringupError, BringupOptions, run_bringup
+    from ..nodes.monitor import run_metrics
+
+    opts = BringupOptions(
+        mission_file=args.mission, mission=mission, law=args.law, start=start, timeout=args.timeout,
+        stamped=not args.twist, controller_params=cparams, robot_params=rparams, record=args.record,
+        log_dir=args.log_dir,
+    )
+    progress = (lambda s: print(s, file=sys.stderr)) if not args.json else None
+    try:
+        result = run_bringup(opts, progress)
+    except BringupError as exc:
+        raise CliError(str(exc)) from None
+    except Exception as exc:  # a BagError from the recorder, an rclpy failure: no traceback
+        if type(exc).__name__ == "BagError":
+            raise CliError(str(exc)) from None
+        raise
+    c = ControlParams().c
+    for p in cparams:
+        if p.startswith("c:="):
+            c = float(p.split(":=", 1)[1])
+    metrics = run_metrics(result.record, law=args.law, mission=mission.name, waypoints=mission.waypoints, c=c)
+    if args.plot is not None:
+        from ..nodes.figure import plot_run
+
+        plot_run(args.plot, result.record, mission, law=args.law, start=start)
+    if args.json:
+        print(json.dumps(metrics))
+    else:
+        print(_summary(metrics, result.state, result.wall_s))
+        if args.plot is not None:
+            print(f"  figure: {args.plot}")
+        if args.record is not None:
+            print(f"  bag: {args.record}")
+    if result.state != "succeeded":
+        print(f"ssmr bringup: mission ended as {result.state}; node logs in {result.log_dir}", file=sys.stderr)
+    return 0 if metrics["completed"] else 1

@@ -1,0 +1,205 @@
+"""``ssmr bringup``: the fake robot and the controller as child processes on DDS, observed.
+
+The children get the caller's environment unchanged (``ROS_DOMAIN_ID``,
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` are the caller's business: the Makefile and the tests set
+them). The controller starts with ``autostart:=false``; once the :class:`~.monitor.Monitor`
+sees odometry, the controller's status and the matched ``cmd_vel``, it calls
+``/controller/start``, so the whole run is recorded from its first sample.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from ..core.transforms import Pose
+from ..io.mission import Mission
+from .monitor import TERMINAL, Monitor, RunRecord
+
+__all__ = ["BringupOptions", "BringupError", "BringupResult", "run_bringup", "node_command"]
+
+#: How long to wait for the graph to come up before giving up [s] (wall time).
+READY_TIMEOUT = 30.0
+#: How long a child gets to exit after SIGINT before SIGTERM, then SIGKILL [s].
+EXIT_GRACE = 10.0
+
+
+class BringupError(RuntimeError):
+    """The run could not be set up (a child died, the graph never came up)."""
+
+
+@dataclass
+class BringupOptions:
+    """What to run.
+
+    Attributes:
+        mission_file: the mission YAML (already validated into ``mission``).
+        mission: the validated mission.
+        law: the controller's law.
+        start: the fake robot's initial pose.
+        timeout: wall-time bound for the mission [s].
+        stamped: TwistStamped (True) or Twist on cmd_vel, for both nodes.
+        controller_params: extra ``NAME:=VALUE`` for the controller.
+        robot_params: extra ``NAME:=VALUE`` for the fake robot.
+        record: a bag directory to record into, or None.
+        log_dir: where the children's output goes (default: a temporary directory).
+    """
+
+    mission_file: Path
+    mission: Mission
+    law: str
+    start: Pose
+    timeout: float = 180.0
+    stamped: bool = True
+    controller_params: Sequence[str] = ()
+    robot_params: Sequence[str] = ()
+    record: Path | None = None
+    log_dir: Path | None = None
+
+
+@dataclass
+class BringupResult:
+    """What happened: the record, the final state, the wall time and where the logs are."""
+
+    record: RunRecord
+    state: str
+    wall_s: float
+    log_dir: Path
+    exit_codes: dict[str, int | None] = field(default_factory=dict)
+
+
+def node_command(name: str, params: Sequence[str]) -> list[str]:
+    """The command line of a node child: this Python, the node module, ``--ros-args -p``."""
+    cmd = [sys.executable, "-m", f"ssmr_control.nodes.{name}", "--ros-args"]
+    for p in params:
+        cmd += ["-p", p]
+    return cmd
+
+
+def _float(x: float) -> str:
+    return repr(float(x))
+
+
+def _children(opts: BringupOptions) -> dict[str, list[str]]:
+    stamped = "true" if opts.stamped else "false"
+    s = opts.start
+    robot = [f"initial_pose:=[{_float(s.x)},{_float(s.y)},{_float(s.theta)}]",
+             f"use_stamped_cmd_vel:={stamped}", *opts.robot_params]
+    controller = [f"mission_file:={opts.mission_file.resolve()}", f"law:={opts.law}",
+                  "autostart:=false", f"use_stamped_cmd_vel:={stamped}", *opts.controller_params]
+    return {"fake_robot": node_command("fake_robot", robot), "controller": node_command("controller", controller)}
+
+
+def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> dict[str, int | None]:
+    """SIGINT every child, then wait; escalate to SIGTERM and SIGKILL if one hangs."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    codes: dict[str, int | None] = {}
+    for name, p in procs.items():
+        try:
+            codes[name] = p.wait(EXIT_GRACE)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                codes[name] = p.wait(3.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                codes[name] = p.wait()
+    return codes
+
+
+def tail(path: Path, lines: int = 15) -> str:
+    """The last lines of a log file (for error messages)."""
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = None) -> BringupResult:
+    """Run the mission over DDS and return what the monitor saw (see the module docstring)."""
+    say = progress or (lambda msg: None)
+    log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bringup_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    monitor: Monitor | None = None
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    recorder: Any = None
+    t_wall0 = time.monotonic()
+    try:
+        monitor = Monitor(stamped=opts.stamped, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(monitor)
+        if opts.record is not None:
+            from ..io.bag_recorder import BagRecorder  # lazily: rosbags is only needed here
+
+            recorder = BagRecorder(monitor, opts.record)
+        for name, cmd in _children(opts).items():
+            out = open(log_dir / f"{name}.log", "wb")
+            procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
+            out.close()
+        say(f"started fake_robot and controller (logs in {log_dir})")
+
+        def spin_until(cond: Callable[[], bool], deadline: float, what: str) -> bool:
+            while time.monotonic() < deadline:
+                if cond():
+                    return True
+                for name, p in procs.items():
+                    if p.poll() is not None:
+                        raise BringupError(f"{name} exited with code {p.returncode} while {what}:\n"
+                                           f"{tail(log_dir / f'{name}.log')}")
+                executor.spin_once(timeout_sec=0.05)
+            return cond()
+
+        rec = monitor.record
+
+        def ready() -> bool:
+            st = rec.last_status
+            return (bool(rec.odom) and st is not None and int(st.get("total", 0)) > 0
+                    and monitor.count_publishers("cmd_vel") >= 1 and monitor.count_subscribers("cmd_vel") >= 2
+                    and monitor.count_subscribers("odom") >= 2 and monitor.start_client.service_is_ready())
+
+        if not spin_until(ready, time.monotonic() + READY_TIMEOUT, "coming up"):
+            st = rec.last_status
+            raise BringupError(
+                f"the nodes did not come up within {READY_TIMEOUT:g} s (odometry: {len(rec.odom)} msgs, "
+                f"controller status: {st.get('reason') if st else 'none'})"
+            )
+        from std_srvs.srv import Trigger
+
+        future = monitor.start_client.call_async(Trigger.Request())
+        if not spin_until(future.done, time.monotonic() + 10.0, "starting the mission"):
+            raise BringupError("/controller/start did not answer within 10 s")
+        answer = future.result()
+        if answer is None or not answer.success:
+            raise BringupError(f"/controller/start refused: {answer.message if answer else 'no answer'}")
+        say(answer.message)
+        t_run = time.monotonic()
+        spin_until(lambda: (rec.last_status or {}).get("state") in TERMINAL, t_run + opts.timeout, "running")
+        # A little more spinning collects the last samples in flight.
+        spin_until(lambda: False, time.monotonic() + 0.2, "finishing")
+        state = str((rec.last_status or {}).get("state", "unknown"))
+        if state not in TERMINAL:
+            state = "timeout"
+    finally:
+        codes = _stop(procs) if procs else {}
+        if recorder is not None:
+            recorder.close()
+        if monitor is not None:
+            monitor.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return BringupResult(record=monitor.record, state=state, wall_s=time.monotonic() - t_wall0,
+                         log_dir=log_dir, exit_codes=codes)

@@ -1,0 +1,175 @@
+"""``fake_robot``: a kinematic skid-steering TurtleBot3 stand-in (eq. 2) on ROS 2.
+
+It subscribes ``cmd_vel`` (Twist or TwistStamped), integrates eq. 2 with its own ``x_icr``
+at ``integration_dt`` (:class:`~.plant.SkidSteerPlant`) and publishes, at ``publish_rate``,
+what ``turtlebot3_node`` publishes: ``odom`` (``odom`` -> ``base_footprint``, twist in the
+child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
+``joint_states`` (four wheels from the eq. 20 track speeds). Optionally ``/tf``.
+
+Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-args ...``.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from typing import Any, Sequence
+
+import rclpy
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from .conversions import quaternion_from_yaw, twist_values
+from .params import FAKE_ROBOT_PARAMS, ConfigError, FakeRobotConfig, fake_robot_config
+from .plant import Measurement, Quantize, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
+from .ros_params import declare_all, values_of
+
+__all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS"]
+
+#: Joint names, left wheels then right wheels.
+WHEEL_JOINTS = ("wheel_front_left_joint", "wheel_rear_left_joint",
+                "wheel_front_right_joint", "wheel_rear_right_joint")
+#: Like turtlebot3_node: reliable, keep last 10 (a best-effort subscriber still matches).
+SENSOR_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+#: Commands: reliable, as the controller publishes them.
+CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Standard gravity for the IMU's linear acceleration [m/s^2].
+GRAVITY = 9.80665
+
+
+def build_plant(cfg: FakeRobotConfig, t0: float) -> SkidSteerPlant:
+    """The plant with its actuator stages: OpenCR quantisation first, then motor limits."""
+    stages: list[Any] = []
+    if cfg.quantize:
+        stages.append(Quantize())
+    stages.append(WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c))
+    return SkidSteerPlant(x_icr=cfg.x_icr, c=cfg.c, dt=cfg.integration_dt, cmd_timeout=cfg.cmd_timeout,
+                          initial_pose=cfg.initial_pose, stages=stages, t0=t0)
+
+
+class FakeRobotNode(Node):
+    """The fake robot node (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("fake_robot", **kwargs)
+        declare_all(self, FAKE_ROBOT_PARAMS)
+        self._cfg = cfg = fake_robot_config(values_of(self, FAKE_ROBOT_PARAMS))
+        self.plant = build_plant(cfg, self._now())
+        cmd_type = TwistStamped if cfg.use_stamped_cmd_vel else Twist
+        self.create_subscription(cmd_type, "cmd_vel", self._on_cmd, CMD_QOS)
+        self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
+        self._imu_pub = self.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
+        self._joint_pub = self.create_publisher(JointState, "joint_states", SENSOR_PUB_QOS)
+        self._tf_pub = None
+        if cfg.publish_tf:
+            try:
+                from tf2_msgs.msg import TFMessage
+                self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
+                self._tf_type = TFMessage
+            except ImportError:
+                self.get_logger().warning("publish_tf: tf2_msgs is not installed; no /tf")
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+        self.get_logger().info(
+            f"x_icr={cfg.x_icr:g} m, cmd_vel={cmd_type.__name__}, quantize={cfg.quantize}, "
+            f"start=({cfg.initial_pose.x:g}, {cfg.initial_pose.y:g}, {cfg.initial_pose.theta:g})"
+        )
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_cmd(self, msg: Twist | TwistStamped) -> None:
+        now = self._now()
+        self.plant.advance(now)  # the previous command holds until now
+        v, w = twist_values(msg)
+        self.plant.command(v, w, now)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.plant.reset()
+        self.plant.t = self._now()
+        p = self.plant.pose
+        response.success, response.message = True, f"reset to ({p.x:g}, {p.y:g}, {p.theta:g})"
+        self._publish(self.plant.measure())
+        return response
+
+    def _on_publish(self) -> None:
+        self._publish(self.plant.advance(self._now()))
+
+    def _publish(self, m: Measurement) -> None:
+        cfg = self._cfg
+        stamp = self.get_clock().now().to_msg()
+        q = quaternion_from_yaw(m.pose.theta)
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id = stamp, cfg.odom_frame
+        odom.child_frame_id = cfg.base_frame
+        odom.pose.pose.position.x, odom.pose.pose.position.y = m.pose.x, m.pose.y
+        odom.pose.pose.orientation = q
+        odom.twist.twist.linear.x, odom.twist.twist.linear.y = m.v, m.v_y
+        odom.twist.twist.angular.z = m.w
+        for i in (0, 7, 14, 21, 28, 35):
+            odom.pose.covariance[i] = 1e-4
+            odom.twist.covariance[i] = 1e-4
+        self._odom_pub.publish(odom)
+
+        imu = Imu()
+        imu.header.stamp, imu.header.frame_id = stamp, cfg.imu_frame
+        imu.orientation = q
+        imu.angular_velocity.z = m.w
+        imu.linear_acceleration.y = m.v * m.w   # centripetal, body frame
+        imu.linear_acceleration.z = GRAVITY
+        self._imu_pub.publish(imu)
+
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = list(WHEEL_JOINTS)
+        js.position = [m.wheel_angle_left, m.wheel_angle_left, m.wheel_angle_right, m.wheel_angle_right]
+        wl, wr = m.v_left / WHEEL_RADIUS, m.v_right / WHEEL_RADIUS
+        js.velocity = [wl, wl, wr, wr]
+        self._joint_pub.publish(js)
+
+        if self._tf_pub is not None:
+            from geometry_msgs.msg import TransformStamped
+            tf = TransformStamped()
+            tf.header.stamp, tf.header.frame_id = stamp, cfg.odom_frame
+            tf.child_frame_id = cfg.base_frame
+            tf.transform.translation.x, tf.transform.translation.y = m.pose.x, m.pose.y
+            tf.transform.rotation = q
+            self._tf_pub.publish(self._tf_type(transforms=[tf]))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point (``ros2 run ssmr_control fake_robot``); exits cleanly on SIGINT/SIGTERM."""
+    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.set())
+    node: FakeRobotNode | None = None
+    rc = 0
+    try:
+        node = FakeRobotNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"fake_robot: invalid parameters: {exc}", file=sys.stderr)
+        rc = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,197 @@
+"""Node parameters as data: name, default, range, description, and their validation.
+
+No ROS here. The nodes turn each :class:`ParamSpec` into a ``ParameterDescriptor``
+(:mod:`.ros_params`); :func:`controller_config` turns a full set of values into the frozen
+:class:`ControllerConfig` that the controller uses, or raises :class:`ConfigError` with a
+reason that the parameter service hands back to the caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from ..core.laws import LAW_NAMES
+from ..core.params import ControlParams, ParamError
+from ..core.transforms import Pose
+
+__all__ = [
+    "ParamSpec",
+    "ConfigError",
+    "ControllerConfig",
+    "FakeRobotConfig",
+    "CONTROLLER_PARAMS",
+    "FAKE_ROBOT_PARAMS",
+    "controller_config",
+    "fake_robot_config",
+]
+
+_T = ControlParams()
+_CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "deadband_v", "deadband_w")
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter.
+
+    Attributes:
+        name: the ROS parameter name.
+        default: its default; the type of the default is the parameter's type.
+        description: one line for ``ros2 param describe``.
+        low, high: inclusive range for numbers (``None``: no range).
+        read_only: may only be set at start-up (``--ros-args -p``, a params file).
+    """
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    read_only: bool = False
+
+
+class ConfigError(ValueError):
+    """A parameter set is invalid; the message is the reason given to the caller."""
+
+
+CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("law", "robust", f"posture law: {', '.join(LAW_NAMES)}"),
+    ParamSpec("x_icr", _T.x_icr, "ICR offset from the COG along the body x axis, eq. 2 [m]; non-zero", -1.0, 1.0),
+    ParamSpec("k1", _T.k1, "distance gain of eq. 14, law 'paper' [1/s]", 0.0, 100.0),
+    ParamSpec("k2", _T.k2, "angle gain of eq. 15, law 'paper' [1/s]", 0.0, 100.0),
+    ParamSpec("k_rho", _T.k_rho, "distance gain of the polar laws (robust, astolfi, pure_pursuit) [1/s]", 0.0, 100.0),
+    ParamSpec("k_alpha", _T.k_alpha, "bearing gain of the polar laws [1/s]", 0.0, 100.0),
+    ParamSpec("k_beta", _T.k_beta, "approach-angle weight of the polar laws [-]", 0.0, 100.0),
+    ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.0, 2.0),
+    ParamSpec("v_max", _T.v_max, "wheel speed limit of Algorithm 2 [m/s]", 0.0, 10.0),
+    ParamSpec("deadband_v", _T.deadband_v, "lift commands past this speed dead band [m/s]; "
+              "0 = off, 0.01 for the TurtleBot3 bridge", 0.0, 1.0),
+    ParamSpec("deadband_w", _T.deadband_w, "lift commands past this yaw-rate dead band [rad/s]; "
+              "0 = off, 0.01 for the TurtleBot3 bridge", 0.0, 1.0),
+    ParamSpec("tolerance", 0.0, "epsilon of Algorithm 1 [-]; 0 = the mission's value", 0.0, 10.0),
+    ParamSpec("goal_tolerance", 0.0, "Sigma at which the last way-point is reached [-]; 0 = the mission's", 0.0, 10.0),
+    ParamSpec("control_rate", 20.0, "control loop rate [Hz] (TurtleBot3 odometry is 20 Hz)", 1.0, 1000.0),
+    ParamSpec("odom_timeout", 0.5, "odometry older than this (receipt time) is stale: command zero [s]", 0.01, 60.0),
+    ParamSpec("mission_timeout", 0.0, "a running mission fails after this long [s]; 0 = never", 0.0, 1e6),
+    ParamSpec("mission_file", "", "YAML mission to load (validated; a bad file is rejected)"),
+    ParamSpec("autostart", True, "start the mission as soon as it is loaded and odometry arrives"),
+    ParamSpec("use_imu_yaw", True, "heading from the IMU orientation, position from odometry (as in the paper)"),
+    ParamSpec("use_stamped_cmd_vel", True, "publish cmd_vel as TwistStamped (else Twist); match "
+              "turtlebot3_node's enable_stamped_cmd_vel", read_only=True),
+    ParamSpec("odom_frame", "odom", "fixed frame of odometry, way-points and the published path"),
+    ParamSpec("base_frame", "base_footprint", "robot frame, stamped on cmd_vel"),
+)
+
+FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("x_icr", _T.x_icr, "the plant's ICR offset, eq. 2 [m] (may differ from the controller's)", -1.0, 1.0),
+    ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.001, 2.0),
+    ParamSpec("wheel_speed_limit", 0.22, "each track saturates at this speed [m/s] (TurtleBot3: 0.22)", 0.001, 10.0),
+    ParamSpec("publish_rate", 20.0, "odom, imu and joint_states rate [Hz]", 1.0, 1000.0),
+    ParamSpec("integration_dt", 1e-3, "internal RK4 step of eq. 2 [s]", 1e-5, 0.1),
+    ParamSpec("cmd_timeout", 1.0, "a command older than this stops the robot [s]; 0 = never", 0.0, 60.0),
+    ParamSpec("initial_pose", [0.0, 0.0, 0.0], "start pose [x m, y m, theta rad]; ~/reset returns here"),
+    ParamSpec("quantize", False, "emulate the OpenCR bridge: int32(v*100)/100, int32(w*100)/100"),
+    ParamSpec("use_stamped_cmd_vel", True, "subscribe cmd_vel as TwistStamped (else Twist)", read_only=True),
+    ParamSpec("publish_tf", False, "also broadcast odom -> base_footprint on /tf (needs tf2_msgs)", read_only=True),
+    ParamSpec("odom_frame", "odom", "odometry frame", read_only=True),
+    ParamSpec("base_frame", "base_footprint", "robot frame (COG)", read_only=True),
+    ParamSpec("imu_frame", "imu_link", "IMU frame", read_only=True),
+)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Accepted controller parameters. Built only by :func:`controller_config`."""
+
+    law: str
+    control: ControlParams
+    tolerance: float
+    goal_tolerance: float
+    control_rate: float
+    odom_timeout: float
+    mission_timeout: float
+    mission_file: str
+    autostart: bool
+    use_imu_yaw: bool
+    use_stamped_cmd_vel: bool
+    odom_frame: str
+    base_frame: str
+
+    @property
+    def period(self) -> float:
+        """Control period [s]."""
+        return 1.0 / self.control_rate
+
+
+@dataclass(frozen=True)
+class FakeRobotConfig:
+    """Accepted fake robot parameters."""
+
+    x_icr: float
+    c: float
+    wheel_speed_limit: float
+    publish_rate: float
+    integration_dt: float
+    cmd_timeout: float
+    initial_pose: Pose
+    quantize: bool
+    use_stamped_cmd_vel: bool
+    publish_tf: bool
+    odom_frame: str
+    base_frame: str
+    imu_frame: str
+
+
+def _check_ranges(specs: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> None:
+    for s in specs:
+        v = values[s.name]
+        if s.low is not None and s.high is not None and not s.low <= v <= s.high:
+            raise ConfigError(f"{s.name} = {v} is outside [{s.low:g}, {s.high:g}]")
+
+
+def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
+    """Validate a complete set of controller parameter values.
+
+    Raises:
+        ConfigError: the first problem, worded for the caller (``k1 must be > 0, got -1.0``).
+    """
+    _check_ranges(CONTROLLER_PARAMS, values)
+    law = str(values["law"])
+    if law not in LAW_NAMES:
+        raise ConfigError(f"law {law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+    try:
+        control = ControlParams(**{k: float(values[k]) for k in
+                                   _CONTROL_FIELDS})
+    except ParamError as exc:
+        raise ConfigError(str(exc)) from None
+    for name in ("odom_frame", "base_frame"):
+        if not str(values[name]).strip():
+            raise ConfigError(f"{name} must not be empty")
+    return ControllerConfig(
+        law=law, control=control,
+        tolerance=float(values["tolerance"]), goal_tolerance=float(values["goal_tolerance"]),
+        control_rate=float(values["control_rate"]), odom_timeout=float(values["odom_timeout"]),
+        mission_timeout=float(values["mission_timeout"]), mission_file=str(values["mission_file"]),
+        autostart=bool(values["autostart"]), use_imu_yaw=bool(values["use_imu_yaw"]),
+        use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
+        odom_frame=str(values["odom_frame"]), base_frame=str(values["base_frame"]),
+    )
+
+
+def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
+    """Validate a complete set of fake robot parameter values (raises :class:`ConfigError`)."""
+    _check_ranges(FAKE_ROBOT_PARAMS, values)
+    pose = list(values["initial_pose"])
+    if len(pose) != 3 or not all(isinstance(p, (int, float)) for p in pose):
+        raise ConfigError(f"initial_pose must be [x, y, theta], got {pose!r}")
+    if not all(abs(float(p)) < 1e4 for p in pose):
+        raise ConfigError(f"initial_pose {pose!r} must be finite and within 1e4")
+    return FakeRobotConfig(
+        x_icr=float(values["x_icr"]), c=float(values["c"]),
+        wheel_speed_limit=float(values["wheel_speed_limit"]),
+        publish_rate=float(values["publish_rate"]), integration_dt=float(values["integration_dt"]),
+        cmd_timeout=float(values["cmd_timeout"]), initial_pose=Pose(*map(float, pose)),
+        quantize=bool(values["quantize"]), use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
+        publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),
+        base_frame=str(values["base_frame"]), imu_frame=str(values["imu_frame"]),
+    )
