@@ -137,6 +137,7 @@ def simulate_batch(
     record_every: int | None = None,
     record_robots: Any = None,
     progress: ProgressFn | None = None,
+    workers: int = 1,
 ) -> BatchResult:
     """Point stabilisation of N robots to ``goal``, each from its own start pose.
 
@@ -155,6 +156,9 @@ def simulate_batch(
         record_robots: indices of the robots to record (default all, only with ``record_every``).
         progress: called with the number of robot-control-steps done since the last call
             (the total is ``N * n_max``; robots that stop early report their remaining steps).
+        workers: processes to share the robots among (stdlib ``multiprocessing``, spawned,
+            so nothing of the caller's threads is inherited). Results are identical to
+            ``workers=1``; with several workers, progress is reported per finished block.
     """
     if integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
@@ -170,6 +174,10 @@ def simulate_batch(
     n = st.shape[0]
     goal = Pose(*map(float, goal))
     n_max, n_sub = n_samples(t_max, dt, control_dt)
+    if workers > 1 and n >= 2 * chunk and record_every is None:
+        return _parallel(law, st, goal, workers, progress, n_max, dict(
+            tol=tol, dt=dt, control_dt=control_dt, t_max=t_max, integrator=integrator,
+            x_icr_plant=x_icr_plant, chunk=chunk))
     h = dt * n_sub
     out = {
         "converged": np.zeros(n, bool),
@@ -317,3 +325,41 @@ def _fill_record_tail(
     rec["x"][j0:, c] = x[m]
     rec["y"][j0:, c] = y[m]
     rec["theta"][j0:, c] = th[m]
+
+
+def _parallel(
+    law: Law, st: np.ndarray, goal: Pose, workers: int, progress: ProgressFn | None, n_max: int,
+    kw: dict[str, Any],
+) -> BatchResult:
+    """Split the robots into blocks, simulate them in ``workers`` processes, concatenate."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = st.shape[0]
+    n_blocks = min(int(math.ceil(n / kw["chunk"])), 4 * workers)
+    bounds = np.linspace(0, n, n_blocks + 1).astype(int)
+    parts: list[BatchResult | None] = [None] * n_blocks
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futs = {
+            pool.submit(simulate_batch, law, st[a:b], goal, **kw): i
+            for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))
+        }
+        from concurrent.futures import as_completed
+
+        for fut in as_completed(futs):
+            i = futs[fut]
+            parts[i] = fut.result()
+            if progress is not None:
+                progress(int(bounds[i + 1] - bounds[i]) * n_max)
+    done = [p for p in parts if p is not None]
+    first = done[0]
+    cat = {name: np.concatenate([getattr(p, name) for p in done]) for name in _ARRAY_FIELDS}
+    return BatchResult(
+        law=first.law, start=st, goal=goal, tol=first.tol, dt=first.dt, control_dt=first.control_dt,
+        t_max=first.t_max, record=None, **cat,
+    )
+
+
+_ARRAY_FIELDS = ("converged", "t_end", "tau", "sigma_i", "sigma_ss", "x", "y", "theta",
+                 "max_wheel_speed", "path_length")
