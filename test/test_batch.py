@@ -58,6 +58,11 @@ def test_batch_equals_scalar_euler_and_held_command(name):
     _check(law, STARTS[::3], t_max=12.0, dt=2e-3, control_dt=1e-2, x_icr_plant=0.05)
 
 
+def test_batch_equals_scalar_with_deadband_lift():
+    law = make_law("robust", ControlParams(deadband_v=0.01, deadband_w=0.01))
+    _check(law, STARTS[::2], t_max=30.0, dt=1e-2)
+
+
 def test_paper_law_fails_where_method_md_says():
     # Table 2 cases 2 and 5 (X < 0) end with the heading near +-pi, never reaching 3 % of Sigma_i.
     b = simulate_batch(make_law("paper"), STARTS[[1, 4]], t_max=60.0, dt=1e-2)

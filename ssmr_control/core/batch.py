@@ -3,7 +3,7 @@
 The arithmetic is the scalar :func:`ssmr_control.core.sim.simulate` with one way-point
 (:func:`~ssmr_control.core.sim.simulate_posture`), written on numpy arrays: at each
 control step every robot samples its pose, computes eq. 10, the law and Algorithm 2 (the
-same functions with ``ops=ARRAY``), stops once ``Sigma < tol`` (its pose is then frozen
+same functions with ``ops=ARRAY``; the optional dead-band lift in array form), stops once ``Sigma < tol`` (its pose is then frozen
 and ``t_end`` recorded), otherwise holds the command for ``control_dt`` while eq. 2 is
 integrated with ``dt``. Final poses, ``t_end``, ``tau`` and ``converged`` agree with the
 scalar simulator to rounding (tested to 1e-9).
@@ -27,7 +27,7 @@ from ._ops import ARRAY
 from .laws import Law
 from .metrics import TAU_FRACTION
 from .model import INTEGRATORS
-from .saturation import saturate
+from .saturation import DEADBAND_MARGIN, saturate
 from .transforms import Pose, target_frame_error
 
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples"]
@@ -224,6 +224,7 @@ def _run_chunk(
     """Simulate robots ``lo:hi`` to completion, writing their summaries into ``out``."""
     p = law.params
     c = p.c
+    lift = p.deadband_v > 0.0 or p.deadband_w > 0.0
     idx = np.arange(lo, hi)
     x = st[lo:hi, 0].copy()
     y = st[lo:hi, 1].copy()
@@ -247,6 +248,8 @@ def _run_chunk(
         s = np.sqrt(ex * ex + ey * ey + eth * eth)
         v, w = law.batch(ex, ey, eth)
         v, w, _ = saturate(v, w, c, p.v_max, ARRAY)
+        if lift:
+            v, w = _lift_deadband(v, w, p.deadband_v, p.deadband_w)
         ok = np.isfinite(s) & np.isfinite(v) & np.isfinite(w)
         v = np.where(ok, v, 0.0)
         w = np.where(ok, w, 0.0)
@@ -308,6 +311,20 @@ def _run_chunk(
                 reported = 0
     if progress is not None and reported:
         progress(reported)
+
+
+def _lift_deadband(
+    v: np.ndarray, w: np.ndarray, deadband_v: float, deadband_w: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Array form of :func:`ssmr_control.core.saturation.lift_deadband`, same arithmetic."""
+    m = np.zeros_like(v)
+    if deadband_v > 0.0:
+        m = np.abs(v) / (deadband_v * (1.0 + DEADBAND_MARGIN))
+    if deadband_w > 0.0:
+        m = np.maximum(m, np.abs(w) / (deadband_w * (1.0 + DEADBAND_MARGIN)))
+    up = (m > 0.0) & (m < 1.0)
+    safe = np.where(up, m, 1.0)
+    return np.where(up, v / safe, v), np.where(up, w / safe, w)
 
 
 def _fill_record_tail(
