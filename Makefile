@@ -12,7 +12,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND ?= Agg
 
-.PHONY: all venv test demo soak bench clean figures
+.PHONY: all venv test demo clean
 
 all: test
 
@@ -32,7 +32,6 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
-	@echo "figure: docs/figures/demo_paper_case2.png"
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .hypothesis
