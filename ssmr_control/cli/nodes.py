@@ -78,9 +78,11 @@ def _fmt(x: Any) -> str:
     return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
 
 
-def _summary(m: dict[str, Any], state: str, wall_s: float) -> str:
+def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any]) -> str:
     lines = [
         f"mission {m['mission']} with law {m['law']} over DDS: {state}",
+        f"  final Sigma         {_fmt(status.get('sigma'))}   (to way-point {status.get('index', 0) + 1}; "
+        f"controller: {status.get('reason', '-')})",
         f"  way-points reached  {m['reached']}/{m['total']}" + ("  (completed)" if m["completed"] else ""),
         f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each way-point)",
         f"  t_end               {m['t_end']:.2f} s   (controller time, start to end; wall {wall_s:.1f} s)",
@@ -150,7 +152,7 @@ def bringup(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(metrics))
     else:
-        print(_summary(metrics, result.state, result.wall_s))
+        print(_summary(metrics, result.state, result.wall_s, result.record.last_status or {}))
         if args.plot is not None:
             print(f"  figure: {args.plot}")
         if args.record is not None:

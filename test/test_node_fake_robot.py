@@ -1,0 +1,109 @@
+"""The fake robot node over real DDS: eq. 2 motion, lateral v_y, IMU, wheels, timeout, reset."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu, JointState
+
+from rosutil import BEST_EFFORT, RELIABLE, Harness, start_node, stop_node
+from ssmr_control.nodes.plant import WHEEL_RADIUS
+
+pytestmark = pytest.mark.dds
+
+X_ICR = 0.06        # differs from the controller's 0.045 on purpose
+C = 0.1435
+START = (1.0, -0.5, 0.3)
+
+
+@pytest.fixture(scope="module", params=[False, True], ids=["Twist", "TwistStamped"])
+def robot(request, tmp_path_factory):
+    stamped = request.param
+    d = tmp_path_factory.mktemp("fake_robot")
+    proc = start_node("fake_robot", [f"x_icr:={X_ICR}", "cmd_timeout:=0.5", f"use_stamped_cmd_vel:={str(stamped).lower()}",
+                                     f"initial_pose:=[{START[0]},{START[1]},{START[2]}]"], d / "fake_robot.log")
+    h = Harness("test_fake_robot")
+    rec = {"odom": [], "imu": [], "js": []}
+    h.node.create_subscription(Odometry, "odom", rec["odom"].append, BEST_EFFORT)
+    h.node.create_subscription(Imu, "imu", rec["imu"].append, BEST_EFFORT)
+    h.node.create_subscription(JointState, "joint_states", rec["js"].append, RELIABLE)
+    pub = h.node.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", RELIABLE)
+    assert h.spin_until(lambda: rec["odom"] and rec["imu"] and rec["js"] and pub.get_subscription_count() > 0, 20.0), \
+        (d / "fake_robot.log").read_text()
+    yield {"h": h, "rec": rec, "pub": pub, "stamped": stamped}
+    h.close()
+    assert stop_node(proc) == 0
+
+
+def _send(robot, v, w, seconds):
+    h, pub = robot["h"], robot["pub"]
+    t = h.node.create_timer(0.05, lambda: pub.publish(_cmd(robot, v, w)))
+    h.spin_for(seconds)
+    h.node.destroy_timer(t)
+
+
+def _cmd(robot, v, w):
+    m = TwistStamped() if robot["stamped"] else Twist()
+    tw = m.twist if robot["stamped"] else m
+    tw.linear.x, tw.angular.z = v, w
+    return m
+
+
+def _pose(o):
+    q = o.pose.pose.orientation
+    return o.pose.pose.position.x, o.pose.pose.position.y, 2.0 * math.atan2(q.z, q.w)
+
+
+def test_reset_returns_to_initial_pose_and_the_frames_are_turtlebot3s(robot):
+    h, rec = robot["h"], robot["rec"]
+    _send(robot, 0.15, 0.4, 0.5)
+    r = h.trigger("/fake_robot/reset")
+    assert r.success
+    n = len(rec["odom"])
+    assert h.spin_until(lambda: len(rec["odom"]) > n + 2, 3.0)
+    o = rec["odom"][-1]
+    assert _pose(o) == pytest.approx(START, abs=1e-9)
+    assert (o.header.frame_id, o.child_frame_id) == ("odom", "base_footprint")
+    assert rec["imu"][-1].header.frame_id == "imu_link"
+    assert len(rec["js"][-1].name) == 4
+
+
+def test_motion_follows_eq2_with_lateral_speed_and_wheel_speeds(robot):
+    h, rec = robot["h"], robot["rec"]
+    h.trigger("/fake_robot/reset")
+    v, w = 0.1, 0.5
+    _send(robot, v, w, 1.5)
+    o = rec["odom"][-1]
+    tw = o.twist.twist
+    assert (tw.linear.x, tw.linear.y, tw.angular.z) == pytest.approx((v, -X_ICR * w, w), abs=1e-12)
+    # Eq. 2 with constant (v, w) has the closed form: the ICR point moves on a circle.
+    x, y, th = _pose(o)
+    elapsed = (th - START[2]) / w
+    assert 1.0 < elapsed < 2.0
+    th0 = START[2]
+    r = v / w
+    px0, py0 = START[0] + X_ICR * math.cos(th0), START[1] + X_ICR * math.sin(th0)
+    px = px0 + r * (math.sin(th) - math.sin(th0))
+    py = py0 - r * (math.cos(th) - math.cos(th0))
+    assert (x, y) == pytest.approx((px - X_ICR * math.cos(th), py - X_ICR * math.sin(th)), abs=1e-6)
+    imu = rec["imu"][-1]
+    assert imu.angular_velocity.z == pytest.approx(w)
+    assert 2.0 * math.atan2(imu.orientation.z, imu.orientation.w) == pytest.approx(th)
+    js = rec["js"][-1]
+    wl, wr = (v - C * w) / WHEEL_RADIUS, (v + C * w) / WHEEL_RADIUS   # eq. 20
+    assert list(js.velocity) == pytest.approx([wl, wl, wr, wr])
+
+
+def test_command_timeout_stops_the_robot(robot):
+    h, rec = robot["h"], robot["rec"]
+    _send(robot, 0.1, 0.0, 0.5)
+    assert rec["odom"][-1].twist.twist.linear.x == pytest.approx(0.1)
+    h.spin_for(1.0)                       # cmd_timeout is 0.5 s
+    a = _pose(rec["odom"][-1])
+    h.spin_for(0.3)
+    b = _pose(rec["odom"][-1])
+    assert rec["odom"][-1].twist.twist.linear.x == 0.0
+    assert a == b
