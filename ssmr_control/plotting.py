@@ -49,6 +49,7 @@ __all__ = [
     "figure_compare",
     "figure_region",
     "figure_bars",
+    "figure_cases",
     "save",
 ]
 
@@ -383,8 +384,9 @@ def figure_region(
         goal: the target pose, drawn as an arrow in every panel.
         tau_max: top of the colour scale [s]; default the largest finite tau.
 
-    Converged starts are coloured by tau; starts that did not converge are red. The panel
-    title gives the heading and the converged fraction.
+    Converged starts are coloured by tau. Starts that did not converge are grey when Sigma
+    still fell to 3 % of Sigma_i (tau exists: e.g. the position converged but the heading
+    froze) and red otherwise. The panel title gives the heading and the converged fraction.
     """
     xs = _arr(xs)
     ys = _arr(ys)
@@ -401,7 +403,7 @@ def figure_region(
     dx = (xs[1] - xs[0]) / 2 if xs.size > 1 else 0.5
     dy = (ys[1] - ys[0]) / 2 if ys.size > 1 else 0.5
     extent = (xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy)
-    fail_cmap = ListedColormap(["#D55E00"])
+    fail_cmap = ListedColormap(["#B0B0B0", "#D55E00"])
     img = None
     gx, gy, gth = _pose_tuple(goal)
     arrow = 0.08 * (extent[1] - extent[0])
@@ -413,7 +415,8 @@ def figure_region(
         shown = np.where(conv[k] & np.isfinite(tu[k]), tu[k], np.nan)
         img = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", vmin=0.0, vmax=vmax,
                         interpolation="nearest", aspect="equal")
-        fail = np.where(~conv[k], 1.0, np.nan)
+        partial = ~conv[k] & np.isfinite(tu[k])
+        fail = np.where(partial, 0.0, np.where(~conv[k], 1.0, np.nan))
         ax.imshow(fail, origin="lower", extent=extent, cmap=fail_cmap, vmin=0, vmax=1,
                   interpolation="nearest", aspect="equal")
         ax.annotate("", xy=(gx + arrow * math.cos(gth), gy + arrow * math.sin(gth)), xytext=(gx, gy),
@@ -427,7 +430,9 @@ def figure_region(
             ax.set_xlabel("X$_0$ [m]")
     if img is not None:
         cb = fig.colorbar(img, ax=axs.ravel().tolist(), shrink=0.85, pad=0.02)
-        cb.set_label(r"$\tau$ [s] (red: not converged)")
+        cb.set_label(r"$\tau$ [s] of converged starts")
+    fig.text(0.5, 0.005, "red: never reached 3 % of $\\Sigma_i$;  grey: reached 3 % but not the tolerance",
+             ha="center", fontsize=9)
     total = float(conv.mean()) if conv.size else math.nan
     fig.suptitle((title + "  " if title else "") + f"converged: {100 * total:.1f} % of {conv.size} starts",
                  fontsize=11)
@@ -470,5 +475,41 @@ def figure_bars(
     ax.legend(fontsize=8, ncol=min(n, 4))
     if title:
         ax.set_title(title)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def figure_cases(
+    path: str | Path,
+    cases: Sequence[tuple[str, Mapping[str, Any], Iterable[Any]]],
+    *,
+    title: str = "",
+    ncol: int = 3,
+) -> Path:
+    """One XY panel per case, every run of a case on its panel (e.g. all laws on Table 2).
+
+    ``cases`` is a sequence of ``(panel title, {label: run-like}, way-points)``. The legend
+    is drawn once, in the first panel.
+    """
+    m = len(cases)
+    ncol = max(1, min(ncol, m))
+    nrow = int(math.ceil(m / ncol)) if m else 1
+    fig, axs = plt.subplots(nrow, ncol, figsize=(4.3 * ncol, 3.9 * nrow), squeeze=False)
+    for k in range(nrow * ncol):
+        ax = axs[k // ncol][k % ncol]
+        if k >= m:
+            ax.set_visible(False)
+            continue
+        name, runs, wps = cases[k]
+        for i, (label, run) in enumerate(runs.items()):
+            plot_xy(ax, _get(run, "x"), _get(run, "y"), _get(run, "theta"), label=label,
+                    color=COLORS[i % len(COLORS)], style="-" if i < len(COLORS) else "--",
+                    heading_arrows=False)
+        plot_waypoints(ax, wps)
+        ax.set_title(name, fontsize=10)
+        if k == 0:
+            ax.legend(fontsize=7, loc="best")
+    if title:
+        fig.suptitle(title, fontsize=12)
     fig.tight_layout()
     return save(fig, path)

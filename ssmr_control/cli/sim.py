@@ -1,9 +1,538 @@
-"""Placeholder: `ssmr sim` sub-commands are being written. Replace this module whole."""
+"""``ssmr sim``: closed-loop simulation, stability maps and the paper reproduction.
+
+Sub-commands::
+
+    ssmr sim posture --start X Y THETA [--goal X Y THETA] [--law NAME] [params] [--plot F] [--json]
+    ssmr sim mission FILE.yaml [--law NAME] [--start X Y THETA] [--t-max S] [--plot F] [--json]
+    ssmr sim region [--law NAME] [--grid N] [--thetas M] [--extent L] [--plot F] [--json]
+    ssmr sim compare FILE.yaml | --table2 [--laws a,b] [--plot F] [--json]
+    ssmr sim reproduce [--out-dir docs/figures] [--report docs/reproduction.md] [--json]
+
+Defaults are the paper's Table 1 parameters (:class:`ControlParams`), RK4 and dt = 1e-3 s
+(``region`` uses dt = 1e-2 s; ``docs/reproduction.md`` measures the difference).
+``--json`` prints exactly one JSON object on stdout. Bad input (a non-finite number, an
+unknown law, a malformed mission) is a :class:`CliError`: one line, exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from ..core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
+from ..core.batch import n_samples
+from ..io.mission import MissionError, load_mission
+from .main import CliError
+
+__all__ = ["register"]
+
+#: Longest run the scalar simulator is allowed to allocate, in control samples.
+MAX_SAMPLES = 5_000_000
+#: Largest stability map, in start poses.
+MAX_REGION = 5_000_000
+#: Plausibility bound on positions given on the command line [m] (as for missions).
+MAX_COORD = 1e4
+
+_PARAMS = (
+    ("--x-icr", "x_icr", "ICR offset x_ICR of eq. 2 [m] (Table 1: 0.045)"),
+    ("--k1", "k1", "distance gain k1 of eq. 14 (paper law) [1/s] (1.2)"),
+    ("--k2", "k2", "angle gain k2 of eq. 15 (paper law) [1/s] (1.5)"),
+    ("--k-rho", "k_rho", "distance gain of the Lyapunov polar laws [1/s] (1.2)"),
+    ("--k-alpha", "k_alpha", "bearing gain of the Lyapunov polar laws [1/s] (3.0)"),
+    ("--k-beta", "k_beta", "approach-angle weight of the Lyapunov polar laws [-] (2.0)"),
+    ("--c", "c", "half track width c of eq. 20 [m] (0.1435)"),
+    ("--v-max", "v_max", "wheel speed limit of Algorithm 2 [m/s] (0.2)"),
+    ("--deadband-v", "deadband_v", "lift commands past this speed dead band [m/s] (0: off)"),
+    ("--deadband-w", "deadband_w", "lift commands past this yaw-rate dead band [rad/s] (0: off)"),
+)
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # noqa: D103
-    pass
+# --------------------------------------------------------------------------- validation
+
+
+def _number(opt: str, text: Any, *, positive: bool = False, nonneg: bool = False,
+            max_abs: float | None = None) -> float:
+    """Parse a command-line number; a non-finite or out-of-range value is a CliError."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise CliError(f"{opt}: expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise CliError(f"{opt}: must be finite, got {text!r}")
+    if positive and value <= 0.0:
+        raise CliError(f"{opt}: must be > 0, got {text!r}")
+    if nonneg and value < 0.0:
+        raise CliError(f"{opt}: must be >= 0, got {text!r}")
+    if max_abs is not None and abs(value) > max_abs:
+        raise CliError(f"{opt}: |{text}| exceeds {max_abs:g}")
+    return value
+
+
+def _integer(opt: str, text: Any, lo: int, hi: int) -> int:
+    try:
+        value = int(str(text), 10)
+    except (TypeError, ValueError):
+        raise CliError(f"{opt}: expected an integer, got {text!r}") from None
+    if not lo <= value <= hi:
+        raise CliError(f"{opt}: must be between {lo} and {hi}, got {value}")
+    return value
+
+
+def _pose(opt: str, values: Sequence[str] | None) -> Pose | None:
+    if values is None:
+        return None
+    x, y, th = (
+        _number(f"{opt} {name}", v, max_abs=lim)
+        for name, v, lim in zip(("X", "Y", "THETA"), values, (MAX_COORD, MAX_COORD, 100.0))
+    )
+    return Pose(x, y, th)
+
+
+def _law_name(text: str) -> str:
+    if text not in LAW_NAMES:
+        raise CliError(f"--law: unknown law {text!r}; choose one of {', '.join(LAW_NAMES)}")
+    return text
+
+
+def _params(args: argparse.Namespace) -> ControlParams:
+    overrides: dict[str, float] = {}
+    for opt, field, _ in _PARAMS:
+        text = getattr(args, field, None)
+        if text is not None:
+            overrides[field] = _number(opt, text)
+    try:
+        return ControlParams(**overrides)
+    except ParamError as exc:
+        raise CliError(f"invalid parameters: {exc}") from None
+
+
+def _sim_kwargs(args: argparse.Namespace, t_max_default: float) -> dict[str, Any]:
+    """dt, control_dt, t_max, integrator, x_icr_plant, checked and bounded."""
+    dt = _number("--dt", args.dt, positive=True)
+    if dt > 1.0:
+        raise CliError(f"--dt: {dt} s is too coarse (at most 1 s)")
+    t_max = _number("--t-max", args.t_max if args.t_max is not None else t_max_default, positive=True)
+    control_dt = None
+    if getattr(args, "control_dt", None) is not None:
+        control_dt = _number("--control-dt", args.control_dt, positive=True)
+        if control_dt < dt * (1 - 1e-9):
+            raise CliError(f"--control-dt: {control_dt} s is shorter than --dt {dt} s")
+    n_max, n_sub = n_samples(t_max, dt, control_dt)
+    if n_max * n_sub > MAX_SAMPLES * 10 or n_max > MAX_SAMPLES:
+        raise CliError(f"--t-max / --dt: {n_max} samples is too many (at most {MAX_SAMPLES})")
+    plant = getattr(args, "x_icr_plant", None)
+    return {
+        "dt": dt,
+        "control_dt": control_dt,
+        "t_max": t_max,
+        "integrator": args.integrator,
+        "x_icr_plant": None if plant is None else _number("--x-icr-plant", plant),
+    }
+
+
+def _plot_path(args: argparse.Namespace) -> Path | None:
+    if getattr(args, "plot", None) is None:
+        return None
+    p = Path(args.plot)
+    if p.suffix.lower() != ".png":
+        raise CliError(f"--plot: {p} must end in .png")
+    if p.exists() and p.is_dir():
+        raise CliError(f"--plot: {p} is a directory")
+    return p
+
+
+def _emit(obj: Any) -> None:
+    """Print exactly one JSON object (strict JSON: no NaN)."""
+    print(json.dumps(obj, allow_nan=False, indent=None, separators=(", ", ": ")))
+
+
+def _fmt(x: float | None, spec: str = ".4g") -> str:
+    return "never" if x is None else format(x, spec)
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def _add_params(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("controller and robot parameters (defaults: paper Table 1)")
+    for opt, field, text in _PARAMS:
+        g.add_argument(opt, dest=field, metavar="V", help=text)
+
+
+def _add_sim(p: argparse.ArgumentParser, *, dt: str, t_max: str, tol: bool = True) -> None:
+    g = p.add_argument_group("simulation")
+    g.add_argument("--dt", default=dt, metavar="S", help=f"integration step [s] (default {dt})")
+    g.add_argument("--control-dt", metavar="S", help="command period [s], a multiple of --dt (default --dt)")
+    g.add_argument("--t-max", metavar="S", help=f"time limit [s] (default {t_max})")
+    if tol:
+        g.add_argument("--tol", default="1e-3", metavar="SIGMA",
+                       help="stop once Sigma < SIGMA (default 1e-3)")
+    g.add_argument("--integrator", choices=("rk4", "euler"), default="rk4", help="default rk4")
+    g.add_argument("--x-icr-plant", metavar="M", help="plant x_ICR [m] if it differs from the law's")
+
+
+def _add_out(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plot", metavar="FILE.png", help="write a paper-style figure")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+#: argparse takes ``-1e-3`` for an option unless told that it is a number.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.IGNORECASE)
+
+
+def _accept_negative_numbers(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Let values such as ``-1e-3`` or ``-inf`` through to our own validation."""
+    if hasattr(p, "_negative_number_matcher"):
+        p._negative_number_matcher = _NEGATIVE_NUMBER  # type: ignore[attr-defined]
+    return p
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``ssmr sim`` and its sub-commands."""
+    sim = sub.add_parser("sim", help="closed-loop simulation, stability maps, paper reproduction",
+                         description=__doc__.split("\n\n")[0])
+    s = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
+
+    p = s.add_parser("posture", help="point stabilisation from one start pose (Tables 2-3)",
+                     description="Point stabilisation (paper Section 5.2): drive the robot from "
+                     "--start to --goal and report Sigma_i, Sigma_ss, tau (Tables 2-3).")
+    p.add_argument("--start", nargs=3, required=True, metavar=("X", "Y", "THETA"),
+                   help="start pose [m m rad]")
+    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"), help="goal pose (default 0 0 0)")
+    p.add_argument("--law", default="robust", help=f"one of {', '.join(LAW_NAMES)} (default robust)")
+    _add_params(p)
+    _add_sim(p, dt="1e-3", t_max="60")
+    _add_out(p)
+    p.set_defaults(func=cmd_posture)
+    _accept_negative_numbers(p)
+
+    p = s.add_parser("mission", help="way-point following over a mission file (Algorithm 1, Table 5)",
+                     description="Run Algorithm 1 over a mission YAML file and report the "
+                     "way-points reached and gamma (Table 5) in both readings.")
+    p.add_argument("file", metavar="FILE.yaml", help="mission file (config/missions/*.yaml)")
+    p.add_argument("--law", default="robust", help="default robust")
+    p.add_argument("--start", nargs=3, metavar=("X", "Y", "THETA"),
+                   help="start pose (default: the file's start, else way-point 1)")
+    _add_params(p)
+    _add_sim(p, dt="1e-3", t_max="300", tol=False)
+    _add_out(p)
+    p.set_defaults(func=cmd_mission)
+    _accept_negative_numbers(p)
+
+    p = s.add_parser("region", help="stability map over start poses (batch simulator)",
+                     description="Point stabilisation to --goal from a grid of start poses: "
+                     "X, Y in [-L, L] around the goal, M headings. Uses the numpy batch simulator.")
+    p.add_argument("--law", default="robust", help="default robust")
+    p.add_argument("--grid", default="41", metavar="N", help="N x N start positions (default 41)")
+    p.add_argument("--thetas", default="8", metavar="M", help="M start headings (default 8)")
+    p.add_argument("--extent", default="4", metavar="L", help="half width L of the square [m] (default 4)")
+    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"), help="goal pose (default 0 0 0)")
+    p.add_argument("--workers", metavar="K", help="processes (default: the number of CPUs)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    _add_params(p)
+    _add_sim(p, dt="1e-2", t_max="60")
+    _add_out(p)
+    p.set_defaults(func=cmd_region)
+    _accept_negative_numbers(p)
+
+    p = s.add_parser("compare", help="all laws on one mission, or on the five Table 2 cases",
+                     description="Run several laws on the same mission file, or on the five "
+                     "Table 2 point-stabilisation cases (--table2).")
+    p.add_argument("file", nargs="?", metavar="FILE.yaml", help="mission file")
+    p.add_argument("--table2", action="store_true", help="the five Table 2 cases instead of a file")
+    p.add_argument("--laws", default=",".join(LAW_NAMES), metavar="A,B",
+                   help=f"comma-separated laws (default {','.join(LAW_NAMES)})")
+    _add_params(p)
+    _add_sim(p, dt="1e-3", t_max="60 (Table 2) or 300 (mission)")
+    _add_out(p)
+    p.set_defaults(func=cmd_compare)
+    _accept_negative_numbers(p)
+
+    p = s.add_parser("reproduce", help="regenerate every number and figure of docs/reproduction.md",
+                     description="Run the paper reproduction: Tables 2, 3, 5 for every law, the "
+                     "hypotheses for the discrepancy of method.md section 9, stability maps, "
+                     "figures, and the report.")
+    p.add_argument("--out-dir", default="docs/figures", metavar="DIR", help="figures (default docs/figures)")
+    p.add_argument("--report", metavar="FILE.md",
+                   help="report to write (default: reproduction.md next to DIR, i.e. docs/reproduction.md)")
+    p.add_argument("--no-report", action="store_true", help="do not write the report")
+    p.add_argument("--quick", action="store_true",
+                   help="coarse settings (dt 1e-2, small maps) for a smoke run; not the report's numbers")
+    p.add_argument("--workers", metavar="K", help="processes for the maps (default: the number of CPUs)")
+    p.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
+    p.add_argument("--json", action="store_true", help="print all results as one JSON object")
+    p.set_defaults(func=cmd_reproduce)
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def cmd_posture(args: argparse.Namespace) -> int:
+    """``ssmr sim posture``."""
+    from ..simruns import ORIGIN, run_posture
+
+    law = make_law(_law_name(args.law), _params(args))
+    start = _pose("--start", args.start)
+    goal = _pose("--goal", args.goal) or ORIGIN
+    tol = _number("--tol", args.tol, positive=True)
+    kw = _sim_kwargs(args, 60.0)
+    plot = _plot_path(args)
+    assert start is not None
+    traj, rec = run_posture(law, start, goal, tol=tol, **kw)
+    if plot is not None:
+        from .. import plotting
+
+        plotting.figure_run(
+            plot, traj.t, traj.x, traj.y, traj.theta, waypoints=[goal], v=traj.v, w=traj.w,
+            sigma=traj.sigma, tolerance=tol, v_max=law.params.v_max, w_max=law.params.w_max,
+            labels=(law.name, "reference"),
+            title=f"{law.name}: ({start.x:g}, {start.y:g}, {start.theta:.3g}) to "
+                  f"({goal.x:g}, {goal.y:g}, {goal.theta:.3g})",
+        )
+    if args.json:
+        _emit(rec)
+        return 0
+    f = rec["final"]
+    print(f"law {rec['law']}: start ({start.x:g}, {start.y:g}, {start.theta:g}) -> "
+          f"goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})")
+    status = f"yes, at t = {rec['t_end']:.3f} s" if rec["converged"] else f"no (Sigma >= {tol:g} at t_max)"
+    print(f"  converged (Sigma < {tol:g}): {status}")
+    print(f"  Sigma_i = {_fmt(rec['sigma_i'])}, Sigma_ss = {_fmt(rec['sigma_ss'], '.3e')}, "
+          f"tau = " + (f"{rec['tau']:.3f} s" if rec["tau"] is not None else "never (Sigma stayed above 3 % of Sigma_i)"))
+    print(f"  final pose: X = {_fmt(f['x'], '.3e')} m, Y = {_fmt(f['y'], '.3e')} m, "
+          f"theta = {_fmt(f['theta'], '.4f')} rad")
+    print(f"  path length {rec['path_length']:.3f} m, max wheel speed {rec['max_wheel_speed']:.4f} m/s")
+    if plot is not None:
+        print(f"  figure: {plot}")
+    return 0
+
+
+def _load(path: str) -> Any:
+    try:
+        return load_mission(path)
+    except MissionError as exc:
+        raise CliError(str(exc)) from None
+
+
+def cmd_mission(args: argparse.Namespace) -> int:
+    """``ssmr sim mission``."""
+    from ..simruns import mission_start, run_mission
+
+    law = make_law(_law_name(args.law), _params(args))
+    mission = _load(args.file)
+    start = _pose("--start", args.start)
+    kw = _sim_kwargs(args, 300.0)
+    plot = _plot_path(args)
+    traj, rec = run_mission(law, mission, start=start, **kw)
+    if plot is not None:
+        from .. import plotting
+
+        plotting.figure_run(
+            plot, traj.t, traj.x, traj.y, traj.theta, waypoints=mission.waypoints, v=traj.v,
+            w=traj.w, sigma=traj.sigma, tolerance=mission.tolerance, v_max=law.params.v_max,
+            w_max=law.params.w_max, labels=(law.name, "reference"),
+            title=f"{mission.name}, law {law.name}: {rec['reached']}/{rec['total']} way-points",
+        )
+    if args.json:
+        _emit(rec)
+        return 0
+    s0 = mission_start(mission, start)
+    print(f"mission {mission.name} ({len(mission.waypoints)} way-points, epsilon {mission.tolerance:g}, "
+          f"goal tolerance {mission.goal_tolerance:g}), law {law.name}, "
+          f"start ({s0.x:g}, {s0.y:g}, {s0.theta:g})")
+    state = "completed" if rec["completed"] else "NOT completed"
+    print(f"  {state}: {rec['reached']}/{rec['total']} way-points reached, t_end = {rec['t_end']:.3f} s")
+    print(f"  gamma_pos_max (XY distance to the nearest path sample) = {_fmt(rec['gamma_pos_max'], '.3e')} m")
+    print("  gamma per way-point, position [m] / full pose [-]:")
+    for i, (gp, gq) in enumerate(zip(rec["gamma_pos"], rec["gamma_pose"]), start=1):
+        print(f"    {i:3d}: {_fmt(gp, '.3e')} / {_fmt(gq, '.3e')}")
+    print(f"  path length {rec['path_length']:.3f} m, max wheel speed {rec['max_wheel_speed']:.4f} m/s")
+    if plot is not None:
+        print(f"  figure: {plot}")
+    return 0
+
+
+def _workers(text: Any) -> int:
+    if text is None:
+        return max(1, min(8, os.cpu_count() or 1))
+    return _integer("--workers", text, 1, 64)
+
+
+class _Progress:
+    """A tqdm bar on stderr fed with robot-steps; silent when disabled or not a terminal."""
+
+    def __init__(self, total: int, desc: str, disable: bool) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=desc, unit="robot-step", unit_scale=True, file=sys.stderr,
+                        disable=True if disable else None, leave=False, dynamic_ncols=True)
+
+    def __call__(self, n: int) -> None:
+        self.bar.update(n)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def cmd_region(args: argparse.Namespace) -> int:
+    """``ssmr sim region``."""
+    from ..simruns import ORIGIN, region_record, region_total_steps, run_region
+
+    law = make_law(_law_name(args.law), _params(args))
+    grid = _integer("--grid", args.grid, 1, 2001)
+    thetas = _integer("--thetas", args.thetas, 1, 360)
+    extent = _number("--extent", args.extent, positive=True, max_abs=MAX_COORD)
+    tol = _number("--tol", args.tol, positive=True)
+    goal = _pose("--goal", args.goal) or ORIGIN
+    kw = _sim_kwargs(args, 60.0)
+    kw.pop("x_icr_plant")
+    if args.x_icr_plant is not None:
+        raise CliError("--x-icr-plant is not supported by region (the batch map uses the law's x_ICR)")
+    n = grid * grid * thetas
+    if n > MAX_REGION:
+        raise CliError(f"--grid / --thetas: {n} start poses is too many (at most {MAX_REGION})")
+    plot = _plot_path(args)
+    bar = _Progress(region_total_steps(n, kw["t_max"], kw["dt"], kw["control_dt"]),
+                    f"region {law.name}", args.no_progress)
+    try:
+        region = run_region(law, grid=grid, thetas=thetas, extent=extent, goal=goal, tol=tol,
+                            workers=_workers(args.workers), progress=bar, **kw)
+    finally:
+        bar.close()
+    rec = region_record(region)
+    if plot is not None:
+        from .. import plotting
+
+        plotting.figure_region(
+            plot, region.xs, region.ys, region.thetas, region.grid("converged"), region.grid("tau"),
+            goal=goal,
+            title=f"law {law.name} (x_ICR = {law.params.x_icr:g} m, dt = {kw['dt']:g} s, "
+                  f"t_max = {kw['t_max']:g} s)",
+        )
+    if args.json:
+        _emit(rec)
+        return 0
+    print(f"region, law {law.name}: {grid} x {grid} positions in [-{extent:g}, {extent:g}] m, "
+          f"{thetas} headings, {n} starts, dt = {kw['dt']:g} s, t_max = {kw['t_max']:g} s")
+    print(f"  converged (Sigma < {tol:g}): {100 * rec['converged_fraction']:.2f} %"
+          f"  (X0 > 0: {_pct(rec['half_plane']['x_pos'])}, X0 < 0: {_pct(rec['half_plane']['x_neg'])})")
+    print(f"  reached 3 % of Sigma_i: {100 * rec['reached_3pct_fraction']:.2f} %, "
+          f"ended facing backwards: {100 * rec['heading_flipped_fraction']:.2f} %")
+    t = rec["tau"]
+    print(f"  tau over converged starts: median {_fmt(t['median'], '.2f')} s, "
+          f"p95 {_fmt(t['p95'], '.2f')} s, max {_fmt(t['max'], '.2f')} s")
+    for ph in rec["per_heading"]:
+        print(f"    theta0 = {ph['theta']:+.3f} rad: {100 * ph['converged_fraction']:6.2f} % converged, "
+              f"median tau {_fmt(ph['tau_median'], '.2f')} s")
+    if plot is not None:
+        print(f"  figure: {plot}")
+    return 0
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:.2f} %"
+
+
+def _laws(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise CliError("--laws: give at least one law")
+    for n in names:
+        if n not in LAW_NAMES:
+            raise CliError(f"--laws: unknown law {n!r}; choose from {', '.join(LAW_NAMES)}")
+    return list(dict.fromkeys(names))
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``ssmr sim compare``."""
+    from ..simruns import ORIGIN, TABLE2_STARTS, run_mission, run_posture
+
+    if args.table2 == (args.file is not None):
+        raise CliError("compare: give either a mission FILE.yaml or --table2")
+    names = _laws(args.laws)
+    params = _params(args)
+    plot = _plot_path(args)
+    if args.table2:
+        tol = _number("--tol", args.tol, positive=True)
+        kw = _sim_kwargs(args, 60.0)
+        per_law: dict[str, list[dict[str, Any]]] = {}
+        trajs: dict[str, list[Any]] = {}
+        for name in names:
+            law = make_law(name, params)
+            out = [run_posture(law, s, ORIGIN, tol=tol, **kw) for s in TABLE2_STARTS]
+            trajs[name] = [o[0] for o in out]
+            per_law[name] = [o[1] for o in out]
+        if plot is not None:
+            from .. import plotting
+
+            cases = [(f"Table 2 case {i + 1}: ({s.x:g}, {s.y:g}, {s.theta:.3g})",
+                      {n: trajs[n][i] for n in names}, [ORIGIN]) for i, s in enumerate(TABLE2_STARTS)]
+            plotting.figure_cases(plot, cases, title="point stabilisation to the origin, all laws")
+        if args.json:
+            _emit({"table2": {"starts": [list(s) for s in TABLE2_STARTS], "laws": per_law}})
+            return 0
+        print(f"Table 2 cases, Sigma_ss / tau [s] / converged (Sigma < {tol:g} within {kw['t_max']:g} s):")
+        print("  " + "law".ljust(13) + "".join(f"case {i + 1}".ljust(27) for i in range(5)))
+        for name in names:
+            cells = [f"{r['sigma_ss']:.2e} / {_fmt(r['tau'], '.2f')} / {'yes' if r['converged'] else 'no'}"
+                     for r in per_law[name]]
+            print("  " + name.ljust(13) + "".join(c.ljust(27) for c in cells))
+        if plot is not None:
+            print(f"  figure: {plot}")
+        return 0
+    mission = _load(args.file)
+    kw = _sim_kwargs(args, 300.0)
+    recs = {}
+    runs = {}
+    for name in names:
+        traj, rec = run_mission(make_law(name, params), mission, **kw)
+        runs[name] = traj
+        recs[name] = rec
+    if plot is not None:
+        from .. import plotting
+
+        plotting.figure_compare(plot, runs, mission.waypoints, title=f"{mission.name}: all laws",
+                                tolerance=mission.tolerance)
+    if args.json:
+        _emit({"mission": mission.name, "laws": recs})
+        return 0
+    print(f"mission {mission.name}: {len(mission.waypoints)} way-points")
+    print("  " + "law".ljust(13) + "reached   completed  t_end [s]  gamma_pos_max [m]  path [m]")
+    for name, r in recs.items():
+        print("  " + name.ljust(13) + f"{r['reached']:>3}/{r['total']:<3}   {'yes' if r['completed'] else 'no ':<9}  "
+              f"{r['t_end']:9.2f}  {_fmt(r['gamma_pos_max'], '.3e'):>17}  {r['path_length']:8.3f}")
+    if plot is not None:
+        print(f"  figure: {plot}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """``ssmr sim reproduce``."""
+    from .. import reproduction
+
+    out_dir = Path(args.out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CliError(f"--out-dir: {out_dir} is not a directory")
+    report = None
+    if not args.no_report:
+        report = Path(args.report) if args.report else out_dir.resolve().parent / "reproduction.md"
+        if report.suffix.lower() != ".md":
+            raise CliError(f"--report: {report} must end in .md")
+    log = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    results = reproduction.reproduce(out_dir, report=report, quick=args.quick,
+                                     workers=_workers(args.workers), log=log)
+    if args.json:
+        _emit(results)
+        return 0
+    for line in reproduction.summary_lines(results):
+        print(line)
+    if report is not None:
+        print(f"report: {report}")
+    print(f"figures: {out_dir}/repro_*.png")
+    return 0
