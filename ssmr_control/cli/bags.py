@@ -1,9 +1,512 @@
-"""Placeholder: `ssmr bags` sub-commands are being written. Replace this module whole."""
+"""``ssmr record``, ``ssmr eval``, ``ssmr replay`` and ``ssmr bag``: runs in rosbag2 bags.
+
+- ``ssmr record DIR [--topics T ...] [--storage mcap|sqlite3] [--duration S]``: record a live
+  system until SIGINT/SIGTERM or the duration (:class:`~ssmr_control.io.bag_recorder.BagRecorder`).
+- ``ssmr eval BAG [--mission FILE] [--reference BAG2] [--plot-dir DIR] [--json] ...``: the
+  paper's metrics of a recorded run (:mod:`ssmr_control.evaluation`), figures, TUM/CSV export.
+- ``ssmr replay BAG``: recompute the commands offline from the recorded odometry and
+  compare (a regression check); ``--publish [--rate R] [--loop]`` republishes the bag on DDS.
+- ``ssmr bag info BAG`` lists a bag's topics (no ROS needed); ``ssmr bag samples DIR``
+  regenerates the sample bags of ``bags/``.
+
+Bad input (a missing, empty, truncated or corrupt bag, a missing topic, an invalid mission)
+ends with ``ssmr: error: ...`` and exit status 2, no traceback, nothing written.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import fields
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ..core.laws import LAW_NAMES
+from ..core.params import ControlParams
+from .main import CliError
+
+__all__ = ["register"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # noqa: D103
-    pass
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``record``, ``eval``, ``replay`` and ``bag`` to the ``ssmr`` parser."""
+    r = sub.add_parser("record", help="record a live system into a rosbag2 bag",
+                       description="Record topics into a new rosbag2 bag until SIGINT/SIGTERM or --duration.")
+    r.add_argument("dir", type=Path, help="bag directory to create (must not exist)")
+    r.add_argument("--topics", nargs="+", metavar="T",
+                   help="topics, each NAME or NAME:pkg/msg/Type (default: /odom /imu /cmd_vel "
+                        "/controller/status /controller/mission)")
+    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage plugin (default mcap)")
+    r.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until SIGINT)")
+    r.add_argument("--wait", type=float, default=2.0, metavar="S",
+                   help="wait this long for topic types before starting; later topics are added as they appear (default 2)")
+    r.set_defaults(func=cmd_record)
+
+    e = sub.add_parser("eval", help="evaluate a recorded run (metrics, figures, export)",
+                       description="The paper's metrics of a run recorded in a rosbag2 bag.")
+    e.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
+    e.add_argument("--mission", type=Path, metavar="FILE", help="mission YAML (default: the one recorded in the bag)")
+    e.add_argument("--reference", type=Path, metavar="BAG2", help="reference run (e.g. simulation): Drift_max and delay")
+    _topic_args(e)
+    e.add_argument("--use-imu-yaw", action="store_true", help="heading from the IMU orientation, position from odometry")
+    e.add_argument("--time", dest="time_source", choices=("receive", "header"), default="receive",
+                   help="clock: the recorder's receive times (default) or the header stamps")
+    e.add_argument("--plot-dir", type=Path, metavar="DIR", help="write the figures here")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--export-tum", type=Path, metavar="FILE", help="write the run's trajectory as TUM text (evo)")
+    e.add_argument("--export-csv", type=Path, metavar="FILE", help="write the run's samples as CSV")
+    _param_args(e)
+    e.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("replay", help="replay a bag: recompute its commands offline, or republish it on DDS",
+                       description="Offline: feed the recorded odometry (and IMU yaw) through the controller "
+                                   "core and compare with the recorded commands. --publish: play on DDS.")
+    p.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
+    p.add_argument("--law", choices=LAW_NAMES, help="posture law (default: the one in the recorded status)")
+    p.add_argument("--mission", type=Path, metavar="FILE", help="mission YAML (default: the one recorded in the bag)")
+    _topic_args(p)
+    p.add_argument("--use-imu-yaw", choices=("auto", "on", "off"), default="auto",
+                   help="heading source of the replayed controller (auto: the recorded setting, "
+                        "else whichever reproduces the commands)")
+    p.add_argument("--odom-timeout", type=float, default=0.5, metavar="S", help="IMU freshness bound [s] (default 0.5)")
+    p.add_argument("--tolerance", type=float, metavar="X", help="accepted |difference| on v [m/s] and w [rad/s] (default 1e-6)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--publish", action="store_true", help="republish the recorded topics on DDS instead")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R", help="with --publish: speed factor (default 1)")
+    p.add_argument("--loop", action="store_true", help="with --publish: start over at the end, until SIGINT")
+    p.add_argument("--topics", nargs="+", metavar="T", help="with --publish: only these topics")
+    p.add_argument("--clock", type=float, default=0.0, metavar="HZ", help="with --publish: also publish /clock at HZ")
+    _param_args(p)
+    p.set_defaults(func=cmd_replay)
+
+    b = sub.add_parser("bag", help="bag utilities: info, samples")
+    bsub = b.add_subparsers(dest="bag_command", metavar="ACTION", required=True)
+    bi = bsub.add_parser("info", help="list a bag's topics, counts and duration (like ros2 bag info)")
+    bi.add_argument("bag", type=Path)
+    bi.add_argument("--json", action="store_true")
+    bi.set_defaults(func=cmd_bag_info)
+    bs = bsub.add_parser("samples", help="regenerate the sample bags (runs the nodes over DDS)")
+    bs.add_argument("dir", type=Path, nargs="?", default=Path("bags"), help="output directory (default bags/)")
+    bs.add_argument("--only", nargs="+", metavar="NAME", help="only these samples")
+    bs.add_argument("--force", action="store_true", help="replace existing sample bags")
+    bs.set_defaults(func=cmd_bag_samples)
+
+
+def _topic_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--odom-topic", metavar="T", help="odometry topic (default /odom, or the only Odometry topic)")
+    p.add_argument("--imu-topic", metavar="T", help="IMU topic (default /imu, or the only Imu topic)")
+    p.add_argument("--cmd-topic", metavar="T", help="command topic, Twist or TwistStamped (default /cmd_vel)")
+    p.add_argument("--status-topic", metavar="T", help="controller status (default /controller/status)")
+    p.add_argument("--mission-topic", metavar="T", help="recorded mission (default /controller/mission)")
+
+
+def _param_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="controller parameter (x_icr, k1, k2, k_rho, k_alpha, k_beta, c, v_max, "
+                        "deadband_v, deadband_w, tolerance, goal_tolerance); overrides the recorded status")
+
+
+# -- helpers --------------------------------------------------------------------------------
+
+def _errors() -> tuple[type[BaseException], ...]:
+    from ..evaluation import EvaluationError
+    from ..io.bag import BagError
+    from ..io.export import ExportError
+    from ..io.mission import MissionError
+
+    return (BagError, MissionError, EvaluationError, ExportError)
+
+
+def _user_errors(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    def wrapped(args: argparse.Namespace) -> int:
+        try:
+            return fn(args)
+        except _errors() as exc:
+            raise CliError(str(exc)) from None
+
+    wrapped.__name__ = fn.__name__
+    wrapped.__doc__ = fn.__doc__
+    return wrapped
+
+
+_NUMERIC = {f.name for f in fields(ControlParams)} | {"tolerance", "goal_tolerance"}
+
+
+def _parse_params(specs: Sequence[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for spec in specs:
+        name, sep, value = spec.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or name not in _NUMERIC:
+            raise CliError(f"--param {spec!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(_NUMERIC))}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise CliError(f"--param {spec!r}: {value!r} is not a number") from None
+        if not math.isfinite(out[name]):
+            raise CliError(f"--param {spec!r}: must be finite")
+    return out
+
+
+def _settings(loaded: Any, cli: dict[str, float]) -> dict[str, Any]:
+    """Recorded status settings, updated by the command line."""
+    from ..io.bag_run import params_from_status
+
+    found: dict[str, Any] = {}
+    for _, st in loaded.status:
+        found.update(params_from_status(st))
+    found.update(cli)
+    return found
+
+
+def _mission(args: argparse.Namespace, loaded: Any) -> Any:
+    from ..io.mission import load_mission
+
+    if args.mission is not None:
+        return load_mission(args.mission)
+    return loaded.mission
+
+
+def _load(args: argparse.Namespace, path: Path, **kw: Any) -> Any:
+    from ..io.bag_run import load_run
+
+    return load_run(
+        path, odom_topic=args.odom_topic, imu_topic=args.imu_topic, cmd_topic=args.cmd_topic,
+        status_topic=args.status_topic, mission_topic=args.mission_topic, **kw,
+    )
+
+
+def _fmt(x: Any, unit: str = "", digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{digits}g}{unit}"
+    return f"{x}{unit}"
+
+
+# -- record ---------------------------------------------------------------------------------
+
+def _stop_event() -> threading.Event:
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
+    return stop
+
+
+@_user_errors
+def cmd_record(args: argparse.Namespace) -> int:
+    """Record until SIGINT/SIGTERM or ``--duration``; close the bag cleanly either way."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from ..io.bag_recorder import BagRecorder
+
+    if args.duration is not None and not args.duration > 0:
+        raise CliError(f"--duration must be > 0, got {args.duration}")
+    stop = _stop_event()
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("ssmr_record", context=context)
+    recorder = None
+    try:
+        recorder = BagRecorder(node, args.dir, args.topics, args.storage, wait=args.wait,
+                               on_event=lambda s: print(s, file=sys.stderr))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        print(f"recording into {args.dir} ({args.storage}); Ctrl-C to stop", file=sys.stderr)
+        t_end = time.monotonic() + args.duration if args.duration else math.inf
+        while not stop.is_set() and time.monotonic() < t_end and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+        # Drain what DDS has already delivered to our queues: nothing received is lost.
+        idle_until = time.monotonic() + 0.3
+        while time.monotonic() < idle_until:
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        if recorder is not None:
+            recorder.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    print(f"bag {args.dir}:\n{recorder.summary()}", file=sys.stderr)
+    return 0
+
+
+# -- eval -----------------------------------------------------------------------------------
+
+@_user_errors
+def cmd_eval(args: argparse.Namespace) -> int:
+    """Metrics, then exports and figures (written only once everything has been computed)."""
+    from ..evaluation import evaluate
+    from ..io.bag_run import control_params
+
+    cli = _parse_params(args.param)
+    loaded = _load(args, args.bag, use_imu_yaw=args.use_imu_yaw, time_source=args.time_source)
+    mission = _mission(args, loaded)
+    settings = _settings(loaded, cli)
+    params = control_params(settings, str(args.bag))
+    reference = None
+    if args.reference is not None:
+        reference = _load(args, args.reference, use_imu_yaw=args.use_imu_yaw, time_source=args.time_source).run
+    tol = float(settings.get("tolerance", mission.tolerance if mission else 0.1))
+    gtol = float(settings.get("goal_tolerance", mission.goal_tolerance if mission else 1e-3))
+    ev = evaluate(loaded.run, mission.waypoints if mission else None, tolerance=tol, goal_tolerance=gtol,
+                  params=params, reference=reference)
+    out = ev.as_dict()
+
+    from ..io.export import csv_text, tum_text, write_atomic
+
+    texts: list[tuple[Path, str]] = []
+    w = ev.run
+    assert w is not None
+    if args.export_tum is not None:
+        stamps = w.t_origin_ns * 1e-9 + w.t
+        texts.append((args.export_tum, tum_text(stamps, w.x, w.y, w.theta,
+                                                comment=f"ssmr eval {args.bag}: {w.topics.get('odom')}")))
+    if args.export_csv is not None:
+        texts.append((args.export_csv, csv_text(_csv_columns(ev))))
+    figures = _figures(args, ev, mission, params) if args.plot_dir is not None else {}
+    for path, text in texts:
+        write_atomic(path, text)
+    written = _commit_figures(figures, args.plot_dir) if figures else []
+
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(_eval_text(args.bag, loaded, ev, mission, params))
+        for path, _ in texts:
+            print(f"  wrote {path}")
+        for path in written:
+            print(f"  wrote {path}")
+    for note in loaded.notes:
+        print(f"note: {note}", file=sys.stderr)
+    if mission is None and not args.json:
+        print("note: no mission (none recorded, no --mission): mission metrics are null", file=sys.stderr)
+    return 0
+
+
+def _csv_columns(ev: Any) -> dict[str, np.ndarray]:
+    from ..evaluation import hold
+
+    w = ev.run
+    n = len(w.t)
+    cols: dict[str, np.ndarray] = {
+        "t": w.t, "stamp": w.t_origin_ns * 1e-9 + w.t, "x": w.x, "y": w.y, "theta": w.theta,
+        "v_odom": w.v_odom if w.v_odom is not None else np.full(n, np.nan),
+        "w_odom": w.w_odom if w.w_odom is not None else np.full(n, np.nan),
+        "v_cmd": hold(w.t, w.t_cmd, w.v_cmd, before=np.nan),
+        "w_cmd": hold(w.t, w.t_cmd, w.w_cmd, before=np.nan),
+    }
+    if ev.sigma is not None:
+        cols["sigma"] = ev.sigma
+        cols["waypoint"] = ev.index.astype(float)
+    return cols
+
+
+def _eval_text(path: Path, loaded: Any, ev: Any, mission: Any, params: ControlParams) -> str:
+    d = ev.as_dict()
+    topics = ", ".join(f"{k}={v}" for k, v in d["topics"].items() if v)
+    lines = [
+        f"{path} ({loaded.storage}): {topics}",
+        f"  run: {d['duration']:.3f} s of odometry ({len(ev.run.t)} samples), {len(ev.run.t_cmd)} commands",
+    ]
+    if mission is not None:
+        lines += [
+            f"  mission {mission.name}: reached {d['reached']}/{d['total']}",
+            f"  Sigma_i = {_fmt(d['sigma_i'])}, Sigma_ss = {_fmt(d['sigma_ss'])}, tau = {_fmt(d['tau'], ' s')}",
+            f"  gamma_pos_max = {_fmt(d['gamma_pos_max'], ' m')}; gamma_pos [m] = "
+            + ", ".join(_fmt(g, digits=3) for g in d["gamma_pos"]),
+            "  gamma_pose [-] = " + ", ".join(_fmt(g, digits=3) for g in d["gamma_pose"]),
+        ]
+    lines.append(
+        f"  commands: max wheel speed {_fmt(d['max_wheel_speed'], ' m/s')} (v_max {params.v_max:g}), "
+        f"saturated {_fmt(d['saturated_fraction'])}, rate {_fmt(d['cmd_rate'], ' Hz')}"
+    )
+    if "drift_max" in d:
+        lines.append(f"  against the reference: Drift_max = {_fmt(d['drift_max'], ' m')}, delay = {_fmt(d['delay'], ' s')}")
+    return "\n".join(lines)
+
+
+def _figures(args: argparse.Namespace, ev: Any, mission: Any, params: ControlParams) -> dict[str, Callable[[Path], Any]]:
+    """Figure writers by file name, to run into a temporary directory."""
+    from .. import plotting
+    from ..evaluation import hold
+
+    w = ev.run
+    v = hold(w.t, w.t_cmd, w.v_cmd) if len(w.t_cmd) else None
+    om = hold(w.t, w.t_cmd, w.w_cmd) if len(w.t_cmd) else None
+    ref = None
+    if ev.reference is not None:
+        r = ev.reference.run
+        ref = {"t": r.t, "x": r.x, "y": r.y, "theta": r.theta, "sigma": ev.reference.sigma,
+               "v": hold(r.t, r.t_cmd, r.v_cmd) if len(r.t_cmd) else None,
+               "w": hold(r.t, r.t_cmd, r.w_cmd) if len(r.t_cmd) else None}
+    wps = mission.waypoints if mission else ()
+    stem = args.bag.name.removesuffix(".mcap").removesuffix(".db3") or "run"
+    title = f"{stem}" + (f": mission {mission.name}" if mission else "")
+    labels = ("run", f"reference ({args.reference.name})" if args.reference else "reference")
+    return {
+        f"bag_{stem}_run.png": lambda p: plotting.figure_run(
+            p, w.t, w.x, w.y, w.theta, waypoints=wps, v=v, w=om, sigma=ev.sigma, reference=ref,
+            title=title, labels=labels, tolerance=mission.goal_tolerance if mission else None,
+            v_max=params.v_max, w_max=params.w_max),
+    }
+
+
+def _commit_figures(figures: dict[str, Callable[[Path], Any]], out_dir: Path) -> list[Path]:
+    """Draw every figure into a temporary directory, then move them all into ``out_dir``."""
+    from ..io.export import ExportError
+
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".ssmr_eval_", dir=out_dir))
+    except OSError as exc:
+        raise ExportError(f"--plot-dir {out_dir}: cannot create: {exc.strerror or exc}") from None
+    try:
+        for name, draw in figures.items():
+            draw(tmp / name)
+        written = []
+        for name in figures:
+            os.replace(tmp / name, out_dir / name)
+            written.append(out_dir / name)
+        return written
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+# -- replay ---------------------------------------------------------------------------------
+
+@_user_errors
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Offline regression check (exit 0 when every command is reproduced, 1 otherwise), or --publish."""
+    if args.publish:
+        return _publish(args)
+    from ..io.bag_replay import DEFAULT_TOLERANCE, replay_offline
+    from ..io.bag_run import control_params
+
+    cli = _parse_params(args.param)
+    loaded = _load(args, args.bag, use_imu_yaw=False, time_source="receive")
+    mission = _mission(args, loaded)
+    if mission is None:
+        raise CliError(f"{args.bag}: no mission recorded in the bag; give --mission FILE")
+    if loaded.cmd is None or len(loaded.run.t_cmd) == 0:
+        raise CliError(f"{args.bag}: no commands to compare (no cmd_vel topic); the bag has: "
+                       + ", ".join(loaded.bag_topics))
+    settings = _settings(loaded, cli)
+    law = args.law or settings.get("law")
+    if law not in LAW_NAMES:
+        raise CliError(f"{args.bag}: no law recorded in the controller status; give --law ({', '.join(LAW_NAMES)})")
+    params = control_params(settings, str(args.bag))
+    tol = float(settings.get("tolerance", mission.tolerance))
+    gtol = float(settings.get("goal_tolerance", mission.goal_tolerance))
+    max_diff = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
+    if not max_diff >= 0:
+        raise CliError(f"--tolerance must be >= 0, got {max_diff}")
+    if args.use_imu_yaw == "on":
+        modes = [True]
+    elif args.use_imu_yaw == "off":
+        modes = [False]
+    elif isinstance(settings.get("use_imu_yaw"), bool):
+        modes = [bool(settings["use_imu_yaw"])]
+    else:
+        modes = [True, False] if loaded.imu is not None and len(loaded.imu) else [False]
+    if True in modes and (loaded.imu is None or len(loaded.imu) == 0):
+        raise CliError(f"{args.bag}: --use-imu-yaw on needs an IMU topic; the bag has: " + ", ".join(loaded.bag_topics))
+    results = [replay_offline(loaded, mission.waypoints, law=law, params=params, tolerance=tol,
+                              goal_tolerance=gtol, use_imu_yaw=m, odom_timeout=args.odom_timeout,
+                              max_diff=max_diff, mission_name=mission.name) for m in modes]
+    res = min(results, key=lambda r: (r.mismatches, r.max_diff))
+    d = res.as_dict()
+    d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+    if args.json:
+        print(json.dumps(d))
+    else:
+        verdict = "PASS" if res.passed else "FAIL"
+        print(f"{args.bag}: replayed {d['compared']} of {d['commands']} commands through law {law} "
+              f"(mission {mission.name}, heading from {'IMU' if res.use_imu_yaw else 'odometry'})")
+        print(f"  largest difference: |dv| = {_fmt(d['max_dv'], ' m/s', 3)}, |dw| = {_fmt(d['max_dw'], ' rad/s', 3)}"
+              f" (tolerance {max_diff:g}): {verdict}")
+        if d["held_zero"]:
+            print(f"  {d['held_zero']} zero command(s) while the controller reported stale/paused: not compared")
+        if d["first_mismatch"]:
+            print(f"  first mismatch: {d['first_mismatch']}")
+    return 0 if res.passed else 1
+
+
+def _publish(args: argparse.Namespace) -> int:
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ..io.bag_play import play_bag
+
+    if not args.rate > 0:
+        raise CliError(f"--rate must be > 0, got {args.rate}")
+    from ..io.bag import Bag
+
+    with Bag(args.bag) as bag:  # fail early, before DDS comes up
+        bag.require_messages()
+    stop = _stop_event()
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("ssmr_play", context=context)
+    try:
+        res = play_bag(node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics, clock_hz=args.clock,
+                       stop=stop, on_event=lambda s: print(s, file=sys.stderr))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    total = sum(res.counts.values())
+    print(f"published {total} messages in {res.wall_s:.2f} s ({res.loops} pass(es)"
+          f"{', interrupted' if res.interrupted else ''})", file=sys.stderr)
+    return 0
+
+
+# -- bag utilities ----------------------------------------------------------------------------
+
+@_user_errors
+def cmd_bag_info(args: argparse.Namespace) -> int:
+    """Topics, types, counts, duration."""
+    from ..io.bag import Bag
+
+    with Bag(args.bag) as bag:
+        info = {
+            "path": str(args.bag), "storage": bag.storage, "messages": bag.message_count,
+            "duration": bag.duration, "start": bag.start_ns * 1e-9,
+            "topics": [{"name": t.name, "type": t.msgtype, "count": t.count} for t in bag.topics.values()],
+        }
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    print(f"{info['path']}: {info['storage']}, {info['messages']} messages, {info['duration']:.3f} s")
+    width = max((len(t["name"]) for t in info["topics"]), default=0)
+    for t in info["topics"]:
+        print(f"  {t['name']:<{width}}  {t['count']:>7}  {t['type']}")
+    return 0
+
+
+@_user_errors
+def cmd_bag_samples(args: argparse.Namespace) -> int:
+    """Regenerate the sample bags (see ``bags/README.md``)."""
+    from ..io.bag_samples import SAMPLES, generate
+
+    names = args.only or list(SAMPLES)
+    unknown = [n for n in names if n not in SAMPLES]
+    if unknown:
+        raise CliError(f"unknown sample(s) {', '.join(unknown)}; known: {', '.join(SAMPLES)}")
+    for name in names:
+        path = generate(name, args.dir, force=args.force, progress=lambda s: print(s, file=sys.stderr))
+        print(path)
+    return 0

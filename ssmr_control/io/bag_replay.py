@@ -1,0 +1,215 @@
+"""Offline replay: feed a bag's odometry (and IMU yaw) through the controller core again.
+
+This is a regression check: *does the controller still compute what it sent?* For every
+command recorded in the run window, the follower (Algorithm 1 with the law and Algorithm 2,
+:class:`~ssmr_control.core.follower.WaypointFollower`) is stepped with the pose the
+controller had at that moment, and the recomputed ``(v, w)`` is compared with the recorded
+one.
+
+Which pose did the controller have? The controller ticks on a timer and uses the latest
+odometry (and IMU yaw, when fresh) it has received. The bag holds the same messages, but
+timed by the recorder, a different process: a message the controller had just received may
+reach the recorder a little after the command it produced. So for each command the
+candidates are the last odometry sample received before the command and its neighbours
+(one before, one after), each with the IMU samples around it; the follower state advances
+with the candidate that reproduces the command best. A candidate set this small cannot
+fake a match at the tolerance used (:data:`DEFAULT_TOLERANCE`): a wrong law, gain or
+mission misses by orders of magnitude more.
+
+A recorded zero while the controller said it was stale, paused or idle (its status) is
+expected and counted apart.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..core.follower import WaypointFollower
+from ..core.laws import make_law
+from ..core.params import ControlParams
+from ..core.transforms import Pose
+from .bag_run import LoadedRun
+
+__all__ = ["DEFAULT_TOLERANCE", "ReplayResult", "replay_offline"]
+
+#: Largest |recomputed - recorded| accepted on v [m/s] and w [rad/s]. The commands are
+#: float64 from the same arithmetic, so a correct replay differs by rounding only (~1e-16).
+DEFAULT_TOLERANCE = 1e-6
+#: Odometry candidates around the last one received before each command: -1, 0, +1.
+NEIGHBOURS = (0, -1, 1)
+#: A status this close to a command [s] may explain a zero command (stale, paused).
+STATUS_SLACK = 0.25
+
+
+@dataclass
+class ReplayResult:
+    """The comparison of recomputed and recorded commands."""
+
+    law: str
+    use_imu_yaw: bool
+    tolerance: float
+    t: np.ndarray
+    v_rec: np.ndarray
+    w_rec: np.ndarray
+    v_new: np.ndarray
+    w_new: np.ndarray
+    expected_zero: np.ndarray
+    params: ControlParams = field(default_factory=ControlParams)
+    mission: str = ""
+
+    @property
+    def n(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def dv(self) -> np.ndarray:
+        """|recomputed - recorded| on v [m/s]; inf where nothing could be recomputed."""
+        d = np.abs(self.v_new - self.v_rec)
+        return np.where(np.isfinite(d), d, np.inf)
+
+    @property
+    def dw(self) -> np.ndarray:
+        """|recomputed - recorded| on w [rad/s]; inf where nothing could be recomputed."""
+        d = np.abs(self.w_new - self.w_rec)
+        return np.where(np.isfinite(d), d, np.inf)
+
+    @property
+    def compared(self) -> np.ndarray:
+        """Commands that count: those not explained as a held zero."""
+        return ~self.expected_zero
+
+    @property
+    def max_dv(self) -> float:
+        m = self.compared
+        return float(self.dv[m].max()) if np.any(m) else 0.0
+
+    @property
+    def max_dw(self) -> float:
+        m = self.compared
+        return float(self.dw[m].max()) if np.any(m) else 0.0
+
+    @property
+    def max_diff(self) -> float:
+        return max(self.max_dv, self.max_dw)
+
+    @property
+    def mismatches(self) -> int:
+        m = self.compared
+        return int(np.count_nonzero((np.maximum(self.dv, self.dw) > self.tolerance) & m))
+
+    @property
+    def passed(self) -> bool:
+        return self.n > 0 and self.mismatches == 0
+
+    def first_mismatch(self) -> dict[str, float] | None:
+        bad = np.flatnonzero((np.maximum(self.dv, self.dw) > self.tolerance) & self.compared)
+        if bad.size == 0:
+            return None
+        k = int(bad[0])
+        return {"index": k, "t": float(self.t[k]), "v_recorded": float(self.v_rec[k]),
+                "w_recorded": float(self.w_rec[k]), "v_replayed": float(self.v_new[k]),
+                "w_replayed": float(self.w_new[k])}
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "law": self.law, "mission": self.mission, "use_imu_yaw": self.use_imu_yaw,
+            "commands": self.n, "compared": int(np.count_nonzero(self.compared)),
+            "held_zero": int(np.count_nonzero(self.expected_zero)),
+            "max_dv": self.max_dv, "max_dw": self.max_dw, "max_diff": self.max_diff,
+            "tolerance": self.tolerance, "mismatches": self.mismatches, "passed": self.passed,
+            "first_mismatch": self.first_mismatch(),
+        }
+
+
+def _expected_zero(t_cmd: np.ndarray, status: Sequence[tuple[float, dict[str, Any]]]) -> np.ndarray:
+    """Commands near a status saying the controller held zero (stale, paused, idle, failed)."""
+    out = np.zeros(t_cmd.size, dtype=bool)
+    hold_times = [t for t, d in status if d.get("stale") or d.get("state") in ("paused", "idle", "failed")]
+    for th in hold_times:
+        out |= np.abs(t_cmd - th) <= STATUS_SLACK
+    return out
+
+
+def replay_offline(
+    loaded: LoadedRun,
+    waypoints: Sequence[Pose],
+    *,
+    law: str,
+    params: ControlParams,
+    tolerance: float = 0.1,
+    goal_tolerance: float = 1e-3,
+    use_imu_yaw: bool = False,
+    odom_timeout: float = 0.5,
+    max_diff: float = DEFAULT_TOLERANCE,
+    mission_name: str = "",
+) -> ReplayResult:
+    """Recompute every command of the run window and compare (see the module docstring).
+
+    Times are the recorder's receive times (``loaded`` must come from
+    :func:`~.bag_run.load_run` with ``time_source="receive"``).
+    """
+    run = loaded.run
+    odom = loaded.odom
+    t0_ns = run.t_origin_ns
+    t_od = (odom.t_ns - t0_ns) * 1e-9
+    ox, oy, oyaw = odom.x, odom.y, odom.yaw
+    if use_imu_yaw and loaded.imu is not None and len(loaded.imu):
+        t_imu = (loaded.imu.t_ns - t0_ns) * 1e-9
+        yaw_imu = loaded.imu.yaw
+    else:
+        t_imu = np.zeros(0)
+        yaw_imu = np.zeros(0)
+    t_start = run.t_start if run.t_start is not None else float(t_od[0])
+    keep = run.t_cmd >= t_start - 1e-9
+    t_cmd, v_rec, w_rec = run.t_cmd[keep], run.v_cmd[keep], run.w_cmd[keep]
+
+    follower = WaypointFollower(waypoints, make_law(law, params), tolerance, goal_tolerance)
+    v_new = np.zeros(t_cmd.size)
+    w_new = np.zeros(t_cmd.size)
+    n_od = t_od.size
+
+    def imu_candidates(t_ref: float) -> list[float | None]:
+        if t_imu.size == 0:
+            return [None]
+        m = int(np.searchsorted(t_imu, t_ref, side="right")) - 1
+        out: list[float | None] = []
+        for d in (0, -1, 1):
+            i = m + d
+            if 0 <= i < t_imu.size and math.isfinite(yaw_imu[i]) and abs(t_ref - t_imu[i]) <= odom_timeout:
+                out.append(float(yaw_imu[i]))
+        return out or [None]
+
+    for k in range(t_cmd.size):
+        tc = float(t_cmd[k])
+        j = int(np.searchsorted(t_od, tc, side="right")) - 1
+        best: tuple[float, Any, float, float] | None = None
+        for d in NEIGHBOURS:
+            i = j + d
+            if not 0 <= i < n_od or not (math.isfinite(ox[i]) and math.isfinite(oy[i])):
+                continue
+            for yaw in imu_candidates(max(tc, float(t_od[i]))):
+                th = float(oyaw[i]) if yaw is None else yaw
+                trial = copy.copy(follower)
+                out = trial.step(Pose(float(ox[i]), float(oy[i]), th))
+                err = max(abs(out.command.v - v_rec[k]), abs(out.command.w - w_rec[k]))
+                if best is None or err < best[0]:
+                    best = (err, trial, out.command.v, out.command.w)
+                if err == 0.0:
+                    break
+            if best is not None and best[0] == 0.0:
+                break
+        if best is None:
+            v_new[k], w_new[k] = math.nan, math.nan
+            continue
+        _, follower, v_new[k], w_new[k] = best
+
+    expected = _expected_zero(t_cmd, loaded.status) & (v_rec == 0.0) & (w_rec == 0.0)
+    return ReplayResult(
+        law=law, use_imu_yaw=use_imu_yaw, tolerance=max_diff, t=t_cmd, v_rec=v_rec, w_rec=w_rec,
+        v_new=v_new, w_new=w_new, expected_zero=expected, params=params, mission=mission_name,
+    )
