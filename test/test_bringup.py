@@ -1,0 +1,86 @@
+"""``ssmr bringup`` end to end: fake robot + controller as processes over real DDS."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from rosutil import MISSIONS, REPO, write_mission
+from ssmr_control.core.laws import make_law
+from ssmr_control.core.sim import MissionSummary, simulate
+from ssmr_control.io.mission import load_mission
+from ssmr_control.nodes.monitor import METRIC_KEYS
+
+pytestmark = [pytest.mark.dds, pytest.mark.slow]
+
+#: Way-point 1 -> 0.6 m away, a 25 degree turn: about 7 s of robot time.
+SHORT = [(0.6, 0.3, 0.4)]
+
+
+SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
+
+
+def bringup(*args: str, timeout: float = 150.0) -> tuple[int, dict | None, str]:
+    # As the `ssmr` console script does (``-m ssmr_control.cli.main`` would duplicate CliError).
+    p = subprocess.run([sys.executable, "-c", SSMR, "bringup", "--json", *args],
+                       capture_output=True, text=True, timeout=timeout, cwd=REPO)
+    out = json.loads(p.stdout) if p.stdout.strip() else None
+    return p.returncode, out, p.stderr
+
+
+def test_paper_case2_completes_over_dds_like_the_simulation():
+    mission = load_mission(MISSIONS / "paper_case2.yaml")
+    rc, m, err = bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--law", "robust", "--timeout", "120")
+    assert rc == 0, err
+    assert tuple(m) == METRIC_KEYS
+    assert m["completed"] and m["reached"] == m["total"] == len(mission.waypoints) == 10
+    assert m["max_wheel_speed"] <= 0.2 + 1e-9
+    # What travelled over DDS agrees with the core simulation of the same loop (20 Hz).
+    ref = MissionSummary.of(simulate(make_law("robust"), mission.start, mission.waypoints,
+                                     tolerance=mission.tolerance, goal_tolerance=mission.goal_tolerance,
+                                     control_dt=0.05))
+    assert m["path_length"] == pytest.approx(ref.path_length, rel=0.02)
+    assert m["t_end"] == pytest.approx(ref.t_end, rel=0.1)
+    assert m["gamma_pos_max"] < 0.02
+
+
+def test_twist_end_to_end_with_plot_and_record(tmp_path):
+    f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
+    png, bag = tmp_path / "run.png", tmp_path / "bag"
+    rc, m, err = bringup("--mission", str(f), "--twist", "--start", "0", "0", "0",
+                         "--plot", str(png), "--record", str(bag), "--timeout", "60")
+    assert rc == 0, err
+    assert m["completed"] and m["reached"] == 1 and m["gamma_pos_max"] < 0.002
+    assert png.stat().st_size > 10_000
+    assert (bag / "metadata.yaml").exists()
+    assert "/cmd_vel" in (bag / "metadata.yaml").read_text()
+
+
+def test_quantized_robot_stalls_in_the_dead_band_but_finishes_at_the_documented_tolerance(tmp_path):
+    """docs/nodes.md: under int32(x*100) the robust law stalls at Sigma ~ 0.009 (goal 0.02 holds)."""
+    f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
+    rc, m, err = bringup("--mission", str(f), "--quantize", "--goal-tolerance", "0.02", "--timeout", "60")
+    assert rc == 0, err
+    assert m["completed"] and m["gamma_pose"][0] < 0.02
+
+
+def test_quantized_robot_with_deadband_lift_reaches_1e3(tmp_path):
+    f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
+    rc, m, err = bringup("--mission", str(f), "--quantize", "--timeout", "60",
+                         "--controller-param", "deadband_v:=0.01", "--controller-param", "deadband_w:=0.01")
+    assert rc == 0, err
+    assert m["completed"] and m["gamma_pose"][0] < 1.5e-3
+
+
+def test_bad_input_is_a_clear_error_without_traceback(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("waypoints:\n  - {x: 1.0, y: nope, theta: 0}\n")
+    rc, m, err = bringup("--mission", str(bad))
+    assert rc == 2 and m is None
+    assert "waypoint 0" in err and "Traceback" not in err
+    rc, _, err = bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--controller-param", "k1")
+    assert rc == 2 and "NAME:=VALUE" in err
