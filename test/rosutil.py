@@ -36,9 +36,9 @@ BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def start_node(name: str, params: Sequence[str], log: Path) -> subprocess.Popen[bytes]:
-    """Start ``ssmr_control.nodes.<name>`` as a child with ``--ros-args -p`` parameters."""
-    cmd = [sys.executable, "-m", f"ssmr_control.nodes.{name}", "--ros-args"]
+def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[str] = ()) -> subprocess.Popen[bytes]:
+    """Start ``ssmr_control.nodes.<name>`` as a child with ``--ros-args [ros_args] -p`` parameters."""
+    cmd = [sys.executable, "-m", f"ssmr_control.nodes.{name}", "--ros-args", *ros_args]
     for p in params:
         cmd += ["-p", p]
     out = open(log, "wb")

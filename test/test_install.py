@@ -1,0 +1,121 @@
+"""What `ros2 run` / `ros2 launch` need from an install, and the shipped config and launch files."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import py_compile
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from nav_msgs.msg import Odometry
+
+from rosutil import REPO, Harness, StatusWatch, start_node, stop_node
+from ssmr_control.nodes.params import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
+
+PKG = "ssmr_control"
+PY = f"python{sys.version_info.major}.{sys.version_info.minor}"
+IGNORE = shutil.ignore_patterns(".git", ".venv", "build", "install", "log", "__pycache__", "*.egg-info",
+                                ".pytest_cache", ".hypothesis", "bags", "docs", "out")
+
+
+def _source_copy(tmp: Path) -> Path:
+    src = tmp / "src" / PKG
+    shutil.copytree(REPO, src, ignore=IGNORE)
+    return src
+
+
+def _check_layout(prefix: Path) -> None:
+    lib = prefix / "lib" / PKG
+    for exe in ("controller", "fake_robot"):
+        assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), f"missing {lib / exe}"
+    share = prefix / "share" / PKG
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PKG).is_file()
+    for rel in ("package.xml", "launch/sim.launch.py", "config/ssmr_params.yaml", "config/missions/paper_case2.yaml"):
+        assert (share / rel).is_file(), f"missing {share / rel}"
+
+
+def test_setup_py_install_gives_the_ros2_run_layout(tmp_path):
+    """The install step colcon runs for ament_python (setup.py install with setup.cfg)."""
+    src = _source_copy(tmp_path)
+    prefix = tmp_path / "install"
+    (tmp_path / "egg").mkdir()
+    p = subprocess.run(
+        [sys.executable, "setup.py", "-q", "egg_info", "--egg-base", str(tmp_path / "egg"),
+         "build", "--build-base", str(tmp_path / "build"),
+         "install", "--prefix", str(prefix), "--record", str(tmp_path / "record.txt"),
+         "--single-version-externally-managed"],
+        cwd=src, capture_output=True, text=True, timeout=120,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    _check_layout(prefix)
+    site = prefix / "lib" / PY / "site-packages"
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site))
+    # ament_index finds the package (what `ros2 run` and get_package_share_directory use) ...
+    q = subprocess.run([sys.executable, "-c", "from ament_index_python.packages import get_package_share_directory as g;"
+                        f"print(g('{PKG}'))"], env=env, capture_output=True, text=True, timeout=30)
+    assert q.returncode == 0, q.stderr
+    assert Path(q.stdout.strip()) == prefix / "share" / PKG
+    # ... and the installed executable runs from the installed tree (a bad parameter: exit 2).
+    r = subprocess.run([str(prefix / "lib" / PKG / "controller"), "--ros-args", "-p", "k1:=0.0"],
+                       env=env, capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2, r.stderr
+    assert "k1 must be > 0" in r.stderr
+
+
+def _colcon() -> list[str] | None:
+    exe = os.environ.get("SSMR_COLCON") or shutil.which("colcon") or shutil.which("colcon", path=str(Path(sys.executable).parent))
+    return [exe] if exe else None
+
+
+@pytest.mark.skipif(_colcon() is None, reason="colcon is not installed (pip install colcon-ros); set SSMR_COLCON")
+def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
+    _source_copy(tmp_path)
+    p = subprocess.run([*_colcon(), "build", "--base-paths", "src"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    _check_layout(tmp_path / "install" / PKG)
+
+
+def test_launch_file_compiles_and_imports_without_launch(tmp_path):
+    path = REPO / "launch" / "sim.launch.py"
+    py_compile.compile(str(path), cfile=str(tmp_path / "sim.pyc"), doraise=True)
+    spec = importlib.util.spec_from_file_location("sim_launch", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert callable(mod.generate_launch_description)
+    if importlib.util.find_spec("launch") is not None and importlib.util.find_spec("launch_ros") is not None:
+        assert mod.generate_launch_description().entities   # on a ROS install
+
+
+def test_params_yaml_lists_exactly_the_declared_parameters_with_their_defaults():
+    data = yaml.safe_load((REPO / "config" / "ssmr_params.yaml").read_text())
+    for node, specs in (("controller", CONTROLLER_PARAMS), ("fake_robot", FAKE_ROBOT_PARAMS)):
+        values = data[node]["ros__parameters"]
+        assert set(values) == {s.name for s in specs}, node
+        for s in specs:
+            assert values[s.name] == s.default and type(values[s.name]) is type(s.default), (node, s.name)
+
+
+@pytest.mark.dds
+def test_nodes_start_with_the_params_file(tmp_path):
+    """Both nodes accept config/ssmr_params.yaml as it is (types, ranges, read-only flags)."""
+    pf = ["--params-file", str(REPO / "config" / "ssmr_params.yaml")]
+    mission = REPO / "config" / "missions" / "paper_case1.yaml"
+    ctl = start_node("controller", [f"mission_file:={mission}", "autostart:=false"], tmp_path / "c.log", pf)
+    robot = start_node("fake_robot", [], tmp_path / "r.log", pf)
+    h = Harness("test_params_file")
+    try:
+        st = StatusWatch(h)
+        odom = []
+        h.node.create_subscription(Odometry, "odom", odom.append, 10)
+        assert h.spin_until(lambda: st.last.get("mission") == "paper_case1" and odom, 20.0), \
+            (tmp_path / "c.log").read_text() + (tmp_path / "r.log").read_text()
+        assert st.last["law"] == "robust" and st.last["state"] == "idle"
+    finally:
+        h.close()
+        assert stop_node(ctl) == 0 and stop_node(robot) == 0
