@@ -5,6 +5,7 @@ import math
 import pytest
 
 from ssmr_control.core import (
+    ControlParams,
     LAW_NAMES,
     FollowerStatus,
     MissionSummary,
@@ -84,3 +85,36 @@ def test_plant_mismatch_is_applied():
     a = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], t_max=2.0)
     b = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], t_max=2.0, x_icr_plant=0.1)
     assert not math.isclose(a.x[-1], b.x[-1])
+
+
+TABLE2 = [(3, 2, 1), (-2.5, 1.5, -1), (1, 0, math.pi / 2), (2, 1, 0), (-1, -2, math.pi)]
+
+
+@pytest.mark.parametrize("scale", [1.3, 0.7])
+def test_final_alignment_survives_x_icr_mismatch(scale):
+    """With x_ICR off by 30 %, the plain polar law spins near the goal; the latch does not."""
+    plain = make_law("robust")
+    latched = make_law("robust", ControlParams(terminal_radius=0.02))
+    plain_ok = latched_ok = 0
+    for start in TABLE2:
+        kw = dict(tolerance=1e-2, goal_tolerance=1e-2, t_max=120.0, x_icr_plant=0.045 * scale,
+                  control_dt=0.05, dt=5e-3)
+        plain_ok += simulate(plain, Pose(*start), [Pose(0, 0, 0)], **kw).completed
+        traj = simulate(latched, Pose(*start), [Pose(0, 0, 0)], **kw)
+        latched_ok += traj.completed
+        assert traj.max_wheel_speed() <= latched.params.v_max
+    assert latched_ok == len(TABLE2)
+    assert plain_ok <= 2
+
+
+def test_final_alignment_keeps_nominal_convergence_including_starts_near_the_goal():
+    import numpy as np
+
+    law = make_law("robust", ControlParams(terminal_radius=0.02))
+    rng = np.random.default_rng(11)
+    far = list(zip(rng.uniform(-4, 4, 20), rng.uniform(-4, 4, 20), rng.uniform(-math.pi, math.pi, 20)))
+    near = list(zip(rng.uniform(-0.03, 0.03, 20), rng.uniform(-0.03, 0.03, 20), rng.uniform(-math.pi, math.pi, 20)))
+    for start in far + near + TABLE2:
+        traj = simulate(law, Pose(*map(float, start)), [Pose(0, 0, 0)], tolerance=1e-3,
+                        goal_tolerance=1e-3, t_max=120.0, dt=5e-3, control_dt=0.05)
+        assert traj.completed, start

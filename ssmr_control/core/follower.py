@@ -11,7 +11,10 @@ from .laws import Law
 from .saturation import lift_deadband, saturate
 from .transforms import Pose, target_frame_error
 
-__all__ = ["Command", "FollowerStatus", "FollowerStep", "WaypointFollower", "posture_command"]
+__all__ = [
+    "Command", "FollowerStatus", "FollowerStep", "WaypointFollower", "posture_command",
+    "terminal_command", "icr_error_polar",
+]
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,50 @@ class Command:
 ZERO = Command(0.0, 0.0, 1.0, 0.0)
 
 
+def _finish(v: float, w: float, law: Law, sigma: float) -> Command:
+    """Algorithm 2, the optional dead-band lift, and a last finiteness check."""
+    p = law.params
+    v, w, zeta = saturate(v, w, p.c, p.v_max)
+    if p.deadband_v > 0.0 or p.deadband_w > 0.0:
+        v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w)
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return Command(0.0, 0.0, 1.0, sigma)
+    return Command(v, w, zeta, sigma)
+
+
+def terminal_command(law: Law, pose: Pose, target: Pose) -> Command:
+    """Final alignment near the goal, robust to an error in x_ICR.
+
+    With ``(p_x, p_y)`` the ICR point's error to the goal's in the target frame and
+    ``x_b = p_x cos(theta~) + p_y sin(theta~)`` its component along the body axis:
+    ``v = -k_rho x_b``, ``w = -k_alpha theta~``. The heading and the along-axis error decay
+    exponentially; the lateral error ``p_y`` is left as it was on entry (for the nominal
+    model the polar law arrives with ``|p_y|`` of order 1e-5 m). A wrong x_ICR only shifts
+    the point laterally by ``dx_ICR * dtheta``: small, because little turning remains.
+    """
+    p = law.params
+    ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, target.x, target.y, target.theta)
+    s = math.sqrt(ex * ex + ey * ey + eth * eth)
+    if not math.isfinite(s):
+        return Command(0.0, 0.0, 1.0, math.nan)
+    c, sn = math.cos(eth), math.sin(eth)
+    px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * sn
+    return _finish(-p.k_rho * (px * c + py * sn), -p.k_alpha * eth, law, s)
+
+
+#: The latch needs the ICR point's lateral error to the goal axis below this fraction of
+#: the radius: the final alignment keeps the lateral error it starts with.
+TERMINAL_LATERAL = 0.25
+
+
+def icr_error_polar(law: Law, pose: Pose, target: Pose) -> tuple[float, float]:
+    """ICR point error to the target's: distance [m] and lateral part in the target frame [m]."""
+    ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, target.x, target.y, target.theta)
+    x = law.params.x_icr
+    px, py = ex + x * (math.cos(eth) - 1.0), ey + x * math.sin(eth)
+    return math.hypot(px, py), py
+
+
 def posture_command(law: Law, pose: Pose, target: Pose) -> Command:
     """Eq. 10, then the law, then Algorithm 2 (and the optional dead-band lift).
 
@@ -46,13 +93,7 @@ def posture_command(law: Law, pose: Pose, target: Pose) -> Command:
     if not math.isfinite(s):
         return Command(0.0, 0.0, 1.0, math.nan)
     v, w = law(ex, ey, eth)
-    p = law.params
-    v, w, zeta = saturate(v, w, p.c, p.v_max)
-    if p.deadband_v > 0.0 or p.deadband_w > 0.0:
-        v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w)
-    if not (math.isfinite(v) and math.isfinite(w)):
-        return Command(0.0, 0.0, 1.0, s)
-    return Command(v, w, zeta, s)
+    return _finish(v, w, law, s)
 
 
 class FollowerStatus(str, Enum):
@@ -85,6 +126,17 @@ class WaypointFollower:
     A way-point counts as reached when ``Sigma < tolerance`` (epsilon, 0.1 in the paper);
     the last one is stabilised further, down to ``Sigma < goal_tolerance``, and then the
     command is zero.
+
+    Final alignment (not in the paper; on when ``law.params.terminal_radius > 0``): polar
+    laws steer with a curvature of order ``1/e``, so near the goal an x_ICR error of
+    ``dx`` [m] moves the ICR point sideways by ``dx`` per radian turned and the loop
+    becomes unstable once ``e`` is a few ``dx`` (the robot spins on the spot). When the ICR
+    point *enters* the disc of radius ``terminal_radius`` around the last way-point's, the
+    follower latches :func:`terminal_command`, which turns little and never by ``1/e``; it
+    leaves the latch beyond twice the radius. It latches only if the point's lateral error
+    to the goal axis is under ``TERMINAL_LATERAL`` of the radius, since the alignment keeps
+    it. A start already inside the disc keeps the polar law (whose Lyapunov convergence
+    needs no latch).
     """
 
     def __init__(
@@ -104,6 +156,8 @@ class WaypointFollower:
         self.goal_tolerance = float(goal_tolerance)
         self.index = 0
         self.status = FollowerStatus.RUNNING
+        self.terminal = False
+        self._outside = False
 
     @property
     def total(self) -> int:
@@ -124,6 +178,20 @@ class WaypointFollower:
         """Start the mission again from the first way-point."""
         self.index = 0
         self.status = FollowerStatus.RUNNING
+        self.terminal = False
+        self._outside = False
+
+    def _final_approach(self, pose: Pose, cmd: Command) -> Command:
+        r = self.law.params.terminal_radius
+        e, lateral = icr_error_polar(self.law, pose, self.target)
+        if not math.isfinite(e):
+            return cmd
+        if self.terminal and e > 2.0 * r:
+            self.terminal = False
+        elif not self.terminal and self._outside and e < r and abs(lateral) < TERMINAL_LATERAL * r:
+            self.terminal = True
+        self._outside = e >= r
+        return terminal_command(self.law, pose, self.target) if self.terminal else cmd
 
     def step(self, pose: Pose) -> FollowerStep:
         """One control step from the current pose (Algorithm 1, steps 1-5)."""
@@ -140,4 +208,6 @@ class WaypointFollower:
             if self.index == last and cmd.sigma < self.goal_tolerance:
                 self.status = FollowerStatus.SUCCEEDED
                 return FollowerStep(Command(0.0, 0.0, 1.0, cmd.sigma), self.index, advanced, self.status)
+            if self.index == last and self.law.params.terminal_radius > 0.0:
+                cmd = self._final_approach(pose, cmd)
             return FollowerStep(cmd, self.index, advanced, self.status)

@@ -31,6 +31,9 @@ class ControlParams:
         deadband_v: speed dead band of the motor bridge to lift small commands past, 0 = off
             [m/s]. The TurtleBot3 bridge sends ``int32(v * 100)``: 0.01 m/s.
         deadband_w: yaw-rate dead band, 0 = off [rad/s]. TurtleBot3: 0.01 rad/s.
+        terminal_radius: radius around the last way-point's ICR point inside which the
+            follower switches to a final alignment that is robust to an x_ICR error, 0 = off
+            [m]. See :class:`~ssmr_control.core.follower.WaypointFollower`.
     """
 
     x_icr: float = 0.045
@@ -43,6 +46,7 @@ class ControlParams:
     v_max: float = 0.2
     deadband_v: float = 0.0
     deadband_w: float = 0.0
+    terminal_radius: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -55,7 +59,7 @@ class ControlParams:
             if getattr(self, name) <= 0.0:
                 raise ParamError(f"{name} must be > 0, got {getattr(self, name)}")
 
-        for name in ("deadband_v", "deadband_w"):
+        for name in ("deadband_v", "deadband_w", "terminal_radius"):
             if getattr(self, name) < 0.0:
                 raise ParamError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.deadband_v + self.c * self.deadband_w >= self.v_max:
