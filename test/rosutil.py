@@ -2,6 +2,10 @@
 
 Every wait is bounded. Node processes are children of the test; they are stopped with
 SIGINT and, if they hang, SIGKILL, by their own pid only.
+
+rclpy is imported only when a :class:`Harness` is made, not when a test module is
+collected (test_smoke_core checks that importing the core alone does not load rclpy).
+QoS profiles are named here (``RELIABLE``, ...) and built by :func:`qos`.
 """
 
 from __future__ import annotations
@@ -15,25 +19,27 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 REPO = Path(__file__).resolve().parents[1]
 MISSIONS = REPO / "config" / "missions"
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE, BEST_EFFORT, LATCHED = "reliable", "best_effort", "latched"
+
+
+def qos(name: str) -> Any:
+    """The QoS profile called ``name``: reliable or best effort (depth 10), or latched."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    if name == LATCHED:
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    rel = ReliabilityPolicy.RELIABLE if name == RELIABLE else ReliabilityPolicy.BEST_EFFORT
+    return QoSProfile(depth=10, reliability=rel)
 
 
 def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[str] = ()) -> subprocess.Popen[bytes]:
@@ -91,6 +97,11 @@ class Harness:
     """A test-side rclpy node in its own context, with bounded spinning."""
 
     def __init__(self, name: str = "test_harness") -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(name, context=self.context)
@@ -98,6 +109,8 @@ class Harness:
         self.executor.add_node(self.node)
 
     def close(self) -> None:
+        import rclpy
+
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
@@ -132,11 +145,15 @@ class Harness:
 
     def set_params(self, node: str, **values: Any) -> list[Any]:
         """Set parameters one by one through the node's service; returns the results."""
+        from rclpy.parameter import Parameter
+
         req = SetParameters.Request()
         req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         return list(self.call(SetParameters, f"{node}/set_parameters", req).results)
 
     def get_params(self, node: str, *names: str) -> list[Any]:
+        from rclpy.parameter import Parameter
+
         req = GetParameters.Request(names=list(names))
         res = self.call(GetParameters, f"{node}/get_parameters", req)
         return [Parameter.from_parameter_msg(ParameterMsg(name=n, value=v)).value for n, v in zip(names, res.values)]
@@ -147,7 +164,7 @@ class StatusWatch:
 
     def __init__(self, h: Harness, topic: str = "/controller/status") -> None:
         self.history: list[dict[str, Any]] = []
-        h.node.create_subscription(String, topic, lambda m: self.history.append(json.loads(m.data)), LATCHED)
+        h.node.create_subscription(String, topic, lambda m: self.history.append(json.loads(m.data)), qos(LATCHED))
 
     @property
     def last(self) -> dict[str, Any]:
@@ -159,7 +176,7 @@ class CmdWatch:
 
     def __init__(self, h: Harness, stamped: bool = True, topic: str = "cmd_vel") -> None:
         self.samples: list[tuple[float, float, float]] = []
-        h.node.create_subscription(TwistStamped if stamped else Twist, topic, self._on, RELIABLE)
+        h.node.create_subscription(TwistStamped if stamped else Twist, topic, self._on, qos(RELIABLE))
 
     def _on(self, msg: Any) -> None:
         v, w = cmd_values(msg)
@@ -173,12 +190,12 @@ class OdomSource:
     """Publishes a fixed (or changing) odometry at ``rate`` [Hz] while ``enabled``."""
 
     def __init__(self, h: Harness, pose: tuple[float, float, float] = (0.0, 0.0, 0.0), *,
-                 rate: float = 20.0, qos: QoSProfile = RELIABLE, topic: str = "odom") -> None:
+                 rate: float = 20.0, profile: str = RELIABLE, topic: str = "odom") -> None:
         self.h = h
         self.pose = pose
         self.enabled = True
         self.override: Callable[[Odometry], None] | None = None
-        self.pub = h.node.create_publisher(Odometry, topic, qos)
+        self.pub = h.node.create_publisher(Odometry, topic, qos(profile))
         self.last_sent = -math.inf
         h.node.create_timer(1.0 / rate, self._tick)
 

@@ -13,7 +13,7 @@ from rosutil import MISSIONS, REPO, write_mission
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.sim import MissionSummary, simulate
 from ssmr_control.io.mission import load_mission
-from ssmr_control.nodes.monitor import METRIC_KEYS
+from ssmr_control.nodes.report import METRIC_KEYS
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 

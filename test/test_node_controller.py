@@ -16,7 +16,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from std_msgs.msg import String
 
-from rosutil import BEST_EFFORT, LATCHED, RELIABLE, CmdWatch, Harness, OdomSource, StatusWatch, start_node, stop_node, write_mission
+from rosutil import BEST_EFFORT, LATCHED, RELIABLE, qos, CmdWatch, Harness, OdomSource, StatusWatch, start_node, stop_node, write_mission
 
 pytestmark = pytest.mark.dds
 
@@ -34,8 +34,8 @@ def ctl(tmp_path_factory):
     h = Harness("test_controller")
     st = StatusWatch(h)
     cmd = CmdWatch(h)
-    rel = OdomSource(h, (0.0, 0.0, 0.0), qos=RELIABLE)
-    be = OdomSource(h, (0.0, 0.0, 0.0), qos=BEST_EFFORT)
+    rel = OdomSource(h, (0.0, 0.0, 0.0), profile=RELIABLE)
+    be = OdomSource(h, (0.0, 0.0, 0.0), profile=BEST_EFFORT)
     be.enabled = False
     assert h.spin_until(lambda: st.last.get("mission") == "far", 20.0), (d / "controller.log").read_text()
     yield {"h": h, "st": st, "cmd": cmd, "rel": rel, "be": be, "dir": d, "proc": proc}
@@ -181,9 +181,9 @@ def _path(poses, frame="odom"):
 
 def test_bad_waypoints_path_is_rejected_and_a_good_one_replaces_the_mission(ctl):
     h, st = ctl["h"], ctl["st"]
-    pub = h.node.create_publisher(PathMsg, f"{C}/waypoints", RELIABLE)
+    pub = h.node.create_publisher(PathMsg, f"{C}/waypoints", qos(RELIABLE))
     missions: list[str] = []
-    h.node.create_subscription(String, f"{C}/mission", lambda m: missions.append(m.data), LATCHED)
+    h.node.create_subscription(String, f"{C}/mission", lambda m: missions.append(m.data), qos(LATCHED))
     assert h.spin_until(lambda: pub.get_subscription_count() >= 1, 5.0)
     rejected = st.last["counters"]["missions_rejected"]
     ident = (0.0, 0.0, 0.0, 1.0)
@@ -236,7 +236,7 @@ def test_diagnostics_path_and_markers_are_published(ctl):
     diags, paths, markers = [], [], []
     h.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
     h.node.create_subscription(PathMsg, f"{C}/path", paths.append, 10)
-    h.node.create_subscription(MarkerArray, f"{C}/markers", markers.append, LATCHED)
+    h.node.create_subscription(MarkerArray, f"{C}/markers", markers.append, qos(LATCHED))
     assert h.spin_until(lambda: diags and paths and markers, 4.0)
     st = diags[-1].status[0]
     assert st.name == "ssmr_control: controller"

@@ -9,7 +9,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
-from rosutil import BEST_EFFORT, RELIABLE, Harness, start_node, stop_node
+from rosutil import BEST_EFFORT, RELIABLE, Harness, qos, start_node, stop_node
 from ssmr_control.nodes.plant import WHEEL_RADIUS
 
 pytestmark = pytest.mark.dds
@@ -27,10 +27,10 @@ def robot(request, tmp_path_factory):
                                      f"initial_pose:=[{START[0]},{START[1]},{START[2]}]"], d / "fake_robot.log")
     h = Harness("test_fake_robot")
     rec = {"odom": [], "imu": [], "js": []}
-    h.node.create_subscription(Odometry, "odom", rec["odom"].append, BEST_EFFORT)
-    h.node.create_subscription(Imu, "imu", rec["imu"].append, BEST_EFFORT)
-    h.node.create_subscription(JointState, "joint_states", rec["js"].append, RELIABLE)
-    pub = h.node.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", RELIABLE)
+    h.node.create_subscription(Odometry, "odom", rec["odom"].append, qos(BEST_EFFORT))
+    h.node.create_subscription(Imu, "imu", rec["imu"].append, qos(BEST_EFFORT))
+    h.node.create_subscription(JointState, "joint_states", rec["js"].append, qos(RELIABLE))
+    pub = h.node.create_publisher(TwistStamped if stamped else Twist, "cmd_vel", qos(RELIABLE))
     assert h.spin_until(lambda: rec["odom"] and rec["imu"] and rec["js"] and pub.get_subscription_count() > 0, 20.0), \
         (d / "fake_robot.log").read_text()
     yield {"h": h, "rec": rec, "pub": pub, "stamped": stamped}

@@ -124,7 +124,7 @@ def bringup(args: argparse.Namespace) -> int:
 
     from ..core.params import ControlParams
     from ..nodes.bringup import BringupError, BringupOptions, run_bringup
-    from ..nodes.monitor import run_metrics
+    from ..nodes.report import run_metrics
 
     opts = BringupOptions(
         mission_file=args.mission, mission=mission, law=args.law, start=start, timeout=args.timeout,

@@ -8,7 +8,7 @@ from ..core.laws import make_law
 from ..core.sim import simulate
 from ..core.transforms import Pose
 from ..io.mission import Mission
-from .monitor import RunRecord, run_series
+from .report import RunRecord, run_series
 
 __all__ = ["plot_run"]
 
