@@ -50,6 +50,9 @@ __all__ = [
     "figure_region",
     "figure_bars",
     "figure_cases",
+    "figure_heatmap",
+    "figure_lines",
+    "figure_panels",
     "save",
 ]
 
@@ -78,6 +81,16 @@ def _pose_tuple(w: Any) -> tuple[float, float, float]:
         return float(w["x"]), float(w["y"]), float(w["theta"])
     x, y, th = w
     return float(x), float(y), float(th)
+
+
+def _series_style(i: int) -> tuple[str, str, float]:
+    """Colour, line style and width of the i-th run in a comparison.
+
+    Earlier runs are drawn wider and later ones dashed, so runs that coincide (two laws
+    driving the same path) stay visible.
+    """
+    styles = ("-", "-", "--", "-.", ":", "--", "-.")
+    return COLORS[i % len(COLORS)], styles[i % len(styles)], max(1.0, 2.6 - 0.35 * i)
 
 
 def save(fig: Figure, path: str | Path) -> Path:
@@ -132,6 +145,7 @@ def plot_xy(
     waypoints: Iterable[Any] = (),
     mark_ends: bool = True,
     heading_arrows: bool = True,
+    lw: float = 1.6,
 ) -> None:
     """The XY path of the COG (paper Figures 9, 11, ..., 18, 20, 22), equal axes.
 
@@ -140,7 +154,7 @@ def plot_xy(
     """
     x = _arr(x)
     y = _arr(y)
-    (line,) = ax.plot(x, y, style, color=color, lw=1.6, label=label, zorder=3)
+    (line,) = ax.plot(x, y, style, color=color, lw=lw, label=label, zorder=3)
     col = line.get_color()
     if mark_ends and x.size:
         ax.plot(x[0], y[0], "o", color=col, ms=6, mfc="white", mew=1.5, zorder=6)
@@ -172,6 +186,7 @@ def plot_states(
     color: str | None = None,
     style: str = "-",
     goal: Any = None,
+    lw: float = 1.4,
 ) -> None:
     """X [m], Y [m] and theta [rad] over time on three stacked axes (paper Figures 8, 10, ...).
 
@@ -179,7 +194,7 @@ def plot_states(
     """
     t = _arr(t)
     for ax, data, ylabel in zip(axes, (x, y, theta), _STATE_LABELS):
-        ax.plot(t, _arr(data), style, color=color, lw=1.4, label=label)
+        ax.plot(t, _arr(data), style, color=color, lw=lw, label=label)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
     if goal is not None:
@@ -197,12 +212,13 @@ def plot_sigma(
     color: str | None = None,
     style: str = "-",
     tolerance: float | None = None,
+    lw: float = 1.4,
 ) -> None:
     """Sigma(t) on a log axis; ``tolerance`` draws the stopping threshold."""
     t = _arr(t)
     s = _arr(sigma)
     s = np.where(s > 0.0, s, np.nan)
-    ax.semilogy(t, s, style, color=color, lw=1.4, label=label)
+    ax.semilogy(t, s, style, color=color, lw=lw, label=label)
     if tolerance is not None:
         ax.axhline(tolerance, color="0.5", lw=0.8, ls=":")
     ax.set_xlabel("t [s]")
@@ -336,14 +352,13 @@ def figure_compare(
     ax_th = fig.add_subplot(right[0])
     ax_sig = fig.add_subplot(right[1], sharex=ax_th) if has_sigma else None
     for i, (name, run) in enumerate(runs.items()):
-        col = COLORS[i % len(COLORS)]
-        style = "-" if i < len(COLORS) else "--"
+        col, style, lw = _series_style(i)
         t, x, y, th = (_get(run, k) for k in ("t", "x", "y", "theta"))
-        plot_xy(ax_xy, x, y, th, label=name, color=col, style=style, heading_arrows=False)
-        ax_th.plot(_arr(t), _arr(th), style, color=col, lw=1.3, label=name)
+        plot_xy(ax_xy, x, y, th, label=name, color=col, style=style, heading_arrows=False, lw=lw)
+        ax_th.plot(_arr(t), _arr(th), style, color=col, lw=lw, label=name)
         if ax_sig is not None:
             plot_sigma(ax_sig, t, _get(run, "sigma"), label=name, color=col, style=style,
-                       tolerance=tolerance if i == 0 else None)
+                       tolerance=tolerance if i == 0 else None, lw=lw)
     plot_waypoints(ax_xy, wps)
     ax_xy.set_title("XY path")
     ax_xy.legend(loc="best", fontsize=8)
@@ -502,14 +517,116 @@ def figure_cases(
             continue
         name, runs, wps = cases[k]
         for i, (label, run) in enumerate(runs.items()):
+            col, style, lw = _series_style(i)
             plot_xy(ax, _get(run, "x"), _get(run, "y"), _get(run, "theta"), label=label,
-                    color=COLORS[i % len(COLORS)], style="-" if i < len(COLORS) else "--",
-                    heading_arrows=False)
+                    color=col, style=style, heading_arrows=False, lw=lw)
         plot_waypoints(ax, wps)
         ax.set_title(name, fontsize=10)
         if k == 0:
             ax.legend(fontsize=7, loc="best")
     if title:
         fig.suptitle(title, fontsize=12)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def figure_heatmap(
+    path: str | Path,
+    rows: Sequence[str],
+    cols: Sequence[str],
+    values: Any,
+    *,
+    title: str = "",
+    cbar_label: str = "",
+    log: bool = True,
+    fmt: str = "{:.1e}",
+    good_below: float | None = None,
+) -> Path:
+    """A table as a colour map with every cell annotated (e.g. Sigma_ss per variant and case).
+
+    ``values`` has shape ``(len(rows), len(cols))``; nan cells are blank and marked "n/a".
+    With ``good_below``, cells under it get a bold annotation.
+    """
+    v = np.asarray(values, float).reshape(len(rows), len(cols))
+    shown = np.log10(np.where(v > 0, v, np.nan)) if log else v
+    fig, ax = plt.subplots(figsize=(1.45 * len(cols) + 3.6, 0.42 * len(rows) + 1.6))
+    img = ax.imshow(shown, cmap="magma_r", aspect="auto")
+    for i in range(len(rows)):
+        for j in range(len(cols)):
+            x = v[i, j]
+            text = "n/a" if not np.isfinite(x) else fmt.format(x)
+            bold = good_below is not None and np.isfinite(x) and x < good_below
+            finite = shown[np.isfinite(shown)]
+            mid = float(np.nanmean(finite)) if finite.size else 0.0
+            dark = np.isfinite(shown[i, j]) and shown[i, j] > mid
+            ax.text(j, i, text, ha="center", va="center", fontsize=8,
+                    color="white" if dark else "black", fontweight="bold" if bold else "normal")
+    ax.set_xticks(range(len(cols)), cols)
+    ax.set_yticks(range(len(rows)), rows)
+    ax.tick_params(length=0)
+    cb = fig.colorbar(img, ax=ax, pad=0.02)
+    cb.set_label(("log$_{10}$ " if log else "") + cbar_label)
+    if title:
+        ax.set_title(title, fontsize=11)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def _line_panel(ax: Axes, spec: Mapping[str, Any]) -> None:
+    for i, (label, (x, y)) in enumerate(spec["series"].items()):
+        ax.plot(_arr(x), _arr(y), "o-" if spec.get("markers") else "-", ms=4, lw=1.4, label=label,
+                color=COLORS[i % len(COLORS)])
+    for value, label in spec.get("hlines", ()):
+        ax.axhline(value, color="0.4", lw=0.9, ls="--")
+        ax.annotate(label, (1.0, value), xycoords=("axes fraction", "data"), xytext=(-4, 3),
+                    textcoords="offset points", ha="right", fontsize=8, color="0.3")
+    if spec.get("logx"):
+        ax.set_xscale("log")
+    if spec.get("logy"):
+        ax.set_yscale("log")
+    if spec.get("invert_x"):
+        ax.invert_xaxis()
+    if spec.get("ylim") is not None:
+        ax.set_ylim(*spec["ylim"])
+    ax.set_xlabel(spec.get("xlabel", ""))
+    ax.set_ylabel(spec.get("ylabel", ""))
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    if spec.get("title"):
+        ax.set_title(spec["title"], fontsize=10)
+
+
+def figure_panels(path: str | Path, panels: Sequence[Mapping[str, Any]], *, title: str = "") -> Path:
+    """Line panels side by side. Each panel is a mapping with ``series`` (``label: (x, y)``) and
+    optional ``xlabel, ylabel, title, logx, logy, markers, invert_x, ylim, hlines``
+    (``[(value, label)]``)."""
+    n = max(1, len(panels))
+    fig, axs = plt.subplots(1, n, figsize=(6.2 * n, 4.4), squeeze=False)
+    for ax, spec in zip(axs[0], panels):
+        _line_panel(ax, spec)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def figure_lines(
+    path: str | Path,
+    series: Mapping[str, tuple[Any, Any]],
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+    logx: bool = False,
+    logy: bool = False,
+    markers: bool = False,
+    invert_x: bool = False,
+    hlines: Sequence[tuple[float, str]] = (),
+    ylim: tuple[float, float] | None = None,
+) -> Path:
+    """Several ``label: (x, y)`` curves on one axis, with optional log scales and reference lines."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    _line_panel(ax, dict(series=series, xlabel=xlabel, ylabel=ylabel, title=title, logx=logx, logy=logy,
+                         markers=markers, invert_x=invert_x, hlines=hlines, ylim=ylim))
     fig.tight_layout()
     return save(fig, path)
