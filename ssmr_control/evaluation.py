@@ -8,7 +8,8 @@ measured alike:
 - ``Sigma(t)`` (Section 5.2) against the *active* way-point, found by replaying the
   switching rule of Algorithm 1 on the samples (advance when ``Sigma < tolerance``);
 - ``sigma_i`` = Sigma at the start of the window (to way-point 1), ``sigma_ss`` = Sigma to
-  the last way-point at the end of the window;
+  the last way-point at the end of the window, :data:`SETTLE` after the controller reported
+  the end (the pose the robot came to rest at);
 - ``tau``: the first time with ``Sigma <= 0.03 Sigma_i`` (:data:`~.core.metrics.TAU_FRACTION`).
   For a posture run (one way-point) that is the paper's tau. For a mission it is the time to
   arrive at the last way-point, the same 3 % rule applied to its leg (``Sigma_i`` taken when
@@ -56,6 +57,9 @@ JSON_KEYS = (
     "gamma_pose", "gamma_pos_max", "max_wheel_speed", "saturated_fraction", "cmd_rate",
 )
 REFERENCE_KEYS = ("drift_max", "delay")
+#: After the controller reports the end, the robot comes to rest on the zero command; the
+#: window keeps this long [s] so that Sigma_ss is the pose it stops at (steady state).
+SETTLE = 0.5
 
 
 class EvaluationError(ValueError):
@@ -109,17 +113,19 @@ class RunData:
         if not (len(self.t_cmd) == len(self.v_cmd) == len(self.w_cmd)):
             raise EvaluationError("t_cmd, v_cmd and w_cmd differ in length")
 
-    def window(self) -> "RunData":
-        """The samples inside ``[t_start, t_stop]``, with times relative to ``t_start``.
+    def window(self, settle: float = 0.0) -> "RunData":
+        """The samples inside ``[t_start, t_stop + settle]``, with times relative to ``t_start``.
 
         The last pose sample at or before ``t_start`` is kept, timed at 0: it is the pose the
         run starts from (nothing commanded the robot before the start, so it stood there).
+        ``settle`` [s] keeps the samples just after a recorded end, while the robot comes to
+        rest on the zero command (it applies only when ``t_stop`` is set).
         """
         t = np.asarray(self.t, float)
         if t.size == 0:
             raise EvaluationError(f"{self.source or 'run'}: no pose samples")
         t0 = float(t[0]) if self.t_start is None else float(self.t_start)
-        t1 = float(t[-1]) if self.t_stop is None else float(self.t_stop)
+        t1 = float(t[-1]) if self.t_stop is None else float(self.t_stop) + max(0.0, settle)
         i0 = max(int(np.searchsorted(t, t0, side="right")) - 1, 0)
         i1 = int(np.searchsorted(t, t1, side="right"))
         if i1 <= i0:
@@ -250,13 +256,14 @@ def evaluate(
     goal_tolerance: float = 1e-3,
     params: ControlParams = ControlParams(),
     reference: RunData | None = None,
+    settle: float = SETTLE,
 ) -> Evaluation:
     """Evaluate ``run`` (its window) against a mission and, optionally, a reference run.
 
     Without ``waypoints`` the mission metrics are None; the command statistics and, with a
-    reference, Drift_max are still computed.
+    reference, Drift_max are still computed. ``settle``: see :meth:`RunData.window`.
     """
-    w = run.window()
+    w = run.window(settle)
     t, x, y, th = w.t, w.x, w.y, w.theta
     duration = float(t[-1] - t[0]) if t.size else 0.0
     fields_: dict[str, Any] = {"topics": dict(run.topics), "duration": duration, "run": w}
@@ -280,7 +287,8 @@ def evaluate(
     ev = Evaluation(**fields_)
     if reference is None:
         return ev
-    ref = evaluate(reference, waypoints, tolerance=tolerance, goal_tolerance=goal_tolerance, params=params)
+    ref = evaluate(reference, waypoints, tolerance=tolerance, goal_tolerance=goal_tolerance, params=params,
+                   settle=settle)
     assert ref.run is not None
     drift = drift_max(np.column_stack([x, y]), np.column_stack([ref.run.x, ref.run.y]))
     delay = None if (ev.tau is None or ref.tau is None) else float(ev.tau - ref.tau)

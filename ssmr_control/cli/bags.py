@@ -47,6 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="topics, each NAME or NAME:pkg/msg/Type (default: /odom /imu /cmd_vel "
                         "/controller/status /controller/mission)")
     r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage plugin (default mcap)")
+    r.add_argument("--compress", choices=("zstd", "none"),
+                   help="compression (default: zstd chunks for mcap, none for sqlite3)")
     r.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until SIGINT)")
     r.add_argument("--wait", type=float, default=2.0, metavar="S",
                    help="wait this long for topic types before starting; later topics are added as they appear (default 2)")
@@ -95,6 +97,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     bi.add_argument("bag", type=Path)
     bi.add_argument("--json", action="store_true")
     bi.set_defaults(func=cmd_bag_info)
+    bm = bsub.add_parser("simulate", help="simulate a mission with the core and write it as a bag (a --reference)",
+                         description="Closed-loop simulation (eq. 2, Algorithm 1-2) sampled at the control rate, "
+                                     "written with the topics of a robot bag, the mission and a status.")
+    bm.add_argument("mission", type=Path, help="mission YAML")
+    bm.add_argument("dir", type=Path, help="bag directory to create")
+    bm.add_argument("--law", choices=LAW_NAMES, default="robust", help="posture law (default robust)")
+    bm.add_argument("--rate", type=float, default=20.0, metavar="HZ", help="control and odometry rate (default 20)")
+    bm.add_argument("--t-max", type=float, default=120.0, metavar="S", help="time limit [s] (default 120)")
+    bm.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"), help="start pose (default the mission's)")
+    bm.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
+    bm.add_argument("--twist", action="store_true", help="cmd_vel as Twist (default TwistStamped)")
+    _param_args(bm)
+    bm.set_defaults(func=cmd_bag_simulate)
     bs = bsub.add_parser("samples", help="regenerate the sample bags (runs the nodes over DDS)")
     bs.add_argument("dir", type=Path, nargs="?", default=Path("bags"), help="output directory (default bags/)")
     bs.add_argument("--only", nargs="+", metavar="NAME", help="only these samples")
@@ -224,7 +239,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     node = rclpy.create_node("ssmr_record", context=context)
     recorder = None
     try:
-        recorder = BagRecorder(node, args.dir, args.topics, args.storage, wait=args.wait,
+        recorder = BagRecorder(node, args.dir, args.topics, args.storage, compression=args.compress, wait=args.wait,
                                on_event=lambda s: print(s, file=sys.stderr))
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
@@ -494,6 +509,42 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
     width = max((len(t["name"]) for t in info["topics"]), default=0)
     for t in info["topics"]:
         print(f"  {t['name']:<{width}}  {t['count']:>7}  {t['type']}")
+    return 0
+
+
+@_user_errors
+def cmd_bag_simulate(args: argparse.Namespace) -> int:
+    """Simulate a mission and write the run as a bag."""
+    from ..core.laws import make_law
+    from ..core.sim import simulate
+    from ..core.transforms import Pose
+    from ..io.bag_run import control_params
+    from ..io.bag_write import write_run_bag
+    from ..io.mission import dump_mission, load_mission
+
+    mission = load_mission(args.mission)
+    cli = _parse_params(args.param)
+    params = control_params(cli, "--param")
+    if not args.rate > 0:
+        raise CliError(f"--rate must be > 0, got {args.rate}")
+    start = Pose(*args.start) if args.start else mission.start
+    if start is None:
+        raise CliError(f"{args.mission}: no start pose; give --start X Y THETA")
+    tol = cli.get("tolerance", mission.tolerance)
+    gtol = cli.get("goal_tolerance", mission.goal_tolerance)
+    traj = simulate(make_law(args.law, params), start, mission.waypoints, tolerance=tol, goal_tolerance=gtol,
+                    dt=1e-3, control_dt=1.0 / args.rate, t_max=args.t_max)
+    settings = {f.name: getattr(params, f.name) for f in fields(ControlParams)}
+    settings.update(tolerance=tol, goal_tolerance=gtol, use_imu_yaw=False)
+    base = {"law": args.law, "mission": mission.name, "total": len(mission.waypoints), "params": settings}
+    status = [(0.0, {**base, "state": "running", "index": 0, "reached": 0, "t": 0.0})]
+    if traj.completed:
+        status.append((float(traj.t[-1]) + 1e-4, {**base, "state": "succeeded", "index": len(mission.waypoints) - 1,
+                                                  "reached": traj.reached, "t": float(traj.t[-1])}))
+    write_run_bag(args.dir, traj.t, traj.x, traj.y, traj.theta, v=traj.v, w=traj.w, x_icr=params.x_icr,
+                  mission_yaml=dump_mission(mission), status=status, storage=args.storage, stamped=not args.twist)
+    print(f"{args.dir}: {args.law} on {mission.name}, {traj.t.size} samples, {traj.t_end:.2f} s, "
+          f"{'completed' if traj.completed else 'not completed'} ({traj.reached}/{len(mission.waypoints)})")
     return 0
 
 

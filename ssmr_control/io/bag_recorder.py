@@ -55,7 +55,7 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
 from .bag import BagError
@@ -197,6 +197,9 @@ class BagRecorder:
         topics: names or ``(name, type)`` pairs; default :data:`DEFAULT_TOPICS`. Relative
             names are resolved in the node's namespace.
         storage: ``"mcap"`` (default, as on Jazzy) or ``"sqlite3"``.
+        compression: ``"zstd"`` or ``"none"``; default zstd for MCAP (chunk compression, part
+            of the MCAP format: ``ros2 bag``, Foxglove and rosbags read it, and odometry shrinks
+            about 7x) and none for sqlite3 (``"zstd"`` there compresses each message).
         wait: how long the constructor waits for the types of topics given without one to
             appear on the graph [s]. Those still missing are subscribed as they appear.
         on_event: optional callback for log lines (default: the node's logger).
@@ -212,6 +215,7 @@ class BagRecorder:
         topics: Iterable[TopicArg] | None = None,
         storage: str = "mcap",
         *,
+        compression: str | None = None,
         wait: float = 2.0,
         on_event: Callable[[str], None] | None = None,
     ) -> None:
@@ -234,7 +238,15 @@ class BagRecorder:
                 self.path.rmdir()
             else:
                 raise BagError(f"{self.path}: already exists; a bag is never overwritten (choose a new directory)")
+        if compression is None:
+            compression = "zstd" if storage == "mcap" else "none"
+        if compression not in ("zstd", "none"):
+            raise BagError(f"unknown compression {compression!r}; use zstd or none")
+        self.compression = compression
         self._writer = Writer(self.path, version=Writer.VERSION_LATEST, storage_plugin=STORAGES[storage])
+        if compression == "zstd":
+            mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.MESSAGE
+            self._writer.set_compression(mode, CompressionFormat.ZSTD)
         try:
             self._writer.open()
         except (WriterError, OSError) as exc:

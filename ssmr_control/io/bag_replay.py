@@ -16,8 +16,9 @@ with the candidate that reproduces the command best. A candidate set this small 
 fake a match at the tolerance used (:data:`DEFAULT_TOLERANCE`): a wrong law, gain or
 mission misses by orders of magnitude more.
 
-A recorded zero while the controller said it was stale, paused or idle (its status) is
-expected and counted apart.
+A recorded zero before the first odometry sample (the controller waits for odometry), or
+while the controller said it was stale, paused or idle (its status), is expected and
+counted apart.
 """
 
 from __future__ import annotations
@@ -182,6 +183,10 @@ def replay_offline(
             i = m + d
             if 0 <= i < t_imu.size and math.isfinite(yaw_imu[i]) and abs(t_ref - t_imu[i]) <= odom_timeout:
                 out.append(float(yaw_imu[i]))
+        # The controller falls back to the odometry heading while it has no fresh IMU sample:
+        # at the start (the first IMU sample may reach it just after this command) or when stale.
+        if m < 1 or t_ref - t_imu[max(m, 0)] > odom_timeout:
+            out.append(None)
         return out or [None]
 
     for k in range(t_cmd.size):
@@ -208,7 +213,9 @@ def replay_offline(
             continue
         _, follower, v_new[k], w_new[k] = best
 
-    expected = _expected_zero(t_cmd, loaded.status) & (v_rec == 0.0) & (w_rec == 0.0)
+    # Zero while waiting for the first odometry, or while the status says the controller held zero.
+    held = _expected_zero(t_cmd, loaded.status) | (t_cmd < float(t_od[0]))
+    expected = held & (v_rec == 0.0) & (w_rec == 0.0)
     return ReplayResult(
         law=law, use_imu_yaw=use_imu_yaw, tolerance=max_diff, t=t_cmd, v_rec=v_rec, w_rec=w_rec,
         v_new=v_new, w_new=w_new, expected_zero=expected, params=params, mission=mission_name,

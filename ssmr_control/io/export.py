@@ -76,17 +76,23 @@ def read_tum(path: str | Path) -> np.ndarray:
     return data.reshape(-1, 8)
 
 
-def csv_text(columns: Mapping[str, Sequence[float] | np.ndarray], comment: str = "") -> str:
-    """CSV with a header row; non-finite values are written empty."""
+def csv_text(columns: Mapping[str, Sequence[float] | np.ndarray], comment: str = "",
+             fixed: Sequence[str] = ("stamp",)) -> str:
+    """CSV with a header row; non-finite values are written empty.
+
+    Columns named in ``fixed`` (absolute times) are written with 9 decimals, the others
+    with 9 significant digits.
+    """
     names = list(columns)
     cols = [np.asarray(columns[n], float) for n in names]
     n = len(cols[0]) if cols else 0
     if any(len(c) != n for c in cols):
         raise ValueError("CSV columns differ in length")
+    fmts = ["{:.9f}" if name in fixed else "{:.9g}" for name in names]
     lines = [f"# {line}" for line in comment.splitlines()]
     lines.append(",".join(names))
     for i in range(n):
-        lines.append(",".join(f"{c[i]:.9g}" if np.isfinite(c[i]) else "" for c in cols))
+        lines.append(",".join(f.format(c[i]) if np.isfinite(c[i]) else "" for f, c in zip(fmts, cols)))
     return "\n".join(lines) + "\n"
 
 

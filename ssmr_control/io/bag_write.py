@@ -1,0 +1,139 @@
+"""Write a run given as arrays into a rosbag2 bag, without ROS: a simulation as a bag.
+
+The paper compares a simulation with an experiment (Drift_max, tau_sim against tau_exp).
+:func:`write_run_bag` stores a trajectory from :func:`ssmr_control.core.sim.simulate` (or
+any arrays) with the topics a real robot bag has, so that ``ssmr eval EXPERIMENT
+--reference SIMULATION`` compares like with like; ``ssmr bag simulate`` does it in one go.
+
+Topics, as the fake robot and ``turtlebot3_node`` publish them (names settable):
+
+- ``odom`` (nav_msgs/Odometry, ``odom`` -> ``base_footprint``), pose and body twist, with
+  the lateral ``v_y = -x_ICR w`` of eq. 2;
+- ``imu`` (sensor_msgs/Imu, ``imu_link``), heading and yaw rate;
+- ``cmd_vel`` (Twist or TwistStamped), the command of each sample;
+- optionally ``/controller/mission`` (the mission YAML) and ``/controller/status``
+  (``running`` at the first sample, ``succeeded`` at the last when completed), so the bag
+  evaluates on its own.
+
+Messages are serialised with the ``rosbags`` Jazzy type store; the receive time of each is
+its sample time (plus ``t0_ns``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .bag import BagError
+
+__all__ = ["write_run_bag"]
+
+
+def _stamp(ts: Any, ns: int) -> Any:
+    return ts.types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def write_run_bag(
+    path: str | Path,
+    t: Sequence[float] | np.ndarray,
+    x: Sequence[float] | np.ndarray,
+    y: Sequence[float] | np.ndarray,
+    theta: Sequence[float] | np.ndarray,
+    *,
+    v: Sequence[float] | np.ndarray | None = None,
+    w: Sequence[float] | np.ndarray | None = None,
+    x_icr: float = 0.045,
+    mission_yaml: str | None = None,
+    status: Sequence[tuple[float, dict[str, Any]]] | None = None,
+    storage: str = "mcap",
+    odom_topic: str = "/odom",
+    imu_topic: str | None = "/imu",
+    cmd_topic: str | None = "/cmd_vel",
+    stamped: bool = True,
+    t0_ns: int = 1_700_000_000_000_000_000,
+    stamp_offsets_ns: Sequence[int] | None = None,
+) -> Path:
+    """Write the samples ``(t [s], x [m], y [m], theta [rad])`` and commands ``(v, w)`` as a bag.
+
+    Args:
+        status: ``(t [s], dict)`` pairs published as JSON on ``/controller/status``.
+        stamp_offsets_ns: added to each odometry ``header.stamp`` only (to build bags whose
+            header stamps disagree with their receive times, e.g. out of order).
+    """
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    t = np.asarray(t, float)
+    n = t.size
+    v = np.zeros(n) if v is None else np.asarray(v, float)
+    w = np.zeros(n) if w is None else np.asarray(w, float)
+    plugins = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+    if storage not in plugins:
+        raise BagError(f"unknown storage {storage!r}")
+    p = Path(path)
+    if p.exists():
+        raise BagError(f"{p}: already exists; a bag is never overwritten")
+    writer = Writer(p, version=Writer.VERSION_LATEST, storage_plugin=plugins[storage])
+    if storage == "mcap":
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    events: list[tuple[int, int, Any, str]] = []
+    with writer:
+        c_odom = writer.add_connection(odom_topic, "nav_msgs/msg/Odometry", typestore=ts)
+        c_imu = writer.add_connection(imu_topic, "sensor_msgs/msg/Imu", typestore=ts) if imu_topic else None
+        cmd_type = "geometry_msgs/msg/TwistStamped" if stamped else "geometry_msgs/msg/Twist"
+        c_cmd = writer.add_connection(cmd_topic, cmd_type, typestore=ts) if cmd_topic else None
+        c_mission = writer.add_connection("/controller/mission", "std_msgs/msg/String", typestore=ts) if mission_yaml else None
+        c_status = writer.add_connection("/controller/status", "std_msgs/msg/String", typestore=ts) if status else None
+        zeros36 = np.zeros(36)
+        zeros9 = np.zeros(9)
+        for k in range(n):
+            ns = t0_ns + int(round(t[k] * 1e9))
+            stamp_ns = ns + (int(stamp_offsets_ns[k]) if stamp_offsets_ns is not None else 0)
+            half = 0.5 * float(theta[k])
+            q = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+            lin = T["geometry_msgs/msg/Vector3"](x=float(v[k]), y=-x_icr * float(w[k]), z=0.0)
+            ang = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(w[k]))
+            odom = T["nav_msgs/msg/Odometry"](
+                header=T["std_msgs/msg/Header"](stamp=_stamp(ts, stamp_ns), frame_id="odom"),
+                child_frame_id="base_footprint",
+                pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                    pose=T["geometry_msgs/msg/Pose"](
+                        position=T["geometry_msgs/msg/Point"](x=float(x[k]), y=float(y[k]), z=0.0), orientation=q),
+                    covariance=zeros36),
+                twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                    twist=T["geometry_msgs/msg/Twist"](linear=lin, angular=ang), covariance=zeros36),
+            )
+            events.append((ns, 0, c_odom, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry")))
+            if c_imu is not None:
+                imu = T["sensor_msgs/msg/Imu"](
+                    header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns), frame_id="imu_link"),
+                    orientation=q, orientation_covariance=zeros9,
+                    angular_velocity=ang, angular_velocity_covariance=zeros9,
+                    linear_acceleration=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=9.80665),
+                    linear_acceleration_covariance=zeros9,
+                )
+                events.append((ns + 1000, 1, c_imu, ts.serialize_cdr(imu, "sensor_msgs/msg/Imu")))
+            if c_cmd is not None:
+                tw = T["geometry_msgs/msg/Twist"](
+                    linear=T["geometry_msgs/msg/Vector3"](x=float(v[k]), y=0.0, z=0.0), angular=ang)
+                if stamped:
+                    cmd = T["geometry_msgs/msg/TwistStamped"](
+                        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns + 2000), frame_id="base_footprint"), twist=tw)
+                else:
+                    cmd = tw
+                events.append((ns + 2000, 2, c_cmd, ts.serialize_cdr(cmd, cmd_type)))
+        if c_mission is not None and mission_yaml:
+            events.append((t0_ns - 1000, -2, c_mission, ts.serialize_cdr(T["std_msgs/msg/String"](data=mission_yaml), "std_msgs/msg/String")))
+        for ts_s, d in status or ():
+            ns = t0_ns + int(round(ts_s * 1e9))
+            events.append((ns, -1, c_status, ts.serialize_cdr(T["std_msgs/msg/String"](data=json.dumps(d)), "std_msgs/msg/String")))
+        events.sort(key=lambda e: (e[0], e[1]))
+        for ns, _, conn, data in events:
+            writer.write(conn, ns, data)
+    return p
