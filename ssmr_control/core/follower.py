@@ -133,10 +133,11 @@ class WaypointFollower:
     becomes unstable once ``e`` is a few ``dx`` (the robot spins on the spot). When the ICR
     point *enters* the disc of radius ``terminal_radius`` around the last way-point's, the
     follower latches :func:`terminal_command`, which turns little and never by ``1/e``; it
-    leaves the latch beyond twice the radius. It latches only if the point's lateral error
-    to the goal axis is under ``TERMINAL_LATERAL`` of the radius, since the alignment keeps
-    it. A start already inside the disc keeps the polar law (whose Lyapunov convergence
-    needs no latch).
+    leaves the latch beyond twice the radius. Since the alignment keeps the lateral error
+    it starts with, it latches on entry only if the point's lateral error to the goal axis is
+    under ``TERMINAL_LATERAL`` of the radius, and otherwise (a start inside the disc, or a
+    sideways arrival) only once that error is under half the goal tolerance; until then the
+    polar law, whose Lyapunov convergence needs no latch, keeps working.
     """
 
     def __init__(
@@ -188,7 +189,10 @@ class WaypointFollower:
             return cmd
         if self.terminal and e > 2.0 * r:
             self.terminal = False
-        elif not self.terminal and self._outside and e < r and abs(lateral) < TERMINAL_LATERAL * r:
+        elif not self.terminal and e < r and (
+            (self._outside and abs(lateral) < TERMINAL_LATERAL * r)
+            or abs(lateral) < 0.5 * self.goal_tolerance
+        ):
             self.terminal = True
         self._outside = e >= r
         return terminal_command(self.law, pose, self.target) if self.terminal else cmd
