@@ -158,11 +158,12 @@ def _settings(quick: bool) -> dict[str, Any]:
     if quick:
         return {"quick": True, "dt": 1e-2, "t_max_posture": 40.0, "t_max_mission": 120.0,
                 "region": {"grid": 7, "thetas": 2, "extent": 4.0, "dt": 2e-2, "t_max": 40.0},
-                "dt_check": {"grid": 3, "thetas": 2, "dt_fine": 1e-2, "dt_coarse": 2e-2, "t_max": 20.0},
+                "dt_check": {"grid": 3, "thetas": 2, "dt_fine": 1e-2, "dt_coarse": [2e-2], "t_max": 20.0},
                 "identity_n": 2000}
     return {"quick": False, "dt": 1e-3, "t_max_posture": 60.0, "t_max_mission": 300.0,
             "region": {"grid": 41, "thetas": 8, "extent": 4.0, "dt": 1e-2, "t_max": 60.0},
-            "dt_check": {"grid": 11, "thetas": 4, "dt_fine": 1e-3, "dt_coarse": 1e-2, "t_max": 60.0},
+            "dt_check": {"grid": 11, "thetas": 4, "dt_fine": 1e-3, "dt_coarse": [1e-2, 2e-2, 5e-2],
+                         "t_max": 60.0},
             "identity_n": 100_000}
 
 
@@ -287,26 +288,28 @@ def reproduce(
         maps[key] = reg
     res["regions"] = regions
 
-    # dt check of the maps: dt_coarse against dt_fine on a sub-grid
+    # dt check of the maps: each coarse step against dt_fine on a sub-grid
     dc = st["dt_check"]
     res["dt_check"] = {}
     for law_name in ("paper", "robust"):
-        say(f"dt check {law_name}: dt {dc['dt_coarse']:g} vs {dc['dt_fine']:g} s")
         law = make_law(law_name)
+        say(f"dt check {law_name}: dt {', '.join(f'{d:g}' for d in dc['dt_coarse'])} vs {dc['dt_fine']:g} s")
         a = run_region(law, grid=dc["grid"], thetas=dc["thetas"], extent=rg["extent"], dt=dc["dt_fine"],
                        t_max=dc["t_max"], workers=workers).result
-        b = run_region(law, grid=dc["grid"], thetas=dc["thetas"], extent=rg["extent"], dt=dc["dt_coarse"],
-                       t_max=dc["t_max"], workers=workers).result
-        both = a.converged & b.converged
-        dtau = np.abs(a.tau - b.tau)[both]
-        res["dt_check"][law_name] = {
-            "n": a.n,
-            "dt_fine": dc["dt_fine"], "dt_coarse": dc["dt_coarse"],
-            "converged_fine": float(a.converged.mean()), "converged_coarse": float(b.converged.mean()),
-            "same_outcome": float(np.mean(a.converged == b.converged)),
-            "tau_abs_diff_max": finite_or_none(dtau.max()) if dtau.size else None,
-            "tau_abs_diff_median": finite_or_none(np.median(dtau)) if dtau.size else None,
-        }
+        rows = []
+        for d in dc["dt_coarse"]:
+            b = run_region(law, grid=dc["grid"], thetas=dc["thetas"], extent=rg["extent"], dt=d,
+                           t_max=dc["t_max"], workers=workers).result
+            both = a.converged & b.converged
+            dtau = np.abs(a.tau - b.tau)[both]
+            rows.append({
+                "n": a.n, "dt_fine": dc["dt_fine"], "dt_coarse": d,
+                "converged_fine": float(a.converged.mean()), "converged_coarse": float(b.converged.mean()),
+                "same_outcome": float(np.mean(a.converged == b.converged)),
+                "tau_abs_diff_max": finite_or_none(dtau.max()) if dtau.size else None,
+                "tau_abs_diff_median": finite_or_none(np.median(dtau)) if dtau.size else None,
+            })
+        res["dt_check"][law_name] = rows
 
     res["robust_targets"] = _targets(table2["robust"], mrec["robust"], res["mission_tolerance"])
 

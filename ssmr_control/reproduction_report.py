@@ -383,13 +383,23 @@ def render(res: Mapping[str, Any], fig: str) -> str:
       "To check that the coarser step does not change the answer, a sub-grid is run at both steps:")
     w("")
     rows = []
-    for n, d in res["dt_check"].items():
-        rows.append([f"`{n}`", str(d["n"]), f"{d['dt_coarse']:g} / {d['dt_fine']:g}",
-                     f"{100 * d['converged_coarse']:.1f} / {100 * d['converged_fine']:.1f}",
-                     f"{100 * d['same_outcome']:.1f}", _t(d["tau_abs_diff_median"], ".3f"),
-                     _t(d["tau_abs_diff_max"], ".3f")])
+    for n, ds in res["dt_check"].items():
+        for d in ds:
+            rows.append([f"`{n}`", str(d["n"]), f"{d['dt_coarse']:g} / {d['dt_fine']:g}",
+                         f"{100 * d['converged_coarse']:.1f} / {100 * d['converged_fine']:.1f}",
+                         f"{100 * d['same_outcome']:.1f}", _t(d["tau_abs_diff_median"], ".3f"),
+                         _t(d["tau_abs_diff_max"], ".3f")])
     w(_table(["law", "starts", "dt [s] coarse / fine", "converged [%] coarse / fine", "same outcome [%]",
               "median |Δτ| [s]", "max |Δτ| [s]"], rows))
+    w("")
+    ok = [d["dt_coarse"] for ds in res["dt_check"].values() for d in ds]
+    good = sorted({d for d in ok if all(x["same_outcome"] == 1.0 and (x["tau_abs_diff_max"] or 0.0) <= 0.05
+                                        for ds in res["dt_check"].values() for x in ds if x["dt_coarse"] == d)})
+    w("Steps with the same converged / not-converged answer as dt = "
+      f"{st['dt_check']['dt_fine']:g} s for every start and |Δτ| ≤ 0.05 s: "
+      + (", ".join(f"{d:g} s" for d in good) if good else "none") + ". For large maps (`ssmr sim region "
+      "--grid 112 --thetas 8` is 100352 starts) the cost is proportional to the number of control steps, "
+      "t_max/dt, and to the number of robots still moving; `--workers` shares the robots among processes.")
     w("")
     return "\n".join(out).rstrip() + "\n"
 

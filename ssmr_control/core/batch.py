@@ -229,8 +229,9 @@ def _run_chunk(
     x = st[lo:hi, 0].copy()
     y = st[lo:hi, 1].copy()
     th = st[lo:hi, 2].copy()
-    sig_i = np.empty(0)
     tau_thr = np.empty(0)
+    tau_w = np.full(hi - lo, np.nan)  # tau of the working robots, nan until reached
+    pending = np.ones(hi - lo, bool)
     vmax_w = np.zeros(hi - lo)
     plen = np.zeros(hi - lo)
     px = py = None  # previous sample, for the path length
@@ -250,23 +251,22 @@ def _run_chunk(
         v, w, _ = saturate(v, w, c, p.v_max, ARRAY)
         if lift:
             v, w = _lift_deadband(v, w, p.deadband_v, p.deadband_w)
-        ok = np.isfinite(s) & np.isfinite(v) & np.isfinite(w)
+        done = s < tol
+        # a stopped robot commands zero; a non-finite pose or command is zero as well
+        ok = np.isfinite(s) & np.isfinite(v) & np.isfinite(w) & ~done
         v = np.where(ok, v, 0.0)
         w = np.where(ok, w, 0.0)
-        done = s < tol
-        v = np.where(done, 0.0, v)
-        w = np.where(done, 0.0, w)
         if k == 0:
-            sig_i = s.copy()
-            tau_thr = TAU_FRACTION * sig_i
+            tau_thr = TAU_FRACTION * s
             out["sigma_i"][idx] = s
         else:
             plen += np.hypot(x - px, y - py)
-        hit = s <= tau_thr
-        if hit.any():
-            first = hit & np.isnan(out["tau"][idx])
-            out["tau"][idx[first]] = k * h
-        vmax_w = np.maximum(vmax_w, np.maximum(np.abs(v - c * w), np.abs(v + c * w)))
+        new = pending & (s <= tau_thr)
+        if new.any():
+            tau_w[new] = k * h
+            pending &= ~new
+        # max(|v - c w|, |v + c w|) of eq. 20 is |v| + c |w|
+        vmax_w = np.maximum(vmax_w, np.abs(v) + c * np.abs(w))
         if rec is not None and k % record_every == 0:  # type: ignore[operator]
             j = k // record_every  # type: ignore[operator]
             m = rmap >= 0
@@ -283,6 +283,7 @@ def _run_chunk(
             out["converged"][ids] = done[stop]
             out["t_end"][ids] = k * h
             out["sigma_ss"][ids] = s[stop]
+            out["tau"][ids] = tau_w[stop]
             out["x"][ids] = x[stop]
             out["y"][ids] = y[stop]
             out["theta"][ids] = th[stop]
@@ -297,6 +298,7 @@ def _run_chunk(
             keep = ~stop
             idx, x, y, th, v, w = idx[keep], x[keep], y[keep], th[keep], v[keep], w[keep]
             tau_thr, vmax_w, plen = tau_thr[keep], vmax_w[keep], plen[keep]
+            tau_w, pending = tau_w[keep], pending[keep]
             if rmap is not None:
                 rmap = rmap[keep]
             if idx.size == 0:
