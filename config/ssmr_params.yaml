@@ -72,6 +72,12 @@ fake_robot:
     quantize: false
     # subscribe cmd_vel as TwistStamped (else Twist) (read-only at run time)
     use_stamped_cmd_vel: true
+    # own the clock: publish /clock and step the simulation as fast as the controller answers (controller with use_sim_time:=true) (read-only at run time)
+    lockstep: false
+    # lock-step: simulated time per step [s]; one control period [0.001, 1] (read-only at run time)
+    lockstep_dt: 0.05
+    # lock-step: wall time to wait for an answer before stepping anyway [s] (so time never runs slower than real time) [0.001, 10]
+    lockstep_wait: 0.05
     # also broadcast odom -> base_footprint on /tf (needs tf2_msgs) (read-only at run time)
     publish_tf: false
     # odometry frame (read-only at run time)

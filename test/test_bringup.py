@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import math
 import subprocess
 import sys
 
@@ -12,6 +12,7 @@ import pytest
 from rosutil import MISSIONS, REPO, write_mission
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.sim import MissionSummary, simulate
+from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission
 from ssmr_control.nodes.report import METRIC_KEYS
 
@@ -32,29 +33,43 @@ def bringup(*args: str, timeout: float = 150.0) -> tuple[int, dict | None, str]:
     return p.returncode, out, p.stderr
 
 
-def test_paper_case2_completes_over_dds_like_the_simulation():
+def _reference(mission):
+    """The core simulation of the same loop: 20 Hz commands held, RK4 at 1 ms."""
+    return MissionSummary.of(simulate(make_law("robust"), mission.start, mission.waypoints,
+                                      tolerance=mission.tolerance, goal_tolerance=mission.goal_tolerance,
+                                      control_dt=0.05))
+
+
+def test_paper_case2_completes_over_dds_in_lockstep_like_the_simulation():
+    """Lock-step (simulated time, as fast as the controller answers) over real DDS.
+
+    docs/nodes.md states the tolerance against the core simulation: path length 0.5 %,
+    gamma 1 mm, t_end 2 s (a step whose answer is late is taken without it).
+    """
     mission = load_mission(MISSIONS / "paper_case2.yaml")
-    rc, m, err = bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--law", "robust", "--timeout", "120")
+    rc, m, err = bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--law", "robust", "--lockstep",
+                         "--timeout", "120")
     assert rc == 0, err
     assert tuple(m) == METRIC_KEYS
     assert m["completed"] and m["reached"] == m["total"] == len(mission.waypoints) == 10
     assert m["max_wheel_speed"] <= 0.2 + 1e-9
-    # What travelled over DDS agrees with the core simulation of the same loop (20 Hz).
-    ref = MissionSummary.of(simulate(make_law("robust"), mission.start, mission.waypoints,
-                                     tolerance=mission.tolerance, goal_tolerance=mission.goal_tolerance,
-                                     control_dt=0.05))
-    assert m["path_length"] == pytest.approx(ref.path_length, rel=0.02)
-    assert m["t_end"] == pytest.approx(ref.t_end, rel=0.1)
-    assert m["gamma_pos_max"] < 0.02
+    ref = _reference(mission)
+    assert m["path_length"] == pytest.approx(ref.path_length, rel=0.005)
+    assert m["gamma_pos_max"] == pytest.approx(ref.gamma_pos_max, abs=1e-3)
+    assert m["t_end"] == pytest.approx(ref.t_end, abs=2.0)
 
 
-def test_twist_end_to_end_with_plot_and_record(tmp_path):
+def test_twist_end_to_end_in_real_time_with_plot_and_record(tmp_path):
+    """Real time (wall clock), Twist on cmd_vel: agrees with the simulation within 2 % / 10 %."""
     f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
     png, bag = tmp_path / "run.png", tmp_path / "bag"
     rc, m, err = bringup("--mission", str(f), "--twist", "--start", "0", "0", "0",
                          "--plot", str(png), "--record", str(bag), "--timeout", "60")
     assert rc == 0, err
     assert m["completed"] and m["reached"] == 1 and m["gamma_pos_max"] < 0.002
+    ref = _reference(dataclasses.replace(load_mission(f), start=Pose(0.0, 0.0, 0.0)))
+    assert m["path_length"] == pytest.approx(ref.path_length, rel=0.02)
+    assert m["t_end"] == pytest.approx(ref.t_end, rel=0.1)
     assert png.stat().st_size > 10_000
     assert (bag / "metadata.yaml").exists()
     assert "/cmd_vel" in (bag / "metadata.yaml").read_text()
@@ -63,14 +78,15 @@ def test_twist_end_to_end_with_plot_and_record(tmp_path):
 def test_quantized_robot_stalls_in_the_dead_band_but_finishes_at_the_documented_tolerance(tmp_path):
     """docs/nodes.md: under int32(x*100) the robust law stalls at Sigma ~ 0.009 (goal 0.02 holds)."""
     f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
-    rc, m, err = bringup("--mission", str(f), "--quantize", "--goal-tolerance", "0.02", "--timeout", "60")
+    rc, m, err = bringup("--mission", str(f), "--quantize", "--goal-tolerance", "0.02", "--lockstep", "--twist",
+                         "--timeout", "60")
     assert rc == 0, err
     assert m["completed"] and m["gamma_pose"][0] < 0.02
 
 
 def test_quantized_robot_with_deadband_lift_reaches_1e3(tmp_path):
     f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
-    rc, m, err = bringup("--mission", str(f), "--quantize", "--timeout", "60",
+    rc, m, err = bringup("--mission", str(f), "--quantize", "--lockstep", "--timeout", "60",
                          "--controller-param", "deadband_v:=0.01", "--controller-param", "deadband_w:=0.01")
     assert rc == 0, err
     assert m["completed"] and m["gamma_pose"][0] < 1.5e-3

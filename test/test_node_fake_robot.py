@@ -107,3 +107,39 @@ def test_command_timeout_stops_the_robot(robot):
     b = _pose(rec["odom"][-1])
     assert rec["odom"][-1].twist.twist.linear.x == 0.0
     assert a == b
+
+
+def test_lockstep_publishes_clock_and_steps_only_when_answered(tmp_path):
+    """Lock-step: /clock advances by lockstep_dt per answered step, and not without answers."""
+    from rosgraph_msgs.msg import Clock
+
+    proc = start_node("fake_robot", ["lockstep:=true", "lockstep_dt:=0.05", "lockstep_wait:=2.5"], tmp_path / "fr.log")
+    h = Harness("test_lockstep")
+    try:
+        clock, od = [], []
+        h.node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+                                   qos(BEST_EFFORT))
+        h.node.create_subscription(Odometry, "odom", od.append, qos(BEST_EFFORT))
+        pub = h.node.create_publisher(TwistStamped, "cmd_vel", qos(RELIABLE))
+        # The first step only goes out after lockstep_wait (nobody answered the start state).
+        assert h.spin_until(lambda: clock and pub.get_subscription_count() > 0, 20.0), (tmp_path / "fr.log").read_text()
+        h.spin_for(0.5)
+        t0, n0 = clock[-1], len(clock)
+        h.spin_for(1.0)
+        assert len(clock) == n0, "stepped without an answer before lockstep_wait"
+        for k in range(20):
+            m = TwistStamped()
+            sec = clock[-1]
+            m.header.stamp.sec, m.header.stamp.nanosec = int(sec), int(round((sec - int(sec)) * 1e9))
+            m.twist.linear.x = 0.1
+            n = len(clock)
+            pub.publish(m)
+            assert h.spin_until(lambda: len(clock) > n, 2.0), f"no step after answer {k}"
+        assert clock[-1] - t0 == pytest.approx(20 * 0.05, abs=1e-6)
+        # 0.1 m/s for 20 steps of 0.05 s of simulated time (the first command is applied from step 1).
+        assert od[-1].pose.pose.position.x == pytest.approx(0.1 * 19 * 0.05, abs=0.1 * 0.05 + 1e-9)
+        stamp = od[-1].header.stamp
+        assert stamp.sec + 1e-9 * stamp.nanosec == pytest.approx(clock[-1])
+    finally:
+        h.close()
+        assert stop_node(proc) == 0

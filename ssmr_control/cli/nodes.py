@@ -56,6 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--json", action="store_true", help="print one JSON object (keys of `ssmr sim mission --json`)")
     b.add_argument("--record", type=Path, metavar="DIR", help="record the run into a rosbag2 (mcap) bag")
     b.add_argument("--twist", action="store_true", help="cmd_vel as geometry_msgs/Twist (default TwistStamped)")
+    b.add_argument("--lockstep", action="store_true",
+                   help="simulated time: the fake robot publishes /clock and steps as fast as the controller answers")
     b.add_argument("--quantize", action="store_true", help="fake robot emulates the OpenCR int32(x*100) dead band")
     b.add_argument("--goal-tolerance", type=float, help="override the mission's goal tolerance")
     b.add_argument("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
@@ -78,14 +80,16 @@ def _fmt(x: Any) -> str:
     return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
 
 
-def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any]) -> str:
+def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any], mission_wall_s: float) -> str:
     lines = [
         f"mission {m['mission']} with law {m['law']} over DDS: {state}",
         f"  final Sigma         {_fmt(status.get('sigma'))}   (to way-point {status.get('index', 0) + 1}; "
         f"controller: {status.get('reason', '-')})",
         f"  way-points reached  {m['reached']}/{m['total']}" + ("  (completed)" if m["completed"] else ""),
         f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each way-point)",
-        f"  t_end               {m['t_end']:.2f} s   (controller time, start to end; wall {wall_s:.1f} s)",
+        f"  t_end               {m['t_end']:.2f} s   (controller time, start to end)",
+        f"  wall time           {mission_wall_s:.2f} s for the mission (real-time factor "
+        f"{m['t_end'] / mission_wall_s if mission_wall_s > 0 else float('nan'):.1f}), {wall_s:.1f} s in all",
         f"  path length         {m['path_length']:.3f} m",
         f"  max wheel speed     {m['max_wheel_speed']:.4f} m/s",
         "  gamma_pos per way-point [m]: " + " ".join(_fmt(g) for g in m["gamma_pos"]),
@@ -129,7 +133,7 @@ def bringup(args: argparse.Namespace) -> int:
     opts = BringupOptions(
         mission_file=args.mission, mission=mission, law=args.law, start=start, timeout=args.timeout,
         stamped=not args.twist, controller_params=cparams, robot_params=rparams, record=args.record,
-        log_dir=args.log_dir,
+        lockstep=args.lockstep, log_dir=args.log_dir,
     )
     progress = (lambda s: print(s, file=sys.stderr)) if not args.json else None
     try:
@@ -152,7 +156,7 @@ def bringup(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(metrics))
     else:
-        print(_summary(metrics, result.state, result.wall_s, result.record.last_status or {}))
+        print(_summary(metrics, result.state, result.wall_s, result.record.last_status or {}, result.mission_wall_s))
         if args.plot is not None:
             print(f"  figure: {args.plot}")
         if args.record is not None:

@@ -21,6 +21,7 @@ from typing import Any, Callable, Sequence
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from ..core.transforms import Pose
@@ -53,6 +54,8 @@ class BringupOptions:
         controller_params: extra ``NAME:=VALUE`` for the controller.
         robot_params: extra ``NAME:=VALUE`` for the fake robot.
         record: a bag directory to record into, or None.
+        lockstep: the fake robot owns /clock and steps as fast as the controller answers;
+            the controller and the monitor use simulated time.
         log_dir: where the children's output goes (default: a temporary directory).
     """
 
@@ -65,6 +68,7 @@ class BringupOptions:
     controller_params: Sequence[str] = ()
     robot_params: Sequence[str] = ()
     record: Path | None = None
+    lockstep: bool = False
     log_dir: Path | None = None
 
 
@@ -76,6 +80,7 @@ class BringupResult:
     state: str
     wall_s: float
     log_dir: Path
+    mission_wall_s: float = 0.0
     exit_codes: dict[str, int | None] = field(default_factory=dict)
 
 
@@ -95,19 +100,26 @@ def _children(opts: BringupOptions) -> dict[str, list[str]]:
     stamped = "true" if opts.stamped else "false"
     s = opts.start
     robot = [f"initial_pose:=[{_float(s.x)},{_float(s.y)},{_float(s.theta)}]",
-             f"use_stamped_cmd_vel:={stamped}", *opts.robot_params]
+             f"use_stamped_cmd_vel:={stamped}"]
     controller = [f"mission_file:={opts.mission_file.resolve()}", f"law:={opts.law}",
-                  "autostart:=false", f"use_stamped_cmd_vel:={stamped}", *opts.controller_params]
+                  "autostart:=false", f"use_stamped_cmd_vel:={stamped}"]
+    if opts.lockstep:
+        robot.append("lockstep:=true")
+        controller.append("use_sim_time:=true")
+    robot += opts.robot_params
+    controller += opts.controller_params
     return {"fake_robot": node_command("fake_robot", robot), "controller": node_command("controller", controller)}
 
 
 def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> dict[str, int | None]:
-    """SIGINT every child, then wait; escalate to SIGTERM and SIGKILL if one hangs."""
-    for p in procs.values():
+    """SIGINT the controller first (its final zero reaches the robot), then the others;
+    escalate to SIGTERM and SIGKILL if one hangs."""
+    codes: dict[str, int | None] = {}
+    order = sorted(procs, key=lambda n: n != "controller")
+    for name in order:
+        p = procs[name]
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
-    codes: dict[str, int | None] = {}
-    for name, p in procs.items():
         try:
             codes[name] = p.wait(EXIT_GRACE)
         except subprocess.TimeoutExpired:
@@ -140,7 +152,8 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
     recorder: Any = None
     t_wall0 = time.monotonic()
     try:
-        monitor = Monitor(stamped=opts.stamped, context=context)
+        overrides = [Parameter("use_sim_time", value=True)] if opts.lockstep else []
+        monitor = Monitor(stamped=opts.stamped, context=context, parameter_overrides=overrides)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
         if opts.record is not None:
@@ -189,6 +202,7 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
         say(answer.message)
         t_run = time.monotonic()
         spin_until(lambda: (rec.last_status or {}).get("state") in TERMINAL, t_run + opts.timeout, "running")
+        mission_wall = time.monotonic() - t_run
         # A little more spinning collects the last samples in flight.
         spin_until(lambda: False, time.monotonic() + 0.2, "finishing")
         state = str((rec.last_status or {}).get("state", "unknown"))
@@ -202,4 +216,4 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
             monitor.destroy_node()
         rclpy.try_shutdown(context=context)
     return BringupResult(record=monitor.record, state=state, wall_s=time.monotonic() - t_wall0,
-                         log_dir=log_dir, exit_codes=codes)
+                         log_dir=log_dir, exit_codes=codes, mission_wall_s=mission_wall)

@@ -7,6 +7,14 @@ child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
 ``joint_states`` (four wheels from the eq. 20 track speeds). Optionally ``/tf``.
 
 Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-args ...``.
+
+**Lock-step** (``lockstep:=true``): the fake robot owns simulated time. It publishes its
+state stamped ``t`` and then ``/clock = t``, waits until the controller (running with
+``use_sim_time:=true``) answers with a command for ``t`` (a TwistStamped stamped ``>= t``,
+or any Twist), integrates eq. 2 to ``t + lockstep_dt`` and repeats. Without an answer
+within ``lockstep_wait`` of wall time it steps anyway, so time never runs slower than real
+time (an idle controller sends nothing). A mission then runs as fast as the round trip
+allows.
 """
 
 from __future__ import annotations
@@ -14,6 +22,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from typing import Any, Sequence
 
 import rclpy
@@ -23,10 +32,11 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from .conversions import quaternion_from_yaw, twist_values
+from .conversions import quaternion_from_yaw, sec_to_stamp, stamp_to_sec, twist_values
 from .params import FAKE_ROBOT_PARAMS, ConfigError, FakeRobotConfig, fake_robot_config
 from .plant import Measurement, Quantize, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
 from .ros_params import declare_all, values_of
@@ -43,6 +53,10 @@ SENSOR_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliabili
 CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Standard gravity for the IMU's linear acceleration [m/s^2].
 GRAVITY = 9.80665
+#: Lock-step simulated time starts here [ns]: ROS clocks read 0 as "no time received yet".
+LOCKSTEP_T0_NS = 1_000_000_000
+#: /clock: reliable, keep last 10 (rclpy's time source subscribes best effort, which matches).
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def build_plant(cfg: FakeRobotConfig, t0: float) -> SkidSteerPlant:
@@ -62,6 +76,12 @@ class FakeRobotNode(Node):
         super().__init__("fake_robot", **kwargs)
         declare_all(self, FAKE_ROBOT_PARAMS)
         self._cfg = cfg = fake_robot_config(values_of(self, FAKE_ROBOT_PARAMS))
+        if cfg.lockstep and self.get_parameter("use_sim_time").value:
+            raise ConfigError("lockstep: the fake robot publishes /clock itself; do not set use_sim_time")
+        self._t_ns = LOCKSTEP_T0_NS
+        self._step_ns = int(round(cfg.lockstep_dt * 1e9))
+        self._awaiting = time.monotonic()
+        self.steps = 0
         self.plant = build_plant(cfg, self._now())
         cmd_type = TwistStamped if cfg.use_stamped_cmd_vel else Twist
         self.create_subscription(cmd_type, "cmd_vel", self._on_cmd, CMD_QOS)
@@ -77,17 +97,53 @@ class FakeRobotNode(Node):
             except ImportError:
                 self.get_logger().warning("publish_tf: tf2_msgs is not installed; no /tf")
         self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+        if cfg.lockstep:
+            self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+            self.create_timer(min(0.01, 0.5 * cfg.lockstep_wait), self._on_lock_wait)   # wall clock
+            self._lock_publish(self.plant.measure())
+        else:
+            self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
         self.get_logger().info(
             f"x_icr={cfg.x_icr:g} m, cmd_vel={cmd_type.__name__}, quantize={cfg.quantize}, "
             f"start=({cfg.initial_pose.x:g}, {cfg.initial_pose.y:g}, {cfg.initial_pose.theta:g})"
+            + (f", lock-step {cfg.lockstep_dt:g} s" if cfg.lockstep else "")
         )
 
     def _now(self) -> float:
+        """Plant time [s]: simulated in lock-step, else the node clock."""
+        if self._cfg.lockstep:
+            return self._t_ns * 1e-9
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self) -> Any:
+        if self._cfg.lockstep:
+            return sec_to_stamp(self._t_ns * 1e-9)
+        return self.get_clock().now().to_msg()
+
+    # -- lock-step -----------------------------------------------------------------------
+    def _lock_publish(self, m: Measurement) -> None:
+        """State at t first, then /clock = t: the controller's step at t sees this state."""
+        self._publish(m)
+        self._clock_pub.publish(Clock(clock=self._stamp()))
+        self._awaiting = time.monotonic()
+
+    def _lock_step(self) -> None:
+        self._t_ns += self._step_ns
+        self.steps += 1
+        self._lock_publish(self.plant.advance(self._t_ns * 1e-9))
+
+    def _on_lock_wait(self) -> None:
+        if time.monotonic() - self._awaiting >= self._cfg.lockstep_wait:
+            self._lock_step()
 
     def _on_cmd(self, msg: Twist | TwistStamped) -> None:
         now = self._now()
+        if self._cfg.lockstep:
+            v, w = twist_values(msg)
+            self.plant.command(v, w, now)
+            if not isinstance(msg, TwistStamped) or stamp_to_sec(msg.header.stamp) >= now - 1e-6:
+                self._lock_step()       # the controller answered for t: go on
+            return
         self.plant.advance(now)  # the previous command holds until now
         v, w = twist_values(msg)
         self.plant.command(v, w, now)
@@ -105,7 +161,7 @@ class FakeRobotNode(Node):
 
     def _publish(self, m: Measurement) -> None:
         cfg = self._cfg
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._stamp()
         q = quaternion_from_yaw(m.pose.theta)
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id = stamp, cfg.odom_frame

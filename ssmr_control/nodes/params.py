@@ -95,6 +95,12 @@ FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("initial_pose", [0.0, 0.0, 0.0], "start pose [x m, y m, theta rad]; ~/reset returns here"),
     ParamSpec("quantize", False, "emulate the OpenCR bridge: int32(v*100)/100, int32(w*100)/100"),
     ParamSpec("use_stamped_cmd_vel", True, "subscribe cmd_vel as TwistStamped (else Twist)", read_only=True),
+    ParamSpec("lockstep", False, "own the clock: publish /clock and step the simulation as fast as the "
+              "controller answers (controller with use_sim_time:=true)", read_only=True),
+    ParamSpec("lockstep_dt", 0.05, "lock-step: simulated time per step [s]; one control period", 0.001, 1.0,
+              read_only=True),
+    ParamSpec("lockstep_wait", 0.05, "lock-step: wall time to wait for an answer before stepping anyway [s] "
+              "(so time never runs slower than real time)", 0.001, 10.0),
     ParamSpec("publish_tf", False, "also broadcast odom -> base_footprint on /tf (needs tf2_msgs)", read_only=True),
     ParamSpec("odom_frame", "odom", "odometry frame", read_only=True),
     ParamSpec("base_frame", "base_footprint", "robot frame (COG)", read_only=True),
@@ -139,6 +145,9 @@ class FakeRobotConfig:
     initial_pose: Pose
     quantize: bool
     use_stamped_cmd_vel: bool
+    lockstep: bool
+    lockstep_dt: float
+    lockstep_wait: float
     publish_tf: bool
     odom_frame: str
     base_frame: str
@@ -195,6 +204,8 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         publish_rate=float(values["publish_rate"]), integration_dt=float(values["integration_dt"]),
         cmd_timeout=float(values["cmd_timeout"]), initial_pose=Pose(*map(float, pose)),
         quantize=bool(values["quantize"]), use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
+        lockstep=bool(values["lockstep"]), lockstep_dt=float(values["lockstep_dt"]),
+        lockstep_wait=float(values["lockstep_wait"]),
         publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),
         base_frame=str(values["base_frame"]), imu_frame=str(values["imu_frame"]),
     )
