@@ -115,13 +115,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--calibrate", action="store_true", help="print the experiment-profile calibration")
     ap.add_argument("--json", action="store_true", help="print both tables as one JSON object")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-terminal", action="store_true", help="final alignment off (terminal_radius 0)")
+    ap.add_argument("--faults", help="comma-separated list of profiles; ';' separates rows (default: all)")
     a = ap.parse_args(argv)
+    params = replace(NODE_PARAMS, terminal_radius=0.0) if a.no_terminal else NODE_PARAMS
+    faults = tuple(a.faults.split(";")) if a.faults else FAULTS
     if a.json:
-        print(json.dumps({"faults": fault_table(seed=a.seed), "calibration": calibration()}))
+        print(json.dumps({"faults": fault_table(faults, params=params, seed=a.seed), "calibration": calibration()}))
     elif a.calibrate:
         print(_markdown_calibration(calibration()))
     else:
-        print(_markdown_faults(fault_table(seed=a.seed)))
+        print(_markdown_faults(fault_table(faults, params=params, seed=a.seed)))
     return 0
 
 
