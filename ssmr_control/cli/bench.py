@@ -1,9 +1,341 @@
-"""Placeholder: `ssmr bench` sub-commands are being written. Replace this module whole."""
+"""``ssmr bench``: benchmarks of the loop, the simulator, the laws and the evaluator.
+
+Sub-commands::
+
+    ssmr bench latency --rate R [--duration S] [--executor E] [--controller timer|odom] [--json]
+    ssmr bench cpu [--rate R] [--duration S] [--executor E] [--json]
+    ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--json]
+    ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
+    ssmr bench laws [--calls N] [--repeats R] [--json]
+    ssmr bench eval [--messages N] [--repeats R] [--json]
+    ssmr bench lockstep --mission FILE [--realtime | --compare] [--json]
+
+Every ratio is measured against a baseline in the same run (machines differ); the method
+of each figure is in ``docs/benchmarks.md`` and in :mod:`ssmr_control.bench`. ``--json``
+prints exactly one JSON object (non-finite numbers as ``null``); otherwise a short table.
+The DDS benchmarks use the caller's ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+from .main import CliError
+
+__all__ = ["register"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # noqa: D103
-    pass
+def _positive(name: str, kind: Callable[[str], Any] = float, low: float = 0.0, high: float = math.inf) -> Callable[[str], Any]:
+    def parse(text: str) -> Any:
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
+        if not (math.isfinite(v) and low < v <= high):
+            raise argparse.ArgumentTypeError(f"{name}: must be in ({low:g}, {high:g}], got {text}")
+        return v
+    return parse
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        vals = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"expected positive numbers, got {text!r}")
+    return vals
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-safe: non-finite floats become None."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def _emit(args: argparse.Namespace, obj: dict[str, Any], text: Callable[[dict[str, Any]], str]) -> int:
+    obj.setdefault("machine", getattr(args, "machine_at_start", None))
+    if args.json:
+        print(json.dumps(_clean(obj)))
+    else:
+        print(text(obj))
+        m = obj["machine"]
+        if m:
+            print(f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}")
+    return 0
+
+
+def _g(x: Any, fmt: str = ".3g") -> str:
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+# -- latency -----------------------------------------------------------------------------------
+
+def cmd_latency(args: argparse.Namespace) -> int:
+    from ..bench.latency import LatencyOptions, run_latency
+    from ..core.laws import LAW_NAMES
+
+    if args.law not in LAW_NAMES:
+        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+    opts = LatencyOptions(rate=args.rate, duration=args.duration, executor=args.executor, law=args.law,
+                          control_rate=args.control_rate, warmup=args.warmup,
+                          driver_executor=args.driver_executor)
+    node = "controller" if args.controller == "timer" else "controller_odom"
+    try:
+        r = run_latency(opts, controller=node)
+    except RuntimeError as exc:
+        raise CliError(str(exc)) from None
+
+    def text(r: dict[str, Any]) -> str:
+        lines = [f"odom -> cmd_vel latency at {r['rate']:g} Hz, executor {r['executor']}, "
+                 f"{r['controller_node']} (control_rate {r['control_rate']:g} Hz), {r['duration_s']:g} s",
+                 f"  {'node':<12}{'p50 ms':>9}{'p99 ms':>9}{'max ms':>9}{'answered':>10}{'CPU %':>8}"]
+        for name in ("controller", "echo"):
+            s = r[name]
+            lines.append(f"  {name:<12}{_g(s['p50_ms'], '.3f'):>9}{_g(s['p99_ms'], '.3f'):>9}"
+                         f"{_g(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%{_g(s['cpu_percent'], '.1f'):>8}")
+        lines.append(f"  ratio p50 {_g(r['ratio_p50'], '.2f')}  p99 {_g(r['ratio_p99'], '.2f')}  (goal p50 <= 1.25)")
+        return "\n".join(lines)
+    return _emit(args, r, text)
+
+
+# -- cpu -------------------------------------------------------------------------------------
+
+def cmd_cpu(args: argparse.Namespace) -> int:
+    from ..bench.cpu import bench_cpu
+
+    try:
+        r = bench_cpu(duration=args.duration, rate=args.rate, executor=args.executor)
+    except RuntimeError as exc:
+        raise CliError(str(exc)) from None
+    return _emit(args, r, lambda r: (
+        f"CPU over {r['duration_s']:g} s at {r['rate']:g} Hz (executor {r['executor']}), % of one core:\n"
+        f"  controller  {_g(r['controller_cpu_percent'], '.2f')} %\n"
+        f"  fake_robot  {_g(r['fake_robot_cpu_percent'], '.2f')} %\n"
+        f"  (controller state at the end: {r['state']})"))
+
+
+# -- sim, region ---------------------------------------------------------------------------------
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from ..bench.simbench import bench_sim
+    from ..core.laws import LAW_NAMES
+
+    if args.law not in LAW_NAMES:
+        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+    r = bench_sim(args.n, args.t_sim, n_scalar=args.n_scalar, law=args.law, dt=args.dt, workers=args.workers)
+    return _emit(args, r, lambda r: (
+        f"simulator, law {r['law']}, dt {r['dt_s']:g} s, t_sim {r['t_sim_s']:g} s (robot-control-steps per second)\n"
+        f"  scalar loop  {r['scalar_steps_per_s']:>12.4g}   ({r['n_scalar']} robots, {r['scalar_wall_s']:.2f} s)\n"
+        f"  batch        {r['batch_steps_per_s']:>12.4g}   ({r['n']} robots, {r['workers']} worker(s), "
+        f"{r['batch_wall_s']:.2f} s)\n"
+        f"  ratio        {r['ratio']:>12.1f} x   (goal >= 50; batch vs scalar on the shared poses: "
+        f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"))
+
+
+def cmd_region(args: argparse.Namespace) -> int:
+    from ..bench.simbench import bench_region
+
+    ref = None if args.ref_dt.lower() == "none" else _positive("--ref-dt")(args.ref_dt)
+    r = bench_region(args.grid, args.thetas, args.dts, ref_dt=ref, t_max=args.t_max, workers=args.workers)
+
+    def text(r: dict[str, Any]) -> str:
+        lines = [f"ssmr sim region: {r['n']} start poses ({r['grid']}^2 x {r['thetas']}), t_max {r['t_max_s']:g} s, "
+                 f"{r['workers']} worker(s); reference dt {r['ref_dt_s']}",
+                 f"  {'dt s':>8}{'wall s':>9}{'conv %':>8}{'flags differ':>14}{'|dtau| p99 s':>14}{'max s':>8}"]
+        for row in r["runs"]:
+            lines.append(f"  {row['dt_s']:>8g}{row['wall_s']:>9.1f}{100 * row['converged_fraction']:>8.2f}"
+                         f"{_g(row.get('converged_differ'), 'd'):>14}{_g(row.get('tau_abs_diff_p99_s')):>14}"
+                         f"{_g(row.get('tau_abs_diff_max_s')):>8}")
+        return "\n".join(lines)
+    return _emit(args, r, text)
+
+
+# -- laws ----------------------------------------------------------------------------------------
+
+def cmd_laws(args: argparse.Namespace) -> int:
+    from ..bench.lawbench import bench_laws, profile_step
+
+    r = bench_laws(args.calls, args.repeats)
+    r["profile"] = profile_step("robust", args.calls)
+
+    def text(r: dict[str, Any]) -> str:
+        lines = [f"scalar control step, µs per call (best of {r['repeats']} x {r['calls']})",
+                 f"  {'law':<14}{'law':>8}{'+eq.10+Alg.2':>14}{'Alg.1 step':>12}"]
+        for name, s in r["laws"].items():
+            lines.append(f"  {name:<14}{s['law_us']:>8.2f}{s['posture_us']:>14.2f}{s['step_us']:>12.2f}")
+        lines.append(f"  parts: eq. 10 {r['parts']['target_frame_error_us']:.2f} µs, "
+                     f"Algorithm 2 {r['parts']['saturate_us']:.2f} µs")
+        p = r["profile"]
+        lines.append(f"  hot spots of one robust step (cProfile, numpy calls: {p['numpy_calls']}):")
+        for h in p["hotspots"]:
+            lines.append(f"    {100 * h['own_time_fraction']:5.1f} %  {h['function']}")
+        return "\n".join(lines)
+    return _emit(args, r, text)
+
+
+# -- eval ------------------------------------------------------------------------------------
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from ..bench.evalbench import bench_eval
+
+    try:
+        r = bench_eval(args.messages, args.repeats, cli=not args.no_cli)
+    except (RuntimeError, OSError) as exc:
+        raise CliError(str(exc)) from None
+    return _emit(args, r, lambda r: (
+        f"bag of {r['messages']} messages ({r['odom_messages']} odometry + as many cmd_vel, "
+        f"{r['bag_bytes'] / 1e6:.1f} MB)\n"
+        f"  raw rosbags read+deserialise  {r['raw_msgs_per_s']:>10.4g} msg/s  ({r['raw_s']:.2f} s)\n"
+        f"  ssmr eval (in process)        {r['eval_msgs_per_s']:>10.4g} msg/s  ({r['eval_s']:.2f} s)\n"
+        f"  ratio {r['ratio']:.2f} (goal >= 0.5); ssmr eval as a command: {_g(r['cli_wall_s'], '.2f')} s"))
+
+
+# -- lockstep --------------------------------------------------------------------------------
+
+def cmd_lockstep(args: argparse.Namespace) -> int:
+    from ..bench.lockstep import LockstepUnavailable, bench_lockstep
+    from ..io.mission import MissionError, load_mission
+
+    try:
+        load_mission(args.mission)
+    except MissionError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        r = bench_lockstep(args.mission, law=args.law, timeout=args.timeout, realtime=args.realtime,
+                           compare=args.compare)
+    except LockstepUnavailable as exc:
+        raise CliError(str(exc)) from None
+    except RuntimeError as exc:
+        raise CliError(str(exc)) from None
+
+    def text(r: dict[str, Any]) -> str:
+        lines = [f"mission {r['mission']} ({r['mode']}): sim time {_g(r['sim_time_s'], '.2f')} s, "
+                 f"wall {_g(r['wall_s'], '.2f')} s, RTF {_g(r['rtf'], '.2f')}, completed {r['completed']}"]
+        if "realtime" in r:
+            rt = r["realtime"]
+            lines.append(f"  real time: sim {_g(rt['sim_time_s'], '.2f')} s, wall {_g(rt['wall_s'], '.2f')} s")
+            lines.append("  |lockstep - realtime|: " + ", ".join(f"{k} {_g(v)}" for k, v in r["metric_diff"].items()))
+        return "\n".join(lines)
+    return _emit(args, r, text)
+
+
+# -- registration ------------------------------------------------------------------------------
+
+def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """Note the machine (and its load average) before the benchmark starts."""
+    def wrapper(args: argparse.Namespace) -> int:
+        from ..bench.stats import machine
+
+        args.machine_at_start = machine()
+        return fn(args)
+    wrapper.__doc__ = fn.__doc__
+    return wrapper
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``bench`` and its sub-commands."""
+    from ..bench.host import EXECUTORS
+
+    b = sub.add_parser("bench", help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
+                       description=__doc__.splitlines()[0])
+    bs = b.add_subparsers(dest="bench", metavar="BENCH", required=True)
+    ex_choices = ("default", *EXECUTORS)
+
+    p = bs.add_parser("latency", help="odom -> cmd_vel latency of the controller vs a bare rclpy echo",
+                      description="Drive the controller and a bare rclpy echo node with odometry at --rate "
+                                  "and measure header stamp -> receipt of the resulting cmd_vel.")
+    p.add_argument("--rate", type=_positive("--rate", high=1000.0), required=True, metavar="HZ",
+                   help="odometry rate [Hz] (e.g. 20 or 200)")
+    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=10.0, metavar="S",
+                   help="measured window per node [s] (default 10)")
+    p.add_argument("--executor", choices=ex_choices, default="default",
+                   help="executor of the node under test; default: the node's own main (SingleThreadedExecutor)")
+    p.add_argument("--controller", choices=("timer", "odom"), default="timer",
+                   help="timer: the shipped controller (computes at control_rate); "
+                        "odom: prototype that computes on odometry arrival (default timer)")
+    p.add_argument("--control-rate", type=_positive("--control-rate", high=1000.0), metavar="HZ",
+                   help="controller control_rate [Hz] (default: --rate)")
+    p.add_argument("--law", default="robust", help="controller law (default robust)")
+    p.add_argument("--warmup", type=_positive("--warmup", high=60.0), default=1.0, metavar="S",
+                   help="unmeasured seconds after the first answer (default 1)")
+    p.add_argument("--driver-executor", choices=("single", "events"), default="single",
+                   help="the driver's own executor (default single)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_latency))
+
+    p = bs.add_parser("cpu", help="CPU use of the controller and the fake robot during a mission",
+                      description="CPU % of one core of each node, from /proc/PID/stat, while a mission runs.")
+    p.add_argument("--rate", type=_positive("--rate", high=1000.0), default=20.0, metavar="HZ",
+                   help="control_rate and publish_rate [Hz] (default 20)")
+    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=20.0, metavar="S",
+                   help="measured window [s] (default 20)")
+    p.add_argument("--executor", choices=ex_choices, default="default", help="executor of both nodes")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_cpu))
+
+    p = bs.add_parser("sim", help="batch simulator vs the scalar loop, robot-steps per second",
+                      description="The batch simulator and the scalar closed loop on the same start poses.")
+    p.add_argument("--n", type=_positive("--n", int, high=10_000_000), default=4096, help="robots (default 4096)")
+    p.add_argument("--t-sim", type=_positive("--t-sim", high=3600.0), default=10.0, metavar="S",
+                   help="simulated time per robot [s] (default 10)")
+    p.add_argument("--n-scalar", type=_positive("--n-scalar", int, high=10_000), default=8, metavar="M",
+                   help="robots run by the scalar loop: the first M poses (default 8)")
+    p.add_argument("--dt", type=_positive("--dt", high=1.0), default=1e-3, help="step [s] (default 1e-3)")
+    p.add_argument("--law", default="robust", help="law (default robust)")
+    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1,
+                   help="batch processes (default 1: the same single core as the scalar loop)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_sim))
+
+    p = bs.add_parser("region", help="`ssmr sim region` wall time per dt and agreement with a reference dt",
+                      description="Time the region map at several dt and compare each start pose with --ref-dt.")
+    p.add_argument("--grid", type=_positive("--grid", int, high=2001), default=112,
+                   help="N x N positions (default 112: 112^2 x 8 = 100352 starts)")
+    p.add_argument("--thetas", type=_positive("--thetas", int, high=360), default=8, help="headings (default 8)")
+    p.add_argument("--dts", type=_float_list, default=[1e-2], metavar="A,B", help="dt values [s] (default 1e-2)")
+    p.add_argument("--ref-dt", default="1e-3", metavar="D", help="reference dt [s], or none (default 1e-3)")
+    p.add_argument("--t-max", type=_positive("--t-max", high=3600.0), default=60.0, metavar="S",
+                   help="simulated time [s] (default 60)")
+    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=2, help="processes (default 2)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_region))
+
+    p = bs.add_parser("laws", help="µs per control step of each law on the scalar path, with hot spots")
+    p.add_argument("--calls", type=_positive("--calls", int, high=10_000_000), default=20000,
+                   help="calls per timing loop (default 20000)")
+    p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=5,
+                   help="timing loops; the best is kept (default 5)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_laws))
+
+    p = bs.add_parser("eval", help="`ssmr eval` throughput vs a raw rosbags read of the same bag")
+    p.add_argument("--messages", type=_positive("--messages", int, high=10_000_000), default=100_000,
+                   help="odometry messages in the generated bag (as many cmd_vel are added; default 100000)")
+    p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=3,
+                   help="timings of each side; the best is kept (default 3)")
+    p.add_argument("--no-cli", action="store_true", help="skip timing `ssmr eval` in a fresh interpreter")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_eval))
+
+    p = bs.add_parser("lockstep", help="a mission over DDS in lock-step sim time: wall time and RTF",
+                      description="Run a mission over DDS with the fake robot stepping the simulation "
+                                  "as fast as the controller answers (needs the fake robot's lock-step mode).")
+    p.add_argument("--mission", type=Path, required=True, help="mission YAML")
+    p.add_argument("--law", default="robust", help="controller law (default robust)")
+    p.add_argument("--timeout", type=_positive("--timeout", high=36000.0), default=300.0, metavar="S",
+                   help="wall-time bound per run [s] (default 300)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--realtime", action="store_true", help="only the real-time run (no lock-step needed)")
+    g.add_argument("--compare", action="store_true", help="lock-step and real time, with metric differences")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_lockstep))

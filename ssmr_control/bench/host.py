@@ -1,0 +1,148 @@
+"""Run one node under a chosen executor: ``python -m ssmr_control.bench.host NODE --executor E --ros-args ...``.
+
+Nodes:
+
+``controller``
+    :class:`ssmr_control.nodes.controller.ControllerNode`, unchanged.
+``controller_odom``
+    A *prototype* of event-driven control for the benchmark: the same node, but each
+    accepted odometry sample runs the control step at once (:class:`OdomDrivenController`).
+    It shows what a ``control_on_odom`` option in the controller would give; the shipped
+    controller does not have it.
+``echo``
+    :class:`~.echo.EchoNode`, the bare rclpy reference.
+``fake_robot``
+    :class:`ssmr_control.nodes.fake_robot.FakeRobotNode`, unchanged.
+
+Executors: ``single`` (``SingleThreadedExecutor``), ``events``
+(``rclpy.experimental.EventsExecutor``), ``multi`` (``MultiThreadedExecutor``, 2 threads).
+Each is spun with ``spin_once(timeout_sec=0.1)`` in a loop, as the nodes' own ``main`` does,
+so SIGINT/SIGTERM only set a flag and the node shuts down cleanly (the controller sends
+its final zero first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+from typing import Any, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = ["EXECUTORS", "NODE_NAMES", "make_executor", "make_node", "OdomDrivenController", "main"]
+
+EXECUTORS = ("single", "events", "multi")
+NODE_NAMES = ("controller", "controller_odom", "echo", "fake_robot")
+
+
+def make_executor(name: str, context: Any = None) -> Any:
+    """An rclpy executor by name (see the module docstring)."""
+    if name == "single":
+        return SingleThreadedExecutor(context=context)
+    if name == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if name == "multi":
+        return MultiThreadedExecutor(num_threads=2, context=context)
+    raise ValueError(f"unknown executor {name!r}; choose one of {', '.join(EXECUTORS)}")
+
+
+def _odom_driven_class() -> type:
+    from nav_msgs.msg import Odometry
+
+    from ..nodes.controller import ControllerNode
+
+    class OdomDrivenController(ControllerNode):
+        """The controller with the control step run on each accepted odometry sample.
+
+        The node's own timer stays as a watchdog: at ``control_rate`` it runs the control
+        step only when no odometry has been accepted for more than 1.5 periods, so stale
+        odometry still yields zero commands (``odom_timeout``) exactly as before.
+        """
+
+        def __init__(self, **kwargs: Any) -> None:
+            super().__init__(**kwargs)
+            self.destroy_timer(self._control_timer)
+            self._control_timer = self.create_timer(self._cfg.period, self._watchdog)
+
+        def _on_odom(self, msg: Odometry) -> None:
+            before = self._odom_rx
+            super()._on_odom(msg)
+            if self._odom_rx is not before:
+                self._on_control()
+
+        def _watchdog(self) -> None:
+            rx = self._odom_rx
+            if rx is None or self._now() - rx > 1.5 * self._cfg.period or not math.isfinite(rx):
+                self._on_control()
+
+    return OdomDrivenController
+
+
+def __getattr__(name: str) -> Any:  # lazy: importing the controller pulls in many messages
+    if name == "OdomDrivenController":
+        return _odom_driven_class()
+    raise AttributeError(name)
+
+
+def make_node(name: str, context: Any = None) -> Node:
+    """Construct node ``name`` (see the module docstring)."""
+    if name == "controller":
+        from ..nodes.controller import ControllerNode
+
+        return ControllerNode(context=context)
+    if name == "controller_odom":
+        return _odom_driven_class()(context=context)
+    if name == "echo":
+        from .echo import EchoNode
+
+        return EchoNode(context=context)
+    if name == "fake_robot":
+        from ..nodes.fake_robot import FakeRobotNode
+
+        return FakeRobotNode(context=context)
+    raise ValueError(f"unknown node {name!r}; choose one of {', '.join(NODE_NAMES)}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        own, ros = argv[:i], argv[i:]
+    else:
+        own, ros = argv, []
+    ap = argparse.ArgumentParser(prog="python -m ssmr_control.bench.host", description=__doc__.splitlines()[0])
+    ap.add_argument("node", choices=NODE_NAMES)
+    ap.add_argument("--executor", choices=EXECUTORS, default="single")
+    a = ap.parse_args(own)
+    rclpy.init(args=[f"bench-{a.node}", *ros], signal_handler_options=SignalHandlerOptions.NO)
+    flag = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: flag.set())
+    node: Node | None = None
+    try:
+        node = make_node(a.node)
+        executor = make_executor(a.executor)
+        executor.add_node(node)
+        while rclpy.ok() and not flag.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if rclpy.ok() and hasattr(node, "publish_zero_and_wait"):
+                node.publish_zero_and_wait()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

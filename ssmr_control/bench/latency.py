@@ -1,0 +1,277 @@
+"""``ssmr bench latency``: odometry stamp -> receipt of the resulting cmd_vel, over DDS on loopback.
+
+A driver node in this process publishes ``nav_msgs/Odometry`` at ``rate`` [Hz] (stamped
+with the system clock just before publishing, reliable QoS like the fake robot and
+``turtlebot3_node``) and subscribes ``cmd_vel``. The node under test runs as a child
+process on the same ``ROS_DOMAIN_ID``. The latency of odometry sample ``k`` is
+``t_receipt(cmd) - stamp_k`` for the *first* command that was computed from sample ``k``.
+
+Pairing a command with its odometry:
+
+- **echo** (:mod:`.echo`): the echo copies the odometry stamp into the command's header.
+- **controller**: its command's stamp is its own publish time, so the pairing is by value.
+  Sample ``k`` carries the pose ``(X0 + k DX, Y0, 0)``: the robot creeps along x towards a
+  single far way-point, so Algorithm 1 never switches and the odometry guard never fires.
+  The driver computes the command the controller must send for each pose with the same core
+  functions (eq. 10, the law, Algorithm 2 as in ``MissionRunner.tick`` and
+  ``ControllerNode.publish_cmd``), which is bit-identical, and looks each received command
+  up in that table. A command repeating an already answered sample (a timer tick with no new
+  odometry) is a duplicate and not counted; a sample that no command ever answers (two
+  samples within one control period) is *skipped*; both are reported.
+
+The shipped controller computes on a timer at ``control_rate`` (set equal to ``rate``
+here), so its latency includes the wait for the next tick: on average half a period, with a
+phase that is fixed for a run and random between runs. ``controller_odom``
+(:class:`~.host.OdomDrivenController`) is a prototype that computes on odometry arrival.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from .procs import Child, CpuMeter, ros_args, start_child
+from .stats import latency_summary
+
+__all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS", "EXECUTOR_CHOICES"]
+
+#: Nodes the driver can measure: name -> how their commands are paired with odometry.
+TARGETS = ("controller", "controller_odom", "echo")
+#: ``default`` runs the node's own ``main`` (the shipped spin loop); others go through :mod:`.host`.
+EXECUTOR_CHOICES = ("default", "single", "events", "multi")
+
+#: Creeping pose of the odometry [m]: start, step per sample, fixed y.
+X0, DX, Y0 = 0.0, 1e-5, 0.0
+#: The single way-point, far enough that Sigma stays >> epsilon for the whole run.
+TARGET_POSE = (2.0, 1.0, 0.5)
+#: Give up if the node under test has not answered within this long [s].
+READY_TIMEOUT = 30.0
+
+
+@dataclass
+class LatencyOptions:
+    """One latency run.
+
+    Attributes:
+        rate: odometry rate [Hz].
+        duration: measured window [s] (after ``warmup``).
+        executor: the node's executor (see :data:`EXECUTOR_CHOICES`).
+        law: the controller's law.
+        control_rate: the controller's ``control_rate`` [Hz]; default ``rate``.
+        warmup: seconds after the first answer that are not measured [s].
+        driver_executor: the driver's own executor (``single`` or ``events``).
+        log_dir: where the child's log goes (default a temporary directory).
+    """
+
+    rate: float
+    duration: float = 10.0
+    executor: str = "default"
+    law: str = "robust"
+    control_rate: float | None = None
+    warmup: float = 1.0
+    driver_executor: str = "single"
+    log_dir: Path | None = None
+
+
+@dataclass
+class TargetResult:
+    """What the driver saw for one node under test."""
+
+    target: str
+    executor: str
+    latencies: list[float] = field(default_factory=list)   # [s]
+    sent: int = 0
+    duplicates: int = 0
+    unmatched: int = 0
+    cpu_percent: float = math.nan
+
+    def summary(self) -> dict[str, Any]:
+        s = latency_summary(self.latencies)
+        s.update({
+            "executor": self.executor, "sent": self.sent,
+            "answered_fraction": (len(self.latencies) / self.sent) if self.sent else 0.0,
+            "duplicates": self.duplicates, "unmatched": self.unmatched, "cpu_percent": self.cpu_percent,
+        })
+        return s
+
+
+def _mission_file(directory: Path) -> Path:
+    from ..core.transforms import Pose
+    from ..io.mission import Mission, dump_mission
+
+    x, y, th = TARGET_POSE
+    m = Mission(name="bench_latency", waypoints=(Pose(x, y, th),), tolerance=0.1, goal_tolerance=1e-3,
+                start=Pose(X0, Y0, 0.0))
+    path = directory / "bench_latency.yaml"
+    path.write_text(dump_mission(m), encoding="utf-8")
+    return path
+
+
+def expected_command(law: Any, k: int) -> tuple[float, float]:
+    """The command the controller publishes for odometry sample ``k`` (bit-identical)."""
+    from ..core.follower import posture_command
+    from ..core.saturation import saturate
+    from ..core.transforms import Pose
+
+    p = law.params
+    cmd = posture_command(law, Pose(X0 + k * DX, Y0, 0.0), Pose(*TARGET_POSE))
+    v, w, _ = saturate(cmd.v, cmd.w, p.c, p.v_max)   # ControllerNode.publish_cmd saturates again
+    return float(v), float(w)
+
+
+def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
+    if target == "echo":
+        ex = "single" if opts.executor == "default" else opts.executor
+        return start_child("echo", "ssmr_control.bench.host", ["echo", "--executor", ex], log_dir)
+    rate = opts.control_rate or opts.rate
+    params = [f"mission_file:={_mission_file(log_dir)}", f"law:={opts.law}", f"control_rate:={float(rate)!r}",
+              "autostart:=true", "use_imu_yaw:=false", "use_stamped_cmd_vel:=true"]
+    if target == "controller" and opts.executor == "default":
+        return start_child("controller", "ssmr_control.nodes.controller", ros_args(params), log_dir)
+    ex = "single" if opts.executor == "default" else opts.executor
+    return start_child(target, "ssmr_control.bench.host", [target, "--executor", ex, *ros_args(params)], log_dir)
+
+
+def run_target(target: str, opts: LatencyOptions) -> TargetResult:
+    """Start ``target`` as a child, drive it, and pair commands with odometry."""
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.signals import SignalHandlerOptions
+
+    from ..core.laws import make_law
+    from ..nodes.controller import CMD_QOS
+    from ..nodes.fake_robot import SENSOR_PUB_QOS
+    from .host import make_executor
+
+    if target not in TARGETS:
+        raise ValueError(f"unknown target {target!r}")
+    if not (opts.rate > 0 and math.isfinite(opts.rate)):
+        raise ValueError(f"rate must be > 0, got {opts.rate}")
+    log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bench_latency_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    law = make_law(opts.law)
+    res = TargetResult(target, opts.executor)
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    child: Child | None = None
+    try:
+        node = rclpy.create_node("ssmr_bench_driver", context=context)
+        pub = node.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
+        sent_stamp: list[int] = []          # stamp [ns] of sample k
+        rx: list[tuple[int, int, float, float]] = []   # (receipt [ns], stamp [ns], v, w)
+        sending = [True]
+
+        def on_cmd(msg: TwistStamped) -> None:
+            t = time.time_ns()
+            st = msg.header.stamp
+            rx.append((t, st.sec * 1_000_000_000 + st.nanosec, msg.twist.linear.x, msg.twist.angular.z))
+
+        node.create_subscription(TwistStamped, "cmd_vel", on_cmd, CMD_QOS)
+        msg = Odometry()
+        msg.header.frame_id, msg.child_frame_id = "odom", "base_footprint"
+        msg.pose.pose.orientation.w = 1.0
+        msg.pose.pose.position.y = Y0
+
+        def on_timer() -> None:
+            if not sending[0]:
+                return
+            k = len(sent_stamp)
+            msg.pose.pose.position.x = X0 + k * DX
+            t = time.time_ns()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
+            pub.publish(msg)
+            sent_stamp.append(t)
+
+        node.create_timer(1.0 / opts.rate, on_timer)
+        executor = make_executor(opts.driver_executor, context=context)
+        executor.add_node(node)
+        child = _child(target, opts, log_dir)
+
+        def spin_for(seconds: float, until: Callable[[], bool] = lambda: False) -> bool:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                if until():
+                    return True
+                if not child.alive():
+                    raise RuntimeError(f"{target} exited with code {child.proc.returncode}:\n{child.tail()}")
+                executor.spin_once(timeout_sec=0.05)
+            return until()
+
+        if target == "echo":
+            def answered() -> bool:
+                return bool(rx)
+        else:
+            def answered() -> bool:
+                return any(v != 0.0 or w != 0.0 for _, _, v, w in rx[-5:])
+        if not spin_for(READY_TIMEOUT, answered):
+            raise RuntimeError(f"{target} did not answer within {READY_TIMEOUT:g} s:\n{child.tail()}")
+        spin_for(opts.warmup)
+        k0 = len(sent_stamp)
+        meter = CpuMeter(child.pid)
+        meter.start()
+        spin_for(opts.duration)
+        k1 = len(sent_stamp)
+        res.cpu_percent = meter.stop()
+        sending[0] = False
+        t_stop = time.time_ns()
+        spin_for(0.3)   # the last answers in flight
+        res.sent = k1 - k0
+        _pair(target, law, sent_stamp, rx, k0, k1, t_stop, res)
+    finally:
+        if child is not None:
+            child.stop()
+        rclpy.try_shutdown(context=context)
+    return res
+
+
+def _pair(target: str, law: Any, sent_stamp: list[int], rx: list[tuple[int, int, float, float]],
+          k0: int, k1: int, t_stop: int, res: TargetResult) -> None:
+    """Pair received commands with samples ``k0 <= k < k1`` (see the module docstring).
+
+    Duplicates are counted while odometry was flowing (before ``t_stop`` [ns]); after it
+    stops, the controller repeats its last command until odometry goes stale, by design.
+    """
+    if target == "echo":
+        index = {st: k for k, st in enumerate(sent_stamp)}
+        key_of: Callable[[tuple[int, int, float, float]], Any] = lambda r: r[1]
+    else:
+        index = {}
+        for k in range(len(sent_stamp)):
+            index.setdefault(expected_command(law, k), k)
+        key_of = lambda r: (r[2], r[3])
+    done: set[int] = set()
+    for r in rx:
+        k = index.get(key_of(r))
+        if k is None:
+            res.unmatched += 1      # the zeros before the first odometry, the final zero
+            continue
+        if k in done:
+            if k0 <= k < k1 and r[0] < t_stop:
+                res.duplicates += 1
+            continue
+        done.add(k)
+        if k0 <= k < k1:
+            res.latencies.append((r[0] - sent_stamp[k]) * 1e-9)
+
+
+def run_latency(opts: LatencyOptions, controller: str = "controller") -> dict[str, Any]:
+    """Echo first, then ``controller``, same rate and executor: the JSON of ``ssmr bench latency``."""
+    echo = run_target("echo", opts).summary()
+    ctrl = run_target(controller, opts).summary()
+    return {
+        "rate": float(opts.rate),
+        "duration_s": float(opts.duration),
+        "executor": opts.executor,
+        "controller_node": controller,
+        "control_rate": float(opts.control_rate or opts.rate),
+        "controller": ctrl,
+        "echo": echo,
+        "ratio_p50": ctrl["p50_ms"] / echo["p50_ms"] if echo["p50_ms"] > 0 else math.nan,
+        "ratio_p99": ctrl["p99_ms"] / echo["p99_ms"] if echo["p99_ms"] > 0 else math.nan,
+    }

@@ -1,0 +1,113 @@
+"""``ssmr bench laws``: microseconds per control step on the scalar path, per law.
+
+Three levels, each on floats only (the ``SCALAR`` ops of :mod:`ssmr_control.core._ops`):
+
+- ``law_us``: the posture law alone, ``law(ex, ey, eth)`` (eq. 16-17 or a baseline);
+- ``posture_us``: eq. 10, the law and Algorithm 2 (``posture_command``);
+- ``step_us``: one Algorithm 1 step (``WaypointFollower.step``), which is what the
+  controller runs per control period.
+
+Each figure is the best of ``repeats`` timed loops of ``calls`` calls over a fixed set of
+random poses (the minimum is the figure least disturbed by the rest of the machine). A
+cProfile pass over ``step`` lists the hot spots and checks that no numpy function is
+called on this path.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import math
+import pstats
+import random
+import time
+from typing import Any, Callable
+
+__all__ = ["time_per_call", "bench_laws", "profile_step"]
+
+#: Poses are drawn in this box around the origin [m, m, rad]; the target is far outside it,
+#: so Algorithm 1 never switches during a timing loop.
+_BOX = 1.0
+_TARGET = (5.0, 3.0, 1.0)
+
+
+def time_per_call(fn: Callable[[int], Any], calls: int, repeats: int) -> float:
+    """Best over ``repeats`` of the mean time of ``fn(i)`` for ``i < calls`` [µs]."""
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        for i in range(calls):
+            fn(i)
+        best = min(best, (time.perf_counter_ns() - t0) / calls)
+    return best * 1e-3
+
+
+def _poses(n: int, seed: int = 1) -> list[Any]:
+    from ..core.transforms import Pose
+
+    rng = random.Random(seed)
+    return [Pose(rng.uniform(-_BOX, _BOX), rng.uniform(-_BOX, _BOX), rng.uniform(-math.pi, math.pi))
+            for _ in range(n)]
+
+
+def bench_laws(calls: int = 20000, repeats: int = 5, laws: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """µs per call of each law at the three levels (see the module docstring)."""
+    from ..core.follower import WaypointFollower, posture_command
+    from ..core.laws import LAW_NAMES, make_law
+    from ..core.saturation import saturate
+    from ..core.transforms import Pose, target_frame_error
+
+    if calls < 1 or repeats < 1:
+        raise ValueError("calls and repeats must be >= 1")
+    poses = _poses(1024)
+    mask = len(poses) - 1
+    target = Pose(*_TARGET)
+    errors = [target_frame_error(p.x, p.y, p.theta, *target) for p in poses]
+    out: dict[str, Any] = {}
+    for name in laws or LAW_NAMES:
+        law = make_law(name)
+        follower = WaypointFollower([target], law, tolerance=0.1, goal_tolerance=1e-3)
+        out[name] = {
+            "law_us": time_per_call(lambda i: law(*errors[i & mask]), calls, repeats),
+            "posture_us": time_per_call(lambda i: posture_command(law, poses[i & mask], target), calls, repeats),
+            "step_us": time_per_call(lambda i: follower.step(poses[i & mask]), calls, repeats),
+        }
+    p = make_law("robust").params
+    parts = {
+        "target_frame_error_us": time_per_call(lambda i: target_frame_error(*poses[i & mask], *target),
+                                               calls, repeats),
+        "saturate_us": time_per_call(lambda i: saturate(0.3, 2.0 * (i & 1) - 0.5, p.c, p.v_max), calls, repeats),
+    }
+    return {"calls": calls, "repeats": repeats, "laws": out, "parts": parts}
+
+
+def profile_step(law_name: str = "robust", calls: int = 20000, top: int = 8) -> dict[str, Any]:
+    """cProfile of ``calls`` follower steps: the top functions by own time, and numpy calls."""
+    from ..core.follower import WaypointFollower
+    from ..core.laws import make_law
+    from ..core.transforms import Pose
+
+    poses = _poses(1024)
+    mask = len(poses) - 1
+    follower = WaypointFollower([Pose(*_TARGET)], make_law(law_name), tolerance=0.1, goal_tolerance=1e-3)
+    prof = cProfile.Profile()
+    prof.enable()
+    for i in range(calls):
+        follower.step(poses[i & mask])
+    prof.disable()
+    st = pstats.Stats(prof)
+    total = sum(v[2] for v in st.stats.values()) or 1.0  # type: ignore[attr-defined]
+    rows = []
+    numpy_calls = 0
+    for (file, line, func), (cc, nc, tt, ct, callers) in st.stats.items():  # type: ignore[attr-defined]
+        where = f"{file.rsplit('/', 2)[-1] if '/' in file else file}:{line}({func})"
+        if "numpy" in file:
+            numpy_calls += nc
+        rows.append((tt, nc, where))
+    rows.sort(reverse=True)
+    return {
+        "law": law_name,
+        "calls": calls,
+        "numpy_calls": numpy_calls,
+        "hotspots": [{"function": w, "calls_per_step": nc / calls, "own_time_fraction": tt / total}
+                     for tt, nc, w in rows[:top]],
+    }

@@ -1,0 +1,181 @@
+"""``ssmr bench``: every sub-command runs on tiny sizes and prints its JSON keys.
+
+Timings are never asserted (machines differ); only that the figures exist, are finite and
+positive, and that the measurement itself is sound (pairing, same work on both sides).
+The DDS benchmarks run real nodes over loopback (conftest.py sets the domain and range).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ssmr_control.bench.stats import finite_positive, percentile
+from ssmr_control.cli.main import main
+
+
+def run_json(*argv: str) -> dict[str, Any]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = main(["bench", *argv, "--json"])
+    assert rc == 0
+    text = out.getvalue()
+    assert text.count("\n") == 1, "exactly one JSON line"
+    return json.loads(text)
+
+
+def assert_positive(d: dict[str, Any], *keys: str) -> None:
+    for k in keys:
+        assert finite_positive(d[k]), f"{k} = {d[k]!r}"
+
+
+# -- pure parts ------------------------------------------------------------------------------
+
+def test_percentile_matches_numpy() -> None:
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 100):
+        x = list(rng.exponential(size=n))
+        for q in (0, 50, 99, 100):
+            assert percentile(x, q) == pytest.approx(float(np.percentile(x, q)), rel=1e-12)
+    assert math.isnan(percentile([], 50))
+
+
+def test_pairing_by_value_counts_duplicates_and_skips() -> None:
+    from ssmr_control.bench.latency import TargetResult, _pair, expected_command
+    from ssmr_control.core.laws import make_law
+
+    law = make_law("robust")
+    sent = [1_000_000_000 + 5_000_000 * k for k in range(6)]
+    cmd = [expected_command(law, k) for k in range(6)]
+    assert len(set(cmd)) == 6, "the creeping pose gives a distinct command per sample"
+    # sample 2 answered twice (a tick without new odometry), sample 3 never (skipped), a stray zero
+    rx = [(sent[0] + 1_000_000, 0, 0.0, 0.0)]
+    rx += [(sent[k] + 2_000_000, 0, *cmd[k]) for k in (0, 1, 2)]
+    rx += [(sent[2] + 4_000_000, 0, *cmd[2]), (sent[4] + 3_000_000, 0, *cmd[4]), (sent[5] + 1_000_000, 0, *cmd[5])]
+    res = TargetResult("controller", "default")
+    _pair("controller", law, sent, rx, 1, 6, t_stop=sent[5] + 10_000_000, res=res)
+    assert res.unmatched == 1 and res.duplicates == 1
+    assert res.latencies == pytest.approx([2e-3, 2e-3, 3e-3, 1e-3])   # samples 1, 2, 4, 5
+
+
+def test_pairing_by_stamp_for_the_echo() -> None:
+    from ssmr_control.bench.latency import TargetResult, _pair
+    from ssmr_control.core.laws import make_law
+
+    sent = [10, 20, 30]
+    rx = [(15, 10, 0.05, 0.1), (27, 20, 0.05, 0.1), (33, 30, 0.05, 0.1)]
+    res = TargetResult("echo", "default")
+    _pair("echo", make_law("robust"), sent, rx, 0, 3, t_stop=100, res=res)
+    assert res.latencies == pytest.approx([5e-9, 7e-9, 3e-9])
+
+
+def test_unknown_executor_is_refused() -> None:
+    from ssmr_control.bench.host import make_executor
+
+    with pytest.raises(ValueError, match="unknown executor"):
+        make_executor("fastest")
+
+
+def test_cpu_seconds_of_this_process_grows() -> None:
+    import os
+
+    from ssmr_control.bench.procs import cpu_seconds
+
+    a = cpu_seconds(os.getpid())
+    x = 0.0
+    for i in range(300_000):
+        x += i * 0.5
+    assert cpu_seconds(os.getpid()) >= a
+
+
+# -- the commands, tiny --------------------------------------------------------------------------
+
+def test_bench_laws_json() -> None:
+    r = run_json("laws", "--calls", "50", "--repeats", "1")
+    from ssmr_control.core.laws import LAW_NAMES
+
+    assert set(r["laws"]) == set(LAW_NAMES)
+    for s in r["laws"].values():
+        assert_positive(s, "law_us", "posture_us", "step_us")
+    assert r["profile"]["numpy_calls"] == 0, "the scalar path must not call numpy"
+    assert r["profile"]["hotspots"]
+
+
+def test_bench_sim_json() -> None:
+    r = run_json("sim", "--n", "16", "--t-sim", "0.2", "--n-scalar", "2")
+    assert_positive(r, "scalar_steps_per_s", "batch_steps_per_s", "ratio")
+    assert r["max_abs_diff_vs_scalar"] < 1e-9, "batch and scalar did the same work"
+
+
+def test_bench_region_json() -> None:
+    r = run_json("region", "--grid", "3", "--thetas", "2", "--dts", "2e-2", "--ref-dt", "1e-2",
+                 "--t-max", "1", "--workers", "1")
+    assert r["n"] == 18 and len(r["runs"]) == 2
+    for row in r["runs"]:
+        assert_positive(row, "wall_s", "robot_steps_per_s")
+    assert 0.0 <= r["runs"][0]["converged_equal_fraction"] <= 1.0
+
+
+def test_bench_eval_json() -> None:
+    r = run_json("eval", "--messages", "200", "--repeats", "1", "--no-cli")
+    assert r["messages"] == 400 and r["odom_messages"] == 200
+    assert_positive(r, "messages", "eval_msgs_per_s", "raw_msgs_per_s", "ratio")
+
+
+def test_bench_latency_json_over_dds() -> None:
+    r = run_json("latency", "--rate", "50", "--duration", "1", "--warmup", "0.2")
+    assert r["rate"] == 50.0
+    for name in ("controller", "echo"):
+        assert_positive(r[name], "p50_ms", "p99_ms")
+        assert r[name]["answered_fraction"] > 0.5
+    assert r["echo"]["unmatched"] == 0
+    assert_positive(r, "ratio_p50")
+
+
+def test_bench_latency_odom_driven_events_executor() -> None:
+    r = run_json("latency", "--rate", "50", "--duration", "1", "--warmup", "0.2", "--executor", "events",
+                 "--controller", "odom")
+    assert r["controller_node"] == "controller_odom" and r["executor"] == "events"
+    assert_positive(r["controller"], "p50_ms", "p99_ms")
+    assert r["controller"]["answered_fraction"] > 0.9, "event-driven: every sample is answered"
+
+
+def test_bench_cpu_json_over_dds() -> None:
+    r = run_json("cpu", "--duration", "1")
+    assert_positive(r, "controller_cpu_percent", "fake_robot_cpu_percent")
+    assert r["state"] == "running", "the controller was computing commands during the window"
+
+
+def _tiny_mission(tmp_path: Path) -> Path:
+    p = tmp_path / "tiny.yaml"
+    p.write_text("name: tiny\ntolerance: 0.1\ngoal_tolerance: 0.02\nstart: {x: 0.0, y: 0.0, theta: 0.0}\n"
+                 "waypoints:\n  - {x: 0.08, y: 0.0, theta: 0.0}\n", encoding="utf-8")
+    return p
+
+
+def test_bench_lockstep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from ssmr_control.bench.lockstep import lockstep_param
+
+    mission = _tiny_mission(tmp_path)
+    if lockstep_param() is None:
+        assert main(["bench", "lockstep", "--mission", str(mission), "--json"]) == 2
+        assert "blocked" in capsys.readouterr().err
+        r = run_json("lockstep", "--mission", str(mission), "--realtime", "--timeout", "30")
+    else:
+        r = run_json("lockstep", "--mission", str(mission), "--timeout", "30")
+    assert r["completed"] is True
+    assert_positive(r, "sim_time_s", "wall_s", "rtf")
+
+
+def test_bench_lockstep_bad_mission(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nwaypoints: []\n", encoding="utf-8")
+    assert main(["bench", "lockstep", "--mission", str(bad)]) == 2
+    assert "bad.yaml" in capsys.readouterr().err
