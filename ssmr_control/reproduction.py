@@ -13,7 +13,6 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -21,7 +20,7 @@ import numpy as np
 
 from .core import LAW_NAMES, ControlParams, Pose, Trajectory, make_law, pose_distance
 from .core.metrics import tau as tau_of, gamma as gamma_of
-from .hypotheses import VARIANTS, Variant, polar_identity_residuals, run_variant
+from .hypotheses import VARIANTS, polar_identity_residuals, run_variant
 from .io.mission import Mission, load_mission
 from .simruns import (
     ORIGIN, TABLE2_STARTS, finite_or_none, mission_start, region_record, run_mission, run_posture,
@@ -224,6 +223,7 @@ def reproduce(
     missions = _missions()
     res["mission_names"] = [m.name for m in missions]
     res["mission_tolerance"] = [m.tolerance for m in missions]
+    res["mission_starts"] = [list(mission_start(m)) for m in missions]
     mrec: dict[str, list[dict[str, Any]]] = {}
     m_traj: dict[str, list[Trajectory]] = {}
     for name in LAW_NAMES:
@@ -428,18 +428,6 @@ def _wrap(a: float) -> float:
 
 
 # --------------------------------------------------------------------------- text
-
-
-def _e(x: float | None, spec: str = ".2e") -> str:
-    return "—" if x is None else format(x, spec)
-
-
-def _f(x: float | None, spec: str = ".2f") -> str:
-    return "never" if x is None else format(x, spec)
-
-
-def _yes(b: bool) -> str:
-    return "yes" if b else "**no**"
 
 
 def summary_lines(res: Mapping[str, Any]) -> list[str]:

@@ -217,7 +217,10 @@ def render(res: Mapping[str, Any], fig: str) -> str:
     w("")
     w(_table(["dt [s]", *names], [[k] + [_e(x) for x in g[k]] for k in keys]))
     w("")
-    w(f"Paper case 1 gives no start pose; we start at (0, 0, 0). Cases 2 and 3 start on way-point 1.")
+    st0 = res["mission_starts"]
+    w("The paper gives no start pose for case 1; `config/missions/paper_case1.yaml` starts at "
+      f"({st0[0][0]:g}, {st0[0][1]:g}, {st0[0][2]:g}). Cases 2 and 3 start at ({st0[1][0]:g}, {st0[1][1]:g}, "
+      f"{st0[1][2]:g}), which is also their way-point 1.")
     w("")
     for j in range(3):
         img(f"repro_mission{j + 1}.png", f"{names[j]} every law")
@@ -346,6 +349,9 @@ def render(res: Mapping[str, Any], fig: str) -> str:
     w("")
     img("repro_region_robust.png", "stability map, robust law")
     img("repro_region_robust_xicr_neg.png", "stability map, robust law, x_ICR < 0")
+    w("The five Table 2 runs in the paper's layout (Figures 8-17), robust law solid, literal paper law dashed. "
+      "θ is drawn unwrapped, so a run that ends at ±2π has reached the goal heading.")
+    w("")
     for i in CASES:
         img(f"repro_case{i + 1}.png", f"Table 2 case {i + 1}: robust against paper")
 
