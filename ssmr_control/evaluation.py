@@ -128,7 +128,7 @@ class RunData:
         t1 = float(t[-1]) if self.t_stop is None else float(self.t_stop) + max(0.0, settle)
         i0 = max(int(np.searchsorted(t, t0, side="right")) - 1, 0)
         i1 = int(np.searchsorted(t, t1, side="right"))
-        if i1 <= i0:
+        if i1 <= i0 or t[-1] < t0:
             raise EvaluationError(
                 f"{self.source or 'run'}: no pose samples in the run window [{t0:.3f}, {t1:.3f}] s "
                 f"(samples span [{t[0]:.3f}, {t[-1]:.3f}] s)"

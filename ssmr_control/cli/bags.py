@@ -88,6 +88,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--loop", action="store_true", help="with --publish: start over at the end, until SIGINT")
     p.add_argument("--topics", nargs="+", metavar="T", help="with --publish: only these topics")
     p.add_argument("--clock", type=float, default=0.0, metavar="HZ", help="with --publish: also publish /clock at HZ")
+    p.add_argument("--delay", type=float, default=0.5, metavar="S",
+                   help="with --publish: wait S seconds for subscribers to match before playing (default 0.5)")
+    p.add_argument("--wait-matched", type=float, default=0.0, metavar="S",
+                   help="with --publish: then wait up to S seconds until every topic has a subscriber")
     _param_args(p)
     p.set_defaults(func=cmd_replay)
 
@@ -479,7 +483,7 @@ def _publish(args: argparse.Namespace) -> int:
     node = rclpy.create_node("ssmr_play", context=context)
     try:
         res = play_bag(node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics, clock_hz=args.clock,
-                       stop=stop, on_event=lambda s: print(s, file=sys.stderr))
+                       delay=args.delay, wait_matched=args.wait_matched, stop=stop, on_event=lambda s: print(s, file=sys.stderr))
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)

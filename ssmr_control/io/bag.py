@@ -339,6 +339,12 @@ class Bag:
             raise BagError(f"{self.path}: cannot read messages: {msg}{_hint(msg)}") from None
         return {n: (np.asarray(stamps[n], dtype=np.int64), datas[n]) for n in names}
 
+    def connection(self, topic: str) -> Any:
+        """The rosbags connection of ``topic`` (its type, offered QoS profiles)."""
+        if topic not in self._conns:
+            raise BagError(f"{self.path}: no topic {topic!r} in the bag; it has: {self.topics_text()}")
+        return self._conns[topic][0]
+
     def msgtype(self, topic: str) -> str:
         return str(self._conns[topic][0].msgtype)
 

@@ -17,7 +17,6 @@ QoS per topic, so that live nodes connect as they did to the recorded publishers
 
 from __future__ import annotations
 
-import heapq
 import threading
 import time
 from dataclasses import dataclass, field
@@ -63,6 +62,7 @@ def play_bag(
     topics: Iterable[str] | None = None,
     clock_hz: float = 0.0,
     delay: float = 0.5,
+    wait_matched: float = 0.0,
     stop: threading.Event | None = None,
     max_loops: int | None = None,
     on_event: Callable[[str], None] | None = None,
@@ -77,6 +77,9 @@ def play_bag(
         topics: the topics to play; default all.
         clock_hz: publish ``/clock`` at this rate [Hz] of bag time; 0 = off.
         delay: wait before the first message, so that subscribers can match [s].
+        wait_matched: if > 0, also wait (at most this long [s]) until every publisher has
+            matched at least one subscriber. DDS discovery of a new process can take a few
+            seconds; without this, messages sent before a subscriber matched are not seen by it.
         stop: set it to stop playing (a signal handler does).
         max_loops: with ``loop``, stop after this many passes.
     """
@@ -88,7 +91,7 @@ def play_bag(
         bag.require_messages()
         names = list(bag.topics) if topics is None else [bag.resolve(t) for t in topics]
         raw = bag.read_raw(names)
-        conns = {c.topic: c for c in bag._reader.connections if c.topic in names}
+        conns = {n: bag.connection(n) for n in names}
     pubs: dict[str, Any] = {}
     for name in names:
         msgtype = bag_type = conns[name].msgtype
@@ -100,9 +103,11 @@ def play_bag(
         qos, qos_name = play_qos(name, msgtype, getattr(conns[name].ext, "offered_qos_profiles", ()))
         pubs[name] = node.create_publisher(cls, name, qos)
         say(f"play: {name} [{msgtype}] {raw[name][0].size} messages ({qos_name})")
-    events = list(heapq.merge(*[
-        ((int(t), name, d) for t, d in zip(raw[name][0], raw[name][1])) for name in pubs
-    ], key=lambda e: e[0]))
+    # (receive time, topic, bytes) in time order; ties keep the bag's topic order.
+    events = sorted(
+        ((int(t), name, d) for name in pubs for t, d in zip(raw[name][0], raw[name][1])),
+        key=lambda e: e[0],
+    )
     result = PlayResult(counts={n: 0 for n in pubs})
     if not events:
         return result
@@ -111,11 +116,21 @@ def play_bag(
         from rosgraph_msgs.msg import Clock
 
         clock_pub = node.create_publisher(Clock, "/clock", 10)
-    t_first, t_last = events[0][0], events[-1][0]
+    t_first = events[0][0]
     wall0 = time.monotonic()
     if stop.wait(max(0.0, delay)):
         result.interrupted = True
         return result
+    if wait_matched > 0.0:
+        deadline = time.monotonic() + wait_matched
+        while not all(p.get_subscription_count() > 0 for p in pubs.values()):
+            if time.monotonic() >= deadline:
+                lonely = [n for n, p in pubs.items() if p.get_subscription_count() == 0]
+                say(f"play: no subscriber after {wait_matched:g} s on {', '.join(lonely)}; playing anyway")
+                break
+            if stop.wait(0.02):
+                result.interrupted = True
+                return result
     while not stop.is_set():
         start = time.monotonic()
         next_clock = t_first
@@ -137,7 +152,6 @@ def play_bag(
         result.loops += 1
         if not loop or (max_loops is not None and result.loops >= max_loops):
             break
-        _ = t_last
     result.wall_s = time.monotonic() - wall0
     return result
 

@@ -17,7 +17,8 @@ nothing, silently, so this matters):
 - the latched controller topics (``/controller/status``, ``/controller/mission``) and any
   topic whose publishers all offer transient-local durability: reliable, transient local,
   so that a message published *before* the recorder started (the mission) is delivered;
-- everything else: reliable if every publisher is reliable, best effort otherwise.
+- everything else: reliable and keep-all if every publisher is reliable (a burst is held by
+  flow control, never overwritten after it was acknowledged), best effort otherwise.
 
 Types come from the caller (``(name, type)`` pairs) or from the ROS graph. Topics not yet
 on the graph after a bounded wait are picked up later by a timer on the node, as
@@ -313,9 +314,13 @@ class BagRecorder:
         if all_tl or (not pubs and spec.name in LATCHED_TOPICS):
             return _latched_qos(), offered, "reliable, transient local"
         any_be = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs)
-        rel = ReliabilityPolicy.BEST_EFFORT if any_be else ReliabilityPolicy.RELIABLE
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH, reliability=rel)
-        return qos, offered, "best effort" if any_be else "reliable"
+        if any_be:
+            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
+                              reliability=ReliabilityPolicy.BEST_EFFORT), offered, "best effort"
+        # Reliable and keep-all: a burst larger than any depth is held (flow control), not
+        # overwritten in the reader's queue after DDS acknowledged it.
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        return qos, offered, "reliable"
 
     def _subscribe(self, spec: TopicSpec, msgtype: str) -> None:
         try:

@@ -14,6 +14,8 @@ nodes, recorded by :class:`~.bag_recorder.BagRecorder`:
   ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller sends
   plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. The bag holds
   the noisy topics the controller saw and the fake robot's ground truth on ``/truth/odom``.
+- ``paper_case2_sim`` is the core simulation of the noisy run's mission (``ssmr bag simulate``),
+  the reference for ``ssmr eval bags/paper_case2_noisy --reference bags/paper_case2_sim``;
 - ``table2_case3_sqlite3`` is ``table2_case3`` converted to sqlite3 storage with
   ``rosbags-convert`` (another tool reading our MCAP and writing sqlite3).
 
@@ -81,6 +83,7 @@ class Sample:
     quantize: bool = False
     goal_tolerance: float | None = None
     convert_from: str | None = None
+    simulate: bool = False
     storage: str = "mcap"
     timeout: float = 240.0
     description: str = ""
@@ -95,6 +98,8 @@ SAMPLES: dict[str, Sample] = {s.name: s for s in (
     Sample("paper_case3", "paper_case3.yaml", description="Table 4 case 3"),
     Sample("paper_case2_noisy", "paper_case2_experiment.yaml", noise=NoiseProfile(), stamped=False, quantize=True,
            description="Table 4 case 2 with odometry/IMU noise, 40+-15 ms latency, the OpenCR dead band, Twist"),
+    Sample("paper_case2_sim", "paper_case2_experiment.yaml", simulate=True,
+           description="the core simulation of the same mission (ssmr bag simulate): the reference of paper_case2_noisy"),
     Sample("table2_case3_sqlite3", "table2_case3.yaml", convert_from="table2_case3", storage="sqlite3",
            description="table2_case3 converted to sqlite3 storage with rosbags-convert"),
 )}
@@ -138,6 +143,13 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
                    "--dst-storage", s.storage]
             say(" ".join(cmd))
             subprocess.run(cmd, check=True, capture_output=True)
+        elif s.simulate:
+            cmd = [sys.executable, "-c", _SSMR, "bag", "simulate", str(mission_path(s.mission)), str(bag),
+                   "--law", s.law]
+            say(" ".join(cmd))
+            done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600)
+            if done.returncode != 0:
+                raise BagError(f"{s.name}: ssmr bag simulate failed ({done.returncode}):\n{done.stderr[-2000:]}")
         elif s.noise is None:
             cmd = bringup_command(s, bag)
             say(" ".join(cmd))

@@ -1,0 +1,49 @@
+"""``ssmr bringup --record``, then ``ssmr eval``: the same metrics as the live run; then
+``ssmr replay``: the same commands.
+
+One short posture mission (Table 2 case 3, about 10 s) over real DDS. Tolerances as in
+test_eval_cli: reached/total equal, gamma_pos within 1 mm (the way-point is not the start
+pose), max_wheel_speed within 1e-9 m/s; the replay within 1e-6.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
+
+
+def _run(*args: str, timeout: float = 240) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*SSMR, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("twist", [False, True], ids=["TwistStamped", "Twist"])
+def test_record_then_eval_gives_the_live_metrics(tmp_path: Path, twist: bool) -> None:
+    bag = tmp_path / "run"
+    mission = REPO / "config" / "missions" / "table2_case3.yaml"
+    live = _run("bringup", "--mission", str(mission), "--record", str(bag), "--json", "--timeout", "120",
+                *(["--twist"] if twist else []))
+    assert live.returncode == 0, live.stderr[-3000:]
+    want = json.loads(live.stdout.strip().splitlines()[-1])
+    assert want["completed"]
+
+    ev = _run("eval", str(bag), "--json", "--use-imu-yaw")
+    assert ev.returncode == 0, ev.stderr
+    got = json.loads(ev.stdout)
+    assert (got["reached"], got["total"]) == (want["reached"], want["total"]) == (1, 1)
+    assert got["gamma_pos"][0] == pytest.approx(want["gamma_pos"][0], abs=1e-3)
+    assert got["max_wheel_speed"] == pytest.approx(want["max_wheel_speed"], abs=1e-9)
+    assert got["sigma_i"] == pytest.approx(1.8621, abs=1e-3)          # Table 2, case 3
+    assert got["sigma_ss"] < 2e-3 and got["tau"] is not None
+    assert got["topics"]["mission"] == "/controller/mission" and got["topics"]["status"] == "/controller/status"
+
+    rep = _run("replay", str(bag), "--json")
+    assert rep.returncode == 0, rep.stdout + rep.stderr
+    r = json.loads(rep.stdout)
+    assert r["passed"] and r["max_diff"] <= 1e-6 and r["compared"] > 100
