@@ -196,7 +196,8 @@ def _accept_negative_numbers(p: argparse.ArgumentParser) -> argparse.ArgumentPar
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``ssmr sim`` and its sub-commands."""
     sim = sub.add_parser("sim", help="closed-loop simulation, stability maps, paper reproduction",
-                         description=__doc__.split("\n\n")[0])
+                         description="Closed-loop simulation (eq. 2 under Algorithm 1, the law and Algorithm 2), "
+                         "stability maps and the paper reproduction. Defaults: paper Table 1, RK4, dt = 1e-3 s.")
     s = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
 
     p = s.add_parser("posture", help="point stabilisation from one start pose (Tables 2-3)",
