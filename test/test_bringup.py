@@ -100,3 +100,10 @@ def test_bad_input_is_a_clear_error_without_traceback(tmp_path):
     assert "waypoint 0" in err and "Traceback" not in err
     rc, _, err = bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--controller-param", "k1")
     assert rc == 2 and "NAME:=VALUE" in err
+
+
+def test_metric_keys_are_those_of_ssmr_sim_mission():
+    p = subprocess.run([sys.executable, "-c", SSMR, "sim", "mission", str(MISSIONS / "table2_case3.yaml"), "--json"],
+                       capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert p.returncode in (0, 1), p.stderr
+    assert tuple(json.loads(p.stdout)) == METRIC_KEYS
