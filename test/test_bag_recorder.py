@@ -245,3 +245,46 @@ def test_ssmr_record_duration_with_nothing_to_record(tmp_path: Path) -> None:
     assert "never appeared on the graph" in p.stderr
     with Bag(tmp_path / "quiet") as b:
         assert b.message_count == 0
+
+
+def test_concurrent_callbacks_multithreaded_executor(tmp_path: Path) -> None:
+    """Writes from several executor threads at once: every message lands, the bag is valid."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from std_msgs.msg import String
+
+    from ssmr_control.io.bag_recorder import BagRecorder
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    pub_node = rclpy.create_node("mt_pub", context=context)
+    rec_node = rclpy.create_node("mt_rec", context=context)
+    topics = [f"/mt/t{i}" for i in range(4)]
+    pubs = [pub_node.create_publisher(String, t, _qos("reliable")) for t in topics]
+    executor = MultiThreadedExecutor(num_threads=4, context=context)
+    executor.add_node(rec_node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    try:
+        rec = BagRecorder(rec_node, tmp_path / "mt", [(t, "std_msgs/msg/String") for t in topics], wait=0.0)
+        spinner.start()
+        deadline = time.monotonic() + 15
+        while not all(p.get_subscription_count() for p in pubs) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        for k in range(100):
+            for p in pubs:
+                p.publish(String(data=str(k)))
+        deadline = time.monotonic() + 15
+        while sum(rec.counts.values()) < 400 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        rec.close()
+    finally:
+        executor.shutdown()
+        pub_node.destroy_node()
+        rec_node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    with Bag(tmp_path / "mt") as b:
+        for t in topics:
+            assert b.topics[t].count == 100
+            assert b.series(t).texts == [str(k) for k in range(100)]

@@ -39,6 +39,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence, Union
 
+from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import (
@@ -204,6 +205,10 @@ class BagRecorder:
         wait: how long the constructor waits for the types of topics given without one to
             appear on the graph [s]. Those still missing are subscribed as they appear.
         on_event: optional callback for log lines (default: the node's logger).
+        callback_group: the group of the recording subscriptions; default one mutually
+            exclusive group per topic: a multi-threaded executor may record different topics
+            in parallel (writes are serialised by the recorder's lock), while the messages
+            of one topic are written in the order they arrived.
 
     Raises:
         BagError: the path exists, the storage is unknown, or a topic is malformed.
@@ -219,6 +224,7 @@ class BagRecorder:
         compression: str | None = None,
         wait: float = 2.0,
         on_event: Callable[[str], None] | None = None,
+        callback_group: CallbackGroup | None = None,
     ) -> None:
         if storage not in STORAGES:
             raise BagError(f"unknown storage {storage!r}; use one of: {', '.join(STORAGES)}")
@@ -227,6 +233,7 @@ class BagRecorder:
         self.storage = storage
         self._log = on_event or (lambda s: node.get_logger().info(s))
         self._lock = threading.RLock()
+        self._group = callback_group
         self._closed = False
         self.dropped_after_close = 0
         specs = parse_topic_specs(DEFAULT_TOPICS if topics is None else topics)
@@ -345,7 +352,8 @@ class BagRecorder:
         spec.qos = qos_name
         spec.subscribed = True
         spec.subscription = self.node.create_subscription(
-            cls, spec.name, self._callback(spec), qos, raw=True
+            cls, spec.name, self._callback(spec), qos, raw=True,
+            callback_group=self._group or MutuallyExclusiveCallbackGroup(),
         )
         self._log(f"record: {spec.name} [{msgtype}] ({qos_name})")
 
