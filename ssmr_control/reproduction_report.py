@@ -142,7 +142,7 @@ def render(res: Mapping[str, Any], fig: str) -> str:
     for n in LAW_NAMES:
         cells = []
         for r in t2[n]:
-            s = _e(r["sigma_ss"])
+            s = _e(r["sigma_ss"], ".3e")
             cells.append(s if r["converged"] else f"**{s}**")
         rows.append([f"`{n}`"] + cells + [f"{_count([r['converged'] for r in t2[n]])}/5"])
     w(_table(["Σ_ss", *(f"case {i + 1}" for i in CASES), "converged"], rows))
@@ -331,7 +331,7 @@ def render(res: Mapping[str, Any], fig: str) -> str:
       "once. Algorithm 2 scales (v, ω) by ζ ∈ (0, 1], a time rescaling that keeps V decreasing.")
     w("")
     rt = t2["robust"]
-    rows = [["Σ_ss ≤ 1e-3"] + [f"{_e(r['sigma_ss'])} ({'ok' if ok else 'MISSED'})" for r, ok in zip(rt, tg["sigma_ss"])],
+    rows = [["Σ_ss ≤ 1e-3"] + [f"{_e(r['sigma_ss'], '.3e')} ({'ok' if ok else 'MISSED'})" for r, ok in zip(rt, tg["sigma_ss"])],
             ["τ ≤ paper τ_sim [s]"] + [f"{_t(r['tau'])} ≤ {tp:.2f} ({'ok' if ok else 'MISSED'})"
                                          for r, tp, ok in zip(rt, P["tau_sim"], tg["tau"])]]
     w(_table(["target", *(f"case {i + 1}" for i in CASES)], rows))
