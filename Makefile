@@ -9,7 +9,8 @@ VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 # DDS stays on loopback here; the nodes themselves never hard-code this.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
-export ROS_DOMAIN_ID ?= 42
+export ROS_DOMAIN_ID ?= 23
+# (the test suite picks its own domain in test/conftest.py)
 export MPLBACKEND ?= Agg
 
 .PHONY: all venv test demo clean

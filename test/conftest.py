@@ -12,7 +12,9 @@ import sys
 from pathlib import Path
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(10 + os.getpid() % 80))
+# The suite picks its own domain (61-101, a range kept free of manual runs; 101 is the top safe
+# id on Linux), whatever the caller exported, unless SSMR_TEST_DOMAIN_ID says otherwise.
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("SSMR_TEST_DOMAIN_ID", str(61 + os.getpid() % 41))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,14 +1,31 @@
 """Smoke: the core imports without ROS and runs one paper case."""
 
+import subprocess
 import sys
 
 from ssmr_control.core import Pose, PostureSummary, make_law, simulate_posture
 
 
 def test_core_has_no_ros_imports():
-    import ssmr_control.core  # noqa: F401
+    """In a fresh interpreter: importing the core, the I/O of missions and the closed loop
+    must not pull in rclpy (other tests in this process may have imported it)."""
+    code = (
+        "import sys, ssmr_control.core, ssmr_control.io.mission, ssmr_control.closedloop, "
+        "ssmr_control.faults, ssmr_control.reliability\n"
+        "bad = [m for m in sys.modules if m == 'rclpy' or m.startswith(('rclpy.', 'rosidl'))]\n"
+        "print(bad); sys.exit(1 if bad else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
 
-    assert not any(m == "rclpy" or m.startswith("rclpy.") for m in sys.modules)
+
+def test_core_modules_do_not_mention_rclpy():
+    from pathlib import Path
+
+    import ssmr_control.core as core
+
+    for f in Path(core.__file__).parent.glob("*.py"):
+        assert "rclpy" not in f.read_text().replace("no rclpy", ""), f
 
 
 def test_robust_reaches_origin_from_table2_case4():
