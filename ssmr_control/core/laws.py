@@ -142,7 +142,7 @@ def robust_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) 
     """
     c = ops.cos(eth)
     s = ops.sin(eth)
-    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * s  # _icr_error, reusing cos and sin
     sgn = ops.where(-px * c - py * s >= 0.0, 1.0, -1.0)
     u, w = _lyapunov_polar(sgn * px, sgn * py, eth, p.k_rho, p.k_alpha, p.k_beta, ops)
     return sgn * u, w
