@@ -19,6 +19,21 @@ def test_core_has_no_ros_imports():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+def test_the_command_line_needs_no_ros_until_a_ros_command_runs():
+    """`ssmr sim ...` must work where rclpy is not installed: building the parser and running
+    an offline command import no rclpy."""
+    code = (
+        "import sys\n"
+        "from ssmr_control.cli.main import build_parser, main\n"
+        "build_parser()\n"
+        "rc = main(['sim', 'posture', '--start', '1', '0', '0', '--t-max', '1', '--json'])\n"
+        "bad = [m for m in sys.modules if m == 'rclpy' or m.startswith('rclpy.')]\n"
+        "print(bad, file=sys.stderr); sys.exit(1 if bad or rc else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr[-2000:]
+
+
 def test_core_modules_do_not_mention_rclpy():
     from pathlib import Path
 
