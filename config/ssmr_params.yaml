@@ -28,8 +28,8 @@ controller:
     deadband_v: 0.0
     # lift commands past this yaw-rate dead band [rad/s]; 0 = off, 0.01 for the TurtleBot3 bridge [0, 1]
     deadband_w: 0.0
-    # final alignment near the last way-point, robust to an x_icr error [m]; 0 = off [0, 1]
-    terminal_radius: 0.0
+    # final alignment near the last way-point, robust to an x_icr error and latency [m]; 0 = off (the paper's Algorithm 1) [0, 1]
+    terminal_radius: 0.02
     # epsilon of Algorithm 1 [-]; 0 = the mission's value [0, 10]
     tolerance: 0.0
     # Sigma at which the last way-point is reached [-]; 0 = the mission's [0, 10]

@@ -11,9 +11,11 @@ import pytest
 
 from rosutil import MISSIONS, REPO, write_mission
 from ssmr_control.core.laws import make_law
+from ssmr_control.core.params import ControlParams
 from ssmr_control.core.sim import MissionSummary, simulate
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission
+from ssmr_control.nodes.params import NODE_TERMINAL_RADIUS
 from ssmr_control.nodes.report import METRIC_KEYS
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
@@ -34,8 +36,9 @@ def bringup(*args: str, timeout: float = 150.0) -> tuple[int, dict | None, str]:
 
 
 def _reference(mission):
-    """The core simulation of the same loop: 20 Hz commands held, RK4 at 1 ms."""
-    return MissionSummary.of(simulate(make_law("robust"), mission.start, mission.waypoints,
+    """The core simulation of the same loop: 20 Hz commands held, RK4 at 1 ms, the node's final alignment."""
+    law = make_law("robust", ControlParams(terminal_radius=NODE_TERMINAL_RADIUS))
+    return MissionSummary.of(simulate(law, mission.start, mission.waypoints,
                                       tolerance=mission.tolerance, goal_tolerance=mission.goal_tolerance,
                                       control_dt=0.05))
 

@@ -9,6 +9,7 @@ Run it as ``ros2 run ssmr_control controller`` or ``ssmr node controller --ros-a
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import signal
@@ -341,8 +342,20 @@ class ControllerNode(Node):
             "state": r.state.value, "index": r.index, "total": r.total, "reached": r.reached,
             "sigma": sigma, "law": self._cfg.law, "reason": r.reason, "stale": r.stale,
             "mission": r.mission.name if r.mission else None, "t": self._now(),
-            "counters": r.counters.as_dict(),
+            "counters": r.counters.as_dict(), "params": self.params_dict(),
         }
+
+    def params_dict(self) -> dict[str, Any]:
+        """The settings a replay needs (``ssmr replay`` reads them from a bag's status)."""
+        c, m = self._cfg, self._runner.mission
+        d: dict[str, Any] = dataclasses.asdict(c.control)
+        d.update(law=c.law, use_imu_yaw=c.use_imu_yaw, control_rate=c.control_rate)
+        # The tolerances in effect: the parameter, else the mission's (none without a mission).
+        for name in ("tolerance", "goal_tolerance"):
+            value = getattr(c, name) or (getattr(m, name) if m is not None else 0.0)
+            if value > 0.0:
+                d[name] = value
+        return d
 
     def _publish_status(self, force: bool = False) -> None:
         r = self._runner

@@ -21,12 +21,17 @@ __all__ = [
     "ControllerConfig",
     "FakeRobotConfig",
     "CONTROLLER_PARAMS",
+    "NODE_TERMINAL_RADIUS",
     "FAKE_ROBOT_PARAMS",
     "controller_config",
     "fake_robot_config",
 ]
 
 _T = ControlParams()
+#: The controller node's default final-alignment radius [m]. The core's default is 0 (the
+#: paper's Algorithm 1, for a faithful reproduction); on a robot, polar laws without it spin on
+#: the spot at the goal under an x_ICR error or latency (docs/reliability.md).
+NODE_TERMINAL_RADIUS = 0.02
 _CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "deadband_v", "deadband_w",
                    "terminal_radius")
 
@@ -69,8 +74,8 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "0 = off, 0.01 for the TurtleBot3 bridge", 0.0, 1.0),
     ParamSpec("deadband_w", _T.deadband_w, "lift commands past this yaw-rate dead band [rad/s]; "
               "0 = off, 0.01 for the TurtleBot3 bridge", 0.0, 1.0),
-    ParamSpec("terminal_radius", _T.terminal_radius, "final alignment near the last way-point, robust to an "
-              "x_icr error [m]; 0 = off", 0.0, 1.0),
+    ParamSpec("terminal_radius", NODE_TERMINAL_RADIUS, "final alignment near the last way-point, robust to an "
+              "x_icr error and latency [m]; 0 = off (the paper's Algorithm 1)", 0.0, 1.0),
     ParamSpec("tolerance", 0.0, "epsilon of Algorithm 1 [-]; 0 = the mission's value", 0.0, 10.0),
     ParamSpec("goal_tolerance", 0.0, "Sigma at which the last way-point is reached [-]; 0 = the mission's", 0.0, 10.0),
     ParamSpec("control_rate", 20.0, "control loop rate [Hz] (TurtleBot3 odometry is 20 Hz)", 1.0, 1000.0),
