@@ -125,6 +125,16 @@ def test_reference_gives_drift_and_delay(capsys: pytest.CaptureFixture[str], tmp
     assert same["drift_max"] == 0.0 and same["delay"] == 0.0
 
 
+def test_reference_topics_need_not_match(capsys: pytest.CaptureFixture[str], tmp_path: Path, tb3_bag: tuple) -> None:
+    """A namespaced robot bag against a simulation with the default names."""
+    _, tr, m = tb3_bag
+    robot = write_run_bag(tmp_path / "robot", tr.t, tr.x, tr.y, tr.theta, v=tr.v, w=tr.w,
+                          odom_topic="/tb3_0/odom", imu_topic=None, cmd_topic="/tb3_0/cmd_vel")
+    d = _json(capsys, robot, "--odom-topic", "/tb3_0/odom", "--reference", tb3_bag[0],
+              "--mission", MISSIONS / "paper_case2.yaml")
+    assert d["drift_max"] == 0.0 and d["delay"] == pytest.approx(0.0, abs=1e-5)
+
+
 def test_exports_and_figures(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     tum, csv, plots = tmp_path / "run.tum", tmp_path / "run.csv", tmp_path / "fig"
     rc = main(["eval", str(BAGS / "paper_case2"), "--export-tum", str(tum), "--export-csv", str(csv),

@@ -165,3 +165,15 @@ def test_mismatched_arrays_are_refused() -> None:
 def test_hold_is_a_zero_order_hold() -> None:
     out = hold(np.array([0.0, 0.5, 1.0, 1.5]), np.array([0.5, 1.2]), np.array([1.0, 2.0]), before=-1.0)
     assert list(out) == [-1.0, 1.0, 1.0, 2.0]
+
+
+def test_evaluation_and_reading_need_no_ros() -> None:
+    """``ssmr eval`` works on a laptop without ROS: these modules never import rclpy."""
+    import subprocess
+    import sys
+
+    code = ("import sys, ssmr_control.evaluation, ssmr_control.io.bag, ssmr_control.io.bag_run, "
+            "ssmr_control.io.bag_replay, ssmr_control.io.bag_write, ssmr_control.io.export\n"
+            "bad = [m for m in sys.modules if m == 'rclpy' or m.startswith(('rclpy.', 'rosidl'))]\n"
+            "sys.exit(1 if bad else 0)\n")
+    assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0

@@ -58,7 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="The paper's metrics of a run recorded in a rosbag2 bag.")
     e.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
     e.add_argument("--mission", type=Path, metavar="FILE", help="mission YAML (default: the one recorded in the bag)")
-    e.add_argument("--reference", type=Path, metavar="BAG2", help="reference run (e.g. simulation): Drift_max and delay")
+    e.add_argument("--reference", type=Path, metavar="BAG2",
+                   help="reference run (e.g. a simulation, see `ssmr bag simulate`): Drift_max and delay; "
+                        "its topics are found by their default names or types")
     _topic_args(e)
     e.add_argument("--use-imu-yaw", action="store_true", help="heading from the IMU orientation, position from odometry")
     e.add_argument("--time", dest="time_source", choices=("receive", "header"), default="receive",
@@ -205,6 +207,19 @@ def _load(args: argparse.Namespace, path: Path, **kw: Any) -> Any:
     )
 
 
+def _load_reference(args: argparse.Namespace) -> Any:
+    """The reference run: its topics by the default names or types (a simulation bag need not
+    use the experiment's names); the IMU heading only if it has an IMU topic."""
+    from ..io.bag import IMU, Bag
+    from ..io.bag_run import load_run
+
+    use_imu = args.use_imu_yaw
+    if use_imu:
+        with Bag(args.reference) as b:
+            use_imu = bool(b.find([IMU]))
+    return load_run(args.reference, use_imu_yaw=use_imu, time_source=args.time_source)
+
+
 def _fmt(x: Any, unit: str = "", digits: int = 4) -> str:
     if x is None:
         return "-"
@@ -279,7 +294,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     params = control_params(settings, str(args.bag))
     reference = None
     if args.reference is not None:
-        reference = _load(args, args.reference, use_imu_yaw=args.use_imu_yaw, time_source=args.time_source).run
+        reference = _load_reference(args).run
     tol = float(settings.get("tolerance", mission.tolerance if mission else 0.1))
     gtol = float(settings.get("goal_tolerance", mission.goal_tolerance if mission else 1e-3))
     ev = evaluate(loaded.run, mission.waypoints if mission else None, tolerance=tol, goal_tolerance=gtol,

@@ -210,7 +210,7 @@ class Bag:
     """
 
     def __init__(self, path: str | Path) -> None:
-        from rosbags.highlevel import AnyReader
+        from rosbags.rosbag2 import Reader
 
         self.path = Path(path)
         p = self.path
@@ -234,7 +234,10 @@ class Bag:
         if p.is_dir() and target is p:
             self.storage = self._storage_from_metadata(p)
         try:
-            self._reader = AnyReader([target], default_typestore=_typestore())
+            # The plain rosbag2 reader: it does not build a type store from the bag's message
+            # definitions nor check their hashes (this package decodes by type name), so a
+            # bag written by another tool or ROS release opens as long as its types are known.
+            self._reader = Reader(target)
             self._reader.open()
         except Exception as exc:  # rosbags, sqlite3, yaml and OS errors alike: one clear message
             msg = _describe(exc)
