@@ -70,6 +70,34 @@ fake_robot:
     initial_pose: [0.0, 0.0, 0.0]
     # emulate the OpenCR bridge: int32(v*100)/100, int32(w*100)/100
     quantize: false
+    # fault profiles, comma-separated: none, drop30, delay100ms, jitter, noise, imu, quantize, slip, lag, xicr+30, xicr-30, experiment, or those of fault_file; '' = none (docs/reliability.md)
+    faults: ""
+    # seed of the random faults (drop, jitter, noise) [-] [0, 2.14748e+09]
+    fault_seed: 0
+    # YAML file of named fault profiles ('profiles: {name: {setting: value}}')
+    fault_file: ""
+    # probability that an odom/imu sample is lost [-]; replaces the profiles' value unless 0 [0, 1]
+    fault.odom_drop: 0.0
+    # latency of odom/imu (published with their original stamp) [s]; replaces the profiles' value unless 0 [0, 10]
+    fault.odom_delay: 0.0
+    # extra odom/imu latency, uniform in [0, jitter] [s]; replaces the profiles' value unless 0 [0, 10]
+    fault.odom_jitter: 0.0
+    # latency of commands on their way to the wheels [s]; replaces the profiles' value unless 0 [0, 10]
+    fault.cmd_delay: 0.0
+    # standard deviation of Gaussian position noise [m]; replaces the profiles' value unless 0 [0, 10]
+    fault.pose_noise: 0.0
+    # standard deviation of Gaussian heading noise [rad]; replaces the profiles' value unless 0 [0, 3.2]
+    fault.yaw_noise: 0.0
+    # constant IMU heading offset [rad]; replaces the profiles' value unless 0 [-3.2, 3.2]
+    fault.imu_bias: 0.0
+    # IMU heading drift [rad/s]; replaces the profiles' value unless 0 [-1, 1]
+    fault.imu_drift: 0.0
+    # fraction of the track speeds lost to slip [-]; replaces the profiles' value unless 0 [0, 1]
+    fault.slip: 0.0
+    # time constant of a first-order actuator lag [s]; replaces the profiles' value unless 0 [0, 10]
+    fault.lag: 0.0
+    # the plant's x_icr is x_icr times this (mismatch against the controller) [-]; replaces the profiles' value unless 1 [0.01, 10]
+    fault.x_icr_scale: 1.0
     # subscribe cmd_vel as TwistStamped (else Twist) (read-only at run time)
     use_stamped_cmd_vel: true
     # own the clock: publish /clock and step the simulation as fast as the controller answers (controller with use_sim_time:=true) (read-only at run time)

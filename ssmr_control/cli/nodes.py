@@ -64,8 +64,23 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="extra controller parameter (repeatable)")
     b.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra fake_robot parameter (repeatable)")
+    b.add_argument("--faults", default="", metavar="NAME[,NAME...]",
+                   help="fault profiles for the fake robot, comma-separated: " + ", ".join(_fault_names())
+                        + " (docs/reliability.md)")
+    b.add_argument("--fault-seed", type=int, default=0, help="seed of the random faults (default 0)")
+    b.add_argument("--fault-file", type=Path, metavar="FILE.yaml",
+                   help="YAML file of named fault profiles ('profiles: {name: {setting: value}}')")
+    b.add_argument("--namespace", default="", metavar="NS",
+                   help="run both nodes in this namespace (/tb3_0): topics /tb3_0/odom, /tb3_0/cmd_vel, ...; "
+                        "in lock-step the clock is NS/clock, so several robots run side by side")
     b.add_argument("--log-dir", type=Path, help="keep the nodes' logs here (default: a temporary directory)")
     b.set_defaults(func=bringup)
+
+
+def _fault_names() -> list[str]:
+    from ..faults import PROFILES
+
+    return [n for n in PROFILES if n != "none"]
 
 
 def _check_param(spec: str) -> str:
@@ -125,6 +140,21 @@ def bringup(args: argparse.Namespace) -> int:
         cparams.append(f"goal_tolerance:={float(args.goal_tolerance)!r}")
     if args.quantize:
         rparams.append("quantize:=true")
+    from ..nodes.fault_config import FaultConfigError, fault_profile
+
+    try:
+        fault_profile(args.faults, fault_file=str(args.fault_file) if args.fault_file else "")
+    except FaultConfigError as exc:
+        msg = str(exc)
+        raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
+    if not 0 <= args.fault_seed < 2 ** 31:
+        raise CliError(f"--fault-seed must be in [0, 2^31), got {args.fault_seed}")
+    from ..nodes.bringup import check_namespace
+
+    try:
+        namespace = check_namespace(args.namespace)
+    except ValueError as exc:
+        raise CliError(f"--namespace: {exc}") from None
 
     from ..core.params import ControlParams
     from ..nodes.bringup import BringupError, BringupOptions, run_bringup
@@ -133,7 +163,8 @@ def bringup(args: argparse.Namespace) -> int:
     opts = BringupOptions(
         mission_file=args.mission, mission=mission, law=args.law, start=start, timeout=args.timeout,
         stamped=not args.twist, controller_params=cparams, robot_params=rparams, record=args.record,
-        lockstep=args.lockstep, log_dir=args.log_dir,
+        lockstep=args.lockstep, log_dir=args.log_dir, namespace=namespace, faults=args.faults.strip(),
+        fault_seed=args.fault_seed, fault_file=args.fault_file,
     )
     progress = (lambda s: print(s, file=sys.stderr)) if not args.json else None
     try:

@@ -10,6 +10,7 @@ sees odometry, the controller's status and the matched ``cmd_vel``, it calls
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -28,12 +29,29 @@ from ..core.transforms import Pose
 from ..io.mission import Mission
 from .monitor import TERMINAL, Monitor, RunRecord
 
-__all__ = ["BringupOptions", "BringupError", "BringupResult", "run_bringup", "node_command"]
+__all__ = ["BringupOptions", "BringupError", "BringupResult", "run_bringup", "node_command", "ros_remaps",
+           "check_namespace"]
 
 #: How long to wait for the graph to come up before giving up [s] (wall time).
 READY_TIMEOUT = 30.0
 #: How long a child gets to exit after SIGINT before SIGTERM, then SIGKILL [s].
 EXIT_GRACE = 10.0
+
+
+_NS_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def check_namespace(ns: str) -> str:
+    """``tb3_0`` or ``/tb3_0`` -> ``/tb3_0``; ``""`` stays ``""``. ValueError with a reason if invalid."""
+    ns = ns.strip()
+    if ns in ("", "/"):
+        return ""
+    tokens = ns.strip("/").split("/")
+    bad = [t for t in tokens if not _NS_TOKEN.match(t)]
+    if bad or ns.endswith("/"):
+        raise ValueError(f"namespace {ns!r} is not a valid ROS name: tokens are letters, digits and _, "
+                         "not starting with a digit, separated by single '/'")
+    return "/" + "/".join(tokens)
 
 
 class BringupError(RuntimeError):
@@ -57,6 +75,12 @@ class BringupOptions:
         lockstep: the fake robot owns /clock and steps as fast as the controller answers;
             the controller and the monitor use simulated time.
         log_dir: where the children's output goes (default: a temporary directory).
+        namespace: the robot's namespace (``/tb3_0``), or ``""``. Both nodes and the monitor
+            run in it (``/tb3_0/odom``, ``/tb3_0/controller/status``); in lock-step the clock
+            is ``<namespace>/clock``, so robots in different namespaces each have their own.
+        faults: fault profiles for the fake robot (``drop30,noise``), or ``""``.
+        fault_seed: seed of the random faults.
+        fault_file: a YAML file of named fault profiles, or None.
     """
 
     mission_file: Path
@@ -70,6 +94,10 @@ class BringupOptions:
     record: Path | None = None
     lockstep: bool = False
     log_dir: Path | None = None
+    namespace: str = ""
+    faults: str = ""
+    fault_seed: int = 0
+    fault_file: Path | None = None
 
 
 @dataclass
@@ -84,9 +112,19 @@ class BringupResult:
     exit_codes: dict[str, int | None] = field(default_factory=dict)
 
 
-def node_command(name: str, params: Sequence[str]) -> list[str]:
-    """The command line of a node child: this Python, the node module, ``--ros-args -p``."""
-    cmd = [sys.executable, "-m", f"ssmr_control.nodes.{name}", "--ros-args"]
+def ros_remaps(namespace: str, lockstep: bool) -> list[str]:
+    """``-r`` arguments for a namespace: ``__ns``, and in lock-step the clock into it."""
+    if not namespace:
+        return []
+    out = ["-r", f"__ns:={namespace}"]
+    if lockstep:
+        out += ["-r", f"/clock:={namespace}/clock"]
+    return out
+
+
+def node_command(name: str, params: Sequence[str], ros_args: Sequence[str] = ()) -> list[str]:
+    """The command line of a node child: this Python, the node module, ``--ros-args [-r ...] -p``."""
+    cmd = [sys.executable, "-m", f"ssmr_control.nodes.{name}", "--ros-args", *ros_args]
     for p in params:
         cmd += ["-p", p]
     return cmd
@@ -106,9 +144,17 @@ def _children(opts: BringupOptions) -> dict[str, list[str]]:
     if opts.lockstep:
         robot.append("lockstep:=true")
         controller.append("use_sim_time:=true")
+    if opts.faults:
+        robot.append(f"faults:='{opts.faults}'")
+    if opts.fault_seed:
+        robot.append(f"fault_seed:={int(opts.fault_seed)}")
+    if opts.fault_file is not None:
+        robot.append(f"fault_file:={opts.fault_file.resolve()}")
     robot += opts.robot_params
     controller += opts.controller_params
-    return {"fake_robot": node_command("fake_robot", robot), "controller": node_command("controller", controller)}
+    remaps = ros_remaps(opts.namespace, opts.lockstep)
+    return {"fake_robot": node_command("fake_robot", robot, remaps),
+            "controller": node_command("controller", controller, remaps)}
 
 
 def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> dict[str, int | None]:
@@ -153,7 +199,9 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
     t_wall0 = time.monotonic()
     try:
         overrides = [Parameter("use_sim_time", value=True)] if opts.lockstep else []
-        monitor = Monitor(stamped=opts.stamped, context=context, parameter_overrides=overrides)
+        monitor = Monitor(stamped=opts.stamped, context=context, parameter_overrides=overrides,
+                          namespace=opts.namespace or None, controller=f"{opts.namespace}/controller",
+                          cli_args=["--ros-args", *ros_remaps(opts.namespace, opts.lockstep)] if opts.namespace else None)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
         if opts.record is not None:

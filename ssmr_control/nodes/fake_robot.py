@@ -28,18 +28,22 @@ from typing import Any, Sequence
 import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
+from ..faults import build_stages
 from .conversions import quaternion_from_yaw, sec_to_stamp, stamp_to_sec, twist_values
+from .fault_config import Sensors, describe
 from .params import FAKE_ROBOT_PARAMS, ConfigError, FakeRobotConfig, fake_robot_config
-from .plant import Measurement, Quantize, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
-from .ros_params import declare_all, values_of
+from .plant import Measurement, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
+from .ros_params import declare_all, merged_values, values_of
 
 __all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS"]
 
@@ -59,14 +63,17 @@ LOCKSTEP_T0_NS = 1_000_000_000
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def build_plant(cfg: FakeRobotConfig, t0: float) -> SkidSteerPlant:
-    """The plant with its actuator stages: OpenCR quantisation first, then motor limits."""
-    stages: list[Any] = []
-    if cfg.quantize:
-        stages.append(Quantize())
-    stages.append(WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c))
-    return SkidSteerPlant(x_icr=cfg.x_icr, c=cfg.c, dt=cfg.integration_dt, cmd_timeout=cfg.cmd_timeout,
-                          initial_pose=cfg.initial_pose, stages=stages, t0=t0)
+def build_plant(cfg: FakeRobotConfig, t0: float) -> tuple[SkidSteerPlant, Sensors]:
+    """The plant with its command stages (fault stages, then the motor limits) and the sensors.
+
+    The faults come from :func:`ssmr_control.faults.build_stages` (the same stages as the
+    DDS-free closed loop); the x_ICR mismatch multiplies the plant's ``x_icr``.
+    """
+    cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
+    stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
+    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
+                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
+    return plant, Sensors(meas_stages)
 
 
 class FakeRobotNode(Node):
@@ -82,7 +89,8 @@ class FakeRobotNode(Node):
         self._step_ns = int(round(cfg.lockstep_dt * 1e9))
         self._awaiting = time.monotonic()
         self.steps = 0
-        self.plant = build_plant(cfg, self._now())
+        self.plant, self.sensors = build_plant(cfg, self._now())
+        self._pending: FakeRobotConfig | None = None
         cmd_type = TwistStamped if cfg.use_stamped_cmd_vel else Twist
         self.create_subscription(cmd_type, "cmd_vel", self._on_cmd, CMD_QOS)
         self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
@@ -101,10 +109,13 @@ class FakeRobotNode(Node):
             self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
             self.create_timer(min(0.01, 0.5 * cfg.lockstep_wait), self._on_lock_wait)   # wall clock
             self._lock_publish(self.plant.measure())
+            self._publish_timer = None
         else:
-            self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+            self._publish_timer = self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(
-            f"x_icr={cfg.x_icr:g} m, cmd_vel={cmd_type.__name__}, quantize={cfg.quantize}, "
+            f"x_icr={self.plant.x_icr:g} m, cmd_vel={cmd_type.__name__}, faults: {describe(cfg.faults)}, "
             f"start=({cfg.initial_pose.x:g}, {cfg.initial_pose.y:g}, {cfg.initial_pose.theta:g})"
             + (f", lock-step {cfg.lockstep_dt:g} s" if cfg.lockstep else "")
         )
@@ -149,7 +160,8 @@ class FakeRobotNode(Node):
         self.plant.command(v, w, now)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.plant.reset()
+        self._rebuild_faults()          # fresh lag, delay queues and random streams
+        self.plant.reset(self._cfg.initial_pose)
         self.plant.t = self._now()
         p = self.plant.pose
         response.success, response.message = True, f"reset to ({p.x:g}, {p.y:g}, {p.theta:g})"
@@ -159,9 +171,51 @@ class FakeRobotNode(Node):
     def _on_publish(self) -> None:
         self._publish(self.plant.advance(self._now()))
 
+    # -- parameters ----------------------------------------------------------------------
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate the whole would-be configuration (fault names too); keep the old one if bad."""
+        try:
+            cfg = fake_robot_config(merged_values(self, FAKE_ROBOT_PARAMS, params))
+        except ConfigError as exc:
+            self.get_logger().warning(f"parameter change rejected: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = cfg
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        """Apply an accepted change: plant constants, faults; the robot stays where it is."""
+        if self._pending is None:
+            return
+        cfg, old = self._pending, self._cfg
+        self._pending = None
+        self._cfg = cfg
+        p = self.plant
+        p.advance(self._now())            # the old settings hold until now
+        p.c, p.dt, p.cmd_timeout = cfg.c, cfg.integration_dt, cfg.cmd_timeout
+        p.initial_pose = cfg.initial_pose
+        self._rebuild_faults()
+        if self._publish_timer is not None and cfg.publish_rate != old.publish_rate:
+            self.destroy_timer(self._publish_timer)
+            self._publish_timer = self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+        if cfg.faults != old.faults:
+            self.get_logger().info(f"faults: {describe(cfg.faults)}")
+
+    def _rebuild_faults(self) -> None:
+        """New fault stages from the current configuration (state and random streams restart)."""
+        fresh, self.sensors = build_plant(self._cfg, self.plant.t)
+        self.plant.stages = fresh.stages
+        self.plant.x_icr = fresh.x_icr
+
+    # -- output --------------------------------------------------------------------------
     def _publish(self, m: Measurement) -> None:
+        """Publish ``m`` as the sensors report it: nothing when dropped; a delayed sample with
+        its own (older) stamp; the IMU heading with the IMU's bias and drift."""
+        sensed = self.sensors(m)
+        if sensed is None:
+            return
+        m, imu_theta = sensed
         cfg = self._cfg
-        stamp = self._stamp()
+        stamp = sec_to_stamp(m.t)
         q = quaternion_from_yaw(m.pose.theta)
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id = stamp, cfg.odom_frame
@@ -177,7 +231,7 @@ class FakeRobotNode(Node):
 
         imu = Imu()
         imu.header.stamp, imu.header.frame_id = stamp, cfg.imu_frame
-        imu.orientation = q
+        imu.orientation = quaternion_from_yaw(imu_theta)
         imu.angular_velocity.z = m.w
         imu.linear_acceleration.y = m.v * m.w   # centripetal, body frame
         imu.linear_acceleration.z = GRAVITY

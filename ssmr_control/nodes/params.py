@@ -14,6 +14,8 @@ from typing import Any, Mapping
 from ..core.laws import LAW_NAMES
 from ..core.params import ControlParams, ParamError
 from ..core.transforms import Pose
+from ..faults import PROFILES, FaultProfile
+from .fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
 
 __all__ = [
     "ParamSpec",
@@ -90,6 +92,22 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("base_frame", "base_footprint", "robot frame, stamped on cmd_vel"),
 )
 
+#: ``fault.<name>`` parameters: name, description, range (FaultProfile validates further).
+_FAULT_SETTING_SPECS: tuple[tuple[str, str, float, float], ...] = (
+    ("odom_drop", "probability that an odom/imu sample is lost [-]", 0.0, 1.0),
+    ("odom_delay", "latency of odom/imu (published with their original stamp) [s]", 0.0, 10.0),
+    ("odom_jitter", "extra odom/imu latency, uniform in [0, jitter] [s]", 0.0, 10.0),
+    ("cmd_delay", "latency of commands on their way to the wheels [s]", 0.0, 10.0),
+    ("pose_noise", "standard deviation of Gaussian position noise [m]", 0.0, 10.0),
+    ("yaw_noise", "standard deviation of Gaussian heading noise [rad]", 0.0, 3.2),
+    ("imu_bias", "constant IMU heading offset [rad]", -3.2, 3.2),
+    ("imu_drift", "IMU heading drift [rad/s]", -1.0, 1.0),
+    ("slip", "fraction of the track speeds lost to slip [-]", 0.0, 1.0),
+    ("lag", "time constant of a first-order actuator lag [s]", 0.0, 10.0),
+    ("x_icr_scale", "the plant's x_icr is x_icr times this (mismatch against the controller) [-]", 0.01, 10.0),
+)
+assert tuple(n for n, *_ in _FAULT_SETTING_SPECS) == FAULT_SETTINGS
+
 FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("x_icr", _T.x_icr, "the plant's ICR offset, eq. 2 [m] (may differ from the controller's)", -1.0, 1.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.001, 2.0),
@@ -99,6 +117,12 @@ FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("cmd_timeout", 1.0, "a command older than this stops the robot [s]; 0 = never", 0.0, 60.0),
     ParamSpec("initial_pose", [0.0, 0.0, 0.0], "start pose [x m, y m, theta rad]; ~/reset returns here"),
     ParamSpec("quantize", False, "emulate the OpenCR bridge: int32(v*100)/100, int32(w*100)/100"),
+    ParamSpec("faults", "", "fault profiles, comma-separated: " + ", ".join(PROFILES) + ", or those of "
+              "fault_file; '' = none (docs/reliability.md)"),
+    ParamSpec("fault_seed", 0, "seed of the random faults (drop, jitter, noise) [-]", 0.0, 2.0 ** 31 - 1),
+    ParamSpec("fault_file", "", "YAML file of named fault profiles ('profiles: {name: {setting: value}}')"),
+    *(ParamSpec(f"fault.{name}", NEUTRAL[name], f"{desc}; replaces the profiles' value unless {NEUTRAL[name]:g}",
+                lo, hi) for name, desc, lo, hi in _FAULT_SETTING_SPECS),
     ParamSpec("use_stamped_cmd_vel", True, "subscribe cmd_vel as TwistStamped (else Twist)", read_only=True),
     ParamSpec("lockstep", False, "own the clock: publish /clock and step the simulation as fast as the "
               "controller answers (controller with use_sim_time:=true)", read_only=True),
@@ -149,6 +173,9 @@ class FakeRobotConfig:
     cmd_timeout: float
     initial_pose: Pose
     quantize: bool
+    faults: FaultProfile
+    fault_spec: str
+    fault_seed: int
     use_stamped_cmd_vel: bool
     lockstep: bool
     lockstep_dt: float
@@ -203,12 +230,18 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         raise ConfigError(f"initial_pose must be [x, y, theta], got {pose!r}")
     if not all(abs(float(p)) < 1e4 for p in pose):
         raise ConfigError(f"initial_pose {pose!r} must be finite and within 1e4")
+    try:
+        faults = fault_profile(str(values["faults"]), {k: values[f"fault.{k}"] for k in FAULT_SETTINGS},
+                               fault_file=str(values["fault_file"]), quantize=bool(values["quantize"]))
+    except FaultConfigError as exc:
+        raise ConfigError(str(exc)) from None
     return FakeRobotConfig(
         x_icr=float(values["x_icr"]), c=float(values["c"]),
         wheel_speed_limit=float(values["wheel_speed_limit"]),
         publish_rate=float(values["publish_rate"]), integration_dt=float(values["integration_dt"]),
         cmd_timeout=float(values["cmd_timeout"]), initial_pose=Pose(*map(float, pose)),
-        quantize=bool(values["quantize"]), use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
+        quantize=bool(values["quantize"]), faults=faults, fault_spec=str(values["faults"]),
+        fault_seed=int(values["fault_seed"]), use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
         lockstep=bool(values["lockstep"]), lockstep_dt=float(values["lockstep_dt"]),
         lockstep_wait=float(values["lockstep_wait"]),
         publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),
