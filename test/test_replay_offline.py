@@ -81,3 +81,15 @@ def test_a_bag_without_mission_or_law_is_an_error(capsys: pytest.CaptureFixture[
     assert rc == 2 and "no mission recorded" in d["err"]
     rc, d = _replay(capsys, tmp_path / "b", "--mission", MISSIONS / "table2_case3.yaml")
     assert rc == 2 and "no law recorded" in d["err"]
+
+
+def test_recorded_parameters_are_used(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """The status carries the controller's settings: a run with k_alpha = 2.5 replays as is,
+    and fails when the command line forces the default gain back."""
+    sim = tmp_path / "gains"
+    assert main(["bag", "simulate", str(MISSIONS / "table2_case4.yaml"), str(sim), "-p", "k_alpha=2.5"]) == 0
+    capsys.readouterr()
+    rc, d = _replay(capsys, sim)
+    assert rc == 0 and d["max_diff"] < 1e-12
+    rc, d = _replay(capsys, sim, "-p", "k_alpha=3.0")
+    assert rc == 1 and d["max_diff"] > 1e-3

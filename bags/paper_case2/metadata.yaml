@@ -4,23 +4,23 @@ rosbag2_bagfile_information:
   custom_data:
     ssmr_control.recorder: BagRecorder
   duration:
-    nanoseconds: 34105871261
+    nanoseconds: 37475526667
   files:
   - duration:
-      nanoseconds: 34105871261
-    message_count: 2087
+      nanoseconds: 37475526667
+    message_count: 2086
     path: paper_case2.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797139793302690334
-  message_count: 2087
+      nanoseconds_since_epoch: 1797141311345761709
+  message_count: 2086
   relative_file_paths:
   - paper_case2.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797139793302690334
+    nanoseconds_since_epoch: 1797141311345761709
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 682
+  - message_count: 680
     topic_metadata:
       name: /odom
       offered_qos_profiles: []
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 678
+  - message_count: 676
     topic_metadata:
       name: /cmd_vel
       offered_qos_profiles: []
@@ -36,7 +36,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/TwistStamped
       type_description_hash: 
         RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64
-  - message_count: 47
+  - message_count: 49
     topic_metadata:
       name: /controller/status
       offered_qos_profiles: []
@@ -44,25 +44,10 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 679
+  - message_count: 680
     topic_metadata:
       name: /imu
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
+      offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/Imu
       type_description_hash: 

@@ -4,23 +4,23 @@ rosbag2_bagfile_information:
   custom_data:
     ssmr_control.recorder: BagRecorder
   duration:
-    nanoseconds: 38639370087
+    nanoseconds: 38064092313
   files:
   - duration:
-      nanoseconds: 38639370087
-    message_count: 3001
+      nanoseconds: 38064092313
+    message_count: 2928
     path: paper_case2_noisy.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797139891678467711
-  message_count: 3001
+      nanoseconds_since_epoch: 1797141411289644230
+  message_count: 2928
   relative_file_paths:
   - paper_case2_noisy.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797139891678467711
+    nanoseconds_since_epoch: 1797141411289644230
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 737
+  - message_count: 738
     topic_metadata:
       name: /odom
       offered_qos_profiles:
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 737
+  - message_count: 738
     topic_metadata:
       name: /imu
       offered_qos_profiles:
@@ -66,7 +66,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  - message_count: 740
+  - message_count: 668
     topic_metadata:
       name: /cmd_vel
       offered_qos_profiles: []
@@ -74,7 +74,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/Twist
       type_description_hash: 
         RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a
-  - message_count: 49
+  - message_count: 45
     topic_metadata:
       name: /controller/status
       offered_qos_profiles: []
@@ -90,7 +90,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 737
+  - message_count: 738
     topic_metadata:
       name: /truth/odom
       offered_qos_profiles: []

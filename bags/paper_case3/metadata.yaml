@@ -4,23 +4,23 @@ rosbag2_bagfile_information:
   custom_data:
     ssmr_control.recorder: BagRecorder
   duration:
-    nanoseconds: 55745120028
+    nanoseconds: 55334099223
   files:
   - duration:
-      nanoseconds: 55745120028
-    message_count: 3400
+      nanoseconds: 55334099223
+    message_count: 3387
     path: paper_case3.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797139832709963041
-  message_count: 3400
+      nanoseconds_since_epoch: 1797141353371304579
+  message_count: 3387
   relative_file_paths:
   - paper_case3.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797139832709963041
+    nanoseconds_since_epoch: 1797141353371304579
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1116
+  - message_count: 1107
     topic_metadata:
       name: /odom
       offered_qos_profiles: []
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 1100
+  - message_count: 1103
     topic_metadata:
       name: /cmd_vel
       offered_qos_profiles: []
@@ -44,7 +44,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 1112
+  - message_count: 1105
     topic_metadata:
       name: /imu
       offered_qos_profiles:

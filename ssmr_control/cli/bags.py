@@ -474,7 +474,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"  largest difference: |dv| = {_fmt(d['max_dv'], ' m/s', 3)}, |dw| = {_fmt(d['max_dw'], ' rad/s', 3)}"
               f" (tolerance {max_diff:g}): {verdict}")
         if d["held_zero"]:
-            print(f"  {d['held_zero']} zero command(s) while the controller reported stale/paused: not compared")
+            print(f"  {d['held_zero']} zero command(s) while the controller reported waiting/stale/paused: not compared")
         if d["first_mismatch"]:
             print(f"  first mismatch: {d['first_mismatch']}")
     return 0 if res.passed else 1

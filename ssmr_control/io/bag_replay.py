@@ -9,16 +9,16 @@ one.
 Which pose did the controller have? The controller ticks on a timer and uses the latest
 odometry (and IMU yaw, when fresh) it has received. The bag holds the same messages, but
 timed by the recorder, a different process: a message the controller had just received may
-reach the recorder a little after the command it produced. So for each command the
-candidates are the last odometry sample received before the command and its neighbours
-(one before, one after), each with the IMU samples around it; the follower state advances
-with the candidate that reproduces the command best. A candidate set this small cannot
+reach the recorder a little after the command it produced. And a controller whose
+CPU is busy uses an older sample than the latest. So for each command the candidates are the
+last odometry sample received before the command, the five before it and the one after
+(:data:`NEIGHBOURS`), each with the IMU samples around it; the follower state advances with
+the candidate that reproduces the command best. A candidate set this small cannot
 fake a match at the tolerance used (:data:`DEFAULT_TOLERANCE`): a wrong law, gain or
 mission misses by orders of magnitude more.
 
-A recorded zero before the first odometry sample (the controller waits for odometry), or
-while the controller said it was stale, paused or idle (its status), is expected and
-counted apart.
+A recorded zero before the first odometry sample, or while the controller's status said
+it was waiting for odometry, stale, paused or idle, is expected and counted apart.
 """
 
 from __future__ import annotations
@@ -41,9 +41,13 @@ __all__ = ["DEFAULT_TOLERANCE", "ReplayResult", "replay_offline"]
 #: Largest |recomputed - recorded| accepted on v [m/s] and w [rad/s]. The commands are
 #: float64 from the same arithmetic, so a correct replay differs by rounding only (~1e-16).
 DEFAULT_TOLERANCE = 1e-6
-#: Odometry candidates around the last one received before each command: -1, 0, +1.
-NEIGHBOURS = (0, -1, 1)
-#: A status this close to a command [s] may explain a zero command (stale, paused).
+#: Odometry candidates around the last one received before each command, most likely first:
+#: the controller may have used an older sample (it lags when its CPU is busy; seen here
+#: up to 3 periods under load) or one the recorder received just after the command.
+NEIGHBOURS = (0, -1, 1, -2, -3, -4, -5)
+#: IMU candidates around the last one received before the pose's time.
+IMU_NEIGHBOURS = (0, -1, 1, -2, -3, -4, -5)
+#: A status published this soon after a command [s] belongs to the same control tick.
 STATUS_SLACK = 0.25
 
 
@@ -127,12 +131,26 @@ class ReplayResult:
         }
 
 
+def _holding(d: dict[str, Any]) -> bool:
+    """Does this status say the controller was holding zero rather than following?"""
+    reason = str(d.get("reason", ""))
+    return bool(d.get("stale")) or d.get("state") in ("paused", "idle", "failed") or reason.startswith("waiting")
+
+
 def _expected_zero(t_cmd: np.ndarray, status: Sequence[tuple[float, dict[str, Any]]]) -> np.ndarray:
-    """Commands near a status saying the controller held zero (stale, paused, idle, failed)."""
+    """Commands sent while the status in effect (the last one before, or one published up to
+    :data:`STATUS_SLACK` after, in the same control tick) says the controller held zero."""
     out = np.zeros(t_cmd.size, dtype=bool)
-    hold_times = [t for t, d in status if d.get("stale") or d.get("state") in ("paused", "idle", "failed")]
-    for th in hold_times:
-        out |= np.abs(t_cmd - th) <= STATUS_SLACK
+    if not status:
+        return out
+    t_st = np.array([t for t, _ in status])
+    hold = np.array([_holding(d) for _, d in status])
+    before = np.searchsorted(t_st, t_cmd, side="right") - 1
+    out |= (before >= 0) & hold[np.clip(before, 0, None)]
+    after = before + 1
+    ok = after < t_st.size
+    nxt = np.clip(after, 0, t_st.size - 1)
+    out |= ok & (t_st[nxt] - t_cmd <= STATUS_SLACK) & hold[nxt]
     return out
 
 
@@ -179,7 +197,7 @@ def replay_offline(
             return [None]
         m = int(np.searchsorted(t_imu, t_ref, side="right")) - 1
         out: list[float | None] = []
-        for d in (0, -1, 1):
+        for d in IMU_NEIGHBOURS:
             i = m + d
             if 0 <= i < t_imu.size and math.isfinite(yaw_imu[i]) and abs(t_ref - t_imu[i]) <= odom_timeout:
                 out.append(float(yaw_imu[i]))
