@@ -9,6 +9,7 @@ terminal status, and the controller's own time (simulation time with ``use_sim_t
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -81,8 +82,10 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
 
     mission = load_mission(opts.mission_file)
     start = mission.start or Pose(0.0, 0.0, 0.0)
+    own_dir = opts.log_dir is None   # a temporary directory, removed after a clean run
     log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bench_dds_"))
     log_dir.mkdir(parents=True, exist_ok=True)
+    ok = False
     robot = [f"initial_pose:=[{float(start.x)!r},{float(start.y)!r},{float(start.theta)!r}]", *opts.robot_params]
     ctrl = [f"mission_file:={Path(opts.mission_file).resolve()}", f"law:={opts.law}", "autostart:=false",
             *opts.controller_params]
@@ -104,7 +107,7 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
                     return True
                 for ch in children:
                     if not ch.alive():
-                        raise RuntimeError(f"{ch.name} exited with code {ch.proc.returncode}:\n{ch.tail()}")
+                        raise RuntimeError(f"{ch.name} exited with code {ch.proc.returncode} (log in {ch.log}):\n{ch.tail()}")
                 executor.spin_once(timeout_sec=0.02)
             return cond()
 
@@ -144,9 +147,12 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
             sim = float(rec.status[-1].get("t", t_run)) - t_run
         else:
             sim = math.nan
+        ok = True
     finally:
         for ch in reversed(children):
             ch.stop()
         rclpy.try_shutdown(context=context)
+        if ok and own_dir:
+            shutil.rmtree(log_dir, ignore_errors=True)
     return DdsRun(state=state, wall_s=wall, sim_time_s=float(sim), metrics=metrics, cpu_percent=cpu,
-                  log_dir=log_dir)
+                  log_dir=None if own_dir else log_dir)

@@ -28,6 +28,7 @@ phase that is fixed for a run and random between runs. ``controller_odom``
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -152,8 +153,10 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
         raise ValueError(f"unknown target {target!r}")
     if not (opts.rate > 0 and math.isfinite(opts.rate)):
         raise ValueError(f"rate must be > 0, got {opts.rate}")
+    own_dir = opts.log_dir is None   # a temporary directory, removed after a clean run
     log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bench_latency_"))
     log_dir.mkdir(parents=True, exist_ok=True)
+    ok = False
     law = make_law(opts.law)
     res = TargetResult(target, opts.executor)
 
@@ -199,7 +202,7 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
                 if until():
                     return True
                 if not child.alive():
-                    raise RuntimeError(f"{target} exited with code {child.proc.returncode}:\n{child.tail()}")
+                    raise RuntimeError(f"{target} exited with code {child.proc.returncode} (log in {child.log}):\n{child.tail()}")
                 executor.spin_once(timeout_sec=0.05)
             return until()
 
@@ -210,7 +213,7 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
             def answered() -> bool:
                 return any(v != 0.0 or w != 0.0 for _, _, v, w in rx[-5:])
         if not spin_for(READY_TIMEOUT, answered):
-            raise RuntimeError(f"{target} did not answer within {READY_TIMEOUT:g} s:\n{child.tail()}")
+            raise RuntimeError(f"{target} did not answer within {READY_TIMEOUT:g} s (log in {child.log}):\n{child.tail()}")
         spin_for(opts.warmup)
         k0 = len(sent_stamp)
         meter = CpuMeter(child.pid)
@@ -223,10 +226,13 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
         spin_for(0.3)   # the last answers in flight
         res.sent = k1 - k0
         _pair(target, law, sent_stamp, rx, k0, k1, t_stop, res)
+        ok = True
     finally:
         if child is not None:
             child.stop()
         rclpy.try_shutdown(context=context)
+        if ok and own_dir:
+            shutil.rmtree(log_dir, ignore_errors=True)
     return res
 
 
@@ -260,11 +266,27 @@ def _pair(target: str, law: Any, sent_stamp: list[int], rx: list[tuple[int, int,
             res.latencies.append((r[0] - sent_stamp[k]) * 1e-9)
 
 
-def run_latency(opts: LatencyOptions, controller: str = "controller") -> dict[str, Any]:
-    """Echo first, then ``controller``, same rate and executor: the JSON of ``ssmr bench latency``."""
-    echo = run_target("echo", opts).summary()
-    ctrl = run_target(controller, opts).summary()
-    return {
+def _ratio(a: float, b: float) -> float:
+    return a / b if b > 0 and math.isfinite(a) else math.nan
+
+
+def run_latency(opts: LatencyOptions, controller: str = "controller",
+                raw: dict[str, list[float]] | None = None, also_odom: bool = False) -> dict[str, Any]:
+    """Echo first, then ``controller``, same rate and executor: the JSON of ``ssmr bench latency``.
+
+    ``also_odom``: measure the event-driven prototype ``controller_odom`` as well, in the same
+    run (keys ``controller_odom``, ``ratio_p50_odom``, ``ratio_p99_odom``).
+    ``raw``, if given, receives the latencies [s] of every node measured.
+    """
+    e = run_target("echo", opts)
+    c = run_target(controller, opts)
+    o = run_target("controller_odom", opts) if also_odom else None
+    if raw is not None:
+        raw["echo"], raw["controller"] = e.latencies, c.latencies
+        if o is not None:
+            raw["controller_odom"] = o.latencies
+    echo, ctrl = e.summary(), c.summary()
+    out = {
         "rate": float(opts.rate),
         "duration_s": float(opts.duration),
         "executor": opts.executor,
@@ -272,6 +294,11 @@ def run_latency(opts: LatencyOptions, controller: str = "controller") -> dict[st
         "control_rate": float(opts.control_rate or opts.rate),
         "controller": ctrl,
         "echo": echo,
-        "ratio_p50": ctrl["p50_ms"] / echo["p50_ms"] if echo["p50_ms"] > 0 else math.nan,
-        "ratio_p99": ctrl["p99_ms"] / echo["p99_ms"] if echo["p99_ms"] > 0 else math.nan,
+        "ratio_p50": _ratio(ctrl["p50_ms"], echo["p50_ms"]),
+        "ratio_p99": _ratio(ctrl["p99_ms"], echo["p99_ms"]),
     }
+    if o is not None:
+        od = o.summary()
+        out.update(controller_odom=od, ratio_p50_odom=_ratio(od["p50_ms"], echo["p50_ms"]),
+                   ratio_p99_odom=_ratio(od["p99_ms"], echo["p99_ms"]))
+    return out

@@ -52,15 +52,16 @@ def _record(run: Any) -> dict[str, Any]:
 
 
 def bench_lockstep(mission_file: Path, *, law: str = "robust", timeout: float = 300.0, realtime: bool = False,
-                   compare: bool = False) -> dict[str, Any]:
+                   compare: bool = False, executor: str = "default") -> dict[str, Any]:
     """The JSON of ``ssmr bench lockstep`` (see the module docstring).
 
     ``realtime``: measure only the real-time run (no lock-step needed). ``compare``: both.
+    ``executor``: of both nodes (``default``: their own ``main``; else see :mod:`.host`).
     """
-    out: dict[str, Any] = {"mission": str(mission_file), "law": law}
+    out: dict[str, Any] = {"mission": str(mission_file), "law": law, "executor": executor}
     rt = None
     if realtime or compare:
-        rt = _record(run_dds_mission(DdsRunOptions(mission_file, law=law, timeout=timeout)))
+        rt = _record(run_dds_mission(DdsRunOptions(mission_file, law=law, timeout=timeout, executor=executor)))
     if realtime:
         out.update(rt, mode="realtime")   # type: ignore[arg-type]
         return out
@@ -71,7 +72,7 @@ def bench_lockstep(mission_file: Path, *, law: str = "robust", timeout: float = 
             f"{' / '.join(CANDIDATES)} in FAKE_ROBOT_PARAMS); use --realtime for the real-time run")
     ls = _record(run_dds_mission(DdsRunOptions(
         mission_file, law=law, timeout=timeout, robot_params=[f"{name}:=true"],
-        controller_params=["use_sim_time:=true"])))
+        controller_params=["use_sim_time:=true"], executor=executor)))
     out.update(ls, mode="lockstep", parameter=name)
     if rt is not None:
         out["realtime"] = rt
@@ -80,5 +81,9 @@ def bench_lockstep(mission_file: Path, *, law: str = "robust", timeout: float = 
                 if isinstance(ls["metrics"].get(k), (int, float)) and isinstance(rt["metrics"].get(k), (int, float))
                 else None)
             for k in METRICS_COMPARED
+        }
+        out["metric_rel_diff"] = {
+            k: (d / abs(rt["metrics"][k]) if d is not None and rt["metrics"][k] else None)
+            for k, d in out["metric_diff"].items()
         }
     return out

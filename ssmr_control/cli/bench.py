@@ -89,21 +89,33 @@ def cmd_latency(args: argparse.Namespace) -> int:
     opts = LatencyOptions(rate=args.rate, duration=args.duration, executor=args.executor, law=args.law,
                           control_rate=args.control_rate, warmup=args.warmup,
                           driver_executor=args.driver_executor)
-    node = "controller" if args.controller == "timer" else "controller_odom"
+    node = "controller_odom" if args.controller == "odom" else "controller"
+    raw: dict[str, list[float]] = {}
     try:
-        r = run_latency(opts, controller=node)
+        r = run_latency(opts, controller=node, raw=raw, also_odom=args.controller == "both")
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
+    if args.plot is not None:
+        from ..bench.figures import plot_latency_cdf
+
+        curves = {"echo (bare rclpy)": raw["echo"], f"{node} (control_rate {r['control_rate']:g} Hz)": raw["controller"]}
+        if "controller_odom" in raw:
+            curves["controller_odom (prototype, on odometry)"] = raw["controller_odom"]
+        plot_latency_cdf(args.plot, curves, f"odom -> cmd_vel over DDS at {args.rate:g} Hz, executor {args.executor}")
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"odom -> cmd_vel latency at {r['rate']:g} Hz, executor {r['executor']}, "
                  f"{r['controller_node']} (control_rate {r['control_rate']:g} Hz), {r['duration_s']:g} s",
-                 f"  {'node':<12}{'p50 ms':>9}{'p99 ms':>9}{'max ms':>9}{'answered':>10}{'CPU %':>8}"]
-        for name in ("controller", "echo"):
+                 f"  {'node':<17}{'p50 ms':>9}{'p99 ms':>9}{'max ms':>9}{'answered':>10}{'CPU %':>8}"]
+        for name in ("controller", "controller_odom", "echo"):
+            if name not in r:
+                continue
             s = r[name]
-            lines.append(f"  {name:<12}{_g(s['p50_ms'], '.3f'):>9}{_g(s['p99_ms'], '.3f'):>9}"
+            lines.append(f"  {name:<17}{_g(s['p50_ms'], '.3f'):>9}{_g(s['p99_ms'], '.3f'):>9}"
                          f"{_g(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%{_g(s['cpu_percent'], '.1f'):>8}")
         lines.append(f"  ratio p50 {_g(r['ratio_p50'], '.2f')}  p99 {_g(r['ratio_p99'], '.2f')}  (goal p50 <= 1.25)")
+        if "ratio_p50_odom" in r:
+            lines.append(f"  controller_odom: ratio p50 {_g(r['ratio_p50_odom'], '.2f')}  p99 {_g(r['ratio_p99_odom'], '.2f')}")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -204,15 +216,18 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
     from ..bench.lockstep import LockstepUnavailable, bench_lockstep
+    from ..core.laws import LAW_NAMES
     from ..io.mission import MissionError, load_mission
 
+    if args.law not in LAW_NAMES:
+        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
     try:
         load_mission(args.mission)
     except MissionError as exc:
         raise CliError(str(exc)) from None
     try:
         r = bench_lockstep(args.mission, law=args.law, timeout=args.timeout, realtime=args.realtime,
-                           compare=args.compare)
+                           compare=args.compare, executor=args.executor)
     except LockstepUnavailable as exc:
         raise CliError(str(exc)) from None
     except RuntimeError as exc:
@@ -260,9 +275,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="measured window per node [s] (default 10)")
     p.add_argument("--executor", choices=ex_choices, default="default",
                    help="executor of the node under test; default: the node's own main (SingleThreadedExecutor)")
-    p.add_argument("--controller", choices=("timer", "odom"), default="timer",
+    p.add_argument("--controller", choices=("timer", "odom", "both"), default="timer",
                    help="timer: the shipped controller (computes at control_rate); "
-                        "odom: prototype that computes on odometry arrival (default timer)")
+                        "odom: prototype that computes on odometry arrival; both: the two in one run (default timer)")
     p.add_argument("--control-rate", type=_positive("--control-rate", high=1000.0), metavar="HZ",
                    help="controller control_rate [Hz] (default: --rate)")
     p.add_argument("--law", default="robust", help="controller law (default robust)")
@@ -270,6 +285,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="unmeasured seconds after the first answer (default 1)")
     p.add_argument("--driver-executor", choices=("single", "events"), default="single",
                    help="the driver's own executor (default single)")
+    p.add_argument("--plot", type=Path, metavar="FILE.png", help="write the latency CDFs of both nodes")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_latency))
 
@@ -337,5 +353,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--realtime", action="store_true", help="only the real-time run (no lock-step needed)")
     g.add_argument("--compare", action="store_true", help="lock-step and real time, with metric differences")
+    p.add_argument("--executor", choices=ex_choices, default="default", help="executor of both nodes")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_lockstep))
