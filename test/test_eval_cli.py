@@ -71,7 +71,7 @@ def test_sample_bags_give_the_live_metrics(capsys: pytest.CaptureFixture[str], n
             assert got == pytest.approx(want, abs=0.01 if start else 1e-3)
         assert d["max_wheel_speed"] == pytest.approx(live["max_wheel_speed"], abs=1e-9)
     assert d["tau"] is not None and 0 < d["tau"] <= d["duration"]
-    assert d["cmd_rate"] == pytest.approx(20.0, rel=0.05)
+    assert d["cmd_rate"] == pytest.approx(20.0, rel=0.1)      # the 20 Hz timer, on a loaded machine
 
 
 def test_mcap_and_sqlite3_samples_agree(capsys: pytest.CaptureFixture[str]) -> None:

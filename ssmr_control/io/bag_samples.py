@@ -14,6 +14,8 @@ nodes, recorded by :class:`~.bag_recorder.BagRecorder`:
   ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller sends
   plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. The bag holds
   the noisy topics the controller saw and the fake robot's ground truth on ``/truth/odom``.
+- ``paper_case2_experiment`` is a plain ``ssmr bringup --faults experiment`` run: the fake
+  robot's own fault injection, calibrated against the paper's experiments (``faults.py``);
 - ``paper_case2_sim`` is the core simulation of the noisy run's mission (``ssmr bag simulate``),
   the reference for ``ssmr eval bags/paper_case2_noisy --reference bags/paper_case2_sim``;
 - ``table2_case3_sqlite3`` is ``table2_case3`` converted to sqlite3 storage with
@@ -84,6 +86,7 @@ class Sample:
     goal_tolerance: float | None = None
     convert_from: str | None = None
     simulate: bool = False
+    bringup_args: tuple[str, ...] = ()
     storage: str = "mcap"
     timeout: float = 240.0
     description: str = ""
@@ -98,6 +101,9 @@ SAMPLES: dict[str, Sample] = {s.name: s for s in (
     Sample("paper_case3", "paper_case3.yaml", description="Table 4 case 3"),
     Sample("paper_case2_noisy", "paper_case2_experiment.yaml", noise=NoiseProfile(), stamped=False, quantize=True,
            description="Table 4 case 2 with odometry/IMU noise, 40+-15 ms latency, the OpenCR dead band, Twist"),
+    Sample("paper_case2_experiment", "paper_case2.yaml",
+           bringup_args=("--faults", "experiment", "--fault-seed", "4", "--goal-tolerance", "0.01"),
+           description="Table 4 case 2 under the fake robot's calibrated 'experiment' fault profile"),
     Sample("paper_case2_sim", "paper_case2_experiment.yaml", simulate=True,
            description="the core simulation of the same mission (ssmr bag simulate): the reference of paper_case2_noisy"),
     Sample("table2_case3_sqlite3", "table2_case3.yaml", convert_from="table2_case3", storage="sqlite3",
@@ -118,7 +124,7 @@ def mission_path(name: str) -> Path:
 def bringup_command(s: Sample, bag_dir: Path) -> list[str]:
     """The ``ssmr bringup`` command line of a clean sample."""
     return [sys.executable, "-c", _SSMR, "bringup", "--mission", str(mission_path(s.mission)),
-            "--law", s.law, "--record", str(bag_dir), "--timeout", f"{s.timeout:g}", "--json"]
+            "--law", s.law, "--record", str(bag_dir), "--timeout", f"{s.timeout:g}", "--json", *s.bringup_args]
 
 
 def generate(name: str, out_dir: str | Path, *, force: bool = False,
