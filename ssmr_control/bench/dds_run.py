@@ -22,6 +22,8 @@ __all__ = ["DdsRunOptions", "DdsRun", "run_dds_mission"]
 
 #: Bound on the graph coming up [s] (wall).
 READY_TIMEOUT = 30.0
+#: History depth of the benchmark's own odometry and command subscriptions [samples].
+OBSERVER_DEPTH = 5000
 
 
 @dataclass
@@ -59,6 +61,7 @@ class DdsRun:
     metrics: dict[str, Any]
     cpu_percent: dict[str, float] = field(default_factory=dict)
     log_dir: Path | None = None
+    odom_samples: int = 0   # odometry the monitor received between start and end
 
 
 def _start(name: str, params: list[str], opts: DdsRunOptions, log_dir: Path) -> Child:
@@ -71,9 +74,14 @@ def _start(name: str, params: list[str], opts: DdsRunOptions, log_dir: Path) -> 
 def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
     """Run the mission over DDS (see the module docstring)."""
     import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from std_srvs.srv import Trigger
+
+    from ..nodes.conversions import odom_sample, stamp_to_sec, twist_values
 
     from ..core.params import ControlParams
     from ..core.transforms import Pose
@@ -94,6 +102,25 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
     children: list[Child] = []
     try:
         monitor = Monitor(stamped=True, context=context, name="ssmr_bench_monitor")
+        # The Monitor's own odometry subscription is sensor QoS (best effort, depth 5): in
+        # lock-step the stream runs at RTF x 20 Hz and a lagging observer loses samples, which
+        # inflates gamma. Record odometry and commands again, reliable and deep, and use these.
+        odom_rows: list[tuple[float, float, float, float]] = []
+        cmd_rows: list[tuple[float, float, float]] = []
+        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OBSERVER_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE)
+
+        def on_odom(msg: Odometry) -> None:
+            smp = odom_sample(msg)
+            if not smp.problem:
+                odom_rows.append((smp.stamp, smp.pose.x, smp.pose.y, smp.pose.theta))
+
+        def on_cmd(msg: TwistStamped) -> None:
+            v, w = twist_values(msg)
+            cmd_rows.append((stamp_to_sec(msg.header.stamp), v, w))
+
+        monitor.create_subscription(Odometry, "odom", on_odom, deep)
+        monitor.create_subscription(TwistStamped, "cmd_vel", on_cmd, deep)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
         children.append(_start("fake_robot", robot, opts, log_dir))
@@ -114,7 +141,7 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
         def ready() -> bool:
             st = rec.last_status
             return (bool(rec.odom) and st is not None and int(st.get("total", 0)) > 0
-                    and monitor.count_subscribers("cmd_vel") >= 2 and monitor.start_client.service_is_ready())
+                    and monitor.count_subscribers("cmd_vel") >= 3 and monitor.start_client.service_is_ready())
 
         if not spin_until(ready, READY_TIMEOUT):
             raise RuntimeError(f"the nodes did not come up within {READY_TIMEOUT:g} s (logs in {log_dir})")
@@ -137,6 +164,7 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
                 state = "timeout"
         wall = time.monotonic() - t0
         spin_until(lambda: False, 0.1)
+        rec.odom, rec.cmd = odom_rows, cmd_rows
         c = ControlParams().c
         metrics = run_metrics(rec, law=opts.law, mission=mission.name, waypoints=mission.waypoints, c=c)
         t_run = rec.t_running()
@@ -147,6 +175,9 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
             sim = float(rec.status[-1].get("t", t_run)) - t_run
         else:
             sim = math.nan
+        lo = t_run if t_run is not None else -math.inf
+        hi = t_end if t_end is not None else math.inf
+        n_odom = sum(1 for o in rec.odom if lo <= o[0] <= hi)
         ok = True
     finally:
         for ch in reversed(children):
@@ -155,4 +186,4 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
         if ok and own_dir:
             shutil.rmtree(log_dir, ignore_errors=True)
     return DdsRun(state=state, wall_s=wall, sim_time_s=float(sim), metrics=metrics, cpu_percent=cpu,
-                  log_dir=None if own_dir else log_dir)
+                  log_dir=None if own_dir else log_dir, odom_samples=n_odom)

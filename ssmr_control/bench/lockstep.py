@@ -22,6 +22,8 @@ __all__ = ["LockstepUnavailable", "lockstep_param", "bench_lockstep", "METRICS_C
 
 #: Parameter names the fake robot may use for lock-step time, in order of preference.
 CANDIDATES = ("lockstep", "lock_step", "publish_clock", "sim_time")
+#: The fake robot's default odometry rate [Hz] (``publish_rate``).
+ODOM_RATE = 20.0
 #: Metrics compared between the lock-step and the real-time run.
 METRICS_COMPARED = ("gamma_pos_max", "t_end", "path_length", "max_wheel_speed")
 
@@ -47,6 +49,9 @@ def _record(run: Any) -> dict[str, Any]:
         "sim_time_s": sim, "wall_s": wall,
         "rtf": sim / wall if wall > 0 and math.isfinite(sim) else math.nan,
         "completed": bool(run.metrics.get("completed")), "state": run.state,
+        # what the observer saw: at 20 Hz odometry a complete record has sim_time_s * 20 samples
+        "odom_samples": run.odom_samples,
+        "odom_expected": int(sim * ODOM_RATE) + 1 if math.isfinite(sim) else None,
         "metrics": {k: run.metrics.get(k) for k in ("reached", "total", *METRICS_COMPARED)},
     }
 
