@@ -114,6 +114,21 @@ def test_bench_sim_json() -> None:
     assert r["max_abs_diff_vs_scalar"] < 1e-9, "batch and scalar did the same work"
 
 
+def test_bench_fastpaths_json_and_restores_the_core() -> None:
+    from ssmr_control.core import _ops, batch, laws, model
+
+    before = (model.INTEGRATORS["rk4"], laws.LAWS["robust"], _ops.ArrayOps.__dict__["hypot"], batch.np)
+    r = run_json("fastpaths", "--n", "32", "--t-sim", "0.05", "--rounds", "1")
+    from ssmr_control.bench.fastpaths import VARIANTS
+
+    assert set(r["variants"]) == set(VARIANTS)
+    for v in r["variants"].values():
+        assert_positive(v, "ns_per_step", "speedup")
+        assert v["max_abs_pose_diff"] < 1e-9, "a fast path must not change the results"
+    after = (model.INTEGRATORS["rk4"], laws.LAWS["robust"], _ops.ArrayOps.__dict__["hypot"], batch.np)
+    assert all(a is b for a, b in zip(before, after)), "the core is restored"
+
+
 def test_bench_region_json() -> None:
     r = run_json("region", "--grid", "3", "--thetas", "2", "--dts", "2e-2", "--ref-dt", "1e-2",
                  "--t-max", "1", "--workers", "1")

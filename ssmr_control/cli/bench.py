@@ -5,6 +5,7 @@ Sub-commands::
     ssmr bench latency --rate R [--duration S] [--executor E] [--controller timer|odom] [--json]
     ssmr bench cpu [--rate R] [--duration S] [--executor E] [--json]
     ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--json]
+    ssmr bench fastpaths [--n N] [--t-sim S] [--rounds R] [--json]
     ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
     ssmr bench laws [--calls N] [--repeats R] [--json]
     ssmr bench eval [--messages N] [--repeats R] [--json]
@@ -152,6 +153,21 @@ def cmd_sim(args: argparse.Namespace) -> int:
         f"{r['batch_wall_s']:.2f} s)\n"
         f"  ratio        {r['ratio']:>12.1f} x   (goal >= 50; batch vs scalar on the shared poses: "
         f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"))
+
+
+def cmd_fastpaths(args: argparse.Namespace) -> int:
+    from ..bench.fastpaths import bench_fastpaths
+
+    r = bench_fastpaths(args.n, args.t_sim, args.rounds)
+
+    def text(r: dict[str, Any]) -> str:
+        lines = [f"batch simulator fast paths (prototypes), {r['n']} robots, {r['t_sim_s']:g} s, "
+                 f"median of {r['rounds']} alternating rounds",
+                 f"  {'variant':<18}{'ns/step':>9}{'speed-up':>10}{'max |pose diff|':>17}"]
+        for k, v in r["variants"].items():
+            lines.append(f"  {k:<18}{v['ns_per_step']:>9.1f}{v['speedup']:>9.2f}x{v['max_abs_pose_diff']:>17.1e}")
+        return "\n".join(lines)
+    return _emit(args, r, text)
 
 
 def cmd_region(args: argparse.Namespace) -> int:
@@ -312,6 +328,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="batch processes (default 1: the same single core as the scalar loop)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_sim))
+
+    p = bs.add_parser("fastpaths", help="batch simulator with proposed fast paths swapped in, vs as committed",
+                      description="Prototype fast paths of the batch simulator, timed against the committed code.")
+    p.add_argument("--n", type=_positive("--n", int, high=10_000_000), default=8192, help="robots (default 8192)")
+    p.add_argument("--t-sim", type=_positive("--t-sim", high=3600.0), default=1.0, metavar="S",
+                   help="simulated time [s] (default 1)")
+    p.add_argument("--rounds", type=_positive("--rounds", int, high=100), default=5,
+                   help="alternating rounds; the median is kept (default 5)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_fastpaths))
 
     p = bs.add_parser("region", help="`ssmr sim region` wall time per dt and agreement with a reference dt",
                       description="Time the region map at several dt and compare each start pose with --ref-dt.")
