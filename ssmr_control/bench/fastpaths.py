@@ -1,9 +1,10 @@
 """Prototypes of fast paths for the batch simulator, measured against the committed code.
 
-``ssmr bench sim --fastpaths`` times :func:`ssmr_control.core.batch.simulate_batch` with
-each proposed change swapped in, one at a time and all together, alternating the variants
-over several rounds in one process (median ns per robot-control-step), and checks that the
-final poses stay those of the committed code. The changes are *proposals* for the owners of
+``ssmr bench fastpaths`` times :func:`ssmr_control.core.batch.simulate_batch` with each
+proposed change swapped in, one at a time and all together, alternating the variants over
+several rounds in one process, and checks that the final poses stay those of the committed
+code. The figure is the best round (ns per robot-control-step): on a shared machine the
+minimum is the measurement least disturbed by other work; the median is reported too. The changes are *proposals* for the owners of
 ``core/`` (see ``docs/benchmarks.md``); here they exist only for the duration of a
 measurement (:func:`swapped`), and everything is restored afterwards, even on error.
 
@@ -133,11 +134,13 @@ def bench_fastpaths(n: int = 8192, t_sim: float = 1.0, rounds: int = 5, dt: floa
                 if ref is None:
                     ref = res
                 diff[name] = max(float(np.max(np.abs(getattr(res, f) - getattr(ref, f)))) for f in ("x", "y", "theta"))
-    base = statistics.median(times["baseline"])
+    base = min(times["baseline"])
+    base_med = statistics.median(times["baseline"])
     return {
         "n": n, "t_sim_s": t_sim, "dt_s": dt, "rounds": rounds, "default_chunk": DEFAULT_CHUNK,
         "variants": {
-            k: {"ns_per_step": statistics.median(v), "speedup": base / statistics.median(v),
+            k: {"ns_per_step": min(v), "speedup": base / min(v),
+                "median_ns_per_step": statistics.median(v), "median_speedup": base_med / statistics.median(v),
                 "max_abs_pose_diff": diff[k], "rounds_ns": v}
             for k, v in times.items()
         },

@@ -2,14 +2,14 @@
 
 Sub-commands::
 
-    ssmr bench latency --rate R [--duration S] [--executor E] [--controller timer|odom] [--json]
+    ssmr bench latency --rate R [--duration S] [--executor E] [--controller timer|odom|both] [--plot F] [--json]
     ssmr bench cpu [--rate R] [--duration S] [--executor E] [--json]
     ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--json]
     ssmr bench fastpaths [--n N] [--t-sim S] [--rounds R] [--json]
     ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
     ssmr bench laws [--calls N] [--repeats R] [--json]
     ssmr bench eval [--messages N] [--repeats R] [--json]
-    ssmr bench lockstep --mission FILE [--realtime | --compare] [--json]
+    ssmr bench lockstep --mission FILE [--realtime | --compare] [--executor E] [--json]
 
 Every ratio is measured against a baseline in the same run (machines differ); the method
 of each figure is in ``docs/benchmarks.md`` and in :mod:`ssmr_control.bench`. ``--json``
@@ -162,10 +162,11 @@ def cmd_fastpaths(args: argparse.Namespace) -> int:
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"batch simulator fast paths (prototypes), {r['n']} robots, {r['t_sim_s']:g} s, "
-                 f"median of {r['rounds']} alternating rounds",
-                 f"  {'variant':<18}{'ns/step':>9}{'speed-up':>10}{'max |pose diff|':>17}"]
+                 f"best of {r['rounds']} alternating rounds (median in brackets)",
+                 f"  {'variant':<18}{'ns/step':>9}{'speed-up':>10}{'(median)':>10}{'max |pose diff|':>17}"]
         for k, v in r["variants"].items():
-            lines.append(f"  {k:<18}{v['ns_per_step']:>9.1f}{v['speedup']:>9.2f}x{v['max_abs_pose_diff']:>17.1e}")
+            lines.append(f"  {k:<18}{v['ns_per_step']:>9.1f}{v['speedup']:>9.2f}x{v['median_speedup']:>9.2f}x"
+                         f"{v['max_abs_pose_diff']:>17.1e}")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -335,7 +336,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--t-sim", type=_positive("--t-sim", high=3600.0), default=1.0, metavar="S",
                    help="simulated time [s] (default 1)")
     p.add_argument("--rounds", type=_positive("--rounds", int, high=100), default=5,
-                   help="alternating rounds; the median is kept (default 5)")
+                   help="alternating rounds; the best is kept, the median reported (default 5)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_fastpaths))
 
