@@ -279,7 +279,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     from ..bench.host import EXECUTORS
 
     b = sub.add_parser("bench", help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
-                       description=__doc__.splitlines()[0])
+                       description="Benchmarks of the loop, the simulator, the laws and the evaluator; "
+                                   "every ratio against a baseline measured in the same run.")
     bs = b.add_subparsers(dest="bench", metavar="BENCH", required=True)
     ex_choices = ("default", *EXECUTORS)
 
