@@ -130,6 +130,8 @@ def test_imu_bias_and_drift_go_to_the_imu_heading_only():
     m, imu_theta = Sensors(meas)(_m(10.0, theta=0.2))
     assert m.pose.theta == 0.2
     assert imu_theta == pytest.approx(0.2 + 0.01 + 0.001 * 10.0)
+    m, imu_theta = Sensors(meas, t0=9.0)(_m(10.0, theta=0.2))      # drift from t0
+    assert imu_theta == pytest.approx(0.2 + 0.01 + 0.001 * 1.0) and m.t == 10.0
     m, imu_theta = Sensors([])(_m(1.0, theta=-0.3))
     assert imu_theta == m.pose.theta == -0.3
 

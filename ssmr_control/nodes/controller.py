@@ -100,6 +100,7 @@ class ControllerNode(Node):
         self._last_cmd = (0.0, 0.0)
         self._pending: tuple[ControllerConfig, Mission | None] | None = None
         self._last_status_key: tuple[Any, ...] | None = None
+        self._diag_counters: dict[str, int] = {}
 
         self._cmd_type = TwistStamped if cfg.use_stamped_cmd_vel else Twist
         self._cmd_pub = self.create_publisher(self._cmd_type, "cmd_vel", CMD_QOS)
@@ -366,15 +367,22 @@ class ControllerNode(Node):
         self._status_pub.publish(String(data=json.dumps(self.status_dict())))
 
     def _publish_diagnostics(self) -> None:
+        """One DiagnosticStatus: ERROR when failed; WARN when stale, paused, or when input was
+        rejected (or time jumped back) since the last one, naming what and how often."""
         r = self._runner
-        st = DiagnosticStatus(name="ssmr_control: controller", hardware_id=self.get_fully_qualified_name())
+        name = self.get_fully_qualified_name()
+        st = DiagnosticStatus(name=f"ssmr_control: {name.lstrip('/')}", hardware_id=name)
+        events = r.counters.events_since(self._diag_counters)
+        self._diag_counters = r.counters.as_dict()
         if r.state is State.FAILED:
             st.level = DiagnosticStatus.ERROR
-        elif r.stale or r.state is State.PAUSED:
+        elif r.stale or r.state is State.PAUSED or events:
             st.level = DiagnosticStatus.WARN
         else:
             st.level = DiagnosticStatus.OK
         st.message = f"{r.state.value}: {r.reason}"
+        if events:
+            st.message += "; since the last report: " + ", ".join(f"{k} +{n}" for k, n in events.items())
         d = self.status_dict()
         pairs = [(k, d[k]) for k in ("state", "index", "total", "reached", "sigma", "law", "stale", "mission")]
         pairs += list(d["counters"].items())

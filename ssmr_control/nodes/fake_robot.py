@@ -73,7 +73,7 @@ def build_plant(cfg: FakeRobotConfig, t0: float) -> tuple[SkidSteerPlant, Sensor
     stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
     plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
                            cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
-    return plant, Sensors(meas_stages)
+    return plant, Sensors(meas_stages, t0)
 
 
 class FakeRobotNode(Node):

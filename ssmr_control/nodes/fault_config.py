@@ -22,14 +22,14 @@ the IMU heading out, or nothing when the sample is dropped.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import yaml
 
 from ..faults import PROFILES, FaultError, FaultProfile, ImuYawError
-from .plant import Measurement, MeasurementStage, apply_measurement_stages, with_pose
+from .plant import Measurement, MeasurementStage, apply_measurement_stages
 
 __all__ = [
     "FAULT_SETTINGS",
@@ -155,9 +155,12 @@ class Sensors:
 
     Args:
         stages: measurement stages from :func:`ssmr_control.faults.build_stages`.
+        t0: the time the IMU drift counts from [s] (the plant time of a wall-clock robot is
+            the epoch time; the drift starts when the faults are set up).
     """
 
-    def __init__(self, stages: Sequence[MeasurementStage]) -> None:
+    def __init__(self, stages: Sequence[MeasurementStage], t0: float = 0.0) -> None:
+        self.t0 = float(t0)
         self.imu_stages = [s for s in stages if isinstance(s, ImuYawError)]
         self.odom_stages = [s for s in stages if not isinstance(s, ImuYawError)]
         self.silent = 0      # samples not published (dropped, or held back by a delay)
@@ -168,5 +171,5 @@ class Sensors:
         if out is None:
             self.silent += 1
             return None
-        imu = apply_measurement_stages(with_pose(out, out.pose), self.imu_stages)
+        imu = apply_measurement_stages(replace(out, t=out.t - self.t0), self.imu_stages)
         return out, (imu.pose.theta if imu is not None else out.pose.theta)

@@ -16,9 +16,20 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
 from .controller import CMD_QOS, LATCHED_QOS, SENSOR_QOS
 from .conversions import odom_sample, stamp_to_sec, twist_values
 from .report import METRIC_KEYS, TERMINAL, RunRecord, run_metrics, run_series
+
+#: The monitor observes, it does not control: deep reader queues, so that a busy machine (a
+#: lock-step run at 15x real time) delays samples rather than overwriting them. The policies
+#: match the controller's and the fake robot's (best effort matches a reliable writer).
+OBS_SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=SENSOR_QOS.reliability)
+OBS_CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=CMD_QOS.reliability)
+OBS_STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+assert LATCHED_QOS.durability == OBS_STATUS_QOS.durability
 
 __all__ = ["Monitor", "RunRecord", "run_metrics", "run_series", "METRIC_KEYS", "TERMINAL"]
 
@@ -30,9 +41,9 @@ class Monitor(Node):
                  **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.record = RunRecord()
-        self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
-        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, CMD_QOS)
-        self.create_subscription(String, f"{controller}/status", self._on_status, LATCHED_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, OBS_SENSOR_QOS)
+        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, OBS_CMD_QOS)
+        self.create_subscription(String, f"{controller}/status", self._on_status, OBS_STATUS_QOS)
         self.start_client = self.create_client(Trigger, f"{controller}/start")
 
     def _on_odom(self, msg: Odometry) -> None:

@@ -25,7 +25,7 @@ from ..core.laws import Law
 from ..core.transforms import Pose
 from ..io.mission import Mission
 
-__all__ = ["State", "MissionRunner", "Counters"]
+__all__ = ["State", "MissionRunner", "Counters", "INPUT_EVENTS"]
 
 
 class State(str, Enum):
@@ -57,6 +57,16 @@ class Counters:
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
+
+    def events_since(self, before: dict[str, int]) -> dict[str, int]:
+        """Increases of the :data:`INPUT_EVENTS` counters since ``before`` (an :meth:`as_dict`)."""
+        now = self.as_dict()
+        return {k: now[k] - before.get(k, 0) for k in INPUT_EVENTS if now[k] > before.get(k, 0)}
+
+
+#: Counters of rejected input and time jumps: an increase makes /diagnostics WARN for a period.
+INPUT_EVENTS = ("odom_nonfinite", "odom_bad_quaternion", "odom_jump", "odom_relocated", "imu_nonfinite",
+                "imu_bad_quaternion", "time_backwards", "nonfinite_cmd", "missions_rejected")
 
 
 @dataclass
