@@ -19,6 +19,7 @@ from ..io.mission import Mission, MissionError, parse_mission
 
 __all__ = [
     "QUAT_NORM_TOL",
+    "MAX_WAYPOINTS",
     "yaw_from_quaternion",
     "quaternion_from_yaw",
     "quaternion_norm",
@@ -36,6 +37,9 @@ __all__ = [
 
 #: A quaternion whose norm is further than this from 1 is refused as corrupt [-].
 QUAT_NORM_TOL = 1e-3
+#: A ``~/waypoints`` Path with more poses than this is refused (a planner's dense path belongs
+#: to a path tracker, not to a way-point follower; and every way-point becomes a marker).
+MAX_WAYPOINTS = 10000
 
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
@@ -154,6 +158,8 @@ def mission_from_path(
         MissionError: naming the pose index and field.
     """
     source = "~/waypoints"
+    if len(msg.poses) > MAX_WAYPOINTS:
+        raise MissionError(f"{source}: {len(msg.poses)} poses; at most {MAX_WAYPOINTS} way-points are accepted")
     if msg.header.frame_id and msg.header.frame_id != frame_id:
         raise MissionError(
             f"{source}: header.frame_id is {msg.header.frame_id!r}, expected {frame_id!r} (or empty)"
@@ -163,6 +169,8 @@ def mission_from_path(
         where = f"{source}: waypoint {i}"
         if ps.header.frame_id and ps.header.frame_id != frame_id:
             raise MissionError(f"{where}: frame_id is {ps.header.frame_id!r}, expected {frame_id!r}")
+        if not math.isfinite(ps.pose.position.z):      # unused (planar), but a sign of corruption
+            raise MissionError(f"{where}: field 'z' is not finite")
         q = ps.pose.orientation
         n = quaternion_norm(q)
         if not math.isfinite(n):
