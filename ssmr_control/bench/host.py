@@ -16,7 +16,8 @@ Nodes:
 
 Executors: ``single`` (``SingleThreadedExecutor``), ``events``
 (``rclpy.experimental.EventsExecutor``), ``multi`` (``MultiThreadedExecutor``, 2 threads).
-Each is spun with ``spin_once(timeout_sec=0.1)`` in a loop, as the nodes' own ``main`` does,
+rclpy is imported only when a node or an executor is made, so the names above can be read
+without ROS (the ``ssmr`` parser does). Each is spun with ``spin_once(timeout_sec=0.1)`` in a loop, as the nodes' own ``main`` does,
 so SIGINT/SIGTERM only set a flag and the node shuts down cleanly (the controller sends
 its final zero first).
 """
@@ -30,11 +31,6 @@ import sys
 import threading
 from typing import Any, Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-
 __all__ = ["EXECUTORS", "NODE_NAMES", "make_executor", "make_node", "OdomDrivenController", "main"]
 
 EXECUTORS = ("single", "events", "multi")
@@ -43,6 +39,8 @@ NODE_NAMES = ("controller", "controller_odom", "echo", "fake_robot")
 
 def make_executor(name: str, context: Any = None) -> Any:
     """An rclpy executor by name (see the module docstring)."""
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
     if name == "single":
         return SingleThreadedExecutor(context=context)
     if name == "events":
@@ -92,7 +90,7 @@ def __getattr__(name: str) -> Any:  # lazy: importing the controller pulls in ma
     raise AttributeError(name)
 
 
-def make_node(name: str, context: Any = None) -> Node:
+def make_node(name: str, context: Any = None) -> Any:
     """Construct node ``name`` (see the module docstring)."""
     if name == "controller":
         from ..nodes.controller import ControllerNode
@@ -112,6 +110,11 @@ def make_node(name: str, context: Any = None) -> Node:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point (see the module docstring)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--ros-args" in argv:
         i = argv.index("--ros-args")
@@ -126,7 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     flag = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: flag.set())
-    node: Node | None = None
+    node: Any = None
     try:
         node = make_node(a.node)
         executor = make_executor(a.executor)
