@@ -1,0 +1,91 @@
+"""The soak: its pure parts (plan, verdict, /proc reading) and a short run over real DDS.
+
+The full soak (200 missions, ``make soak``) is not part of the suite; the short one here runs
+8 missions back to back in lock-step (2 paper missions loaded by ``mission_file``, 6 random
+ones sent on ``~/waypoints``, a ``~/reset`` before each) and checks the same verdict.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+
+import pytest
+
+from rosutil import REPO
+from ssmr_control.soak import PAPER, MissionRecord, mission_plan, random_mission, read_rss_mb, summarize
+
+SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
+
+
+def _rec(k: int, state: str = "succeeded", **rss: float) -> MissionRecord:
+    return MissionRecord(k, f"m{k}", "~/waypoints", state, 1, 1, 5.0, 0.5, 1e-3, rss_mb=dict(rss))
+
+
+def test_random_missions_are_short_finite_and_reproducible():
+    a = [random_mission(random.Random(3)) for _ in range(2)]
+    assert a[0] == a[1]
+    rng = random.Random(0)
+    for _ in range(200):
+        m = random_mission(rng)
+        assert 1 <= len(m.waypoints) <= 3 and m.start is not None
+        prev = m.start
+        for wp in m.waypoints:
+            assert all(math.isfinite(v) for v in wp)
+            assert 0.29 < math.hypot(wp.x - prev.x, wp.y - prev.y) < 0.61
+            prev = wp
+
+
+def test_the_plan_mixes_paper_missions_in_turn_with_random_ones():
+    plan = mission_plan(12, seed=1, paper_every=4)
+    assert [m.name for m in plan[::4]] == list(PAPER)
+    assert all(m.name.startswith("random_") for k, m in enumerate(plan) if k % 4)
+    assert mission_plan(12, seed=1) == plan and mission_plan(12, seed=2) != plan
+    assert all(m.name.startswith("random_") for m in mission_plan(5, paper_every=0))
+
+
+def test_verdict_fails_on_a_failed_mission_and_on_growth_after_warmup():
+    start = {"controller": 70.0, "fake_robot": 60.0}
+    ok = [_rec(k, controller=75.0 + 0.01 * k, fake_robot=61.0) for k in range(20)]
+    s = summarize(ok, start, warmup=2, max_growth_mb=10.0)
+    assert s.passed and not s.reasons and s.failed == []
+    assert s.growth_after_warmup_mb["controller"] == pytest.approx(0.18)   # from mission 2 to 20, not from start
+    assert s.rss_max_mb["controller"] == pytest.approx(75.19)
+    bad = ok[:10] + [_rec(10, "failed", controller=75.2, fake_robot=61.0)] + ok[11:]
+    s = summarize(bad, start, warmup=2, max_growth_mb=10.0)
+    assert not s.passed and s.failed == [10] and "did not succeed" in s.reasons[0]
+    leak = [_rec(k, controller=75.0 + 1.0 * k, fake_robot=61.0) for k in range(20)]
+    s = summarize(leak, start, warmup=2, max_growth_mb=10.0)
+    assert not s.passed and "controller grew by 18.0 MB" in s.reasons[0]
+    assert not summarize(ok[:2], start, warmup=2, max_growth_mb=10.0).passed      # nothing after warm-up
+
+
+def test_rss_is_read_from_proc():
+    assert 5.0 < read_rss_mb(os.getpid()) < 10_000.0
+
+
+@pytest.mark.dds
+@pytest.mark.slow
+def test_short_soak_over_dds_passes_with_both_mission_sources_and_resets(tmp_path):
+    out = tmp_path / "soak.json"
+    p = subprocess.run([sys.executable, "-c", SSMR, "soak", "--missions", "8", "--paper-every", "4", "--warmup", "2",
+                        "--goal-tolerance", "0.01", "--json", str(out), "--quiet", "--log-dir", str(tmp_path / "logs")],
+                       capture_output=True, text=True, timeout=240, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    doc = json.loads(out.read_text())
+    s, missions = doc["summary"], doc["missions"]
+    assert s["passed"] and s["missions"] == len(missions) == 8 and s["failed"] == []
+    assert s["by_source"] == {"mission_file": 2, "~/waypoints": 6}
+    assert [m["name"] for m in missions[::4]] == ["paper_case1", "paper_case2"]
+    for m in missions:
+        assert m["state"] == "succeeded" and m["reached"] == m["total"] >= 1
+        assert m["gamma_pos_max"] is not None and m["gamma_pos_max"] < 0.1      # epsilon: Sigma < 0.1 passes a way-point
+        assert set(m["rss_mb"]) == {"controller", "fake_robot"} and all(v > 10.0 for v in m["rss_mb"].values())
+    assert missions[0]["t_end"] == pytest.approx(54.7, abs=2.5)       # paper_case1 at 0.01 (docs/reliability.md)
+    for proc in ("controller", "fake_robot"):
+        assert abs(s["growth_after_warmup_mb"][proc]) < 10.0
+    assert "PASSED" in p.stdout
