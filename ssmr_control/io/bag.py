@@ -24,7 +24,6 @@ that is not there (listing the topics that are), a message that does not decode.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -456,12 +455,3 @@ def _decode(topic: str, msgtype: str, t_ns: np.ndarray, datas: Sequence[bytes]) 
         return ImuSeries(**common, **d)
     return TwistSeries(**common, **d)
 
-
-def finite_fraction(*arrays: np.ndarray) -> float:
-    """Fraction of samples where every array is finite (1 for no samples)."""
-    if not arrays or arrays[0].size == 0:
-        return 1.0
-    ok = np.ones(arrays[0].shape, dtype=bool)
-    for a in arrays:
-        ok &= np.isfinite(a)
-    return float(np.mean(ok)) if ok.size else math.nan
