@@ -13,7 +13,7 @@ export ROS_DOMAIN_ID ?= 23
 # (the test suite picks its own domain in test/conftest.py)
 export MPLBACKEND ?= Agg
 
-.PHONY: all venv test demo clean
+.PHONY: all venv test demo bags clean
 
 all: test
 
@@ -33,6 +33,10 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
+
+# Regenerate the sample bags in bags/ (about 4 min; see bags/README.md).
+bags: $(STAMP)
+	$(VENV)/bin/ssmr bag samples bags --force
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .hypothesis

@@ -46,7 +46,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `ssmr eval ... | head`: the reader left; not an error of ours
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Import by name, so `python -m ssmr_control.cli.main` raises and catches the same CliError
+    # class as the sub-commands (not a second copy in __main__).
+    from ssmr_control.cli.main import main as _main
+
+    sys.exit(_main())
