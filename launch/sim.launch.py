@@ -9,7 +9,9 @@ Arguments (``name:=value``):
 - ``x_icr_plant``: the fake robot's ICR offset [m], to study mismatch (default 0.045);
 - ``start_x``, ``start_y``, ``start_theta``: the fake robot's initial pose (default 0, 0, 0.5,
   the start of paper case 2);
-- ``quantize``: emulate the OpenCR bridge's int32(x*100) dead band (default ``false``).
+- ``quantize``: emulate the OpenCR bridge's int32(x*100) dead band (default ``false``);
+- ``faults``: fault profiles for the fake robot, comma-separated (``drop30,noise``; default
+  none; see ``docs/reliability.md``), ``fault_seed``: their seed (default 0).
 
 The controller starts the mission on its own (``autostart``). Follow it with
 ``ros2 topic echo /controller/status`` or RViz (``/controller/path``, ``/controller/markers``).
@@ -42,6 +44,8 @@ def generate_launch_description():  # noqa: D103  (the launch entry point)
         "start_y": "0.0",
         "start_theta": "0.5",
         "quantize": "false",
+        "faults": "",
+        "fault_seed": "0",
     }
     args = [DeclareLaunchArgument(k, default_value=v) for k, v in defaults.items()]
     cfg = {k: LaunchConfiguration(k) for k in defaults}
@@ -55,6 +59,8 @@ def generate_launch_description():  # noqa: D103  (the launch entry point)
             "x_icr": ParameterValue(cfg["x_icr_plant"], value_type=float),
             "initial_pose": ParameterValue(start, value_type=None),
             "quantize": ParameterValue(cfg["quantize"], value_type=bool),
+            "faults": ParameterValue(cfg["faults"], value_type=str),
+            "fault_seed": ParameterValue(cfg["fault_seed"], value_type=int),
         }],
     )
     controller = Node(
