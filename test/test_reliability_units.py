@@ -158,3 +158,31 @@ def test_namespaces_are_checked_and_lockstep_clocks_move_into_them():
     assert ros_remaps("/tb3_0", lockstep=True) == ["-r", "__ns:=/tb3_0", "-r", "/clock:=/tb3_0/clock"]
     assert ros_remaps("/tb3_0", lockstep=False) == ["-r", "__ns:=/tb3_0"]
     assert ros_remaps("", lockstep=True) == []
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--faults", "drop30,bogus"], "--faults: unknown fault profile 'bogus'; choose from"),
+    (["--faults", "wifi", "--fault-file", "/nonexistent/faults.yaml"], "cannot read"),
+    (["--fault-seed", "-1"], "--fault-seed must be in"),
+    (["--namespace", "tb3-0"], "--namespace: namespace 'tb3-0' is not a valid ROS name"),
+])
+def test_bringup_rejects_bad_fault_and_namespace_options_before_starting_anything(capsys, args, words):
+    from conftest import MISSIONS
+    from ssmr_control.cli.main import main
+
+    assert main(["bringup", "--mission", str(MISSIONS / "paper_case2.yaml"), *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--missions", "0"], "--missions must be >= 1"),
+    (["--faults", "bogus"], "unknown fault profile 'bogus'"),
+    (["--controller-param", "k1"], "expected NAME:=VALUE"),
+    (["--missions", "5", "--warmup", "5"], "--warmup must be in [0, 5)"),
+])
+def test_soak_rejects_bad_options(capsys, args, words):
+    from ssmr_control.cli.main import main
+
+    assert main(["soak", *args]) == 2
+    assert words in capsys.readouterr().err
