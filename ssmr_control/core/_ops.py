@@ -52,8 +52,13 @@ class ArrayOps:
     cos = staticmethod(np.cos)
     atan2 = staticmethod(np.arctan2)
     sqrt = staticmethod(np.sqrt)
-    hypot = staticmethod(np.hypot)
     fabs = staticmethod(np.abs)
+
+    @staticmethod
+    def hypot(x: Any, y: Any) -> Any:
+        # sqrt(x*x + y*y) is about twice as fast as np.hypot; poses here are metres, far
+        # from overflow.
+        return np.sqrt(x * x + y * y)
     ceil = staticmethod(np.ceil)
     where = staticmethod(np.where)
     maximum = staticmethod(np.maximum)

@@ -33,7 +33,7 @@ from .transforms import Pose, target_frame_error
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples"]
 
 #: Robots per chunk: large enough to amortise Python overhead, small enough to stay in cache.
-DEFAULT_CHUNK = 8192
+DEFAULT_CHUNK = 2048  # robots per block: fits the caches (ssmr bench fastpaths)
 
 ProgressFn = Callable[[int], None]
 

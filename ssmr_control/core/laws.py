@@ -94,9 +94,11 @@ def _icr_error(ex: Any, ey: Any, eth: Any, x_icr: float, ops: Any) -> tuple[Any,
 
 
 def _lyapunov_polar(
-    px: Any, py: Any, th: Any, k_e: float, k_a: float, h: float, ops: Any
+    px: Any, py: Any, th: Any, c: Any, s: Any, k_e: float, k_a: float, h: float, ops: Any
 ) -> tuple[Any, Any]:
     """Forward Lyapunov polar law for a unicycle at ``(px, py, th)`` going to the origin.
+
+    ``c, s`` are ``cos(th), sin(th)``, which the caller already has.
 
     Coordinates (Aicardi et al. 1995): ``e = |p|``, ``beta = atan2(-py, -px)`` the
     direction to the goal in the goal frame, ``alpha = wrap(beta - th)`` the bearing of the
@@ -106,13 +108,22 @@ def _lyapunov_polar(
     Law: ``u = k_e e cos(alpha)``, ``w = k_a alpha + k_e cos(alpha) sinc(alpha)(alpha + h beta)``.
     With ``V = (e^2 + alpha^2 + h beta^2)/2`` this gives
     ``V' = -k_e e^2 cos^2(alpha) - k_a alpha^2 <= 0``.
+
+    ``cos(alpha)`` and ``sin(alpha)`` come from the direction to the goal and ``(c, s)`` by
+    angle subtraction, and ``alpha = atan2(sin, cos)`` is already wrapped: two inverse
+    trig calls and no forward ones. At ``e = 0`` the direction is taken as ``beta = 0``.
     """
     e = ops.hypot(px, py)
-    beta = ops.atan2(-py, -px)
-    alpha = wrap_angle(beta - th, ops)
-    ca = ops.cos(alpha)
+    at_goal = e <= 0.0
+    e_safe = ops.where(at_goal, 1.0, e)
+    cb = ops.where(at_goal, 1.0, -px / e_safe)     # cos(beta)
+    sb = ops.where(at_goal, 0.0, -py / e_safe)     # sin(beta)
+    beta = ops.atan2(sb, cb)
+    ca = cb * c + sb * s                           # cos(beta - th)
+    sa = sb * c - cb * s                           # sin(beta - th)
+    alpha = ops.atan2(sa, ca)
     small = ops.fabs(alpha) < 1e-12
-    sinc = ops.where(small, 1.0, ops.sin(alpha) / ops.where(small, 1.0, alpha))
+    sinc = ops.where(small, 1.0, sa / ops.where(small, 1.0, alpha))
     u = k_e * e * ca
     w = k_a * alpha + k_e * ca * sinc * (alpha + h * beta)
     return u, w
@@ -144,7 +155,7 @@ def robust_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) 
     s = ops.sin(eth)
     px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * s  # _icr_error, reusing cos and sin
     sgn = ops.where(-px * c - py * s >= 0.0, 1.0, -1.0)
-    u, w = _lyapunov_polar(sgn * px, sgn * py, eth, p.k_rho, p.k_alpha, p.k_beta, ops)
+    u, w = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
     return sgn * u, w
 
 
@@ -154,8 +165,10 @@ def astolfi_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR)
     Same Lyapunov law as ``robust`` (gains ``k_rho``, ``k_alpha``, ``k_beta``) but always forward, so
     a goal behind the robot costs a turn.
     """
-    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
-    return _lyapunov_polar(px, py, eth, p.k_rho, p.k_alpha, p.k_beta, ops)
+    c = ops.cos(eth)
+    s = ops.sin(eth)
+    px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * s
+    return _lyapunov_polar(px, py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
 
 
 def graceful_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:

@@ -41,15 +41,22 @@ def rk4_step(
     The input is a zero-order hold, as on the robot. Since the derivative does not depend on
     position, only the heading stages differ: ``theta + dt/2 w`` and ``theta + dt w``.
     """
-    h = 0.5 * dt
-    k1x, k1y, _ = derivative(x, y, theta, v, w, x_icr, ops)
-    k2x, k2y, _ = derivative(x, y, theta + h * w, v, w, x_icr, ops)
-    k4x, k4y, _ = derivative(x, y, theta + dt * w, v, w, x_icr, ops)
-    # Stage 3 equals stage 2 here: the heading stage only depends on w, which is held.
+    # Stage 3 equals stage 2 here: the heading stage only depends on w, which is held. The stage
+    # headings are theta, theta + a and theta + 2a with a = w dt / 2, so their cos and sin
+    # follow from those of theta and a by angle addition: four trig calls instead of six.
+    a = 0.5 * dt * w
+    c0, s0 = ops.cos(theta), ops.sin(theta)
+    ca, sa = ops.cos(a), ops.sin(a)
+    c1, s1 = c0 * ca - s0 * sa, s0 * ca + c0 * sa          # theta + a
+    c2, s2 = c1 * ca - s1 * sa, s1 * ca + c1 * sa          # theta + 2a
+    xw = x_icr * w
     sixth = dt / 6.0
+    # derivative() at each stage heading: (v c + xw s, v s - xw c)
+    cs = c0 + 4.0 * c1 + c2
+    ss = s0 + 4.0 * s1 + s2
     return (
-        x + sixth * (k1x + 4.0 * k2x + k4x),
-        y + sixth * (k1y + 4.0 * k2y + k4y),
+        x + sixth * (v * cs + xw * ss),
+        y + sixth * (v * ss - xw * cs),
         theta + dt * w,
     )
 
