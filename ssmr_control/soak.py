@@ -34,6 +34,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+import numpy as np
+
 from .core.metrics import gamma
 from .core.transforms import Pose
 from .io.mission import Mission, load_mission
@@ -186,7 +188,6 @@ class _Driver:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.status: dict[str, Any] = {}
-        self.status_seq = 0
         self.odom_count = 0
         self.odom_pose: Pose | None = None
         self.recording: list[tuple[float, float, float]] | None = None
@@ -199,7 +200,7 @@ class _Driver:
         self.path_pub = self.node.create_publisher(PathMsg, "/controller/waypoints",
                                                    QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
         self._triggers = {n: self.node.create_client(Trigger, n)
-                        for n in ("/controller/start", "/controller/stop", "/fake_robot/reset")}
+                          for n in ("/controller/start", "/controller/stop", "/fake_robot/reset")}
         self.setp = {n: self.node.create_client(SetParameters, f"{n}/set_parameters")
                      for n in ("/controller", "/fake_robot")}
         self._trigger_type, self._setp_type = Trigger, SetParameters
@@ -208,8 +209,7 @@ class _Driver:
         try:
             self.status = json.loads(msg.data)
         except ValueError:
-            return
-        self.status_seq += 1
+            pass
 
     def _on_odom(self, msg: Any) -> None:
         from .nodes.conversions import odom_sample
@@ -302,10 +302,8 @@ def _run_one(drv: _Driver, k: int, mission: Mission, pids: dict[str, int], alive
     drv.recording = None
     g = None
     if rec:
-        xs, ys, ths = (list(c) for c in zip(*rec))
-        import numpy as np
-
-        gm = gamma(np.array(xs), np.array(ys), np.array(ths), mission.waypoints).pos_max
+        a = np.asarray(rec, float)
+        gm = gamma(a[:, 0], a[:, 1], a[:, 2], mission.waypoints).pos_max
         g = float(gm) if math.isfinite(gm) else None
     return MissionRecord(
         k=k, name=mission.name, source=source, state=str(st.get("state")), reached=int(st.get("reached", 0)),

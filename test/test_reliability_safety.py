@@ -293,6 +293,7 @@ def test_simulation_clock_jumping_back_resets_and_the_loop_goes_on(tmp_path):
         assert all(math.isfinite(v) and math.isfinite(w) for _, v, w in cmd.since(t_jump))
         assert st.last["index"] == 1 and st.last["state"] == "running"
         assert h.spin_until(lambda: any("time_backwards +" in s.message for s in diag.since(n_diag)), 4.0)
+        assert diag.history[-1].name == "ssmr_control: simclock/controller"      # the namespace in the name
         assert proc.poll() is None
     finally:
         h.close()
