@@ -116,3 +116,20 @@ def test_quantisation_needs_the_deadband_lift_for_1e3():
                          faults=parse_faults("quantize"), t_max=120.0)
     assert not plain.true.completed and 3e-3 < plain.true.sigma[-1] < 0.03
     assert lifted.true.completed
+
+
+@pytest.mark.parametrize("fault,gtol", [("none", 1e-3), ("xicr+30", 1e-3), ("xicr-30", 1e-3)])
+def test_short_random_missions_finish_thanks_to_the_back_off(fault, gtol):
+    """Short missions arrive sideways; the latch alone kept up to 5 mm of lateral error (soak
+    finding). The back-off and re-approach finish them, also under x_ICR off by 30 %."""
+    from ssmr_control.soak import random_mission
+
+    law = make_law("robust", ControlParams(terminal_radius=0.02))
+    rng = random.Random(0)
+    failed = []
+    for k in range(30):
+        m = random_mission(rng)
+        r = run_mission(law, m, goal_tolerance=gtol, faults=parse_faults(fault), t_max=120.0)
+        if not r.true.completed:
+            failed.append((k, float(r.true.sigma[-1])))
+    assert not failed

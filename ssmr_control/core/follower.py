@@ -71,6 +71,11 @@ def terminal_command(law: Law, pose: Pose, target: Pose) -> Command:
 #: The latch needs the ICR point's lateral error to the goal axis below this fraction of
 #: the radius: the final alignment keeps the lateral error it starts with.
 TERMINAL_LATERAL = 0.25
+#: After an alignment that kept too much lateral error: back off until the ICR point is this
+#: many terminal radii behind the goal, at this fraction of v_max, at most MAX_RETRIES times.
+BACKOFF_DISTANCE = 5.0
+BACKOFF_SPEED = 0.25
+MAX_RETRIES = 6
 
 
 def icr_error_polar(law: Law, pose: Pose, target: Pose) -> tuple[float, float]:
@@ -137,7 +142,12 @@ class WaypointFollower:
     it starts with, it latches on entry only if the point's lateral error to the goal axis is
     under ``TERMINAL_LATERAL`` of the radius, and otherwise (a start inside the disc, or a
     sideways arrival) only once that error is under half the goal tolerance; until then the
-    polar law, whose Lyapunov convergence needs no latch, keeps working.
+    polar law, whose Lyapunov convergence needs no latch, keeps working. If the alignment
+    converges along the axis and in heading with the lateral error still above the goal
+    tolerance, the follower backs straight off along the goal axis to ``BACKOFF_DISTANCE``
+    radii behind the goal and lets the polar law approach again; each approach from there
+    needs little turning, so it shrinks the lateral error (by about 30x nominally, 3x under
+    a 30 % x_ICR error). At most ``MAX_RETRIES`` times.
     """
 
     def __init__(
@@ -158,6 +168,8 @@ class WaypointFollower:
         self.index = 0
         self.status = FollowerStatus.RUNNING
         self.terminal = False
+        self.backing = False
+        self.retries = 0
         self._outside = False
 
     @property
@@ -180,6 +192,8 @@ class WaypointFollower:
         self.index = 0
         self.status = FollowerStatus.RUNNING
         self.terminal = False
+        self.backing = False
+        self.retries = 0
         self._outside = False
 
     def _final_approach(self, pose: Pose, cmd: Command) -> Command:
@@ -187,6 +201,17 @@ class WaypointFollower:
         e, lateral = icr_error_polar(self.law, pose, self.target)
         if not math.isfinite(e):
             return cmd
+        if self.backing:
+            # Straight back along the goal axis until the ICR point is BACKOFF_DISTANCE behind
+            # the goal, then the polar law approaches again, nearly along the axis.
+            ex, _, eth = target_frame_error(pose.x, pose.y, pose.theta, *self.target)
+            px = ex + self.law.params.x_icr * (math.cos(eth) - 1.0)
+            if px < -BACKOFF_DISTANCE * r:
+                self.backing = False
+                self._outside = True
+                return cmd
+            p = self.law.params
+            return _finish(-BACKOFF_SPEED * p.v_max, -p.k_alpha * eth, self.law, cmd.sigma)
         if self.terminal and e > 2.0 * r:
             self.terminal = False
         elif not self.terminal and e < r and (
@@ -195,7 +220,19 @@ class WaypointFollower:
         ):
             self.terminal = True
         self._outside = e >= r
-        return terminal_command(self.law, pose, self.target) if self.terminal else cmd
+        if not self.terminal:
+            return cmd
+        out = terminal_command(self.law, pose, self.target)
+        # Converged along the axis and in heading, but the lateral error it kept is above the
+        # goal tolerance: back off and approach again (a parking manoeuvre).
+        ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, *self.target)
+        along = abs(ex * math.cos(eth) + ey * math.sin(eth))
+        if (self.retries < MAX_RETRIES and along < 0.2 * self.goal_tolerance
+                and abs(eth) < 0.2 * self.goal_tolerance and cmd.sigma >= self.goal_tolerance):
+            self.terminal = False
+            self.backing = True
+            self.retries += 1
+        return out
 
     def step(self, pose: Pose) -> FollowerStep:
         """One control step from the current pose (Algorithm 1, steps 1-5)."""
