@@ -36,6 +36,8 @@ controller:
     goal_tolerance: 0.0
     # control loop rate [Hz] (TurtleBot3 odometry is 20 Hz) [1, 1000]
     control_rate: 20.0
+    # run the control step on each accepted odometry sample (lowest latency); the timer at control_rate then only acts when odometry is older than 1.5 periods
+    control_on_odom: true
     # odometry older than this (receipt time) is stale: command zero [s] [0.01, 60]
     odom_timeout: 0.5
     # a running mission fails after this long [s]; 0 = never [0, 1e+06]

@@ -12,19 +12,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import signal
 import sys
-import threading
 from typing import Any, Sequence
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -34,7 +30,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Imu
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -54,6 +49,7 @@ from .conversions import (
 )
 from .guard import OdomGuard, Verdict
 from .params import CONTROLLER_PARAMS, ConfigError, ControllerConfig, controller_config
+from .spin import spin_node
 from .ros_params import declare_all, merged_values, values_of
 from .runner import MissionRunner, State
 
@@ -201,6 +197,8 @@ class ControllerNode(Node):
             self._restart_after_time_jump(now)
         self._odom_pose, self._odom_rx = s.pose, now
         self._record_path(s.pose)
+        if self._cfg.control_on_odom:
+            self._control_step()
 
     def _on_imu(self, msg: Imu) -> None:
         now = self._now()
@@ -262,6 +260,14 @@ class ControllerNode(Node):
 
     # -- the loop ------------------------------------------------------------------------
     def _on_control(self) -> None:
+        """The timer. With ``control_on_odom`` it is a watchdog: odometry drives the loop, and
+        the timer steps only when none has been accepted for 1.5 periods (stale: zero)."""
+        if self._cfg.control_on_odom and self._odom_rx is not None:
+            if 0.0 <= self._now() - self._odom_rx <= 1.5 * self._cfg.period:
+                return
+        self._control_step()
+
+    def _control_step(self) -> None:
         now = self._now()
         self._check_clock(now)
         pose = self._control_pose(now)
@@ -426,34 +432,7 @@ def main(args: Sequence[str] | None = None) -> int:
     SIGINT/SIGTERM the spin loop ends, a zero command goes out and is acknowledged, and
     only then is rclpy shut down.
     """
-    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop.set()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, on_signal)
-    node: ControllerNode | None = None
-    rc = 0
-    try:
-        node = ControllerNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"controller: invalid parameters: {exc}", file=sys.stderr)
-        rc = 2
-    finally:
-        if node is not None:
-            if rclpy.ok():
-                node.publish_zero_and_wait()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return rc
+    return spin_node("controller", ControllerNode, args, before_destroy=lambda n: n.publish_zero_and_wait())
 
 
 if __name__ == "__main__":

@@ -19,21 +19,16 @@ allows.
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time
 from typing import Any, Sequence
 
-import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
@@ -42,6 +37,7 @@ from ..faults import build_stages
 from .conversions import quaternion_from_yaw, sec_to_stamp, stamp_to_sec, twist_values
 from .fault_config import Sensors, describe
 from .params import FAKE_ROBOT_PARAMS, ConfigError, FakeRobotConfig, fake_robot_config
+from .spin import spin_node
 from .plant import Measurement, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
 from .ros_params import declare_all, merged_values, values_of
 
@@ -257,28 +253,7 @@ class FakeRobotNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run ssmr_control fake_robot``); exits cleanly on SIGINT/SIGTERM."""
-    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop.set())
-    node: FakeRobotNode | None = None
-    rc = 0
-    try:
-        node = FakeRobotNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"fake_robot: invalid parameters: {exc}", file=sys.stderr)
-        rc = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return rc
+    return spin_node("fake_robot", FakeRobotNode, args)
 
 
 if __name__ == "__main__":

@@ -81,6 +81,8 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("tolerance", 0.0, "epsilon of Algorithm 1 [-]; 0 = the mission's value", 0.0, 10.0),
     ParamSpec("goal_tolerance", 0.0, "Sigma at which the last way-point is reached [-]; 0 = the mission's", 0.0, 10.0),
     ParamSpec("control_rate", 20.0, "control loop rate [Hz] (TurtleBot3 odometry is 20 Hz)", 1.0, 1000.0),
+    ParamSpec("control_on_odom", True, "run the control step on each accepted odometry sample (lowest latency); "
+              "the timer at control_rate then only acts when odometry is older than 1.5 periods"),
     ParamSpec("odom_timeout", 0.5, "odometry older than this (receipt time) is stale: command zero [s]", 0.01, 60.0),
     ParamSpec("mission_timeout", 0.0, "a running mission fails after this long [s]; 0 = never", 0.0, 1e6),
     ParamSpec("mission_file", "", "YAML mission to load (validated; a bad file is rejected)"),
@@ -146,6 +148,7 @@ class ControllerConfig:
     tolerance: float
     goal_tolerance: float
     control_rate: float
+    control_on_odom: bool
     odom_timeout: float
     mission_timeout: float
     mission_file: str
@@ -214,7 +217,8 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     return ControllerConfig(
         law=law, control=control,
         tolerance=float(values["tolerance"]), goal_tolerance=float(values["goal_tolerance"]),
-        control_rate=float(values["control_rate"]), odom_timeout=float(values["odom_timeout"]),
+        control_rate=float(values["control_rate"]), control_on_odom=bool(values["control_on_odom"]),
+        odom_timeout=float(values["odom_timeout"]),
         mission_timeout=float(values["mission_timeout"]), mission_file=str(values["mission_file"]),
         autostart=bool(values["autostart"]), use_imu_yaw=bool(values["use_imu_yaw"]),
         use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
