@@ -46,6 +46,7 @@ from .conversions import (
     odom_sample,
     path_msg,
     pose_msg,
+    sec_to_stamp,
 )
 from .guard import OdomGuard, Verdict
 from .params import CONTROLLER_PARAMS, ConfigError, ControllerConfig, controller_config
@@ -89,6 +90,8 @@ class ControllerNode(Node):
         self._guard = OdomGuard(OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr, cfg.control.c))
         self._odom_pose: Pose | None = None
         self._odom_rx: float | None = None      # receipt time of the last accepted odometry [s]
+        self._odom_stamp = -math.inf              # header stamp of the last accepted odometry [s]
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._imu_yaw: float | None = None
         self._imu_rx: float | None = None
         self._t_latest = -math.inf              # latest node-clock time seen [s]
@@ -162,7 +165,13 @@ class ControllerNode(Node):
         v, w, _ = saturate(v, w, p.c, p.v_max)
         msg = self._cmd_type()
         if isinstance(msg, TwistStamped):
-            msg.header.stamp = self.get_clock().now().to_msg()
+            now = self.get_clock().now()
+            if self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now.nanoseconds * 1e-9:
+                # In simulated time the state at t can arrive before /clock = t: the command
+                # answers that state, so it carries its time (lock-step waits for it).
+                msg.header.stamp = sec_to_stamp(self._odom_stamp)
+            else:
+                msg.header.stamp = now.to_msg()
             msg.header.frame_id = self._cfg.base_frame
         fill_twist(msg, v, w)
         self._cmd_pub.publish(msg)
@@ -195,7 +204,7 @@ class ControllerNode(Node):
         elif verdict is Verdict.TIME_BACKWARDS:
             self.get_logger().warning("odometry stamps went backwards: follower reset")
             self._restart_after_time_jump(now)
-        self._odom_pose, self._odom_rx = s.pose, now
+        self._odom_pose, self._odom_rx, self._odom_stamp = s.pose, now, s.stamp
         self._record_path(s.pose)
         if self._cfg.control_on_odom:
             self._control_step()
