@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import random
 import signal
 import subprocess
@@ -328,7 +327,7 @@ def run_soak(
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from .nodes.bringup import EXIT_GRACE, node_command, tail
+    from .nodes.bringup import EXIT_GRACE, node_command, popen_node, tail
 
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="ssmr_soak_"))
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -345,9 +344,7 @@ def run_soak(
     t0 = time.monotonic()
     try:
         for name, params in (("fake_robot", robot), ("controller", controller)):
-            with open(log_dir / f"{name}.log", "wb") as out:
-                procs[name] = subprocess.Popen(node_command(name, params), stdout=out, stderr=subprocess.STDOUT,
-                                               env=os.environ.copy())
+            procs[name] = popen_node(node_command(name, params), log_dir / f"{name}.log")
         pids = {name: p.pid for name, p in procs.items()}
 
         def alive() -> None:

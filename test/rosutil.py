@@ -49,9 +49,19 @@ def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[s
         cmd += ["-p", p]
     out = open(log, "wb")
     try:
-        return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)
+        return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
     finally:
         out.close()
+
+
+def _die_with_parent() -> None:  # runs in the child
+    """Linux: SIGTERM to the node if the test process dies (no node outlives a killed run)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def stop_node(p: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout: float = 10.0) -> int:

@@ -60,14 +60,21 @@ def test_two_namespaced_robots_complete_their_own_missions_at_once(tmp_path, loc
         node = h.node
         graph_ok = {"seen": False}
 
+        def controller_topics(ns: str) -> dict[str, list[str]]:
+            try:
+                return dict(node.get_publisher_names_and_types_by_node("controller", ns))
+            except Exception:   # NodeNameNonExistentError: its endpoints are known, the node not yet
+                return {}
+
         def running_and_checked() -> bool:
-            if all(node.count_publishers(f"{ns}/cmd_vel") == 1 for ns in MISSIONS) and len(last) == 2:
+            if (all(node.count_publishers(f"{ns}/cmd_vel") == 1 for ns in MISSIONS) and len(last) == 2
+                    and all(controller_topics(ns) for ns in MISSIONS)):
                 for topic in ("/cmd_vel", "/odom", "/imu", "/clock", "/controller/status"):
                     assert node.count_publishers(topic) == 0, f"un-namespaced publisher on {topic}"
                 for ns in MISSIONS:
                     assert node.count_publishers(f"{ns}/clock") == (1 if lockstep else 0)
                     assert node.count_subscribers(f"{ns}/cmd_vel") >= 1
-                    topics = dict(node.get_publisher_names_and_types_by_node("controller", ns))
+                    topics = controller_topics(ns)
                     if "/diagnostics" in topics and f"{ns}/controller/status" in topics:
                         diag_nodes.add(ns)
                 graph_ok["seen"] = True

@@ -280,13 +280,13 @@ def test_simulation_clock_jumping_back_resets_and_the_loop_goes_on(tmp_path):
         h.spin_for(0.5)
         n_st, n_diag = len(st.history), len(diag.history)
         before = dict(st.last["counters"])
-        t_jump = time.monotonic()
+        t_jump, t_before = time.monotonic(), sim["t"]
         sim["t"] -= 2.0
         assert h.spin_until(lambda: any(s["counters"]["time_backwards"] > before["time_backwards"]
                                         for s in st.history[n_st:]), 3.0), log.read_text()
         reset = [s for s in st.history[n_st:] if s["reason"] == "time went backwards: follower reset"]
         assert reset and reset[0]["index"] == 0
-        assert reset[0]["t"] < st.history[n_st - 1]["t"]       # the status reports the new, earlier time
+        assert reset[0]["t"] < t_before - 1.0                  # the status reports the new, earlier time
         # The control timer runs on after the jump: fresh, finite, non-zero commands.
         assert h.spin_until(lambda: len([s for s in cmd.since(t_jump + 0.5) if abs(s[1]) > 1e-3]) > 5, 5.0), \
             log.read_text()

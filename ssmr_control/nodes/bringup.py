@@ -29,7 +29,7 @@ from ..core.transforms import Pose
 from ..io.mission import Mission
 from .monitor import TERMINAL, Monitor, RunRecord
 
-__all__ = ["BringupOptions", "BringupError", "BringupResult", "run_bringup", "node_command", "ros_remaps",
+__all__ = ["BringupOptions", "BringupError", "BringupResult", "run_bringup", "node_command", "popen_node", "ros_remaps",
            "check_namespace"]
 
 #: How long to wait for the graph to come up before giving up [s] (wall time).
@@ -110,6 +110,26 @@ class BringupResult:
     log_dir: Path
     mission_wall_s: float = 0.0
     exit_codes: dict[str, int | None] = field(default_factory=dict)
+
+
+def _set_parent_death_signal() -> None:  # pragma: no cover - runs in the child
+    """Linux: the child gets SIGTERM (its nodes publish zero and exit) if the parent dies,
+    even by SIGKILL, so that no node outlives a killed ``ssmr bringup`` or soak."""
+    try:
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+
+def popen_node(cmd: Sequence[str], log: Path) -> subprocess.Popen[bytes]:
+    """Start a node child with its output in ``log``, the caller's environment, and a
+    parent-death signal (Linux), so that it never outlives its parent."""
+    with open(log, "wb") as out:
+        return subprocess.Popen(list(cmd), stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy(),
+                                preexec_fn=_set_parent_death_signal if sys.platform.startswith("linux") else None)
 
 
 def ros_remaps(namespace: str, lockstep: bool) -> list[str]:
@@ -209,9 +229,7 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
 
             recorder = BagRecorder(monitor, opts.record)
         for name, cmd in _children(opts).items():
-            out = open(log_dir / f"{name}.log", "wb")
-            procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
-            out.close()
+            procs[name] = popen_node(cmd, log_dir / f"{name}.log")
         say(f"started fake_robot and controller (logs in {log_dir})")
 
         def spin_until(cond: Callable[[], bool], deadline: float, what: str) -> bool:
