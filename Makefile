@@ -13,7 +13,7 @@ export ROS_DOMAIN_ID ?= 23
 # (the test suite picks its own domain in test/conftest.py)
 export MPLBACKEND ?= Agg
 
-.PHONY: all venv test demo bags clean
+.PHONY: all venv test demo soak bags clean
 
 all: test
 
@@ -33,6 +33,10 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
+
+# 200 missions back to back over DDS in lock-step; RSS of both nodes per mission (~7 min).
+soak: $(STAMP)
+	$(VENV)/bin/ssmr soak --missions 200
 
 # Regenerate the sample bags in bags/ (about 4 min; see bags/README.md).
 bags: $(STAMP)
