@@ -72,8 +72,9 @@ def test_rss_is_read_from_proc():
 @pytest.mark.slow
 def test_short_soak_over_dds_passes_with_both_mission_sources_and_resets(tmp_path):
     out = tmp_path / "soak.json"
+    # The node's defaults and each mission's own goal tolerance (the paper's 0.001).
     p = subprocess.run([sys.executable, "-c", SSMR, "soak", "--missions", "8", "--paper-every", "4", "--warmup", "2",
-                        "--goal-tolerance", "0.01", "--json", str(out), "--quiet", "--log-dir", str(tmp_path / "logs")],
+                        "--json", str(out), "--quiet", "--log-dir", str(tmp_path / "logs")],
                        capture_output=True, text=True, timeout=240, cwd=REPO)
     assert p.returncode == 0, p.stdout + p.stderr
     doc = json.loads(out.read_text())
@@ -85,7 +86,8 @@ def test_short_soak_over_dds_passes_with_both_mission_sources_and_resets(tmp_pat
         assert m["state"] == "succeeded" and m["reached"] == m["total"] >= 1
         assert m["gamma_pos_max"] is not None and m["gamma_pos_max"] < 0.1      # epsilon: Sigma < 0.1 passes a way-point
         assert set(m["rss_mb"]) == {"controller", "fake_robot"} and all(v > 10.0 for v in m["rss_mb"].values())
-    assert missions[0]["t_end"] == pytest.approx(54.7, abs=2.5)       # paper_case1 at 0.01 (docs/reliability.md)
+    assert missions[0]["t_end"] == pytest.approx(56.5, abs=2.5)       # paper_case1 at 0.001 (docs/reliability.md)
+    assert missions[4]["t_end"] == pytest.approx(34.0, abs=2.5)       # paper_case2
     for proc in ("controller", "fake_robot"):
         assert abs(s["growth_after_warmup_mb"][proc]) < 10.0
     assert "PASSED" in p.stdout
