@@ -70,7 +70,7 @@ def _robust_law_fast(ex: Any, ey: Any, eth: Any, p: Any, ops: Any) -> tuple[Any,
     px = ex + p.x_icr * (c - 1.0)
     py = ey + p.x_icr * s
     sgn = ops.where(-px * c - py * s >= 0.0, 1.0, -1.0)
-    u, w = _lyapunov_polar(sgn * px, sgn * py, eth, p.k_rho, p.k_alpha, p.k_beta, ops)
+    u, w = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
     return sgn * u, w
 
 
@@ -89,7 +89,8 @@ class _NumpyWithSqrtHypot:
 
 @contextlib.contextmanager
 def swapped(changes: Sequence[str]) -> Iterator[None]:
-    """Swap the named changes (``hypot``, ``trig``, ``rk4``) into the core; restore on exit."""
+    """(Since b18bc16 the committed core includes these changes; the variants now measure
+    the same code and show the speed-up that was taken.) Swap the named changes (``hypot``, ``trig``, ``rk4``) into the core; restore on exit."""
     from ..core import _ops, batch, laws, model
 
     saved = (model.INTEGRATORS["rk4"], laws.LAWS["robust"], _ops.ArrayOps.__dict__["hypot"], batch.np)

@@ -227,7 +227,15 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
         if opts.record is not None:
             from ..io.bag_recorder import BagRecorder  # lazily: rosbags is only needed here
 
-            recorder = BagRecorder(monitor, opts.record)
+            # Types given, so nothing waits on discovery (a short mission could end before a
+            # late-discovered cmd_vel was subscribed); names in the robot's namespace.
+            ns = opts.namespace
+            twist = "geometry_msgs/msg/TwistStamped" if opts.stamped else "geometry_msgs/msg/Twist"
+            recorder = BagRecorder(monitor, opts.record, topics=[
+                (f"{ns}/odom", "nav_msgs/msg/Odometry"), (f"{ns}/imu", "sensor_msgs/msg/Imu"),
+                (f"{ns}/cmd_vel", twist), (f"{ns}/controller/status", "std_msgs/msg/String"),
+                (f"{ns}/controller/mission", "std_msgs/msg/String"),
+            ])
         for name, cmd in _children(opts).items():
             procs[name] = popen_node(cmd, log_dir / f"{name}.log")
         say(f"started fake_robot and controller (logs in {log_dir})")
