@@ -338,7 +338,7 @@ def run_soak(
     controller += list(controller_params)
     procs: dict[str, subprocess.Popen[bytes]] = {}
     context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)  # not sys.argv
     drv: _Driver | None = None
     records: list[MissionRecord] = []
     t0 = time.monotonic()

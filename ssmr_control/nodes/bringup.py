@@ -212,7 +212,7 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
     log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bringup_"))
     log_dir.mkdir(parents=True, exist_ok=True)
     context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)  # not sys.argv
     monitor: Monitor | None = None
     procs: dict[str, subprocess.Popen[bytes]] = {}
     recorder: Any = None

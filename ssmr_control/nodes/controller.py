@@ -91,6 +91,7 @@ class ControllerNode(Node):
         self._odom_pose: Pose | None = None
         self._odom_rx: float | None = None      # receipt time of the last accepted odometry [s]
         self._odom_stamp = -math.inf              # header stamp of the last accepted odometry [s]
+        self._cmd_stamp = -math.inf               # header stamp of the last command published [s]
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._imu_yaw: float | None = None
         self._imu_rx: float | None = None
@@ -151,6 +152,7 @@ class ControllerNode(Node):
         self._runner.restart_after_time_jump(now)
         self._guard.reset()
         self._odom_rx = None
+        self._odom_stamp = self._cmd_stamp = -math.inf     # stamps from before the jump mean nothing now
         self._imu_rx = None
         self._achieved.clear()
         self._publish_status(force=True)
@@ -164,14 +166,13 @@ class ControllerNode(Node):
         p = self._cfg.control
         v, w, _ = saturate(v, w, p.c, p.v_max)
         msg = self._cmd_type()
+        now = self.get_clock().now()
+        # In simulated time the state at t arrives before /clock = t: the command answers that
+        # state, so it carries its time (lock-step waits for an answer stamped >= t).
+        ahead = self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now.nanoseconds * 1e-9
+        self._cmd_stamp = self._odom_stamp if ahead else now.nanoseconds * 1e-9
         if isinstance(msg, TwistStamped):
-            now = self.get_clock().now()
-            if self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now.nanoseconds * 1e-9:
-                # In simulated time the state at t can arrive before /clock = t: the command
-                # answers that state, so it carries its time (lock-step waits for it).
-                msg.header.stamp = sec_to_stamp(self._odom_stamp)
-            else:
-                msg.header.stamp = now.to_msg()
+            msg.header.stamp = sec_to_stamp(self._odom_stamp) if ahead else now.to_msg()
             msg.header.frame_id = self._cfg.base_frame
         fill_twist(msg, v, w)
         self._cmd_pub.publish(msg)
@@ -206,7 +207,9 @@ class ControllerNode(Node):
             self._restart_after_time_jump(now)
         self._odom_pose, self._odom_rx, self._odom_stamp = s.pose, now, s.stamp
         self._record_path(s.pose)
-        if self._cfg.control_on_odom:
+        if self._cfg.control_on_odom and (not self._sim_time or s.stamp > now):
+            # In simulated time only the state of the coming tick (ahead of the clock) is
+            # answered on arrival; a late (delayed) sample is answered by that tick's timer.
             self._control_step()
 
     def _on_imu(self, msg: Imu) -> None:
@@ -270,9 +273,21 @@ class ControllerNode(Node):
     # -- the loop ------------------------------------------------------------------------
     def _on_control(self) -> None:
         """The timer. With ``control_on_odom`` it is a watchdog: odometry drives the loop, and
-        the timer steps only when none has been accepted for 1.5 periods (stale: zero)."""
+        the timer steps only when none has been accepted for 1.5 periods (stale: zero).
+
+        In simulated time the rule is per clock tick instead: the timer steps unless a command
+        for this tick (stamped at or after it) went out already, i.e. unless the state of this
+        tick arrived ahead of the clock and was answered. A dropped sample, or a delayed one
+        (stamped before the tick), is answered by the timer with the latest state, as the
+        DDS-free closed loop does, and lock-step keeps its pace instead of waiting
+        ``lockstep_wait`` for an answer at every step.
+        """
         if self._cfg.control_on_odom and self._odom_rx is not None:
-            if 0.0 <= self._now() - self._odom_rx <= 1.5 * self._cfg.period:
+            now = self._now()
+            if self._sim_time:
+                if self._cmd_stamp >= now - 1e-9:
+                    return
+            elif 0.0 <= now - self._odom_rx <= 1.5 * self._cfg.period:
                 return
         self._control_step()
 
@@ -357,9 +372,19 @@ class ControllerNode(Node):
         return {
             "state": r.state.value, "index": r.index, "total": r.total, "reached": r.reached,
             "sigma": sigma, "law": self._cfg.law, "reason": r.reason, "stale": r.stale,
-            "mission": r.mission.name if r.mission else None, "t": self._now(),
+            "mission": r.mission.name if r.mission else None, "t": self._status_time(),
             "counters": r.counters.as_dict(), "params": self.params_dict(),
         }
+
+    def _status_time(self) -> float:
+        """The time the status refers to [s]: the node clock, or in simulated time with
+        ``control_on_odom`` the stamp of the state just answered when that is ahead of the
+        clock (the same rule as the command's stamp), so that a recorder's window from
+        ``running`` to ``succeeded`` includes the sample that ended the mission."""
+        now = self._now()
+        if self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now:
+            return self._odom_stamp
+        return now
 
     def params_dict(self) -> dict[str, Any]:
         """The settings a replay needs (``ssmr replay`` reads them from a bag's status)."""

@@ -223,7 +223,6 @@ class FakeRobotNode(Node):
         for i in (0, 7, 14, 21, 28, 35):
             odom.pose.covariance[i] = 1e-4
             odom.twist.covariance[i] = 1e-4
-        self._odom_pub.publish(odom)
 
         imu = Imu()
         imu.header.stamp, imu.header.frame_id = stamp, cfg.imu_frame
@@ -231,7 +230,10 @@ class FakeRobotNode(Node):
         imu.angular_velocity.z = m.w
         imu.linear_acceleration.y = m.v * m.w   # centripetal, body frame
         imu.linear_acceleration.z = GRAVITY
+        # The IMU first: a controller that steps on odometry (control_on_odom) and takes its
+        # heading from the IMU then has the IMU sample of the same instant.
         self._imu_pub.publish(imu)
+        self._odom_pub.publish(odom)
 
         js = JointState()
         js.header.stamp = stamp
