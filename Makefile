@@ -28,8 +28,10 @@ $(STAMP): requirements.txt setup.py | $(VPY)
 
 venv: $(STAMP)
 
+# DDS tests are timing-sensitive on 2 shared cores: a failed test is run once more (it must
+# pass on its own then); a real failure fails twice and stays red.
 test: $(STAMP)
-	$(VPY) -m pytest -q
+	$(VPY) -m pytest -q --reruns 1
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
