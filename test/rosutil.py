@@ -32,6 +32,16 @@ MISSIONS = REPO / "config" / "missions"
 RELIABLE, BEST_EFFORT, LATCHED = "reliable", "best_effort", "latched"
 
 
+def spin_until(executor: Any, cond: Callable[[], bool], timeout: float, step: float = 0.02) -> bool:
+    """Spin ``executor`` until ``cond()`` holds or ``timeout`` [s] passes; the final ``cond()``."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return cond()
+
+
 def qos(name: str) -> Any:
     """The QoS profile called ``name``: reliable or best effort (depth 10), or latched."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -133,12 +143,7 @@ class Harness:
             self.executor.spin_once(timeout_sec=min(0.02, max(0.0, end - time.monotonic())))
 
     def spin_until(self, cond: Callable[[], bool], timeout: float) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return cond()
+        return spin_until(self.executor, cond, timeout)
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
         client = self.node.create_client(srv_type, name)

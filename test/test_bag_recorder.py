@@ -25,6 +25,8 @@ import yaml
 from ssmr_control.io.bag import Bag, BagError
 from ssmr_control.io.bag_run import load_run
 
+from rosutil import spin_until
+
 N = 40
 
 
@@ -45,12 +47,7 @@ class Dds:
         self.executor.add_node(self.rec_node)
 
     def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return cond()
+        return spin_until(self.executor, cond, timeout, step=0.01)
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)

@@ -19,6 +19,8 @@ import pytest
 
 from ssmr_control.io.bag import Bag
 
+from rosutil import spin_until
+
 BAG = Path(__file__).resolve().parents[1] / "bags" / "table2_case3"
 SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
 RATE = 5.0
@@ -41,12 +43,7 @@ def node() -> Any:
 
 
 def _spin(node: Any, until: Any, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if until():
-            return True
-        node.test_executor.spin_once(timeout_sec=0.01)
-    return until()
+    return spin_until(node.test_executor, until, timeout, step=0.01)
 
 
 def test_publish_plays_the_bag(node: Any) -> None:
