@@ -17,7 +17,7 @@ Variants:
     ``batch.py`` (``np.hypot`` there); numpy's ``hypot`` is several times slower per element.
 ``law cos/sin once``
     ``robust_law`` computing ``cos(eth)``, ``sin(eth)`` once instead of again in
-    ``_icr_error``.
+    ``icr_error``.
 ``rk4 4 trig``
     RK4 of eq. 2 with the stage headings ``theta``, ``theta + dt w / 2``, ``theta + dt w``
     from angle addition: 4 trigonometric calls instead of 6.

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Sequence
 
-from .laws import Law
+from .laws import Law, icr_error
 from .saturation import lift_deadband, saturate
 from .transforms import Pose, target_frame_error
 
@@ -64,7 +64,7 @@ def terminal_command(law: Law, pose: Pose, target: Pose) -> Command:
     if not math.isfinite(s):
         return Command(0.0, 0.0, 1.0, math.nan)
     c, sn = math.cos(eth), math.sin(eth)
-    px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * sn
+    px, py = icr_error(ex, ey, c, sn, p.x_icr)
     return _finish(-p.k_rho * (px * c + py * sn), -p.k_alpha * eth, law, s)
 
 
@@ -81,8 +81,7 @@ MAX_RETRIES = 6
 def icr_error_polar(law: Law, pose: Pose, target: Pose) -> tuple[float, float]:
     """ICR point error to the target's: distance [m] and lateral part in the target frame [m]."""
     ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, target.x, target.y, target.theta)
-    x = law.params.x_icr
-    px, py = ex + x * (math.cos(eth) - 1.0), ey + x * math.sin(eth)
+    px, py = icr_error(ex, ey, math.cos(eth), math.sin(eth), law.params.x_icr)
     return math.hypot(px, py), py
 
 
@@ -205,7 +204,7 @@ class WaypointFollower:
             # Straight back along the goal axis until the ICR point is BACKOFF_DISTANCE behind
             # the goal, then the polar law approaches again, nearly along the axis.
             ex, _, eth = target_frame_error(pose.x, pose.y, pose.theta, *self.target)
-            px = ex + self.law.params.x_icr * (math.cos(eth) - 1.0)
+            px, _ = icr_error(ex, 0.0, math.cos(eth), math.sin(eth), self.law.params.x_icr)
             if px < -BACKOFF_DISTANCE * r:
                 self.backing = False
                 self._outside = True

@@ -85,12 +85,13 @@ def paper_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -
     return v, w
 
 
-def _icr_error(ex: Any, ey: Any, eth: Any, x_icr: float, ops: Any) -> tuple[Any, Any]:
-    """Position of P relative to the goal's P_d, in the target frame.
+def icr_error(ex: Any, ey: Any, c: Any, s: Any, x_icr: float) -> tuple[Any, Any]:
+    """Position of the ICR point P relative to the goal's P_d, in the target frame [m].
 
-    The goal COG is the origin with heading 0, so ``P_d = (x_ICR, 0)``.
+    ``(ex, ey)`` is the COG error of eq. 10 and ``(c, s)`` the cosine and sine of the heading
+    error. The goal COG is the origin with heading 0, so ``P_d = (x_ICR, 0)``.
     """
-    return ex + x_icr * (ops.cos(eth) - 1.0), ey + x_icr * ops.sin(eth)
+    return ex + x_icr * (c - 1.0), ey + x_icr * s
 
 
 def _lyapunov_polar(
@@ -153,7 +154,7 @@ def robust_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) 
     """
     c = ops.cos(eth)
     s = ops.sin(eth)
-    px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * s  # _icr_error, reusing cos and sin
+    px, py = icr_error(ex, ey, c, s, p.x_icr)
     sgn = ops.where(-px * c - py * s >= 0.0, 1.0, -1.0)
     u, w = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
     return sgn * u, w
@@ -167,7 +168,7 @@ def astolfi_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR)
     """
     c = ops.cos(eth)
     s = ops.sin(eth)
-    px, py = ex + p.x_icr * (c - 1.0), ey + p.x_icr * s
+    px, py = icr_error(ex, ey, c, s, p.x_icr)
     return _lyapunov_polar(px, py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
 
 
@@ -184,7 +185,7 @@ def graceful_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
     that the forward-only law spirals away from goals behind it, since ``kappa ~ 1/r``.
     Inside :data:`FINAL_ROTATION_RADIUS` it turns in place to the goal heading.
     """
-    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    px, py = icr_error(ex, ey, ops.cos(eth), ops.sin(eth), p.x_icr)
     r = ops.hypot(px, py)
     los = ops.atan2(-py, -px)
     theta_t = wrap_angle(-los, ops)
@@ -214,7 +215,7 @@ def pure_pursuit_law(
     behind (``cos(alpha) < 0``) it turns in place with ``w = k_alpha alpha``; inside
     :data:`FINAL_ROTATION_RADIUS` it turns to the goal heading with ``w = -k_alpha theta~``.
     """
-    px, py = _icr_error(ex, ey, eth, p.x_icr, ops)
+    px, py = icr_error(ex, ey, ops.cos(eth), ops.sin(eth), p.x_icr)
     e = ops.hypot(px, py)
     alpha = wrap_angle(ops.atan2(-py, -px) - eth, ops)
     v = ops.minimum(p.v_max, p.k_rho * e)
