@@ -34,8 +34,8 @@ setup(
     entry_points={
         "console_scripts": [
             "ssmr = ssmr_control.cli.main:main",
-            "controller = ssmr_control.nodes.controller:main",
-            "fake_robot = ssmr_control.nodes.fake_robot:main",
+            "controller = ssmr_control.ros.controller:main",
+            "fake_robot = ssmr_control.ros.fake_robot:main",
         ],
     },
 )

@@ -54,7 +54,7 @@ def qos(name: str) -> Any:
 
 def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[str] = ()) -> subprocess.Popen[bytes]:
     """Start ``ssmr_control.nodes.<name>`` as a child with ``--ros-args [ros_args] -p`` parameters."""
-    cmd = [sys.executable, "-m", f"ssmr_control.nodes.{name}", "--ros-args", *ros_args]
+    cmd = [sys.executable, "-m", f"ssmr_control.ros.{name}", "--ros-args", *ros_args]
     for p in params:
         cmd += ["-p", p]
     out = open(log, "wb")

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ssmr_control.cli.main import main
-from ssmr_control.evaluation import evaluate
+from ssmr_control.evaluation.run import evaluate
 from ssmr_control.io.bag import Bag, BagError
 from ssmr_control.io.bag_run import load_run
 from ssmr_control.io.bag_write import write_run_bag
@@ -164,7 +164,7 @@ def _load_or_error(bag: Path) -> None:
     except BagError:
         pass
     except Exception as exc:  # the evaluation may refuse an empty window, with its own error
-        from ssmr_control.evaluation import EvaluationError
+        from ssmr_control.evaluation.run import EvaluationError
 
         assert isinstance(exc, EvaluationError), repr(exc)
 

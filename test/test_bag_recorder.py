@@ -105,7 +105,7 @@ def test_record_round_trip(dds: Dds, tmp_path: Path, storage: str, odom_qos: str
     from sensor_msgs.msg import Imu
     from std_msgs.msg import String
 
-    from ssmr_control.io.bag_recorder import BagRecorder
+    from ssmr_control.ros.recorder import BagRecorder
 
     mission_text = "name: rec\nwaypoints:\n  - {x: 1.0, y: 0.0, theta: 0.0}\n"
     p_mission = dds.pub_node.create_publisher(String, "/controller/mission", _qos("latched"))
@@ -162,7 +162,7 @@ def test_record_round_trip(dds: Dds, tmp_path: Path, storage: str, odom_qos: str
 def test_late_topic_and_given_types(dds: Dds, tmp_path: Path) -> None:
     from geometry_msgs.msg import Twist
 
-    from ssmr_control.io.bag_recorder import BagRecorder
+    from ssmr_control.ros.recorder import BagRecorder
 
     rec = BagRecorder(dds.rec_node, tmp_path / "late", ["/cmd_vel", ("/odom", "nav_msgs/msg/Odometry")], wait=0.2)
     assert rec.pending == ["/cmd_vel"]                      # not on the graph yet; /odom typed
@@ -179,7 +179,7 @@ def test_late_topic_and_given_types(dds: Dds, tmp_path: Path) -> None:
 
 
 def test_existing_path_and_bad_arguments(dds: Dds, tmp_path: Path) -> None:
-    from ssmr_control.io.bag_recorder import BagRecorder
+    from ssmr_control.ros.recorder import BagRecorder
 
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("keep me")
@@ -252,7 +252,7 @@ def test_concurrent_callbacks_multithreaded_executor(tmp_path: Path) -> None:
     from rclpy.executors import MultiThreadedExecutor
     from std_msgs.msg import String
 
-    from ssmr_control.io.bag_recorder import BagRecorder
+    from ssmr_control.ros.recorder import BagRecorder
 
     context = rclpy.Context()
     rclpy.init(context=context)

@@ -7,7 +7,7 @@ from pathlib import Path
 import yaml
 
 from ssmr_control.io.bag import Bag
-from ssmr_control.io.bag_samples import SAMPLES, mission_path
+from ssmr_control.orchestration.bag_samples import SAMPLES, mission_path
 
 REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / "bags"

@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from ssmr_control.core import LAW_NAMES, ControlParams, Pose, PostureSummary, make_law, simulate_posture
+from ssmr_control.core import (
+    LAW_NAMES,
+    ControlParams,
+    Pose,
+    PostureSummary,
+    make_law,
+    simulate_posture,
+)
 from ssmr_control.core.batch import n_samples, simulate_batch
 
 TABLE2 = [(3.0, 2.0, 1.0), (-2.5, 1.5, -1.0), (1.0, 0.0, math.pi / 2), (2.0, 1.0, 0.0), (-1.0, -2.0, math.pi)]

@@ -86,7 +86,7 @@ def test_unknown_executor_is_refused() -> None:
 def test_cpu_seconds_of_this_process_grows() -> None:
     import os
 
-    from ssmr_control.bench.procs import cpu_seconds
+    from ssmr_control.orchestration.procs import cpu_seconds
 
     a = cpu_seconds(os.getpid())
     x = 0.0

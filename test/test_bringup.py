@@ -15,8 +15,8 @@ from ssmr_control.core.params import ControlParams
 from ssmr_control.core.sim import MissionSummary, simulate
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission
-from ssmr_control.nodes.params import NODE_TERMINAL_RADIUS
-from ssmr_control.nodes.report import METRIC_KEYS
+from ssmr_control.control.config import NODE_TERMINAL_RADIUS
+from ssmr_control.evaluation.report import METRIC_KEYS
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 

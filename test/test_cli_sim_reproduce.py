@@ -10,10 +10,10 @@ import pytest
 
 from ssmr_control.cli.main import main
 from ssmr_control.core import ControlParams, Pose, make_law, simulate, simulate_posture
-from ssmr_control.hypotheses import VARIANTS, polar_identity_residuals, run_variant
+from ssmr_control.paper.hypotheses import VARIANTS, polar_identity_residuals, run_variant
 from ssmr_control.io.mission import load_mission
-from ssmr_control.reproduction import gamma_switch
-from ssmr_control.simruns import ORIGIN, TABLE2_STARTS, mission_start
+from ssmr_control.paper.reproduction import gamma_switch
+from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, mission_start
 
 from conftest import MISSIONS
 

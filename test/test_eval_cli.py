@@ -28,7 +28,7 @@ from ssmr_control.cli.main import main
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.sim import simulate
-from ssmr_control.evaluation import JSON_KEYS, REFERENCE_KEYS
+from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS
 from ssmr_control.io.bag_write import write_run_bag
 from ssmr_control.io.export import read_tum
 from ssmr_control.io.mission import load_mission

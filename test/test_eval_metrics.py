@@ -1,4 +1,4 @@
-"""ssmr_control.evaluation on runs whose answers the core already knows (no bags, no ROS).
+"""ssmr_control.evaluation.run on runs whose answers the core already knows (no bags, no ROS).
 
 A closed-loop simulation (core.sim) records, per control step, the pose, the command, the
 active way-point and Sigma. Evaluated as a recorded run, it must give back exactly what
@@ -19,7 +19,7 @@ from ssmr_control.core.metrics import gamma, max_wheel_speed, saturated_fraction
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.sim import Trajectory, simulate
 from ssmr_control.core.transforms import Pose
-from ssmr_control.evaluation import (
+from ssmr_control.evaluation.run import (
     JSON_KEYS,
     REFERENCE_KEYS,
     EvaluationError,
@@ -172,7 +172,7 @@ def test_evaluation_and_reading_need_no_ros() -> None:
     import subprocess
     import sys
 
-    code = ("import sys, ssmr_control.evaluation, ssmr_control.io.bag, ssmr_control.io.bag_run, "
+    code = ("import sys, ssmr_control.evaluation.run, ssmr_control.io.bag, ssmr_control.io.bag_run, "
             "ssmr_control.io.bag_replay, ssmr_control.io.bag_write, ssmr_control.io.export\n"
             "bad = [m for m in sys.modules if m == 'rclpy' or m.startswith(('rclpy.', 'rosidl'))]\n"
             "sys.exit(1 if bad else 0)\n")

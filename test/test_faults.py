@@ -5,9 +5,9 @@ import random
 
 import pytest
 
-from ssmr_control.closedloop import run_mission
+from ssmr_control.sim.closedloop import run_mission
 from ssmr_control.core import ControlParams, Pose, make_law
-from ssmr_control.faults import (
+from ssmr_control.sim.faults import (
     PROFILES,
     ActuatorLag,
     CommandDelay,
@@ -19,7 +19,7 @@ from ssmr_control.faults import (
     parse_faults,
 )
 from ssmr_control.io.mission import load_mission
-from ssmr_control.nodes.plant import Measurement
+from ssmr_control.sim.plant import Measurement
 
 from conftest import MISSIONS
 
@@ -122,7 +122,7 @@ def test_quantisation_needs_the_deadband_lift_for_1e3():
 def test_short_random_missions_finish_thanks_to_the_back_off(fault, gtol):
     """Short missions arrive sideways; the latch alone kept up to 5 mm of lateral error (soak
     finding). The back-off and re-approach finish them, also under x_ICR off by 30 %."""
-    from ssmr_control.soak import random_mission
+    from ssmr_control.orchestration.soak import random_mission
 
     law = make_law("robust", ControlParams(terminal_radius=0.02))
     rng = random.Random(0)

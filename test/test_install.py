@@ -15,7 +15,7 @@ import yaml
 from nav_msgs.msg import Odometry
 
 from rosutil import REPO, Harness, StatusWatch, start_node, stop_node
-from ssmr_control.nodes.params import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
+from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
 
 PKG = "ssmr_control"
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"

@@ -5,7 +5,13 @@ import math
 import pytest
 import yaml
 
-from ssmr_control.io.mission import Mission, MissionError, dump_mission, load_mission, mission_from_text
+from ssmr_control.io.mission import (
+    Mission,
+    MissionError,
+    dump_mission,
+    load_mission,
+    mission_from_text,
+)
 
 from conftest import MISSIONS
 

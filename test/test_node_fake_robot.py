@@ -10,7 +10,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
 from rosutil import BEST_EFFORT, RELIABLE, Harness, qos, start_node, stop_node
-from ssmr_control.nodes.plant import WHEEL_RADIUS
+from ssmr_control.sim.plant import WHEEL_RADIUS
 
 pytestmark = pytest.mark.dds
 

@@ -15,7 +15,7 @@ from ssmr_control.core.laws import make_law
 from ssmr_control.core.model import rk4_step
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import MissionError, parse_mission
-from ssmr_control.nodes.conversions import (
+from ssmr_control.ros.conversions import (
     fill_twist,
     mission_from_path,
     odom_sample,
@@ -25,16 +25,16 @@ from ssmr_control.nodes.conversions import (
     twist_values,
     yaw_from_quaternion,
 )
-from ssmr_control.nodes.guard import CONFIRM, OdomGuard, Verdict
-from ssmr_control.nodes.params import (
+from ssmr_control.control.guard import CONFIRM, OdomGuard, Verdict
+from ssmr_control.control.config import (
     CONTROLLER_PARAMS,
     FAKE_ROBOT_PARAMS,
     ConfigError,
     controller_config,
     fake_robot_config,
 )
-from ssmr_control.nodes.plant import Quantize, SkidSteerPlant, WheelSpeedLimit, quantize_centi
-from ssmr_control.nodes.runner import MissionRunner, State
+from ssmr_control.sim.plant import Quantize, SkidSteerPlant, WheelSpeedLimit, quantize_centi
+from ssmr_control.control.runner import MissionRunner, State
 
 angles = st.floats(-math.pi + 1e-9, math.pi, allow_nan=False)
 

@@ -22,14 +22,14 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
 
 from rosutil import MISSIONS, REPO, RELIABLE, Harness, qos, start_node, stop_node
-from ssmr_control.closedloop import run_mission
+from ssmr_control.sim.closedloop import run_mission
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
-from ssmr_control.faults import parse_faults
+from ssmr_control.sim.faults import parse_faults
 from ssmr_control.io.mission import load_mission
-from ssmr_control.nodes.conversions import stamp_to_sec, yaw_from_quaternion
-from ssmr_control.nodes.params import NODE_TERMINAL_RADIUS
-from ssmr_control.nodes.report import METRIC_KEYS
+from ssmr_control.ros.conversions import stamp_to_sec, yaw_from_quaternion
+from ssmr_control.control.config import NODE_TERMINAL_RADIUS
+from ssmr_control.evaluation.report import METRIC_KEYS
 
 pytestmark = pytest.mark.dds
 

@@ -1,6 +1,6 @@
 """Fuzzed ``~/waypoints`` Path messages: always a clear rejection or a whole, valid mission.
 
-1. The pure conversion (:func:`~ssmr_control.nodes.conversions.mission_from_path`) under
+1. The pure conversion (:func:`~ssmr_control.ros.conversions.mission_from_path`) under
    hypothesis: any frame ids, any floats (NaN, inf, huge), any quaternions, any length.
 2. Over DDS, one controller gets a stream of garbage and good Paths: it never crashes, and
    after each message the mission it runs (``~/status``, ``~/mission``) is either the old one
@@ -22,7 +22,12 @@ from std_msgs.msg import String
 
 from rosutil import LATCHED, RELIABLE, CmdWatch, Harness, OdomSource, StatusWatch, qos, start_node, stop_node, write_mission
 from ssmr_control.io.mission import Mission, MissionError, dump_mission, mission_from_text
-from ssmr_control.nodes.conversions import MAX_WAYPOINTS, QUAT_NORM_TOL, mission_from_path, yaw_from_quaternion
+from ssmr_control.ros.conversions import (
+    MAX_WAYPOINTS,
+    QUAT_NORM_TOL,
+    mission_from_path,
+    yaw_from_quaternion,
+)
 
 FRAME = "odom"
 ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)

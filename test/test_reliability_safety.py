@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
 from rosutil import RELIABLE, CmdWatch, Harness, StatusWatch, odom, qos, start_node, stop_node, write_mission
-from ssmr_control.nodes.conversions import sec_to_stamp
+from ssmr_control.ros.conversions import sec_to_stamp
 
 pytestmark = pytest.mark.dds
 

@@ -7,10 +7,10 @@ import math
 import pytest
 
 from ssmr_control.core.transforms import Pose
-from ssmr_control.faults import PROFILES, FaultProfile, build_stages, parse_faults
-from ssmr_control.nodes.bringup import check_namespace, ros_remaps
-from ssmr_control.nodes.fake_robot import build_plant
-from ssmr_control.nodes.fault_config import (
+from ssmr_control.sim.faults import PROFILES, FaultProfile, build_stages, parse_faults
+from ssmr_control.orchestration.bringup import check_namespace, ros_remaps
+from ssmr_control.ros.fake_robot import build_plant
+from ssmr_control.sim.fault_config import (
     FAULT_SETTINGS,
     NEUTRAL,
     FaultConfigError,
@@ -19,8 +19,8 @@ from ssmr_control.nodes.fault_config import (
     fault_profile,
     load_fault_file,
 )
-from ssmr_control.nodes.params import FAKE_ROBOT_PARAMS, ConfigError, fake_robot_config
-from ssmr_control.nodes.plant import Measurement, Quantize
+from ssmr_control.control.config import FAKE_ROBOT_PARAMS, ConfigError, fake_robot_config
+from ssmr_control.sim.plant import Measurement, Quantize
 
 DEFAULTS = {s.name: s.default for s in FAKE_ROBOT_PARAMS}
 

@@ -17,7 +17,14 @@ import sys
 import pytest
 
 from rosutil import REPO
-from ssmr_control.soak import PAPER, MissionRecord, mission_plan, random_mission, read_rss_mb, summarize
+from ssmr_control.orchestration.soak import (
+    PAPER,
+    MissionRecord,
+    mission_plan,
+    random_mission,
+    read_rss_mb,
+    summarize,
+)
 
 SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
 

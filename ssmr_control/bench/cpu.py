@@ -13,14 +13,14 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from .dds_run import DdsRunOptions, run_dds_mission
+from ssmr_control.orchestration.dds_run import DdsRunOptions, run_dds_mission
 
 __all__ = ["bench_cpu"]
 
 
 def _long_mission(directory: Path) -> Path:
-    from ..core.transforms import Pose
-    from ..io.mission import Mission, dump_mission
+    from ssmr_control.core.transforms import Pose
+    from ssmr_control.io.mission import Mission, dump_mission
 
     m = Mission(name="bench_cpu", waypoints=(Pose(20.0, 0.0, 0.0),), start=Pose(0.0, 0.0, 0.0))
     path = directory / "bench_cpu.yaml"

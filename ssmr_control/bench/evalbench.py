@@ -90,8 +90,8 @@ def write_bench_bag(path: Path, messages: int) -> int:
 
 def _mission_file(directory: Path) -> Path:
     """A mission on the generated circle (so ``ssmr eval`` computes the mission metrics too)."""
-    from ..core.transforms import Pose
-    from ..io.mission import Mission, dump_mission
+    from ssmr_control.core.transforms import Pose
+    from ssmr_control.io.mission import Mission, dump_mission
 
     wps = tuple(Pose(RADIUS * math.cos(a), RADIUS * math.sin(a), a + math.pi / 2) for a in (0.5, 1.5, 2.5))
     path = directory / "bench_eval_mission.yaml"
@@ -120,7 +120,7 @@ def eval_read(path: Path, mission: Path) -> tuple[dict[str, Any], float]:
     """``ssmr eval PATH --json --mission FILE`` in this process; ``(its JSON, seconds)``."""
     import json
 
-    from ..cli.main import main
+    from ssmr_control.cli.main import main
 
     buf = io.StringIO()
     t0 = time.perf_counter()
@@ -141,9 +141,9 @@ def bench_eval(messages: int = 100_000, repeats: int = 3, workdir: Path | None =
     # ``cli_wall_s``, not to the per-message throughput.
     import rosbags.highlevel  # noqa: F401
 
-    from ..cli import bags  # noqa: F401
-    from ..io import bag_run  # noqa: F401
-    from .. import evaluation  # noqa: F401
+    from ssmr_control.cli import bags  # noqa: F401
+    from ssmr_control.io import bag_run  # noqa: F401
+    from ssmr_control.evaluation.run import run as evaluation  # noqa: F401
     with tempfile.TemporaryDirectory(prefix="ssmr_bench_eval_", dir=workdir) as tmp:
         d = Path(tmp)
         bag = d / "bench_bag"

@@ -63,7 +63,7 @@ def _rk4_step_fast(x: Any, y: Any, theta: Any, v: Any, w: Any, x_icr: float, dt:
 
 def _robust_law_fast(ex: Any, ey: Any, eth: Any, p: Any, ops: Any) -> tuple[Any, Any]:
     """``laws.robust_law`` with the ICR-point error using the same ``cos/sin(eth)``."""
-    from ..core.laws import _lyapunov_polar
+    from ssmr_control.core.laws import _lyapunov_polar
 
     c = ops.cos(eth)
     s = ops.sin(eth)
@@ -91,7 +91,7 @@ class _NumpyWithSqrtHypot:
 def swapped(changes: Sequence[str]) -> Iterator[None]:
     """(Since b18bc16 the committed core includes these changes; the variants now measure
     the same code and show the speed-up that was taken.) Swap the named changes (``hypot``, ``trig``, ``rk4``) into the core; restore on exit."""
-    from ..core import _ops, batch, laws, model
+    from ssmr_control.core import _ops, batch, laws, model
 
     saved = (model.INTEGRATORS["rk4"], laws.LAWS["robust"], _ops.ArrayOps.__dict__["hypot"], batch.np)
     try:
@@ -111,9 +111,9 @@ def swapped(changes: Sequence[str]) -> Iterator[None]:
 
 def bench_fastpaths(n: int = 8192, t_sim: float = 1.0, rounds: int = 5, dt: float = 1e-3) -> dict[str, Any]:
     """Median ns per robot-step of each variant, speed-up over the baseline, pose agreement."""
-    from ..core.batch import DEFAULT_CHUNK, simulate_batch
-    from ..core.laws import make_law
-    from .simbench import start_poses
+    from ssmr_control.core.batch import DEFAULT_CHUNK, simulate_batch
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.bench.simbench import start_poses
 
     if n < 1 or rounds < 1 or not t_sim > 0:
         raise ValueError("n, rounds and t_sim must be positive")

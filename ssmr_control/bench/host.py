@@ -3,7 +3,7 @@
 Nodes:
 
 ``controller``
-    :class:`ssmr_control.nodes.controller.ControllerNode`, unchanged.
+    :class:`ssmr_control.ros.controller.ControllerNode`, unchanged.
 ``controller_odom``
     A *prototype* of event-driven control for the benchmark: the same node, but each
     accepted odometry sample runs the control step at once (:class:`OdomDrivenController`).
@@ -12,7 +12,7 @@ Nodes:
 ``echo``
     :class:`~.echo.EchoNode`, the bare rclpy reference.
 ``fake_robot``
-    :class:`ssmr_control.nodes.fake_robot.FakeRobotNode`, unchanged.
+    :class:`ssmr_control.ros.fake_robot.FakeRobotNode`, unchanged.
 
 Executors: ``single`` (``SingleThreadedExecutor``), ``events``
 (``rclpy.experimental.EventsExecutor``), ``multi`` (``MultiThreadedExecutor``, 2 threads).
@@ -55,7 +55,7 @@ def make_executor(name: str, context: Any = None) -> Any:
 def _odom_driven_class() -> type:
     from nav_msgs.msg import Odometry
 
-    from ..nodes.controller import ControllerNode
+    from ssmr_control.ros.controller import ControllerNode
 
     class OdomDrivenController(ControllerNode):
         """The controller with the control step run on each accepted odometry sample.
@@ -93,17 +93,17 @@ def __getattr__(name: str) -> Any:  # lazy: importing the controller pulls in ma
 def make_node(name: str, context: Any = None) -> Any:
     """Construct node ``name`` (see the module docstring)."""
     if name == "controller":
-        from ..nodes.controller import ControllerNode
+        from ssmr_control.ros.controller import ControllerNode
 
         return ControllerNode(context=context)
     if name == "controller_odom":
         return _odom_driven_class()(context=context)
     if name == "echo":
-        from .echo import EchoNode
+        from ssmr_control.bench.echo import EchoNode
 
         return EchoNode(context=context)
     if name == "fake_robot":
-        from ..nodes.fake_robot import FakeRobotNode
+        from ssmr_control.ros.fake_robot import FakeRobotNode
 
         return FakeRobotNode(context=context)
     raise ValueError(f"unknown node {name!r}; choose one of {', '.join(NODE_NAMES)}")

@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .procs import Child, CpuMeter, ros_args, start_child
-from .stats import latency_summary
+from ssmr_control.orchestration.procs import Child, CpuMeter, ros_args, start_child
+from ssmr_control.bench.stats import latency_summary
 
 __all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS", "EXECUTOR_CHOICES"]
 
@@ -101,8 +101,8 @@ class TargetResult:
 
 
 def _mission_file(directory: Path) -> Path:
-    from ..core.transforms import Pose
-    from ..io.mission import Mission, dump_mission
+    from ssmr_control.core.transforms import Pose
+    from ssmr_control.io.mission import Mission, dump_mission
 
     x, y, th = TARGET_POSE
     m = Mission(name="bench_latency", waypoints=(Pose(x, y, th),), tolerance=0.1, goal_tolerance=1e-3,
@@ -114,9 +114,9 @@ def _mission_file(directory: Path) -> Path:
 
 def expected_command(law: Any, k: int) -> tuple[float, float]:
     """The command the controller publishes for odometry sample ``k`` (bit-identical)."""
-    from ..core.follower import posture_command
-    from ..core.saturation import saturate
-    from ..core.transforms import Pose
+    from ssmr_control.core.follower import posture_command
+    from ssmr_control.core.saturation import saturate
+    from ssmr_control.core.transforms import Pose
 
     p = law.params
     cmd = posture_command(law, Pose(X0 + k * DX, Y0, 0.0), Pose(*TARGET_POSE))
@@ -132,7 +132,7 @@ def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
     params = [f"mission_file:={_mission_file(log_dir)}", f"law:={opts.law}", f"control_rate:={float(rate)!r}",
               "autostart:=true", "use_imu_yaw:=false", "use_stamped_cmd_vel:=true"]
     if target == "controller" and opts.executor == "default":
-        return start_child("controller", "ssmr_control.nodes.controller", ros_args(params), log_dir)
+        return start_child("controller", "ssmr_control.ros.controller", ros_args(params), log_dir)
     ex = "single" if opts.executor == "default" else opts.executor
     return start_child(target, "ssmr_control.bench.host", [target, "--executor", ex, *ros_args(params)], log_dir)
 
@@ -144,10 +144,10 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
     from nav_msgs.msg import Odometry
     from rclpy.signals import SignalHandlerOptions
 
-    from ..core.laws import make_law
-    from ..nodes.controller import CMD_QOS
-    from ..nodes.fake_robot import SENSOR_PUB_QOS
-    from .host import make_executor
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.ros.controller import CMD_QOS
+    from ssmr_control.ros.fake_robot import SENSOR_PUB_QOS
+    from ssmr_control.bench.host import make_executor
 
     if target not in TARGETS:
         raise ValueError(f"unknown target {target!r}")

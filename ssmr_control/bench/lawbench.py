@@ -42,7 +42,7 @@ def time_per_call(fn: Callable[[int], Any], calls: int, repeats: int) -> float:
 
 
 def _poses(n: int, seed: int = 1) -> list[Any]:
-    from ..core.transforms import Pose
+    from ssmr_control.core.transforms import Pose
 
     rng = random.Random(seed)
     return [Pose(rng.uniform(-_BOX, _BOX), rng.uniform(-_BOX, _BOX), rng.uniform(-math.pi, math.pi))
@@ -51,10 +51,10 @@ def _poses(n: int, seed: int = 1) -> list[Any]:
 
 def bench_laws(calls: int = 20000, repeats: int = 5, laws: tuple[str, ...] | None = None) -> dict[str, Any]:
     """µs per call of each law at the three levels (see the module docstring)."""
-    from ..core.follower import WaypointFollower, posture_command
-    from ..core.laws import LAW_NAMES, make_law
-    from ..core.saturation import saturate
-    from ..core.transforms import Pose, target_frame_error
+    from ssmr_control.core.follower import WaypointFollower, posture_command
+    from ssmr_control.core.laws import LAW_NAMES, make_law
+    from ssmr_control.core.saturation import saturate
+    from ssmr_control.core.transforms import Pose, target_frame_error
 
     if calls < 1 or repeats < 1:
         raise ValueError("calls and repeats must be >= 1")
@@ -82,9 +82,9 @@ def bench_laws(calls: int = 20000, repeats: int = 5, laws: tuple[str, ...] | Non
 
 def profile_step(law_name: str = "robust", calls: int = 20000, top: int = 8) -> dict[str, Any]:
     """cProfile of ``calls`` follower steps: the top functions by own time, and numpy calls."""
-    from ..core.follower import WaypointFollower
-    from ..core.laws import make_law
-    from ..core.transforms import Pose
+    from ssmr_control.core.follower import WaypointFollower
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.core.transforms import Pose
 
     poses = _poses(1024)
     mask = len(poses) - 1

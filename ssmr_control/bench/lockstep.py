@@ -6,7 +6,7 @@ seconds of wall time (goal: RTF >= 10). The benchmark runs the mission once that
 with ``--compare``, once in real time, and reports both clocks and the metric differences.
 
 The fake robot must offer the feature: :func:`lockstep_param` looks for its parameter in
-:data:`ssmr_control.nodes.params.FAKE_ROBOT_PARAMS`. Without it the lock-step run is
+:data:`ssmr_control.control.config.FAKE_ROBOT_PARAMS`. Without it the lock-step run is
 *blocked* (:class:`LockstepUnavailable`); ``--realtime`` still measures the real-time run.
 """
 
@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from .dds_run import DdsRunOptions, run_dds_mission
+from ssmr_control.orchestration.dds_run import DdsRunOptions, run_dds_mission
 
 __all__ = ["LockstepUnavailable", "lockstep_param", "bench_lockstep", "METRICS_COMPARED"]
 
@@ -34,7 +34,7 @@ class LockstepUnavailable(RuntimeError):
 
 def lockstep_param() -> str | None:
     """The fake robot's lock-step parameter, or None when it has none."""
-    from ..nodes.params import FAKE_ROBOT_PARAMS
+    from ssmr_control.control.config import FAKE_ROBOT_PARAMS
 
     names = {p.name for p in FAKE_ROBOT_PARAMS}
     for c in CANDIDATES:

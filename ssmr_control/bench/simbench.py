@@ -10,7 +10,7 @@ runs on the first ``n_scalar`` of the poses only (it is the slow side; a rate do
 depend on how many robots are measured); the batch results for those poses are checked
 against the scalar ones, so both did the same work.
 
-**region.** ``ssmr sim region`` (:func:`ssmr_control.simruns.run_region`, the function the
+**region.** ``ssmr sim region`` (:func:`ssmr_control.sim.runs.run_region`, the function the
 command calls) on a ``grid x grid x thetas`` map, timed at several ``dt`` and compared, start
 by start, with a reference ``dt`` (1e-3 s, the scalar default): converged flags, ``tau``
 and ``t_end``.
@@ -38,10 +38,10 @@ def start_poses(n: int, extent: float = 2.0, seed: int = 1) -> np.ndarray:
 def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str = "robust",
               dt: float = 1e-3, tol: float = 1e-3, extent: float = 2.0, workers: int = 1) -> dict[str, Any]:
     """Scalar vs batch robot-steps per second (see the module docstring)."""
-    from ..core.batch import simulate_batch
-    from ..core.laws import make_law
-    from ..core.sim import simulate_posture
-    from ..core.transforms import Pose
+    from ssmr_control.core.batch import simulate_batch
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.core.sim import simulate_posture
+    from ssmr_control.core.transforms import Pose
 
     if n < 1 or n_scalar < 1 or not t_sim > 0 or not dt > 0:
         raise ValueError("n, n_scalar, t_sim and dt must be positive")
@@ -96,8 +96,8 @@ def bench_region(grid: int = 112, thetas: int = 8, dts: Sequence[float] = (1e-2,
                  t_max: float = 60.0, law: str = "robust", extent: float = 4.0, workers: int = 2,
                  tol: float = 1e-3) -> dict[str, Any]:
     """Wall time of the region map at each ``dt``, and agreement with ``ref_dt`` start by start."""
-    from ..core.laws import make_law
-    from ..simruns import run_region
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.sim.runs import run_region
 
     lw = make_law(law)
     runs: dict[float, tuple[Any, float]] = {}

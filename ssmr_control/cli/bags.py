@@ -1,9 +1,9 @@
 """``ssmr record``, ``ssmr eval``, ``ssmr replay`` and ``ssmr bag``: runs in rosbag2 bags.
 
 - ``ssmr record DIR [--topics T ...] [--storage mcap|sqlite3] [--duration S]``: record a live
-  system until SIGINT/SIGTERM or the duration (:class:`~ssmr_control.io.bag_recorder.BagRecorder`).
+  system until SIGINT/SIGTERM or the duration (:class:`~ssmr_control.ros.recorder.BagRecorder`).
 - ``ssmr eval BAG [--mission FILE] [--reference BAG2] [--plot-dir DIR] [--json] ...``: the
-  paper's metrics of a recorded run (:mod:`ssmr_control.evaluation`), figures, TUM/CSV export.
+  paper's metrics of a recorded run (:mod:`ssmr_control.evaluation.run`), figures, TUM/CSV export.
 - ``ssmr replay BAG``: recompute the commands offline from the recorded odometry and
   compare (a regression check); ``--publish [--rate R] [--loop]`` republishes the bag on DDS.
 - ``ssmr bag info BAG`` lists a bag's topics (no ROS needed); ``ssmr bag samples DIR``
@@ -31,9 +31,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..core.laws import LAW_NAMES
-from ..core.params import ControlParams
-from .main import CliError
+from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.core.params import ControlParams
+from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
 
@@ -140,10 +140,10 @@ def _param_args(p: argparse.ArgumentParser) -> None:
 # -- helpers --------------------------------------------------------------------------------
 
 def _errors() -> tuple[type[BaseException], ...]:
-    from ..evaluation import EvaluationError
-    from ..io.bag import BagError
-    from ..io.export import ExportError
-    from ..io.mission import MissionError
+    from ssmr_control.evaluation.run import EvaluationError
+    from ssmr_control.io.bag import BagError
+    from ssmr_control.io.export import ExportError
+    from ssmr_control.io.mission import MissionError
 
     return (BagError, MissionError, EvaluationError, ExportError)
 
@@ -181,7 +181,7 @@ def _parse_params(specs: Sequence[str]) -> dict[str, float]:
 
 def _settings(loaded: Any, cli: dict[str, float]) -> dict[str, Any]:
     """Recorded status settings, updated by the command line."""
-    from ..io.bag_run import params_from_status
+    from ssmr_control.io.bag_run import params_from_status
 
     found: dict[str, Any] = {}
     for _, st in loaded.status:
@@ -191,7 +191,7 @@ def _settings(loaded: Any, cli: dict[str, float]) -> dict[str, Any]:
 
 
 def _mission(args: argparse.Namespace, loaded: Any) -> Any:
-    from ..io.mission import load_mission
+    from ssmr_control.io.mission import load_mission
 
     if args.mission is not None:
         return load_mission(args.mission)
@@ -199,7 +199,7 @@ def _mission(args: argparse.Namespace, loaded: Any) -> Any:
 
 
 def _load(args: argparse.Namespace, path: Path, **kw: Any) -> Any:
-    from ..io.bag_run import load_run
+    from ssmr_control.io.bag_run import load_run
 
     return load_run(
         path, odom_topic=args.odom_topic, imu_topic=args.imu_topic, cmd_topic=args.cmd_topic,
@@ -210,8 +210,8 @@ def _load(args: argparse.Namespace, path: Path, **kw: Any) -> Any:
 def _load_reference(args: argparse.Namespace) -> Any:
     """The reference run: its topics by the default names or types (a simulation bag need not
     use the experiment's names); the IMU heading only if it has an IMU topic."""
-    from ..io.bag import IMU, Bag
-    from ..io.bag_run import load_run
+    from ssmr_control.io.bag import IMU, Bag
+    from ssmr_control.io.bag_run import load_run
 
     use_imu = args.use_imu_yaw
     if use_imu:
@@ -248,7 +248,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from ..io.bag_recorder import BagRecorder
+    from ssmr_control.ros.recorder import BagRecorder
 
     if args.duration is not None and not args.duration > 0:
         raise CliError(f"--duration must be > 0, got {args.duration}")
@@ -284,8 +284,8 @@ def cmd_record(args: argparse.Namespace) -> int:
 @_user_errors
 def cmd_eval(args: argparse.Namespace) -> int:
     """Metrics, then exports and figures (written only once everything has been computed)."""
-    from ..evaluation import evaluate
-    from ..io.bag_run import control_params
+    from ssmr_control.evaluation.run import evaluate
+    from ssmr_control.io.bag_run import control_params
 
     cli = _parse_params(args.param)
     loaded = _load(args, args.bag, use_imu_yaw=args.use_imu_yaw, time_source=args.time_source)
@@ -301,7 +301,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                   params=params, reference=reference)
     out = ev.as_dict()
 
-    from ..io.export import csv_text, tum_text, write_atomic
+    from ssmr_control.io.export import csv_text, tum_text, write_atomic
 
     texts: list[tuple[Path, str]] = []
     w = ev.run
@@ -333,7 +333,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _csv_columns(ev: Any) -> dict[str, np.ndarray]:
-    from ..evaluation import hold
+    from ssmr_control.evaluation.run import hold
 
     w = ev.run
     n = len(w.t)
@@ -376,8 +376,8 @@ def _eval_text(path: Path, loaded: Any, ev: Any, mission: Any, params: ControlPa
 
 def _figures(args: argparse.Namespace, ev: Any, mission: Any, params: ControlParams) -> dict[str, Callable[[Path], Any]]:
     """Figure writers by file name, to run into a temporary directory."""
-    from .. import plotting
-    from ..evaluation import hold
+    from ssmr_control import plotting
+    from ssmr_control.evaluation.run import hold
 
     w = ev.run
     v = hold(w.t, w.t_cmd, w.v_cmd) if len(w.t_cmd) else None
@@ -402,7 +402,7 @@ def _figures(args: argparse.Namespace, ev: Any, mission: Any, params: ControlPar
 
 def _commit_figures(figures: dict[str, Callable[[Path], Any]], out_dir: Path) -> list[Path]:
     """Draw every figure into a temporary directory, then move them all into ``out_dir``."""
-    from ..io.export import ExportError
+    from ssmr_control.io.export import ExportError
 
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -428,8 +428,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Offline regression check (exit 0 when every command is reproduced, 1 otherwise), or --publish."""
     if args.publish:
         return _publish(args)
-    from ..io.bag_replay import DEFAULT_TOLERANCE, replay_offline
-    from ..io.bag_run import control_params
+    from ssmr_control.io.bag_replay import DEFAULT_TOLERANCE, replay_offline
+    from ssmr_control.io.bag_run import control_params
 
     cli = _parse_params(args.param)
     loaded = _load(args, args.bag, use_imu_yaw=False, time_source="receive")
@@ -484,11 +484,11 @@ def _publish(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from ..io.bag_play import play_bag
+    from ssmr_control.ros.player import play_bag
 
     if not args.rate > 0:
         raise CliError(f"--rate must be > 0, got {args.rate}")
-    from ..io.bag import Bag
+    from ssmr_control.io.bag import Bag
 
     with Bag(args.bag) as bag:  # fail early, before DDS comes up
         bag.require_messages()
@@ -513,7 +513,7 @@ def _publish(args: argparse.Namespace) -> int:
 @_user_errors
 def cmd_bag_info(args: argparse.Namespace) -> int:
     """Topics, types, counts, duration."""
-    from ..io.bag import Bag
+    from ssmr_control.io.bag import Bag
 
     with Bag(args.bag) as bag:
         info = {
@@ -534,12 +534,12 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
 @_user_errors
 def cmd_bag_simulate(args: argparse.Namespace) -> int:
     """Simulate a mission and write the run as a bag."""
-    from ..core.laws import make_law
-    from ..core.sim import simulate
-    from ..core.transforms import Pose
-    from ..io.bag_run import control_params
-    from ..io.bag_write import write_run_bag
-    from ..io.mission import dump_mission, load_mission
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.core.sim import simulate
+    from ssmr_control.core.transforms import Pose
+    from ssmr_control.io.bag_run import control_params
+    from ssmr_control.io.bag_write import write_run_bag
+    from ssmr_control.io.mission import dump_mission, load_mission
 
     mission = load_mission(args.mission)
     cli = _parse_params(args.param)
@@ -570,7 +570,7 @@ def cmd_bag_simulate(args: argparse.Namespace) -> int:
 @_user_errors
 def cmd_bag_samples(args: argparse.Namespace) -> int:
     """Regenerate the sample bags (see ``bags/README.md``)."""
-    from ..io.bag_samples import SAMPLES, generate
+    from ssmr_control.orchestration.bag_samples import SAMPLES, generate
 
     names = args.only or list(SAMPLES)
     unknown = [n for n in names if n not in SAMPLES]

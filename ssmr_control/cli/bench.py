@@ -25,7 +25,7 @@ import math
 from pathlib import Path
 from typing import Any, Callable
 
-from .main import CliError
+from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
 
@@ -82,8 +82,8 @@ def _g(x: Any, fmt: str = ".3g") -> str:
 # -- latency -----------------------------------------------------------------------------------
 
 def cmd_latency(args: argparse.Namespace) -> int:
-    from ..bench.latency import LatencyOptions, run_latency
-    from ..core.laws import LAW_NAMES
+    from ssmr_control.bench.latency import LatencyOptions, run_latency
+    from ssmr_control.core.laws import LAW_NAMES
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
@@ -97,7 +97,7 @@ def cmd_latency(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
     if args.plot is not None:
-        from ..bench.figures import plot_latency_cdf
+        from ssmr_control.bench.figures import plot_latency_cdf
 
         curves = {"echo (bare rclpy)": raw["echo"], f"{node} (control_rate {r['control_rate']:g} Hz)": raw["controller"]}
         if "controller_odom" in raw:
@@ -124,7 +124,7 @@ def cmd_latency(args: argparse.Namespace) -> int:
 # -- cpu -------------------------------------------------------------------------------------
 
 def cmd_cpu(args: argparse.Namespace) -> int:
-    from ..bench.cpu import bench_cpu
+    from ssmr_control.bench.cpu import bench_cpu
 
     try:
         r = bench_cpu(duration=args.duration, rate=args.rate, executor=args.executor)
@@ -140,8 +140,8 @@ def cmd_cpu(args: argparse.Namespace) -> int:
 # -- sim, region ---------------------------------------------------------------------------------
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from ..bench.simbench import bench_sim
-    from ..core.laws import LAW_NAMES
+    from ssmr_control.bench.simbench import bench_sim
+    from ssmr_control.core.laws import LAW_NAMES
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
@@ -156,7 +156,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_fastpaths(args: argparse.Namespace) -> int:
-    from ..bench.fastpaths import bench_fastpaths
+    from ssmr_control.bench.fastpaths import bench_fastpaths
 
     r = bench_fastpaths(args.n, args.t_sim, args.rounds)
 
@@ -172,7 +172,7 @@ def cmd_fastpaths(args: argparse.Namespace) -> int:
 
 
 def cmd_region(args: argparse.Namespace) -> int:
-    from ..bench.simbench import bench_region
+    from ssmr_control.bench.simbench import bench_region
 
     ref = None if args.ref_dt.lower() == "none" else _positive("--ref-dt")(args.ref_dt)
     r = bench_region(args.grid, args.thetas, args.dts, ref_dt=ref, t_max=args.t_max, workers=args.workers)
@@ -192,7 +192,7 @@ def cmd_region(args: argparse.Namespace) -> int:
 # -- laws ----------------------------------------------------------------------------------------
 
 def cmd_laws(args: argparse.Namespace) -> int:
-    from ..bench.lawbench import bench_laws, profile_step
+    from ssmr_control.bench.lawbench import bench_laws, profile_step
 
     r = bench_laws(args.calls, args.repeats)
     r["profile"] = profile_step("robust", args.calls)
@@ -215,7 +215,7 @@ def cmd_laws(args: argparse.Namespace) -> int:
 # -- eval ------------------------------------------------------------------------------------
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from ..bench.evalbench import bench_eval
+    from ssmr_control.bench.evalbench import bench_eval
 
     try:
         r = bench_eval(args.messages, args.repeats, cli=not args.no_cli)
@@ -232,9 +232,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
 # -- lockstep --------------------------------------------------------------------------------
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
-    from ..bench.lockstep import LockstepUnavailable, bench_lockstep
-    from ..core.laws import LAW_NAMES
-    from ..io.mission import MissionError, load_mission
+    from ssmr_control.bench.lockstep import LockstepUnavailable, bench_lockstep
+    from ssmr_control.core.laws import LAW_NAMES
+    from ssmr_control.io.mission import MissionError, load_mission
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
@@ -266,7 +266,7 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
 def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
     """Note the machine (and its load average) before the benchmark starts."""
     def wrapper(args: argparse.Namespace) -> int:
-        from ..bench.stats import machine
+        from ssmr_control.bench.stats import machine
 
         args.machine_at_start = machine()
         return fn(args)
@@ -276,7 +276,7 @@ def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespac
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``bench`` and its sub-commands."""
-    from ..bench.host import EXECUTORS
+    from ssmr_control.bench.host import EXECUTORS
 
     b = sub.add_parser("bench", help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
                        description="Benchmarks of the loop, the simulator, the laws and the evaluator; "

@@ -35,7 +35,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     # `ssmr node NAME --ros-args ...`: hand everything after NAME to the node untouched.
     if len(argv) >= 2 and argv[0] == "node":
-        from .nodes import run_node
+        from ssmr_control.cli.nodes import run_node
 
         return run_node(argv[1], argv[2:])
     parser = build_parser()

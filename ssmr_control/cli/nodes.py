@@ -16,12 +16,12 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from ..core.laws import LAW_NAMES
+from ssmr_control.core.laws import LAW_NAMES
 
 __all__ = ["register", "run_node", "NODES"]
 
 #: Executables: name -> module with ``main(args)``.
-NODES = {"controller": "ssmr_control.nodes.controller", "fake_robot": "ssmr_control.nodes.fake_robot"}
+NODES = {"controller": "ssmr_control.ros.controller", "fake_robot": "ssmr_control.ros.fake_robot"}
 
 
 def run_node(name: str, argv: Sequence[str]) -> int:
@@ -76,7 +76,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--log-dir", type=Path, help="keep the nodes' logs here (default: a temporary directory)")
     b.set_defaults(func=bringup)
 
-    from ..soak import add_arguments
+    from ssmr_control.orchestration.soak import add_arguments
 
     s = sub.add_parser("soak", help="many missions back to back over DDS in lock-step; memory and failures",
                        description="Soak: missions back to back over real DDS in lock-step simulated time "
@@ -87,21 +87,21 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def soak(args: argparse.Namespace) -> int:
-    """``ssmr soak``: see :mod:`ssmr_control.soak`. Exit 0 when it passed, 1 when not."""
-    from ..soak import run_from_args
-    from .main import CliError
+    """``ssmr soak``: see :mod:`ssmr_control.orchestration.soak`. Exit 0 when it passed, 1 when not."""
+    from ssmr_control.orchestration.soak import run_from_args
+    from ssmr_control.cli.main import CliError
 
     return run_from_args(args, CliError)
 
 
 def _fault_names() -> list[str]:
-    from ..faults import PROFILES
+    from ssmr_control.sim.faults import PROFILES
 
     return [n for n in PROFILES if n != "none"]
 
 
 def _check_param(spec: str) -> str:
-    from .main import CliError
+    from ssmr_control.cli.main import CliError
 
     if ":=" not in spec or not spec.split(":=", 1)[0].strip():
         raise CliError(f"parameter {spec!r}: expected NAME:=VALUE")
@@ -131,9 +131,9 @@ def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any
 
 def bringup(args: argparse.Namespace) -> int:
     """``ssmr bringup``: see the module docstring. Exit 0 when the mission completed, else 1."""
-    from ..core.transforms import Pose
-    from ..io.mission import MissionError, load_mission
-    from .main import CliError
+    from ssmr_control.core.transforms import Pose
+    from ssmr_control.io.mission import MissionError, load_mission
+    from ssmr_control.cli.main import CliError
 
     try:
         mission = load_mission(args.mission)
@@ -157,7 +157,7 @@ def bringup(args: argparse.Namespace) -> int:
         cparams.append(f"goal_tolerance:={float(args.goal_tolerance)!r}")
     if args.quantize:
         rparams.append("quantize:=true")
-    from ..nodes.fault_config import FaultConfigError, fault_profile
+    from ssmr_control.sim.fault_config import FaultConfigError, fault_profile
 
     try:
         fault_profile(args.faults, fault_file=str(args.fault_file) if args.fault_file else "")
@@ -166,16 +166,16 @@ def bringup(args: argparse.Namespace) -> int:
         raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
     if not 0 <= args.fault_seed < 2 ** 31:
         raise CliError(f"--fault-seed must be in [0, 2^31), got {args.fault_seed}")
-    from ..nodes.bringup import check_namespace
+    from ssmr_control.orchestration.bringup import check_namespace
 
     try:
         namespace = check_namespace(args.namespace)
     except ValueError as exc:
         raise CliError(f"--namespace: {exc}") from None
 
-    from ..core.params import ControlParams
-    from ..nodes.bringup import BringupError, BringupOptions, run_bringup
-    from ..nodes.report import run_metrics
+    from ssmr_control.core.params import ControlParams
+    from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
+    from ssmr_control.evaluation.report import run_metrics
 
     opts = BringupOptions(
         mission_file=args.mission, mission=mission, law=args.law, start=start, timeout=args.timeout,
@@ -198,7 +198,7 @@ def bringup(args: argparse.Namespace) -> int:
             c = float(p.split(":=", 1)[1])
     metrics = run_metrics(result.record, law=args.law, mission=mission.name, waypoints=mission.waypoints, c=c)
     if args.plot is not None:
-        from ..nodes.figure import plot_run
+        from ssmr_control.orchestration.figure import plot_run
 
         plot_run(args.plot, result.record, mission, law=args.law, start=start)
     if args.json:

@@ -25,10 +25,10 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from ..core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
-from ..core.batch import n_samples
-from ..io.mission import MissionError, load_mission
-from .main import CliError
+from ssmr_control.core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
+from ssmr_control.core.batch import n_samples
+from ssmr_control.io.mission import MissionError, load_mission
+from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
 
@@ -276,7 +276,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_posture(args: argparse.Namespace) -> int:
     """``ssmr sim posture``."""
-    from ..simruns import ORIGIN, run_posture
+    from ssmr_control.sim.runs import ORIGIN, run_posture
 
     law = make_law(_law_name(args.law), _params(args))
     start = _pose("--start", args.start)
@@ -287,7 +287,7 @@ def cmd_posture(args: argparse.Namespace) -> int:
     assert start is not None
     traj, rec = run_posture(law, start, goal, tol=tol, **kw)
     if plot is not None:
-        from .. import plotting
+        from ssmr_control import plotting
 
         plotting.figure_run(
             plot, traj.t, traj.x, traj.y, traj.theta, waypoints=[goal], v=traj.v, w=traj.w,
@@ -323,7 +323,7 @@ def _load(path: str) -> Any:
 
 def cmd_mission(args: argparse.Namespace) -> int:
     """``ssmr sim mission``."""
-    from ..simruns import mission_start, run_mission
+    from ssmr_control.sim.runs import mission_start, run_mission
 
     law = make_law(_law_name(args.law), _params(args))
     mission = _load(args.file)
@@ -332,7 +332,7 @@ def cmd_mission(args: argparse.Namespace) -> int:
     plot = _plot_path(args)
     traj, rec = run_mission(law, mission, start=start, **kw)
     if plot is not None:
-        from .. import plotting
+        from ssmr_control import plotting
 
         plotting.figure_run(
             plot, traj.t, traj.x, traj.y, traj.theta, waypoints=mission.waypoints, v=traj.v,
@@ -383,7 +383,7 @@ class _Progress:
 
 def cmd_region(args: argparse.Namespace) -> int:
     """``ssmr sim region``."""
-    from ..simruns import ORIGIN, region_record, region_total_steps, run_region
+    from ssmr_control.sim.runs import ORIGIN, region_record, region_total_steps, run_region
 
     law = make_law(_law_name(args.law), _params(args))
     grid = _integer("--grid", args.grid, 1, 2001)
@@ -408,7 +408,7 @@ def cmd_region(args: argparse.Namespace) -> int:
         bar.close()
     rec = region_record(region)
     if plot is not None:
-        from .. import plotting
+        from ssmr_control import plotting
 
         plotting.figure_region(
             plot, region.xs, region.ys, region.thetas, region.grid("converged"), region.grid("tau"),
@@ -452,7 +452,7 @@ def _laws(text: str) -> list[str]:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """``ssmr sim compare``."""
-    from ..simruns import ORIGIN, TABLE2_STARTS, run_mission, run_posture
+    from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, run_mission, run_posture
 
     if args.table2 == (args.file is not None):
         raise CliError("compare: give either a mission FILE.yaml or --table2")
@@ -470,7 +470,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             trajs[name] = [o[0] for o in out]
             per_law[name] = [o[1] for o in out]
         if plot is not None:
-            from .. import plotting
+            from ssmr_control import plotting
 
             cases = [(f"Table 2 case {i + 1}: ({s.x:g}, {s.y:g}, {s.theta:.3g})",
                       {n: trajs[n][i] for n in names}, [ORIGIN]) for i, s in enumerate(TABLE2_STARTS)]
@@ -496,7 +496,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         runs[name] = traj
         recs[name] = rec
     if plot is not None:
-        from .. import plotting
+        from ssmr_control import plotting
 
         plotting.figure_compare(plot, runs, mission.waypoints, title=f"{mission.name}: all laws",
                                 tolerance=mission.tolerance)
@@ -515,7 +515,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``ssmr sim reproduce``."""
-    from .. import reproduction
+    from ssmr_control.paper import reproduction
 
     out_dir = Path(args.out_dir)
     if out_dir.exists() and not out_dir.is_dir():

@@ -23,12 +23,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ._ops import ARRAY
-from .laws import Law
-from .metrics import TAU_FRACTION
-from .model import INTEGRATORS
-from .saturation import DEADBAND_MARGIN, saturate
-from .transforms import Pose, target_frame_error
+from ssmr_control.core._ops import ARRAY
+from ssmr_control.core.laws import Law
+from ssmr_control.core.metrics import TAU_FRACTION
+from ssmr_control.core.model import INTEGRATORS
+from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate
+from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples"]
 

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Sequence
 
-from .laws import Law, icr_error
-from .saturation import lift_deadband, saturate
-from .transforms import Pose, target_frame_error
+from ssmr_control.core.laws import Law, icr_error
+from ssmr_control.core.saturation import lift_deadband, saturate
+from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = [
     "Command", "FollowerStatus", "FollowerStep", "WaypointFollower", "posture_command",

@@ -31,9 +31,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from ._ops import ARRAY, SCALAR
-from .params import ControlParams
-from .transforms import signed_polar, wrap_angle
+from ssmr_control.core._ops import ARRAY, SCALAR
+from ssmr_control.core.params import ControlParams
+from ssmr_control.core.transforms import signed_polar, wrap_angle
 
 __all__ = [
     "Law",

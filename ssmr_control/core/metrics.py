@@ -12,9 +12,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ._ops import ARRAY
-from .model import wheel_speeds
-from .transforms import Pose, target_frame_error
+from ssmr_control.core._ops import ARRAY
+from ssmr_control.core.model import wheel_speeds
+from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = [
     "TAU_FRACTION",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._ops import SCALAR
+from ssmr_control.core._ops import SCALAR
 
 __all__ = ["saturate", "lift_deadband", "in_rhombus", "SHRINK", "DEADBAND_MARGIN"]
 

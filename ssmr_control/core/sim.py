@@ -12,11 +12,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .follower import FollowerStatus, WaypointFollower
-from .laws import Law
-from .metrics import Gamma, gamma, max_wheel_speed, path_length, tau
-from .model import INTEGRATORS
-from .transforms import Pose
+from ssmr_control.core.follower import FollowerStatus, WaypointFollower
+from ssmr_control.core.laws import Law
+from ssmr_control.core.metrics import Gamma, gamma, max_wheel_speed, path_length, tau
+from ssmr_control.core.model import INTEGRATORS
+from ssmr_control.core.transforms import Pose
 
 __all__ = ["Trajectory", "simulate", "simulate_posture", "PostureSummary", "MissionSummary"]
 

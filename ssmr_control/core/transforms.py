@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
-from ._ops import SCALAR, TWO_PI
+from ssmr_control.core._ops import SCALAR, TWO_PI
 
 __all__ = [
     "Pose",

@@ -31,7 +31,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from . import bag_cdr
+from ssmr_control.io import bag_cdr
 
 __all__ = [
     "BagError",

@@ -30,11 +30,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..core.follower import WaypointFollower
-from ..core.laws import make_law
-from ..core.params import ControlParams
-from ..core.transforms import Pose
-from .bag_run import LoadedRun
+from ssmr_control.core.follower import WaypointFollower
+from ssmr_control.core.laws import make_law
+from ssmr_control.core.params import ControlParams
+from ssmr_control.core.transforms import Pose
+from ssmr_control.io.bag_run import LoadedRun
 
 __all__ = ["DEFAULT_TOLERANCE", "ReplayResult", "replay_offline"]
 

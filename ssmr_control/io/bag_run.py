@@ -3,7 +3,7 @@
 :func:`load_run` finds the odometry, IMU, command, status and mission topics (by name, or
 by type when the default name is absent: a namespaced ``/tb3_0/odom`` or a TurtleBot3 bag
 work unchanged), reads them in one pass, checks them, and returns a :class:`LoadedRun`
-whose :class:`~ssmr_control.evaluation.RunData` feeds :func:`~ssmr_control.evaluation.evaluate`.
+whose :class:`~ssmr_control.evaluation.run.RunData` feeds :func:`~ssmr_control.evaluation.run.evaluate`.
 
 Clocks. ``time_source="receive"`` (default) times every message by when the recorder
 received it: one clock for all topics, even when the robot's clock is not synchronised
@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.params import ControlParams, ParamError
-from ..evaluation import RunData, hold
-from .bag import (
+from ssmr_control.core.params import ControlParams, ParamError
+from ssmr_control.evaluation.run import RunData, hold
+from ssmr_control.io.bag import (
     COMMAND_TYPES,
     IMU,
     ODOMETRY,
@@ -45,7 +45,7 @@ from .bag import (
     TwistSeries,
     check_monotonic,
 )
-from .mission import Mission, MissionError, mission_from_text
+from ssmr_control.io.mission import Mission, MissionError, mission_from_text
 
 __all__ = [
     "DEFAULT_NAMES",

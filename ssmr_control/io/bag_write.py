@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .bag import BagError
+from ssmr_control.io.bag import BagError
 
 __all__ = ["write_run_bag"]
 

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..core.transforms import Pose
+from ssmr_control.core.transforms import Pose
 
 __all__ = ["Mission", "MissionError", "load_mission", "parse_mission", "mission_from_text", "dump_mission"]
 

@@ -1,1 +1,0 @@
-"""ROS 2 nodes (rclpy). Thin: parameters -> frozen dataclass -> core -> messages."""

@@ -1,0 +1,304 @@
+"""The sample bags of ``bags/``: how each is made, and a generator to make them again.
+
+Every sample is a real run over DDS of this package's ``fake_robot`` and ``controller``
+nodes, recorded by :class:`~.bag_recorder.BagRecorder`:
+
+- the clean runs are exactly ``ssmr bringup --mission FILE --law robust --record DIR --json``
+  (the live metrics it printed are kept next to the bag as ``DIR.live.json``);
+- ``paper_case2_noisy`` adds what a TurtleBot3 over Wi-Fi does to the controller's inputs:
+  a relay node between the fake robot and the controller delays odometry and IMU by
+  40 ms +- 15 ms (uniform jitter, order kept), adds Gaussian noise (2 mm on X and Y,
+  0.004 rad on the odometry yaw, 0.003 rad on the IMU yaw), and the fake robot emulates
+  the OpenCR bridge's ``int32(x*100)`` dead band. Its mission,
+  ``bags/missions/paper_case2_experiment.yaml``, is ``paper_case2`` with
+  ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller sends
+  plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. The bag holds
+  the noisy topics the controller saw and the fake robot's ground truth on ``/truth/odom``.
+- ``paper_case2_experiment`` is a plain ``ssmr bringup --faults experiment`` run: the fake
+  robot's own fault injection, calibrated against the paper's experiments (``faults.py``);
+- ``paper_case2_sim`` is the core simulation of the noisy run's mission (``ssmr bag simulate``),
+  the reference for ``ssmr eval bags/paper_case2_noisy --reference bags/paper_case2_sim``;
+- ``table2_case3_sqlite3`` is ``table2_case3`` converted to sqlite3 storage with
+  ``rosbags-convert`` (another tool reading our MCAP and writing sqlite3).
+
+The generator writes into a temporary directory and renames the finished bag into place, so
+an interrupted run never leaves a half-written sample. Noise comes from a seeded generator,
+but DDS timing differs from run to run: regenerated bags are equivalent, not identical.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from ssmr_control.io.bag import BagError
+
+__all__ = ["Sample", "SAMPLES", "generate", "bringup_command", "NoiseProfile"]
+
+REPO = Path(__file__).resolve().parents[2]
+MISSIONS = REPO / "config" / "missions"
+#: Missions that exist only for the samples.
+SAMPLE_MISSIONS = REPO / "bags" / "missions"
+
+
+@dataclass(frozen=True)
+class NoiseProfile:
+    """What the relay does to odometry and IMU on their way to the controller.
+
+    Attributes:
+        delay: mean transport delay [s].
+        jitter: half-width of the uniform jitter on the delay [s].
+        sigma_xy: Gaussian noise on odometry X and Y [m].
+        sigma_yaw: Gaussian noise on the odometry heading [rad].
+        sigma_imu_yaw: Gaussian noise on the IMU heading [rad].
+        seed: random seed.
+    """
+
+    delay: float = 0.040
+    jitter: float = 0.015
+    sigma_xy: float = 0.002
+    sigma_yaw: float = 0.004
+    sigma_imu_yaw: float = 0.003
+    seed: int = 4
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sample bag: its mission and how it is recorded."""
+
+    name: str
+    mission: str
+    law: str = "robust"
+    noise: NoiseProfile | None = None
+    stamped: bool = True
+    quantize: bool = False
+    goal_tolerance: float | None = None
+    convert_from: str | None = None
+    simulate: bool = False
+    bringup_args: tuple[str, ...] = ()
+    storage: str = "mcap"
+    timeout: float = 240.0
+    description: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+SAMPLES: dict[str, Sample] = {s.name: s for s in (
+    Sample("table2_case3", "table2_case3.yaml",
+           description="point stabilisation, Table 2 case 3: (1, 0, pi/2) to the origin"),
+    Sample("paper_case1", "paper_case1.yaml", description="Table 4 case 1: the circle, 10 way-points"),
+    Sample("paper_case2", "paper_case2.yaml", description="Table 4 case 2"),
+    Sample("paper_case3", "paper_case3.yaml", description="Table 4 case 3"),
+    Sample("paper_case2_noisy", "paper_case2_experiment.yaml", noise=NoiseProfile(), stamped=False, quantize=True,
+           description="Table 4 case 2 with odometry/IMU noise, 40+-15 ms latency, the OpenCR dead band, Twist"),
+    Sample("paper_case2_experiment", "paper_case2.yaml",
+           bringup_args=("--faults", "experiment", "--fault-seed", "4", "--goal-tolerance", "0.01"),
+           description="Table 4 case 2 under the fake robot's calibrated 'experiment' fault profile"),
+    Sample("paper_case2_sim", "paper_case2_experiment.yaml", simulate=True,
+           description="the core simulation of the same mission (ssmr bag simulate): the reference of paper_case2_noisy"),
+    Sample("table2_case3_sqlite3", "table2_case3.yaml", convert_from="table2_case3", storage="sqlite3",
+           description="table2_case3 converted to sqlite3 storage with rosbags-convert"),
+)}
+
+
+#: ``ssmr`` through this Python (the console script may not be on PATH).
+_SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
+
+
+def mission_path(name: str) -> Path:
+    """A sample's mission file: ``config/missions/`` first, then ``bags/missions/``."""
+    p = MISSIONS / name
+    return p if p.exists() else SAMPLE_MISSIONS / name
+
+
+def bringup_command(s: Sample, bag_dir: Path) -> list[str]:
+    """The ``ssmr bringup`` command line of a clean sample."""
+    return [sys.executable, "-c", _SSMR, "bringup", "--mission", str(mission_path(s.mission)),
+            "--law", s.law, "--record", str(bag_dir), "--timeout", f"{s.timeout:g}", "--json", *s.bringup_args]
+
+
+def generate(name: str, out_dir: str | Path, *, force: bool = False,
+             progress: Callable[[str], None] | None = None) -> Path:
+    """Make sample ``name`` in ``out_dir`` (see the module docstring); returns the bag path."""
+    say = progress or (lambda s: None)
+    s = SAMPLES[name]
+    out = Path(out_dir)
+    target = out / s.name
+    if target.exists() and not force:
+        raise BagError(f"{target}: exists; use --force to regenerate it")
+    out.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{s.name}.", dir=out))
+    try:
+        bag = work / s.name
+        live: dict[str, Any] | None = None
+        if s.convert_from is not None:
+            src = out / s.convert_from
+            if not src.exists():
+                raise BagError(f"{s.name} is converted from {src}, which does not exist: generate {s.convert_from} first")
+            cmd = [str(Path(sys.executable).parent / "rosbags-convert"), "--src", str(src), "--dst", str(bag),
+                   "--dst-storage", s.storage]
+            say(" ".join(cmd))
+            subprocess.run(cmd, check=True, capture_output=True)
+        elif s.simulate:
+            cmd = [sys.executable, "-c", _SSMR, "bag", "simulate", str(mission_path(s.mission)), str(bag),
+                   "--law", s.law]
+            say(" ".join(cmd))
+            done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600)
+            if done.returncode != 0:
+                raise BagError(f"{s.name}: ssmr bag simulate failed ({done.returncode}):\n{done.stderr[-2000:]}")
+        elif s.noise is None:
+            cmd = bringup_command(s, bag)
+            say(" ".join(cmd))
+            done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=s.timeout + 120)
+            if done.returncode != 0:
+                raise BagError(f"{s.name}: ssmr bringup failed ({done.returncode}):\n{done.stderr[-2000:]}")
+            live = json.loads(done.stdout.strip().splitlines()[-1])
+        else:
+            say(f"{s.name}: fake_robot -> noise/latency relay -> controller, recorded")
+            live = _run_noisy(s, bag, say)
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(bag, target)
+        if live is not None:
+            (out / f"{s.name}.live.json").write_text(json.dumps(live, indent=1) + "\n", encoding="utf-8")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return target
+
+
+# -- the noisy run: children + an in-process relay and recorder -------------------------------
+
+def _run_noisy(s: Sample, bag: Path, say: Callable[[str], None]) -> dict[str, Any]:
+    import numpy as np
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import String
+
+    from ssmr_control.orchestration.bringup import node_command
+    from ssmr_control.ros.recorder import BagRecorder
+    from ssmr_control.io.mission import load_mission
+
+    assert s.noise is not None
+    noise = s.noise
+    mission = load_mission(mission_path(s.mission))
+    start = mission.start
+    assert start is not None
+    rng = np.random.default_rng(noise.seed)
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("ssmr_sample_relay", context=context)
+    odom_pub = node.create_publisher(Odometry, "/odom", 10)
+    imu_pub = node.create_publisher(Imu, "/imu", 10)
+    queue: deque[tuple[float, Any, Any]] = deque()
+    last_release = [0.0]
+    status: list[dict[str, Any]] = []
+
+    def now() -> float:
+        return time.monotonic()
+
+    def push(pub: Any, msg: Any) -> None:
+        release = now() + noise.delay + rng.uniform(-noise.jitter, noise.jitter)
+        release = max(release, last_release[0])          # a link keeps the order
+        last_release[0] = release
+        queue.append((release, pub, msg))
+
+    def set_yaw(q: Any, yaw: float) -> None:
+        q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+
+    def yaw_of(q: Any) -> float:
+        return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+    def on_odom(msg: Odometry) -> None:
+        msg.pose.pose.position.x += float(rng.normal(0.0, noise.sigma_xy))
+        msg.pose.pose.position.y += float(rng.normal(0.0, noise.sigma_xy))
+        q = msg.pose.pose.orientation
+        set_yaw(q, yaw_of(q) + float(rng.normal(0.0, noise.sigma_yaw)))
+        push(odom_pub, msg)
+
+    def on_imu(msg: Imu) -> None:
+        set_yaw(msg.orientation, yaw_of(msg.orientation) + float(rng.normal(0.0, noise.sigma_imu_yaw)))
+        push(imu_pub, msg)
+
+    def release() -> None:
+        t = now()
+        while queue and queue[0][0] <= t:
+            _, pub, msg = queue.popleft()
+            pub.publish(msg)
+
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(Odometry, "/truth/odom", on_odom, qos_profile_sensor_data)
+    node.create_subscription(Imu, "/truth/imu", on_imu, qos_profile_sensor_data)
+    node.create_subscription(String, "/controller/status", lambda m: status.append(json.loads(m.data)), latched)
+    node.create_timer(0.002, release)
+    cmd_type = "geometry_msgs/msg/TwistStamped" if s.stamped else "geometry_msgs/msg/Twist"
+    recorder = BagRecorder(node, bag, [
+        ("/odom", "nav_msgs/msg/Odometry"), ("/imu", "sensor_msgs/msg/Imu"), ("/cmd_vel", cmd_type),
+        ("/controller/status", "std_msgs/msg/String"), ("/controller/mission", "std_msgs/msg/String"),
+        ("/truth/odom", "nav_msgs/msg/Odometry"),
+    ], wait=0.0, on_event=say)
+    stamped = "true" if s.stamped else "false"
+    robot = node_command("fake_robot", [
+        f"initial_pose:=[{start.x!r},{start.y!r},{start.theta!r}]", f"use_stamped_cmd_vel:={stamped}",
+        f"quantize:={'true' if s.quantize else 'false'}",
+    ]) + ["-r", "odom:=/truth/odom", "-r", "imu:=/truth/imu"]
+    cparams = [f"mission_file:={mission_path(s.mission)}", f"law:={s.law}", "autostart:=true",
+               f"use_stamped_cmd_vel:={stamped}"]
+    if s.goal_tolerance is not None:
+        cparams.append(f"goal_tolerance:={s.goal_tolerance!r}")
+    controller = node_command("controller", cparams)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    log = tempfile.TemporaryDirectory(prefix="ssmr_sample_")
+    procs: list[subprocess.Popen[bytes]] = []
+    t0 = now()
+    try:
+        for cmd, logname in ((robot, "fake_robot.log"), (controller, "controller.log")):
+            with open(Path(log.name) / logname, "wb") as f:
+                procs.append(subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ.copy()))
+        say(" ".join(robot))
+        say(" ".join(controller))
+        while now() - t0 < s.timeout:
+            executor.spin_once(timeout_sec=0.002)
+            if status and status[-1].get("state") in ("succeeded", "failed"):
+                break
+            if any(p.poll() is not None for p in procs):
+                raise BagError(f"{s.name}: a node exited early; logs in {log.name}")
+        end = now() + 0.3
+        while now() < end:
+            executor.spin_once(timeout_sec=0.002)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(10.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        end = now() + 0.3
+        while now() < end:
+            executor.spin_once(timeout_sec=0.01)
+        recorder.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        log.cleanup()
+    last = status[-1] if status else {}
+    if last.get("state") != "succeeded":
+        raise BagError(f"{s.name}: the mission did not succeed: {last}")
+    return {"law": s.law, "mission": mission.name, "reached": last.get("reached"), "total": last.get("total"),
+            "completed": True, "noise": noise.__dict__, "quantize": s.quantize, "goal_tolerance": s.goal_tolerance}

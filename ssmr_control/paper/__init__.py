@@ -1,0 +1,2 @@
+"""The paper reproduction: cases, hypotheses, the report and the reliability tables.
+Nothing in the package imports this."""

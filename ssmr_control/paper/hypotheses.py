@@ -1,0 +1,306 @@
+"""Hypotheses for the paper's results (method.md section 9), as simulations one can run.
+
+The literal eq. 16-17 on eq. 2 do not reproduce the paper's Tables 2, 3 and 5. Each
+:class:`Variant` here changes one thing the paper leaves open or might have done
+differently (a stopping rule, the ICR side, a sign convention, angle wrapping, atan2 for
+atan, the printed polar model as the plant, no saturation, ...), and
+:func:`run_variant` simulates it with Algorithm 1 exactly as :func:`ssmr_control.core.simulate`
+does otherwise. The ``literal`` variant is tested to give the core simulator's trajectory.
+
+numpy and math only (the law functions and the model come from the core).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ssmr_control.core import ControlParams, Pose, Trajectory, make_law, saturate, wrap_angle
+from ssmr_control.core._ops import ARRAY, SCALAR
+from ssmr_control.core.laws import paper_law
+from ssmr_control.core.model import derivative, rk4_step
+
+__all__ = [
+    "Variant",
+    "VARIANTS",
+    "run_variant",
+    "paper_law_atan2",
+    "paper_law_atan2_signed",
+    "paper_law_psi_flipped",
+    "polar_identity_residuals",
+]
+
+LawFn = Callable[[Any, Any, Any, ControlParams, Any], tuple[Any, Any]]
+
+
+def paper_law_atan2(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+    """Eq. 16-17 on ordinary polar coordinates: ``rho = +sqrt(X^2 + Y^2)``, ``phi = atan2(Y, X)``.
+
+    What a reader gets by writing ``atan2`` for the ``atan`` of eq. 4 and dropping sgn(X).
+    """
+    rho = ops.hypot(ex, ey)
+    phi = ops.atan2(ey, ex)
+    psi = phi - eth
+    cp, sp = ops.cos(psi), ops.sin(psi)
+    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+
+
+def paper_law_atan2_signed(
+    ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
+) -> tuple[Any, Any]:
+    """Eq. 16-17 with the signed ``rho`` of eq. 3 but ``phi = atan2(Y, X)`` in (-pi, pi]."""
+    s = ops.where(ex >= 0.0, 1.0, -1.0)
+    rho = s * ops.hypot(ex, ey)
+    phi = ops.atan2(ey, ex)
+    psi = phi - eth
+    cp, sp = ops.cos(psi), ops.sin(psi)
+    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+
+
+def paper_law_psi_flipped(
+    ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
+) -> tuple[Any, Any]:
+    """Eq. 16-17 with the opposite sign convention for psi: ``psi = theta - phi``.
+
+    Figure 1 of the paper could be read either way; eq. 16-17 keep ``psi + theta = phi``
+    replaced by ``theta - psi = phi``.
+    """
+    s = ops.where(ex >= 0.0, 1.0, -1.0)
+    rho = s * ops.hypot(ex, ey)
+    phi = ops.atan2(s * ey, ops.fabs(ex))
+    psi = eth - phi
+    cp, sp = ops.cos(psi), ops.sin(psi)
+    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One way the paper's simulation could have differed from the printed equations.
+
+    Attributes:
+        key: short identifier.
+        title: one line for tables.
+        idea: what it tests and why it is plausible.
+        law: the law function ``(ex, ey, eth, params, ops) -> (v, w)``.
+        params: the law's parameters (Table 1 unless changed).
+        plant_x_icr: the plant's x_ICR [m]; default the law's.
+        plant: ``eq2`` (the kinematics of eq. 2) or ``eq9`` (the paper's printed polar model,
+            eq. 9, typos included; point stabilisation to the origin only).
+        wrap: wrap the heading error to (-pi, pi] (eq. 10 does not say).
+        stop_on: ``pose`` (Sigma of Algorithm 1), ``position`` (``sqrt(X~^2 + Y~^2)``) or
+            ``components`` (every one of ``|X~|, |Y~|, |theta~|`` below the tolerance).
+        saturate: apply Algorithm 2.
+        ratchet: Algorithm 2 read literally as *state*: ``k1 <- zeta k1``, ``k2 <- zeta k2``
+            overwrite the gains, which then stay reduced for the rest of the run.
+    """
+
+    key: str
+    title: str
+    idea: str
+    law: LawFn = paper_law
+    params: ControlParams = field(default_factory=ControlParams)
+    plant_x_icr: float | None = None
+    plant: str = "eq2"
+    wrap: bool = True
+    stop_on: str = "pose"
+    saturate: bool = True
+    ratchet: bool = False
+
+    @property
+    def x_icr_plant(self) -> float:
+        return self.params.x_icr if self.plant_x_icr is None else self.plant_x_icr
+
+
+_NEG = ControlParams(x_icr=-0.045)
+
+VARIANTS: tuple[Variant, ...] = (
+    Variant("literal", "as printed",
+            "eq. 16-17 on eq. 2, Algorithm 2, heading error wrapped, stop at Sigma < tol"),
+    Variant("stop_position", "stop on position only",
+            "stop (and switch way-points) when sqrt(X~^2 + Y~^2) < tol: the heading is not checked",
+            stop_on="position"),
+    Variant("stop_components", "stop when |X~|, |Y~|, |theta~| < tol",
+            "the printed Table 2 residuals are each below 1e-3 while Sigma_ss reaches 1.2e-3",
+            stop_on="components"),
+    Variant("xicr_neg", "ICR on the other side (x_ICR = -0.045 in law and plant)",
+            "the sign of x_ICR is a convention; the other side changes which half plane works",
+            params=_NEG),
+    Variant("law_sign", "law with -x_ICR, plant with +x_ICR",
+            "a sign convention mismatch between the model (v_y = -x_ICR w) and the controller",
+            params=_NEG, plant_x_icr=0.045),
+    Variant("plant_sign", "law with +x_ICR, plant with -x_ICR",
+            "the same mismatch the other way round", plant_x_icr=-0.045),
+    Variant("no_wrap", "heading error not wrapped",
+            "theta~ = theta - theta_d without wrapping (eq. 10 as printed)", wrap=False),
+    Variant("atan2", "ordinary polar (rho >= 0, phi = atan2)",
+            "atan2 for the atan of eq. 4 and no sgn(X) in eq. 3", law=paper_law_atan2),
+    Variant("atan2_signed", "signed rho, phi = atan2",
+            "atan2 for the atan of eq. 4, sgn(X) kept in eq. 3", law=paper_law_atan2_signed),
+    Variant("psi_flipped", "psi = theta - phi",
+            "the opposite reading of the angle psi in Figure 1", law=paper_law_psi_flipped),
+    Variant("polar_plant", "plant = printed polar model eq. 9",
+            "the authors simulated their own eq. 9 (with its typos) instead of eq. 2", plant="eq9"),
+    Variant("unicycle_plant", "plant with x_ICR = 0",
+            "the ICR effect left out of the simulated plant (law still with x_ICR = 0.045)",
+            plant_x_icr=0.0),
+    Variant("no_saturation", "no Algorithm 2",
+            "unsaturated eq. 16-17 (speeds far beyond v_max)", saturate=False),
+    Variant("unicycle_atan2", "plant with x_ICR = 0 and ordinary polar (atan2)",
+            "the two most common simplifications together: a unicycle plant and atan2",
+            law=paper_law_atan2, plant_x_icr=0.0),
+    Variant("ratchet", "Algorithm 2 gains kept reduced",
+            "k1 <- zeta k1, k2 <- zeta k2 overwrite the gains for the rest of the run", ratchet=True),
+)
+
+
+def _err(x: float, y: float, th: float, t: Pose, wrap: bool) -> tuple[float, float, float]:
+    c, s = math.cos(t.theta), math.sin(t.theta)
+    dx, dy = x - t.x, y - t.y
+    eth = th - t.theta
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(eth) if wrap else eth
+
+
+def _criterion(ex: float, ey: float, eth: float, s: float, stop_on: str) -> float:
+    if stop_on == "position":
+        return math.hypot(ex, ey)
+    if stop_on == "components":
+        return max(abs(ex), abs(ey), abs(eth))
+    return s
+
+
+def _eq9_step(rho: float, psi: float, th: float, v: float, w: float, xi: float, dt: float) -> tuple[float, float, float]:
+    """RK4 step of the paper's printed polar model, eq. 9 (typos included):
+
+    ``rho' = cos(psi) v - x_ICR sin(psi) w``, ``psi' = -sin(psi) v + (x_ICR cos(psi)/rho - 1) w``,
+    ``theta' = w``.
+    """
+
+    def f(r: float, p: float) -> tuple[float, float]:
+        rr = r if abs(r) > 1e-300 else 1e-300
+        return math.cos(p) * v - xi * math.sin(p) * w, -math.sin(p) * v + (xi * math.cos(p) / rr - 1.0) * w
+
+    k1 = f(rho, psi)
+    k2 = f(rho + 0.5 * dt * k1[0], psi + 0.5 * dt * k1[1])
+    k3 = f(rho + 0.5 * dt * k2[0], psi + 0.5 * dt * k2[1])
+    k4 = f(rho + dt * k3[0], psi + dt * k3[1])
+    return (
+        rho + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+        psi + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+        th + dt * w,
+    )
+
+
+def run_variant(
+    variant: Variant,
+    start: Pose,
+    waypoints: Sequence[Pose],
+    *,
+    tolerance: float = 0.1,
+    goal_tolerance: float = 1e-3,
+    dt: float = 1e-3,
+    t_max: float = 60.0,
+) -> Trajectory:
+    """Algorithm 1 under the variant's rules; the same loop as :func:`ssmr_control.core.simulate`.
+
+    ``sigma`` in the result is the full pose error of Algorithm 1 (with the variant's
+    heading wrapping), whatever the stopping rule.
+    """
+    wps = tuple(Pose(*w) for w in waypoints)
+    if variant.plant == "eq9" and (len(wps) != 1 or any(wps[0])):
+        raise ValueError("the eq. 9 plant is for point stabilisation to the origin only")
+    p = variant.params
+    xi = variant.x_icr_plant
+    n_max = int(math.floor(t_max / dt + 1e-9)) + 1
+    rows = np.empty((n_max, 8))
+    x, y, th = map(float, start)
+    if variant.plant == "eq9":
+        sg = 1.0 if x >= 0.0 else -1.0
+        rho, psi = sg * math.hypot(x, y), math.atan2(sg * y, abs(x)) - th
+    idx, last = 0, len(wps) - 1
+    gain = 1.0  # Algorithm 2 gain factor carried over steps (``ratchet`` only)
+    completed = False
+    k = 0
+    while True:
+        while True:
+            ex, ey, eth = _err(x, y, th, wps[idx], variant.wrap)
+            s = math.sqrt(ex * ex + ey * ey + eth * eth)
+            crit = _criterion(ex, ey, eth, s, variant.stop_on)
+            if idx < last and crit < tolerance:
+                idx += 1
+                continue
+            break
+        if idx == last and crit < goal_tolerance:
+            completed = True
+            rows[k] = (k * dt, x, y, th, 0.0, 0.0, s, idx)
+            k += 1
+            break
+        v = w = 0.0
+        if math.isfinite(s):
+            v, w = variant.law(ex, ey, eth, p, SCALAR)
+            v, w = gain * v, gain * w
+            if variant.saturate:
+                v, w, zeta = saturate(v, w, p.c, p.v_max)
+                if variant.ratchet:
+                    gain *= zeta
+            if not (math.isfinite(v) and math.isfinite(w)):
+                v = w = 0.0
+        rows[k] = (k * dt, x, y, th, v, w, s, idx)
+        k += 1
+        if k >= n_max:
+            break
+        if variant.plant == "eq9":
+            rho, psi, th = _eq9_step(rho, psi, th, v, w, xi, dt)
+            x, y = rho * math.cos(psi + th), rho * math.sin(psi + th)
+        else:
+            x, y, th = rk4_step(x, y, th, v, w, xi, dt)
+    r = rows[:k]
+    return Trajectory(
+        t=r[:, 0], x=r[:, 1], y=r[:, 2], theta=r[:, 3], v=r[:, 4], w=r[:, 5], sigma=r[:, 6],
+        index=r[:, 7].astype(int), waypoints=wps, completed=completed,
+        reached=len(wps) if completed else idx, law=f"paper/{variant.key}", c=p.c,
+    )
+
+
+def polar_identity_residuals(n: int = 100_000, seed: int = 0, x_icr: float = 0.045) -> dict[str, float]:
+    """Check eq. 13-15 numerically: under unsaturated eq. 16-17, ``rho' = -k1 rho`` and
+    ``phi' = -k2 phi`` exactly, while ``theta' = w`` is proportional to rho.
+
+    ``n`` random poses with ``|X|, |Y| <= 4`` m (``|X| >= 1e-3`` to stay off the X = 0 jump)
+    and any heading. ``rho'`` and ``phi'`` come from eq. 2 by the chain rule
+    (``rho' = sgn(X)(X X' + Y Y')/|p|``, ``phi' = (X Y' - Y X')/|p|^2``), not from the law's
+    own algebra.
+
+    Returns the largest relative residuals, the largest ``|w / rho|`` seen and its bound
+    ``(k2 pi/2 + k1)/|x_ICR|`` [1/(m s)].
+    """
+    rng = np.random.default_rng(seed)
+    p = ControlParams(x_icr=x_icr)
+    law = make_law("paper", p)
+    x = rng.uniform(-4, 4, n)
+    x = np.where(np.abs(x) < 1e-3, 1e-3, x)
+    y = rng.uniform(-4, 4, n)
+    th = rng.uniform(-math.pi, math.pi, n)
+    v, w = law.batch(x, y, th)
+    dx, dy, _ = derivative(x, y, th, v, w, p.x_icr, ARRAY)
+    sg = np.where(x >= 0, 1.0, -1.0)
+    r2 = x * x + y * y
+    rho = sg * np.sqrt(r2)
+    phi = np.arctan2(sg * y, np.abs(x))
+    rho_dot = sg * (x * dx + y * dy) / np.sqrt(r2)
+    phi_dot = (x * dy - y * dx) / r2
+    return {
+        "n": float(n),
+        "x_icr": x_icr,
+        "rho_rel": float(np.max(np.abs(rho_dot + p.k1 * rho) / np.abs(rho))),
+        "phi_abs": float(np.max(np.abs(phi_dot + p.k2 * phi))),
+        "w_over_rho_max": float(np.max(np.abs(w / rho))),
+        "w_over_rho_bound": (p.k2 * math.pi / 2 + p.k1) / abs(p.x_icr),
+    }
+
+
+def with_params(variant: Variant, **changes: float) -> Variant:
+    """The variant with some law parameters changed."""
+    return replace(variant, params=replace(variant.params, **changes))

@@ -1,0 +1,2 @@
+"""The only modules that import rclpy: the two nodes, message conversions, parameters, QoS,
+spinning, the run monitor, the bag recorder and player."""

@@ -1,0 +1,478 @@
+"""``controller``: way-point following (Algorithm 1) for a skid-steering robot over ROS 2.
+
+Thin by design: parameters -> :class:`~.params.ControllerConfig` -> the pure core (through
+:class:`~.runner.MissionRunner`) -> messages (:mod:`.conversions`). Topics, QoS and safety
+rules are described in ``docs/nodes.md``.
+
+Run it as ``ros2 run ssmr_control controller`` or ``ssmr node controller --ros-args ...``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from typing import Any, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from sensor_msgs.msg import Imu
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ssmr_control.core.laws import make_law
+from ssmr_control.core.saturation import saturate
+from ssmr_control.core.transforms import Pose
+from ssmr_control.io.mission import Mission, MissionError, dump_mission, load_mission
+from ssmr_control.ros.conversions import (
+    fill_twist,
+    imu_yaw,
+    mission_from_path,
+    odom_sample,
+    path_msg,
+    pose_msg,
+    sec_to_stamp,
+)
+from ssmr_control.control.guard import OdomGuard, Verdict
+from ssmr_control.control.config import (
+    CONTROLLER_PARAMS,
+    ConfigError,
+    ControllerConfig,
+    controller_config,
+)
+from ssmr_control.ros.spin import spin_node
+from ssmr_control.ros.parameters import declare_all, merged_values, values_of
+from ssmr_control.control.runner import MissionRunner, State
+
+__all__ = ["ControllerNode", "main", "CMD_QOS", "LATCHED_QOS", "SENSOR_QOS"]
+
+#: Odometry and IMU are sensor data: best effort, keep last. A best-effort subscription
+#: matches both reliable (turtlebot3_node, fake_robot) and best-effort publishers.
+SENSOR_QOS = qos_profile_sensor_data
+#: Commands must arrive: reliable, volatile (a stale command replayed later is dangerous).
+CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+#: Status, mission and markers: latched, so a late subscriber (or a bag) gets the last value.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Plans from a planner: reliable, a few deep.
+PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE)
+
+#: Achieved-path decimation: keep a pose when it moved this far [m] or turned this much [rad].
+PATH_STEP = 0.01
+PATH_TURN = 0.02
+#: At most this many poses in ~/path (the oldest are dropped).
+PATH_MAX = 20000
+#: How long a shutdown waits for the final zero command to be acknowledged [s].
+ZERO_ACK_TIMEOUT = 1.0
+
+
+class ControllerNode(Node):
+    """The path-following controller node (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("controller", **kwargs)
+        declare_all(self, CONTROLLER_PARAMS)
+        cfg = controller_config(values_of(self, CONTROLLER_PARAMS))  # ConfigError: bad start-up values
+        self._cfg = cfg
+        self._runner = MissionRunner(make_law(cfg.law, cfg.control), cfg.tolerance, cfg.goal_tolerance,
+                                     cfg.odom_timeout, cfg.mission_timeout)
+        self._guard = OdomGuard(OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr, cfg.control.c))
+        self._odom_pose: Pose | None = None
+        self._odom_rx: float | None = None      # receipt time of the last accepted odometry [s]
+        self._odom_stamp = -math.inf              # header stamp of the last accepted odometry [s]
+        self._cmd_stamp = -math.inf               # header stamp of the last command published [s]
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._imu_yaw: float | None = None
+        self._imu_rx: float | None = None
+        self._t_latest = -math.inf              # latest node-clock time seen [s]
+        self._achieved: list[Pose] = []
+        self._last_cmd = (0.0, 0.0)
+        self._pending: tuple[ControllerConfig, Mission | None] | None = None
+        self._last_status_key: tuple[Any, ...] | None = None
+        self._diag_counters: dict[str, int] = {}
+
+        self._cmd_type = TwistStamped if cfg.use_stamped_cmd_vel else Twist
+        self._cmd_pub = self.create_publisher(self._cmd_type, "cmd_vel", CMD_QOS)
+        self._status_pub = self.create_publisher(String, "~/status", LATCHED_QOS)
+        self._mission_pub = self.create_publisher(String, "~/mission", LATCHED_QOS)
+        self._markers_pub = self.create_publisher(MarkerArray, "~/markers", LATCHED_QOS)
+        self._path_pub = self.create_publisher(PathMsg, "~/path", 1)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+        self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
+        self.create_subscription(PathMsg, "~/waypoints", self._on_waypoints, PLAN_QOS)
+
+        self.create_service(Trigger, "~/start", self._srv(lambda: self._runner.start(self._now())))
+        self.create_service(Trigger, "~/stop", self._srv(self._runner.stop, zero=True))
+        self.create_service(Trigger, "~/pause", self._srv(self._runner.pause, zero=True))
+        self.create_service(Trigger, "~/resume", self._srv(self._runner.resume))
+
+        self._control_timer = self.create_timer(cfg.period, self._on_control)
+        self.create_timer(1.0, self._on_slow)
+
+        if cfg.mission_file:
+            try:
+                self._set_mission(load_mission(cfg.mission_file))
+            except MissionError as exc:
+                self._runner.reason = f"mission_file rejected: {exc}"
+                self.get_logger().error(self._runner.reason)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._publish_status(force=True)
+        self.get_logger().info(
+            f"law={cfg.law} rate={cfg.control_rate:g} Hz cmd_vel={self._cmd_type.__name__} "
+            f"mission={self._runner.mission.name if self._runner.mission else '-'}"
+        )
+
+    # -- time ----------------------------------------------------------------------------
+    def _now(self) -> float:
+        """Node-clock time [s] (simulation time with ``use_sim_time``)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _check_clock(self, now: float) -> None:
+        """Time going backwards (a bag looping on /clock): restart, do not crash."""
+        if now < self._t_latest - 1e-6:
+            self.get_logger().warning(f"time went backwards by {self._t_latest - now:.3f} s: follower reset")
+            self._restart_after_time_jump(now)
+        self._t_latest = now
+
+    def _restart_after_time_jump(self, now: float) -> None:
+        self._runner.restart_after_time_jump(now)
+        self._guard.reset()
+        self._odom_rx = None
+        self._odom_stamp = self._cmd_stamp = -math.inf     # stamps from before the jump mean nothing now
+        self._imu_rx = None
+        self._achieved.clear()
+        self._publish_status(force=True)
+
+    # -- the one output path ---------------------------------------------------------------
+    def publish_cmd(self, v: float, w: float) -> None:
+        """The only way a command leaves the node: finite, saturated (Algorithm 2), stamped."""
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self._runner.counters.nonfinite_cmd += 1
+            v, w = 0.0, 0.0
+        p = self._cfg.control
+        v, w, _ = saturate(v, w, p.c, p.v_max)
+        msg = self._cmd_type()
+        now = self.get_clock().now()
+        # In simulated time the state at t arrives before /clock = t: the command answers that
+        # state, so it carries its time (lock-step waits for an answer stamped >= t).
+        ahead = self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now.nanoseconds * 1e-9
+        self._cmd_stamp = self._odom_stamp if ahead else now.nanoseconds * 1e-9
+        if isinstance(msg, TwistStamped):
+            msg.header.stamp = sec_to_stamp(self._odom_stamp) if ahead else now.to_msg()
+            msg.header.frame_id = self._cfg.base_frame
+        fill_twist(msg, v, w)
+        self._cmd_pub.publish(msg)
+        self._last_cmd = (v, w)
+
+    def publish_zero_and_wait(self, timeout: float = ZERO_ACK_TIMEOUT) -> bool:
+        """Publish zero and wait until reliable subscribers have acknowledged it."""
+        self.publish_cmd(0.0, 0.0)
+        return self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout))
+
+    # -- inputs --------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        now = self._now()
+        self._check_clock(now)
+        s = odom_sample(msg)
+        c = self._runner.counters
+        if s.problem == "nonfinite":
+            c.odom_nonfinite += 1
+            return
+        if s.problem == "quaternion":
+            c.odom_bad_quaternion += 1
+            return
+        verdict = self._guard.check(s.stamp, now, s.pose)
+        if verdict is Verdict.JUMP:
+            c.odom_jump += 1
+            return
+        if verdict is Verdict.RELOCATED:
+            c.odom_relocated += 1
+            self.get_logger().warning(f"odometry relocated to ({s.pose.x:.3f}, {s.pose.y:.3f})")
+        elif verdict is Verdict.TIME_BACKWARDS:
+            self.get_logger().warning("odometry stamps went backwards: follower reset")
+            self._restart_after_time_jump(now)
+        self._odom_pose, self._odom_rx, self._odom_stamp = s.pose, now, s.stamp
+        self._record_path(s.pose)
+        if self._cfg.control_on_odom and (not self._sim_time or s.stamp > now):
+            # In simulated time only the state of the coming tick (ahead of the clock) is
+            # answered on arrival; a late (delayed) sample is answered by that tick's timer.
+            self._control_step()
+
+    def _on_imu(self, msg: Imu) -> None:
+        now = self._now()
+        self._check_clock(now)
+        yaw, problem = imu_yaw(msg)
+        if problem == "nonfinite":
+            self._runner.counters.imu_nonfinite += 1
+        elif problem == "quaternion":
+            self._runner.counters.imu_bad_quaternion += 1
+        else:
+            self._imu_yaw, self._imu_rx = yaw, now
+
+    def _control_pose(self, now: float) -> Pose | None:
+        """Position from odometry; heading from the IMU when ``use_imu_yaw`` and it is fresh."""
+        pose = self._odom_pose
+        if pose is None:
+            return None
+        if (self._cfg.use_imu_yaw and self._imu_yaw is not None and self._imu_rx is not None
+                and now - self._imu_rx <= self._cfg.odom_timeout):
+            return Pose(pose.x, pose.y, self._imu_yaw)
+        return pose
+
+    def _record_path(self, pose: Pose) -> None:
+        if self._runner.state is not State.RUNNING:
+            return
+        if self._achieved:
+            last = self._achieved[-1]
+            if math.hypot(pose.x - last.x, pose.y - last.y) < PATH_STEP and abs(pose.theta - last.theta) < PATH_TURN:
+                return
+        self._achieved.append(pose)
+        if len(self._achieved) > PATH_MAX:
+            del self._achieved[: len(self._achieved) - PATH_MAX]
+
+    def _on_waypoints(self, msg: PathMsg) -> None:
+        m = self._runner.mission
+        try:
+            mission = mission_from_path(
+                msg, frame_id=self._cfg.odom_frame,
+                tolerance=self._cfg.tolerance or (m.tolerance if m else 0.1),
+                goal_tolerance=self._cfg.goal_tolerance or (m.goal_tolerance if m else 1e-3),
+            )
+        except MissionError as exc:
+            self._runner.counters.missions_rejected += 1
+            self._runner.reason = f"~/waypoints rejected: {exc}"
+            self.get_logger().error(self._runner.reason)
+            self._publish_status(force=True)
+            return
+        self._set_mission(mission)
+
+    def _set_mission(self, mission: Mission) -> None:
+        was_running = self._runner.state is State.RUNNING
+        self._runner.set_mission(mission, self._cfg.autostart, self._now())
+        if self._runner.state is State.RUNNING and not was_running:
+            self._achieved.clear()
+        self._mission_pub.publish(String(data=dump_mission(mission)))
+        self._publish_markers(full=True)
+        self._publish_status(force=True)
+        self.get_logger().info(f"mission {mission.name!r}: {len(mission.waypoints)} way-points ({mission.source})")
+
+    # -- the loop ------------------------------------------------------------------------
+    def _on_control(self) -> None:
+        """The timer. With ``control_on_odom`` it is a watchdog: odometry drives the loop, and
+        the timer steps only when none has been accepted for 1.5 periods (stale: zero).
+
+        In simulated time the rule is per clock tick instead: the timer steps unless a command
+        for this tick (stamped at or after it) went out already, i.e. unless the state of this
+        tick arrived ahead of the clock and was answered. A dropped sample, or a delayed one
+        (stamped before the tick), is answered by the timer with the latest state, as the
+        DDS-free closed loop does, and lock-step keeps its pace instead of waiting
+        ``lockstep_wait`` for an answer at every step.
+        """
+        if self._cfg.control_on_odom and self._odom_rx is not None:
+            now = self._now()
+            if self._sim_time:
+                if self._cmd_stamp >= now - 1e-9:
+                    return
+            elif 0.0 <= now - self._odom_rx <= 1.5 * self._cfg.period:
+                return
+        self._control_step()
+
+    def _control_step(self) -> None:
+        now = self._now()
+        self._check_clock(now)
+        pose = self._control_pose(now)
+        age = now - self._odom_rx if self._odom_rx is not None else math.inf
+        index = self._runner.index
+        if pose is None and self._runner.state is State.RUNNING:
+            self._runner.reason = "waiting for odometry"
+            out: tuple[float, float] | None = (0.0, 0.0)
+        else:
+            out = self._runner.tick(now, pose, age)
+        if out is not None:
+            self.publish_cmd(*out)
+        if self._runner.index != index:
+            self._publish_markers(full=False)
+        self._publish_status()
+
+    def _on_slow(self) -> None:
+        """1 Hz: diagnostics, achieved path, status refresh (Sigma changes continuously)."""
+        self._publish_status(force=True)
+        self._publish_diagnostics()
+        self._path_pub.publish(path_msg(self._achieved, self._cfg.odom_frame, self.get_clock().now().to_msg()))
+
+    # -- services --------------------------------------------------------------------------
+    def _srv(self, action: Any, zero: bool = False) -> Any:
+        def handler(request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+            ok, message = action()
+            if zero:
+                self.publish_cmd(0.0, 0.0)
+            if ok and self._runner.state is State.RUNNING and self._runner.reason == "started":
+                self._achieved.clear()
+            response.success, response.message = bool(ok), str(message)
+            self._publish_status(force=True)
+            return response
+        return handler
+
+    # -- parameters ----------------------------------------------------------------------
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate the whole would-be configuration; reject with a reason, keep the old values."""
+        values = merged_values(self, CONTROLLER_PARAMS, params)
+        try:
+            cfg = controller_config(values)
+            mission = None
+            if any(p.name == "mission_file" for p in params) and cfg.mission_file:
+                try:
+                    mission = load_mission(cfg.mission_file)
+                except MissionError as exc:
+                    raise ConfigError(str(exc)) from None
+        except ConfigError as exc:
+            self._runner.counters.params_rejected += 1
+            self.get_logger().warning(f"parameter change rejected: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = (cfg, mission)
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        """Apply what :meth:`_on_set_parameters` accepted."""
+        if self._pending is None:
+            return
+        cfg, mission = self._pending
+        self._pending = None
+        old = self._cfg
+        self._cfg = cfg
+        self._runner.configure(make_law(cfg.law, cfg.control), cfg.tolerance, cfg.goal_tolerance,
+                               cfg.odom_timeout, cfg.mission_timeout)
+        self._guard.max_speed = OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr, cfg.control.c)
+        if cfg.control_rate != old.control_rate:
+            self.destroy_timer(self._control_timer)
+            self._control_timer = self.create_timer(cfg.period, self._on_control)
+        if mission is not None:
+            self._set_mission(mission)
+        self._publish_status(force=True)
+
+    # -- reporting -----------------------------------------------------------------------
+    def status_dict(self) -> dict[str, Any]:
+        """The status published on ``~/status`` as JSON."""
+        r = self._runner
+        sigma = r.sigma if math.isfinite(r.sigma) else None
+        return {
+            "state": r.state.value, "index": r.index, "total": r.total, "reached": r.reached,
+            "sigma": sigma, "law": self._cfg.law, "reason": r.reason, "stale": r.stale,
+            "mission": r.mission.name if r.mission else None, "t": self._status_time(),
+            "counters": r.counters.as_dict(), "params": self.params_dict(),
+        }
+
+    def _status_time(self) -> float:
+        """The time the status refers to [s]: the node clock, or in simulated time with
+        ``control_on_odom`` the stamp of the state just answered when that is ahead of the
+        clock (the same rule as the command's stamp), so that a recorder's window from
+        ``running`` to ``succeeded`` includes the sample that ended the mission."""
+        now = self._now()
+        if self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now:
+            return self._odom_stamp
+        return now
+
+    def params_dict(self) -> dict[str, Any]:
+        """The settings a replay needs (``ssmr replay`` reads them from a bag's status)."""
+        c, m = self._cfg, self._runner.mission
+        d: dict[str, Any] = dataclasses.asdict(c.control)
+        d.update(law=c.law, use_imu_yaw=c.use_imu_yaw, control_rate=c.control_rate)
+        # The tolerances in effect: the parameter, else the mission's (none without a mission).
+        for name in ("tolerance", "goal_tolerance"):
+            value = getattr(c, name) or (getattr(m, name) if m is not None else 0.0)
+            if value > 0.0:
+                d[name] = value
+        return d
+
+    def _publish_status(self, force: bool = False) -> None:
+        r = self._runner
+        key = (r.state, r.index, r.reason, r.stale, r.mission)
+        if not force and key == self._last_status_key:
+            return
+        self._last_status_key = key
+        self._status_pub.publish(String(data=json.dumps(self.status_dict())))
+
+    def _publish_diagnostics(self) -> None:
+        """One DiagnosticStatus: ERROR when failed; WARN when stale, paused, or when input was
+        rejected (or time jumped back) since the last one, naming what and how often."""
+        r = self._runner
+        name = self.get_fully_qualified_name()
+        st = DiagnosticStatus(name=f"ssmr_control: {name.lstrip('/')}", hardware_id=name)
+        events = r.counters.events_since(self._diag_counters)
+        self._diag_counters = r.counters.as_dict()
+        if r.state is State.FAILED:
+            st.level = DiagnosticStatus.ERROR
+        elif r.stale or r.state is State.PAUSED or events:
+            st.level = DiagnosticStatus.WARN
+        else:
+            st.level = DiagnosticStatus.OK
+        st.message = f"{r.state.value}: {r.reason}"
+        if events:
+            st.message += "; since the last report: " + ", ".join(f"{k} +{n}" for k, n in events.items())
+        d = self.status_dict()
+        pairs = [(k, d[k]) for k in ("state", "index", "total", "reached", "sigma", "law", "stale", "mission")]
+        pairs += list(d["counters"].items())
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in pairs]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+    def _publish_markers(self, full: bool) -> None:
+        """Way-points as arrows and the active target as a sphere (RViz)."""
+        mission = self._runner.mission
+        if mission is None:
+            return
+        stamp = self.get_clock().now().to_msg()
+        markers = []
+        clear = Marker(action=Marker.DELETEALL)
+        markers.append(clear)
+        for i, wp in enumerate(mission.waypoints):
+            m = Marker(ns="waypoints", id=i, type=Marker.ARROW, action=Marker.ADD)
+            m.header.frame_id, m.header.stamp = self._cfg.odom_frame, stamp
+            m.pose = pose_msg(wp)
+            m.scale.x, m.scale.y, m.scale.z = 0.15, 0.02, 0.02
+            done = i < self._runner.reached
+            m.color.r, m.color.g, m.color.b, m.color.a = (0.3, 0.3, 0.3, 0.6) if done else (0.1, 0.4, 1.0, 0.9)
+            markers.append(m)
+        target = self._runner.target
+        if target is not None:
+            t = Marker(ns="target", id=0, type=Marker.SPHERE, action=Marker.ADD)
+            t.header.frame_id, t.header.stamp = self._cfg.odom_frame, stamp
+            t.pose = pose_msg(target)
+            t.scale.x = t.scale.y = t.scale.z = 0.08
+            t.color.r, t.color.g, t.color.b, t.color.a = 1.0, 0.3, 0.0, 1.0
+            markers.append(t)
+        self._markers_pub.publish(MarkerArray(markers=markers))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point (``ros2 run ssmr_control controller``).
+
+    rclpy's own signal handlers are not installed: ours only set a flag, so that after
+    SIGINT/SIGTERM the spin loop ends, a zero command goes out and is acknowledged, and
+    only then is rclpy shut down.
+    """
+    return spin_node("controller", ControllerNode, args, before_destroy=lambda n: n.publish_zero_and_wait())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

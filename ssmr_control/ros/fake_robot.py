@@ -1,0 +1,272 @@
+"""``fake_robot``: a kinematic skid-steering TurtleBot3 stand-in (eq. 2) on ROS 2.
+
+It subscribes ``cmd_vel`` (Twist or TwistStamped), integrates eq. 2 with its own ``x_icr``
+at ``integration_dt`` (:class:`~.plant.SkidSteerPlant`) and publishes, at ``publish_rate``,
+what ``turtlebot3_node`` publishes: ``odom`` (``odom`` -> ``base_footprint``, twist in the
+child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
+``joint_states`` (four wheels from the eq. 20 track speeds). Optionally ``/tf``.
+
+Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-args ...``.
+
+**Lock-step** (``lockstep:=true``): the fake robot owns simulated time. It publishes its
+state stamped ``t`` and then ``/clock = t``, waits until the controller (running with
+``use_sim_time:=true``) answers with a command for ``t`` (a TwistStamped stamped ``>= t``,
+or any Twist), integrates eq. 2 to ``t + lockstep_dt`` and repeats. Without an answer
+within ``lockstep_wait`` of wall time it steps anyway, so time never runs slower than real
+time (an idle controller sends nothing). A mission then runs as fast as the round trip
+allows.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any, Sequence
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from ssmr_control.sim.faults import build_stages
+from ssmr_control.ros.conversions import (
+    quaternion_from_yaw,
+    sec_to_stamp,
+    stamp_to_sec,
+    twist_values,
+)
+from ssmr_control.sim.fault_config import Sensors, describe
+from ssmr_control.control.config import (
+    FAKE_ROBOT_PARAMS,
+    ConfigError,
+    FakeRobotConfig,
+    fake_robot_config,
+)
+from ssmr_control.ros.spin import spin_node
+from ssmr_control.sim.plant import Measurement, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
+from ssmr_control.ros.parameters import declare_all, merged_values, values_of
+
+__all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS"]
+
+#: Joint names, left wheels then right wheels.
+WHEEL_JOINTS = ("wheel_front_left_joint", "wheel_rear_left_joint",
+                "wheel_front_right_joint", "wheel_rear_right_joint")
+#: Like turtlebot3_node: reliable, keep last 10 (a best-effort subscriber still matches).
+SENSOR_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+#: Commands: reliable, as the controller publishes them.
+CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Standard gravity for the IMU's linear acceleration [m/s^2].
+GRAVITY = 9.80665
+#: Lock-step simulated time starts here [ns]: ROS clocks read 0 as "no time received yet".
+LOCKSTEP_T0_NS = 1_000_000_000
+#: /clock: reliable, keep last 10 (rclpy's time source subscribes best effort, which matches).
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def build_plant(cfg: FakeRobotConfig, t0: float) -> tuple[SkidSteerPlant, Sensors]:
+    """The plant with its command stages (fault stages, then the motor limits) and the sensors.
+
+    The faults come from :func:`ssmr_control.sim.faults.build_stages` (the same stages as the
+    DDS-free closed loop); the x_ICR mismatch multiplies the plant's ``x_icr``.
+    """
+    cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
+    stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
+    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
+                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
+    return plant, Sensors(meas_stages, t0)
+
+
+class FakeRobotNode(Node):
+    """The fake robot node (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("fake_robot", **kwargs)
+        declare_all(self, FAKE_ROBOT_PARAMS)
+        self._cfg = cfg = fake_robot_config(values_of(self, FAKE_ROBOT_PARAMS))
+        if cfg.lockstep and self.get_parameter("use_sim_time").value:
+            raise ConfigError("lockstep: the fake robot publishes /clock itself; do not set use_sim_time")
+        self._t_ns = LOCKSTEP_T0_NS
+        self._step_ns = int(round(cfg.lockstep_dt * 1e9))
+        self._awaiting = time.monotonic()
+        self.steps = 0
+        self.plant, self.sensors = build_plant(cfg, self._now())
+        self._pending: FakeRobotConfig | None = None
+        cmd_type = TwistStamped if cfg.use_stamped_cmd_vel else Twist
+        self.create_subscription(cmd_type, "cmd_vel", self._on_cmd, CMD_QOS)
+        self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
+        self._imu_pub = self.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
+        self._joint_pub = self.create_publisher(JointState, "joint_states", SENSOR_PUB_QOS)
+        self._tf_pub = None
+        if cfg.publish_tf:
+            try:
+                from tf2_msgs.msg import TFMessage
+                self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
+                self._tf_type = TFMessage
+            except ImportError:
+                self.get_logger().warning("publish_tf: tf2_msgs is not installed; no /tf")
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        if cfg.lockstep:
+            self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+            self.create_timer(min(0.01, 0.5 * cfg.lockstep_wait), self._on_lock_wait)   # wall clock
+            self._lock_publish(self.plant.measure())
+            self._publish_timer = None
+        else:
+            self._publish_timer = self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.get_logger().info(
+            f"x_icr={self.plant.x_icr:g} m, cmd_vel={cmd_type.__name__}, faults: {describe(cfg.faults)}, "
+            f"start=({cfg.initial_pose.x:g}, {cfg.initial_pose.y:g}, {cfg.initial_pose.theta:g})"
+            + (f", lock-step {cfg.lockstep_dt:g} s" if cfg.lockstep else "")
+        )
+
+    def _now(self) -> float:
+        """Plant time [s]: simulated in lock-step, else the node clock."""
+        if self._cfg.lockstep:
+            return self._t_ns * 1e-9
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self) -> Any:
+        if self._cfg.lockstep:
+            return sec_to_stamp(self._t_ns * 1e-9)
+        return self.get_clock().now().to_msg()
+
+    # -- lock-step -----------------------------------------------------------------------
+    def _lock_publish(self, m: Measurement) -> None:
+        """State at t first, then /clock = t: the controller's step at t sees this state."""
+        self._publish(m)
+        self._clock_pub.publish(Clock(clock=self._stamp()))
+        self._awaiting = time.monotonic()
+
+    def _lock_step(self) -> None:
+        self._t_ns += self._step_ns
+        self.steps += 1
+        self._lock_publish(self.plant.advance(self._t_ns * 1e-9))
+
+    def _on_lock_wait(self) -> None:
+        if time.monotonic() - self._awaiting >= self._cfg.lockstep_wait:
+            self._lock_step()
+
+    def _on_cmd(self, msg: Twist | TwistStamped) -> None:
+        now = self._now()
+        if self._cfg.lockstep:
+            v, w = twist_values(msg)
+            self.plant.command(v, w, now)
+            if not isinstance(msg, TwistStamped) or stamp_to_sec(msg.header.stamp) >= now - 1e-6:
+                self._lock_step()       # the controller answered for t: go on
+            return
+        self.plant.advance(now)  # the previous command holds until now
+        v, w = twist_values(msg)
+        self.plant.command(v, w, now)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._rebuild_faults()          # fresh lag, delay queues and random streams
+        self.plant.reset(self._cfg.initial_pose)
+        self.plant.t = self._now()
+        p = self.plant.pose
+        response.success, response.message = True, f"reset to ({p.x:g}, {p.y:g}, {p.theta:g})"
+        self._publish(self.plant.measure())
+        return response
+
+    def _on_publish(self) -> None:
+        self._publish(self.plant.advance(self._now()))
+
+    # -- parameters ----------------------------------------------------------------------
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate the whole would-be configuration (fault names too); keep the old one if bad."""
+        try:
+            cfg = fake_robot_config(merged_values(self, FAKE_ROBOT_PARAMS, params))
+        except ConfigError as exc:
+            self.get_logger().warning(f"parameter change rejected: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = cfg
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        """Apply an accepted change: plant constants, faults; the robot stays where it is."""
+        if self._pending is None:
+            return
+        cfg, old = self._pending, self._cfg
+        self._pending = None
+        self._cfg = cfg
+        p = self.plant
+        p.advance(self._now())            # the old settings hold until now
+        p.c, p.dt, p.cmd_timeout = cfg.c, cfg.integration_dt, cfg.cmd_timeout
+        p.initial_pose = cfg.initial_pose
+        self._rebuild_faults()
+        if self._publish_timer is not None and cfg.publish_rate != old.publish_rate:
+            self.destroy_timer(self._publish_timer)
+            self._publish_timer = self.create_timer(1.0 / cfg.publish_rate, self._on_publish)
+        if cfg.faults != old.faults:
+            self.get_logger().info(f"faults: {describe(cfg.faults)}")
+
+    def _rebuild_faults(self) -> None:
+        """New fault stages from the current configuration (state and random streams restart)."""
+        fresh, self.sensors = build_plant(self._cfg, self.plant.t)
+        self.plant.stages = fresh.stages
+        self.plant.x_icr = fresh.x_icr
+
+    # -- output --------------------------------------------------------------------------
+    def _publish(self, m: Measurement) -> None:
+        """Publish ``m`` as the sensors report it: nothing when dropped; a delayed sample with
+        its own (older) stamp; the IMU heading with the IMU's bias and drift."""
+        sensed = self.sensors(m)
+        if sensed is None:
+            return
+        m, imu_theta = sensed
+        cfg = self._cfg
+        stamp = sec_to_stamp(m.t)
+        q = quaternion_from_yaw(m.pose.theta)
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id = stamp, cfg.odom_frame
+        odom.child_frame_id = cfg.base_frame
+        odom.pose.pose.position.x, odom.pose.pose.position.y = m.pose.x, m.pose.y
+        odom.pose.pose.orientation = q
+        odom.twist.twist.linear.x, odom.twist.twist.linear.y = m.v, m.v_y
+        odom.twist.twist.angular.z = m.w
+        for i in (0, 7, 14, 21, 28, 35):
+            odom.pose.covariance[i] = 1e-4
+            odom.twist.covariance[i] = 1e-4
+
+        imu = Imu()
+        imu.header.stamp, imu.header.frame_id = stamp, cfg.imu_frame
+        imu.orientation = quaternion_from_yaw(imu_theta)
+        imu.angular_velocity.z = m.w
+        imu.linear_acceleration.y = m.v * m.w   # centripetal, body frame
+        imu.linear_acceleration.z = GRAVITY
+        # The IMU first: a controller that steps on odometry (control_on_odom) and takes its
+        # heading from the IMU then has the IMU sample of the same instant.
+        self._imu_pub.publish(imu)
+        self._odom_pub.publish(odom)
+
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = list(WHEEL_JOINTS)
+        js.position = [m.wheel_angle_left, m.wheel_angle_left, m.wheel_angle_right, m.wheel_angle_right]
+        wl, wr = m.v_left / WHEEL_RADIUS, m.v_right / WHEEL_RADIUS
+        js.velocity = [wl, wl, wr, wr]
+        self._joint_pub.publish(js)
+
+        if self._tf_pub is not None:
+            from geometry_msgs.msg import TransformStamped
+            tf = TransformStamped()
+            tf.header.stamp, tf.header.frame_id = stamp, cfg.odom_frame
+            tf.child_frame_id = cfg.base_frame
+            tf.transform.translation.x, tf.transform.translation.y = m.pose.x, m.pose.y
+            tf.transform.rotation = q
+            self._tf_pub.publish(self._tf_type(transforms=[tf]))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point (``ros2 run ssmr_control fake_robot``); exits cleanly on SIGINT/SIGTERM."""
+    return spin_node("fake_robot", FakeRobotNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
