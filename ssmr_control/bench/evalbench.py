@@ -143,7 +143,7 @@ def bench_eval(messages: int = 100_000, repeats: int = 3, workdir: Path | None =
 
     from ssmr_control.cli import bags  # noqa: F401
     from ssmr_control.io import bag_run  # noqa: F401
-    from ssmr_control.evaluation.run import run as evaluation  # noqa: F401
+    from ssmr_control.evaluation import run as evaluation  # noqa: F401
     with tempfile.TemporaryDirectory(prefix="ssmr_bench_eval_", dir=workdir) as tmp:
         d = Path(tmp)
         bag = d / "bench_bag"

@@ -43,11 +43,12 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ssmr_control.io.bag import BagError
+from ssmr_control.io.resources import missions_dir
 
 __all__ = ["Sample", "SAMPLES", "generate", "bringup_command", "NoiseProfile"]
 
 REPO = Path(__file__).resolve().parents[2]
-MISSIONS = REPO / "config" / "missions"
+MISSIONS = missions_dir()
 #: Missions that exist only for the samples.
 SAMPLE_MISSIONS = REPO / "bags" / "missions"
 

@@ -38,6 +38,7 @@ import numpy as np
 from ssmr_control.core.metrics import gamma
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import Mission, load_mission
+from ssmr_control.io.resources import missions_dir
 
 __all__ = [
     "SoakError",
@@ -51,7 +52,7 @@ __all__ = [
     "main",
 ]
 
-MISSIONS_DIR = Path(__file__).resolve().parents[1] / "config" / "missions"
+MISSIONS_DIR = missions_dir()
 PAPER = ("paper_case1", "paper_case2", "paper_case3")
 #: Odometry samples to see after a reset before the next mission starts (the controller's
 #: guard accepts a relocation after 3 consistent samples).

@@ -24,10 +24,11 @@ from ssmr_control.core.metrics import sigma_series, tau
 from ssmr_control.core.params import ControlParams
 from ssmr_control.sim.faults import PROFILES, FaultProfile, parse_faults
 from ssmr_control.io.mission import load_mission
+from ssmr_control.io.resources import missions_dir
 
 __all__ = ["fault_table", "calibration", "main"]
 
-MISSIONS = Path(__file__).resolve().parents[1] / "config" / "missions"
+MISSIONS = missions_dir()
 FAULTS = ("none", "drop30", "delay100ms", "noise", "quantize", "quantize+lift", "xicr+30", "xicr-30",
           "lag", "slip", "imu", "experiment", "drop30,delay100ms,noise")
 #: ``+lift``: the same fault with the controller's dead-band lift on (0.01 m/s, 0.01 rad/s).

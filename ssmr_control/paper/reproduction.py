@@ -22,6 +22,7 @@ from ssmr_control.core import LAW_NAMES, ControlParams, Pose, Trajectory, make_l
 from ssmr_control.core.metrics import tau as tau_of, gamma as gamma_of
 from ssmr_control.paper.hypotheses import VARIANTS, polar_identity_residuals, run_variant
 from ssmr_control.io.mission import Mission, load_mission
+from ssmr_control.io.resources import missions_dir
 from ssmr_control.sim.runs import (
     ORIGIN,
     TABLE2_STARTS,
@@ -57,15 +58,6 @@ MISSION_FILES = ("paper_case1.yaml", "paper_case2.yaml", "paper_case3.yaml")
 SIGMA_MATCH = 2e-3
 #: ... and its tau when within this fraction of the paper's tau_sim.
 TAU_MATCH = 0.10
-
-
-def missions_dir() -> Path:
-    """``config/missions`` of the source tree, else of the installed share directory."""
-    here = Path(__file__).resolve().parents[1] / "config" / "missions"
-    if here.is_dir():
-        return here
-    share = Path(sys.prefix) / "share" / "ssmr_control" / "config" / "missions"
-    return share
 
 
 def _missions() -> list[Mission]:
