@@ -47,7 +47,12 @@ def qos(name: str) -> Any:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     if name == LATCHED:
-        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        # Keep every sample an observer receives: a status replaced a millisecond later must
+        # still be seen (depth 1 would let the executor read only the newest).
+        from rclpy.qos import HistoryPolicy
+
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     rel = ReliabilityPolicy.RELIABLE if name == RELIABLE else ReliabilityPolicy.BEST_EFFORT
     return QoSProfile(depth=10, reliability=rel)
 

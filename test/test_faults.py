@@ -5,7 +5,7 @@ import random
 
 import pytest
 
-from ssmr_control.sim.closedloop import run_mission
+from ssmr_control.control.closedloop import run_mission
 from ssmr_control.core import ControlParams, Pose, make_law
 from ssmr_control.sim.faults import (
     PROFILES,

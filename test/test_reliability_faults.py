@@ -22,7 +22,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu
 
 from rosutil import MISSIONS, REPO, RELIABLE, Harness, qos, start_node, stop_node
-from ssmr_control.sim.closedloop import run_mission
+from ssmr_control.control.closedloop import run_mission
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
 from ssmr_control.sim.faults import parse_faults

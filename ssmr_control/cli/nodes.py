@@ -146,7 +146,7 @@ def bringup(args: argparse.Namespace) -> int:
             raise CliError("--start must be three finite numbers")
         start = Pose(*args.start)
     else:
-        start = mission.start or Pose(0.0, 0.0, 0.0)
+        start = mission.start_pose()
     if args.record is not None and args.record.exists() and any(args.record.iterdir()):
         raise CliError(f"--record {args.record}: already exists; a bag is never overwritten")
     cparams = [_check_param(p) for p in args.controller_param]

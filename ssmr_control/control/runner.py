@@ -23,7 +23,7 @@ from enum import Enum
 from ssmr_control.core.follower import FollowerStatus, WaypointFollower
 from ssmr_control.core.laws import Law
 from ssmr_control.core.transforms import Pose
-from ssmr_control.io.mission import Mission
+from ssmr_control.core.mission import Mission
 
 __all__ = ["State", "MissionRunner", "Counters", "INPUT_EVENTS"]
 

@@ -89,7 +89,7 @@ def run_dds_mission(opts: DdsRunOptions) -> DdsRun:
     from ssmr_control.ros.monitor import TERMINAL, Monitor, run_metrics
 
     mission = load_mission(opts.mission_file)
-    start = mission.start or Pose(0.0, 0.0, 0.0)
+    start = mission.start_pose()
     own_dir = opts.log_dir is None   # a temporary directory, removed after a clean run
     log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bench_dds_"))
     log_dir.mkdir(parents=True, exist_ok=True)

@@ -257,7 +257,7 @@ def _run_one(drv: _Driver, k: int, mission: Mission, pids: dict[str, int], alive
              timeout: float, start_tolerance: float) -> MissionRecord:
     t0 = time.monotonic()
     drv.trigger("/controller/stop", alive)
-    start = mission.start or mission.waypoints[0]
+    start = mission.start_pose()
     drv.set_param("/fake_robot", "initial_pose", [float(start.x), float(start.y), float(start.theta)], alive)
     ok, msg = drv.trigger("/fake_robot/reset", alive)
     if not ok:

@@ -35,8 +35,6 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ssmr_control.core.laws import make_law
-from ssmr_control.core.saturation import saturate
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import Mission, MissionError, dump_mission, load_mission
 from ssmr_control.ros.conversions import (
@@ -48,7 +46,7 @@ from ssmr_control.ros.conversions import (
     pose_msg,
     sec_to_stamp,
 )
-from ssmr_control.control.guard import OdomGuard, Verdict
+from ssmr_control.control.step import ControllerCore, Output
 from ssmr_control.control.config import (
     CONTROLLER_PARAMS,
     ConfigError,
@@ -57,7 +55,7 @@ from ssmr_control.control.config import (
 )
 from ssmr_control.ros.spin import spin_node
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
-from ssmr_control.control.runner import MissionRunner, State
+from ssmr_control.control.runner import State
 
 __all__ = ["ControllerNode", "main", "CMD_QOS", "LATCHED_QOS", "SENSOR_QOS"]
 
@@ -90,19 +88,10 @@ class ControllerNode(Node):
         declare_all(self, CONTROLLER_PARAMS)
         cfg = controller_config(values_of(self, CONTROLLER_PARAMS))  # ConfigError: bad start-up values
         self._cfg = cfg
-        self._runner = MissionRunner(make_law(cfg.law, cfg.control), cfg.tolerance, cfg.goal_tolerance,
-                                     cfg.odom_timeout, cfg.mission_timeout)
-        self._guard = OdomGuard(OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr, cfg.control.c))
-        self._odom_pose: Pose | None = None
-        self._odom_rx: float | None = None      # receipt time of the last accepted odometry [s]
-        self._odom_stamp = -math.inf              # header stamp of the last accepted odometry [s]
-        self._cmd_stamp = -math.inf               # header stamp of the last command published [s]
-        self._sim_time = bool(self.get_parameter("use_sim_time").value)
-        self._imu_yaw: float | None = None
-        self._imu_rx: float | None = None
-        self._t_latest = -math.inf              # latest node-clock time seen [s]
+        self._core = ControllerCore(cfg, sim_time=bool(self.get_parameter("use_sim_time").value),
+                                    log=self._log, on_restart=self._on_restart)
+        self._runner = self._core.runner
         self._achieved: list[Pose] = []
-        self._last_cmd = (0.0, 0.0)
         self._pending: tuple[ControllerConfig, Mission | None] | None = None
         self._last_status_key: tuple[Any, ...] | None = None
         self._diag_counters: dict[str, int] = {}
@@ -146,42 +135,27 @@ class ControllerNode(Node):
         """Node-clock time [s] (simulation time with ``use_sim_time``)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _check_clock(self, now: float) -> None:
-        """Time going backwards (a bag looping on /clock): restart, do not crash."""
-        if now < self._t_latest - 1e-6:
-            self.get_logger().warning(f"time went backwards by {self._t_latest - now:.3f} s: follower reset")
-            self._restart_after_time_jump(now)
-        self._t_latest = now
+    def _log(self, level: str, message: str) -> None:
+        getattr(self.get_logger(), level)(message)
 
-    def _restart_after_time_jump(self, now: float) -> None:
-        self._runner.restart_after_time_jump(now)
-        self._guard.reset()
-        self._odom_rx = None
-        self._odom_stamp = self._cmd_stamp = -math.inf     # stamps from before the jump mean nothing now
-        self._imu_rx = None
+    def _on_restart(self) -> None:
+        """Time jumped back and the runner restarted: the path and the status start over."""
         self._achieved.clear()
         self._publish_status(force=True)
 
     # -- the one output path ---------------------------------------------------------------
     def publish_cmd(self, v: float, w: float) -> None:
-        """The only way a command leaves the node: finite, saturated (Algorithm 2), stamped."""
-        if not (math.isfinite(v) and math.isfinite(w)):
-            self._runner.counters.nonfinite_cmd += 1
-            v, w = 0.0, 0.0
-        p = self._cfg.control
-        v, w, _ = saturate(v, w, p.c, p.v_max)
+        """A command from outside the loop (services, shutdown) through the one output path."""
+        self._send(self._core.output(v, w, self._now()))
+
+    def _send(self, out: Output) -> None:
+        """The only way a command leaves the node (finite, saturated, stamped by the core)."""
         msg = self._cmd_type()
-        now = self.get_clock().now()
-        # In simulated time the state at t arrives before /clock = t: the command answers that
-        # state, so it carries its time (lock-step waits for an answer stamped >= t).
-        ahead = self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now.nanoseconds * 1e-9
-        self._cmd_stamp = self._odom_stamp if ahead else now.nanoseconds * 1e-9
         if isinstance(msg, TwistStamped):
-            msg.header.stamp = sec_to_stamp(self._odom_stamp) if ahead else now.to_msg()
+            msg.header.stamp = sec_to_stamp(out.stamp)
             msg.header.frame_id = self._cfg.base_frame
-        fill_twist(msg, v, w)
+        fill_twist(msg, out.v, out.w)
         self._cmd_pub.publish(msg)
-        self._last_cmd = (v, w)
 
     def publish_zero_and_wait(self, timeout: float = ZERO_ACK_TIMEOUT) -> bool:
         """Publish zero and wait until reliable subscribers have acknowledged it."""
@@ -190,53 +164,16 @@ class ControllerNode(Node):
 
     # -- inputs --------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
-        now = self._now()
-        self._check_clock(now)
         s = odom_sample(msg)
-        c = self._runner.counters
-        if s.problem == "nonfinite":
-            c.odom_nonfinite += 1
-            return
-        if s.problem == "quaternion":
-            c.odom_bad_quaternion += 1
-            return
-        verdict = self._guard.check(s.stamp, now, s.pose)
-        if verdict is Verdict.JUMP:
-            c.odom_jump += 1
-            return
-        if verdict is Verdict.RELOCATED:
-            c.odom_relocated += 1
-            self.get_logger().warning(f"odometry relocated to ({s.pose.x:.3f}, {s.pose.y:.3f})")
-        elif verdict is Verdict.TIME_BACKWARDS:
-            self.get_logger().warning("odometry stamps went backwards: follower reset")
-            self._restart_after_time_jump(now)
-        self._odom_pose, self._odom_rx, self._odom_stamp = s.pose, now, s.stamp
-        self._record_path(s.pose)
-        if self._cfg.control_on_odom and (not self._sim_time or s.stamp > now):
-            # In simulated time only the state of the coming tick (ahead of the clock) is
-            # answered on arrival; a late (delayed) sample is answered by that tick's timer.
-            self._control_step()
+        index = self._runner.index
+        out = self._core.on_odom(self._now(), s.stamp, s.pose, s.problem)
+        if self._core.odom_pose is s.pose:
+            self._record_path(s.pose)
+        self._after_step(out, index)
 
     def _on_imu(self, msg: Imu) -> None:
-        now = self._now()
-        self._check_clock(now)
         yaw, problem = imu_yaw(msg)
-        if problem == "nonfinite":
-            self._runner.counters.imu_nonfinite += 1
-        elif problem == "quaternion":
-            self._runner.counters.imu_bad_quaternion += 1
-        else:
-            self._imu_yaw, self._imu_rx = yaw, now
-
-    def _control_pose(self, now: float) -> Pose | None:
-        """Position from odometry; heading from the IMU when ``use_imu_yaw`` and it is fresh."""
-        pose = self._odom_pose
-        if pose is None:
-            return None
-        if (self._cfg.use_imu_yaw and self._imu_yaw is not None and self._imu_rx is not None
-                and now - self._imu_rx <= self._cfg.odom_timeout):
-            return Pose(pose.x, pose.y, self._imu_yaw)
-        return pose
+        self._core.on_imu(self._now(), yaw, problem)
 
     def _record_path(self, pose: Pose) -> None:
         if self._runner.state is not State.RUNNING:
@@ -267,50 +204,26 @@ class ControllerNode(Node):
 
     def _set_mission(self, mission: Mission) -> None:
         was_running = self._runner.state is State.RUNNING
-        self._runner.set_mission(mission, self._cfg.autostart, self._now())
+        self._core.set_mission(mission, self._now())
         if self._runner.state is State.RUNNING and not was_running:
             self._achieved.clear()
         self._mission_pub.publish(String(data=dump_mission(mission)))
-        self._publish_markers(full=True)
+        self._publish_markers()
         self._publish_status(force=True)
         self.get_logger().info(f"mission {mission.name!r}: {len(mission.waypoints)} way-points ({mission.source})")
 
     # -- the loop ------------------------------------------------------------------------
     def _on_control(self) -> None:
-        """The timer. With ``control_on_odom`` it is a watchdog: odometry drives the loop, and
-        the timer steps only when none has been accepted for 1.5 periods (stale: zero).
-
-        In simulated time the rule is per clock tick instead: the timer steps unless a command
-        for this tick (stamped at or after it) went out already, i.e. unless the state of this
-        tick arrived ahead of the clock and was answered. A dropped sample, or a delayed one
-        (stamped before the tick), is answered by the timer with the latest state, as the
-        DDS-free closed loop does, and lock-step keeps its pace instead of waiting
-        ``lockstep_wait`` for an answer at every step.
-        """
-        if self._cfg.control_on_odom and self._odom_rx is not None:
-            now = self._now()
-            if self._sim_time:
-                if self._cmd_stamp >= now - 1e-9:
-                    return
-            elif 0.0 <= now - self._odom_rx <= 1.5 * self._cfg.period:
-                return
-        self._control_step()
-
-    def _control_step(self) -> None:
-        now = self._now()
-        self._check_clock(now)
-        pose = self._control_pose(now)
-        age = now - self._odom_rx if self._odom_rx is not None else math.inf
+        """The timer: a watchdog with ``control_on_odom`` (see :mod:`ssmr_control.control.step`)."""
         index = self._runner.index
-        if pose is None and self._runner.state is State.RUNNING:
-            self._runner.reason = "waiting for odometry"
-            out: tuple[float, float] | None = (0.0, 0.0)
-        else:
-            out = self._runner.tick(now, pose, age)
+        out = self._core.on_timer(self._now())
+        self._after_step(out, index)
+
+    def _after_step(self, out: Output | None, index: int) -> None:
         if out is not None:
-            self.publish_cmd(*out)
+            self._send(out)
         if self._runner.index != index:
-            self._publish_markers(full=False)
+            self._publish_markers()
         self._publish_status()
 
     def _on_slow(self) -> None:
@@ -359,9 +272,7 @@ class ControllerNode(Node):
         self._pending = None
         old = self._cfg
         self._cfg = cfg
-        self._runner.configure(make_law(cfg.law, cfg.control), cfg.tolerance, cfg.goal_tolerance,
-                               cfg.odom_timeout, cfg.mission_timeout)
-        self._guard.max_speed = OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr, cfg.control.c)
+        self._core.configure(cfg)
         if cfg.control_rate != old.control_rate:
             self.destroy_timer(self._control_timer)
             self._control_timer = self.create_timer(cfg.period, self._on_control)
@@ -382,14 +293,9 @@ class ControllerNode(Node):
         }
 
     def _status_time(self) -> float:
-        """The time the status refers to [s]: the node clock, or in simulated time with
-        ``control_on_odom`` the stamp of the state just answered when that is ahead of the
-        clock (the same rule as the command's stamp), so that a recorder's window from
-        ``running`` to ``succeeded`` includes the sample that ended the mission."""
-        now = self._now()
-        if self._cfg.control_on_odom and self._sim_time and self._odom_stamp > now:
-            return self._odom_stamp
-        return now
+        """The time the status refers to [s] (the command's stamp rule, so that a recorder's
+        window from ``running`` to ``succeeded`` includes the sample that ended the mission)."""
+        return self._core.status_time(self._now())
 
     def params_dict(self) -> dict[str, Any]:
         """The settings a replay needs (``ssmr replay`` reads them from a bag's status)."""
@@ -436,7 +342,7 @@ class ControllerNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
 
-    def _publish_markers(self, full: bool) -> None:
+    def _publish_markers(self) -> None:
         """Way-points as arrows and the active target as a sphere (RViz)."""
         mission = self._runner.mission
         if mission is None:

@@ -5,7 +5,7 @@ No ROS here. A :class:`FaultProfile` is a frozen set of fault settings; named pr
 ``lag``, ``imu``, ``experiment``) combine with commas: ``parse_faults("drop30,noise")``.
 :func:`build_stages` turns a profile into the command and measurement stages of
 :class:`~ssmr_control.sim.plant.SkidSteerPlant`, so the fake robot node and the pure
-closed-loop simulation (:mod:`ssmr_control.sim.closedloop`) inject exactly the same faults.
+closed-loop simulation (:mod:`ssmr_control.control.closedloop`) inject exactly the same faults.
 
 Stages on the command (before the wheels): delay, first-order actuator lag, slip, the
 OpenCR quantisation dead band. Stages on the measurement (what the robot reports): delay

@@ -25,7 +25,7 @@ from ssmr_control.core import (
 from ssmr_control.core import simulate, simulate_posture, wrap_angle
 from ssmr_control.core._ops import ARRAY as _ARRAY
 from ssmr_control.core.batch import BatchResult, n_samples, simulate_batch
-from ssmr_control.io.mission import Mission
+from ssmr_control.core.mission import Mission
 
 __all__ = [
     "TABLE2_STARTS",
@@ -113,12 +113,8 @@ def run_posture(
 
 
 def mission_start(mission: Mission, start: Pose | None = None) -> Pose:
-    """The start pose of a mission run: the given one, else the file's, else way-point 1."""
-    if start is not None:
-        return start
-    if mission.start is not None:
-        return mission.start
-    return mission.waypoints[0]
+    """The start pose of a mission run (:meth:`Mission.start_pose`)."""
+    return mission.start_pose(start)
 
 
 def run_mission(
