@@ -1,6 +1,6 @@
 """Reliability tables: missions under every fault profile, and the ``experiment`` calibration.
 
-Runs the nodes' loop without DDS (:mod:`ssmr_control.sim.closedloop`), deterministic per seed, so
+Runs the nodes' loop without DDS (:mod:`ssmr_control.control.closedloop`), deterministic per seed, so
 the numbers in ``docs/reliability.md`` are regenerated exactly by::
 
     python -m ssmr_control.paper.reliability            # the fault table (markdown)
@@ -18,7 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Sequence
 
-from ssmr_control.sim.closedloop import run_mission
+from ssmr_control.control.closedloop import run_mission
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.metrics import sigma_series, tau
 from ssmr_control.core.params import ControlParams
