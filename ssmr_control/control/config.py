@@ -35,7 +35,11 @@ _T = ControlParams()
 #: the spot at the goal under an x_ICR error or latency (docs/reliability.md).
 NODE_TERMINAL_RADIUS = 0.02
 _CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "deadband_v", "deadband_w",
-                   "terminal_radius")
+                   "terminal_radius", "chi")
+#: The controller node's default dead bands [m/s], [rad/s]: the TurtleBot3 bridge truncates
+#: int32(v * 100), so without the lift a mission stops about 1 cm short (the core's default
+#: is 0: the paper's law as printed).
+NODE_DEADBAND = 0.01
 
 
 @dataclass(frozen=True)
@@ -72,10 +76,12 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("k_beta", _T.k_beta, "approach-angle weight of the polar laws [-]", 0.0, 100.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.0, 2.0),
     ParamSpec("v_max", _T.v_max, "wheel speed limit of Algorithm 2 [m/s]", 0.0, 10.0),
-    ParamSpec("deadband_v", _T.deadband_v, "lift commands past this speed dead band [m/s]; "
-              "0 = off, 0.01 for the TurtleBot3 bridge", 0.0, 1.0),
-    ParamSpec("deadband_w", _T.deadband_w, "lift commands past this yaw-rate dead band [rad/s]; "
-              "0 = off, 0.01 for the TurtleBot3 bridge", 0.0, 1.0),
+    ParamSpec("deadband_v", NODE_DEADBAND, "lift commands past this speed dead band [m/s]; "
+              "0 = off; 0.01 = the TurtleBot3 bridge's int32(v*100)", 0.0, 1.0),
+    ParamSpec("deadband_w", NODE_DEADBAND, "lift commands past this yaw-rate dead band [rad/s]; "
+              "0 = off; 0.01 = the TurtleBot3 bridge's int32(w*100)", 0.0, 1.0),
+    ParamSpec("chi", _T.chi, "effective-track multiplier of the robot (ssmr identify): the command's "
+              "yaw rate is chi times the law's, the rhombus bounds the real wheel speeds [-]", 0.2, 10.0),
     ParamSpec("terminal_radius", NODE_TERMINAL_RADIUS, "final alignment near the last way-point, robust to an "
               "x_icr error and latency [m]; 0 = off (the paper's Algorithm 1)", 0.0, 1.0),
     ParamSpec("tolerance", 0.0, "epsilon of Algorithm 1 [-]; 0 = the mission's value", 0.0, 10.0),

@@ -162,6 +162,9 @@ def simulate_batch(
     """
     if integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+    if law.params.terminal_radius > 0.0:
+        raise ValueError("simulate_batch runs the posture law without the follower's final "
+                         "alignment: terminal_radius must be 0 (use core.sim.simulate)")
     if not (dt > 0.0 and math.isfinite(dt)) or not (t_max >= 0.0 and math.isfinite(t_max)):
         raise ValueError("dt must be > 0 and t_max >= 0, both finite")
     if control_dt is not None and not (control_dt > 0.0 and math.isfinite(control_dt)):
@@ -223,7 +226,7 @@ def _run_chunk(
 ) -> None:
     """Simulate robots ``lo:hi`` to completion, writing their summaries into ``out``."""
     p = law.params
-    c = p.c
+    c, chi = p.c, p.chi
     lift = p.deadband_v > 0.0 or p.deadband_w > 0.0
     idx = np.arange(lo, hi)
     x = st[lo:hi, 0].copy()
@@ -248,7 +251,8 @@ def _run_chunk(
         ex, ey, eth = target_frame_error(x, y, th, goal.x, goal.y, goal.theta, ARRAY)
         s = np.sqrt(ex * ex + ey * ey + eth * eth)
         v, w = law.batch(ex, ey, eth)
-        v, w, _ = saturate(v, w, c, p.v_max, ARRAY)
+        v, w, _ = saturate(v, w, c * chi, p.v_max, ARRAY)
+        w = w * chi  # the bridge's command (see follower._finish)
         if lift:
             v, w = _lift_deadband(v, w, p.deadband_v, p.deadband_w)
         done = s < tol
@@ -305,7 +309,7 @@ def _run_chunk(
                 break
         px, py = x, y
         for _ in range(n_sub):
-            x, y, th = step_fn(x, y, th, v, w, x_icr, dt, ARRAY)
+            x, y, th = step_fn(x, y, th, v, w / chi, x_icr, dt, ARRAY)
         if progress is not None:
             reported += idx.size
             if reported >= 1 << 18:

@@ -38,9 +38,12 @@ ZERO = Command(0.0, 0.0, 1.0, 0.0)
 
 
 def _finish(v: float, w: float, law: Law, sigma: float) -> Command:
-    """Algorithm 2, the optional dead-band lift, and a last finiteness check."""
+    """Algorithm 2, the slip compensation ``chi``, the optional dead-band lift, and a last
+    finiteness check. ``w`` in the result is what the bridge is sent: ``chi`` times the law's
+    yaw rate (:class:`~ssmr_control.core.params.ControlParams`)."""
     p = law.params
-    v, w, zeta = saturate(v, w, p.c, p.v_max)
+    v, w, zeta = saturate(v, w, p.c * p.chi, p.v_max)
+    w = w * p.chi
     if p.deadband_v > 0.0 or p.deadband_w > 0.0:
         v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w)
     if not (math.isfinite(v) and math.isfinite(w)):

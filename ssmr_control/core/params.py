@@ -34,6 +34,12 @@ class ControlParams:
         terminal_radius: radius around the last way-point's ICR point inside which the
             follower switches to a final alignment that is robust to an x_ICR error, 0 = off
             [m]. See :class:`~ssmr_control.core.follower.WaypointFollower`.
+        chi: effective-track multiplier of the real robot [-]: it turns at
+            ``w = (v_R - v_L) / (chi * 2c)``, so a skid-steer robot needs ``chi`` times the
+            geometric wheel-speed difference to turn (1.5-2.6 on real robots; 1 for eq. 2's
+            ideal model). The controller sends ``chi * w`` for a yaw rate ``w`` and bounds the
+            real wheel speeds with Algorithm 2's rhombus at ``chi * c``. Identify it with
+            ``ssmr calibrate`` and ``ssmr identify``.
     """
 
     x_icr: float = 0.045
@@ -47,6 +53,7 @@ class ControlParams:
     deadband_v: float = 0.0
     deadband_w: float = 0.0
     terminal_radius: float = 0.0
+    chi: float = 1.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -55,6 +62,8 @@ class ControlParams:
                 raise ParamError(f"{f.name} must be a finite number, got {value!r}")
         if abs(self.x_icr) < 1e-6:
             raise ParamError("x_icr must be non-zero: eq. 17 divides by it")
+        if not 0.2 <= self.chi <= 10.0:
+            raise ParamError(f"chi must be in [0.2, 10], got {self.chi}")
         for name in ("k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max"):
             if getattr(self, name) <= 0.0:
                 raise ParamError(f"{name} must be > 0, got {getattr(self, name)}")

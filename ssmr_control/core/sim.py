@@ -73,6 +73,7 @@ def simulate(
     t_max: float = 60.0,
     integrator: str = "rk4",
     x_icr_plant: float | None = None,
+    chi_plant: float | None = None,
 ) -> Trajectory:
     """Run Algorithm 1 from ``start`` over ``waypoints`` until done or ``t_max`` [s].
 
@@ -87,10 +88,13 @@ def simulate(
         t_max: time limit [s].
         integrator: ``rk4`` or ``euler``.
         x_icr_plant: the plant's x_ICR [m], to study mismatch; default the law's.
+        chi_plant: the plant's effective-track multiplier (it turns at ``w / chi_plant``
+            for a command ``w``) [-]; default the law's ``chi``.
     """
     step_fn = INTEGRATORS[integrator]
     n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
     x_icr = law.params.x_icr if x_icr_plant is None else x_icr_plant
+    chi = law.params.chi if chi_plant is None else chi_plant
     follower = WaypointFollower(waypoints, law, tolerance, goal_tolerance)
     n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
     rows = np.empty((n_max, 8))
@@ -105,7 +109,7 @@ def simulate(
         if out.status is FollowerStatus.SUCCEEDED or k >= n_max:
             break
         for _ in range(n_sub):
-            x, y, th = step_fn(x, y, th, c.v, c.w, x_icr, dt)
+            x, y, th = step_fn(x, y, th, c.v, c.w / chi, x_icr, dt)
     r = rows[:k]
     return Trajectory(
         t=r[:, 0], x=r[:, 1], y=r[:, 2], theta=r[:, 3], v=r[:, 4], w=r[:, 5],
