@@ -1,0 +1,260 @@
+"""Loud-failure detectors: each condition gives its finding in time, with the level and a reason
+that names the cause; healthy input (including a whole paper mission on a TurtleBot3-like
+plant) gives none."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pytest
+
+from conftest import MISSIONS
+from ssmr_control.control.config import NODE_TERMINAL_RADIUS
+from ssmr_control.control.health import (
+    GRAPH_HOLD,
+    GRAPH_PERIOD,
+    ODOMETRY,
+    TWIST,
+    TWIST_STAMPED,
+    Finding,
+    GraphHealth,
+    HealthBoard,
+    Level,
+    MotionWatch,
+    no_odometry,
+    no_subscriber,
+    type_mismatch,
+)
+from ssmr_control.core.follower import FollowerStatus, WaypointFollower
+from ssmr_control.core.laws import make_law
+from ssmr_control.core.params import ControlParams
+from ssmr_control.core.transforms import Pose
+from ssmr_control.io.mission import load_mission
+from ssmr_control.sim.plant import Quantize, SkidSteerPlant, WheelSpeedLimit
+
+ROBOT = ("/fake_robot", TWIST_STAMPED)
+TOPICS_OK = [("/odom", [ODOMETRY]), ("/cmd_vel", [TWIST_STAMPED])]
+
+
+# -- type mismatch ---------------------------------------------------------------------------
+def test_type_mismatch_names_node_types_and_fix() -> None:
+    f = type_mismatch("/cmd_vel", TWIST_STAMPED, [("/turtlebot3_node", TWIST)])
+    assert f is not None and f.level is Level.ERROR and f.name == "type_mismatch"
+    for needle in ("/cmd_vel", "/turtlebot3_node", TWIST, TWIST_STAMPED, "use_stamped_cmd_vel:=false"):
+        assert needle in f.reason
+    g = type_mismatch("/cmd_vel", TWIST, [("/fake_robot", TWIST_STAMPED)])
+    assert g is not None and "use_stamped_cmd_vel:=true" in g.reason
+
+
+def test_matching_types_are_no_mismatch() -> None:
+    assert type_mismatch("/cmd_vel", TWIST_STAMPED, [ROBOT, ("/recorder", TWIST_STAMPED)]) is None
+    assert type_mismatch("/cmd_vel", TWIST_STAMPED, []) is None
+
+
+def test_one_mismatched_subscriber_among_matching_ones_is_reported() -> None:
+    f = type_mismatch("/cmd_vel", TWIST_STAMPED, [ROBOT, ("/old_driver", TWIST)])
+    assert f is not None and "/old_driver" in f.reason and "/fake_robot" not in f.reason
+
+
+# -- no subscriber -------------------------------------------------------------------------------
+def test_no_subscriber_only_while_a_mission_runs() -> None:
+    assert no_subscriber("/cmd_vel", [], mission_running=False) is None
+    f = no_subscriber("/r1/cmd_vel", [], mission_running=True)
+    assert f is not None and f.level is Level.WARN and "/r1/cmd_vel" in f.reason
+    # a subscriber of the wrong type is a type mismatch, not a missing subscriber
+    assert no_subscriber("/cmd_vel", [("/tb3", TWIST)], mission_running=True) is None
+
+
+# -- no odometry -----------------------------------------------------------------------------------
+def test_no_odometry_names_the_resolved_topic_and_the_ones_that_exist() -> None:
+    topics = [("/robot1/odom", [ODOMETRY]), ("/robot1/cmd_vel", [TWIST_STAMPED]),
+              ("/other/odometry/filtered", [ODOMETRY]), ("/chatter", ["std_msgs/msg/String"])]
+    f = no_odometry("/odom", [], topics)
+    assert f is not None and f.level is Level.WARN and f.name == "no_odometry"
+    assert "/odom, the topic this controller waits on" in f.reason
+    assert "/robot1/odom" in f.reason and "/other/odometry/filtered" in f.reason
+    assert "/chatter" not in f.reason and "remap odom:=" in f.reason
+
+
+def test_no_odometry_when_the_graph_has_none_at_all() -> None:
+    f = no_odometry("/odom", [], [("/chatter", ["std_msgs/msg/String"])])
+    assert f is not None and "no odometry topic exists" in f.reason
+
+
+def test_a_publisher_of_another_type_is_no_odometry() -> None:
+    f = no_odometry("/odom", [("/bridge", "geometry_msgs/msg/PoseStamped")],
+                    [("/odom", ["geometry_msgs/msg/PoseStamped"])])
+    assert f is not None and "/bridge" in f.reason and "PoseStamped" in f.reason
+
+
+def test_an_odometry_publisher_is_healthy() -> None:
+    assert no_odometry("/odom", [("/fake_robot", ODOMETRY)], TOPICS_OK) is None
+
+
+# -- graph timing ---------------------------------------------------------------------------------
+def _graph(g: GraphHealth, t: float, *, subs=(ROBOT,), running=True, pubs=(("/fake_robot", ODOMETRY),),
+           fresh=False) -> list[Finding]:
+    return g.update(t, cmd_topic="/cmd_vel", cmd_type=TWIST_STAMPED, cmd_subscriptions=list(subs),
+                    mission_running=running, odom_topic="/odom", odom_publishers=list(pubs),
+                    topics=TOPICS_OK, odom_fresh=fresh)
+
+
+def _first_report(cond: dict, name: str, onset: float = 5.0, t_end: float = 12.0) -> float | None:
+    """Poll every GRAPH_PERIOD; healthy before ``onset``, ``cond`` from then on."""
+    g = GraphHealth()
+    t = 0.0
+    while t < t_end:
+        found = _graph(g, t, **(cond if t >= onset else {}))
+        if t < onset:
+            assert found == [], (t, found)
+        elif any(f.name == name for f in found):
+            return t - onset
+        t += GRAPH_PERIOD
+    return None
+
+
+@pytest.mark.parametrize("name, cond", [
+    ("type_mismatch", {"subs": [("/tb3", TWIST)]}),
+    ("no_subscriber", {"subs": []}),
+    ("no_odometry", {"pubs": []}),
+])
+def test_each_graph_finding_is_reported_within_2_s(name: str, cond: dict) -> None:
+    delay = _first_report(cond, name)
+    assert delay is not None and delay <= 2.0
+    assert GRAPH_HOLD + GRAPH_PERIOD <= 2.0
+
+
+def test_a_short_discovery_gap_is_not_reported() -> None:
+    """Start-up: the robot's endpoints show up a moment after the controller's."""
+    g = GraphHealth()
+    seen = []
+    for k in range(40):
+        t = k * GRAPH_PERIOD
+        early = t < GRAPH_HOLD - 1e-9
+        seen += _graph(g, t, subs=[] if early else [ROBOT], pubs=[] if early else [("/r", ODOMETRY)])
+    assert seen == []
+
+
+def test_fresh_odometry_overrides_a_lagging_graph() -> None:
+    g = GraphHealth()
+    out = [f for k in range(10) for f in _graph(g, k * GRAPH_PERIOD, pubs=[], fresh=True)]
+    assert out == []
+
+
+def test_a_condition_that_clears_restarts_its_hold() -> None:
+    g = GraphHealth()
+    assert _graph(g, 0.0, subs=[]) == []
+    assert _graph(g, 0.9, subs=[ROBOT]) == []
+    assert _graph(g, 1.2, subs=[]) == []      # would be 1.2 s since the first sighting
+    assert [f.name for f in _graph(g, 2.2, subs=[])] == ["no_subscriber"]
+
+
+# -- no motion ----------------------------------------------------------------------------------------
+def test_stall_reported_at_stall_timeout_not_before() -> None:
+    w = MotionWatch(stall_timeout=3.0)
+    dt, pose = 0.05, Pose(1.0, 2.0, 0.3)
+    t, found = 0.0, None
+    while found is None and t < 10.0:
+        found = w.update(t, (0.1, 0.2), pose)
+        if found is None:
+            t += dt
+    assert found is not None and found.level is Level.ERROR and found.name == "no_motion"
+    assert 3.0 <= t <= 3.0 + dt + 1e-9
+    assert "3.0 s" in found.reason and "|v|=0.100 m/s" in found.reason
+    # latched until reset, even once the command is zero
+    assert w.update(t + 1.0, (0.0, 0.0), pose) is found
+    w.reset()
+    assert w.update(t + 2.0, (0.1, 0.0), pose) is None
+
+
+def test_no_stall_while_not_commanding_motion_or_without_odometry() -> None:
+    w = MotionWatch(3.0)
+    p = Pose(0.0, 0.0, 0.0)
+    for k in range(200):
+        t = 0.05 * k
+        assert w.update(t, (0.005, 0.02), p) is None          # below the robot's quantum
+        assert w.update(t, None, p) is None                     # paused, idle
+    for k in range(200):
+        assert w.update(10.0 + 0.05 * k, (0.2, 0.0), None) is None   # odometry stale
+
+
+def test_stall_timeout_zero_is_off() -> None:
+    w = MotionWatch(0.0)
+    assert all(w.update(0.05 * k, (0.2, 0.0), Pose(0.0, 0.0, 0.0)) is None for k in range(400))
+
+
+def test_slow_motion_and_turning_in_place_are_motion() -> None:
+    w = MotionWatch(3.0)
+    for k in range(400):                          # 0.01 m/s straight: 5 mm every 0.5 s
+        t = 0.05 * k
+        assert w.update(t, (0.01, 0.0), Pose(0.01 * t, 0.0, 0.0)) is None
+    w = MotionWatch(3.0)
+    for k in range(400):                          # turning on the spot at 0.05 rad/s
+        t = 0.05 * k
+        assert w.update(t, (0.0, 0.05), Pose(0.0, 0.0, math.remainder(0.05 * t + 3.1, math.tau))) is None
+
+
+@dataclass
+class _MotorsOff:
+    """A command stage: the wheels stop from ``t_off`` on (motors off, emergency stop)."""
+
+    t_off: float
+
+    def __call__(self, v: float, w: float, t: float) -> tuple[float, float]:
+        return (0.0, 0.0) if t >= self.t_off else (v, w)
+
+
+def _run(mission: str, t_off: float = math.inf, t_max: float = 120.0,
+         tb3: bool = True) -> tuple[Finding | None, float, bool]:
+    """A paper mission at 20 Hz with the node defaults, on the ideal plant or (``tb3``) on a
+    TurtleBot3-like one (quantised bridge, wheel limit) with the dead-band lift it needs."""
+    m = load_mission(MISSIONS / f"{mission}.yaml")
+    db = 0.01 if tb3 else 0.0
+    p = ControlParams(terminal_radius=NODE_TERMINAL_RADIUS, deadband_v=db, deadband_w=db)
+    follower = WaypointFollower(m.waypoints, make_law("robust", p), m.tolerance, m.goal_tolerance)
+    stages = [Quantize(), WheelSpeedLimit(0.22, p.c)] if tb3 else []
+    plant = SkidSteerPlant(x_icr=p.x_icr, c=p.c, initial_pose=m.start or Pose(0.0, 0.0, 0.0),
+                           stages=[*stages, _MotorsOff(t_off)])
+    watch = MotionWatch(3.0)
+    dt, t = 0.05, 0.0
+    while t < t_max:
+        pose = plant.advance(t).pose
+        out = follower.step(pose)
+        if out.status is FollowerStatus.SUCCEEDED:
+            return None, t, True
+        cmd = (out.command.v, out.command.w)
+        found = watch.update(t, cmd, pose)
+        if found is not None:
+            return found, t, False
+        plant.command(*cmd, t)
+        t += dt
+    return None, t, False
+
+
+@pytest.mark.parametrize("tb3", [False, True], ids=["ideal", "tb3"])
+@pytest.mark.parametrize("mission", ["paper_case1", "paper_case2", "paper_case3"])
+def test_a_healthy_paper_mission_never_stalls(mission: str, tb3: bool) -> None:
+    found, _, done = _run(mission, tb3=tb3)
+    assert found is None and done
+
+
+def test_motors_off_mid_mission_is_reported_within_the_timeout_plus_a_step() -> None:
+    found, t, done = _run("paper_case2", t_off=4.0)
+    assert not done and found is not None and found.name == "no_motion"
+    assert 4.0 + 3.0 <= t <= 4.0 + 3.0 + 0.1
+
+
+# -- the board ---------------------------------------------------------------------------------------
+def test_board_reports_onset_change_and_clear_once() -> None:
+    b = HealthBoard()
+    a = Finding("no_odometry", Level.WARN, "no odometry on /odom")
+    e = Finding("type_mismatch", Level.ERROR, "mismatch")
+    assert b.set([a]) == ([a], []) and b.level is Level.WARN
+    assert b.set([a]) == ([], [])
+    assert b.set([a, e]) == ([e], []) and b.level is Level.ERROR
+    assert b.reason() == "mismatch; no odometry on /odom"
+    assert [d["name"] for d in b.as_list()] == ["type_mismatch", "no_odometry"]
+    a2 = Finding("no_odometry", Level.WARN, "no odometry on /odom; /r1/odom exists")
+    assert b.set([a2, e]) == ([a2], [])
+    assert b.set([]) == ([], [a2, e]) and b.level is Level.OK and b.reason() == ""
