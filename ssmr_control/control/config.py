@@ -14,6 +14,8 @@ from typing import Any, Mapping
 from ssmr_control.core.laws import LAW_NAMES
 from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.core.transforms import Pose
+from ssmr_control.control.geofence import DEFAULT_MARGIN, OFF, Geofence, GeofenceError
+from ssmr_control.control.health import DEFAULT_STALL_TIMEOUT
 from ssmr_control.sim.faults import PROFILES, FaultProfile
 from ssmr_control.sim.fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
 
@@ -98,6 +100,20 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "turtlebot3_node's enable_stamped_cmd_vel", read_only=True),
     ParamSpec("odom_frame", "odom", "fixed frame of odometry, way-points and the published path"),
     ParamSpec("base_frame", "base_footprint", "robot frame, stamped on cmd_vel"),
+    ParamSpec("resume", True, "keep the mission progress in state_file and resume from it after a "
+              "restart (same mission only); false: neither read nor write it", read_only=True),
+    ParamSpec("state_file", "", "mission progress file; '' = "
+              "<ROS_HOME or ~/.ros>/ssmr_control/<node name>.progress.json", read_only=True),
+    ParamSpec("stall_timeout", DEFAULT_STALL_TIMEOUT, "motion commanded but odometry shows "
+              "none for this long: stop and fail the mission [s]; 0 = off", 0.0, 600.0),
+    ParamSpec("geofence_enabled", False, "reject missions with a way-point outside the box "
+              "geofence_{x,y}_{min,max}, and stop on odometry beyond it by geofence_margin"),
+    ParamSpec("geofence_x_min", -10.0, "geofence box, odometry frame [m]", -1e4, 1e4),
+    ParamSpec("geofence_x_max", 10.0, "geofence box, odometry frame [m]", -1e4, 1e4),
+    ParamSpec("geofence_y_min", -10.0, "geofence box, odometry frame [m]", -1e4, 1e4),
+    ParamSpec("geofence_y_max", 10.0, "geofence box, odometry frame [m]", -1e4, 1e4),
+    ParamSpec("geofence_margin", DEFAULT_MARGIN, "odometry this far outside the geofence box "
+              "is still allowed (overshoot) [m]", 0.0, 100.0),
 )
 
 #: ``fault.<name>`` parameters: name, description, range (FaultProfile validates further).
@@ -163,6 +179,10 @@ class ControllerConfig:
     use_stamped_cmd_vel: bool
     odom_frame: str
     base_frame: str
+    resume: bool = True
+    state_file: str = ""
+    stall_timeout: float = DEFAULT_STALL_TIMEOUT
+    geofence: Geofence = OFF
 
     @property
     def period(self) -> float:
@@ -220,6 +240,12 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     for name in ("odom_frame", "base_frame"):
         if not str(values[name]).strip():
             raise ConfigError(f"{name} must not be empty")
+    try:
+        box = (float(values[f"geofence_{k}"]) for k in ("x_min", "x_max", "y_min", "y_max"))
+        fence = Geofence(bool(values["geofence_enabled"]), *box,
+                         margin=float(values["geofence_margin"]))
+    except GeofenceError as exc:
+        raise ConfigError(str(exc)) from None
     return ControllerConfig(
         law=law, control=control,
         tolerance=float(values["tolerance"]), goal_tolerance=float(values["goal_tolerance"]),
@@ -229,6 +255,8 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
         autostart=bool(values["autostart"]), use_imu_yaw=bool(values["use_imu_yaw"]),
         use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
         odom_frame=str(values["odom_frame"]), base_frame=str(values["base_frame"]),
+        resume=bool(values["resume"]), state_file=str(values["state_file"]),
+        stall_timeout=float(values["stall_timeout"]), geofence=fence,
     )
 
 
