@@ -11,6 +11,9 @@ into arrays (:mod:`.bag_cdr`; ``rosbags`` deserialisation is the fallback):
 ``sensor_msgs/msg/Imu``               :class:`ImuSeries`: orientation, yaw, yaw rate
 ``geometry_msgs/msg/Twist[Stamped]``  :class:`TwistSeries`: the command ``(v, w)``
 ``std_msgs/msg/String``               :class:`TextSeries`: status JSON, mission YAML
+``sensor_msgs/msg/JointState``        :class:`JointStateSeries`: joint names, positions,
+                                      velocities
+``geometry_msgs/msg/PoseStamped``     :class:`PoseSeries`: position, yaw (motion capture)
 ====================================  ===========================================
 
 Every series has two clocks: ``t_ns``, the time the recorder received each message (the
@@ -40,12 +43,16 @@ __all__ = [
     "ImuSeries",
     "TwistSeries",
     "TextSeries",
+    "JointStateSeries",
+    "PoseSeries",
     "Bag",
     "ODOMETRY",
     "IMU",
     "TWIST",
     "TWIST_STAMPED",
     "STRING",
+    "JOINT_STATE",
+    "POSE_STAMPED",
     "yaw_from_quaternion",
     "check_monotonic",
 ]
@@ -55,6 +62,8 @@ IMU = "sensor_msgs/msg/Imu"
 TWIST = "geometry_msgs/msg/Twist"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 STRING = "std_msgs/msg/String"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 COMMAND_TYPES = (TWIST, TWIST_STAMPED)
 
 
@@ -175,6 +184,38 @@ class TextSeries(_Series):
     """``std_msgs/String`` messages (status JSON, mission YAML)."""
 
     texts: list[str]
+
+
+@dataclass
+class JointStateSeries(_Series):
+    """``sensor_msgs/JointState`` samples: one column per joint, in the order of ``names``.
+
+    ``position`` and ``velocity`` are ``n x len(names)`` arrays [rad, rad/s]; a message that
+    leaves an array empty (or short) has NaN there. Messages that name other joints, or the
+    same in another order, are mapped by name; a joint missing from a message is NaN there.
+    """
+
+    names: list[str]
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass
+class PoseSeries(_Series):
+    """``geometry_msgs/PoseStamped`` samples (a motion-capture or simulator ground truth)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    qx: np.ndarray
+    qy: np.ndarray
+    qz: np.ndarray
+    qw: np.ndarray
+
+    @property
+    def yaw(self) -> np.ndarray:
+        """Heading from the orientation quaternion [rad]."""
+        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw)
 
 
 @lru_cache(maxsize=None)
@@ -385,6 +426,7 @@ _FAST = {
     IMU: bag_cdr.decode_imu,
     TWIST: bag_cdr.decode_twist,
     TWIST_STAMPED: bag_cdr.decode_twist_stamped,
+    POSE_STAMPED: bag_cdr.decode_pose_stamped,
 }
 
 
@@ -433,10 +475,51 @@ def _slow(msgtype: str, datas: Sequence[bytes]) -> dict[str, Any]:
         }
     if msgtype == STRING:
         return {"texts": [m.data for m in msgs]}
+    if msgtype == POSE_STAMPED:
+        return {
+            "stamp_ns": np.array([_stamp_ns(m.header.stamp) for m in msgs], dtype=np.int64),
+            "frame_id": first.header.frame_id if first else "",
+            "x": f(lambda m: m.pose.position.x), "y": f(lambda m: m.pose.position.y),
+            "z": f(lambda m: m.pose.position.z),
+            "qx": f(lambda m: m.pose.orientation.x), "qy": f(lambda m: m.pose.orientation.y),
+            "qz": f(lambda m: m.pose.orientation.z), "qw": f(lambda m: m.pose.orientation.w),
+        }
+    if msgtype == JOINT_STATE:
+        return _joint_states(msgs)
     raise BagError(f"message type {msgtype} is not one this package reads")
 
 
+def _joint_states(msgs: Sequence[Any]) -> dict[str, Any]:
+    """Deserialised JointState messages as columns by joint name (first-seen order)."""
+    names: list[str] = []
+    col: dict[str, int] = {}
+    for m in msgs:
+        for name in m.name:
+            if name not in col:
+                col[name] = len(names)
+                names.append(name)
+    n = len(msgs)
+    pos = np.full((n, len(names)), np.nan)
+    vel = np.full((n, len(names)), np.nan)
+    for i, m in enumerate(msgs):
+        for j, name in enumerate(m.name):
+            k = col[name]
+            if j < len(m.position):
+                pos[i, k] = m.position[j]
+            if j < len(m.velocity):
+                vel[i, k] = m.velocity[j]
+    return {
+        "stamp_ns": np.array([_stamp_ns(m.header.stamp) for m in msgs], dtype=np.int64),
+        "frame_id": msgs[0].header.frame_id if n else "",
+        "names": names, "position": pos, "velocity": vel,
+    }
+
+
 def _decode(topic: str, msgtype: str, t_ns: np.ndarray, datas: Sequence[bytes]) -> _Series:
+    if msgtype == JOINT_STATE:
+        d = _slow(msgtype, datas)        # variable-length arrays: the generic deserialiser
+        return JointStateSeries(t_ns=t_ns, stamp_ns=d.pop("stamp_ns"), topic=topic, msgtype=msgtype,
+                                frame_id=d.pop("frame_id"), **d)
     if msgtype == STRING:
         texts = bag_cdr.decode_strings(datas)
         if texts is None:
@@ -453,5 +536,7 @@ def _decode(topic: str, msgtype: str, t_ns: np.ndarray, datas: Sequence[bytes]) 
         return OdomSeries(**common, **d)
     if msgtype == IMU:
         return ImuSeries(**common, **d)
+    if msgtype == POSE_STAMPED:
+        return PoseSeries(**common, **d)
     return TwistSeries(**common, **d)
 

@@ -30,6 +30,7 @@ __all__ = [
     "decode_imu",
     "decode_twist",
     "decode_twist_stamped",
+    "decode_pose_stamped",
     "decode_strings",
 ]
 
@@ -187,6 +188,21 @@ def decode_twist_stamped(datas: Sequence[bytes | memoryview]) -> dict[str, objec
     pos = j.align(pos, 8)
     t = j.gather(pos, "<f8", 6)
     return {"stamp_ns": stamp, "frame_id": frame, "vx": t[:, 0], "vy": t[:, 1], "wz": t[:, 5]}
+
+
+def decode_pose_stamped(datas: Sequence[bytes | memoryview]) -> dict[str, object] | None:
+    """``geometry_msgs/PoseStamped``: stamp, frame, position, orientation."""
+    j = join(datas)
+    if not j.little_endian_cdr():
+        return None
+    stamp, pos, frame = _header(j)
+    pos = j.align(pos, 8)
+    pose = j.gather(pos, "<f8", 7)
+    return {
+        "stamp_ns": stamp, "frame_id": frame,
+        "x": pose[:, 0], "y": pose[:, 1], "z": pose[:, 2],
+        "qx": pose[:, 3], "qy": pose[:, 4], "qz": pose[:, 5], "qw": pose[:, 6],
+    }
 
 
 def decode_strings(datas: Sequence[bytes | memoryview]) -> list[str] | None:

@@ -1,0 +1,431 @@
+"""Identify the skid-steering constants chi and x_ICR from a logged run (pure numpy).
+
+Two regressions through the origin, each on quasi-steady turning samples only:
+
+**chi, the track multiplier.** The yaw rate follows the wheel-speed difference through an
+effective track ``chi * S`` that is wider than the geometric one (``S = 2c``, eq. 20):
+
+    w = (v_R - v_L) / (chi * S)
+
+``w`` [rad/s] is the IMU yaw rate, ``v_L``, ``v_R`` [m/s] are the wheel speeds of
+``joint_states`` (joint velocity times wheel radius). The regressor is the geometric yaw
+rate ``d = (v_R - v_L) / S`` (encoders are the quieter signal), the slope is ``1 / chi``.
+``chi = 1`` is the kinematic model of eq. 20.
+
+**x_ICR, the ICR offset** (eq. 2's sign): the reference point slides sideways at
+``v_y = -x_ICR * w`` in the body frame. Only a pose measured from outside the robot (motion
+capture, a simulator's ground truth) sees that slide; wheel odometry integrated along the
+IMU heading does not. The ground-truth positions are differentiated with a central
+difference over ``+-diff_half_window``, rotated into the body frame with the heading at the
+middle of that chord (for a circular arc the chord is parallel to the mid-point tangent),
+and ``v_y`` is regressed on the yaw rate of the same chord. Without a ground truth x_ICR is
+unobservable and reported as ``None``, never guessed.
+
+**Sample selection.** A sample enters a fit when the geometric yaw rate is large enough
+(``|d| >= min_turn_rate``; selected on the regressor, so the noise of the dependent
+variable does not bias the slope) and both wheel speeds have been steady over the trailing
+``settle_time`` (the body lags the wheels: transients are not the steady-turn law).
+
+**Confidence intervals** (95 %). The residuals of a run are autocorrelated: slowly varying
+model error within one manoeuvre, coloured sensor noise. The standard error of each slope
+is a heteroscedasticity-and-autocorrelation-consistent one: the long-run variance of
+``u_t = x_t * e_t`` sums its autocovariances over lags (on the sample grid, with the
+excluded samples as zeros) until Geyer's initial positive sequence ends. That is an
+effective sample size ``n_eff = n / tau``; the interval uses Student's t with
+``n_eff - 1`` degrees of freedom.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = [
+    "DEFAULT_WHEEL_RADIUS",
+    "DEFAULT_WHEEL_SEPARATION",
+    "IdentifyError",
+    "IdentifyOptions",
+    "SlopeFit",
+    "Identification",
+    "RESULT_KEYS",
+    "fit_through_origin",
+    "t_quantile_975",
+    "wheel_speeds_from_joints",
+    "steady_mask",
+    "body_velocity_from_poses",
+    "identify",
+]
+
+#: TurtleBot3 tyre radius [m].
+DEFAULT_WHEEL_RADIUS = 0.033
+#: TurtleBot3-SSMR wheel separation, the geometric track S = 2c [m].
+DEFAULT_WHEEL_SEPARATION = 0.287
+#: The keys of :meth:`Identification.as_dict`, in order.
+RESULT_KEYS = ("chi", "chi_ci95", "x_icr", "x_icr_ci95", "samples", "duration", "residual_rms")
+
+
+class IdentifyError(ValueError):
+    """The data cannot identify what was asked: the message says what is missing."""
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """How samples are selected.
+
+    Attributes:
+        min_turn_rate: a sample is turning when ``|v_R - v_L| / S`` is at least this [rad/s].
+        settle_time: both wheel speeds must have been steady for this long [s].
+        steady_tolerance: "steady": each wheel speed stays within this band over
+            ``settle_time`` (max - min) [m/s].
+        diff_half_window: half width of the central difference of the poses [s].
+        min_samples: fewer selected samples than this is not enough turning [-].
+    """
+
+    min_turn_rate: float = 0.2
+    settle_time: float = 0.5
+    steady_tolerance: float = 0.01
+    diff_half_window: float = 0.05
+    min_samples: int = 20
+
+    def __post_init__(self) -> None:
+        for name in ("min_turn_rate", "settle_time", "steady_tolerance", "diff_half_window"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise IdentifyError(f"option {name} must be > 0, got {value}")
+        if self.min_samples < 3:
+            raise IdentifyError(f"option min_samples must be >= 3, got {self.min_samples}")
+
+
+# -- statistics ---------------------------------------------------------------------------
+
+#: Student's t 97.5 % quantiles for 1..10 degrees of freedom.
+_T975 = (12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281)
+
+
+def t_quantile_975(dof: float) -> float:
+    """Student's t 97.5 % quantile for ``dof`` degrees of freedom (rounded down; >= 1).
+
+    A table up to 10, then the Cornish-Fisher expansion about the normal quantile (error
+    below 1e-4 from 10 on).
+    """
+    nu = max(1, int(math.floor(dof)))
+    if nu <= len(_T975):
+        return _T975[nu - 1]
+    z = 1.959963984540054
+    return (z + (z**3 + z) / (4 * nu) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * nu**2)
+            + (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / (384 * nu**3)
+            + (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / (92160 * nu**4))
+
+
+def _autocovariance_sums(u: np.ndarray) -> np.ndarray:
+    """``g[k] = sum_t u[t] u[t+k]`` for all lags ``k >= 0`` (FFT)."""
+    n = u.size
+    size = 1 << (2 * n - 1).bit_length()
+    f = np.fft.rfft(u, size)
+    return np.fft.irfft(f * np.conj(f), size)[:n]
+
+
+def _integrated_autocorrelation(u: np.ndarray) -> float:
+    """``tau = 1 + 2 sum_k rho_k`` over Geyer's initial positive sequence; at least 1."""
+    g = _autocovariance_sums(u)
+    if not g[0] > 0.0:
+        return 1.0
+    rho = g / g[0]
+    tau = -1.0
+    for m in range(rho.size // 2):
+        pair = rho[2 * m] + rho[2 * m + 1]
+        if pair <= 0.0:
+            break
+        tau += 2.0 * pair
+    return max(1.0, tau)
+
+
+@dataclass(frozen=True)
+class SlopeFit:
+    """``y = slope * x`` fitted by least squares through the origin on the selected samples.
+
+    Attributes:
+        slope: the estimate.
+        se: its autocorrelation-consistent standard error.
+        ci95: ``(low, high)`` 95 % interval of the slope.
+        n: selected samples [-].
+        n_eff: effective sample size ``n / tau`` [-].
+        residual_rms: RMS of ``y - slope * x`` on the selected samples (units of y).
+    """
+
+    slope: float
+    se: float
+    ci95: tuple[float, float]
+    n: int
+    n_eff: float
+    residual_rms: float
+
+
+def fit_through_origin(x: np.ndarray, y: np.ndarray, used: np.ndarray) -> SlopeFit:
+    """Fit ``y = b x`` on the samples where ``used`` is true (see the module docstring).
+
+    ``x``, ``y`` and ``used`` are on the sample grid in time order; the excluded samples
+    keep their place (as zeros) in the autocovariance, so lags stay lags in time.
+    """
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    used = np.asarray(used, bool) & np.isfinite(x) & np.isfinite(y)
+    n = int(used.sum())
+    xu, yu = x[used], y[used]
+    sxx = float(xu @ xu)
+    if n < 2 or not sxx > 0.0:
+        raise IdentifyError(f"a fit through the origin needs at least 2 samples with x != 0, got {n}")
+    b = float(xu @ yu) / sxx
+    e = np.where(used, y - b * x, 0.0)
+    u = np.where(used, x * e, 0.0)
+    tau = _integrated_autocorrelation(u)
+    se = math.sqrt(float(u @ u) * tau) / sxx
+    n_eff = n / tau
+    half = t_quantile_975(n_eff - 1.0) * se
+    rms = math.sqrt(float(e[used] @ e[used]) / n)
+    return SlopeFit(b, se, (b - half, b + half), n, n_eff, rms)
+
+
+# -- signals ------------------------------------------------------------------------------
+
+def wheel_speeds_from_joints(
+    names: Sequence[str], velocity: np.ndarray, wheel_radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right wheel speeds [m/s] from joint velocities [rad/s] (``n x joints``).
+
+    Joints whose name contains ``left`` (``right``) are the left (right) wheels; several on
+    one side (front and rear) are averaged. ``wheel_left_joint``/``wheel_right_joint``
+    (turtlebot3_node) and ``wheel_front_left_joint``... (four wheels) both work.
+    """
+    if not (math.isfinite(wheel_radius) and wheel_radius > 0.0):
+        raise IdentifyError(f"wheel radius must be > 0, got {wheel_radius}")
+    velocity = np.asarray(velocity, float)
+    low = [n.lower() for n in names]
+    left = [i for i, n in enumerate(low) if "left" in n]
+    right = [i for i, n in enumerate(low) if "right" in n]
+    if not left or not right:
+        side = "left" if not left else "right"
+        raise IdentifyError(
+            f"joint_states has no {side} wheel joint (a name containing '{side}'); its joints are: "
+            + (", ".join(names) if names else "(none)"))
+    if velocity.ndim != 2 or velocity.shape[1] != len(names):
+        raise IdentifyError("joint_states carries no velocities (the velocity arrays are empty or short)")
+    return (wheel_radius * velocity[:, left].mean(axis=1), wheel_radius * velocity[:, right].mean(axis=1))
+
+
+def steady_mask(
+    t_query: np.ndarray, t: np.ndarray, v_left: np.ndarray, v_right: np.ndarray,
+    settle_time: float, tolerance: float,
+) -> np.ndarray:
+    """True where both wheel speeds stayed within ``tolerance`` [m/s] over
+    ``[t_query - settle_time, t_query]`` (a full window of data is required)."""
+    t_query = np.asarray(t_query, float)
+    lo = np.searchsorted(t, t_query - settle_time, side="left")
+    hi = np.searchsorted(t, t_query, side="right")
+    out = np.zeros(t_query.size, bool)
+    if t.size == 0:
+        return out
+    for k in range(t_query.size):
+        a, b = int(lo[k]), int(hi[k])
+        if b - a < 2 or t_query[k] - settle_time < t[0]:
+            continue
+        wl, wr = v_left[a:b], v_right[a:b]
+        out[k] = (float(wl.max() - wl.min()) <= tolerance) and (float(wr.max() - wr.min()) <= tolerance)
+    return out
+
+
+def body_velocity_from_poses(
+    t: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, half_window: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Central differences of a pose series over about ``+-half_window`` [s].
+
+    Returns ``(t_mid [s], v_x [m/s], v_y [m/s], w [rad/s], t_end [s])``: the body-frame
+    velocity of the tracked point (rotated with the heading at the chord's middle) and the
+    yaw rate, at the middle of each chord, and the chord's end time. Chords that do not fit
+    in the data are dropped.
+    """
+    t = np.asarray(t, float)
+    th = np.unwrap(np.asarray(yaw, float))
+    if t.size < 3:
+        empty = np.zeros(0)
+        return empty, empty, empty, empty, empty
+    # The chord spans k samples each side, k from the median sample interval (robust to
+    # the rounding of accumulated stamps that a search by time would trip over).
+    k = max(1, int(round(half_window / float(np.median(np.diff(t))))))
+    idx = np.arange(k, t.size - k)
+    i0, i1 = idx - k, idx + k
+    dt = t[i1] - t[i0]
+    vxw = (np.asarray(x, float)[i1] - np.asarray(x, float)[i0]) / dt
+    vyw = (np.asarray(y, float)[i1] - np.asarray(y, float)[i0]) / dt
+    w = (th[i1] - th[i0]) / dt
+    mid = 0.5 * (th[i1] + th[i0])
+    c, s = np.cos(mid), np.sin(mid)
+    return 0.5 * (t[i1] + t[i0]), c * vxw + s * vyw, -s * vxw + c * vyw, w, t[i1]
+
+
+# -- the result ---------------------------------------------------------------------------
+
+@dataclass
+class Identification:
+    """What a run identifies (see the module docstring).
+
+    ``as_dict()`` gives the JSON of ``ssmr identify``; the arrays are for the residual figure.
+
+    Attributes:
+        chi: track multiplier [-].
+        chi_ci95: its 95 % interval ``(low, high)``.
+        x_icr: ICR offset of the ground-truth point, eq. 2's sign [m]; ``None`` without one.
+        x_icr_ci95: its 95 % interval, or ``None``.
+        samples: samples in the fits, ``{"chi": n, "x_icr": n or None}``.
+        duration: time span of the wheel and IMU data analysed [s].
+        residual_rms: ``{"yaw_rate": [rad/s], "lateral_velocity": [m/s] or None}``.
+        chi_fit, x_icr_fit: the two regressions.
+        notes: remarks for the user (what was not used and why).
+    """
+
+    chi: float
+    chi_ci95: tuple[float, float]
+    x_icr: float | None
+    x_icr_ci95: tuple[float, float] | None
+    samples: dict[str, int | None]
+    duration: float
+    residual_rms: dict[str, float | None]
+    chi_fit: SlopeFit
+    x_icr_fit: SlopeFit | None = None
+    notes: list[str] = field(default_factory=list)
+    # series for the figure
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    turn_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    yaw_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    used: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    gt_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gt_yaw_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gt_v_y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gt_used: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON object: the keys of :data:`RESULT_KEYS`, CIs as ``[low, high]``."""
+        return {
+            "chi": self.chi,
+            "chi_ci95": [self.chi_ci95[0], self.chi_ci95[1]],
+            "x_icr": self.x_icr,
+            "x_icr_ci95": None if self.x_icr_ci95 is None else [self.x_icr_ci95[0], self.x_icr_ci95[1]],
+            "samples": dict(self.samples),
+            "duration": self.duration,
+            "residual_rms": dict(self.residual_rms),
+        }
+
+
+def _as_sorted(t: np.ndarray, *cols: np.ndarray) -> tuple[np.ndarray, ...]:
+    t = np.asarray(t, float)
+    order = np.argsort(t, kind="stable")
+    out = [t[order]] + [np.asarray(c, float)[order] for c in cols]
+    keep = np.concatenate(([True], np.diff(out[0]) > 0.0)) if t.size else np.zeros(0, bool)
+    return tuple(a[keep] for a in out)
+
+
+def identify(
+    t_wheels: np.ndarray,
+    v_left: np.ndarray,
+    v_right: np.ndarray,
+    t_imu: np.ndarray,
+    yaw_rate: np.ndarray,
+    poses: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    *,
+    wheel_separation: float = DEFAULT_WHEEL_SEPARATION,
+    options: IdentifyOptions | None = None,
+) -> Identification:
+    """Identify chi (and x_ICR when ``poses`` are given) from time series.
+
+    Args:
+        t_wheels: wheel-speed sample times [s].
+        v_left, v_right: wheel speeds [m/s].
+        t_imu: IMU sample times [s] (any clock shared with the others).
+        yaw_rate: IMU yaw rate [rad/s].
+        poses: ground truth ``(t [s], x [m], y [m], yaw [rad])`` of the reference point, or
+            ``None`` (x_ICR is then unobservable: ``None``).
+        wheel_separation: the geometric track ``S`` [m].
+        options: sample selection.
+
+    Raises:
+        IdentifyError: no or too few samples, or not enough steady turning (the message says
+            how many samples qualified and what the threshold was).
+    """
+    opt = options or IdentifyOptions()
+    S = float(wheel_separation)
+    if not (math.isfinite(S) and S > 0.0):
+        raise IdentifyError(f"wheel separation must be > 0, got {wheel_separation}")
+    tw, vl, vr = _as_sorted(t_wheels, v_left, v_right)
+    ti, wz = _as_sorted(t_imu, yaw_rate)
+    if tw.size < opt.min_samples:
+        raise IdentifyError(f"not enough wheel-speed samples (joint_states): {tw.size}, need {opt.min_samples}")
+    if ti.size < opt.min_samples:
+        raise IdentifyError(f"not enough yaw-rate samples (imu): {ti.size}, need {opt.min_samples}")
+    inside = (ti >= tw[0]) & (ti <= tw[-1])
+    if int(inside.sum()) < opt.min_samples:
+        raise IdentifyError(
+            f"the imu and joint_states samples barely overlap in time ({int(inside.sum())} imu samples "
+            f"inside the joint_states span {tw[0]:.3f}..{tw[-1]:.3f} s): different clocks?")
+    ti, wz = ti[inside], wz[inside]
+    d = (np.interp(ti, tw, vr) - np.interp(ti, tw, vl)) / S
+    steady = steady_mask(ti, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
+    turning = np.abs(d) >= opt.min_turn_rate
+    used = steady & turning & np.isfinite(wz)
+    n_used = int(used.sum())
+    if n_used < opt.min_samples:
+        raise IdentifyError(
+            f"not enough turning to identify chi: {n_used} of {ti.size} samples have a steady "
+            f"wheel-speed difference |v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
+            f"{opt.settle_time:g} s ({int(turning.sum())} turning, {int(steady.sum())} steady); "
+            f"need {opt.min_samples}: record turns on the spot and arcs in both directions "
+            "(ssmr calibrate)")
+    fit = fit_through_origin(d, wz, used)
+    notes: list[str] = []
+    if not fit.slope > 0.0:
+        raise IdentifyError(
+            f"the yaw rate does not follow the wheel-speed difference (slope {fit.slope:.3g}): "
+            "left and right joints swapped, or the imu's z axis points down?")
+    k_lo, k_hi = fit.ci95
+    chi = 1.0 / fit.slope
+    chi_ci = (1.0 / k_hi if k_hi > 0 else math.inf, 1.0 / k_lo if k_lo > 0 else math.inf)
+    result = Identification(
+        chi=chi, chi_ci95=chi_ci, x_icr=None, x_icr_ci95=None,
+        samples={"chi": n_used, "x_icr": None}, duration=float(ti[-1] - ti[0]),
+        residual_rms={"yaw_rate": fit.residual_rms, "lateral_velocity": None},
+        chi_fit=fit, notes=notes, t=ti, turn_rate=d, yaw_rate=wz, used=used,
+    )
+    if poses is None:
+        notes.append("x_icr is unobservable without a ground-truth pose topic")
+        return result
+    tg, xg, yg, thg = _as_sorted(*poses)
+    if tg.size < opt.min_samples:
+        raise IdentifyError(f"not enough ground-truth poses: {tg.size}, need {opt.min_samples}")
+    tm, _vx, vy, wg, tend = body_velocity_from_poses(tg, xg, yg, thg, opt.diff_half_window)
+    if tm.size == 0:
+        raise IdentifyError(
+            f"the ground-truth poses span {tg[-1] - tg[0]:.3f} s, shorter than the central difference "
+            f"(2 x {opt.diff_half_window:g} s)")
+    in_wheels = (tm >= tw[0]) & (tend <= tw[-1])
+    dg = (np.interp(tm, tw, vr) - np.interp(tm, tw, vl)) / S
+    g_used = (in_wheels & (np.abs(dg) >= opt.min_turn_rate)
+              & steady_mask(tend, tw, vl, vr, opt.settle_time, opt.steady_tolerance))
+    g_n = int(g_used.sum())
+    if g_n < opt.min_samples:
+        raise IdentifyError(
+            f"not enough turning in the ground truth to identify x_icr: {g_n} of {tm.size} pose samples "
+            f"fall in steady turns (|v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
+            f"{opt.settle_time:g} s) inside the joint_states span; need {opt.min_samples}"
+            + (" (the ground truth and joint_states do not overlap in time: different clocks?)"
+               if not in_wheels.any() else ""))
+    gfit = fit_through_origin(wg, vy, g_used)
+    lo, hi = gfit.ci95
+    result.x_icr = -gfit.slope
+    result.x_icr_ci95 = (-hi, -lo)
+    result.x_icr_fit = gfit
+    result.samples["x_icr"] = g_n
+    result.residual_rms["lateral_velocity"] = gfit.residual_rms
+    result.gt_t, result.gt_yaw_rate, result.gt_v_y, result.gt_used = tm, wg, vy, g_used
+    return result
