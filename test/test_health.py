@@ -37,11 +37,12 @@ ROBOT = ("/fake_robot", TWIST_STAMPED)
 TOPICS_OK = [("/odom", [ODOMETRY]), ("/cmd_vel", [TWIST_STAMPED])]
 
 
-# -- type mismatch ---------------------------------------------------------------------------
+# -- type mismatch --------------------------------------------------------------------------------
 def test_type_mismatch_names_node_types_and_fix() -> None:
     f = type_mismatch("/cmd_vel", TWIST_STAMPED, [("/turtlebot3_node", TWIST)])
     assert f is not None and f.level is Level.ERROR and f.name == "type_mismatch"
-    for needle in ("/cmd_vel", "/turtlebot3_node", TWIST, TWIST_STAMPED, "use_stamped_cmd_vel:=false"):
+    for needle in ("/cmd_vel", "/turtlebot3_node", TWIST, TWIST_STAMPED,
+                   "use_stamped_cmd_vel:=false"):
         assert needle in f.reason
     g = type_mismatch("/cmd_vel", TWIST, [("/fake_robot", TWIST_STAMPED)])
     assert g is not None and "use_stamped_cmd_vel:=true" in g.reason
@@ -57,7 +58,7 @@ def test_one_mismatched_subscriber_among_matching_ones_is_reported() -> None:
     assert f is not None and "/old_driver" in f.reason and "/fake_robot" not in f.reason
 
 
-# -- no subscriber -------------------------------------------------------------------------------
+# -- no subscriber --------------------------------------------------------------------------------
 def test_no_subscriber_only_while_a_mission_runs() -> None:
     assert no_subscriber("/cmd_vel", [], mission_running=False) is None
     f = no_subscriber("/r1/cmd_vel", [], mission_running=True)
@@ -66,7 +67,7 @@ def test_no_subscriber_only_while_a_mission_runs() -> None:
     assert no_subscriber("/cmd_vel", [("/tb3", TWIST)], mission_running=True) is None
 
 
-# -- no odometry -----------------------------------------------------------------------------------
+# -- no odometry ----------------------------------------------------------------------------------
 def test_no_odometry_names_the_resolved_topic_and_the_ones_that_exist() -> None:
     topics = [("/robot1/odom", [ODOMETRY]), ("/robot1/cmd_vel", [TWIST_STAMPED]),
               ("/other/odometry/filtered", [ODOMETRY]), ("/chatter", ["std_msgs/msg/String"])]
@@ -93,8 +94,8 @@ def test_an_odometry_publisher_is_healthy() -> None:
 
 
 # -- graph timing ---------------------------------------------------------------------------------
-def _graph(g: GraphHealth, t: float, *, subs=(ROBOT,), running=True, pubs=(("/fake_robot", ODOMETRY),),
-           fresh=False) -> list[Finding]:
+def _graph(g: GraphHealth, t: float, *, subs=(ROBOT,), running=True,
+           pubs=(("/fake_robot", ODOMETRY),), fresh=False) -> list[Finding]:
     return g.update(t, cmd_topic="/cmd_vel", cmd_type=TWIST_STAMPED, cmd_subscriptions=list(subs),
                     mission_running=running, odom_topic="/odom", odom_publishers=list(pubs),
                     topics=TOPICS_OK, odom_fresh=fresh)
@@ -132,7 +133,8 @@ def test_a_short_discovery_gap_is_not_reported() -> None:
     for k in range(40):
         t = k * GRAPH_PERIOD
         early = t < GRAPH_HOLD - 1e-9
-        seen += _graph(g, t, subs=[] if early else [ROBOT], pubs=[] if early else [("/r", ODOMETRY)])
+        seen += _graph(g, t, subs=[] if early else [ROBOT],
+                       pubs=[] if early else [("/r", ODOMETRY)])
     assert seen == []
 
 
@@ -150,7 +152,7 @@ def test_a_condition_that_clears_restarts_its_hold() -> None:
     assert [f.name for f in _graph(g, 2.2, subs=[])] == ["no_subscriber"]
 
 
-# -- no motion ----------------------------------------------------------------------------------------
+# -- no motion ------------------------------------------------------------------------------------
 def test_stall_reported_at_stall_timeout_not_before() -> None:
     w = MotionWatch(stall_timeout=3.0)
     dt, pose = 0.05, Pose(1.0, 2.0, 0.3)
@@ -192,7 +194,8 @@ def test_slow_motion_and_turning_in_place_are_motion() -> None:
     w = MotionWatch(3.0)
     for k in range(400):                          # turning on the spot at 0.05 rad/s
         t = 0.05 * k
-        assert w.update(t, (0.0, 0.05), Pose(0.0, 0.0, math.remainder(0.05 * t + 3.1, math.tau))) is None
+        heading = math.remainder(0.05 * t + 3.1, math.tau)      # across the +-pi wrap
+        assert w.update(t, (0.0, 0.05), Pose(0.0, 0.0, heading)) is None
 
 
 @dataclass
@@ -245,7 +248,7 @@ def test_motors_off_mid_mission_is_reported_within_the_timeout_plus_a_step() -> 
     assert 4.0 + 3.0 <= t <= 4.0 + 3.0 + 0.1
 
 
-# -- the board ---------------------------------------------------------------------------------------
+# -- the board ------------------------------------------------------------------------------------
 def test_board_reports_onset_change_and_clear_once() -> None:
     b = HealthBoard()
     a = Finding("no_odometry", Level.WARN, "no odometry on /odom")

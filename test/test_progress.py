@@ -4,6 +4,7 @@ and a verdict (never an exception) for missing, corrupt and foreign files."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -44,7 +45,8 @@ def test_hash_is_the_same_in_another_process() -> None:
             f"m = l({str(MISSIONS / 'paper_case2.yaml')!r}); "
             "print(h(m.waypoints, m.tolerance, m.goal_tolerance))")
     env = dict(os.environ, PYTHONHASHSEED="12345")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True)
     assert out.stdout.strip() == mission_hash(m.waypoints, m.tolerance, m.goal_tolerance)
 
 
@@ -54,7 +56,7 @@ def test_hash_changes_with_any_waypoint_or_tolerance() -> None:
     for i in range(len(WPS)):
         for field in range(3):
             vals = list(WPS[i])
-            vals[field] = float(__import__("math").nextafter(vals[field], 10.0))  # one ulp
+            vals[field] = math.nextafter(vals[field], 10.0)  # one ulp
             wps = WPS[:i] + (Pose(*vals),) + WPS[i + 1:]
             seen.add(mission_hash(wps, 0.1, 1e-3))
     seen.add(mission_hash(WPS, 0.1000001, 1e-3))
@@ -65,7 +67,8 @@ def test_hash_changes_with_any_waypoint_or_tolerance() -> None:
 
 
 def test_hash_treats_negative_zero_as_zero() -> None:
-    assert mission_hash([Pose(-0.0, 0.0, -0.0)], 0.1, 1e-3) == mission_hash([Pose(0.0, 0.0, 0.0)], 0.1, 1e-3)
+    zero = mission_hash([Pose(0.0, 0.0, 0.0)], 0.1, 1e-3)
+    assert mission_hash([Pose(-0.0, 0.0, -0.0)], 0.1, 1e-3) == zero
 
 
 # -- paths ------------------------------------------------------------------------------------
@@ -202,7 +205,8 @@ def test_interrupted_write_leaves_the_old_record(tmp_path: Path, monkeypatch: py
     elif where == "at_fsync":
         monkeypatch.setattr(pg.os, "fsync", lambda fd: (_ for _ in ()).throw(Interrupted("fsync")))
     else:
-        monkeypatch.setattr(pg.os, "replace", lambda a, b: (_ for _ in ()).throw(Interrupted("rename")))
+        monkeypatch.setattr(pg.os, "replace",
+                            lambda a, b: (_ for _ in ()).throw(Interrupted("rename")))
     with pytest.raises(Interrupted):
         write_progress(f, _record(2))
     monkeypatch.undo()
@@ -211,8 +215,8 @@ def test_interrupted_write_leaves_the_old_record(tmp_path: Path, monkeypatch: py
     assert _leftovers(tmp_path) == []
 
 
-def test_the_interruption_check_catches_an_in_place_writer(tmp_path: Path,
-                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_interruption_check_catches_an_in_place_writer(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Negative control: the same crash in a writer that writes in place tears the file, so the
     test above would fail for such a writer."""
     f = tmp_path / "p.json"

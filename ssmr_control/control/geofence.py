@@ -71,7 +71,8 @@ class Geofence:
         """``x in [a, b] m, y in [c, d] m`` (or ``off``)."""
         if not self.enabled:
             return "off"
-        return (f"x in [{self.x_min:g}, {self.x_max:g}] m, y in [{self.y_min:g}, {self.y_max:g}] m")
+        return (f"x in [{self.x_min:g}, {self.x_max:g}] m, "
+                f"y in [{self.y_min:g}, {self.y_max:g}] m")
 
     def outside_by(self, x: float, y: float) -> float:
         """Euclidean distance from ``(x, y)`` [m] to the box; 0 inside or on it, and when off.

@@ -111,7 +111,8 @@ def type_mismatch(topic: str, own_type: str, subscriptions: Sequence[Endpoint]) 
         f"{_type_hint(own_type, others[0])}"))
 
 
-def no_subscriber(topic: str, subscriptions: Sequence[Endpoint], mission_running: bool) -> Finding | None:
+def no_subscriber(topic: str, subscriptions: Sequence[Endpoint],
+                  mission_running: bool) -> Finding | None:
     """WARN when a mission runs and nobody (of any type) subscribes to ``topic``."""
     if not mission_running or subscriptions:
         return None
@@ -131,7 +132,8 @@ def no_odometry(topic: str, publishers: Sequence[Endpoint],
     """
     if any(t == ODOMETRY for _, t in publishers):
         return None
-    reason = f"no odometry: nothing publishes {ODOMETRY} on {topic}, the topic this controller waits on"
+    reason = (f"no odometry: nothing publishes {ODOMETRY} on {topic}, "
+              "the topic this controller waits on")
     wrong = sorted({t for _, t in publishers})
     if wrong:
         reason += f" (its publishers {_nodes(publishers)} send {', '.join(wrong)})"
@@ -175,17 +177,20 @@ class GraphHealth:
         h = self._holds.setdefault(name, _Hold(hold))
         return finding if h.update(now, finding is not None) else None
 
-    def update(self, now: float, *, cmd_topic: str, cmd_type: str, cmd_subscriptions: Sequence[Endpoint],
-               mission_running: bool, odom_topic: str, odom_publishers: Sequence[Endpoint],
-               topics: Sequence[tuple[str, Sequence[str]]], odom_fresh: bool = False) -> list[Finding]:
+    def update(self, now: float, *, cmd_topic: str, cmd_type: str,
+               cmd_subscriptions: Sequence[Endpoint], mission_running: bool, odom_topic: str,
+               odom_publishers: Sequence[Endpoint], topics: Sequence[tuple[str, Sequence[str]]],
+               odom_fresh: bool = False) -> list[Finding]:
         """Findings at ``now`` [s]. ``odom_fresh``: odometry is arriving, which disproves
         ``no_odometry`` whatever the graph says (it may lag behind the data)."""
         out = [
-            self._held("type_mismatch", now, type_mismatch(cmd_topic, cmd_type, cmd_subscriptions), 0.0),
-            self._held("no_subscriber", now, no_subscriber(cmd_topic, cmd_subscriptions, mission_running),
-                       self.hold),
+            self._held("type_mismatch", now,
+                       type_mismatch(cmd_topic, cmd_type, cmd_subscriptions), 0.0),
+            self._held("no_subscriber", now,
+                       no_subscriber(cmd_topic, cmd_subscriptions, mission_running), self.hold),
             self._held("no_odometry", now,
-                       None if odom_fresh else no_odometry(odom_topic, odom_publishers, topics), self.hold),
+                       None if odom_fresh else no_odometry(odom_topic, odom_publishers, topics),
+                       self.hold),
         ]
         return [f for f in out if f is not None]
 
@@ -220,7 +225,8 @@ class MotionWatch:
         self._anchor = None
         self._peak = (0.0, 0.0)
 
-    def update(self, now: float, cmd: tuple[float, float] | None, pose: Pose | None) -> Finding | None:
+    def update(self, now: float, cmd: tuple[float, float] | None,
+               pose: Pose | None) -> Finding | None:
         """The finding, once (and as long as) the robot is stalled; else ``None``."""
         if self.stalled is not None:
             return self.stalled
@@ -243,7 +249,8 @@ class MotionWatch:
         if now - t0 < self.stall_timeout:
             return None
         self.stalled = Finding("no_motion", Level.ERROR, (
-            f"no motion: commanded up to |v|={self._peak[0]:.3f} m/s, |w|={self._peak[1]:.3f} rad/s "
+            f"no motion: commanded up to |v|={self._peak[0]:.3f} m/s, "
+            f"|w|={self._peak[1]:.3f} rad/s "
             f"for {now - t0:.1f} s (stall_timeout {self.stall_timeout:g} s) but odometry moved "
             f"{dist:.4f} m and turned {turn:.4f} rad (motors off, emergency stop, blocked, or the "
             "commands do not reach the robot): robot stopped, mission failed"))
