@@ -5,20 +5,26 @@ No ROS here: :class:`RunRecord` holds plain tuples that :class:`~.monitor.Monito
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
 
-from ssmr_control.core.metrics import gamma, max_wheel_speed, path_length, sigma_series
+from ssmr_control.core.metrics import sigma_series
+from ssmr_control.core.params import ControlParams
 from ssmr_control.core.transforms import Pose
+from ssmr_control.evaluation.run import (
+    MISSION_KEYS,
+    EvaluationError,
+    RunData,
+    evaluate,
+    hold,
+)
 
 __all__ = ["RunRecord", "RunSeries", "run_series", "run_metrics", "METRIC_KEYS", "TERMINAL"]
 
 #: The keys of ``ssmr sim mission --json``, in order.
-METRIC_KEYS = ("law", "mission", "reached", "total", "completed", "gamma_pos", "gamma_pose",
-               "gamma_pos_max", "t_end", "path_length", "max_wheel_speed")
+METRIC_KEYS = MISSION_KEYS
 TERMINAL = ("succeeded", "failed")
 
 
@@ -60,15 +66,6 @@ def _window(rows: Sequence[tuple[float, ...]], t0: float | None, t1: float | Non
     return a[keep]
 
 
-def hold(t_samples: np.ndarray, t_values: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Zero-order hold of ``values`` (given at ``t_values``) onto ``t_samples``; 0 before the first."""
-    if len(t_values) == 0:
-        return np.zeros(len(t_samples))
-    i = np.searchsorted(t_values, t_samples, side="right") - 1
-    out = np.where(i >= 0, values[np.clip(i, 0, None)], 0.0)
-    return out
-
-
 @dataclass(frozen=True)
 class RunSeries:
     """Aligned series of one run, on the odometry samples: for plots."""
@@ -104,41 +101,23 @@ def run_series(rec: RunRecord, waypoints: Sequence[Pose]) -> RunSeries:
     return RunSeries(t - (t0 if t0 is not None else t[0]), od[:, 1], od[:, 2], od[:, 3], v, w, sigma)
 
 
-def run_metrics(rec: RunRecord, *, law: str, mission: str, waypoints: Sequence[Pose], c: float) -> dict[str, Any]:
-    """The ``ssmr sim mission`` metrics from what was received over DDS.
+def run_metrics(rec: RunRecord, *, law: str, mission: str, waypoints: Sequence[Pose],
+                c: float) -> dict[str, Any]:
+    """The ``ssmr sim mission`` metrics of a run received over DDS, through the one
+    evaluation path (:meth:`RunData.from_record` -> :func:`evaluate`):
 
     - ``reached``, ``total``, ``completed``: from the controller's last status;
-    - ``gamma_*``, ``path_length``: from odometry between start and end (metrics of Section 5.3);
-    - ``t_end``: controller time from ``running`` to ``succeeded``/``failed`` [s] (or to the
-      last odometry if the run timed out);
+    - ``gamma_*``, ``path_length``: from odometry between start and end (Section 5.3);
+    - ``t_end``: from ``running`` to ``succeeded``/``failed`` [s] (or the last odometry);
     - ``max_wheel_speed``: ``max |v +- c w|`` over the cmd_vel received (eq. 20) [m/s].
     """
-    last = rec.last_status or {}
-    t0, t1 = rec.t_running(), rec.t_terminal()
-    od = _window(rec.odom, t0, t1)
-    cm = _window(rec.cmd, t0, t1)
-    if od.size:
-        g = gamma(od[:, 1], od[:, 2], od[:, 3], waypoints)
-        plen = path_length(od[:, 1], od[:, 2])
-    else:
-        g = gamma(np.zeros(0), np.zeros(0), np.zeros(0), waypoints)
-        plen = 0.0
-    if t0 is None:
-        t_end = 0.0
-    elif t1 is not None:
-        t_end = t1 - t0
-    else:
-        t_end = float(od[-1, 0] - t0) if od.size else 0.0
-    mws = max_wheel_speed(cm[:, 1], cm[:, 2], c) if cm.size else 0.0
-
-    def clean(x: float) -> float | None:
-        return float(x) if math.isfinite(x) else None
-
-    return {
-        "law": law, "mission": mission,
-        "reached": int(last.get("reached", 0)), "total": int(last.get("total", len(waypoints))),
-        "completed": last.get("state") == "succeeded",
-        "gamma_pos": [clean(v) for v in g.pos], "gamma_pose": [clean(v) for v in g.pose],
-        "gamma_pos_max": clean(g.pos_max), "t_end": float(t_end), "path_length": float(plen),
-        "max_wheel_speed": float(mws),
-    }
+    empty = {"law": law, "mission": mission, "reached": 0, "total": len(waypoints),
+             "completed": False, "gamma_pos": [None] * len(waypoints),
+             "gamma_pose": [None] * len(waypoints), "gamma_pos_max": None, "t_end": 0.0,
+             "path_length": 0.0, "max_wheel_speed": 0.0}
+    try:
+        ev = evaluate(RunData.from_record(rec, len(waypoints)), waypoints,
+                      params=ControlParams(c=c), settle=0.0)
+    except EvaluationError:
+        return empty
+    return ev.mission_dict(law, mission)

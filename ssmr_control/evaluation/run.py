@@ -38,6 +38,7 @@ from ssmr_control.core.metrics import (
     drift_max,
     gamma,
     max_wheel_speed,
+    path_length,
     saturated_fraction,
     sigma_series,
     tau,
@@ -51,6 +52,8 @@ __all__ = [
     "Evaluation",
     "JSON_KEYS",
     "REFERENCE_KEYS",
+    "MISSION_KEYS",
+    "finite_or_none",
     "active_indices",
     "sigma_active",
     "reached_count",
@@ -59,12 +62,15 @@ __all__ = [
     "evaluate",
 ]
 
-#: ``ssmr eval --json`` keys, in order (issue 4); :data:`REFERENCE_KEYS` are added with a reference.
+#: ``ssmr eval --json`` keys, in order; :data:`REFERENCE_KEYS` are added with a reference.
 JSON_KEYS = (
     "topics", "duration", "sigma_i", "sigma_ss", "tau", "reached", "total", "gamma_pos",
     "gamma_pose", "gamma_pos_max", "max_wheel_speed", "saturated_fraction", "cmd_rate",
 )
 REFERENCE_KEYS = ("drift_max", "delay")
+#: ``ssmr sim mission --json`` and ``ssmr bringup --json`` keys, in order (one run of Table 5).
+MISSION_KEYS = ("law", "mission", "reached", "total", "completed", "gamma_pos", "gamma_pose",
+                "gamma_pos_max", "t_end", "path_length", "max_wheel_speed")
 #: After the controller reports the end, the robot comes to rest on the zero command; the
 #: window keeps this long [s] so that Sigma_ss is the pose it stops at (steady state).
 SETTLE = 0.5
@@ -72,6 +78,14 @@ SETTLE = 0.5
 
 class EvaluationError(ValueError):
     """A run cannot be evaluated (no samples in its window, mismatched arrays)."""
+
+
+def finite_or_none(x: Any) -> float | None:
+    """A float for JSON: ``None`` for None, nan or inf."""
+    if x is None:
+        return None
+    f = float(x)
+    return f if math.isfinite(f) else None
 
 
 def hold(t_samples: np.ndarray, t_values: np.ndarray, values: np.ndarray, before: float = 0.0) -> np.ndarray:
@@ -112,6 +126,30 @@ class RunData:
     topics: dict[str, str | None] = field(default_factory=dict)
     t_origin_ns: int = 0
     source: str = ""
+    reported_reached: int | None = None
+    reported_completed: bool | None = None
+
+    @classmethod
+    def from_trajectory(cls, traj: Any, source: str = "simulation") -> "RunData":
+        """A simulated run (:class:`~ssmr_control.core.sim.Trajectory`): every sample, and
+        the follower's own count of way-points reached."""
+        return cls(t=traj.t, x=traj.x, y=traj.y, theta=traj.theta, t_cmd=traj.t,
+                   v_cmd=traj.v, w_cmd=traj.w, reported_reached=int(traj.reached),
+                   reported_completed=bool(traj.completed), source=source)
+
+    @classmethod
+    def from_record(cls, rec: Any, total: int) -> "RunData":
+        """What a monitor received over DDS (:class:`~ssmr_control.evaluation.report.RunRecord`):
+        odometry and commands by stamp, the window from the controller's ``running`` to its
+        ``succeeded``/``failed`` status, and its last count of way-points reached."""
+        od = np.asarray(rec.odom, float).reshape(-1, 4)
+        cm = np.asarray(rec.cmd, float).reshape(-1, 3)
+        last = rec.last_status or {}
+        return cls(t=od[:, 0], x=od[:, 1], y=od[:, 2], theta=od[:, 3], t_cmd=cm[:, 0],
+                   v_cmd=cm[:, 1], w_cmd=cm[:, 2], t_start=rec.t_running(),
+                   t_stop=rec.t_terminal(), reported_reached=int(last.get("reached", 0)),
+                   reported_completed=last.get("state") == "succeeded" and int(
+                       last.get("total", total)) == total, source="dds")
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -214,8 +252,7 @@ def arrival_tau(t: np.ndarray, sigma: np.ndarray, index: np.ndarray, total: int,
     return None if leg is None else float(t[k0] - t[0] + leg)
 
 
-def _clean(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
+_clean = finite_or_none
 
 
 @dataclass(frozen=True)
@@ -237,6 +274,8 @@ class Evaluation:
     cmd_rate: float | None = None
     drift_max: float | None = None
     delay: float | None = None
+    path_length: float | None = None
+    completed: bool | None = None
     run: RunData | None = field(default=None, repr=False, compare=False)
     sigma: np.ndarray | None = field(default=None, repr=False, compare=False)
     index: np.ndarray | None = field(default=None, repr=False, compare=False)
@@ -254,6 +293,18 @@ class Evaluation:
                 v = _clean(v)
             out[k] = v
         return out
+
+    def mission_dict(self, law: str, mission: str) -> dict[str, Any]:
+        """The ``ssmr sim mission`` / ``ssmr bringup`` object: :data:`MISSION_KEYS`."""
+        return {
+            "law": law, "mission": mission, "reached": int(self.reached or 0),
+            "total": int(self.total or 0), "completed": bool(self.completed),
+            "gamma_pos": [_clean(a) for a in self.gamma_pos or ()],
+            "gamma_pose": [_clean(a) for a in self.gamma_pose or ()],
+            "gamma_pos_max": _clean(self.gamma_pos_max), "t_end": float(self.duration),
+            "path_length": float(self.path_length or 0.0),
+            "max_wheel_speed": float(self.max_wheel_speed or 0.0),
+        }
 
 
 def evaluate(
@@ -274,17 +325,22 @@ def evaluate(
     w = run.window(settle)
     t, x, y, th = w.t, w.x, w.y, w.theta
     duration = float(t[-1] - t[0]) if t.size else 0.0
-    fields_: dict[str, Any] = {"topics": dict(run.topics), "duration": duration, "run": w}
+    fields_: dict[str, Any] = {"topics": dict(run.topics), "duration": duration, "run": w,
+                               "path_length": path_length(x, y)}
     if waypoints:
         wps = [Pose(*p) for p in waypoints]
         idx = active_indices(x, y, th, wps, tolerance)
         sig = sigma_active(x, y, th, wps, idx)
         g = gamma(x, y, th, wps)
         sigma_goal_end = float(sigma_series(x[-1:], y[-1:], th[-1:], wps[-1])[0])
+        reached = (reached_count(sig, idx, len(wps), goal_tolerance)
+                   if run.reported_reached is None else run.reported_reached)
+        completed = (reached == len(wps) if run.reported_completed is None
+                     else run.reported_completed)
         fields_.update(
             sigma_i=float(sig[0]), sigma_ss=sigma_goal_end,
-            tau=arrival_tau(t, sig, idx, len(wps)),
-            reached=reached_count(sig, idx, len(wps), goal_tolerance), total=len(wps),
+            tau=arrival_tau(t, sig, idx, len(wps)), completed=completed,
+            reached=reached, total=len(wps),
             gamma_pos=g.pos, gamma_pose=g.pose, gamma_pos_max=g.pos_max, sigma=sig, index=idx,
         )
     if len(w.t_cmd):
