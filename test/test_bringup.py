@@ -10,12 +10,9 @@ import sys
 import pytest
 
 from rosutil import MISSIONS, REPO, write_mission
-from ssmr_control.core.laws import make_law
-from ssmr_control.core.params import ControlParams
-from ssmr_control.core.sim import MissionSummary, simulate
+from ssmr_control.control.closedloop import node_configs, run_configs
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission
-from ssmr_control.control.config import NODE_TERMINAL_RADIUS
 from ssmr_control.evaluation.report import METRIC_KEYS
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
@@ -36,11 +33,9 @@ def bringup(*args: str, timeout: float = 150.0) -> tuple[int, dict | None, str]:
 
 
 def _reference(mission):
-    """The core simulation of the same loop: 20 Hz commands held, RK4 at 1 ms, the node's final alignment."""
-    law = make_law("robust", ControlParams(terminal_radius=NODE_TERMINAL_RADIUS))
-    return MissionSummary.of(simulate(law, mission.start, mission.waypoints,
-                                      tolerance=mission.tolerance, goal_tolerance=mission.goal_tolerance,
-                                      control_dt=0.05))
+    """The nodes' own loop without DDS (control/closedloop), with the nodes' default parameters."""
+    ctl, robot = node_configs({"law": "robust"}, {"initial_pose": list(mission.start_pose())})
+    return run_configs(ctl, robot, mission).summary()
 
 
 def test_paper_case2_completes_over_dds_in_lockstep_like_the_simulation():
