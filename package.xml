@@ -28,6 +28,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- rosbags and mcap are not in rosdep; pip install rosbags mcap (see README). -->
+  <!-- MuJoCo (PyPI mujoco 4.x) for the physics plant only (fake_robot plant:=mujoco);
+       imported only then. A pip rosdep key; without it: pip install mujoco. -->
+  <exec_depend>python3-mujoco-pip</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

@@ -56,6 +56,13 @@ class Measurement:
         v_right: right track speed, eq. 20 [m/s].
         wheel_angle_left: integrated left wheel angle [rad].
         wheel_angle_right: integrated right wheel angle [rad].
+        ground_truth: the true pose of the body reference point, where a motion-capture marker
+            would be (physics plant only; ``None`` on the kinematic plant, whose ``pose`` is
+            already the truth) [m, m, rad].
+        gyro_z: the IMU yaw rate (physics plant only) [rad/s].
+        imu_yaw: the IMU heading, noise included (physics plant only) [rad].
+        wheel_rate_left: measured left wheel joint rate (physics plant only) [rad/s].
+        wheel_rate_right: measured right wheel joint rate (physics plant only) [rad/s].
     """
 
     t: float
@@ -67,6 +74,11 @@ class Measurement:
     v_right: float
     wheel_angle_left: float
     wheel_angle_right: float
+    ground_truth: Pose | None = None
+    gyro_z: float | None = None
+    imu_yaw: float | None = None
+    wheel_rate_left: float | None = None
+    wheel_rate_right: float | None = None
 
 
 class MeasurementStage(Protocol):
