@@ -32,6 +32,7 @@ def _dist(a: Pose, b: Pose) -> float:
 
 def test_model_is_package_data() -> None:
     p = package_file(*MODEL_FILE)
+    assert MujocoPlant().model_path == p
     text = p.read_text()
     assert 'cone="elliptic"' in text and 'integrator="implicitfast"' in text
 

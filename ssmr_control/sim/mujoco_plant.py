@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -112,9 +113,12 @@ def _model_path(params: MujocoParams) -> Path:
         if not p.is_file():
             raise MujocoPlantError(f"MuJoCo plant: model_file {p} does not exist")
         return p
-    from ssmr_control.io.resources import package_file
-
-    return package_file(*MODEL_FILE)
+    # importlib.resources, as ssmr_control.io.resources.package_file (sim may not import io)
+    p = Path(str(resources.files("ssmr_control").joinpath(*MODEL_FILE)))
+    if not p.is_file():
+        raise MujocoPlantError(f"MuJoCo plant: packaged model not found at {p} "
+                               "(is models/*.xml in setup.py package_data?)")
+    return p
 
 
 def build_model(params: MujocoParams = MujocoParams()) -> Any:
@@ -197,6 +201,7 @@ class MujocoPlant:
         self._mj = mujoco
         self._np = np
         self.params = params
+        self.model_path = _model_path(params)
         self.model = build_model(params)
         self.data = mujoco.MjData(self.model)
         self.c = float(c)
