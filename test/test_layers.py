@@ -1,0 +1,100 @@
+"""The package's layers import one way, and the pure layers import no ROS.
+
+Read from the source with :mod:`ast` (function-level imports included), so a lazy import
+cannot hide a dependency. The layer of a module is its first package under
+``ssmr_control``; ``plotting`` is a module of its own. The order (README, Layout)::
+
+    core <- evaluation <- io (+ plotting) <- sim <- control <- ros <- orchestration <- cli
+
+``paper`` and ``bench`` may import every layer below ``cli``; only ``cli`` imports them.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / "ssmr_control"
+
+PURE = {"core", "sim", "control", "evaluation", "io", "plotting"}
+#: layer -> the layers it may import (itself always).
+ALLOWED: dict[str, set[str]] = {
+    "core": set(),
+    "evaluation": {"core"},
+    "io": {"core", "evaluation"},
+    "plotting": {"core", "evaluation", "io"},
+    "sim": {"core", "evaluation", "io"},
+    "control": {"core", "evaluation", "io", "sim"},
+}
+ALLOWED["ros"] = PURE - {"ros"}
+ALLOWED["orchestration"] = ALLOWED["ros"] | {"ros"}
+ALLOWED["paper"] = ALLOWED["orchestration"] | {"orchestration"}
+ALLOWED["bench"] = ALLOWED["paper"] | {"cli"}  # it times the command line too
+ALLOWED["cli"] = ALLOWED["orchestration"] | {"orchestration", "paper", "bench"}
+ALLOWED["models"] = set()
+#: Top-level names that mean ROS: rclpy and the message packages.
+ROS = {"rclpy", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "std_srvs",
+       "rcl_interfaces", "rosgraph_msgs", "diagnostic_msgs", "visualization_msgs", "tf2_msgs",
+       "builtin_interfaces", "launch", "launch_ros"}
+
+
+def _layer(path: Path) -> str:
+    rel = path.relative_to(PKG).parts
+    return "plotting" if rel[0] == "plotting.py" else rel[0]
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    """``(line, absolute module)`` of every import in the file."""
+    tree = ast.parse(path.read_text(), str(path))
+    pkg = ["ssmr_control", *path.relative_to(PKG).parts[:-1]]
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg[: len(pkg) - node.level + 1]
+                out.append((node.lineno, ".".join(base + ([node.module] if node.module else []))))
+            else:
+                out.append((node.lineno, node.module or ""))
+    return out
+
+
+MODULES = sorted(p for p in PKG.rglob("*.py") if p.parent != PKG or p.name == "plotting.py")
+
+
+def test_every_module_belongs_to_a_known_layer():
+    layers = {_layer(p) for p in MODULES}
+    assert layers <= set(ALLOWED), f"modules outside the layers: {sorted(layers - set(ALLOWED))}"
+    loose = sorted(p.name for p in PKG.glob("*.py") if p.name not in ("__init__.py", "plotting.py"))
+    assert not loose, f"modules loose at the package root: {loose}"
+
+
+def violations(layer: str, imports: list[tuple[int, str]]) -> list[str]:
+    """What breaks the rules among ``imports`` of a module in ``layer``."""
+    bad = []
+    for line, mod in imports:
+        parts = mod.split(".")
+        if parts[0] == "ssmr_control" and len(parts) > 1:
+            target = parts[1]
+            if target != layer and target not in ALLOWED[layer]:
+                bad.append(f"line {line}: {mod} ({layer} may import {sorted(ALLOWED[layer])})")
+        if layer in PURE and parts[0] in ROS:
+            bad.append(f"line {line}: {mod} (the {layer} layer imports no ROS)")
+    return bad
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PKG)))
+def test_imports_run_one_way(path):
+    bad = violations(_layer(path), _imports(path))
+    assert not bad, "\n".join(bad)
+
+
+def test_the_checker_reports_a_forbidden_import():
+    """The rule is live: a core module importing the ROS layer or rclpy is reported, as is
+    sim importing control; control importing sim is allowed."""
+    assert len(violations("core", [(1, "ssmr_control.ros.controller"), (2, "rclpy.node")])) == 2
+    assert len(violations("sim", [(1, "ssmr_control.control.step")])) == 1
+    assert violations("control", [(1, "ssmr_control.sim.plant"), (2, "numpy")]) == []
