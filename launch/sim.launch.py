@@ -1,73 +1,90 @@
 """Fake robot + controller on a ROS 2 install: ``ros2 launch ssmr_control sim.launch.py``.
 
-Arguments (``name:=value``):
+Arguments (``name:=value``; ``ros2 launch ssmr_control sim.launch.py --show-args`` lists them):
+``mission_file``, ``law``, ``params_file``, ``use_stamped_cmd_vel``, ``x_icr_plant`` (the fake
+robot's x_ICR [m], to study mismatch), ``start_x``, ``start_y``, ``start_theta`` (the fake
+robot's start [m, m, rad]), ``quantize``, ``faults`` (comma-separated profiles, ``none``; see
+``docs/reliability.md``) and ``fault_seed``.
 
-- ``mission_file``: mission YAML (default: the installed ``config/missions/paper_case2.yaml``);
-- ``law``: posture law (default ``robust``);
-- ``params_file``: parameters of both nodes (default: the installed ``config/ssmr_params.yaml``);
-- ``use_stamped_cmd_vel``: TwistStamped (``true``, default) or Twist on ``cmd_vel``, both nodes;
-- ``x_icr_plant``: the fake robot's ICR offset [m], to study mismatch (default 0.045);
-- ``start_x``, ``start_y``, ``start_theta``: the fake robot's initial pose (default 0, 0, 0.5,
-  the start of paper case 2);
-- ``quantize``: emulate the OpenCR bridge's int32(x*100) dead band (default ``false``);
-- ``faults``: fault profiles for the fake robot, comma-separated (``drop30,noise``; default
-  none; see ``docs/reliability.md``), ``fault_seed``: their seed (default 0).
+Which value a node gets: a launch argument the user gave > the ``params_file`` > (the fake
+robot's start only) the mission's ``start:``, else the origin > the node default. Every
+argument defaults to ``''``, "not given", so an unset argument never overrides the params
+file. The mission is ``mission_file``, else the params file's, else the installed
+``config/missions/paper_case2.yaml``. The mapping is
+:func:`ssmr_control.control.launch_args.launch_plan`; it is tested without ``launch``.
 
-The controller starts the mission on its own (``autostart``). Follow it with
-``ros2 topic echo /controller/status`` or RViz (``/controller/path``, ``/controller/markers``).
+The controller starts the mission on its own (``autostart``, unless the params file turns it
+off). Follow it with ``ros2 topic echo /controller/status`` or RViz (``/controller/path``,
+``/controller/markers``).
 
-The ``launch`` imports are inside :func:`generate_launch_description`, so this file can be
-imported (and byte-compiled by the tests) where ``launch`` is not installed.
+The ``launch`` imports are inside the functions, so this file can be imported (and
+byte-compiled by the tests) where ``launch`` is not installed.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import tempfile
+
+
+def _remove(path: str) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+def _write_overrides(node: str, text: str) -> str:
+    """The overrides of ``node`` as a parameter file, removed when ``ros2 launch`` exits."""
+    fd, path = tempfile.mkstemp(prefix=f"ssmr_launch_{node}_", suffix=".yaml")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text)
+    atexit.register(_remove, path)
+    return path
+
+
+def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved arguments -> nodes)
+    from ament_index_python.packages import get_package_share_directory
+    from launch.actions import LogInfo
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    from ssmr_control.control.launch_args import (
+        LAUNCH_ARGUMENTS,
+        NODES,
+        given_arguments,
+        launch_plan,
+        read_params_file,
+    )
+
+    share = get_package_share_directory("ssmr_control")
+    given = given_arguments({a.name: LaunchConfiguration(a.name).perform(context)
+                             for a in LAUNCH_ARGUMENTS})
+    params_file = given.get("params_file")
+    parsed = read_params_file(params_file) if params_file else None
+    plan = launch_plan(
+        given, parsed,
+        default_mission=os.path.join(share, "config", "missions", "paper_case2.yaml"),
+        namespace=context.launch_configurations.get("ros_namespace") or "/",
+    )
+    actions = [LogInfo(msg="ssmr_control sim.launch.py: " + plan.summary())]
+    for node in NODES:
+        parameters = [params_file] if params_file else []
+        text = plan.override_yaml(node)
+        if text:
+            parameters.append(_write_overrides(node, text))   # after the params file: it wins
+        actions.append(Node(package="ssmr_control", executable=node, name=node, output="screen",
+                            parameters=parameters))
+    return actions
 
 
 def generate_launch_description():  # noqa: D103  (the launch entry point)
-    from ament_index_python.packages import get_package_share_directory
     from launch import LaunchDescription
-    from launch.actions import DeclareLaunchArgument
-    from launch.substitutions import LaunchConfiguration, PythonExpression
-    from launch_ros.actions import Node
-    from launch_ros.parameter_descriptions import ParameterValue
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
 
-    share = get_package_share_directory("ssmr_control")
-    defaults = {
-        "mission_file": os.path.join(share, "config", "missions", "paper_case2.yaml"),
-        "law": "robust",
-        "params_file": os.path.join(share, "config", "ssmr_params.yaml"),
-        "use_stamped_cmd_vel": "true",
-        "x_icr_plant": "0.045",
-        "start_x": "0.0",
-        "start_y": "0.0",
-        "start_theta": "0.5",
-        "quantize": "false",
-        "faults": "",
-        "fault_seed": "0",
-    }
-    args = [DeclareLaunchArgument(k, default_value=v) for k, v in defaults.items()]
-    cfg = {k: LaunchConfiguration(k) for k in defaults}
-    stamped = ParameterValue(cfg["use_stamped_cmd_vel"], value_type=bool)
-    start = PythonExpression(["[float(", cfg["start_x"], "), float(", cfg["start_y"], "), float(",
-                              cfg["start_theta"], ")]"])
-    fake_robot = Node(
-        package="ssmr_control", executable="fake_robot", name="fake_robot", output="screen",
-        parameters=[cfg["params_file"], {
-            "use_stamped_cmd_vel": stamped,
-            "x_icr": ParameterValue(cfg["x_icr_plant"], value_type=float),
-            "initial_pose": ParameterValue(start, value_type=None),
-            "quantize": ParameterValue(cfg["quantize"], value_type=bool),
-            "faults": ParameterValue(cfg["faults"], value_type=str),
-            "fault_seed": ParameterValue(cfg["fault_seed"], value_type=int),
-        }],
-    )
-    controller = Node(
-        package="ssmr_control", executable="controller", name="controller", output="screen",
-        parameters=[cfg["params_file"], {
-            "mission_file": cfg["mission_file"], "law": cfg["law"], "autostart": True,
-            "use_stamped_cmd_vel": stamped,
-        }],
-    )
-    return LaunchDescription([*args, fake_robot, controller])
+    from ssmr_control.control.launch_args import LAUNCH_ARGUMENTS, NOT_GIVEN
+
+    args = [DeclareLaunchArgument(a.name, default_value=NOT_GIVEN, description=a.description)
+            for a in LAUNCH_ARGUMENTS]
+    return LaunchDescription([*args, OpaqueFunction(function=_nodes)])
