@@ -42,8 +42,8 @@ def test_xicr_neg_variant_is_the_core_law_with_negative_icr():
 @pytest.mark.parametrize("x_icr", [0.045, -0.045])
 def test_eq13_15_identities_hold_to_rounding(x_icr):
     r = polar_identity_residuals(5000, seed=3, x_icr=x_icr)
-    assert r["rho_rel"] < 1e-12 and r["phi_abs"] < 1e-12
-    assert 0 < r["w_over_rho_max"] <= r["w_over_rho_bound"]
+    assert r.rho_rel < 1e-12 and r.phi_abs < 1e-12
+    assert 0 < r.w_over_rho_max <= r.w_over_rho_bound
 
 
 def test_stopping_on_position_completes_a_mission_the_literal_law_cannot():

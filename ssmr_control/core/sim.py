@@ -8,17 +8,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
-from ssmr_control.core.follower import FollowerStatus, WaypointFollower
+from ssmr_control.core.follower import FollowerStatus, FollowerStep, WaypointFollower
 from ssmr_control.core.laws import Law
 from ssmr_control.core.metrics import Gamma, gamma, max_wheel_speed, path_length, tau
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.transforms import Pose
 
-__all__ = ["Trajectory", "simulate", "simulate_posture", "PostureSummary", "MissionSummary"]
+__all__ = [
+    "Trajectory", "Follower", "FollowerFactory", "Stepper", "simulate", "simulate_posture",
+    "PostureSummary", "MissionSummary",
+]
 
 
 @dataclass
@@ -43,6 +46,18 @@ class Trajectory:
     law: str
     c: float = field(default=0.1435)
 
+    @classmethod
+    def from_rows(
+        cls, r: np.ndarray, waypoints: Sequence[Pose], *, completed: bool, reached: int,
+        law: str, c: float,
+    ) -> "Trajectory":
+        """Pack rows ``(t, x, y, theta, v, w, sigma, index)``, one per sample."""
+        return cls(
+            t=r[:, 0], x=r[:, 1], y=r[:, 2], theta=r[:, 3], v=r[:, 4], w=r[:, 5],
+            sigma=r[:, 6], index=r[:, 7].astype(int), waypoints=tuple(waypoints),
+            completed=completed, reached=reached, law=law, c=c,
+        )
+
     @property
     def t_end(self) -> float:
         return float(self.t[-1]) if self.t.size else 0.0
@@ -61,6 +76,21 @@ class Trajectory:
         return max_wheel_speed(self.v, self.w, self.c)
 
 
+class Follower(Protocol):
+    """What the loop needs of Algorithm 1: :class:`WaypointFollower`, or a variant of it."""
+
+    @property
+    def waypoints(self) -> tuple[Pose, ...]: ...
+
+    def step(self, pose: Pose) -> FollowerStep: ...
+
+
+#: ``(waypoints, law, tolerance, goal_tolerance) -> Follower``, e.g. :class:`WaypointFollower`.
+FollowerFactory = Callable[[Sequence[Pose], Law, float, float], Follower]
+#: One plant step ``(x, y, theta, v, w, x_icr, dt) -> (x, y, theta)``, e.g. RK4 on eq. 2.
+Stepper = Callable[[float, float, float, float, float, float, float], tuple[float, float, float]]
+
+
 def simulate(
     law: Law,
     start: Pose,
@@ -74,6 +104,8 @@ def simulate(
     integrator: str = "rk4",
     x_icr_plant: float | None = None,
     chi_plant: float | None = None,
+    follower: FollowerFactory = WaypointFollower,
+    plant: Stepper | None = None,
 ) -> Trajectory:
     """Run Algorithm 1 from ``start`` over ``waypoints`` until done or ``t_max`` [s].
 
@@ -90,19 +122,22 @@ def simulate(
         x_icr_plant: the plant's x_ICR [m], to study mismatch; default the law's.
         chi_plant: the plant's effective-track multiplier (it turns at ``w / chi_plant``
             for a command ``w``) [-]; default the law's ``chi``.
+        follower: builds Algorithm 1 from ``(waypoints, law, tolerance, goal_tolerance)``;
+            a different error, stopping rule or command is a different follower.
+        plant: the plant step, instead of ``integrator`` on eq. 2 (it may keep its own state).
     """
-    step_fn = INTEGRATORS[integrator]
+    step_fn = plant or INTEGRATORS[integrator]
     n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
     x_icr = law.params.x_icr if x_icr_plant is None else x_icr_plant
     chi = law.params.chi if chi_plant is None else chi_plant
-    follower = WaypointFollower(waypoints, law, tolerance, goal_tolerance)
+    alg1 = follower(waypoints, law, tolerance, goal_tolerance)
     n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
     rows = np.empty((n_max, 8))
     x, y, th = float(start.x), float(start.y), float(start.theta)
     h = dt * n_sub
     k = 0
     while True:
-        out = follower.step(Pose(x, y, th))
+        out = alg1.step(Pose(x, y, th))
         c = out.command
         rows[k] = (k * h, x, y, th, c.v, c.w, c.sigma, out.index)
         k += 1
@@ -110,18 +145,18 @@ def simulate(
             break
         for _ in range(n_sub):
             x, y, th = step_fn(x, y, th, c.v, c.w / chi, x_icr, dt)
-    r = rows[:k]
-    return Trajectory(
-        t=r[:, 0], x=r[:, 1], y=r[:, 2], theta=r[:, 3], v=r[:, 4], w=r[:, 5],
-        sigma=r[:, 6], index=r[:, 7].astype(int), waypoints=follower.waypoints,
-        completed=follower.status is FollowerStatus.SUCCEEDED, reached=follower.reached,
-        law=law.name, c=law.params.c,
+    done = out.status is FollowerStatus.SUCCEEDED
+    return Trajectory.from_rows(
+        rows[:k], alg1.waypoints, completed=done,
+        reached=len(alg1.waypoints) if done else out.index, law=law.name, c=law.params.c,
     )
 
 
-def simulate_posture(law: Law, start: Pose, goal: Pose = Pose(0.0, 0.0, 0.0), *, tol: float = 1e-3, **kw: object) -> Trajectory:
+def simulate_posture(
+    law: Law, start: Pose, goal: Pose = Pose(0.0, 0.0, 0.0), *, tol: float = 1e-3, **kw: Any
+) -> Trajectory:
     """Point stabilisation (Section 5.2): one target, stop once ``Sigma < tol``."""
-    return simulate(law, start, [goal], tolerance=tol, goal_tolerance=tol, **kw)  # type: ignore[arg-type]
+    return simulate(law, start, [goal], tolerance=tol, goal_tolerance=tol, **kw)
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,12 @@
-"""Hypotheses for the paper's results (method.md section 9), as simulations one can run.
+"""Hypotheses for the paper's results (``docs/method.md``, section 9), as simulations one can run.
 
 The literal eq. 16-17 on eq. 2 do not reproduce the paper's Tables 2, 3 and 5. Each
 :class:`Variant` here changes one thing the paper leaves open or might have done
 differently (a stopping rule, the ICR side, a sign convention, angle wrapping, atan2 for
 atan, the printed polar model as the plant, no saturation, ...), and
-:func:`run_variant` simulates it with Algorithm 1 exactly as :func:`ssmr_control.core.simulate`
-does otherwise. The ``literal`` variant is tested to give the core simulator's trajectory.
+:func:`run_variant` runs it in the loop of :func:`ssmr_control.core.simulate` (a follower
+and, for eq. 9, a plant hook). The ``literal`` variant is tested to give the core
+simulator's trajectory.
 
 numpy and math only (the law functions and the model come from the core).
 """
@@ -14,38 +15,41 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ssmr_control.core import ControlParams, Pose, Trajectory, make_law, saturate, wrap_angle
+from ssmr_control.core import ControlParams, Law, Pose, Trajectory, make_law, saturate, simulate
 from ssmr_control.core._ops import ARRAY, SCALAR
+from ssmr_control.core.follower import Command, FollowerStatus, FollowerStep
 from ssmr_control.core.laws import paper_law
-from ssmr_control.core.model import derivative, rk4_step
+from ssmr_control.core.model import derivative
+from ssmr_control.core.transforms import target_frame_error
 
 __all__ = [
-    "Variant",
-    "VARIANTS",
-    "run_variant",
-    "paper_law_atan2",
-    "paper_law_atan2_signed",
-    "paper_law_psi_flipped",
-    "polar_identity_residuals",
+    "Variant", "VARIANTS", "run_variant", "paper_law_atan2", "paper_law_atan2_signed",
+    "paper_law_psi_flipped", "IdentityCheck", "polar_identity_residuals",
 ]
 
 LawFn = Callable[[Any, Any, Any, ControlParams, Any], tuple[Any, Any]]
 
 
-def paper_law_atan2(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+def _eq16_17(rho: Any, phi: Any, psi: Any, p: ControlParams, ops: Any) -> tuple[Any, Any]:
+    """Eq. 16-17 on given polar coordinates ``(rho, phi, psi)``."""
+    cp, sp = ops.cos(psi), ops.sin(psi)
+    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+
+
+def paper_law_atan2(
+    ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
+) -> tuple[Any, Any]:
     """Eq. 16-17 on ordinary polar coordinates: ``rho = +sqrt(X^2 + Y^2)``, ``phi = atan2(Y, X)``.
 
     What a reader gets by writing ``atan2`` for the ``atan`` of eq. 4 and dropping sgn(X).
     """
-    rho = ops.hypot(ex, ey)
     phi = ops.atan2(ey, ex)
-    psi = phi - eth
-    cp, sp = ops.cos(psi), ops.sin(psi)
-    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+    return _eq16_17(ops.hypot(ex, ey), phi, phi - eth, p, ops)
 
 
 def paper_law_atan2_signed(
@@ -53,11 +57,8 @@ def paper_law_atan2_signed(
 ) -> tuple[Any, Any]:
     """Eq. 16-17 with the signed ``rho`` of eq. 3 but ``phi = atan2(Y, X)`` in (-pi, pi]."""
     s = ops.where(ex >= 0.0, 1.0, -1.0)
-    rho = s * ops.hypot(ex, ey)
     phi = ops.atan2(ey, ex)
-    psi = phi - eth
-    cp, sp = ops.cos(psi), ops.sin(psi)
-    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+    return _eq16_17(s * ops.hypot(ex, ey), phi, phi - eth, p, ops)
 
 
 def paper_law_psi_flipped(
@@ -69,11 +70,8 @@ def paper_law_psi_flipped(
     replaced by ``theta - psi = phi``.
     """
     s = ops.where(ex >= 0.0, 1.0, -1.0)
-    rho = s * ops.hypot(ex, ey)
     phi = ops.atan2(s * ey, ops.fabs(ex))
-    psi = eth - phi
-    cp, sp = ops.cos(psi), ops.sin(psi)
-    return rho * (p.k2 * phi * sp - p.k1 * cp), (rho / p.x_icr) * (p.k2 * phi * cp + p.k1 * sp)
+    return _eq16_17(s * ops.hypot(ex, ey), phi, eth - phi, p, ops)
 
 
 @dataclass(frozen=True)
@@ -109,10 +107,6 @@ class Variant:
     saturate: bool = True
     ratchet: bool = False
 
-    @property
-    def x_icr_plant(self) -> float:
-        return self.params.x_icr if self.plant_x_icr is None else self.plant_x_icr
-
 
 _NEG = ControlParams(x_icr=-0.045)
 
@@ -120,7 +114,8 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("literal", "as printed",
             "eq. 16-17 on eq. 2, Algorithm 2, heading error wrapped, stop at Sigma < tol"),
     Variant("stop_position", "stop on position only",
-            "stop (and switch way-points) when sqrt(X~^2 + Y~^2) < tol: the heading is not checked",
+            "stop (and switch way-points) when sqrt(X~^2 + Y~^2) < tol: "
+            "the heading is not checked",
             stop_on="position"),
     Variant("stop_components", "stop when |X~|, |Y~|, |theta~| < tol",
             "the printed Table 2 residuals are each below 1e-3 while Sigma_ss reaches 1.2e-3",
@@ -142,7 +137,8 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("psi_flipped", "psi = theta - phi",
             "the opposite reading of the angle psi in Figure 1", law=paper_law_psi_flipped),
     Variant("polar_plant", "plant = printed polar model eq. 9",
-            "the authors simulated their own eq. 9 (with its typos) instead of eq. 2", plant="eq9"),
+            "the authors simulated their own eq. 9 (with its typos) instead of eq. 2",
+            plant="eq9"),
     Variant("unicycle_plant", "plant with x_ICR = 0",
             "the ICR effect left out of the simulated plant (law still with x_ICR = 0.045)",
             plant_x_icr=0.0),
@@ -152,45 +148,86 @@ VARIANTS: tuple[Variant, ...] = (
             "the two most common simplifications together: a unicycle plant and atan2",
             law=paper_law_atan2, plant_x_icr=0.0),
     Variant("ratchet", "Algorithm 2 gains kept reduced",
-            "k1 <- zeta k1, k2 <- zeta k2 overwrite the gains for the rest of the run", ratchet=True),
+            "k1 <- zeta k1, k2 <- zeta k2 overwrite the gains for the rest of the run",
+            ratchet=True),
 )
 
 
-def _err(x: float, y: float, th: float, t: Pose, wrap: bool) -> tuple[float, float, float]:
-    c, s = math.cos(t.theta), math.sin(t.theta)
-    dx, dy = x - t.x, y - t.y
-    eth = th - t.theta
-    return c * dx + s * dy, -s * dx + c * dy, wrap_angle(eth) if wrap else eth
+class _VariantFollower:
+    """Algorithm 1 under a variant's error, stopping rule and command: the ``follower`` hook
+    of :func:`~ssmr_control.core.sim.simulate` (loop, plant and record are the core's)."""
+
+    def __init__(self, variant: Variant, waypoints: Sequence[Pose], law: Law, tolerance: float,
+                 goal_tolerance: float) -> None:
+        self.variant, self.params = variant, law.params
+        self.waypoints = tuple(Pose(*w) for w in waypoints)
+        self.tolerance, self.goal_tolerance = tolerance, goal_tolerance
+        self.index = 0
+        self.gain = 1.0  # Algorithm 2 gain factor carried over steps (``ratchet`` only)
+
+    def _error(self, pose: Pose) -> tuple[float, float, float, float, float]:
+        """``(X~, Y~, theta~, Sigma, stopping criterion)`` to the active way-point, eq. 10."""
+        t = self.waypoints[self.index]
+        ex, ey, eth = target_frame_error(*pose, *t)
+        if not self.variant.wrap:
+            eth = pose.theta - t.theta
+        s = math.sqrt(ex * ex + ey * ey + eth * eth)
+        if self.variant.stop_on == "position":
+            return ex, ey, eth, s, math.hypot(ex, ey)
+        if self.variant.stop_on == "components":
+            return ex, ey, eth, s, max(abs(ex), abs(ey), abs(eth))
+        return ex, ey, eth, s, s
+
+    def step(self, pose: Pose) -> FollowerStep:
+        last = len(self.waypoints) - 1
+        ex, ey, eth, s, crit = self._error(pose)
+        while self.index < last and crit < self.tolerance:
+            self.index += 1
+            ex, ey, eth, s, crit = self._error(pose)
+        if self.index == last and crit < self.goal_tolerance:
+            return FollowerStep(Command(0.0, 0.0, 1.0, s), self.index, 0, FollowerStatus.SUCCEEDED)
+        v = w = 0.0
+        if math.isfinite(s):
+            p = self.params
+            v, w = self.variant.law(ex, ey, eth, p, SCALAR)
+            v, w = self.gain * v, self.gain * w
+            if self.variant.saturate:
+                v, w, zeta = saturate(v, w, p.c, p.v_max)
+                if self.variant.ratchet:
+                    self.gain *= zeta
+            if not (math.isfinite(v) and math.isfinite(w)):
+                v = w = 0.0
+        return FollowerStep(Command(v, w, 1.0, s), self.index, 0, FollowerStatus.RUNNING)
 
 
-def _criterion(ex: float, ey: float, eth: float, s: float, stop_on: str) -> float:
-    if stop_on == "position":
-        return math.hypot(ex, ey)
-    if stop_on == "components":
-        return max(abs(ex), abs(ey), abs(eth))
-    return s
-
-
-def _eq9_step(rho: float, psi: float, th: float, v: float, w: float, xi: float, dt: float) -> tuple[float, float, float]:
-    """RK4 step of the paper's printed polar model, eq. 9 (typos included):
+class _Eq9Plant:
+    """The paper's printed polar model, eq. 9 (typos included), as the ``plant`` hook:
 
     ``rho' = cos(psi) v - x_ICR sin(psi) w``, ``psi' = -sin(psi) v + (x_ICR cos(psi)/rho - 1) w``,
-    ``theta' = w``.
+    ``theta' = w``, RK4 on ``(rho, psi)``; the loop's ``(x, y)`` are read back from it.
     """
 
-    def f(r: float, p: float) -> tuple[float, float]:
-        rr = r if abs(r) > 1e-300 else 1e-300
-        return math.cos(p) * v - xi * math.sin(p) * w, -math.sin(p) * v + (xi * math.cos(p) / rr - 1.0) * w
+    def __init__(self, start: Pose) -> None:
+        sg = 1.0 if start.x >= 0.0 else -1.0
+        self.rho = sg * math.hypot(start.x, start.y)
+        self.psi = math.atan2(sg * start.y, abs(start.x)) - start.theta
 
-    k1 = f(rho, psi)
-    k2 = f(rho + 0.5 * dt * k1[0], psi + 0.5 * dt * k1[1])
-    k3 = f(rho + 0.5 * dt * k2[0], psi + 0.5 * dt * k2[1])
-    k4 = f(rho + dt * k3[0], psi + dt * k3[1])
-    return (
-        rho + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-        psi + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
-        th + dt * w,
-    )
+    def __call__(self, x: float, y: float, th: float, v: float, w: float, xi: float,
+                 dt: float) -> tuple[float, float, float]:
+        def f(r: float, p: float) -> tuple[float, float]:
+            rr = r if abs(r) > 1e-300 else 1e-300
+            return (math.cos(p) * v - xi * math.sin(p) * w,
+                    -math.sin(p) * v + (xi * math.cos(p) / rr - 1.0) * w)
+
+        rho, psi = self.rho, self.psi
+        k1 = f(rho, psi)
+        k2 = f(rho + 0.5 * dt * k1[0], psi + 0.5 * dt * k1[1])
+        k3 = f(rho + 0.5 * dt * k2[0], psi + 0.5 * dt * k2[1])
+        k4 = f(rho + dt * k3[0], psi + dt * k3[1])
+        self.rho = rho + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        self.psi = psi + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        th = th + dt * w
+        return self.rho * math.cos(self.psi + th), self.rho * math.sin(self.psi + th), th
 
 
 def run_variant(
@@ -203,68 +240,38 @@ def run_variant(
     dt: float = 1e-3,
     t_max: float = 60.0,
 ) -> Trajectory:
-    """Algorithm 1 under the variant's rules; the same loop as :func:`ssmr_control.core.simulate`.
+    """Algorithm 1 under the variant's rules, in the loop of :func:`ssmr_control.core.simulate`.
 
     ``sigma`` in the result is the full pose error of Algorithm 1 (with the variant's
     heading wrapping), whatever the stopping rule.
     """
-    wps = tuple(Pose(*w) for w in waypoints)
-    if variant.plant == "eq9" and (len(wps) != 1 or any(wps[0])):
-        raise ValueError("the eq. 9 plant is for point stabilisation to the origin only")
-    p = variant.params
-    xi = variant.x_icr_plant
-    n_max = int(math.floor(t_max / dt + 1e-9)) + 1
-    rows = np.empty((n_max, 8))
-    x, y, th = map(float, start)
+    plant = None
     if variant.plant == "eq9":
-        sg = 1.0 if x >= 0.0 else -1.0
-        rho, psi = sg * math.hypot(x, y), math.atan2(sg * y, abs(x)) - th
-    idx, last = 0, len(wps) - 1
-    gain = 1.0  # Algorithm 2 gain factor carried over steps (``ratchet`` only)
-    completed = False
-    k = 0
-    while True:
-        while True:
-            ex, ey, eth = _err(x, y, th, wps[idx], variant.wrap)
-            s = math.sqrt(ex * ex + ey * ey + eth * eth)
-            crit = _criterion(ex, ey, eth, s, variant.stop_on)
-            if idx < last and crit < tolerance:
-                idx += 1
-                continue
-            break
-        if idx == last and crit < goal_tolerance:
-            completed = True
-            rows[k] = (k * dt, x, y, th, 0.0, 0.0, s, idx)
-            k += 1
-            break
-        v = w = 0.0
-        if math.isfinite(s):
-            v, w = variant.law(ex, ey, eth, p, SCALAR)
-            v, w = gain * v, gain * w
-            if variant.saturate:
-                v, w, zeta = saturate(v, w, p.c, p.v_max)
-                if variant.ratchet:
-                    gain *= zeta
-            if not (math.isfinite(v) and math.isfinite(w)):
-                v = w = 0.0
-        rows[k] = (k * dt, x, y, th, v, w, s, idx)
-        k += 1
-        if k >= n_max:
-            break
-        if variant.plant == "eq9":
-            rho, psi, th = _eq9_step(rho, psi, th, v, w, xi, dt)
-            x, y = rho * math.cos(psi + th), rho * math.sin(psi + th)
-        else:
-            x, y, th = rk4_step(x, y, th, v, w, xi, dt)
-    r = rows[:k]
-    return Trajectory(
-        t=r[:, 0], x=r[:, 1], y=r[:, 2], theta=r[:, 3], v=r[:, 4], w=r[:, 5], sigma=r[:, 6],
-        index=r[:, 7].astype(int), waypoints=wps, completed=completed,
-        reached=len(wps) if completed else idx, law=f"paper/{variant.key}", c=p.c,
-    )
+        if len(waypoints) != 1 or any(waypoints[0]):
+            raise ValueError("the eq. 9 plant is for point stabilisation to the origin only")
+        plant = _Eq9Plant(Pose(*start))
+    tr = simulate(make_law("paper", variant.params), start, waypoints, tolerance=tolerance,
+                  goal_tolerance=goal_tolerance, dt=dt, t_max=t_max,
+                  x_icr_plant=variant.plant_x_icr, follower=partial(_VariantFollower, variant),
+                  plant=plant)
+    return replace(tr, law=f"paper/{variant.key}")
 
 
-def polar_identity_residuals(n: int = 100_000, seed: int = 0, x_icr: float = 0.045) -> dict[str, float]:
+@dataclass(frozen=True)
+class IdentityCheck:
+    """Largest residuals of eq. 13-15 over random poses (:func:`polar_identity_residuals`)."""
+
+    n: float
+    x_icr: float
+    rho_rel: float  # max |rho' + k1 rho| / |rho| [-]
+    phi_abs: float  # max |phi' + k2 phi| [rad/s]
+    w_over_rho_max: float  # max |w / rho| [1/(m s)]
+    w_over_rho_bound: float  # (k2 pi/2 + k1)/|x_ICR| [1/(m s)]
+
+
+def polar_identity_residuals(
+    n: int = 100_000, seed: int = 0, x_icr: float = 0.045
+) -> IdentityCheck:
     """Check eq. 13-15 numerically: under unsaturated eq. 16-17, ``rho' = -k1 rho`` and
     ``phi' = -k2 phi`` exactly, while ``theta' = w`` is proportional to rho.
 
@@ -291,16 +298,10 @@ def polar_identity_residuals(n: int = 100_000, seed: int = 0, x_icr: float = 0.0
     phi = np.arctan2(sg * y, np.abs(x))
     rho_dot = sg * (x * dx + y * dy) / np.sqrt(r2)
     phi_dot = (x * dy - y * dx) / r2
-    return {
-        "n": float(n),
-        "x_icr": x_icr,
-        "rho_rel": float(np.max(np.abs(rho_dot + p.k1 * rho) / np.abs(rho))),
-        "phi_abs": float(np.max(np.abs(phi_dot + p.k2 * phi))),
-        "w_over_rho_max": float(np.max(np.abs(w / rho))),
-        "w_over_rho_bound": (p.k2 * math.pi / 2 + p.k1) / abs(p.x_icr),
-    }
-
-
-def with_params(variant: Variant, **changes: float) -> Variant:
-    """The variant with some law parameters changed."""
-    return replace(variant, params=replace(variant.params, **changes))
+    return IdentityCheck(
+        n=float(n), x_icr=x_icr,
+        rho_rel=float(np.max(np.abs(rho_dot + p.k1 * rho) / np.abs(rho))),
+        phi_abs=float(np.max(np.abs(phi_dot + p.k2 * phi))),
+        w_over_rho_max=float(np.max(np.abs(w / rho))),
+        w_over_rho_bound=(p.k2 * math.pi / 2 + p.k1) / abs(p.x_icr),
+    )

@@ -13,6 +13,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -251,8 +252,8 @@ def reproduce(
     # eq. 13-15 identities, for both ICR sides
     say("eq. 13-15 identities")
     res["identity"] = {
-        "pos": polar_identity_residuals(st["identity_n"], seed=1, x_icr=0.045),
-        "neg": polar_identity_residuals(st["identity_n"], seed=1, x_icr=-0.045),
+        "pos": asdict(polar_identity_residuals(st["identity_n"], seed=1, x_icr=0.045)),
+        "neg": asdict(polar_identity_residuals(st["identity_n"], seed=1, x_icr=-0.045)),
     }
 
     # hypotheses
