@@ -160,11 +160,22 @@ def test_non_finite_pose_gives_zero_command(bad):
 
 
 @pytest.mark.parametrize(
-    "kw", [{"k1": 0.0}, {"k2": -1.0}, {"v_max": 0.0}, {"c": -0.1}, {"x_icr": 0.0}, {"k_rho": math.nan}]
+    "kw", [{"k1": 0.0}, {"k2": -1.0}, {"v_max": 0.0}, {"c": -0.1}, {"chi": 0.0}, {"k_rho": math.nan}]
 )
 def test_invalid_params_are_rejected(kw):
     with pytest.raises(ParamError):
         ControlParams(**kw)
+
+
+def test_zero_x_icr_is_refused_only_by_the_law_that_divides_by_it():
+    """A unicycle-like pose source (wheel odometry) has x_ICR = 0: eq. 17 cannot take it."""
+    p = ControlParams(x_icr=0.0)
+    with pytest.raises(ParamError, match="paper"):
+        make_law("paper", p)
+    for name in LAW_NAMES:
+        if name != "paper":
+            cmd = posture_command(make_law(name, p), Pose(1.0, 0.5, 0.3), Pose(0.0, 0.0, 0.0))
+            assert math.isfinite(cmd.v) and math.isfinite(cmd.w) and (cmd.v, cmd.w) != (0.0, 0.0)
 
 
 def test_unknown_law_is_rejected():

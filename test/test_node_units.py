@@ -229,10 +229,13 @@ def test_default_parameters_are_valid_and_are_table1():
 @pytest.mark.parametrize("name, value, words", [
     ("k1", 0.0, "k1 must be > 0"), ("v_max", 0.0, "v_max must be > 0"), ("law", "x", "unknown"),
     ("x_icr", 0.0, "non-zero"), ("control_rate", 0.0, "outside"), ("odom_frame", " ", "empty"),
-    ("deadband_v", 0.5, "below v_max"),
+    ("deadband_v", 0.5, "below v_max"), ("chi", 20.0, "outside"),
 ])
 def test_invalid_controller_values_have_reasons(name, value, words):
     values = _defaults(CONTROLLER_PARAMS) | {name: value}
+    if name == "x_icr":   # zero is a unicycle-like pose source: only eq. 17 refuses it
+        controller_config(values)
+        values["law"] = "paper"
     with pytest.raises(ConfigError, match=words):
         controller_config(values)
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from ssmr_control.core._ops import ARRAY, SCALAR
-from ssmr_control.core.params import ControlParams
+from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.core.transforms import signed_polar, wrap_angle
 
 __all__ = [
@@ -247,6 +247,8 @@ class Law:
     def __post_init__(self) -> None:
         if self.name not in LAWS:
             raise ValueError(f"unknown law {self.name!r}; choose one of {', '.join(LAW_NAMES)}")
+        if self.name == "paper" and abs(self.params.x_icr) < 1e-6:
+            raise ParamError("law 'paper' needs a non-zero x_icr: eq. 17 divides by it")
 
     def __call__(self, ex: float, ey: float, eth: float) -> tuple[float, float]:
         """Scalar path: floats in, floats out."""

@@ -20,7 +20,8 @@ class ControlParams:
     """Gains and platform limits. Defaults are the paper's Table 1.
 
     Attributes:
-        x_icr: longitudinal ICR offset from the COG, eq. 2 [m]. Non-zero.
+        x_icr: longitudinal ICR offset from the pose's reference point, eq. 2 [m]; 0 for a
+            pose that moves like a unicycle (wheel odometry); the ``paper`` law needs it non-zero.
         k1: distance gain of eq. 14 (``paper``) [1/s].
         k2: angle gain of eq. 15 (``paper``) [1/s].
         k_rho: distance gain of the Lyapunov polar law (``robust``, ``astolfi``) [1/s].
@@ -60,8 +61,6 @@ class ControlParams:
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ParamError(f"{f.name} must be a finite number, got {value!r}")
-        if abs(self.x_icr) < 1e-6:
-            raise ParamError("x_icr must be non-zero: eq. 17 divides by it")
         if not 0.2 <= self.chi <= 10.0:
             raise ParamError(f"chi must be in [0.2, 10], got {self.chi}")
         for name in ("k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max"):
