@@ -1,8 +1,8 @@
 """Bad bags: every case ends in a BagError (CLI: ``ssmr: error:``, exit 2), nothing half-written.
 
-Cases from issue 4: a missing topic (the message lists the bag's topics), a truncated or
+Cases: a missing topic (the message lists the bag's topics), a truncated or
 corrupt bag (cut files, random bytes, flipped bytes), an empty bag, timestamps out of
-order. Plus fuzzing (issue 5): arbitrary truncations and byte flips of a sample bag never
+order. Plus fuzzing: arbitrary truncations and byte flips of a sample bag never
 crash the reader or the evaluation.
 """
 

@@ -62,7 +62,7 @@ def test_robust_completes_the_paper_missions(case):
 
 
 def test_paper_law_stalls_after_the_first_waypoint():
-    """method.md section 9: Algorithm 1 with eq. 16-17 does not get past way-point 1 here."""
+    """docs/method.md §7: Algorithm 1 with eq. 16-17 does not get past way-point 1 here."""
     m = load_mission(MISSIONS / "paper_case2.yaml")
     traj = simulate(make_law("paper"), m.start, m.waypoints, tolerance=m.tolerance, t_max=60.0)
     assert not traj.completed and traj.reached <= 2

@@ -67,7 +67,7 @@ def test_paper_law_is_zero_at_the_origin():
 
 
 def test_paper_law_leaves_heading_free_from_the_left_half_plane():
-    """method.md section 9: from X < 0 (Table 2 case 2) theta goes to about +-pi, not 0."""
+    """docs/method.md §7: from X < 0 (Table 2 case 2) theta goes to about +-pi, not 0."""
     traj = simulate_posture(make_law("paper"), Pose(-2.5, 1.5, -1.0), t_max=40.0)
     assert not traj.completed
     assert math.hypot(traj.x[-1], traj.y[-1]) < 1e-3  # position converges

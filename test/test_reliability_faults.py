@@ -5,7 +5,7 @@
    lateral speed, IMU heading), and a bad fault setting is refused with its reason.
 2. ``ssmr bringup --faults X --lockstep --json`` on paper_case2 at goal tolerance 0.01
    (docs/reliability.md: the dead band and the noise floor are about 0.01) completes for
-   every fault of issue 5, close to the DDS-free closed loop of the same faults.
+   every fault profile, close to the DDS-free closed loop of the same faults.
 """
 
 from __future__ import annotations

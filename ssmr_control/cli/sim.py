@@ -257,7 +257,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = s.add_parser("reproduce", help="regenerate every number and figure of docs/reproduction.md",
                      description="Run the paper reproduction: Tables 2, 3, 5 for every law, the "
-                     "hypotheses for the discrepancy of method.md section 9, stability maps, "
+                     "hypotheses for the discrepancy of docs/method.md §7, stability maps, "
                      "figures, and the report.")
     p.add_argument("--out-dir", default="docs/figures", metavar="DIR", help="figures (default docs/figures)")
     p.add_argument("--report", metavar="FILE.md",

@@ -67,10 +67,10 @@ def paper_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -
     ``v = rho (k2 phi sin(psi) - k1 cos(psi))``,
     ``w = (rho / x_ICR)(k2 phi cos(psi) + k1 sin(psi))``.
 
-    With the exact polar kinematics (method.md section 2) this gives ``rho' = -k1 rho``
+    With the exact polar kinematics (docs/method.md §2) this gives ``rho' = -k1 rho``
     and ``phi' = -k2 phi`` (eq. 13-15). The heading is *not* driven: ``theta' = w`` is
     proportional to ``rho`` and freezes as ``rho -> 0``, so the final heading error is
-    whatever the path left it at (method.md section 9).
+    whatever the path left it at (docs/method.md §7).
 
     At ``rho = 0`` the command is zero. At ``X = 0`` we take ``sgn(0) = +1`` (see
     :func:`signed_polar`). Across ``X = 0`` (``Y != 0``) the law is discontinuous, as the

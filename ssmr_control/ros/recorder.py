@@ -72,7 +72,7 @@ __all__ = [
     "message_class",
 ]
 
-#: What a run needs to evaluate on its own (issue 4): pose, heading, commands, status, mission.
+#: What a run needs to evaluate on its own: pose, heading, commands, status, mission.
 DEFAULT_TOPICS: tuple[str, ...] = (
     "/odom",
     "/imu",

@@ -1,15 +1,17 @@
-"""The fake robot's plant: eq. 2 integrated with RK4 behind a chain of actuator stages.
+"""The fake robot's kinematic plant: eq. 2 integrated with RK4 behind a chain of stages.
 
-No ROS here, so it is unit-testable. The node (:mod:`.fake_robot`) feeds it commands with
-their receipt time and asks it to advance to a time; it returns :class:`Measurement`.
+No ROS here. The fake robot node (:mod:`ssmr_control.ros.fake_robot`) and the DDS-free
+closed loop (:mod:`ssmr_control.control.closedloop`) feed it commands with their receipt
+time and ask it to advance to a time; it returns a :class:`Measurement`. The MuJoCo plant
+(:mod:`ssmr_control.sim.mujoco_plant`) has the same interface.
 
-Extension points for fault injection (issue 5) without rewriting the plant:
+Two extension points carry the faults of :mod:`ssmr_control.sim.faults`:
 
 - :class:`CommandStage`: a filter on the command *before* it reaches the wheels
-  (quantisation, wheel-speed limits here; actuator lag, slip later). Each stage is called
+  (quantisation, delay, actuator lag, slip, the wheel-speed limit). Each stage is called
   once per internal integration step with the time, so a stage may hold state (a lag).
-- :class:`MeasurementStage`: a filter on what the robot *reports* (noise, drop, delay
-  later). It returns the measurement to publish, or ``None`` to drop it.
+- :class:`MeasurementStage`: a filter on what the robot *reports* (noise, delay, drop, an
+  IMU heading error). It returns the measurement to publish, or ``None`` to drop it.
 """
 
 from __future__ import annotations
