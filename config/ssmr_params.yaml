@@ -136,3 +136,21 @@ fake_robot:
     base_frame: "base_footprint"
     # IMU frame (read-only at run time)
     imu_frame: "imu_link"
+    # kinematic (eq. 2 with x_icr) or mujoco (physics: slip emerges from contact; publishes ground_truth/pose; needs pip mujoco) (read-only at run time)
+    plant: "kinematic"
+    # centre of mass ahead of base_footprint [m]; x_ICR follows it [-0.05, 0.05] (read-only at run time)
+    mujoco.com_offset_x: 0.01
+    # Coulomb friction across the wheels (scrubbing) [-] [0.01, 5] (read-only at run time)
+    mujoco.mu_lateral: 1.0
+    # Coulomb friction along the wheels (traction) [-]; the ratio sets chi [0.01, 5] (read-only at run time)
+    mujoco.mu_longitudinal: 0.4
+    # torsional friction per contact [m]; much above 1e-3 the robot cannot turn [0, 0.1] (read-only at run time)
+    mujoco.torsional: 0.001
+    # physics step [s] [0.0001, 0.005] (read-only at run time)
+    mujoco.timestep: 0.002
+    # standard deviation of the IMU (and odometry) heading [rad] [0, 1] (read-only at run time)
+    mujoco.imu_yaw_noise: 0.0
+    # standard deviation of the IMU yaw rate [rad/s] [0, 10] (read-only at run time)
+    mujoco.imu_gyro_noise: 0.0
+    # seed of the IMU noise [-] [0, 2.14748e+09] (read-only at run time)
+    mujoco.seed: 0

@@ -18,6 +18,7 @@ from ssmr_control.control.geofence import DEFAULT_MARGIN, OFF, Geofence, Geofenc
 from ssmr_control.control.health import DEFAULT_STALL_TIMEOUT
 from ssmr_control.sim.faults import PROFILES, FaultProfile
 from ssmr_control.sim.fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
+from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlantError
 
 __all__ = [
     "ParamSpec",
@@ -132,6 +133,20 @@ _FAULT_SETTING_SPECS: tuple[tuple[str, str, float, float], ...] = (
 )
 assert tuple(n for n, *_ in _FAULT_SETTING_SPECS) == FAULT_SETTINGS
 
+_MJ = MujocoParams()
+#: ``mujoco.<name>`` parameters of plant:=mujoco: name, description, range.
+_MUJOCO_SPECS: tuple[tuple[str, str, float, float], ...] = (
+    ("com_offset_x", "centre of mass ahead of base_footprint [m]; x_ICR follows it", -0.05, 0.05),
+    ("mu_lateral", "Coulomb friction across the wheels (scrubbing) [-]", 0.01, 5.0),
+    ("mu_longitudinal", "Coulomb friction along the wheels (traction) [-]; the ratio sets chi",
+     0.01, 5.0),
+    ("torsional", "torsional friction per contact [m]; much above 1e-3 the robot cannot turn",
+     0.0, 0.1),
+    ("timestep", "physics step [s]", 1e-4, 0.005),
+    ("imu_yaw_noise", "standard deviation of the IMU (and odometry) heading [rad]", 0.0, 1.0),
+    ("imu_gyro_noise", "standard deviation of the IMU yaw rate [rad/s]", 0.0, 10.0),
+    ("seed", "seed of the IMU noise [-]", 0.0, 2.0 ** 31 - 1),
+)
 FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("x_icr", _T.x_icr, "the plant's ICR offset, eq. 2 [m] (may differ from the controller's)", -1.0, 1.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.001, 2.0),
@@ -158,6 +173,11 @@ FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("odom_frame", "odom", "odometry frame", read_only=True),
     ParamSpec("base_frame", "base_footprint", "robot frame (COG)", read_only=True),
     ParamSpec("imu_frame", "imu_link", "IMU frame", read_only=True),
+    ParamSpec("plant", "kinematic", "kinematic (eq. 2 with x_icr) or mujoco (physics: slip "
+              "emerges from contact; publishes ground_truth/pose; needs pip mujoco)",
+              read_only=True),
+    *(ParamSpec(f"mujoco.{name}", getattr(_MJ, name), desc, lo, hi, read_only=True)
+      for name, desc, lo, hi in _MUJOCO_SPECS),
 )
 
 
@@ -213,6 +233,8 @@ class FakeRobotConfig:
     odom_frame: str
     base_frame: str
     imu_frame: str
+    plant: str = "kinematic"
+    mujoco: MujocoParams = MujocoParams()
 
 
 def _check_ranges(specs: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> None:
@@ -268,6 +290,15 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         raise ConfigError(f"initial_pose must be [x, y, theta], got {pose!r}")
     if not all(abs(float(p)) < 1e4 for p in pose):
         raise ConfigError(f"initial_pose {pose!r} must be finite and within 1e4")
+    plant = str(values.get("plant", "kinematic"))
+    if plant not in ("kinematic", "mujoco"):
+        raise ConfigError(f"plant must be 'kinematic' or 'mujoco', got {plant!r}")
+    try:
+        mujoco = MujocoParams(**{n: (int(values[f"mujoco.{n}"]) if n == "seed" else
+                                     float(values[f"mujoco.{n}"]))
+                                 for n, *_ in _MUJOCO_SPECS if f"mujoco.{n}" in values})
+    except MujocoPlantError as exc:
+        raise ConfigError(str(exc)) from None
     try:
         faults = fault_profile(str(values["faults"]), {k: values[f"fault.{k}"] for k in FAULT_SETTINGS},
                                fault_file=str(values["fault_file"]), quantize=bool(values["quantize"]))
@@ -284,6 +315,7 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         lockstep_wait=float(values["lockstep_wait"]),
         publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),
         base_frame=str(values["base_frame"]), imu_frame=str(values["imu_frame"]),
+        plant=plant, mujoco=mujoco,
     )
 
 

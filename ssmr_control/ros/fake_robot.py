@@ -8,6 +8,14 @@ child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
 
 Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-args ...``.
 
+**Physics** (``plant:=mujoco``): the TurtleBot3-SSMR in MuJoCo
+(:class:`~ssmr_control.sim.mujoco_plant.MujocoPlant`, parameters ``mujoco.*``): slip emerges
+from contact. It then publishes what ``turtlebot3_node`` publishes: ``odom`` (wheel travel
+along the IMU heading, ``v_y = 0``), ``imu`` and ``joint_states`` with ``wheel_left_joint``
+and ``wheel_right_joint``; and the ground truth of ``base_footprint`` as
+``ground_truth/pose`` (PoseStamped in ``world``, which is ``odom`` at start and after a
+reset), as a motion-capture system would. ``mujoco`` is imported only then.
+
 **Lock-step** (``lockstep:=true``): the fake robot owns simulated time. It publishes its
 state stamped ``t`` and then ``/clock = t``, waits until the controller (running with
 ``use_sim_time:=true``) answers with a command for ``t`` (a TwistStamped stamped ``>= t``,
@@ -23,7 +31,7 @@ import sys
 import time
 from typing import Any, Sequence
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -51,8 +59,12 @@ from ssmr_control.ros.spin import spin_node
 from ssmr_control.sim.plant import Measurement, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 
-__all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS"]
+__all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS", "TB3_JOINTS"]
 
+#: turtlebot3_node's joint names (plant:=mujoco), left then right.
+TB3_JOINTS = ("wheel_left_joint", "wheel_right_joint")
+#: Frame of ground_truth/pose (the motion-capture world; odom's origin at start and reset).
+MOCAP_FRAME = "world"
 #: Joint names, left wheels then right wheels.
 WHEEL_JOINTS = ("wheel_front_left_joint", "wheel_rear_left_joint",
                 "wheel_front_right_joint", "wheel_rear_right_joint")
@@ -69,13 +81,21 @@ LOCKSTEP_T0_NS = 1_000_000_000
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def build_plant(cfg: FakeRobotConfig, t0: float) -> tuple[SkidSteerPlant, Sensors]:
+def build_plant(cfg: FakeRobotConfig, t0: float) -> tuple[Any, Sensors]:
     """The plant with its command stages (fault stages, then the motor limits) and the sensors.
 
     The faults come from :func:`ssmr_control.sim.faults.build_stages` (the same stages as the
-    DDS-free closed loop); the x_ICR mismatch multiplies the plant's ``x_icr``.
+    DDS-free closed loop); the x_ICR mismatch multiplies the plant's ``x_icr``. With
+    ``plant:=mujoco`` the servos limit the wheels (no ``WheelSpeedLimit``) and there is no
+    ``x_icr`` to scale: it emerges.
     """
     cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
+    if cfg.plant == "mujoco":
+        from ssmr_control.sim.mujoco_plant import MujocoPlant   # imports mujoco
+
+        mplant = MujocoPlant(cfg.mujoco, c=cfg.c, cmd_timeout=cfg.cmd_timeout,
+                             initial_pose=cfg.initial_pose, stages=list(cmd_stages), t0=t0)
+        return mplant, Sensors(meas_stages, t0)
     stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
     plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
                            cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
@@ -102,6 +122,8 @@ class FakeRobotNode(Node):
         self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
         self._imu_pub = self.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
         self._joint_pub = self.create_publisher(JointState, "joint_states", SENSOR_PUB_QOS)
+        self._truth_pub = (self.create_publisher(PoseStamped, "ground_truth/pose", SENSOR_PUB_QOS)
+                           if cfg.plant == "mujoco" else None)
         self._tf_pub = None
         if cfg.publish_tf:
             try:
@@ -121,7 +143,9 @@ class FakeRobotNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(
-            f"x_icr={self.plant.x_icr:g} m, cmd_vel={cmd_type.__name__}, faults: {describe(cfg.faults)}, "
+            (f"x_icr={self.plant.x_icr:g} m" if cfg.plant == "kinematic" else
+             f"plant=mujoco ({cfg.mujoco})")
+            + f", cmd_vel={cmd_type.__name__}, faults: {describe(cfg.faults)}, "
             f"start=({cfg.initial_pose.x:g}, {cfg.initial_pose.y:g}, {cfg.initial_pose.theta:g})"
             + (f", lock-step {cfg.lockstep_dt:g} s" if cfg.lockstep else "")
         )
@@ -197,7 +221,9 @@ class FakeRobotNode(Node):
         self._cfg = cfg
         p = self.plant
         p.advance(self._now())            # the old settings hold until now
-        p.c, p.dt, p.cmd_timeout = cfg.c, cfg.integration_dt, cfg.cmd_timeout
+        p.c, p.cmd_timeout = cfg.c, cfg.cmd_timeout
+        if cfg.plant == "kinematic":
+            p.dt = cfg.integration_dt
         p.initial_pose = cfg.initial_pose
         self._rebuild_faults()
         if self._publish_timer is not None and cfg.publish_rate != old.publish_rate:
@@ -208,6 +234,11 @@ class FakeRobotNode(Node):
 
     def _rebuild_faults(self) -> None:
         """New fault stages from the current configuration (state and random streams restart)."""
+        if self._cfg.plant == "mujoco":       # keep the compiled model, renew the stages
+            cmd_stages, meas_stages = build_stages(self._cfg.faults, self._cfg.fault_seed)
+            self.plant.stages = list(cmd_stages)
+            self.sensors = Sensors(meas_stages, self.plant.t)
+            return
         fresh, self.sensors = build_plant(self._cfg, self.plant.t)
         self.plant.stages = fresh.stages
         self.plant.x_icr = fresh.x_icr
@@ -216,6 +247,8 @@ class FakeRobotNode(Node):
     def _publish(self, m: Measurement) -> None:
         """Publish ``m`` as the sensors report it: nothing when dropped; a delayed sample with
         its own (older) stamp; the IMU heading with the IMU's bias and drift."""
+        if self._truth_pub is not None and m.ground_truth is not None:
+            self._publish_truth(m)     # motion capture: a separate system, no sensor faults
         sensed = self.sensors(m)
         if sensed is None:
             return
@@ -247,10 +280,16 @@ class FakeRobotNode(Node):
 
         js = JointState()
         js.header.stamp = stamp
-        js.name = list(WHEEL_JOINTS)
-        js.position = [m.wheel_angle_left, m.wheel_angle_left, m.wheel_angle_right, m.wheel_angle_right]
         wl, wr = m.v_left / WHEEL_RADIUS, m.v_right / WHEEL_RADIUS
-        js.velocity = [wl, wl, wr, wr]
+        if cfg.plant == "mujoco":       # turtlebot3_node: one joint per side
+            js.name = list(TB3_JOINTS)
+            js.position = [m.wheel_angle_left, m.wheel_angle_right]
+            js.velocity = [wl, wr]
+        else:
+            js.name = list(WHEEL_JOINTS)
+            js.position = [m.wheel_angle_left, m.wheel_angle_left, m.wheel_angle_right,
+                           m.wheel_angle_right]
+            js.velocity = [wl, wl, wr, wr]
         self._joint_pub.publish(js)
 
         if self._tf_pub is not None:
@@ -261,6 +300,16 @@ class FakeRobotNode(Node):
             tf.transform.translation.x, tf.transform.translation.y = m.pose.x, m.pose.y
             tf.transform.rotation = q
             self._tf_pub.publish(self._tf_type(transforms=[tf]))
+
+
+    def _publish_truth(self, m: Measurement) -> None:
+        """``ground_truth/pose``: the true pose of base_footprint (plant:=mujoco)."""
+        assert self._truth_pub is not None and m.ground_truth is not None
+        gt = PoseStamped()
+        gt.header.stamp, gt.header.frame_id = sec_to_stamp(m.t), MOCAP_FRAME
+        gt.pose.position.x, gt.pose.position.y = m.ground_truth.x, m.ground_truth.y
+        gt.pose.orientation = quaternion_from_yaw(m.ground_truth.theta)
+        self._truth_pub.publish(gt)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -208,7 +208,7 @@ class MujocoPlant:
         self.cmd_timeout = float(cmd_timeout)
         self.initial_pose = Pose(*map(float, initial_pose))
         self.stages: list[CommandStage] = list(stages)
-        self.t = float(t0)
+        self._t = self._phys_t = float(t0)
         self._rng = np.random.default_rng(params.seed)
         m = self.model
         self._qadr_l = [int(m.joint(j).qposadr[0]) for j in _LEFT_JOINTS]
@@ -226,6 +226,15 @@ class MujocoPlant:
         self.reset()
 
     # -- interface of SkidSteerPlant ---------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Plant time [s]. Setting it (a node after a reset) moves the physics clock along."""
+        return self._t
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self._t = self._phys_t = float(value)
+
     @property
     def dt(self) -> float:
         """Physics step [s] (fixed by the model)."""
@@ -273,7 +282,7 @@ class MujocoPlant:
         self._cmd = (0.0, 0.0)
         self._cmd_t = -math.inf
         self._applied = (0.0, 0.0)
-        self._phys_t = self.t
+        self._phys_t = self._t
         wl, wr = self._wheel_angles()
         self._odom = _Odometry(x=x0, y=y0, theta=th0, wheel_left=wl, wheel_right=wr,
                                imu_yaw=self.ground_truth.theta)
@@ -290,9 +299,9 @@ class MujocoPlant:
         and the odometry integrated every 10 ms of physics at most. A ``t`` earlier than the
         plant time (a clock jump back) moves the plant clock back without simulating.
         """
-        if t <= self.t:
-            self.t = float(t)
-            self._phys_t = min(self._phys_t, self.t)
+        if t <= self._t:
+            self._t = float(t)
+            self._phys_t = min(self._phys_t, self._t)
             return self.measure()
         mj, m, d = self._mj, self.model, self.data
         h = self.dt
@@ -314,7 +323,7 @@ class MujocoPlant:
             self._phys_t += k * h
             n -= k
             self._integrate_odometry()
-        self.t = float(t)
+        self._t = float(t)
         return self.measure()
 
     def measure(self) -> Measurement:
