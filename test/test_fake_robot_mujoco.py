@@ -60,7 +60,8 @@ def test_mujoco_robot_in_lockstep(tmp_path):
         assert clock[-1] - t0 == pytest.approx(steps * 0.05, abs=1e-6)
         last = clock[-1]
         assert h.spin_until(lambda: od and gt and js and abs(_sec(od[-1].header.stamp) - last) < 1e-6
-                            and abs(_sec(gt[-1].header.stamp) - last) < 1e-6, 3.0)
+                            and abs(_sec(gt[-1].header.stamp) - last) < 1e-6
+                            and any(abs(_sec(i.header.stamp) - last) < 1e-6 for i in imu), 3.0)
         o, g, j = od[-1], gt[-1], js[-1]
         assert list(j.name) == ["wheel_left_joint", "wheel_right_joint"]
         assert len(j.position) == 2 and len(j.velocity) == 2

@@ -13,7 +13,7 @@ It replays, in simulated time, the events that the nodes exchange in lock-step
 
 The controller code is the node's own: guard, heading choice, timing rule, runner,
 saturation. The plant is built from the fake robot's parameters
-(:func:`ssmr_control.sim.plant.build_kinematic_plant`), so a run here and one over DDS
+(:func:`build_plant`, kinematic or MuJoCo), so a run here and one over DDS
 in lock-step give the same trajectory (tested). It is deterministic for a seed.
 """
 
@@ -49,16 +49,23 @@ __all__ = ["LoopResult", "run_mission", "run_configs", "node_configs", "build_pl
 PlantFactory = Callable[[FakeRobotConfig, float], Any]
 
 
-def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[SkidSteerPlant, Sensors]:
-    """The fake robot's kinematic plant: fault stages, then the motor limits; and its sensors.
+def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
+    """The plant with its command stages (fault stages, then the motor limits) and the sensors.
 
-    The x_ICR mismatch of the fault profile multiplies the plant's ``x_icr``.
+    The fake robot node and this closed loop build their plant here: the x_ICR mismatch multiplies the plant's ``x_icr``. With
+    ``plant:=mujoco`` the servos limit the wheels (no ``WheelSpeedLimit``) and there is no
+    ``x_icr`` to scale: it emerges.
     """
     cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
+    if cfg.plant == "mujoco":
+        from ssmr_control.sim.mujoco_plant import MujocoPlant   # imports mujoco
+
+        mplant = MujocoPlant(cfg.mujoco, c=cfg.c, cmd_timeout=cfg.cmd_timeout,
+                             initial_pose=cfg.initial_pose, stages=list(cmd_stages), t0=t0)
+        return mplant, Sensors(meas_stages, t0)
     stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
-    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c,
-                           dt=cfg.integration_dt, cmd_timeout=cfg.cmd_timeout,
-                           initial_pose=cfg.initial_pose, stages=stages, t0=t0)
+    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
+                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
     return plant, Sensors(meas_stages, t0)
 
 

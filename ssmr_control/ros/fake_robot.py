@@ -41,7 +41,6 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from ssmr_control.sim.faults import build_stages
 from ssmr_control.ros.conversions import (
     quaternion_from_yaw,
     sec_to_stamp,
@@ -56,7 +55,9 @@ from ssmr_control.control.config import (
     fake_robot_config,
 )
 from ssmr_control.ros.spin import spin_node
-from ssmr_control.sim.plant import Measurement, SkidSteerPlant, WheelSpeedLimit, WHEEL_RADIUS
+from ssmr_control.sim.faults import build_stages
+from ssmr_control.sim.plant import WHEEL_RADIUS, Measurement
+from ssmr_control.control.closedloop import build_plant
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 
 __all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS", "TB3_JOINTS"]
@@ -79,27 +80,6 @@ GRAVITY = 9.80665
 LOCKSTEP_T0_NS = 1_000_000_000
 #: /clock: reliable, keep last 10 (rclpy's time source subscribes best effort, which matches).
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def build_plant(cfg: FakeRobotConfig, t0: float) -> tuple[Any, Sensors]:
-    """The plant with its command stages (fault stages, then the motor limits) and the sensors.
-
-    The faults come from :func:`ssmr_control.sim.faults.build_stages` (the same stages as the
-    DDS-free closed loop); the x_ICR mismatch multiplies the plant's ``x_icr``. With
-    ``plant:=mujoco`` the servos limit the wheels (no ``WheelSpeedLimit``) and there is no
-    ``x_icr`` to scale: it emerges.
-    """
-    cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
-    if cfg.plant == "mujoco":
-        from ssmr_control.sim.mujoco_plant import MujocoPlant   # imports mujoco
-
-        mplant = MujocoPlant(cfg.mujoco, c=cfg.c, cmd_timeout=cfg.cmd_timeout,
-                             initial_pose=cfg.initial_pose, stages=list(cmd_stages), t0=t0)
-        return mplant, Sensors(meas_stages, t0)
-    stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
-    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
-                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
-    return plant, Sensors(meas_stages, t0)
 
 
 class FakeRobotNode(Node):
