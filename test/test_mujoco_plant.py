@@ -159,3 +159,30 @@ def test_mujoco_is_not_imported_by_the_kinematic_path() -> None:
             "print('mujoco' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_cli_slip_json_and_figure(tmp_path, capsys) -> None:
+    import json
+
+    from ssmr_control.cli.main import main
+
+    png = tmp_path / "slip.png"
+    assert main(["sim", "slip", "--speeds", "0.1", "--curvatures", "2", "--plot", str(png),
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    coms = [s["com_offset_x"] for s in out["sweeps"]]
+    assert coms == [pytest.approx(0.01), pytest.approx(-0.01)]
+    # one curving turn and two turns on the spot per sweep; x_ICR flips with the COM
+    for s in out["sweeps"]:
+        assert len(s["turns"]) == 3
+        assert all(1.0 < t["chi"] < 2.6 for t in s["turns"])
+        assert all(t["x_icr"] * s["com_offset_x"] > 0 for t in s["turns"])
+    assert png.stat().st_size > 10_000
+
+
+def test_mujoco_is_not_imported_by_the_node_or_the_cli() -> None:
+    code = ("import sys; import ssmr_control.ros.fake_robot; "
+            "from ssmr_control.cli.main import build_parser; build_parser(); "
+            "print('mujoco' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

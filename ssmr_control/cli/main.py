@@ -3,6 +3,7 @@
 Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 
 - ``sim`` (:mod:`.sim`): closed-loop simulation, paper reproduction, stability maps;
+- ``sim slip`` (:mod:`.slip`): the MuJoCo robot's emergent chi and x_ICR;
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
 - ``bench`` (:mod:`.bench`): benchmarks.
@@ -16,7 +17,7 @@ import os
 import sys
 from typing import Sequence
 
-_MODULES = ("sim", "nodes", "bags", "bench")
+_MODULES = ("sim", "slip", "nodes", "bags", "bench")   # slip: `ssmr sim slip`
 
 
 class CliError(Exception):

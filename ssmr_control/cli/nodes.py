@@ -74,6 +74,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run both nodes in this namespace (/tb3_0): topics /tb3_0/odom, /tb3_0/cmd_vel, ...; "
                         "in lock-step the clock is NS/clock, so several robots run side by side")
     b.add_argument("--log-dir", type=Path, help="keep the nodes' logs here (default: a temporary directory)")
+    b.add_argument("--plant", default="kinematic", choices=("kinematic", "mujoco"),
+                   help="fake robot plant: kinematic (eq. 2, default) or mujoco (physics, slip emerges; "
+                        "docs/physics.md)")
     b.set_defaults(func=bringup)
 
     from ssmr_control.orchestration.soak import add_arguments
@@ -157,6 +160,8 @@ def bringup(args: argparse.Namespace) -> int:
         cparams.append(f"goal_tolerance:={float(args.goal_tolerance)!r}")
     if args.quantize:
         rparams.append("quantize:=true")
+    if args.plant != "kinematic":
+        rparams.append(f"plant:={args.plant}")
     from ssmr_control.sim.fault_config import FaultConfigError, fault_profile
 
     try:

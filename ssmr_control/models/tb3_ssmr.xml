@@ -29,7 +29,8 @@
 -->
 <mujoco model="tb3_ssmr">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton"
+          jacobian="sparse" impratio="10"/>
 
   <default>
     <geom contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>
