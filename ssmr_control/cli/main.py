@@ -6,7 +6,8 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 - ``sim slip`` (:mod:`.slip`): the MuJoCo robot's emergent chi and x_ICR;
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
-- ``bench`` (:mod:`.bench`): benchmarks.
+- ``bench`` (:mod:`.bench`): benchmarks;
+- ``calibrate``, ``identify`` (:mod:`.calibrate`): slip calibration of a robot.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import os
 import sys
 from typing import Sequence
 
-_MODULES = ("sim", "slip", "nodes", "bags", "bench")   # slip: `ssmr sim slip`
+_MODULES = ("sim", "slip", "nodes", "bags", "bench", "calibrate")   # slip: `ssmr sim slip`
 
 
 class CliError(Exception):

@@ -69,8 +69,9 @@ NOMINAL_PATTERN: tuple[tuple[str, float, float, float], ...] = (
 )
 
 
-def default_schedule(duration: float = 60.0, v_max: float = 0.2, c: float = 0.1435,
-                     scale: float = 0.95) -> tuple[Segment, ...]:
+def default_schedule(
+    duration: float = 60.0, v_max: float = 0.2, c: float = 0.1435, scale: float = 0.95
+) -> tuple[Segment, ...]:
     """:data:`NOMINAL_PATTERN` stretched to ``duration`` [s] on the rhombus of ``v_max`` [m/s]
     and ``c`` [m], at ``scale`` of its bound (room for the bridge's rounding)."""
     if not (math.isfinite(duration) and duration > 0.0):
@@ -83,8 +84,10 @@ def default_schedule(duration: float = 60.0, v_max: float = 0.2, c: float = 0.14
         raise ValueError(f"scale must be in (0, 1], got {scale}")
     total = sum(p[3] for p in NOMINAL_PATTERN)
     bound = scale * v_max
-    return tuple(Segment(a * bound, b * bound / c, duration * wgt / total, label)
-                 for label, a, b, wgt in NOMINAL_PATTERN)
+    return tuple(
+        Segment(a * bound, b * bound / c, duration * wgt / total, label)
+        for label, a, b, wgt in NOMINAL_PATTERN
+    )
 
 
 def clip_to_rhombus(v: float, w: float, v_max: float, c: float) -> tuple[float, float]:
@@ -96,7 +99,9 @@ def clip_to_rhombus(v: float, w: float, v_max: float, c: float) -> tuple[float, 
     return v, w
 
 
-def _arc_excursion(x: float, y: float, th: float, v: float, w: float, duration: float, steps: int = 24) -> float:
+def _arc_excursion(
+    x: float, y: float, th: float, v: float, w: float, duration: float, steps: int = 24
+) -> float:
     """Largest ``max(|x|, |y|)`` [m] along the unicycle arc ``(v, w)`` from ``(x, y, th)``."""
     out = max(abs(x), abs(y))
     h = duration / steps
@@ -125,15 +130,27 @@ class Excitation:
         chi_max: the widest yaw-rate deficit assumed by the planning [-].
     """
 
-    def __init__(self, schedule: Sequence[Segment], *, v_max: float, c: float, half_width: float = 0.75,
-                 margin: float = 0.2, chi_max: float = 2.5) -> None:
+    def __init__(
+        self,
+        schedule: Sequence[Segment],
+        *,
+        v_max: float,
+        c: float,
+        half_width: float = 0.75,
+        margin: float = 0.2,
+        chi_max: float = 2.5,
+    ) -> None:
         if not schedule:
             raise ValueError("the schedule is empty")
         if not 0.0 < margin < half_width:
             raise ValueError(f"margin must be in (0, half_width), got {margin} and {half_width}")
         self.schedule = tuple(schedule)
         self.v_max, self.c = float(v_max), float(c)
-        self.half_width, self.margin, self.chi_max = float(half_width), float(margin), float(chi_max)
+        self.half_width, self.margin, self.chi_max = (
+            float(half_width),
+            float(margin),
+            float(chi_max),
+        )
         self.total = float(sum(s.duration for s in self.schedule))
         self._ends = []
         acc = 0.0
@@ -178,8 +195,10 @@ class Excitation:
         inner = self.half_width - self.margin
 
         def worst(sign: float) -> float:
-            return max(_arc_excursion(x, y, th, sign * seg.v, seg.w / chi, seg.duration)
-                       for chi in (1.0, 0.5 * (1.0 + self.chi_max), self.chi_max))
+            return max(
+                _arc_excursion(x, y, th, sign * seg.v, seg.w / chi, seg.duration)
+                for chi in (1.0, 0.5 * (1.0 + self.chi_max), self.chi_max)
+            )
 
         fwd, back = worst(1.0), worst(-1.0)
         if fwd <= inner or fwd <= back:

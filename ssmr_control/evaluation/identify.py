@@ -17,8 +17,9 @@ rate ``d = (v_R - v_L) / S`` (encoders are the quieter signal), the slope is ``1
 capture, a simulator's ground truth) sees that slide; wheel odometry integrated along the
 IMU heading does not. The ground-truth positions are differentiated with a central
 difference over ``+-diff_half_window``, rotated into the body frame with the heading at the
-middle of that chord (for a circular arc the chord is parallel to the mid-point tangent),
-and ``v_y`` is regressed on the yaw rate of the same chord. Without a ground truth x_ICR is
+middle of that chord (for a circular arc the chord is parallel to the mid-point tangent, and
+shorter than the arc by ``sin(a)/a`` for a half-turn ``a``, which is undone), and ``v_y``
+is regressed on the yaw rate of the same chord. Without a ground truth x_ICR is
 unobservable and reported as ``None``, never guessed.
 
 **Sample selection.** A sample enters a fit when the geometric yaw rate is large enough
@@ -84,7 +85,7 @@ class IdentifyOptions:
         min_samples: fewer selected samples than this is not enough turning [-].
     """
 
-    min_turn_rate: float = 0.2
+    min_turn_rate: float = 0.1
     settle_time: float = 0.5
     steady_tolerance: float = 0.01
     diff_half_window: float = 0.05
@@ -115,9 +116,13 @@ def t_quantile_975(dof: float) -> float:
     if nu <= len(_T975):
         return _T975[nu - 1]
     z = 1.959963984540054
-    return (z + (z**3 + z) / (4 * nu) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * nu**2)
-            + (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / (384 * nu**3)
-            + (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / (92160 * nu**4))
+    return (
+        z
+        + (z**3 + z) / (4 * nu)
+        + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * nu**2)
+        + (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / (384 * nu**3)
+        + (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / (92160 * nu**4)
+    )
 
 
 def _autocovariance_sums(u: np.ndarray) -> np.ndarray:
@@ -177,7 +182,9 @@ def fit_through_origin(x: np.ndarray, y: np.ndarray, used: np.ndarray) -> SlopeF
     xu, yu = x[used], y[used]
     sxx = float(xu @ xu)
     if n < 2 or not sxx > 0.0:
-        raise IdentifyError(f"a fit through the origin needs at least 2 samples with x != 0, got {n}")
+        raise IdentifyError(
+            f"a fit through the origin needs at least 2 samples with x != 0, got {n}"
+        )
     b = float(xu @ yu) / sxx
     e = np.where(used, y - b * x, 0.0)
     u = np.where(used, x * e, 0.0)
@@ -190,6 +197,7 @@ def fit_through_origin(x: np.ndarray, y: np.ndarray, used: np.ndarray) -> SlopeF
 
 
 # -- signals ------------------------------------------------------------------------------
+
 
 def wheel_speeds_from_joints(
     names: Sequence[str], velocity: np.ndarray, wheel_radius: float
@@ -209,16 +217,26 @@ def wheel_speeds_from_joints(
     if not left or not right:
         side = "left" if not left else "right"
         raise IdentifyError(
-            f"joint_states has no {side} wheel joint (a name containing '{side}'); its joints are: "
-            + (", ".join(names) if names else "(none)"))
+            f"joint_states has no {side} wheel joint (a name containing '{side}'); its joints "
+            "are: " + (", ".join(names) if names else "(none)")
+        )
     if velocity.ndim != 2 or velocity.shape[1] != len(names):
-        raise IdentifyError("joint_states carries no velocities (the velocity arrays are empty or short)")
-    return (wheel_radius * velocity[:, left].mean(axis=1), wheel_radius * velocity[:, right].mean(axis=1))
+        raise IdentifyError(
+            "joint_states carries no velocities (the velocity arrays are empty or short)"
+        )
+    return (
+        wheel_radius * velocity[:, left].mean(axis=1),
+        wheel_radius * velocity[:, right].mean(axis=1),
+    )
 
 
 def steady_mask(
-    t_query: np.ndarray, t: np.ndarray, v_left: np.ndarray, v_right: np.ndarray,
-    settle_time: float, tolerance: float,
+    t_query: np.ndarray,
+    t: np.ndarray,
+    v_left: np.ndarray,
+    v_right: np.ndarray,
+    settle_time: float,
+    tolerance: float,
 ) -> np.ndarray:
     """True where both wheel speeds stayed within ``tolerance`` [m/s] over
     ``[t_query - settle_time, t_query]`` (a full window of data is required)."""
@@ -233,7 +251,9 @@ def steady_mask(
         if b - a < 2 or t_query[k] - settle_time < t[0]:
             continue
         wl, wr = v_left[a:b], v_right[a:b]
-        out[k] = (float(wl.max() - wl.min()) <= tolerance) and (float(wr.max() - wr.min()) <= tolerance)
+        out[k] = (float(wl.max() - wl.min()) <= tolerance) and (
+            float(wr.max() - wr.min()) <= tolerance
+        )
     return out
 
 
@@ -258,15 +278,24 @@ def body_velocity_from_poses(
     idx = np.arange(k, t.size - k)
     i0, i1 = idx - k, idx + k
     dt = t[i1] - t[i0]
-    vxw = (np.asarray(x, float)[i1] - np.asarray(x, float)[i0]) / dt
-    vyw = (np.asarray(y, float)[i1] - np.asarray(y, float)[i0]) / dt
-    w = (th[i1] - th[i0]) / dt
+    dth = th[i1] - th[i0]
+    # A chord of an arc turning by dth is shorter than the arc by sin(dth/2) / (dth/2): undo
+    # it, so that a steady turn gives its speed exactly (the bias is 0.07 % at 1.3 rad/s and
+    # +-0.05 s, comparable with the 3 mm asked of x_ICR on a 45 mm offset).
+    half = 0.5 * dth
+    arc = np.ones_like(half)
+    nz = np.abs(half) > 1e-9
+    arc[nz] = half[nz] / np.sin(half[nz])
+    vxw = (np.asarray(x, float)[i1] - np.asarray(x, float)[i0]) / dt * arc
+    vyw = (np.asarray(y, float)[i1] - np.asarray(y, float)[i0]) / dt * arc
+    w = dth / dt
     mid = 0.5 * (th[i1] + th[i0])
     c, s = np.cos(mid), np.sin(mid)
     return 0.5 * (t[i1] + t[i0]), c * vxw + s * vyw, -s * vxw + c * vyw, w, t[i1]
 
 
 # -- the result ---------------------------------------------------------------------------
+
 
 @dataclass
 class Identification:
@@ -305,6 +334,43 @@ class Identification:
     gt_yaw_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
     gt_v_y: np.ndarray = field(default_factory=lambda: np.zeros(0))
     gt_used: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def turns(self, min_samples: int = 5) -> list[dict[str, float]]:
+        """The fitted samples split into manoeuvres (contiguous runs of steady turning), each
+        with its own chi (and x_ICR when there is a ground truth): how the single constants
+        vary with curvature and speed.
+
+        Keys: ``t0``, ``t1`` [s], ``samples``, ``speed`` (mean wheel speed [m/s]),
+        ``turn_rate`` (mean ``(v_R - v_L)/S`` [rad/s]), ``chi``, ``x_icr`` [m] (NaN without
+        ground truth).
+        """
+        out: list[dict[str, float]] = []
+        u = self.used.astype(np.int8)
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], u, [0]))))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a < min_samples:
+                continue
+            d, w = self.turn_rate[a:b], self.yaw_rate[a:b]
+            t0, t1 = float(self.t[a]), float(self.t[b - 1])
+            x = math.nan
+            if self.gt_t.size:
+                g = self.gt_used & (self.gt_t >= t0) & (self.gt_t <= t1)
+                wg, vy = self.gt_yaw_rate[g], self.gt_v_y[g]
+                if g.sum() >= min_samples and float(wg @ wg) > 0.0:
+                    x = -float(wg @ vy) / float(wg @ wg)
+            out.append(
+                {
+                    "t0": t0,
+                    "t1": t1,
+                    "samples": float(b - a),
+                    "speed": float(np.mean(self.speed[a:b])) if self.speed.size else math.nan,
+                    "turn_rate": float(np.mean(d)),
+                    "chi": float(d @ d) / float(d @ w),
+                    "x_icr": x,
+                }
+            )
+        return out
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON object: the keys of :data:`RESULT_KEYS`, CIs as ``[low, high]``."""
@@ -312,7 +378,9 @@ class Identification:
             "chi": self.chi,
             "chi_ci95": [self.chi_ci95[0], self.chi_ci95[1]],
             "x_icr": self.x_icr,
-            "x_icr_ci95": None if self.x_icr_ci95 is None else [self.x_icr_ci95[0], self.x_icr_ci95[1]],
+            "x_icr_ci95": (
+                None if self.x_icr_ci95 is None else [self.x_icr_ci95[0], self.x_icr_ci95[1]]
+            ),
             "samples": dict(self.samples),
             "duration": self.duration,
             "residual_rms": dict(self.residual_rms),
@@ -361,14 +429,20 @@ def identify(
     tw, vl, vr = _as_sorted(t_wheels, v_left, v_right)
     ti, wz = _as_sorted(t_imu, yaw_rate)
     if tw.size < opt.min_samples:
-        raise IdentifyError(f"not enough wheel-speed samples (joint_states): {tw.size}, need {opt.min_samples}")
+        raise IdentifyError(
+            f"not enough wheel-speed samples (joint_states): {tw.size}, need {opt.min_samples}"
+        )
     if ti.size < opt.min_samples:
-        raise IdentifyError(f"not enough yaw-rate samples (imu): {ti.size}, need {opt.min_samples}")
+        raise IdentifyError(
+            f"not enough yaw-rate samples (imu): {ti.size}, need {opt.min_samples}"
+        )
     inside = (ti >= tw[0]) & (ti <= tw[-1])
     if int(inside.sum()) < opt.min_samples:
         raise IdentifyError(
-            f"the imu and joint_states samples barely overlap in time ({int(inside.sum())} imu samples "
-            f"inside the joint_states span {tw[0]:.3f}..{tw[-1]:.3f} s): different clocks?")
+            f"the imu and joint_states samples barely overlap in time ({int(inside.sum())} imu "
+            "samples "
+            f"inside the joint_states span {tw[0]:.3f}..{tw[-1]:.3f} s): different clocks?"
+        )
     ti, wz = ti[inside], wz[inside]
     d = (np.interp(ti, tw, vr) - np.interp(ti, tw, vl)) / S
     steady = steady_mask(ti, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
@@ -381,21 +455,33 @@ def identify(
             f"wheel-speed difference |v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
             f"{opt.settle_time:g} s ({int(turning.sum())} turning, {int(steady.sum())} steady); "
             f"need {opt.min_samples}: record turns on the spot and arcs in both directions "
-            "(ssmr calibrate)")
+            "(ssmr calibrate)"
+        )
     fit = fit_through_origin(d, wz, used)
     notes: list[str] = []
     if not fit.slope > 0.0:
         raise IdentifyError(
             f"the yaw rate does not follow the wheel-speed difference (slope {fit.slope:.3g}): "
-            "left and right joints swapped, or the imu's z axis points down?")
+            "left and right joints swapped, or the imu's z axis points down?"
+        )
     k_lo, k_hi = fit.ci95
     chi = 1.0 / fit.slope
     chi_ci = (1.0 / k_hi if k_hi > 0 else math.inf, 1.0 / k_lo if k_lo > 0 else math.inf)
     result = Identification(
-        chi=chi, chi_ci95=chi_ci, x_icr=None, x_icr_ci95=None,
-        samples={"chi": n_used, "x_icr": None}, duration=float(ti[-1] - ti[0]),
+        chi=chi,
+        chi_ci95=chi_ci,
+        x_icr=None,
+        x_icr_ci95=None,
+        samples={"chi": n_used, "x_icr": None},
+        duration=float(ti[-1] - ti[0]),
         residual_rms={"yaw_rate": fit.residual_rms, "lateral_velocity": None},
-        chi_fit=fit, notes=notes, t=ti, turn_rate=d, yaw_rate=wz, used=used,
+        chi_fit=fit,
+        notes=notes,
+        t=ti,
+        turn_rate=d,
+        yaw_rate=wz,
+        used=used,
+        speed=0.5 * (np.interp(ti, tw, vr) + np.interp(ti, tw, vl)),
     )
     if poses is None:
         notes.append("x_icr is unobservable without a ground-truth pose topic")
@@ -406,20 +492,30 @@ def identify(
     tm, _vx, vy, wg, tend = body_velocity_from_poses(tg, xg, yg, thg, opt.diff_half_window)
     if tm.size == 0:
         raise IdentifyError(
-            f"the ground-truth poses span {tg[-1] - tg[0]:.3f} s, shorter than the central difference "
-            f"(2 x {opt.diff_half_window:g} s)")
+            f"the ground-truth poses span {tg[-1] - tg[0]:.3f} s, shorter than the central "
+            "difference "
+            f"(2 x {opt.diff_half_window:g} s)"
+        )
     in_wheels = (tm >= tw[0]) & (tend <= tw[-1])
     dg = (np.interp(tm, tw, vr) - np.interp(tm, tw, vl)) / S
-    g_used = (in_wheels & (np.abs(dg) >= opt.min_turn_rate)
-              & steady_mask(tend, tw, vl, vr, opt.settle_time, opt.steady_tolerance))
+    g_used = (
+        in_wheels
+        & (np.abs(dg) >= opt.min_turn_rate)
+        & steady_mask(tend, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
+    )
     g_n = int(g_used.sum())
     if g_n < opt.min_samples:
         raise IdentifyError(
-            f"not enough turning in the ground truth to identify x_icr: {g_n} of {tm.size} pose samples "
+            f"not enough turning in the ground truth to identify x_icr: {g_n} of {tm.size} pose "
+            "samples "
             f"fall in steady turns (|v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
             f"{opt.settle_time:g} s) inside the joint_states span; need {opt.min_samples}"
-            + (" (the ground truth and joint_states do not overlap in time: different clocks?)"
-               if not in_wheels.any() else ""))
+            + (
+                " (the ground truth and joint_states do not overlap in time: different clocks?)"
+                if not in_wheels.any()
+                else ""
+            )
+        )
     gfit = fit_through_origin(wg, vy, g_used)
     lo, hi = gfit.ci95
     result.x_icr = -gfit.slope

@@ -1,0 +1,679 @@
+"""``ssmr calibrate`` (drive an excitation, record a bag) and ``ssmr identify BAG`` (chi, x_ICR).
+
+``calibrate`` drives whatever answers on ``cmd_vel`` with the scripted excitation of
+:mod:`ssmr_control.control.excitation` and records ``joint_states``, ``imu``, ``odom``,
+``cmd_vel`` and the ground truth (:mod:`ssmr_control.ros.calibrator`). With
+``--spawn-fake-robot`` it starts the fake robot itself, as a child process.
+
+``identify`` reads such a bag and estimates the track multiplier chi (wheel speeds of
+``joint_states`` against the ``imu`` yaw rate) and, with ``--ground-truth``, the ICR offset
+x_ICR (:mod:`ssmr_control.evaluation.identify`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ssmr_control.evaluation.identify import (
+    DEFAULT_WHEEL_RADIUS,
+    DEFAULT_WHEEL_SEPARATION,
+    Identification,
+    IdentifyError,
+    IdentifyOptions,
+    identify,
+    wheel_speeds_from_joints,
+)
+
+__all__ = [
+    "register",
+    "identify_bag",
+    "params_yaml",
+    "plot_identification",
+    "BagData",
+    "load_bag_data",
+]
+
+
+# -- identify -----------------------------------------------------------------------------
+
+
+class BagData:
+    """The time series ``identify`` needs, read from a bag (times [s] from a common origin)."""
+
+    def __init__(self) -> None:
+        self.t_wheels = np.zeros(0)
+        self.v_left = np.zeros(0)
+        self.v_right = np.zeros(0)
+        self.t_imu = np.zeros(0)
+        self.yaw_rate = np.zeros(0)
+        self.poses: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.notes: list[str] = []
+        self.topics: dict[str, str] = {}
+
+
+def _velocity_from_positions(t: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Joint velocities [rad/s] by central differences of the positions (``n x joints``)."""
+    return np.gradient(pos, t, axis=0) if t.size >= 2 else np.full_like(pos, np.nan)
+
+
+def load_bag_data(
+    bag_path: Path,
+    *,
+    joint_states: str = "/joint_states",
+    imu: str = "/imu",
+    ground_truth: str | None = None,
+    wheel_radius: float = DEFAULT_WHEEL_RADIUS,
+) -> BagData:
+    """Read wheel speeds, the IMU yaw rate and the ground-truth poses from a bag.
+
+    Raises:
+        IdentifyError: a topic is missing (all missing ones named at once), has no messages,
+            or its joints are not recognisable.
+        BagError: the bag cannot be read.
+    """
+    from ssmr_control.io.bag import (
+        IMU,
+        JOINT_STATE,
+        ODOMETRY,
+        POSE_STAMPED,
+        Bag,
+        BagError,
+        ImuSeries,
+        JointStateSeries,
+        OdomSeries,
+        PoseSeries,
+    )
+
+    out = BagData()
+    with Bag(bag_path) as bag:
+        bag.require_messages()
+        missing: list[str] = []
+        names: dict[str, str] = {}
+        wanted: list[tuple[str, str, tuple[str, ...], str, str]] = [
+            ("joint_states", joint_states, (JOINT_STATE,), "--joint-states", "wheel speeds"),
+            ("imu", imu, (IMU,), "--imu", "the yaw rate"),
+        ]
+        if ground_truth:
+            wanted.append(
+                (
+                    "ground_truth",
+                    ground_truth,
+                    (POSE_STAMPED, ODOMETRY),
+                    "--ground-truth",
+                    "the ground-truth poses for x_icr",
+                )
+            )
+        for key, name, types, flag, why in wanted:
+            try:
+                names[key] = bag.resolve(name, types, what=f"{key} topic")
+            except BagError as exc:
+                text = str(exc).split(": ", 1)[1]
+                text = text.split("; it has:")[0]
+                missing.append(f"{text} ({' or '.join(types)}, for {why}; set {flag})")
+        if missing:
+            raise IdentifyError(
+                f"{bag_path}: " + "; ".join(missing) + f"; the bag has: {bag.topics_text()}"
+            )
+        for key, name in names.items():
+            if bag.topics[name].count == 0:
+                raise IdentifyError(f"{bag_path}: {key} topic {name} has no messages")
+        raw = bag.read_raw(names.values())
+        series = {key: bag.decode(name, *raw[name]) for key, name in names.items()}
+        out.topics = {key: f"{name} [{bag.topics[name].msgtype}]" for key, name in names.items()}
+        if not ground_truth:
+            hint = [
+                n
+                for n, i in bag.topics.items()
+                if i.msgtype == POSE_STAMPED or "ground_truth" in n
+            ]
+            if hint:
+                out.notes.append(
+                    f"the bag has {', '.join(hint)}: pass --ground-truth {hint[0]} to identify "
+                    "x_icr"
+                )
+    source = "header" if all(s.has_stamps for s in series.values()) else "receive"
+    if source == "receive":
+        out.notes.append("some topics carry no header stamps: receive times used for all")
+    times = {k: s.times_ns(source) for k, s in series.items()}
+    t0 = min(int(v[0]) for v in times.values() if v.size)
+    sec = {k: (v - t0).astype(float) * 1e-9 for k, v in times.items()}
+    js, imu_s, gt_s = series["joint_states"], series["imu"], series.get("ground_truth")
+    assert isinstance(js, JointStateSeries) and isinstance(imu_s, ImuSeries)
+    vel = js.velocity
+    if vel.size == 0 or not np.isfinite(vel).any():
+        vel = _velocity_from_positions(sec["joint_states"], js.position)
+        out.notes.append(
+            "joint_states carries no velocities: wheel speeds from differentiated positions"
+        )
+    vl, vr = wheel_speeds_from_joints(js.names, vel, wheel_radius)
+    ok = np.isfinite(vl) & np.isfinite(vr)
+    out.t_wheels, out.v_left, out.v_right = sec["joint_states"][ok], vl[ok], vr[ok]
+    out.t_imu, out.yaw_rate = sec["imu"], np.asarray(imu_s.wz, float)
+    if gt_s is not None:
+        assert isinstance(gt_s, (PoseSeries, OdomSeries))
+        x, y, yaw = (np.asarray(a, float) for a in (gt_s.x, gt_s.y, gt_s.yaw))
+        out.poses = (sec["ground_truth"], x, y, yaw)
+    return out
+
+
+def identify_bag(
+    bag_path: Path,
+    *,
+    joint_states: str = "/joint_states",
+    imu: str = "/imu",
+    ground_truth: str | None = None,
+    wheel_radius: float = DEFAULT_WHEEL_RADIUS,
+    wheel_separation: float = DEFAULT_WHEEL_SEPARATION,
+    options: IdentifyOptions | None = None,
+) -> Identification:
+    """:func:`load_bag_data` then :func:`~ssmr_control.evaluation.identify.identify`; the
+    loader's notes are prepended to the result's."""
+    data = load_bag_data(
+        bag_path,
+        joint_states=joint_states,
+        imu=imu,
+        ground_truth=ground_truth,
+        wheel_radius=wheel_radius,
+    )
+    try:
+        result = identify(
+            data.t_wheels,
+            data.v_left,
+            data.v_right,
+            data.t_imu,
+            data.yaw_rate,
+            data.poses,
+            wheel_separation=wheel_separation,
+            options=options,
+        )
+    except IdentifyError as exc:
+        raise IdentifyError(f"{bag_path}: {exc}") from None
+    result.notes[:0] = data.notes
+    return result
+
+
+#: ``--pose-source`` choices: the pose the controller will run on.
+POSE_SOURCES = ("odom", "ground-truth")
+
+
+def params_yaml(
+    result: Identification,
+    *,
+    wheel_separation: float,
+    source: str = "",
+    pose_source: str = "odom",
+) -> str:
+    """The controller parameters the estimates imply, in the ``ros__parameters`` convention of
+    ``config/ssmr_params.yaml`` (doubles with a decimal point).
+
+    ``x_icr`` depends on the controller's pose source: turtlebot3_node-style ``odom``
+    integrates the wheel travel along the IMU heading, so the point it reports is the ICR
+    point itself and moves like a unicycle (``x_icr`` 0.0); a ``ground-truth`` pose tracks the
+    reference point, whose offset is the identified ``x_icr``.
+
+    Raises:
+        IdentifyError: ``pose_source`` is ``ground-truth`` but x_ICR was not identified.
+    """
+    if pose_source not in POSE_SOURCES:
+        raise IdentifyError(f"pose source {pose_source!r}: use one of {', '.join(POSE_SOURCES)}")
+    if pose_source == "ground-truth" and result.x_icr is None:
+        raise IdentifyError(
+            "the parameters for a ground-truth pose source need x_icr, which is unobservable "
+            "without --ground-truth"
+        )
+    lines = [
+        "# Controller parameters identified by `ssmr identify`"
+        + (f" from {source}" if source else "")
+        + f", for the controller on the {pose_source} pose.",
+        "#   ssmr node controller --ros-args --params-file THIS_FILE",
+        (
+            f"# chi {result.chi:.4f}, 95 % [{result.chi_ci95[0]:.4f}, {result.chi_ci95[1]:.4f}]"
+            f" ({result.samples['chi']} samples); c is half the wheel separation "
+            f"{wheel_separation:g} m."
+        ),
+    ]
+    if result.x_icr is not None and result.x_icr_ci95 is not None:
+        lines.append(
+            f"# identified x_icr of the ground-truth point {result.x_icr:.5f} m, 95 % "
+            f"[{result.x_icr_ci95[0]:.5f}, {result.x_icr_ci95[1]:.5f}] m (eq. 2's sign)."
+        )
+    else:
+        lines.append("# x_icr of the reference point: unobservable without a ground-truth pose.")
+    if pose_source == "odom":
+        lines.append(
+            "# On wheel odometry integrated along the IMU heading (turtlebot3_node) the tracked"
+        )
+        lines.append("# point is the ICR point: x_icr 0.0.")
+    x_icr = result.x_icr if pose_source == "ground-truth" and result.x_icr is not None else 0.0
+    lines += [
+        "controller:",
+        "  ros__parameters:",
+        "    # effective-track multiplier: w = (v_R - v_L) / (chi * 2c) [-]",
+        f"    chi: {result.chi:.6f}",
+        "    # half the track width, eq. 20 [m]",
+        f"    c: {0.5 * wheel_separation:.6f}",
+        "    # ICR offset from the pose's tracked point along the body x axis, eq. 2 [m]",
+        f"    x_icr: {x_icr:.6f}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def plot_identification(path: Path, result: Identification, title: str = "") -> None:
+    """The residual figure: each fit against its regressor, and its residual over time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = 2 if result.x_icr is not None else 1
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False)
+    u = result.used
+    k = 1.0 / result.chi
+    ax = axes[0][0]
+    ax.plot(
+        result.turn_rate[~u],
+        result.yaw_rate[~u],
+        ".",
+        ms=2,
+        color="0.7",
+        label="not used (transient, straight)",
+    )
+    ax.plot(result.turn_rate[u], result.yaw_rate[u], ".", ms=3, label="steady turns")
+    span = np.array([result.turn_rate.min(initial=0.0), result.turn_rate.max(initial=0.0)])
+    ax.plot(span, k * span, "k-", lw=1, label=f"w = (v_R - v_L) / ({result.chi:.3f} S)")
+    ax.plot(span, span, "k:", lw=1, label="chi = 1 (geometric track)")
+    ax.set_xlabel("(v_R - v_L) / S [rad/s]")
+    ax.set_ylabel("IMU yaw rate [rad/s]")
+    ax.legend(fontsize=8)
+    ax = axes[0][1]
+    res = result.yaw_rate - k * result.turn_rate
+    ax.plot(result.t[~u], res[~u], ".", ms=2, color="0.7")
+    ax.plot(result.t[u], res[u], ".", ms=3)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("yaw-rate residual [rad/s]")
+    ax.set_title(
+        f"chi fit: rms {result.residual_rms['yaw_rate']:.3g} rad/s on {result.samples['chi']} "
+        "samples",
+        fontsize=9,
+    )
+    if rows == 2 and result.x_icr is not None:
+        g = result.gt_used
+        ax = axes[1][0]
+        ax.plot(
+            result.gt_yaw_rate[~g], result.gt_v_y[~g], ".", ms=2, color="0.7", label="not used"
+        )
+        ax.plot(result.gt_yaw_rate[g], result.gt_v_y[g], ".", ms=3, label="steady turns")
+        span = np.array([result.gt_yaw_rate.min(initial=0.0), result.gt_yaw_rate.max(initial=0.0)])
+        ax.plot(
+            span,
+            -result.x_icr * span,
+            "k-",
+            lw=1,
+            label=f"v_y = -{result.x_icr * 1000:.2f} mm x w",
+        )
+        ax.set_xlabel("ground-truth yaw rate [rad/s]")
+        ax.set_ylabel("body lateral velocity v_y [m/s]")
+        ax.legend(fontsize=8)
+        ax = axes[1][1]
+        res = result.gt_v_y + result.x_icr * result.gt_yaw_rate
+        ax.plot(result.gt_t[~g], res[~g], ".", ms=2, color="0.7")
+        ax.plot(result.gt_t[g], res[g], ".", ms=3)
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("lateral-velocity residual [m/s]")
+        ax.set_title(
+            f"x_icr fit: rms {result.residual_rms['lateral_velocity']:.3g} m/s "
+            f"on {result.samples['x_icr']} samples",
+            fontsize=9,
+        )
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _finite(x: Any) -> Any:
+    """JSON has no infinity: a non-finite number becomes null (recursively)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    return x
+
+
+def _summary(result: Identification, bag: Path) -> str:
+    lo, hi = result.chi_ci95
+    f = result.chi_fit
+    lines = [
+        f"identify {bag}: {result.duration:.1f} s of data",
+        (
+            f"  chi    {result.chi:.4f}   95 % [{lo:.4f}, {hi:.4f}]   ({f.n} samples, "
+            f"{f.n_eff:.1f} effective; yaw-rate residual rms {f.residual_rms:.3g} rad/s)"
+        ),
+    ]
+    if result.x_icr is not None and result.x_icr_ci95 is not None and result.x_icr_fit is not None:
+        g = result.x_icr_fit
+        lines.append(
+            f"  x_icr  {result.x_icr * 1000:.2f} mm  95 % [{result.x_icr_ci95[0] * 1000:.2f}, "
+            f"{result.x_icr_ci95[1] * 1000:.2f}] mm   ({g.n} samples, {g.n_eff:.1f} effective; "
+            f"lateral residual rms {g.residual_rms * 1000:.3g} mm/s)"
+        )
+    else:
+        lines.append("  x_icr  unobservable (no --ground-truth)")
+    turns = result.turns()
+    if turns:
+        lines.append(
+            "  per manoeuvre (steady turns):     t [s]    speed [m/s]  (v_R-v_L)/S [rad/s]    chi"
+            + ("   x_icr [mm]" if result.x_icr is not None else "")
+        )
+        for m in turns:
+            lines.append(
+                f"    {m['t0']:7.1f} .. {m['t1']:5.1f}  {m['speed']:+12.3f}  "
+                f"{m['turn_rate']:+18.3f}  "
+                f"{m['chi']:8.4f}"
+                + (f"  {m['x_icr'] * 1000:10.2f}" if result.x_icr is not None else "")
+            )
+    return "\n".join(lines)
+
+
+def _positive(name: str, value: float) -> float:
+    from ssmr_control.cli.main import CliError
+
+    if not (math.isfinite(value) and value > 0.0):
+        raise CliError(f"{name} must be > 0, got {value}")
+    return value
+
+
+def identify_cmd(args: argparse.Namespace) -> int:
+    """``ssmr identify``: see the module docstring."""
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.io.bag import BagError
+
+    _positive("--wheel-radius", args.wheel_radius)
+    _positive("--wheel-separation", args.wheel_separation)
+    if args.pose_source == "ground-truth" and not args.ground_truth:
+        raise CliError(
+            "--pose-source ground-truth writes the identified x_icr, which needs --ground-truth"
+        )
+    try:
+        result = identify_bag(
+            args.bag,
+            joint_states=args.joint_states,
+            imu=args.imu,
+            ground_truth=args.ground_truth or None,
+            wheel_radius=args.wheel_radius,
+            wheel_separation=args.wheel_separation,
+        )
+    except (IdentifyError, BagError) as exc:
+        raise CliError(str(exc)) from None
+    if args.params_out is not None:
+        args.params_out.parent.mkdir(parents=True, exist_ok=True)
+        args.params_out.write_text(
+            params_yaml(
+                result,
+                wheel_separation=args.wheel_separation,
+                source=str(args.bag),
+                pose_source=args.pose_source,
+            )
+        )
+    if args.plot is not None:
+        plot_identification(args.plot, result, title=str(args.bag))
+    for note in result.notes:
+        print(f"ssmr identify: note: {note}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(_finite(result.as_dict())))
+    else:
+        print(_summary(result, args.bag))
+        if args.params_out is not None:
+            print(f"  parameters: {args.params_out}")
+        if args.plot is not None:
+            print(f"  figure: {args.plot}")
+    return 0
+
+
+# -- calibrate ----------------------------------------------------------------------------
+
+
+def calibrate_cmd(args: argparse.Namespace) -> int:
+    """``ssmr calibrate``: see the module docstring. Exit 0 when the excitation completed."""
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.orchestration.bringup import check_namespace, ros_remaps
+    from ssmr_control.orchestration.procs import Child, start_node
+    from ssmr_control.ros.calibrator import CalibrateOptions, CalibrationError, run_calibration
+
+    _positive("--duration", args.duration)
+    _positive("--v-max", args.v_max)
+    _positive("--c", args.c)
+    _positive("--odom-timeout", args.odom_timeout)
+    if args.out.exists() and (not args.out.is_dir() or any(args.out.iterdir())):
+        raise CliError(f"--out {args.out}: already exists; a bag is never overwritten")
+    try:
+        namespace = check_namespace(args.namespace)
+    except ValueError as exc:
+        raise CliError(f"--namespace: {exc}") from None
+    if args.plant != "kinematic" and not args.spawn_fake_robot:
+        raise CliError(
+            "--plant chooses the plant of the fake robot that --spawn-fake-robot starts"
+        )
+    for p in args.robot_param:
+        if ":=" not in p or not p.split(":=", 1)[0].strip():
+            raise CliError(f"--robot-param {p!r}: expected NAME:=VALUE")
+    if args.duration < 20.0:
+        print(
+            f"ssmr calibrate: warning: --duration {args.duration:g} s makes turns of "
+            f"{args.duration * 3.6 / 60.0:.2f} s; below about 20 s they are too short to settle "
+            "into the steady turns that `ssmr identify` fits",
+            file=sys.stderr,
+        )
+    opts = CalibrateOptions(
+        out=args.out,
+        duration=args.duration,
+        v_max=args.v_max,
+        c=args.c,
+        stamped=not args.twist,
+        lockstep=args.lockstep,
+        namespace=namespace,
+        ground_truth=args.ground_truth,
+        odom_timeout=args.odom_timeout,
+    )
+    say = (lambda s: print(s, file=sys.stderr)) if not args.json else None
+    child: Child | None = None
+    alive = None
+    if args.spawn_fake_robot:
+        log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_calibrate_"))
+        log_dir.mkdir(parents=True, exist_ok=True)
+        params = [f"use_stamped_cmd_vel:={'false' if args.twist else 'true'}"]
+        if args.lockstep:
+            params.append("lockstep:=true")
+        if args.plant != "kinematic":
+            params.append(f"plant:={args.plant}")
+        params += args.robot_param
+        log = log_dir / "fake_robot.log"
+        child = start_node("fake_robot", params, log, ros_remaps(namespace, args.lockstep))
+        if say:
+            say(f"started fake_robot ({args.plant}; log {log})")
+
+        def alive() -> str | None:
+            assert child is not None
+            if child.alive():
+                return None
+            return f"fake_robot exited with code {child.proc.returncode}:\n{child.tail()}"
+
+    try:
+        result = run_calibration(opts, progress=say, alive=alive, show_bar=not args.json)
+    except CalibrationError as exc:
+        raise CliError(str(exc)) from None
+    except Exception as exc:  # a BagError from the recorder: no traceback
+        if type(exc).__name__ == "BagError":
+            raise CliError(str(exc)) from None
+        raise
+    finally:
+        if child is not None:
+            child.stop()
+    summary = {
+        "bag": str(result.bag),
+        "state": result.state,
+        "reason": result.reason,
+        "excitation_time": result.excitation_time,
+        "sim_time": result.sim_time,
+        "wall_time": result.wall_time,
+        "max_excursion": result.max_excursion,
+        "max_rhombus": result.max_rhombus,
+        "reversals": result.reversals,
+        "stale_ticks": result.stale_ticks,
+        "ground_truth": result.ground_truth,
+        "counts": result.counts,
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"calibrate: {result.state}" + (f" ({result.reason})" if result.reason else ""))
+        print(
+            f"  excitation {result.excitation_time:.1f} s ({result.wall_time:.1f} s wall), "
+            f"max excursion {result.max_excursion:.3f} m from the start, max |v| + c|w| "
+            f"{result.max_rhombus:.3f} m/s,"
+            f" {result.reversals} reversals at the edge, {result.stale_ticks} stale ticks"
+        )
+        for name, n in result.counts.items():
+            print(f"  {name}: {n} messages")
+        gt = f" --ground-truth {result.ground_truth}" if result.ground_truth else ""
+        print(f"  bag: {result.bag}\n  next: ssmr identify {result.bag}{gt}")
+    return 0 if result.state == "completed" else 1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``calibrate`` and ``identify``."""
+    i = sub.add_parser(
+        "identify",
+        help="estimate chi and x_ICR from a calibration bag",
+        description="Estimate the track multiplier chi (w = (v_R - v_L) / (chi S)) from the wheel "
+        "speeds and the IMU yaw rate, and with --ground-truth the ICR offset x_ICR "
+        "(v_y = -x_ICR w), with 95 % intervals.",
+    )
+    i.add_argument(
+        "bag", type=Path, help="bag directory or .mcap/.db3 file (ssmr calibrate --out)"
+    )
+    i.add_argument(
+        "--ground-truth",
+        metavar="TOPIC",
+        default="",
+        help="ground-truth poses (geometry_msgs/PoseStamped or nav_msgs/Odometry); without it "
+        "x_icr is unobservable (null)",
+    )
+    i.add_argument(
+        "--joint-states", metavar="TOPIC", default="/joint_states", help="default /joint_states"
+    )
+    i.add_argument("--imu", metavar="TOPIC", default="/imu", help="default /imu")
+    i.add_argument(
+        "--wheel-radius",
+        type=float,
+        default=DEFAULT_WHEEL_RADIUS,
+        metavar="M",
+        help=f"[m] (default {DEFAULT_WHEEL_RADIUS:g})",
+    )
+    i.add_argument(
+        "--wheel-separation",
+        type=float,
+        default=DEFAULT_WHEEL_SEPARATION,
+        metavar="M",
+        help=f"geometric track S = 2c [m] (default {DEFAULT_WHEEL_SEPARATION:g})",
+    )
+    i.add_argument(
+        "--params-out",
+        type=Path,
+        metavar="FILE.yaml",
+        help="write the controller parameters implied (chi, c, x_icr for --pose-source)",
+    )
+    i.add_argument(
+        "--pose-source",
+        choices=POSE_SOURCES,
+        default="odom",
+        help="the pose the controller runs on, for --params-out: odom (turtlebot3_node wheel "
+        "odometry along the IMU heading: it tracks the ICR point, x_icr 0.0; the default) or "
+        "ground-truth (motion capture at the reference point: the identified x_icr)",
+    )
+    i.add_argument("--plot", type=Path, metavar="FILE.png", help="write the residual figure")
+    i.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object: chi, chi_ci95, x_icr, x_icr_ci95, samples, duration, "
+        "residual_rms",
+    )
+    i.set_defaults(func=identify_cmd)
+
+    c = sub.add_parser(
+        "calibrate",
+        help="drive a calibration excitation on cmd_vel and record a bag",
+        description="Drive turns at several curvatures and speeds both ways and straight segments "
+        "(at most --duration s) inside a 1.5 m square and the wheel rhombus, and record "
+        "joint_states, imu, odom, cmd_vel and the ground truth for `ssmr identify`.",
+    )
+    c.add_argument(
+        "--out", type=Path, required=True, metavar="BAG", help="bag directory to create"
+    )
+    c.add_argument(
+        "--duration", type=float, default=60.0, help="excitation length [s] (default 60)"
+    )
+    c.add_argument(
+        "--v-max",
+        type=float,
+        default=0.2,
+        help="wheel speed bound |v| + c|w| <= v_max [m/s] (default 0.2)",
+    )
+    c.add_argument(
+        "--c", type=float, default=0.1435, help="half the geometric track [m] (default 0.1435)"
+    )
+    c.add_argument("--namespace", default="", metavar="NS", help="the robot's namespace (/tb3_0)")
+    g = c.add_mutually_exclusive_group()
+    g.add_argument("--stamped", action="store_true", help="cmd_vel as TwistStamped (the default)")
+    g.add_argument("--twist", action="store_true", help="cmd_vel as geometry_msgs/Twist")
+    c.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="simulated time: answer each /clock tick with a command stamped at it (a fake robot "
+        "with lockstep:=true)",
+    )
+    c.add_argument(
+        "--ground-truth",
+        default="ground_truth/pose",
+        metavar="TOPIC",
+        help="record this ground-truth topic if it appears (default ground_truth/pose; '' = none)",
+    )
+    c.add_argument(
+        "--odom-timeout",
+        type=float,
+        default=0.5,
+        help="odometry older than this stops the robot [s]",
+    )
+    c.add_argument(
+        "--spawn-fake-robot", action="store_true", help="start the fake robot as a child process"
+    )
+    c.add_argument(
+        "--plant",
+        default="kinematic",
+        choices=("kinematic", "mujoco"),
+        help="plant of the spawned fake robot (default kinematic)",
+    )
+    c.add_argument(
+        "--robot-param",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="extra parameter of the spawned fake robot (repeatable)",
+    )
+    c.add_argument("--log-dir", type=Path, help="the spawned fake robot's log goes here")
+    c.add_argument("--json", action="store_true", help="print one JSON object summarising the run")
+    c.set_defaults(func=calibrate_cmd)

@@ -1,0 +1,286 @@
+"""``ssmr calibrate`` over real DDS, then ``ssmr identify`` on the bag it wrote.
+
+- the kinematic fake robot in lock-step: its odometry is the eq. 2 COG pose (usable as the
+  ground truth), chi = 1 and x_ICR = its ``x_icr`` parameter, both recovered;
+- stale odometry: zero commands while it is stale, the excitation resumes when it returns,
+  the run is aborted when it stays away;
+- the MuJoCo robot (the identification-accuracy goal): one 60 s (simulated) run per
+  centre-of-mass offset, of opposite signs; chi within 2 % and x_ICR within 3 mm of the
+  values MuJoCo shows in steady turns at the commands that were driven, and intervals that
+  contain them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ssmr_control.cli.main import main
+from ssmr_control.evaluation.identify import IdentifyOptions
+from ssmr_control.io.bag import Bag
+
+pytestmark = pytest.mark.dds
+
+C = 0.1435
+
+
+def _calibrate(
+    capsys: pytest.CaptureFixture[str], *args: object
+) -> tuple[int, dict[str, Any], str]:
+    rc = main(["calibrate", "--json", *map(str, args)])
+    out = capsys.readouterr()
+    return rc, (json.loads(out.out) if out.out.strip() else {}), out.err
+
+
+def _identify(
+    capsys: pytest.CaptureFixture[str], *args: object
+) -> tuple[int, dict[str, Any], str]:
+    rc = main(["identify", "--json", *map(str, args)])
+    out = capsys.readouterr()
+    return rc, (json.loads(out.out) if out.out.strip() else {}), out.err
+
+
+def _commands(bag: Path) -> tuple[np.ndarray, np.ndarray]:
+    with Bag(bag) as b:
+        s = b.series(b.resolve("/cmd_vel"))
+    return np.asarray(s.vx), np.asarray(s.wz)
+
+
+@pytest.mark.slow
+def test_kinematic_robot_in_lockstep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "kin"
+    rc, run, err = _calibrate(
+        capsys,
+        "--spawn-fake-robot",
+        "--lockstep",
+        "--duration",
+        "20",
+        "--ground-truth",
+        "",
+        "--robot-param",
+        "x_icr:=-0.03",
+        "--out",
+        bag,
+        "--log-dir",
+        tmp_path,
+    )
+    assert rc == 0, err
+    assert run["state"] == "completed" and run["excitation_time"] == pytest.approx(20.0, abs=0.06)
+    assert run["max_excursion"] <= 0.75 and run["stale_ticks"] == 0
+    for topic in ("/joint_states", "/imu", "/odom", "/cmd_vel"):
+        assert run["counts"][topic] >= 390, run["counts"]  # 20 Hz of simulated time
+    v, w = _commands(bag)
+    assert np.all(np.abs(v) + C * np.abs(w) <= 0.2 + 1e-9)  # the wheel rhombus
+    assert (w > 0.5).any() and (w < -0.5).any() and (v > 0.1).any() and (v < -0.1).any()
+    rc, d, err = _identify(capsys, bag, "--ground-truth", "/odom")
+    assert rc == 0, err
+    assert d["chi"] == pytest.approx(1.0, abs=1e-6)
+    assert d["x_icr"] == pytest.approx(-0.03, abs=1e-5)
+    assert d["chi_ci95"][0] - 1e-6 <= 1.0 <= d["chi_ci95"][1] + 1e-6
+    assert d["x_icr_ci95"][0] - 1e-6 <= -0.03 <= d["x_icr_ci95"][1] + 1e-6
+    rc, d, _ = _identify(capsys, bag)  # wheel odometry only: unobservable
+    assert rc == 0 and d["x_icr"] is None
+
+
+def test_stale_odometry_stops_and_aborts(tmp_path: Path) -> None:
+    """Odometry for 1 s, gone for 1 s, back for 1 s, then gone for good: zero while it is
+    gone (after odom_timeout), moving again when it returns, aborted after stale_abort."""
+    from rosutil import CmdWatch, Harness, OdomSource
+
+    from ssmr_control.ros.calibrator import CalibrateOptions, run_calibration
+
+    h = Harness("test_calibrate_stale")
+    odom = OdomSource(h)
+    cmds = CmdWatch(h)
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            h.executor.spin_once(timeout_sec=0.02)
+
+    def script() -> None:
+        while not stop.is_set() and not cmds.samples:
+            time.sleep(0.01)
+        events["start"] = time.monotonic()
+        time.sleep(1.0)
+        odom.enabled = False
+        events["off1"] = time.monotonic()
+        time.sleep(1.0)
+        odom.enabled = True
+        events["on"] = time.monotonic()
+        time.sleep(1.0)
+        odom.enabled = False
+        events["off2"] = time.monotonic()
+
+    events: dict[str, float] = {}
+    spinner = threading.Thread(target=spin, daemon=True)
+    scripter = threading.Thread(target=script, daemon=True)
+    spinner.start()
+    scripter.start()
+    try:
+        opts = CalibrateOptions(
+            out=tmp_path / "stale",
+            duration=30.0,
+            ground_truth="",
+            odom_timeout=0.3,
+            stale_abort=1.5,
+            ready_timeout=20.0,
+        )
+        result = run_calibration(opts)
+    finally:
+        stop.set()
+        spinner.join(5.0)
+        scripter.join(5.0)
+        h.close()
+    assert result.state == "aborted" and "no odometry" in result.reason
+    assert result.stale_ticks > 10
+
+    def window(a: float, b: float) -> list[tuple[float, float, float]]:
+        return [s for s in cmds.samples if a <= s[0] <= b]
+
+    moving = lambda s: abs(s[1]) + abs(s[2]) > 1e-9  # noqa: E731
+    # the excitation starts with a 0.5 s rest, then turns on the spot
+    assert any(moving(s) for s in window(events["start"] + 0.6, events["off1"]))
+    gone = window(events["off1"] + 0.6, events["on"] - 0.05)
+    assert gone and not any(moving(s) for s in gone)
+    assert any(moving(s) for s in window(events["on"] + 0.3, events["off2"]))
+    gone = window(events["off2"] + 0.6, events["off2"] + 1.4)
+    assert gone and not any(moving(s) for s in gone)
+    last = cmds.samples[-1]
+    assert not moving(last)  # it ended on a zero command
+    assert (tmp_path / "stale" / "metadata.yaml").is_file()  # the bag was closed
+
+
+# -- the MuJoCo robot: identification accuracy ------------------------------------------------
+
+#: Two centre-of-mass offsets of opposite sign [m].
+COM_OFFSETS = (0.02, -0.02)
+
+
+def _steady_reference(
+    com: float, v: np.ndarray, w: np.ndarray
+) -> tuple[float, float, dict[str, float]]:
+    """chi and x_ICR as MuJoCo shows them in steady turns, at the commands of the run.
+
+    Each distinct turning command of the bag is held in the characterisation of the MuJoCo
+    plant (``steady_turn``: 2 s to settle, 1 s averaged); the values are combined as the
+    estimator's least squares combine samples (weighted by the time each command was held):
+    ``1/chi = sum n d w / sum n d^2`` with ``d = (v_R - v_L)/S``, ``x_ICR = -sum n w v_y /
+    sum n w^2``. Also the spread of the per-turn values.
+    """
+    from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlant
+    from ssmr_control.sim.slip import steady_turn
+
+    keys, counts = np.unique(np.round(np.stack([v, w], axis=1), 9), axis=0, return_counts=True)
+    plant = MujocoPlant(MujocoParams(com_offset_x=com), cmd_timeout=0.0)
+    num_k = den_k = num_x = den_x = 0.0
+    chis, xs = [], []
+    for (vc, wc), n in zip(keys, counts):
+        if abs(wc) < IdentifyOptions().min_turn_rate:  # (v_R - v_L)/S of the command is w
+            continue
+        st = steady_turn(float(vc), float(wc), plant=plant)
+        d = (st.v_right - st.v_left) / 0.287
+        num_k += n * d * st.w
+        den_k += n * d * d
+        num_x += n * st.w * st.v_y
+        den_x += n * st.w * st.w
+        chis.append(st.chi)
+        xs.append(st.x_icr)
+    spread = {
+        "chi_min": min(chis),
+        "chi_max": max(chis),
+        "x_icr_min": min(xs),
+        "x_icr_max": max(xs),
+    }
+    return den_k / num_k, -num_x / den_x, spread
+
+
+@pytest.fixture(scope="module", params=COM_OFFSETS, ids=lambda c: f"com{c:+.2f}")
+def mujoco_run(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Any]:
+    """One ``ssmr calibrate`` of 60 s (simulated, lock-step) on the MuJoCo robot, identified."""
+    pytest.importorskip("mujoco")
+    com = float(request.param)
+    tmp = tmp_path_factory.mktemp(f"mj{com:+.2f}")
+    bag = tmp / "bag"
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(
+            [
+                "calibrate",
+                "--json",
+                "--spawn-fake-robot",
+                "--plant",
+                "mujoco",
+                "--lockstep",
+                "--robot-param",
+                f"mujoco.com_offset_x:={com!r}",
+                "--out",
+                str(bag),
+                "--log-dir",
+                str(tmp),
+            ]
+        )
+    assert rc == 0, err.getvalue()
+    run = json.loads(out.getvalue())
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(
+            [
+                "identify",
+                "--json",
+                str(bag),
+                "--ground-truth",
+                run["ground_truth"] or "/ground_truth/pose",
+            ]
+        )
+    assert rc == 0, err.getvalue()
+    ident = json.loads(out.getvalue())
+    v, w = _commands(bag)
+    chi_ref, x_ref, spread = _steady_reference(com, v, w)
+    return {
+        "com": com,
+        "run": run,
+        "id": ident,
+        "chi_ref": chi_ref,
+        "x_ref": x_ref,
+        "spread": spread,
+        "v": v,
+        "w": w,
+    }
+
+
+@pytest.mark.slow
+def test_mujoco_identification_accuracy(mujoco_run: dict[str, Any]) -> None:
+    run, d = mujoco_run["run"], mujoco_run["id"]
+    chi_ref, x_ref = mujoco_run["chi_ref"], mujoco_run["x_ref"]
+    print(
+        f"com {mujoco_run['com']:+.3f} m: chi {d['chi']:.4f} {d['chi_ci95']} (steady turns "
+        f"{chi_ref:.4f}), "
+        f"x_icr {d['x_icr'] * 1e3:.2f} mm [{d['x_icr_ci95'][0] * 1e3:.2f}, "
+        f"{d['x_icr_ci95'][1] * 1e3:.2f}] "
+        f"(steady turns {x_ref * 1e3:.2f} mm); spread {mujoco_run['spread']}"
+    )
+    assert run["state"] == "completed" and run["sim_time"] <= 61.0
+    assert run["ground_truth"] == "/ground_truth/pose"
+    assert run["max_excursion"] <= 0.75
+    v, w = mujoco_run["v"], mujoco_run["w"]
+    assert np.all(np.abs(v) + C * np.abs(w) <= 0.2 + 1e-9)
+    assert abs(d["chi"] - chi_ref) <= 0.02 * chi_ref
+    assert abs(d["x_icr"] - x_ref) <= 0.003
+    assert d["chi_ci95"][0] <= chi_ref <= d["chi_ci95"][1]
+    assert d["x_icr_ci95"][0] <= x_ref <= d["x_icr_ci95"][1]
+    # skid steering emerged: a wider effective track, and the ICR on the side of the COM
+    assert d["chi"] > 1.1
+    assert math.copysign(1.0, d["x_icr"]) == math.copysign(1.0, mujoco_run["com"])
