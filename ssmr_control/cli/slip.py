@@ -120,13 +120,18 @@ def slip_figure(report: dict[str, Any], path: Path) -> Path:
         for t in spins:
             if si == 0:
                 ax_chi.axhline(t["chi"], color="grey", lw=0.8, ls=":")
-                ax_chi.annotate(f"on the spot, w = {t['w_cmd']:g}", (0.02, t["chi"]),
+                ax_chi.annotate(f"on the spot, w = {t['w_cmd']:g} rad/s", (0.98, t["chi"]),
                                 xycoords=("axes fraction", "data"), fontsize=7, color="grey",
-                                va="bottom")
-        ax_x.annotate(f"COM {1e3 * com:+.0f} mm" + (" (dashed)" if si else ""),
-                      (0.02, 0.95 - 0.07 * si), xycoords="axes fraction", fontsize=8, va="top")
+                                va="bottom", ha="right")
+        ax_x.annotate(f"COM {1e3 * com:+.0f} mm" + (" (dashed)" if si else " (solid)"),
+                      (0.98, 0.56 if si == 0 else 0.40), xycoords="axes fraction", fontsize=8,
+                      ha="right", va="center")
+    ks = sorted({t["w_cmd"] / t["v_cmd"] for s in report["sweeps"] for t in s["turns"]
+                 if t["v_cmd"] > 0})
     for ax in (ax_chi, ax_x):
         ax.set_xscale("log")
+        ax.set_xticks(ks, [f"{k:g}" for k in ks])
+        ax.minorticks_off()
         ax.set_xlabel("commanded curvature w/v [1/m]")
         ax.grid(True, which="both", alpha=0.3)
     ax_chi.set_ylabel("chi = (v_R - v_L) / (w S) [-]")
