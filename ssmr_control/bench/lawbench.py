@@ -7,6 +7,9 @@ Three levels, each on floats only (the ``SCALAR`` ops of :mod:`ssmr_control.core
 - ``step_us``: one Algorithm 1 step (``WaypointFollower.step``), which is what the
   controller runs per control period.
 
+The stateful ``mppi`` law costs milliseconds and depends on its warm start, so it is timed
+separately, step by step in closed loop (:func:`bench_stateful`), as percentiles.
+
 Each figure is the best of ``repeats`` timed loops of ``calls`` calls over a fixed set of
 random poses (the minimum is the figure least disturbed by the rest of the machine). A
 cProfile pass over ``step`` lists the hot spots and checks that no numpy function is
@@ -22,7 +25,7 @@ import random
 import time
 from typing import Any, Callable
 
-__all__ = ["time_per_call", "bench_laws", "profile_step"]
+__all__ = ["time_per_call", "bench_laws", "profile_step", "bench_stateful"]
 
 #: Poses are drawn in this box around the origin [m, m, rad]; the target is far outside it,
 #: so Algorithm 1 never switches during a timing loop.
@@ -111,3 +114,51 @@ def profile_step(law_name: str = "robust", calls: int = 20000, top: int = 8) -> 
         "hotspots": [{"function": w, "calls_per_step": nc / calls, "own_time_fraction": tt / total}
                      for tt, nc, w in rows[:top]],
     }
+
+
+def bench_stateful(law_name: str = "mppi", steps: int = 400, repeats: int = 3,
+                   control_dt: float = 0.05) -> dict[str, Any]:
+    """Per-step time of a stateful law (``mppi``) in closed loop at its control rate.
+
+    A stateful law's cost depends on its warm start, so it is timed along real runs: the
+    follower steers the kinematic model (eq. 2, RK4) from the five Table 2 start poses to
+    the origin, one follower step per ``control_dt`` [s], and every step is timed on its
+    own (``time.perf_counter_ns``). Up to ``steps`` steps per start pose, ``repeats``
+    passes; the percentiles are over all timed steps [µs].
+    """
+    import numpy as np
+
+    from ssmr_control.core.follower import FollowerStatus, WaypointFollower
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.core.model import rk4_step
+    from ssmr_control.core.transforms import Pose
+
+    if steps < 1 or repeats < 1 or not control_dt > 0.0:
+        raise ValueError("steps and repeats must be >= 1 and control_dt > 0")
+    starts = [Pose(3.0, 2.0, 1.0), Pose(-2.5, 1.5, -1.0), Pose(1.0, 0.0, math.pi / 2),
+              Pose(2.0, 1.0, 0.0), Pose(-1.0, -2.0, math.pi)]
+    times: list[int] = []
+    law = make_law(law_name)
+    n_sub = 5
+    h = control_dt / n_sub
+    for _ in range(repeats):
+        for s in starts:
+            f = WaypointFollower([Pose(0.0, 0.0, 0.0)], law, tolerance=1e-3, goal_tolerance=1e-3)
+            f.reset()
+            x, y, th = s
+            for _ in range(steps):
+                t0 = time.perf_counter_ns()
+                st = f.step(Pose(x, y, th))
+                times.append(time.perf_counter_ns() - t0)
+                if st.status is FollowerStatus.SUCCEEDED:
+                    break
+                for _ in range(n_sub):
+                    x, y, th = rk4_step(x, y, th, st.command.v, st.command.w, law.params.x_icr, h)
+    us = np.asarray(times, float) * 1e-3
+    out: dict[str, Any] = {"law": law_name, "steps_timed": int(us.size), "control_dt_s": control_dt,
+                           "p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
+                           "max_us": float(us.max()), "budget_us": control_dt * 1e6}
+    mppi = getattr(law, "_mppi", None)
+    if mppi is not None:
+        out.update(samples=mppi.config.samples, horizon_s=mppi.config.horizon)
+    return out

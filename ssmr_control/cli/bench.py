@@ -192,10 +192,11 @@ def cmd_region(args: argparse.Namespace) -> int:
 # -- laws ----------------------------------------------------------------------------------------
 
 def cmd_laws(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.lawbench import bench_laws, profile_step
+    from ssmr_control.bench.lawbench import bench_laws, bench_stateful, profile_step
 
     r = bench_laws(args.calls, args.repeats)
     r["profile"] = profile_step("robust", args.calls)
+    r["stateful"] = {"mppi": bench_stateful("mppi", steps=args.mppi_steps)}
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"scalar control step, µs per call (best of {r['repeats']} x {r['calls']})",
@@ -208,6 +209,10 @@ def cmd_laws(args: argparse.Namespace) -> int:
         lines.append(f"  hot spots of one robust step (cProfile, numpy calls: {p['numpy_calls']}):")
         for h in p["hotspots"]:
             lines.append(f"    {100 * h['own_time_fraction']:5.1f} %  {h['function']}")
+        for name, m in r["stateful"].items():
+            lines.append(f"  {name} (stateful, {m.get('samples')} samples, horizon {m.get('horizon_s')} s), "
+                         f"closed loop, {m['steps_timed']} steps: p50 {m['p50_us']:.0f} µs, "
+                         f"p99 {m['p99_us']:.0f} µs, max {m['max_us']:.0f} µs (goal p99 <= 10000)")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -359,6 +364,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="calls per timing loop (default 20000)")
     p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=5,
                    help="timing loops; the best is kept (default 5)")
+    p.add_argument("--mppi-steps", type=_positive("--mppi-steps", int, high=100_000), default=400,
+                   help="closed-loop steps per start pose for the mppi law's step percentiles (default 400)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_laws))
 

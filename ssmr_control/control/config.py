@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.core.laws import ALL_LAW_NAMES, LAW_NAMES
 from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.core.transforms import Pose
 from ssmr_control.control.geofence import DEFAULT_MARGIN, OFF, Geofence, GeofenceError
@@ -38,7 +38,7 @@ _T = ControlParams()
 #: the spot at the goal under an x_ICR error or latency (docs/reliability.md).
 NODE_TERMINAL_RADIUS = 0.02
 _CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "deadband_v", "deadband_w",
-                   "terminal_radius", "chi")
+                   "terminal_radius", "chi", "mppi_temperature", "mppi_noise_v", "mppi_noise_w")
 #: The controller node's default dead bands [m/s], [rad/s]: the TurtleBot3 bridge truncates
 #: int32(v * 100), so without the lift a mission stops about 1 cm short (the core's default
 #: is 0: the paper's law as printed).
@@ -70,7 +70,7 @@ class ConfigError(ValueError):
 
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("law", "robust", f"posture law: {', '.join(LAW_NAMES)}"),
+    ParamSpec("law", "robust", f"posture law: {', '.join(ALL_LAW_NAMES)}"),
     ParamSpec("x_icr", _T.x_icr, "ICR offset from the COG along the body x axis, eq. 2 [m]; non-zero", -1.0, 1.0),
     ParamSpec("k1", _T.k1, "distance gain of eq. 14, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k2", _T.k2, "angle gain of eq. 15, law 'paper' [1/s]", 0.0, 100.0),
@@ -87,6 +87,10 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "yaw rate is chi times the law's, the rhombus bounds the real wheel speeds [-]", 0.2, 10.0),
     ParamSpec("terminal_radius", NODE_TERMINAL_RADIUS, "final alignment near the last way-point, robust to an "
               "x_icr error and latency [m]; 0 = off (the paper's Algorithm 1)", 0.0, 1.0),
+    ParamSpec("mppi_temperature", _T.mppi_temperature, "law 'mppi': softmin temperature, relative to the "
+              "spread of the sample costs [-]", 1e-4, 10.0),
+    ParamSpec("mppi_noise_v", _T.mppi_noise_v, "law 'mppi': speed noise far from the goal [m/s]", 1e-4, 10.0),
+    ParamSpec("mppi_noise_w", _T.mppi_noise_w, "law 'mppi': yaw-rate noise far from the goal [rad/s]", 1e-4, 100.0),
     ParamSpec("tolerance", 0.0, "epsilon of Algorithm 1 [-]; 0 = the mission's value", 0.0, 10.0),
     ParamSpec("goal_tolerance", 0.0, "Sigma at which the last way-point is reached [-]; 0 = the mission's", 0.0, 10.0),
     ParamSpec("control_rate", 20.0, "control loop rate [Hz] (TurtleBot3 odometry is 20 Hz)", 1.0, 1000.0),
@@ -252,8 +256,8 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     """
     _check_ranges(CONTROLLER_PARAMS, values)
     law = str(values["law"])
-    if law not in LAW_NAMES:
-        raise ConfigError(f"law {law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+    if law not in ALL_LAW_NAMES:
+        raise ConfigError(f"law {law!r} is unknown; choose one of {', '.join(ALL_LAW_NAMES)}")
     try:
         control = ControlParams(**{k: float(values[k]) for k in
                                    _CONTROL_FIELDS})

@@ -88,19 +88,36 @@ def icr_error_polar(law: Law, pose: Pose, target: Pose) -> tuple[float, float]:
     return math.hypot(px, py), py
 
 
-def posture_command(law: Law, pose: Pose, target: Pose) -> Command:
+def posture_command(
+    law: Law, pose: Pose, target: Pose, ahead: Sequence[Pose] = (), tolerance: float = 0.0
+) -> Command:
     """Eq. 10, then the law, then Algorithm 2 (and the optional dead-band lift).
 
     Never returns a non-finite command.
 
     A non-finite pose or target yields zero (the robot stops) with ``sigma = nan``.
+
+    ``ahead`` (the way-points after ``target``) and ``tolerance`` (epsilon) are handed, in
+    the target frame, to a stateful law (``mppi``, whose progress critic uses them); the
+    pure laws ignore them.
     """
     ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, target.x, target.y, target.theta)
     s = math.sqrt(ex * ex + ey * ey + eth * eth)
     if not math.isfinite(s):
         return Command(0.0, 0.0, 1.0, math.nan)
-    v, w = law(ex, ey, eth)
+    if law.stateful:
+        rel = tuple(target_frame_error(a.x, a.y, a.theta, target.x, target.y, target.theta)
+                    for a in ahead)
+        v, w = law.plan(ex, ey, eth, rel, tolerance)
+    else:
+        v, w = law(ex, ey, eth)
     return _finish(v, w, law, s)
+
+
+def _sigma(pose: Pose, target: Pose) -> float:
+    """Sigma of eq. 10 to ``target`` (nan for a non-finite pose)."""
+    ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, target.x, target.y, target.theta)
+    return math.sqrt(ex * ex + ey * ey + eth * eth)
 
 
 class FollowerStatus(str, Enum):
@@ -190,7 +207,8 @@ class WaypointFollower:
         return self.waypoints[self.index]
 
     def reset(self) -> None:
-        """Start the mission again from the first way-point."""
+        """Start the mission again from the first way-point (and a stateful law afresh)."""
+        self.law.reset()
         self.index = 0
         self.status = FollowerStatus.RUNNING
         self.terminal = False
@@ -243,14 +261,18 @@ class WaypointFollower:
         advanced = 0
         last = self.total - 1
         while True:
-            cmd = posture_command(self.law, pose, self.waypoints[self.index])
-            if self.index < last and cmd.sigma < self.tolerance:
+            # Sigma decides the switching before the law runs, so that a stateful law is
+            # called once per step, for the target it steers to.
+            s = _sigma(pose, self.waypoints[self.index])
+            if self.index < last and s < self.tolerance:
                 self.index += 1
                 advanced += 1
                 continue
-            if self.index == last and cmd.sigma < self.goal_tolerance:
+            if self.index == last and s < self.goal_tolerance:
                 self.status = FollowerStatus.SUCCEEDED
-                return FollowerStep(Command(0.0, 0.0, 1.0, cmd.sigma), self.index, advanced, self.status)
+                return FollowerStep(Command(0.0, 0.0, 1.0, s), self.index, advanced, self.status)
+            cmd = posture_command(self.law, pose, self.waypoints[self.index],
+                                  self.waypoints[self.index + 1:self.index + 2], self.tolerance)
             if self.index == last and self.law.params.terminal_radius > 0.0:
                 cmd = self._final_approach(pose, cmd)
             return FollowerStep(cmd, self.index, advanced, self.status)

@@ -23,15 +23,21 @@ Laws:
 ``pure_pursuit``
     Baseline: pure pursuit of the goal point P, rotate-in-place when the goal is behind,
     and a final rotation to the goal heading.
+``mppi``
+    Peer: a sampling-based MPPI law after Nav2's (:mod:`ssmr_control.core.mppi`). It is
+    stateful (warm start, seeded noise), so it runs on the scalar path only: it is in
+    :data:`ALL_LAW_NAMES` but not in :data:`LAW_NAMES`, the laws the batch simulator and
+    the sweeps iterate over.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from ssmr_control.core._ops import ARRAY, SCALAR
+from ssmr_control.core.mppi import Mppi, MppiConfig
 from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.core.transforms import signed_polar, wrap_angle
 
@@ -39,6 +45,8 @@ __all__ = [
     "Law",
     "LAWS",
     "LAW_NAMES",
+    "STATEFUL_LAW_NAMES",
+    "ALL_LAW_NAMES",
     "make_law",
     "paper_law",
     "robust_law",
@@ -234,33 +242,77 @@ LAWS: dict[str, LawFn] = {
     "graceful": graceful_law,
     "pure_pursuit": pure_pursuit_law,
 }
+#: The pure laws: functions of the error alone, on the scalar and the batch path.
 LAW_NAMES: tuple[str, ...] = tuple(LAWS)
+#: Laws with a state of their own (scalar path only, one instance per robot).
+STATEFUL_LAW_NAMES: tuple[str, ...] = ("mppi",)
+#: Every law the follower and the controller node accept.
+ALL_LAW_NAMES: tuple[str, ...] = LAW_NAMES + STATEFUL_LAW_NAMES
+
+
+def mppi_config(p: ControlParams) -> MppiConfig:
+    """The ``mppi`` law's settings from the controller parameters (temperature and noise)."""
+    return MppiConfig(temperature=p.mppi_temperature, noise_v=p.mppi_noise_v, noise_w=p.mppi_noise_w)
 
 
 @dataclass(frozen=True)
 class Law:
-    """A named law bound to its parameters. Returns unsaturated commands."""
+    """A named law bound to its parameters. Returns unsaturated commands.
+
+    A stateful law (``mppi``) keeps its state in the instance: build one per robot and
+    call it once per control period; :meth:`reset` starts it afresh.
+    """
 
     name: str
     params: ControlParams
 
     def __post_init__(self) -> None:
-        if self.name not in LAWS:
-            raise ValueError(f"unknown law {self.name!r}; choose one of {', '.join(LAW_NAMES)}")
+        if self.name not in ALL_LAW_NAMES:
+            raise ValueError(f"unknown law {self.name!r}; choose one of {', '.join(ALL_LAW_NAMES)}")
         if self.name == "paper" and abs(self.params.x_icr) < 1e-6:
             raise ParamError("law 'paper' needs a non-zero x_icr: eq. 17 divides by it")
+        if self.name == "mppi":
+            p = self.params
+            # the rhombus of Algorithm 2 is |v| + chi c |w| <= v_max (see _finish in the follower)
+            object.__setattr__(self, "_mppi", Mppi(p.x_icr, p.c * p.chi, p.v_max, mppi_config(p)))
+
+    @property
+    def stateful(self) -> bool:
+        """True for a law with a state of its own (warm start, noise generator)."""
+        return self.name in STATEFUL_LAW_NAMES
 
     def __call__(self, ex: float, ey: float, eth: float) -> tuple[float, float]:
         """Scalar path: floats in, floats out."""
+        if self.name == "mppi":
+            return self._mppi.command(ex, ey, eth)  # type: ignore[attr-defined,no-any-return]
         v, w = LAWS[self.name](ex, ey, eth, self.params, SCALAR)
         return float(v), float(w)
 
+    def plan(
+        self, ex: float, ey: float, eth: float, ahead: Sequence[tuple[float, float, float]] = (),
+        tolerance: float = 0.0,
+    ) -> tuple[float, float]:
+        """Scalar path with the mission's context: ``ahead`` are the next way-points in the
+        active target's frame and ``tolerance`` Algorithm 1's epsilon. Only ``mppi`` looks
+        at them (its way-point progress critic); for the others this is :meth:`__call__`."""
+        if self.name == "mppi":
+            return self._mppi.command(ex, ey, eth, ahead, tolerance)  # type: ignore[attr-defined,no-any-return]
+        return self(ex, ey, eth)
+
+    def reset(self) -> None:
+        """Start a stateful law afresh (warm start cleared, noise seed restarted)."""
+        if self.name == "mppi":
+            self._mppi.reset()  # type: ignore[attr-defined]
+
     def batch(self, ex: Any, ey: Any, eth: Any) -> tuple[Any, Any]:
         """Array path: numpy arrays in, arrays out."""
+        if self.name not in LAWS:
+            raise ValueError(f"law {self.name!r} is stateful and runs on the scalar path only; "
+                             f"the batch path takes {', '.join(LAW_NAMES)}")
         return LAWS[self.name](ex, ey, eth, self.params, ARRAY)
 
 
 def make_law(name: str, params: ControlParams | None = None) -> Law:
-    """Build a law by name (``paper``, ``robust``, ``astolfi``, ``graceful``, ``pure_pursuit``)."""
+    """Build a law by name (``paper``, ``robust``, ``astolfi``, ``graceful``, ``pure_pursuit``,
+    ``mppi``). A stateful law gets a fresh state."""
     return Law(name, params or ControlParams())
-

@@ -41,6 +41,10 @@ class ControlParams:
             ideal model). The controller sends ``chi * w`` for a yaw rate ``w`` and bounds the
             real wheel speeds with Algorithm 2's rhombus at ``chi * c``. Identify it with
             ``ssmr calibrate`` and ``ssmr identify``.
+        mppi_temperature: softmin temperature of the ``mppi`` law, relative to the spread of
+            its sample costs [-] (:mod:`ssmr_control.core.mppi`).
+        mppi_noise_v: speed noise of the ``mppi`` law far from the goal [m/s].
+        mppi_noise_w: yaw-rate noise of the ``mppi`` law far from the goal [rad/s].
     """
 
     x_icr: float = 0.045
@@ -55,6 +59,9 @@ class ControlParams:
     deadband_w: float = 0.0
     terminal_radius: float = 0.0
     chi: float = 1.0
+    mppi_temperature: float = 0.03
+    mppi_noise_v: float = 0.05
+    mppi_noise_w: float = 0.35
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -63,7 +70,8 @@ class ControlParams:
                 raise ParamError(f"{f.name} must be a finite number, got {value!r}")
         if not 0.2 <= self.chi <= 10.0:
             raise ParamError(f"chi must be in [0.2, 10], got {self.chi}")
-        for name in ("k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max"):
+        for name in ("k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "mppi_temperature",
+                     "mppi_noise_v", "mppi_noise_w"):
             if getattr(self, name) <= 0.0:
                 raise ParamError(f"{name} must be > 0, got {getattr(self, name)}")
 
