@@ -1,7 +1,9 @@
 """Helpers for tests over real DDS (loopback; conftest.py sets the domain and the range).
 
-Every wait is bounded. Node processes are children of the test; they are stopped with
-SIGINT and, if they hang, SIGKILL, by their own pid only.
+Every wait is bounded. Node processes are children of the test, started and stopped by the
+package's one child helper (:mod:`ssmr_control.orchestration.procs`): SIGINT and, if they
+hang, SIGTERM and SIGKILL, by their own pid only; a parent-death signal ends them with a
+killed test run.
 
 rclpy is imported only when a :class:`Harness` is made, not when a test module is
 collected (test_smoke_core checks that importing the core alone does not load rclpy).
@@ -14,7 +16,6 @@ import json
 import math
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
@@ -22,24 +23,18 @@ from typing import Any, Callable, Iterable, Sequence
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import GetParameters
 from std_msgs.msg import String
-from std_srvs.srv import Trigger
+
+from ssmr_control.orchestration import procs
+from ssmr_control.orchestration.procs import EXIT_GRACE, Session, spin_until
+
+__all__ = ["spin_until", "start_node", "stop_node", "Harness"]
 
 REPO = Path(__file__).resolve().parents[1]
 MISSIONS = REPO / "config" / "missions"
 
 RELIABLE, BEST_EFFORT, LATCHED = "reliable", "best_effort", "latched"
-
-
-def spin_until(executor: Any, cond: Callable[[], bool], timeout: float, step: float = 0.02) -> bool:
-    """Spin ``executor`` until ``cond()`` holds or ``timeout`` [s] passes; the final ``cond()``."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        executor.spin_once(timeout_sec=step)
-    return cond()
 
 
 def qos(name: str) -> Any:
@@ -58,37 +53,18 @@ def qos(name: str) -> Any:
 
 
 def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[str] = ()) -> subprocess.Popen[bytes]:
-    """Start ``ssmr_control.nodes.<name>`` as a child with ``--ros-args [ros_args] -p`` parameters."""
-    cmd = [sys.executable, "-m", f"ssmr_control.ros.{name}", "--ros-args", *ros_args]
-    for p in params:
-        cmd += ["-p", p]
-    out = open(log, "wb")
-    try:
-        return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
-    finally:
-        out.close()
+    """Start ``ssmr_control.ros.<name>`` as a child with ``--ros-args [ros_args] -p`` parameters."""
+    return procs.start_node(name, params, log, ros_args).proc
 
 
-def _die_with_parent() -> None:  # runs in the child
-    """Linux: SIGTERM to the node if the test process dies (no node outlives a killed run)."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def stop_node(p: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-    """Send ``sig`` and wait; SIGKILL after ``timeout`` [s]. Returns the exit code."""
-    if p.poll() is None:
-        p.send_signal(sig)
-    try:
-        return p.wait(timeout)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait()
+def stop_node(p: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout: float = EXIT_GRACE) -> int:
+    """Send ``sig`` and wait; the exit code. AssertionError if it had to be escalated
+    (the node did not exit within ``timeout`` [s] after ``sig``)."""
+    t0 = time.monotonic()
+    code = procs.stop(p, sig, timeout)
+    if time.monotonic() - t0 >= timeout:
         raise AssertionError(f"process {p.args[2]} did not exit within {timeout} s after signal {sig}")
+    return code
 
 
 def write_mission(path: Path, waypoints: Iterable[tuple[float, float, float]], *, tolerance: float = 0.1,
@@ -118,58 +94,21 @@ def cmd_values(msg: Twist | TwistStamped) -> tuple[float, float]:
     return t.linear.x, t.angular.z
 
 
-class Harness:
-    """A test-side rclpy node in its own context, with bounded spinning."""
+class Harness(Session):
+    """A test-side rclpy node in its own context, with bounded spinning (:class:`Session`);
+    a service that is missing or silent fails the test."""
 
     def __init__(self, name: str = "test_harness") -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.signals import SignalHandlerOptions
-
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def close(self) -> None:
-        import rclpy
-
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        super().__init__(name)
 
     def now(self) -> Any:
         return self.node.get_clock().now().to_msg()
 
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.02, max(0.0, end - time.monotonic())))
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float) -> bool:
-        return spin_until(self.executor, cond, timeout)
-
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
-        client = self.node.create_client(srv_type, name)
         try:
-            assert self.spin_until(client.service_is_ready, timeout), f"service {name} not available"
-            fut = client.call_async(request)
-            assert self.spin_until(fut.done, timeout), f"service {name} did not answer"
-            return fut.result()
-        finally:
-            self.node.destroy_client(client)
-
-    def trigger(self, name: str) -> Trigger.Response:
-        return self.call(Trigger, name, Trigger.Request())
-
-    def set_params(self, node: str, **values: Any) -> list[Any]:
-        """Set parameters one by one through the node's service; returns the results."""
-        from rclpy.parameter import Parameter
-
-        req = SetParameters.Request()
-        req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-        return list(self.call(SetParameters, f"{node}/set_parameters", req).results)
+            return super().call(srv_type, name, request, timeout)
+        except TimeoutError as exc:
+            raise AssertionError(str(exc)) from None
 
     def get_params(self, node: str, *names: str) -> list[Any]:
         from rclpy.parameter import Parameter

@@ -24,39 +24,21 @@ import yaml
 
 from ssmr_control.io.bag import Bag, BagError
 from ssmr_control.io.bag_run import load_run
-
-from rosutil import spin_until
+from ssmr_control.orchestration.procs import Session
 
 N = 40
 
 
-class Dds:
+class Dds(Session):
     """One rclpy context with a publisher node and a recorder node, spun by the test."""
 
     def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        super().__init__("bag_test_pub")
+        self.pub_node = self.node
+        self.rec_node = self.add_node("bag_test_rec")
 
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.pub_node = rclpy.create_node("bag_test_pub", context=self.context)
-        self.rec_node = rclpy.create_node("bag_test_rec", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.pub_node)
-        self.executor.add_node(self.rec_node)
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0) -> bool:
-        return spin_until(self.executor, cond, timeout, step=0.01)
-
-    def spin_for(self, seconds: float) -> None:
-        self.spin_until(lambda: False, seconds)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.pub_node.destroy_node()
-        self.rec_node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+    def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0) -> bool:  # type: ignore[override]
+        return super().spin_until(cond, timeout, step=0.01)
 
 
 @pytest.fixture

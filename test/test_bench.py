@@ -114,21 +114,6 @@ def test_bench_sim_json() -> None:
     assert r["max_abs_diff_vs_scalar"] < 1e-9, "batch and scalar did the same work"
 
 
-def test_bench_fastpaths_json_and_restores_the_core() -> None:
-    from ssmr_control.core import _ops, batch, laws, model
-
-    before = (model.INTEGRATORS["rk4"], laws.LAWS["robust"], _ops.ArrayOps.__dict__["hypot"], batch.np)
-    r = run_json("fastpaths", "--n", "32", "--t-sim", "0.05", "--rounds", "1")
-    from ssmr_control.bench.fastpaths import VARIANTS
-
-    assert set(r["variants"]) == set(VARIANTS)
-    for v in r["variants"].values():
-        assert_positive(v, "ns_per_step", "speedup")
-        assert v["max_abs_pose_diff"] < 1e-9, "a fast path must not change the results"
-    after = (model.INTEGRATORS["rk4"], laws.LAWS["robust"], _ops.ArrayOps.__dict__["hypot"], batch.np)
-    assert all(a is b for a, b in zip(before, after)), "the core is restored"
-
-
 def test_bench_region_json() -> None:
     r = run_json("region", "--grid", "3", "--thetas", "2", "--dts", "2e-2", "--ref-dt", "1e-2",
                  "--t-max", "1", "--workers", "1")
@@ -154,14 +139,6 @@ def test_bench_latency_json_over_dds() -> None:
     assert_positive(r, "ratio_p50")
 
 
-def test_bench_latency_odom_driven_events_executor() -> None:
-    r = run_json("latency", "--rate", "50", "--duration", "1", "--warmup", "0.2", "--executor", "events",
-                 "--controller", "odom")
-    assert r["controller_node"] == "controller_odom" and r["executor"] == "events"
-    assert_positive(r["controller"], "p50_ms", "p99_ms")
-    assert r["controller"]["answered_fraction"] > 0.9, "event-driven: every sample is answered"
-
-
 def test_bench_cpu_json_over_dds() -> None:
     r = run_json("cpu", "--duration", "1")
     assert_positive(r, "controller_cpu_percent", "fake_robot_cpu_percent")
@@ -175,18 +152,11 @@ def _tiny_mission(tmp_path: Path) -> Path:
     return p
 
 
-def test_bench_lockstep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from ssmr_control.bench.lockstep import lockstep_param
-
-    mission = _tiny_mission(tmp_path)
-    if lockstep_param() is None:
-        assert main(["bench", "lockstep", "--mission", str(mission), "--json"]) == 2
-        assert "blocked" in capsys.readouterr().err
-        r = run_json("lockstep", "--mission", str(mission), "--realtime", "--timeout", "30")
-    else:
-        r = run_json("lockstep", "--mission", str(mission), "--timeout", "30")
-    assert r["completed"] is True
+def test_bench_lockstep(tmp_path: Path) -> None:
+    r = run_json("lockstep", "--mission", str(_tiny_mission(tmp_path)), "--timeout", "30")
+    assert r["completed"] is True and r["mode"] == "lockstep"
     assert_positive(r, "sim_time_s", "wall_s", "rtf")
+    assert r["odom_samples"] >= 0.9 * r["odom_expected"], "the observer saw (nearly) every sample"
 
 
 def test_bench_lockstep_bad_mission(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

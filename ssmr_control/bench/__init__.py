@@ -7,14 +7,11 @@ figures beside them. The method of every figure is in ``docs/benchmarks.md``.
 Modules:
 
 - :mod:`.stats`: percentiles, machine description;
-- :mod:`.procs`: child processes (started and stopped by pid) and their CPU use from ``/proc``;
 - :mod:`.echo`: the bare rclpy echo node (odom in, a fixed cmd_vel out);
 - :mod:`.host`: runs the controller, the echo or the fake robot under a chosen executor;
 - :mod:`.latency`: odom -> cmd_vel latency over DDS (``ssmr bench latency``);
-- :mod:`.dds_run`: a mission over DDS with both nodes as children, timed (lock-step, CPU);
 - :mod:`.cpu`: CPU use of the controller and the fake robot at 20 Hz (``ssmr bench cpu``);
 - :mod:`.simbench`: scalar vs batch simulator, region timing (``ssmr bench sim``, ``region``);
-- :mod:`.fastpaths`: proposed batch-simulator fast paths, measured (``ssmr bench fastpaths``);
 - :mod:`.lawbench`: microseconds per control step (``ssmr bench laws``);
 - :mod:`.evalbench`: ``ssmr eval`` vs a raw rosbags read (``ssmr bench eval``);
 - :mod:`.lockstep`: lock-step simulation time over DDS (``ssmr bench lockstep``);

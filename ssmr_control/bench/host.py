@@ -4,11 +4,6 @@ Nodes:
 
 ``controller``
     :class:`ssmr_control.ros.controller.ControllerNode`, unchanged.
-``controller_odom``
-    A *prototype* of event-driven control for the benchmark: the same node, but each
-    accepted odometry sample runs the control step at once (:class:`OdomDrivenController`).
-    It shows what a ``control_on_odom`` option in the controller would give; the shipped
-    controller does not have it.
 ``echo``
     :class:`~.echo.EchoNode`, the bare rclpy reference.
 ``fake_robot``
@@ -25,16 +20,15 @@ its final zero first).
 from __future__ import annotations
 
 import argparse
-import math
 import signal
 import sys
 import threading
 from typing import Any, Sequence
 
-__all__ = ["EXECUTORS", "NODE_NAMES", "make_executor", "make_node", "OdomDrivenController", "main"]
+__all__ = ["EXECUTORS", "NODE_NAMES", "make_executor", "make_node", "main"]
 
 EXECUTORS = ("single", "events", "multi")
-NODE_NAMES = ("controller", "controller_odom", "echo", "fake_robot")
+NODE_NAMES = ("controller", "echo", "fake_robot")
 
 
 def make_executor(name: str, context: Any = None) -> Any:
@@ -52,52 +46,12 @@ def make_executor(name: str, context: Any = None) -> Any:
     raise ValueError(f"unknown executor {name!r}; choose one of {', '.join(EXECUTORS)}")
 
 
-def _odom_driven_class() -> type:
-    from nav_msgs.msg import Odometry
-
-    from ssmr_control.ros.controller import ControllerNode
-
-    class OdomDrivenController(ControllerNode):
-        """The controller with the control step run on each accepted odometry sample.
-
-        The node's own timer stays as a watchdog: at ``control_rate`` it runs the control
-        step only when no odometry has been accepted for more than 1.5 periods, so stale
-        odometry still yields zero commands (``odom_timeout``) exactly as before.
-        """
-
-        def __init__(self, **kwargs: Any) -> None:
-            super().__init__(**kwargs)
-            self.destroy_timer(self._control_timer)
-            self._control_timer = self.create_timer(self._cfg.period, self._watchdog)
-
-        def _on_odom(self, msg: Odometry) -> None:
-            before = self._odom_rx
-            super()._on_odom(msg)
-            if self._odom_rx is not before:
-                self._on_control()
-
-        def _watchdog(self) -> None:
-            rx = self._odom_rx
-            if rx is None or self._now() - rx > 1.5 * self._cfg.period or not math.isfinite(rx):
-                self._on_control()
-
-    return OdomDrivenController
-
-
-def __getattr__(name: str) -> Any:  # lazy: importing the controller pulls in many messages
-    if name == "OdomDrivenController":
-        return _odom_driven_class()
-    raise AttributeError(name)
-
-
 def make_node(name: str, context: Any = None) -> Any:
     """Construct node ``name`` (see the module docstring)."""
     if name == "controller":
         from ssmr_control.ros.controller import ControllerNode
 
         return ControllerNode(context=context)
-    if name == "controller_odom":
-        return _odom_driven_class()(context=context)
     if name == "echo":
         from ssmr_control.bench.echo import EchoNode
 

@@ -21,8 +21,7 @@ Pairing a command with its odometry:
 
 The shipped controller computes on a timer at ``control_rate`` (set equal to ``rate``
 here), so its latency includes the wait for the next tick: on average half a period, with a
-phase that is fixed for a run and random between runs. ``controller_odom``
-(:class:`~.host.OdomDrivenController`) is a prototype that computes on odometry arrival.
+phase that is fixed for a run and random between runs.
 """
 
 from __future__ import annotations
@@ -35,13 +34,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from ssmr_control.orchestration.procs import Child, CpuMeter, ros_args, start_child
 from ssmr_control.bench.stats import latency_summary
+from ssmr_control.orchestration.procs import Child, CpuMeter, start_node
 
 __all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS", "EXECUTOR_CHOICES"]
 
 #: Nodes the driver can measure: name -> how their commands are paired with odometry.
-TARGETS = ("controller", "controller_odom", "echo")
+TARGETS = ("controller", "echo")
 #: ``default`` runs the node's own ``main`` (the shipped spin loop); others go through :mod:`.host`.
 EXECUTOR_CHOICES = ("default", "single", "events", "multi")
 
@@ -125,29 +124,27 @@ def expected_command(law: Any, k: int) -> tuple[float, float]:
 
 
 def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
-    if target == "echo":
-        ex = "single" if opts.executor == "default" else opts.executor
-        return start_child("echo", "ssmr_control.bench.host", ["echo", "--executor", ex], log_dir)
-    rate = opts.control_rate or opts.rate
-    params = [f"mission_file:={_mission_file(log_dir)}", f"law:={opts.law}", f"control_rate:={float(rate)!r}",
-              "autostart:=true", "use_imu_yaw:=false", "use_stamped_cmd_vel:=true"]
-    if target == "controller" and opts.executor == "default":
-        return start_child("controller", "ssmr_control.ros.controller", ros_args(params), log_dir)
     ex = "single" if opts.executor == "default" else opts.executor
-    return start_child(target, "ssmr_control.bench.host", [target, "--executor", ex, *ros_args(params)], log_dir)
+    module: str | None = "ssmr_control.bench.host"
+    args = [target, "--executor", ex]
+    if target == "controller" and opts.executor == "default":
+        module, args = None, []          # the node's own main
+    params = [] if target == "echo" else [
+        f"mission_file:={_mission_file(log_dir)}", f"law:={opts.law}",
+        f"control_rate:={float(opts.control_rate or opts.rate)!r}", "autostart:=true",
+        "use_imu_yaw:=false", "use_stamped_cmd_vel:=true"]
+    return start_node(target, params, log_dir / f"{target}.log", module=module, args=args)
 
 
 def run_target(target: str, opts: LatencyOptions) -> TargetResult:
     """Start ``target`` as a child, drive it, and pair commands with odometry."""
-    import rclpy
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
-    from rclpy.signals import SignalHandlerOptions
 
-    from ssmr_control.core.laws import make_law
-    from ssmr_control.ros.controller import CMD_QOS
-    from ssmr_control.ros.fake_robot import SENSOR_PUB_QOS
     from ssmr_control.bench.host import make_executor
+    from ssmr_control.core.laws import make_law
+    from ssmr_control.orchestration.procs import Session
+    from ssmr_control.ros.qos import CMD_QOS, SENSOR_PUB_QOS
 
     if target not in TARGETS:
         raise ValueError(f"unknown target {target!r}")
@@ -156,15 +153,10 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
     own_dir = opts.log_dir is None   # a temporary directory, removed after a clean run
     log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bench_latency_"))
     log_dir.mkdir(parents=True, exist_ok=True)
-    ok = False
     law = make_law(opts.law)
     res = TargetResult(target, opts.executor)
-
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    child: Child | None = None
-    try:
-        node = rclpy.create_node("ssmr_bench_driver", context=context)
+    with Session("ssmr_bench_driver", executor=lambda ctx: make_executor(opts.driver_executor, ctx)) as s:
+        node = s.node
         pub = node.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
         sent_stamp: list[int] = []          # stamp [ns] of sample k
         rx: list[tuple[int, int, float, float]] = []   # (receipt [ns], stamp [ns], v, w)
@@ -192,47 +184,33 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
             sent_stamp.append(t)
 
         node.create_timer(1.0 / opts.rate, on_timer)
-        executor = make_executor(opts.driver_executor, context=context)
-        executor.add_node(node)
         child = _child(target, opts, log_dir)
-
-        def spin_for(seconds: float, until: Callable[[], bool] = lambda: False) -> bool:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                if until():
-                    return True
-                if not child.alive():
-                    raise RuntimeError(f"{target} exited with code {child.proc.returncode} (log in {child.log}):\n{child.tail()}")
-                executor.spin_once(timeout_sec=0.05)
-            return until()
-
-        if target == "echo":
+        s.children.append(child)
+        try:
             def answered() -> bool:
-                return bool(rx)
-        else:
-            def answered() -> bool:
+                if target == "echo":
+                    return bool(rx)
                 return any(v != 0.0 or w != 0.0 for _, _, v, w in rx[-5:])
-        if not spin_for(READY_TIMEOUT, answered):
-            raise RuntimeError(f"{target} did not answer within {READY_TIMEOUT:g} s (log in {child.log}):\n{child.tail()}")
-        spin_for(opts.warmup)
-        k0 = len(sent_stamp)
-        meter = CpuMeter(child.pid)
-        meter.start()
-        spin_for(opts.duration)
-        k1 = len(sent_stamp)
-        res.cpu_percent = meter.stop()
-        sending[0] = False
-        t_stop = time.time_ns()
-        spin_for(0.3)   # the last answers in flight
-        res.sent = k1 - k0
-        _pair(target, law, sent_stamp, rx, k0, k1, t_stop, res)
-        ok = True
-    finally:
-        if child is not None:
+
+            if not s.spin_until(answered, READY_TIMEOUT, "answering"):
+                raise RuntimeError(f"{target} did not answer within {READY_TIMEOUT:g} s "
+                                   f"(log in {child.log}):\n{child.tail()}")
+            s.spin_for(opts.warmup)
+            k0 = len(sent_stamp)
+            meter = CpuMeter(child.pid)
+            meter.start()
+            s.spin_for(opts.duration)
+            k1 = len(sent_stamp)
+            res.cpu_percent = meter.stop()
+            sending[0] = False
+            t_stop = time.time_ns()
+            s.spin_for(0.3)   # the last answers in flight
+        finally:
             child.stop()
-        rclpy.try_shutdown(context=context)
-        if ok and own_dir:
-            shutil.rmtree(log_dir, ignore_errors=True)
+    res.sent = k1 - k0
+    _pair(target, law, sent_stamp, rx, k0, k1, t_stop, res)
+    if own_dir:
+        shutil.rmtree(log_dir, ignore_errors=True)
     return res
 
 
@@ -270,35 +248,24 @@ def _ratio(a: float, b: float) -> float:
     return a / b if b > 0 and math.isfinite(a) else math.nan
 
 
-def run_latency(opts: LatencyOptions, controller: str = "controller",
-                raw: dict[str, list[float]] | None = None, also_odom: bool = False) -> dict[str, Any]:
-    """Echo first, then ``controller``, same rate and executor: the JSON of ``ssmr bench latency``.
+def run_latency(opts: LatencyOptions, raw: dict[str, list[float]] | None = None) -> dict[str, Any]:
+    """Echo first, then the controller, same rate and executor: the JSON of ``ssmr bench latency``.
 
-    ``also_odom``: measure the event-driven prototype ``controller_odom`` as well, in the same
-    run (keys ``controller_odom``, ``ratio_p50_odom``, ``ratio_p99_odom``).
-    ``raw``, if given, receives the latencies [s] of every node measured.
+    ``raw``, if given, receives the latencies [s] of both nodes.
     """
     e = run_target("echo", opts)
-    c = run_target(controller, opts)
-    o = run_target("controller_odom", opts) if also_odom else None
+    c = run_target("controller", opts)
     if raw is not None:
         raw["echo"], raw["controller"] = e.latencies, c.latencies
-        if o is not None:
-            raw["controller_odom"] = o.latencies
     echo, ctrl = e.summary(), c.summary()
-    out = {
+    return {
         "rate": float(opts.rate),
         "duration_s": float(opts.duration),
         "executor": opts.executor,
-        "controller_node": controller,
+        "controller_node": "controller",
         "control_rate": float(opts.control_rate or opts.rate),
         "controller": ctrl,
         "echo": echo,
         "ratio_p50": _ratio(ctrl["p50_ms"], echo["p50_ms"]),
         "ratio_p99": _ratio(ctrl["p99_ms"], echo["p99_ms"]),
     }
-    if o is not None:
-        od = o.summary()
-        out.update(controller_odom=od, ratio_p50_odom=_ratio(od["p50_ms"], echo["p50_ms"]),
-                   ratio_p99_odom=_ratio(od["p99_ms"], echo["p99_ms"]))
-    return out

@@ -2,10 +2,9 @@
 
 Sub-commands::
 
-    ssmr bench latency --rate R [--duration S] [--executor E] [--controller timer|odom|both] [--plot F] [--json]
+    ssmr bench latency --rate R [--duration S] [--executor E] [--plot F] [--json]
     ssmr bench cpu [--rate R] [--duration S] [--executor E] [--json]
     ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--json]
-    ssmr bench fastpaths [--n N] [--t-sim S] [--rounds R] [--json]
     ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
     ssmr bench laws [--calls N] [--repeats R] [--json]
     ssmr bench eval [--messages N] [--repeats R] [--json]
@@ -90,33 +89,27 @@ def cmd_latency(args: argparse.Namespace) -> int:
     opts = LatencyOptions(rate=args.rate, duration=args.duration, executor=args.executor, law=args.law,
                           control_rate=args.control_rate, warmup=args.warmup,
                           driver_executor=args.driver_executor)
-    node = "controller_odom" if args.controller == "odom" else "controller"
     raw: dict[str, list[float]] = {}
     try:
-        r = run_latency(opts, controller=node, raw=raw, also_odom=args.controller == "both")
+        r = run_latency(opts, raw=raw)
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
     if args.plot is not None:
         from ssmr_control.bench.figures import plot_latency_cdf
 
-        curves = {"echo (bare rclpy)": raw["echo"], f"{node} (control_rate {r['control_rate']:g} Hz)": raw["controller"]}
-        if "controller_odom" in raw:
-            curves["controller_odom (prototype, on odometry)"] = raw["controller_odom"]
+        curves = {"echo (bare rclpy)": raw["echo"],
+                  f"controller (control_rate {r['control_rate']:g} Hz)": raw["controller"]}
         plot_latency_cdf(args.plot, curves, f"odom -> cmd_vel over DDS at {args.rate:g} Hz, executor {args.executor}")
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"odom -> cmd_vel latency at {r['rate']:g} Hz, executor {r['executor']}, "
                  f"{r['controller_node']} (control_rate {r['control_rate']:g} Hz), {r['duration_s']:g} s",
                  f"  {'node':<17}{'p50 ms':>9}{'p99 ms':>9}{'max ms':>9}{'answered':>10}{'CPU %':>8}"]
-        for name in ("controller", "controller_odom", "echo"):
-            if name not in r:
-                continue
+        for name in ("controller", "echo"):
             s = r[name]
             lines.append(f"  {name:<17}{_g(s['p50_ms'], '.3f'):>9}{_g(s['p99_ms'], '.3f'):>9}"
                          f"{_g(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%{_g(s['cpu_percent'], '.1f'):>8}")
         lines.append(f"  ratio p50 {_g(r['ratio_p50'], '.2f')}  p99 {_g(r['ratio_p99'], '.2f')}  (goal p50 <= 1.25)")
-        if "ratio_p50_odom" in r:
-            lines.append(f"  controller_odom: ratio p50 {_g(r['ratio_p50_odom'], '.2f')}  p99 {_g(r['ratio_p99_odom'], '.2f')}")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -153,22 +146,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
         f"{r['batch_wall_s']:.2f} s)\n"
         f"  ratio        {r['ratio']:>12.1f} x   (goal >= 50; batch vs scalar on the shared poses: "
         f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"))
-
-
-def cmd_fastpaths(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.fastpaths import bench_fastpaths
-
-    r = bench_fastpaths(args.n, args.t_sim, args.rounds)
-
-    def text(r: dict[str, Any]) -> str:
-        lines = [f"batch simulator fast paths (prototypes), {r['n']} robots, {r['t_sim_s']:g} s, "
-                 f"best of {r['rounds']} alternating rounds (median in brackets)",
-                 f"  {'variant':<18}{'ns/step':>9}{'speed-up':>10}{'(median)':>10}{'max |pose diff|':>17}"]
-        for k, v in r["variants"].items():
-            lines.append(f"  {k:<18}{v['ns_per_step']:>9.1f}{v['speedup']:>9.2f}x{v['median_speedup']:>9.2f}x"
-                         f"{v['max_abs_pose_diff']:>17.1e}")
-        return "\n".join(lines)
-    return _emit(args, r, text)
 
 
 def cmd_region(args: argparse.Namespace) -> int:
@@ -237,7 +214,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 # -- lockstep --------------------------------------------------------------------------------
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.lockstep import LockstepUnavailable, bench_lockstep
+    from ssmr_control.bench.lockstep import bench_lockstep
     from ssmr_control.core.laws import LAW_NAMES
     from ssmr_control.io.mission import MissionError, load_mission
 
@@ -250,8 +227,6 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
     try:
         r = bench_lockstep(args.mission, law=args.law, timeout=args.timeout, realtime=args.realtime,
                            compare=args.compare, executor=args.executor)
-    except LockstepUnavailable as exc:
-        raise CliError(str(exc)) from None
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
 
@@ -298,9 +273,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="measured window per node [s] (default 10)")
     p.add_argument("--executor", choices=ex_choices, default="default",
                    help="executor of the node under test; default: the node's own main (SingleThreadedExecutor)")
-    p.add_argument("--controller", choices=("timer", "odom", "both"), default="timer",
-                   help="timer: the shipped controller (computes at control_rate); "
-                        "odom: prototype that computes on odometry arrival; both: the two in one run (default timer)")
     p.add_argument("--control-rate", type=_positive("--control-rate", high=1000.0), metavar="HZ",
                    help="controller control_rate [Hz] (default: --rate)")
     p.add_argument("--law", default="robust", help="controller law (default robust)")
@@ -335,16 +307,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="batch processes (default 1: the same single core as the scalar loop)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_sim))
-
-    p = bs.add_parser("fastpaths", help="batch simulator with proposed fast paths swapped in, vs as committed",
-                      description="Prototype fast paths of the batch simulator, timed against the committed code.")
-    p.add_argument("--n", type=_positive("--n", int, high=10_000_000), default=8192, help="robots (default 8192)")
-    p.add_argument("--t-sim", type=_positive("--t-sim", high=3600.0), default=1.0, metavar="S",
-                   help="simulated time [s] (default 1)")
-    p.add_argument("--rounds", type=_positive("--rounds", int, high=100), default=5,
-                   help="alternating rounds; the best is kept, the median reported (default 5)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_run(cmd_fastpaths))
 
     p = bs.add_parser("region", help="`ssmr sim region` wall time per dt and agreement with a reference dt",
                       description="Time the region map at several dt and compare each start pose with --ref-dt.")

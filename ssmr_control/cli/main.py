@@ -7,6 +7,7 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
 - ``bench`` (:mod:`.bench`): benchmarks;
+- ``discovery-server`` (:mod:`.discovery`): the Fast DDS discovery server;
 - ``calibrate``, ``identify`` (:mod:`.calibrate`): slip calibration of a robot.
 """
 
@@ -18,7 +19,7 @@ import os
 import sys
 from typing import Sequence
 
-_MODULES = ("sim", "slip", "nodes", "bags", "bench", "calibrate")   # slip: `ssmr sim slip`
+_MODULES = ("sim", "slip", "nodes", "bags", "bench", "calibrate", "discovery")   # slip: `ssmr sim slip`
 
 
 class CliError(Exception):

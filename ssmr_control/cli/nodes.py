@@ -144,12 +144,9 @@ def bringup(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if args.timeout <= 0 or not math.isfinite(args.timeout):
         raise CliError(f"--timeout must be > 0, got {args.timeout}")
-    if args.start is not None:
-        if not all(math.isfinite(v) for v in args.start):
-            raise CliError("--start must be three finite numbers")
-        start = Pose(*args.start)
-    else:
-        start = mission.start_pose()
+    if args.start is not None and not all(math.isfinite(v) for v in args.start):
+        raise CliError("--start must be three finite numbers")
+    start = mission.start_pose(Pose(*args.start) if args.start is not None else None)
     if args.record is not None and args.record.exists() and any(args.record.iterdir()):
         raise CliError(f"--record {args.record}: already exists; a bag is never overwritten")
     cparams = [_check_param(p) for p in args.controller_param]
@@ -189,14 +186,12 @@ def bringup(args: argparse.Namespace) -> int:
         fault_seed=args.fault_seed, fault_file=args.fault_file,
     )
     progress = (lambda s: print(s, file=sys.stderr)) if not args.json else None
+    from ssmr_control.io.bag import BagError
+
     try:
         result = run_bringup(opts, progress)
-    except BringupError as exc:
+    except (BringupError, BagError) as exc:   # a child died, a node was not discovered, the bag
         raise CliError(str(exc)) from None
-    except Exception as exc:  # a BagError from the recorder, an rclpy failure: no traceback
-        if type(exc).__name__ == "BagError":
-            raise CliError(str(exc)) from None
-        raise
     c = ControlParams().c
     for p in cparams:
         if p.startswith("c:="):

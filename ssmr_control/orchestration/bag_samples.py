@@ -1,7 +1,7 @@
 """The sample bags of ``bags/``: how each is made, and a generator to make them again.
 
 Every sample is a real run over DDS of this package's ``fake_robot`` and ``controller``
-nodes, recorded by :class:`~.bag_recorder.BagRecorder`:
+nodes, recorded by :class:`~ssmr_control.ros.recorder.BagRecorder`:
 
 - the clean runs are exactly ``ssmr bringup --mission FILE --law robust --record DIR --json``
   (the live metrics it printed are kept next to the bag as ``DIR.live.json``);
@@ -29,10 +29,8 @@ but DDS timing differs from run to run: regenerated bags are equivalent, not ide
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -177,129 +175,74 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
     return target
 
 
-# -- the noisy run: children + an in-process relay and recorder -------------------------------
+# -- the noisy run: the runner with an in-process relay ----------------------------------------
 
-def _run_noisy(s: Sample, bag: Path, say: Callable[[str], None]) -> dict[str, Any]:
+def _relay(node: Any, noise: NoiseProfile) -> None:
+    """On ``node``: ``/truth/odom`` and ``/truth/imu`` in, delayed and noisy ``/odom`` and
+    ``/imu`` out (see the module docstring)."""
     import numpy as np
-    import rclpy
     from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-    from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import Imu
-    from std_msgs.msg import String
 
-    from ssmr_control.orchestration.bringup import node_command
-    from ssmr_control.ros.recorder import BagRecorder
-    from ssmr_control.io.mission import load_mission
+    from ssmr_control.ros.conversions import quaternion_from_yaw, yaw_from_quaternion
+    from ssmr_control.ros.qos import SENSOR_PUB_QOS, SENSOR_QOS
 
-    assert s.noise is not None
-    noise = s.noise
-    mission = load_mission(mission_path(s.mission))
-    start = mission.start
-    assert start is not None
     rng = np.random.default_rng(noise.seed)
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("ssmr_sample_relay", context=context)
-    odom_pub = node.create_publisher(Odometry, "/odom", 10)
-    imu_pub = node.create_publisher(Imu, "/imu", 10)
+    odom_pub = node.create_publisher(Odometry, "/odom", SENSOR_PUB_QOS)
+    imu_pub = node.create_publisher(Imu, "/imu", SENSOR_PUB_QOS)
     queue: deque[tuple[float, Any, Any]] = deque()
     last_release = [0.0]
-    status: list[dict[str, Any]] = []
-
-    def now() -> float:
-        return time.monotonic()
 
     def push(pub: Any, msg: Any) -> None:
-        release = now() + noise.delay + rng.uniform(-noise.jitter, noise.jitter)
+        release = time.monotonic() + noise.delay + rng.uniform(-noise.jitter, noise.jitter)
         release = max(release, last_release[0])          # a link keeps the order
         last_release[0] = release
         queue.append((release, pub, msg))
 
-    def set_yaw(q: Any, yaw: float) -> None:
-        q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
-
-    def yaw_of(q: Any) -> float:
-        return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    def set_yaw(q: Any, sigma: float) -> None:
+        n = quaternion_from_yaw(yaw_from_quaternion(q.x, q.y, q.z, q.w) + float(rng.normal(0.0, sigma)))
+        q.x, q.y, q.z, q.w = n.x, n.y, n.z, n.w
 
     def on_odom(msg: Odometry) -> None:
         msg.pose.pose.position.x += float(rng.normal(0.0, noise.sigma_xy))
         msg.pose.pose.position.y += float(rng.normal(0.0, noise.sigma_xy))
-        q = msg.pose.pose.orientation
-        set_yaw(q, yaw_of(q) + float(rng.normal(0.0, noise.sigma_yaw)))
+        set_yaw(msg.pose.pose.orientation, noise.sigma_yaw)
         push(odom_pub, msg)
 
     def on_imu(msg: Imu) -> None:
-        set_yaw(msg.orientation, yaw_of(msg.orientation) + float(rng.normal(0.0, noise.sigma_imu_yaw)))
+        set_yaw(msg.orientation, noise.sigma_imu_yaw)
         push(imu_pub, msg)
 
     def release() -> None:
-        t = now()
+        t = time.monotonic()
         while queue and queue[0][0] <= t:
             _, pub, msg = queue.popleft()
             pub.publish(msg)
 
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(Odometry, "/truth/odom", on_odom, qos_profile_sensor_data)
-    node.create_subscription(Imu, "/truth/imu", on_imu, qos_profile_sensor_data)
-    node.create_subscription(String, "/controller/status", lambda m: status.append(json.loads(m.data)), latched)
+    node.create_subscription(Odometry, "/truth/odom", on_odom, SENSOR_QOS)
+    node.create_subscription(Imu, "/truth/imu", on_imu, SENSOR_QOS)
     node.create_timer(0.002, release)
-    cmd_type = "geometry_msgs/msg/TwistStamped" if s.stamped else "geometry_msgs/msg/Twist"
-    recorder = BagRecorder(node, bag, [
-        ("/odom", "nav_msgs/msg/Odometry"), ("/imu", "sensor_msgs/msg/Imu"), ("/cmd_vel", cmd_type),
-        ("/controller/status", "std_msgs/msg/String"), ("/controller/mission", "std_msgs/msg/String"),
-        ("/truth/odom", "nav_msgs/msg/Odometry"),
-    ], wait=0.0, on_event=say)
-    stamped = "true" if s.stamped else "false"
-    robot = node_command("fake_robot", [
-        f"initial_pose:=[{start.x!r},{start.y!r},{start.theta!r}]", f"use_stamped_cmd_vel:={stamped}",
-        f"quantize:={'true' if s.quantize else 'false'}",
-    ]) + ["-r", "odom:=/truth/odom", "-r", "imu:=/truth/imu"]
-    cparams = [f"mission_file:={mission_path(s.mission)}", f"law:={s.law}", "autostart:=true",
-               f"use_stamped_cmd_vel:={stamped}"]
-    if s.goal_tolerance is not None:
-        cparams.append(f"goal_tolerance:={s.goal_tolerance!r}")
-    controller = node_command("controller", cparams)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    log = tempfile.TemporaryDirectory(prefix="ssmr_sample_")
-    procs: list[subprocess.Popen[bytes]] = []
-    t0 = now()
+
+
+def _run_noisy(s: Sample, bag: Path, say: Callable[[str], None]) -> dict[str, Any]:
+    from ssmr_control.io.mission import load_mission
+    from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
+
+    assert s.noise is not None
+    mission = load_mission(mission_path(s.mission))
+    controller = [f"goal_tolerance:={s.goal_tolerance!r}"] if s.goal_tolerance is not None else []
+    opts = BringupOptions(
+        mission_path(s.mission), mission, law=s.law, timeout=s.timeout, stamped=s.stamped,
+        controller_params=controller, robot_params=[f"quantize:={'true' if s.quantize else 'false'}"],
+        robot_ros_args=["-r", "odom:=/truth/odom", "-r", "imu:=/truth/imu"], record=bag,
+        record_topics=[("/truth/odom", "nav_msgs/msg/Odometry")])
+    noise = s.noise
     try:
-        for cmd, logname in ((robot, "fake_robot.log"), (controller, "controller.log")):
-            with open(Path(log.name) / logname, "wb") as f:
-                procs.append(subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ.copy()))
-        say(" ".join(robot))
-        say(" ".join(controller))
-        while now() - t0 < s.timeout:
-            executor.spin_once(timeout_sec=0.002)
-            if status and status[-1].get("state") in ("succeeded", "failed"):
-                break
-            if any(p.poll() is not None for p in procs):
-                raise BagError(f"{s.name}: a node exited early; logs in {log.name}")
-        end = now() + 0.3
-        while now() < end:
-            executor.spin_once(timeout_sec=0.002)
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(10.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-        end = now() + 0.3
-        while now() < end:
-            executor.spin_once(timeout_sec=0.01)
-        recorder.close()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        log.cleanup()
-    last = status[-1] if status else {}
-    if last.get("state") != "succeeded":
-        raise BagError(f"{s.name}: the mission did not succeed: {last}")
+        res = run_bringup(opts, say, setup=lambda node: _relay(node, noise))
+    except BringupError as exc:
+        raise BagError(f"{s.name}: {exc}") from None
+    last = res.record.last_status or {}
+    if res.state != "succeeded":
+        raise BagError(f"{s.name}: the mission did not succeed ({res.state}): {last}; logs in {res.log_dir}")
     return {"law": s.law, "mission": mission.name, "reached": last.get("reached"), "total": last.get("total"),
             "completed": True, "noise": noise.__dict__, "quantize": s.quantize, "goal_tolerance": s.goal_tolerance}

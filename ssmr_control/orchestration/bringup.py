@@ -1,42 +1,42 @@
-"""``ssmr bringup``: the fake robot and the controller as child processes on DDS, observed.
+"""The one DDS mission runner: the fake robot and the controller as children, observed.
+
+:class:`Bringup` starts both nodes as child processes (:mod:`.procs`) and a
+:class:`~ssmr_control.ros.monitor.Monitor` in this process; ``ssmr bringup``
+(:func:`run_bringup`), ``ssmr soak``, the DDS benchmarks and the sample bags all run on it.
 
 The children get the caller's environment unchanged (``ROS_DOMAIN_ID``,
-``ROS_AUTOMATIC_DISCOVERY_RANGE`` are the caller's business: the Makefile and the tests set
-them). The controller starts with ``autostart:=false``; once the :class:`~.monitor.Monitor`
-sees odometry, the controller's status and the matched ``cmd_vel``, it calls
-``/controller/start``, so the whole run is recorded from its first sample.
+``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_DISCOVERY_SERVER`` are the caller's business). The
+controller starts with ``autostart:=false``. Readiness needs no graph introspection, so it
+also holds for a discovery-server client, which only learns about the endpoints it matches:
+the monitor has received odometry and the controller's latched status (with its mission),
+and ``/controller/start`` is matched. Then :meth:`Bringup.start_mission` calls it, so the
+whole run is recorded from its first sample. A node that does not come up within the
+start-up timeout is named, with what is missing and the likely cause
+(:func:`~.discovery.likely_causes`).
 """
 
 from __future__ import annotations
 
-import os
 import re
-import signal
-import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
-
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import Mission
+from ssmr_control.orchestration.discovery import likely_causes
+from ssmr_control.orchestration.procs import ChildExited, Session, node_argv, start_child, stop_all
 from ssmr_control.ros.monitor import TERMINAL, Monitor, RunRecord
 
-__all__ = ["BringupOptions", "BringupError", "BringupResult", "run_bringup", "node_command", "popen_node", "ros_remaps",
-           "check_namespace"]
+__all__ = ["BringupOptions", "BringupError", "BringupResult", "Bringup", "run_bringup", "ros_remaps",
+           "check_namespace", "READY_TIMEOUT"]
 
-#: How long to wait for the graph to come up before giving up [s] (wall time).
+#: How long the nodes get to come up [s] (wall time).
 READY_TIMEOUT = 30.0
-#: How long a child gets to exit after SIGINT before SIGTERM, then SIGKILL [s].
-EXIT_GRACE = 10.0
-
+#: How long ``/controller/start`` gets to answer [s].
+START_TIMEOUT = 10.0
 
 _NS_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
@@ -49,13 +49,13 @@ def check_namespace(ns: str) -> str:
     tokens = ns.strip("/").split("/")
     bad = [t for t in tokens if not _NS_TOKEN.match(t)]
     if bad or ns.endswith("/"):
-        raise ValueError(f"namespace {ns!r} is not a valid ROS name: tokens are letters, digits and _, "
-                         "not starting with a digit, separated by single '/'")
+        raise ValueError(f"namespace {ns!r} is not a valid ROS name: tokens are letters, digits "
+                         "and _, not starting with a digit, separated by single '/'")
     return "/" + "/".join(tokens)
 
 
 class BringupError(RuntimeError):
-    """The run could not be set up (a child died, the graph never came up)."""
+    """The run could not be set up (a child died, a node was not discovered)."""
 
 
 @dataclass
@@ -63,15 +63,19 @@ class BringupOptions:
     """What to run.
 
     Attributes:
-        mission_file: the mission YAML (already validated into ``mission``).
+        mission_file: the mission YAML (already validated into ``mission``); None: the
+            controller starts without a mission (the soak loads them later).
         mission: the validated mission.
         law: the controller's law.
-        start: the fake robot's initial pose.
+        start: the fake robot's initial pose; None: ``mission.start_pose()`` (its ``start``,
+            else the origin), the rule of every command.
         timeout: wall-time bound for the mission [s].
         stamped: TwistStamped (True) or Twist on cmd_vel, for both nodes.
         controller_params: extra ``NAME:=VALUE`` for the controller.
         robot_params: extra ``NAME:=VALUE`` for the fake robot.
+        robot_ros_args: extra ROS arguments for the fake robot (``-r odom:=/truth/odom``).
         record: a bag directory to record into, or None.
+        record_topics: more ``(topic, type)`` pairs to record.
         lockstep: the fake robot owns /clock and steps as fast as the controller answers;
             the controller and the monitor use simulated time.
         log_dir: where the children's output goes (default: a temporary directory).
@@ -81,23 +85,30 @@ class BringupOptions:
         faults: fault profiles for the fake robot (``drop30,noise``), or ``""``.
         fault_seed: seed of the random faults.
         fault_file: a YAML file of named fault profiles, or None.
+        host: run each node as ``python -m host[0] NAME host[1:] --ros-args ...`` instead of
+            its own module (the benchmarks' executors); empty: the node's own ``main``.
+        ready_timeout: how long the nodes get to come up [s].
     """
 
-    mission_file: Path
-    mission: Mission
-    law: str
-    start: Pose
+    mission_file: Path | None
+    mission: Mission | None
+    law: str = "robust"
+    start: Pose | None = None
     timeout: float = 180.0
     stamped: bool = True
     controller_params: Sequence[str] = ()
     robot_params: Sequence[str] = ()
+    robot_ros_args: Sequence[str] = ()
     record: Path | None = None
+    record_topics: Sequence[tuple[str, str]] = ()
     lockstep: bool = False
     log_dir: Path | None = None
     namespace: str = ""
     faults: str = ""
     fault_seed: int = 0
     fault_file: Path | None = None
+    host: Sequence[str] = ()
+    ready_timeout: float = READY_TIMEOUT
 
 
 @dataclass
@@ -109,27 +120,7 @@ class BringupResult:
     wall_s: float
     log_dir: Path
     mission_wall_s: float = 0.0
-    exit_codes: dict[str, int | None] = field(default_factory=dict)
-
-
-def _set_parent_death_signal() -> None:  # pragma: no cover - runs in the child
-    """Linux: the child gets SIGTERM (its nodes publish zero and exit) if the parent dies,
-    even by SIGKILL, so that no node outlives a killed ``ssmr bringup`` or soak."""
-    try:
-        import ctypes
-
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):
-        pass
-
-
-def popen_node(cmd: Sequence[str], log: Path) -> subprocess.Popen[bytes]:
-    """Start a node child with its output in ``log``, the caller's environment, and a
-    parent-death signal (Linux), so that it never outlives its parent."""
-    with open(log, "wb") as out:
-        return subprocess.Popen(list(cmd), stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy(),
-                                preexec_fn=_set_parent_death_signal if sys.platform.startswith("linux") else None)
+    exit_codes: dict[str, int] = field(default_factory=dict)
 
 
 def ros_remaps(namespace: str, lockstep: bool) -> list[str]:
@@ -142,25 +133,15 @@ def ros_remaps(namespace: str, lockstep: bool) -> list[str]:
     return out
 
 
-def node_command(name: str, params: Sequence[str], ros_args: Sequence[str] = ()) -> list[str]:
-    """The command line of a node child: this Python, the node module, ``--ros-args [-r ...] -p``."""
-    cmd = [sys.executable, "-m", f"ssmr_control.ros.{name}", "--ros-args", *ros_args]
-    for p in params:
-        cmd += ["-p", p]
-    return cmd
-
-
-def _float(x: float) -> str:
-    return repr(float(x))
-
-
-def _children(opts: BringupOptions) -> dict[str, list[str]]:
-    stamped = "true" if opts.stamped else "false"
-    s = opts.start
-    robot = [f"initial_pose:=[{_float(s.x)},{_float(s.y)},{_float(s.theta)}]",
-             f"use_stamped_cmd_vel:={stamped}"]
-    controller = [f"mission_file:={opts.mission_file.resolve()}", f"law:={opts.law}",
-                  "autostart:=false", f"use_stamped_cmd_vel:={stamped}"]
+def _commands(opts: BringupOptions, start: Pose | None) -> dict[str, list[str]]:
+    """The children's command lines, controller first (it is stopped first)."""
+    stamped = f"use_stamped_cmd_vel:={'true' if opts.stamped else 'false'}"
+    robot = [stamped]
+    if start is not None:
+        robot.insert(0, f"initial_pose:=[{float(start.x)!r},{float(start.y)!r},{float(start.theta)!r}]")
+    controller = [f"law:={opts.law}", "autostart:=false", stamped]
+    if opts.mission_file is not None:
+        controller.insert(0, f"mission_file:={Path(opts.mission_file).resolve()}")
     if opts.lockstep:
         robot.append("lockstep:=true")
         controller.append("use_sim_time:=true")
@@ -170,124 +151,156 @@ def _children(opts: BringupOptions) -> dict[str, list[str]]:
         robot.append(f"fault_seed:={int(opts.fault_seed)}")
     if opts.fault_file is not None:
         robot.append(f"fault_file:={opts.fault_file.resolve()}")
-    robot += opts.robot_params
-    controller += opts.controller_params
     remaps = ros_remaps(opts.namespace, opts.lockstep)
-    return {"fake_robot": node_command("fake_robot", robot, remaps),
-            "controller": node_command("controller", controller, remaps)}
+    out = {}
+    for name, params, extra in (("controller", [*controller, *opts.controller_params], ()),
+                                ("fake_robot", [*robot, *opts.robot_params], opts.robot_ros_args)):
+        module, args = (opts.host[0], [name, *opts.host[1:]]) if opts.host else (None, [])
+        out[name] = node_argv(name, params, [*remaps, *extra], module=module, args=args)
+    return out
 
 
-def _stop(procs: dict[str, subprocess.Popen[bytes]]) -> dict[str, int | None]:
-    """SIGINT the controller first (its final zero reaches the robot), then the others;
-    escalate to SIGTERM and SIGKILL if one hangs."""
-    codes: dict[str, int | None] = {}
-    order = sorted(procs, key=lambda n: n != "controller")
-    for name in order:
-        p = procs[name]
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-        try:
-            codes[name] = p.wait(EXIT_GRACE)
-        except subprocess.TimeoutExpired:
-            p.terminate()
-            try:
-                codes[name] = p.wait(3.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                codes[name] = p.wait()
-    return codes
+class Bringup:
+    """The fake robot and the controller as children, a :class:`Monitor` in a :class:`Session`.
 
+    ``setup(monitor)`` runs before the children start (the sample relay adds its
+    subscriptions there). A context manager: leaving it stops the children (the controller
+    first), closes the recorder and the session.
+    """
 
-def tail(path: Path, lines: int = 15) -> str:
-    """The last lines of a log file (for error messages)."""
-    try:
-        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
-    except OSError:
-        return ""
+    def __init__(self, opts: BringupOptions, progress: Callable[[str], None] | None = None,
+                 setup: Callable[[Any], None] | None = None) -> None:
+        from rclpy.parameter import Parameter
 
-
-def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = None) -> BringupResult:
-    """Run the mission over DDS and return what the monitor saw (see the module docstring)."""
-    say = progress or (lambda msg: None)
-    log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bringup_"))
-    log_dir.mkdir(parents=True, exist_ok=True)
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)  # not sys.argv
-    monitor: Monitor | None = None
-    procs: dict[str, subprocess.Popen[bytes]] = {}
-    recorder: Any = None
-    t_wall0 = time.monotonic()
-    try:
+        self.opts = opts
+        self.say = progress or (lambda msg: None)
+        self.log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bringup_"))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.start = opts.mission.start_pose(opts.start) if opts.mission is not None else opts.start
+        self.exit_codes: dict[str, int] = {}
+        self.recorder: Any = None
+        ns = opts.namespace
         overrides = [Parameter("use_sim_time", value=True)] if opts.lockstep else []
-        monitor = Monitor(stamped=opts.stamped, context=context, parameter_overrides=overrides,
-                          namespace=opts.namespace or None, controller=f"{opts.namespace}/controller",
-                          cli_args=["--ros-args", *ros_remaps(opts.namespace, opts.lockstep)] if opts.namespace else None)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(monitor)
-        if opts.record is not None:
-            from ssmr_control.ros.recorder import BagRecorder  # lazily: rosbags is only needed here
+        cli_args = ["--ros-args", *ros_remaps(ns, opts.lockstep)] if ns else None
+        self.session = Session(lambda ctx: Monitor(
+            stamped=opts.stamped, context=ctx, parameter_overrides=overrides, namespace=ns or None,
+            controller=f"{ns}/controller", cli_args=cli_args))
+        self.monitor: Monitor = self.session.node
+        try:
+            if setup is not None:
+                setup(self.monitor)
+            if opts.record is not None:
+                self._record(opts.record)
+            for name, argv in _commands(opts, self.start).items():
+                self.session.children.append(start_child(name, argv, self.log_dir / f"{name}.log"))
+            self.say(f"started fake_robot and controller (logs in {self.log_dir})")
+        except BaseException:
+            self.close()
+            raise
 
-            # Types given, so nothing waits on discovery (a short mission could end before a
-            # late-discovered cmd_vel was subscribed); names in the robot's namespace.
-            ns = opts.namespace
-            twist = "geometry_msgs/msg/TwistStamped" if opts.stamped else "geometry_msgs/msg/Twist"
-            recorder = BagRecorder(monitor, opts.record, topics=[
-                (f"{ns}/odom", "nav_msgs/msg/Odometry"), (f"{ns}/imu", "sensor_msgs/msg/Imu"),
-                (f"{ns}/cmd_vel", twist), (f"{ns}/controller/status", "std_msgs/msg/String"),
-                (f"{ns}/controller/mission", "std_msgs/msg/String"),
-            ])
-        for name, cmd in _children(opts).items():
-            procs[name] = popen_node(cmd, log_dir / f"{name}.log")
-        say(f"started fake_robot and controller (logs in {log_dir})")
+    def _record(self, path: Path) -> None:
+        from ssmr_control.ros.recorder import BagRecorder  # lazily: rosbags is only needed here
 
-        def spin_until(cond: Callable[[], bool], deadline: float, what: str) -> bool:
-            while time.monotonic() < deadline:
-                if cond():
-                    return True
-                for name, p in procs.items():
-                    if p.poll() is not None:
-                        raise BringupError(f"{name} exited with code {p.returncode} while {what}:\n"
-                                           f"{tail(log_dir / f'{name}.log')}")
-                executor.spin_once(timeout_sec=0.05)
-            return cond()
+        # Types given, so nothing waits on discovery (a short mission could end before a
+        # late-discovered cmd_vel was subscribed); names in the robot's namespace.
+        ns = self.opts.namespace
+        twist = "geometry_msgs/msg/TwistStamped" if self.opts.stamped else "geometry_msgs/msg/Twist"
+        self.recorder = BagRecorder(self.monitor, path, topics=[
+            (f"{ns}/odom", "nav_msgs/msg/Odometry"), (f"{ns}/imu", "sensor_msgs/msg/Imu"),
+            (f"{ns}/cmd_vel", twist), (f"{ns}/controller/status", "std_msgs/msg/String"),
+            (f"{ns}/controller/mission", "std_msgs/msg/String"), *self.opts.record_topics,
+        ], wait=0.0, on_event=self.say)
 
-        rec = monitor.record
+    @property
+    def record(self) -> RunRecord:
+        return self.monitor.record
 
-        def ready() -> bool:
-            st = rec.last_status
-            return (bool(rec.odom) and st is not None and int(st.get("total", 0)) > 0
-                    and monitor.count_publishers("cmd_vel") >= 1 and monitor.count_subscribers("cmd_vel") >= 2
-                    and monitor.count_subscribers("odom") >= 2 and monitor.start_client.service_is_ready())
+    @property
+    def children(self) -> list[Any]:
+        return self.session.children
 
-        if not spin_until(ready, time.monotonic() + READY_TIMEOUT, "coming up"):
-            st = rec.last_status
-            raise BringupError(
-                f"the nodes did not come up within {READY_TIMEOUT:g} s (odometry: {len(rec.odom)} msgs, "
-                f"controller status: {st.get('reason') if st else 'none'})"
-            )
+    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str = "") -> bool:
+        """Spin until ``cond()`` or ``timeout`` [s]; BringupError if a child exits."""
+        try:
+            return self.session.spin_until(cond, timeout, what)
+        except ChildExited as exc:
+            raise BringupError(str(exc)) from None
+
+    def missing(self, need_mission: bool = True) -> dict[str, list[str]]:
+        """What readiness still lacks, by node: the topics and services not seen yet."""
+        ns = self.opts.namespace
+        rec = self.record
+        robot, controller = [], []
+        if not rec.odom:
+            robot.append(f"no odometry on {ns}/odom")
+        st = rec.last_status
+        if st is None:
+            controller.append(f"no status on {ns}/controller/status")
+        elif need_mission and int(st.get("total", 0)) <= 0:
+            controller.append(f"no mission loaded ({st.get('reason')})")
+        if not self.monitor.start_client.service_is_ready():
+            controller.append(f"service {ns}/controller/start not available")
+        return {name: what for name, what in (("fake_robot", robot), ("controller", controller)) if what}
+
+    def wait_ready(self, need_mission: bool = True) -> None:
+        """Wait until both nodes are up (see the module docstring); BringupError naming the
+        node, what is missing and the likely cause when they are not within
+        ``opts.ready_timeout``."""
+        t = self.opts.ready_timeout
+        if not self.spin_until(lambda: not self.missing(need_mission), t, "coming up"):
+            ns = self.opts.namespace
+            what = "; ".join(f"{node} ({ns}/{node}): {', '.join(items)}"
+                             for node, items in self.missing(need_mission).items())
+            raise BringupError(f"not discovered within {t:g} s: {what}. {likely_causes(self.monitor)} "
+                               f"(node logs in {self.log_dir})")
+
+    def start_mission(self) -> str:
+        """Call ``/controller/start``; its message. BringupError if it refuses or is silent."""
         from std_srvs.srv import Trigger
 
-        future = monitor.start_client.call_async(Trigger.Request())
-        if not spin_until(future.done, time.monotonic() + 10.0, "starting the mission"):
-            raise BringupError("/controller/start did not answer within 10 s")
+        name = f"{self.opts.namespace}/controller/start"
+        future = self.monitor.start_client.call_async(Trigger.Request())
+        if not self.spin_until(future.done, START_TIMEOUT, "starting the mission"):
+            raise BringupError(f"{name} did not answer within {START_TIMEOUT:g} s")
         answer = future.result()
         if answer is None or not answer.success:
-            raise BringupError(f"/controller/start refused: {answer.message if answer else 'no answer'}")
-        say(answer.message)
+            raise BringupError(f"{name} refused: {answer.message if answer else 'no answer'}")
+        return str(answer.message)
+
+    def state(self) -> str:
+        """The controller's last reported state (``unknown`` before its first status)."""
+        return str((self.record.last_status or {}).get("state", "unknown"))
+
+    def close(self) -> dict[str, int]:
+        """Stop the children (the controller first), close the recorder and the session."""
+        if self.session.children:
+            self.exit_codes = stop_all(self.session.children)
+            self.session.children.clear()
+        if self.recorder is not None:
+            self.recorder.close()
+            self.recorder = None
+        self.session.close()
+        return self.exit_codes
+
+    def __enter__(self) -> Bringup:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = None,
+                setup: Callable[[Any], None] | None = None) -> BringupResult:
+    """Run the mission over DDS and return what the monitor saw (see the module docstring)."""
+    t0 = time.monotonic()
+    with Bringup(opts, progress, setup) as b:
+        b.wait_ready()
+        b.say(b.start_mission())
         t_run = time.monotonic()
-        spin_until(lambda: (rec.last_status or {}).get("state") in TERMINAL, t_run + opts.timeout, "running")
+        b.spin_until(lambda: b.state() in TERMINAL, opts.timeout, "running")
         mission_wall = time.monotonic() - t_run
-        # A little more spinning collects the last samples in flight.
-        spin_until(lambda: False, time.monotonic() + 0.2, "finishing")
-        state = str((rec.last_status or {}).get("state", "unknown"))
-        if state not in TERMINAL:
-            state = "timeout"
-    finally:
-        codes = _stop(procs) if procs else {}
-        if recorder is not None:
-            recorder.close()
-        if monitor is not None:
-            monitor.destroy_node()
-        rclpy.try_shutdown(context=context)
-    return BringupResult(record=monitor.record, state=state, wall_s=time.monotonic() - t_wall0,
-                         log_dir=log_dir, exit_codes=codes, mission_wall_s=mission_wall)
+        b.session.spin_for(0.2)     # the last samples in flight
+        state = b.state() if b.state() in TERMINAL else "timeout"
+    return BringupResult(record=b.record, state=state, wall_s=time.monotonic() - t0, log_dir=b.log_dir,
+                         exit_codes=b.exit_codes, mission_wall_s=mission_wall)
+

@@ -24,21 +24,23 @@ import argparse
 import json
 import math
 import random
-import signal
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
 from ssmr_control.core.metrics import gamma
 from ssmr_control.core.transforms import Pose
+from ssmr_control.evaluation.report import TERMINAL
 from ssmr_control.io.mission import Mission, load_mission
 from ssmr_control.io.resources import missions_dir
+from ssmr_control.orchestration.procs import ChildExited
+
+if TYPE_CHECKING:   # rclpy is loaded when a soak runs, not when its options are parsed
+    from ssmr_control.orchestration.bringup import Bringup
 
 __all__ = [
     "SoakError",
@@ -164,152 +166,76 @@ def summarize(records: Sequence[MissionRecord], rss_start: dict[str, float], *, 
     )
 
 
-# -- the DDS part ----------------------------------------------------------------------------------
-def _path_msg(mission: Mission, frame: str = "odom") -> Any:
+# -- the DDS part ---------------------------------------------------------------------------
+def _wait(b: Bringup, cond: Callable[[], bool], timeout: float, what: str) -> None:
+    if not b.spin_until(cond, timeout, what):
+        raise SoakError(f"timed out after {timeout:g} s {what}")
+
+
+def _set_param(b: Bringup, node: str, name: str, value: Any) -> None:
+    (res,) = b.session.set_params(node, 30.0, **{name: value})
+    if not res.successful:
+        raise SoakError(f"{node}: {name} := {value!r} refused: {res.reason}")
+
+
+def _trigger(b: Bringup, name: str) -> None:
+    res = b.session.trigger(name, 30.0)
+    if not res.success:
+        raise SoakError(f"{name} refused: {res.message}")
+
+
+def _run_one(b: Bringup, path_pub: Any, k: int, mission: Mission, timeout: float,
+             start_tolerance: float) -> MissionRecord:
+    """One mission: stop, reset to its start, load it, start it, wait for its end."""
     from ssmr_control.ros.conversions import path_msg, sec_to_stamp
 
-    return path_msg(mission.waypoints, frame, sec_to_stamp(0.0))
-
-
-class _Driver:
-    """The operator: services, parameters, ~/waypoints, and what the controller reports."""
-
-    def __init__(self, context: Any) -> None:
-        from nav_msgs.msg import Odometry
-        from nav_msgs.msg import Path as PathMsg
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from std_msgs.msg import String
-        from std_srvs.srv import Trigger
-
-        self.node = Node("ssmr_soak", context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self.status: dict[str, Any] = {}
-        self.odom_count = 0
-        self.odom_pose: Pose | None = None
-        self.recording: list[tuple[float, float, float]] | None = None
-        self.mission_file = ""
-        status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(String, "/controller/status", self._on_status, status_qos)
-        self.node.create_subscription(Odometry, "/odom", self._on_odom,
-                                      QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.path_pub = self.node.create_publisher(PathMsg, "/controller/waypoints",
-                                                   QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
-        self._triggers = {n: self.node.create_client(Trigger, n)
-                          for n in ("/controller/start", "/controller/stop", "/fake_robot/reset")}
-        self.setp = {n: self.node.create_client(SetParameters, f"{n}/set_parameters")
-                     for n in ("/controller", "/fake_robot")}
-        self._trigger_type, self._setp_type = Trigger, SetParameters
-
-    def _on_status(self, msg: Any) -> None:
-        try:
-            self.status = json.loads(msg.data)
-        except ValueError:
-            pass
-
-    def _on_odom(self, msg: Any) -> None:
-        from ssmr_control.ros.conversions import odom_sample
-
-        s = odom_sample(msg)
-        if s.problem:
-            return
-        self.odom_count += 1
-        self.odom_pose = s.pose
-        if self.recording is not None:
-            self.recording.append((s.pose.x, s.pose.y, s.pose.theta))
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str,
-                   alive: Callable[[], None] = lambda: None) -> None:
-        end = time.monotonic() + timeout
-        while not cond():
-            alive()
-            if time.monotonic() > end:
-                raise SoakError(f"timed out after {timeout:g} s {what}")
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def call(self, client: Any, request: Any, what: str, alive: Callable[[], None]) -> Any:
-        self.spin_until(client.service_is_ready, 30.0, f"waiting for {client.srv_name}", alive)
-        fut = client.call_async(request)
-        self.spin_until(fut.done, 30.0, what, alive)
-        return fut.result()
-
-    def trigger(self, name: str, alive: Callable[[], None]) -> tuple[bool, str]:
-        res = self.call(self._triggers[name], self._trigger_type.Request(), f"calling {name}", alive)
-        return bool(res.success), str(res.message)
-
-    def set_param(self, node: str, name: str, value: Any, alive: Callable[[], None]) -> None:
-        from rclpy.parameter import Parameter
-
-        req = self._setp_type.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        (res,) = self.call(self.setp[node], req, f"setting {node} {name}", alive).results
-        if not res.successful:
-            raise SoakError(f"{node}: {name} := {value!r} refused: {res.reason}")
-
-    def close(self) -> None:
-        self.node.destroy_node()
-
-
-def _run_one(drv: _Driver, k: int, mission: Mission, pids: dict[str, int], alive: Callable[[], None],
-             timeout: float, start_tolerance: float) -> MissionRecord:
     t0 = time.monotonic()
-    drv.trigger("/controller/stop", alive)
+    rec = b.record
+
+    def status() -> dict[str, Any]:
+        return rec.last_status or {}
+
+    def ran() -> list[dict[str, Any]]:
+        return [s for s in rec.status[i_status:] if s.get("state") == "running"]
+
+    _trigger(b, "/controller/stop")
     start = mission.start_pose()
-    drv.set_param("/fake_robot", "initial_pose", [float(start.x), float(start.y), float(start.theta)], alive)
-    ok, msg = drv.trigger("/fake_robot/reset", alive)
-    if not ok:
-        raise SoakError(f"/fake_robot/reset refused: {msg}")
-    n0 = drv.odom_count
-    at_start = (lambda: drv.odom_pose is not None and math.hypot(drv.odom_pose.x - start.x,
-                                                                 drv.odom_pose.y - start.y) < start_tolerance)
-    drv.spin_until(lambda: drv.odom_count >= n0 + SETTLE_SAMPLES and at_start(), 30.0,
-                   "waiting for odometry at the start", alive)
-    accepted = int(drv.status.get("counters", {}).get("missions_accepted", 0))
-    file_name = MISSIONS_DIR / f"{mission.name}.yaml"
+    _set_param(b, "/fake_robot", "initial_pose", [float(start.x), float(start.y), float(start.theta)])
+    _trigger(b, "/fake_robot/reset")
+    n0 = len(rec.odom)
+    _wait(b, lambda: len(rec.odom) >= n0 + SETTLE_SAMPLES
+          and math.hypot(rec.odom[-1][1] - start.x, rec.odom[-1][2] - start.y) < start_tolerance,
+          30.0, "waiting for odometry at the start")
+    accepted = int(status().get("counters", {}).get("missions_accepted", 0))
     if mission.name in PAPER:
         source, name = "mission_file", mission.name
-        if drv.mission_file == str(file_name):    # the same value again: make it a change
-            drv.set_param("/controller", "mission_file", "", alive)
-        drv.set_param("/controller", "mission_file", str(file_name), alive)
-        drv.mission_file = str(file_name)
+        # Cleared first, so that the same file again is a change of the parameter.
+        _set_param(b, "/controller", "mission_file", "")
+        _set_param(b, "/controller", "mission_file", str(MISSIONS_DIR / f"{mission.name}.yaml"))
     else:
         source, name = "~/waypoints", "waypoints_topic"
-        drv.path_pub.publish(_path_msg(mission))
-    drv.spin_until(lambda: drv.status.get("counters", {}).get("missions_accepted", 0) > accepted
-                   and drv.status.get("mission") == name and drv.status.get("state") == "idle", 30.0,
-                   f"mission {k} ({mission.name}) to load", alive)
-    if drv.status.get("total") != len(mission.waypoints):
-        raise SoakError(f"mission {k}: controller has {drv.status.get('total')} way-points, sent "
+        path_pub.publish(path_msg(mission.waypoints, "odom", sec_to_stamp(0.0)))
+    _wait(b, lambda: status().get("counters", {}).get("missions_accepted", 0) > accepted
+          and status().get("mission") == name and status().get("state") == "idle", 30.0,
+          f"for mission {k} ({mission.name}) to load")
+    if status().get("total") != len(mission.waypoints):
+        raise SoakError(f"mission {k}: controller has {status().get('total')} way-points, sent "
                         f"{len(mission.waypoints)}")
-    drv.recording = []
-    ok, msg = drv.trigger("/controller/start", alive)
-    if not ok:
-        raise SoakError(f"/controller/start refused: {msg}")
-    t_run: list[float] = []
-
-    def ended() -> bool:
-        st = drv.status
-        if st.get("state") == "running" and not t_run:
-            t_run.append(float(st["t"]))
-        return bool(t_run) and st.get("state") in ("succeeded", "failed")
-
-    drv.spin_until(ended, timeout, f"mission {k} ({mission.name}) to end", alive)
-    st = drv.status
-    rec = drv.recording
-    drv.recording = None
-    g = None
-    if rec:
-        a = np.asarray(rec, float)
-        gm = gamma(a[:, 0], a[:, 1], a[:, 2], mission.waypoints).pos_max
-        g = float(gm) if math.isfinite(gm) else None
-    return MissionRecord(
-        k=k, name=mission.name, source=source, state=str(st.get("state")), reached=int(st.get("reached", 0)),
-        total=int(st.get("total", 0)), t_end=float(st["t"]) - t_run[0], wall_s=time.monotonic() - t0,
-        gamma_pos_max=g, rss_mb={p: read_rss_mb(pid) for p, pid in pids.items()},
+    i_odom, i_status = len(rec.odom), len(rec.status)
+    _trigger(b, "/controller/start")
+    _wait(b, lambda: bool(ran()) and status().get("state") in TERMINAL, timeout,
+          f"for mission {k} ({mission.name}) to end")
+    st, t_run = status(), float(ran()[0]["t"])
+    path = np.asarray(rec.odom[i_odom:], float).reshape(-1, 4)
+    g = gamma(path[:, 1], path[:, 2], path[:, 3], mission.waypoints).pos_max if len(path) else math.nan
+    out = MissionRecord(
+        k=k, name=mission.name, source=source, state=str(st.get("state")),
+        reached=int(st.get("reached", 0)), total=int(st.get("total", 0)), t_end=float(st["t"]) - t_run,
+        wall_s=time.monotonic() - t0, gamma_pos_max=float(g) if math.isfinite(g) else None,
+        rss_mb={c.name: read_rss_mb(c.pid) for c in b.children},
     )
+    del rec.odom[:], rec.cmd[:], rec.status[:-1]      # the driver keeps no history
+    return out
 
 
 def run_soak(
@@ -325,59 +251,33 @@ def run_soak(
             ``mission_timeout`` (simulated) is 300 s.
         controller_params: extra ``NAME:=VALUE`` for the controller (``terminal_radius:=0.0``).
     """
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from nav_msgs.msg import Path as PathMsg
 
-    from ssmr_control.orchestration.bringup import EXIT_GRACE, node_command, popen_node, tail
+    from ssmr_control.orchestration.bringup import Bringup, BringupError, BringupOptions
+    from ssmr_control.ros.qos import PLAN_QOS
 
-    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="ssmr_soak_"))
-    log_dir.mkdir(parents=True, exist_ok=True)
-    robot = ["lockstep:=true"] + ([f"faults:='{faults}'"] if faults else [])
-    controller = ["use_sim_time:=true", "autostart:=false", "mission_timeout:=300.0"]
+    controller = ["mission_timeout:=300.0"]
     if goal_tolerance > 0.0:
         controller.append(f"goal_tolerance:={float(goal_tolerance)!r}")
-    controller += list(controller_params)
-    procs: dict[str, subprocess.Popen[bytes]] = {}
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)  # not sys.argv
-    drv: _Driver | None = None
+    opts = BringupOptions(None, None, lockstep=True, faults=faults, log_dir=log_dir,
+                          controller_params=[*controller, *controller_params])
     records: list[MissionRecord] = []
     t0 = time.monotonic()
     try:
-        for name, params in (("fake_robot", robot), ("controller", controller)):
-            procs[name] = popen_node(node_command(name, params), log_dir / f"{name}.log")
-        pids = {name: p.pid for name, p in procs.items()}
-
-        def alive() -> None:
-            for name, p in procs.items():
-                if p.poll() is not None:
-                    raise SoakError(f"{name} exited with code {p.returncode}:\n{tail(log_dir / f'{name}.log')}")
-
-        drv = _Driver(context)
-        drv.spin_until(lambda: bool(drv.status) and drv.odom_count > 0 and drv.path_pub.get_subscription_count() > 0,
-                       30.0, "for the nodes to come up", alive)
-        rss_start = {p: read_rss_mb(pid) for p, pid in pids.items()}
-        for k, m in enumerate(missions):
-            # With noise or delay the reported start is only near the true one.
-            r = _run_one(drv, k, m, pids, alive, mission_timeout, 0.05 if faults else 1e-6)
-            records.append(r)
-            if progress is not None:
-                progress(r)
-    finally:
-        if drv is not None:
-            drv.close()
-        rclpy.try_shutdown(context=context)
-        for name in ("controller", "fake_robot"):
-            p = procs.get(name)
-            if p is None:
-                continue
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-            try:
-                p.wait(EXIT_GRACE)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        with Bringup(opts) as b:
+            path_pub = b.monitor.create_publisher(PathMsg, "/controller/waypoints", PLAN_QOS)
+            b.wait_ready(need_mission=False)
+            _wait(b, lambda: path_pub.get_subscription_count() > 0, 30.0,
+                  "for the controller to subscribe /controller/waypoints")
+            rss_start = {c.name: read_rss_mb(c.pid) for c in b.children}
+            for k, m in enumerate(missions):
+                # With noise or delay the reported start is only near the true one.
+                r = _run_one(b, path_pub, k, m, mission_timeout, 0.05 if faults else 1e-6)
+                records.append(r)
+                if progress is not None:
+                    progress(r)
+    except (BringupError, ChildExited, TimeoutError) as exc:
+        raise SoakError(str(exc)) from None
     summary = summarize(records, rss_start, warmup=warmup, max_growth_mb=max_growth_mb,
                         wall_s=time.monotonic() - t0)
     return summary, records

@@ -16,10 +16,8 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from ssmr_control.ros.controller import CMD_QOS, LATCHED_QOS, SENSOR_QOS
 from ssmr_control.ros.conversions import odom_sample, stamp_to_sec, twist_values
+from ssmr_control.ros.qos import OBS_CMD_QOS, OBS_SENSOR_QOS, OBS_STATUS_QOS
 from ssmr_control.evaluation.report import (
     METRIC_KEYS,
     TERMINAL,
@@ -27,15 +25,6 @@ from ssmr_control.evaluation.report import (
     run_metrics,
     run_series,
 )
-
-#: The monitor observes, it does not control: deep reader queues, so that a busy machine (a
-#: lock-step run at 15x real time) delays samples rather than overwriting them. The policies
-#: match the controller's and the fake robot's (best effort matches a reliable writer).
-OBS_SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=SENSOR_QOS.reliability)
-OBS_CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=CMD_QOS.reliability)
-OBS_STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
-assert LATCHED_QOS.durability == OBS_STATUS_QOS.durability
 
 __all__ = ["Monitor", "RunRecord", "run_metrics", "run_series", "METRIC_KEYS", "TERMINAL"]
 
