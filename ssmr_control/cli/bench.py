@@ -8,7 +8,8 @@ Sub-commands::
     ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
     ssmr bench laws [--calls N] [--repeats R] [--json]
     ssmr bench eval [--messages N] [--repeats R] [--json]
-    ssmr bench lockstep --mission FILE [--realtime | --compare] [--executor E] [--json]
+    ssmr bench lockstep --mission FILE [--realtime | --compare] [--executor E]
+                        [--plant kinematic|mujoco] [--json]
 
 Every ratio is measured against a baseline in the same run (machines differ); the method
 of each figure is in ``docs/benchmarks.md`` and in :mod:`ssmr_control.bench`. ``--json``
@@ -226,7 +227,7 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     try:
         r = bench_lockstep(args.mission, law=args.law, timeout=args.timeout, realtime=args.realtime,
-                           compare=args.compare, executor=args.executor)
+                           compare=args.compare, executor=args.executor, plant=args.plant)
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
 
@@ -351,5 +352,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--realtime", action="store_true", help="only the real-time run (no lock-step needed)")
     g.add_argument("--compare", action="store_true", help="lock-step and real time, with metric differences")
     p.add_argument("--executor", choices=ex_choices, default="default", help="executor of both nodes")
+    p.add_argument("--plant", choices=("kinematic", "mujoco"), default="kinematic",
+                   help="fake robot plant (default kinematic; mujoco: physics, docs/physics.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_lockstep))
