@@ -178,7 +178,10 @@ def _steady_reference(
     from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlant
     from ssmr_control.sim.slip import steady_turn
 
-    keys, counts = np.unique(np.round(np.stack([v, w], axis=1), 9), axis=0, return_counts=True)
+    # A left and a right turn are mirror images (the centre of mass is on the body x axis):
+    # each |w| is run once; d*w, d^2, w*v_y and w^2 are the same for both.
+    cmds = np.round(np.stack([v, np.abs(w)], axis=1), 9)
+    keys, counts = np.unique(cmds, axis=0, return_counts=True)
     plant = MujocoPlant(MujocoParams(com_offset_x=com), cmd_timeout=0.0)
     num_k = den_k = num_x = den_x = 0.0
     chis, xs = [], []
