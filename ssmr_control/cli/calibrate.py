@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -512,6 +513,10 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
                 return None
             return f"fake_robot exited with code {child.proc.returncode}:\n{child.tail()}"
 
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # the driver's cleanup sends the zero command and closes the bag
+
+    previous = signal.signal(signal.SIGTERM, on_term)
     try:
         result = run_calibration(opts, progress=say, alive=alive, show_bar=not args.json)
     except CalibrationError as exc:
@@ -521,6 +526,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
             raise CliError(str(exc)) from None
         raise
     finally:
+        signal.signal(signal.SIGTERM, previous)
         if child is not None:
             child.stop()
     summary = {

@@ -266,6 +266,11 @@ class CalibratorNode(Node):
         self.max_rhombus = max(self.max_rhombus, abs(v) + self.opts.c * abs(w))
         self.publish(v, w, t)
 
+    def halt(self) -> None:
+        """Stop the excitation now: no more ticks, one zero command."""
+        self.finished = True
+        self.publish(0.0, 0.0, self._t_last if not math.isnan(self._t_last) else self._now())
+
     @property
     def sim_time(self) -> float:
         return 0.0 if math.isnan(self._t_start) else self._t_last - self._t_start
@@ -394,15 +399,11 @@ def run_calibration(
         else:
             result.state = "completed"
         if not node.finished:
-            node.publish(0.0, 0.0, node._now())
-            end = time.monotonic() + 0.2
-            while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.02)
-        else:
-            # the last samples in flight
-            end = time.monotonic() + 0.1
-            while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.02)
+            node.halt()
+        # the zero command out, the last samples in flight in
+        end = time.monotonic() + (0.2 if result.reason else 0.1)
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
         result.wall_time = time.monotonic() - wall0
         ex = node.excitation
         result.excitation_time = min(node.t_exc, ex.total)
@@ -414,6 +415,15 @@ def run_calibration(
     finally:
         if bar is not None:
             bar.close()
+        if node is not None and node.running and not node.finished:
+            # interrupted (Ctrl-C, an exception): the robot must not keep the last command
+            try:
+                node.halt()
+                end = time.monotonic() + 0.1
+                while time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.02)
+            except Exception:  # pragma: no cover - best effort on the way out
+                pass
         if recorder is not None:
             recorder.close()
             result.counts = recorder.counts
