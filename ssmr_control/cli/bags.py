@@ -24,7 +24,6 @@ import signal
 import sys
 import tempfile
 import threading
-import time
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -244,37 +243,23 @@ def _stop_event() -> threading.Event:
 @_user_errors
 def cmd_record(args: argparse.Namespace) -> int:
     """Record until SIGINT/SIGTERM or ``--duration``; close the bag cleanly either way."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-
+    from ssmr_control.orchestration.procs import Session
     from ssmr_control.ros.recorder import BagRecorder
 
     if args.duration is not None and not args.duration > 0:
         raise CliError(f"--duration must be > 0, got {args.duration}")
     stop = _stop_event()
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("ssmr_record", context=context)
     recorder = None
-    try:
-        recorder = BagRecorder(node, args.dir, args.topics, args.storage, compression=args.compress, wait=args.wait,
-                               on_event=lambda s: print(s, file=sys.stderr))
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        print(f"recording into {args.dir} ({args.storage}); Ctrl-C to stop", file=sys.stderr)
-        t_end = time.monotonic() + args.duration if args.duration else math.inf
-        while not stop.is_set() and time.monotonic() < t_end and context.ok():
-            executor.spin_once(timeout_sec=0.05)
-        # Drain what DDS has already delivered to our queues: nothing received is lost.
-        idle_until = time.monotonic() + 0.3
-        while time.monotonic() < idle_until:
-            executor.spin_once(timeout_sec=0.02)
-    finally:
-        if recorder is not None:
-            recorder.close()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    with Session("ssmr_record") as s:
+        try:
+            recorder = BagRecorder(s.node, args.dir, args.topics, args.storage, compression=args.compress,
+                                   wait=args.wait, on_event=lambda m: print(m, file=sys.stderr))
+            print(f"recording into {args.dir} ({args.storage}); Ctrl-C to stop", file=sys.stderr)
+            s.spin_until(lambda: stop.is_set() or not s.context.ok(), args.duration or math.inf, step=0.05)
+            s.spin_for(0.3)   # drain what DDS has already delivered: nothing received is lost
+        finally:
+            if recorder is not None:
+                recorder.close()
     print(f"bag {args.dir}:\n{recorder.summary()}", file=sys.stderr)
     return 0
 
@@ -481,9 +466,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _publish(args: argparse.Namespace) -> int:
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
+    from ssmr_control.orchestration.procs import Session
     from ssmr_control.ros.player import play_bag
 
     if not args.rate > 0:
@@ -493,15 +476,10 @@ def _publish(args: argparse.Namespace) -> int:
     with Bag(args.bag) as bag:  # fail early, before DDS comes up
         bag.require_messages()
     stop = _stop_event()
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("ssmr_play", context=context)
-    try:
-        res = play_bag(node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics, clock_hz=args.clock,
-                       delay=args.delay, wait_matched=args.wait_matched, stop=stop, on_event=lambda s: print(s, file=sys.stderr))
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    with Session("ssmr_play") as s:   # play_bag spins nothing: the session only owns the node
+        res = play_bag(s.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
+                       clock_hz=args.clock, delay=args.delay, wait_matched=args.wait_matched, stop=stop,
+                       on_event=lambda m: print(m, file=sys.stderr))
     total = sum(res.counts.values())
     print(f"published {total} messages in {res.wall_s:.2f} s ({res.loops} pass(es)"
           f"{', interrupted' if res.interrupted else ''})", file=sys.stderr)
