@@ -15,6 +15,7 @@ from ssmr_control.control.health import (
     GRAPH_HOLD,
     GRAPH_PERIOD,
     ODOMETRY,
+    STARTUP_GRACE,
     TWIST,
     TWIST_STAMPED,
     Finding,
@@ -34,6 +35,7 @@ from ssmr_control.io.mission import load_mission
 from ssmr_control.sim.plant import Quantize, SkidSteerPlant, WheelSpeedLimit
 
 ROBOT = ("/fake_robot", TWIST_STAMPED)
+REPORT_WITHIN = 2.0     # [s]
 TOPICS_OK = [("/odom", [ODOMETRY]), ("/cmd_vel", [TWIST_STAMPED])]
 
 
@@ -95,10 +97,10 @@ def test_an_odometry_publisher_is_healthy() -> None:
 
 # -- graph timing ---------------------------------------------------------------------------------
 def _graph(g: GraphHealth, t: float, *, subs=(ROBOT,), running=True,
-           pubs=(("/fake_robot", ODOMETRY),), fresh=False) -> list[Finding]:
+           pubs=(("/fake_robot", ODOMETRY),)) -> list[Finding]:
     return g.update(t, cmd_topic="/cmd_vel", cmd_type=TWIST_STAMPED, cmd_subscriptions=list(subs),
                     mission_running=running, odom_topic="/odom", odom_publishers=list(pubs),
-                    topics=TOPICS_OK, odom_fresh=fresh)
+                    topics=TOPICS_OK)
 
 
 def _first_report(cond: dict, name: str, onset: float = 5.0, t_end: float = 12.0) -> float | None:
@@ -122,13 +124,13 @@ def _first_report(cond: dict, name: str, onset: float = 5.0, t_end: float = 12.0
 ])
 def test_each_graph_finding_is_reported_within_2_s(name: str, cond: dict) -> None:
     delay = _first_report(cond, name)
-    assert delay is not None and delay <= 2.0
-    assert GRAPH_HOLD + GRAPH_PERIOD <= 2.0
+    assert delay is not None and delay <= REPORT_WITHIN
+    assert GRAPH_HOLD + GRAPH_PERIOD <= REPORT_WITHIN
 
 
 def test_a_short_discovery_gap_is_not_reported() -> None:
-    """Start-up: the robot's endpoints show up a moment after the controller's."""
-    g = GraphHealth()
+    """The robot's endpoints show up a moment after the controller's (the hold alone)."""
+    g = GraphHealth(grace=0.0)
     seen = []
     for k in range(40):
         t = k * GRAPH_PERIOD
@@ -138,14 +140,29 @@ def test_a_short_discovery_gap_is_not_reported() -> None:
     assert seen == []
 
 
-def test_fresh_odometry_overrides_a_lagging_graph() -> None:
+@pytest.mark.parametrize("name, cond", [
+    ("no_subscriber", {"subs": []}),
+    ("no_odometry", {"pubs": []}),
+])
+def test_an_absence_from_the_start_waits_for_the_startup_grace(name: str, cond: dict) -> None:
+    """Discovery may take seconds: an absence at start-up is reported once the grace is over
+    (and within 2 s of its end), never during it."""
     g = GraphHealth()
-    out = [f for k in range(10) for f in _graph(g, k * GRAPH_PERIOD, pubs=[], fresh=True)]
-    assert out == []
+    t, first = 0.0, None
+    while t < 10.0 and first is None:
+        if any(f.name == name for f in _graph(g, t, **cond)):
+            first = t
+        t += GRAPH_PERIOD
+    assert first is not None and STARTUP_GRACE <= first <= STARTUP_GRACE + REPORT_WITHIN
+
+
+def test_a_type_mismatch_is_reported_during_the_grace() -> None:
+    g = GraphHealth()
+    assert [f.name for f in _graph(g, 0.0, subs=[("/tb3", TWIST)])] == ["type_mismatch"]
 
 
 def test_a_condition_that_clears_restarts_its_hold() -> None:
-    g = GraphHealth()
+    g = GraphHealth(grace=0.0)
     assert _graph(g, 0.0, subs=[]) == []
     assert _graph(g, 0.9, subs=[ROBOT]) == []
     assert _graph(g, 1.2, subs=[]) == []      # would be 1.2 s since the first sighting

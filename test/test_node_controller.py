@@ -29,7 +29,8 @@ C = "/controller"
 def ctl(tmp_path_factory):
     d = tmp_path_factory.mktemp("controller")
     mission = write_mission(d / "far.yaml", [(3.0, 0.0, 0.0)], name="far")
-    proc = start_node("controller", [f"mission_file:={mission}", "autostart:=true",
+    # The test's odometry never moves: the no-motion stop is off here (test_health_dds.py).
+    proc = start_node("controller", [f"mission_file:={mission}", "autostart:=true", "stall_timeout:=0.0",
                                      f"odom_timeout:={ODOM_TIMEOUT}", f"control_rate:={RATE}"], d / "controller.log")
     h = Harness("test_controller")
     st = StatusWatch(h)

@@ -103,11 +103,12 @@ def test_missing_file_is_fresh_without_warning(tmp_path: Path) -> None:
     assert (r.outcome, r.index, r.warn) == (Outcome.MISSING, 0, False)
 
 
-def test_completed_mission_is_reported_as_completed(tmp_path: Path) -> None:
+@pytest.mark.parametrize("state", ["succeeded", "failed"])
+def test_an_ended_mission_starts_fresh(tmp_path: Path, state: str) -> None:
     f = tmp_path / "p.json"
-    write_progress(f, _record(2, "succeeded"))
+    write_progress(f, _record(2, state))
     r = load_progress(f, H, 3)
-    assert (r.outcome, r.index) == (Outcome.COMPLETED, 0)
+    assert (r.outcome, r.index, r.warn) == (Outcome.ENDED, 0, False) and state in r.reason
 
 
 def test_foreign_mission_is_fresh_with_warning(tmp_path: Path) -> None:

@@ -180,7 +180,7 @@ def _garbage(rng: random.Random) -> PathMsg:
 def test_garbage_paths_over_dds_never_crash_and_never_half_load(tmp_path):
     mission = write_mission(tmp_path / "far.yaml", [(3.0, 0.0, 0.0)], name="far")
     log = tmp_path / "controller.log"
-    proc = start_node("controller", [f"mission_file:={mission}"], log)
+    proc = start_node("controller", [f"mission_file:={mission}", "stall_timeout:=0.0"], log)  # odometry fixed
     h = Harness("test_waypoints_fuzz")
     try:
         st_ = StatusWatch(h)

@@ -88,7 +88,8 @@ def ctl(tmp_path_factory):
     d = tmp_path_factory.mktemp("safety")
     mission = write_mission(d / "two.yaml", [WP0, WP1], name="two")
     log = d / "controller.log"
-    proc = start_node("controller", [f"mission_file:={mission}", "odom_timeout:=0.5"], log)
+    # The test's odometry never moves: the no-motion stop is off here (test_health_dds.py).
+    proc = start_node("controller", [f"mission_file:={mission}", "odom_timeout:=0.5", "stall_timeout:=0.0"], log)
     h = Harness("test_safety")
     st, cmd, robot = StatusWatch(h), CmdWatch(h), Robot(h)
     diag = Diagnostics(h, C)
@@ -259,7 +260,7 @@ def test_simulation_clock_jumping_back_resets_and_the_loop_goes_on(tmp_path):
     ns = "/simclock"
     mission = write_mission(tmp_path / "two.yaml", [WP0, WP1], name="two")
     log = tmp_path / "controller.log"
-    proc = start_node("controller", [f"mission_file:={mission}", "use_sim_time:=true"], log,
+    proc = start_node("controller", [f"mission_file:={mission}", "use_sim_time:=true", "stall_timeout:=0.0"], log,
                       ros_args=["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"])
     h = Harness("test_simclock")
     try:

@@ -23,6 +23,13 @@ held for :data:`GRAPH_HOLD` [s] (a type mismatch at once: no discovery order pro
 the node looks at the graph every :data:`GRAPH_PERIOD` [s], so each is reported at most
 ``GRAPH_HOLD + GRAPH_PERIOD`` = 1.5 s after it became true, within 2 s. ``no_motion`` is
 judged at each control step and reported in the step in which ``stall_timeout`` elapses.
+
+Start-up. That something is *absent* from the graph (``no_subscriber``, ``no_odometry``) is
+not detectable before discovery has run: Fast DDS exchanges endpoints over its built-in
+reliable writers, and on a loaded machine that takes seconds (their heartbeat period is 3 s).
+So an absence is not reported during :data:`STARTUP_GRACE` [s] after the first look at the
+graph; one that lasts beyond it is reported at its end (within 2 s of it). A type mismatch
+is reported during the grace too, and any absence that appears later within 1.5 s.
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ from ssmr_control.core.transforms import Pose
 
 __all__ = [
     "Level", "Finding", "Endpoint", "TWIST", "TWIST_STAMPED", "ODOMETRY", "GRAPH_PERIOD",
-    "GRAPH_HOLD", "V_MOVING", "W_MOVING", "MOVED_DISTANCE", "MOVED_ANGLE", "DEFAULT_STALL_TIMEOUT",
+    "GRAPH_HOLD", "STARTUP_GRACE", "V_MOVING", "W_MOVING", "MOVED_DISTANCE", "MOVED_ANGLE", "DEFAULT_STALL_TIMEOUT",
     "type_mismatch", "no_subscriber", "no_odometry", "GraphHealth", "MotionWatch", "HealthBoard",
 ]
 
@@ -48,6 +55,8 @@ ODOMETRY = "nav_msgs/msg/Odometry"
 GRAPH_PERIOD = 0.5
 #: A graph condition (other than a type mismatch) must hold this long to be reported [s].
 GRAPH_HOLD = 1.0
+#: After the node's first look at the graph, absences wait this long [s] (discovery).
+STARTUP_GRACE = 3.0
 #: A command faster than either of these is "commanding motion" [m/s], [rad/s]. The speed is
 #: the TurtleBot3 bridge's quantum (``int(v * 100) / 100``): a slower command may be zeroed by
 #: the robot itself and is no evidence that it should move.
@@ -171,7 +180,9 @@ class GraphHealth:
     """
 
     hold: float = GRAPH_HOLD
+    grace: float = STARTUP_GRACE
     _holds: dict[str, _Hold] = field(default_factory=dict)
+    _t0: float | None = None
 
     def _held(self, name: str, now: float, finding: Finding | None, hold: float) -> Finding | None:
         h = self._holds.setdefault(name, _Hold(hold))
@@ -179,23 +190,25 @@ class GraphHealth:
 
     def update(self, now: float, *, cmd_topic: str, cmd_type: str,
                cmd_subscriptions: Sequence[Endpoint], mission_running: bool, odom_topic: str,
-               odom_publishers: Sequence[Endpoint], topics: Sequence[tuple[str, Sequence[str]]],
-               odom_fresh: bool = False) -> list[Finding]:
-        """Findings at ``now`` [s]. ``odom_fresh``: odometry is arriving, which disproves
-        ``no_odometry`` whatever the graph says (it may lag behind the data)."""
+               odom_publishers: Sequence[Endpoint],
+               topics: Sequence[tuple[str, Sequence[str]]]) -> list[Finding]:
+        """Findings at ``now`` [s]."""
+        if self._t0 is None or now < self._t0:
+            self._t0 = now
+        settled = now - self._t0 >= self.grace
         out = [
             self._held("type_mismatch", now,
                        type_mismatch(cmd_topic, cmd_type, cmd_subscriptions), 0.0),
             self._held("no_subscriber", now,
                        no_subscriber(cmd_topic, cmd_subscriptions, mission_running), self.hold),
             self._held("no_odometry", now,
-                       None if odom_fresh else no_odometry(odom_topic, odom_publishers, topics),
-                       self.hold),
+                       no_odometry(odom_topic, odom_publishers, topics), self.hold),
         ]
-        return [f for f in out if f is not None]
+        return [f for f in out if f is not None and (settled or f.name == "type_mismatch")]
 
     def reset(self) -> None:
         self._holds.clear()
+        self._t0 = None
 
 
 def _angle_diff(a: float, b: float) -> float:

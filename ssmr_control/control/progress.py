@@ -13,7 +13,7 @@ crash at any instant leaves either the old record or the new one, never a torn f
 Reading never raises: :func:`load_progress` returns a :class:`Resume` verdict, one of
 
 - ``resume``: same mission, running or paused at way-point ``index``: continue from there;
-- ``completed``: same mission, already finished (the caller decides: hold, or run again);
+- ``ended``: same mission, already ended (succeeded or failed): start it fresh;
 - ``different``: the file belongs to another mission (warn, start fresh);
 - ``corrupt``: unreadable, not JSON, wrong fields or an index out of range (warn, start fresh);
 - ``missing``: no file (start fresh).
@@ -41,6 +41,7 @@ from ssmr_control.core.transforms import Pose
 __all__ = [
     "FORMAT", "VERSION", "MAX_BYTES", "Outcome", "Progress", "Resume", "mission_hash",
     "default_state_path", "ros_home", "write_progress", "load_progress", "clear_progress",
+    "ProgressKeeper",
 ]
 
 #: Marker and version of the file layout.
@@ -50,7 +51,7 @@ VERSION = 1
 MAX_BYTES = 65536
 #: States in which the saved index is where to continue.
 _ACTIVE_STATES = ("running", "paused")
-_STATES = (*_ACTIVE_STATES, "succeeded")
+_STATES = (*_ACTIVE_STATES, "succeeded", "failed")
 
 
 def _canonical_float(v: float) -> float:
@@ -95,7 +96,7 @@ class Progress:
         mission_hash: :func:`mission_hash` of the mission the index belongs to.
         index: the active way-point, from 0 (the follower's index, Algorithm 1).
         total: the mission's number of way-points.
-        state: ``running``, ``paused`` or ``succeeded``.
+        state: ``running``, ``paused`` (active) or ``succeeded``, ``failed`` (ended).
         mission: the mission's name, for people reading the file.
     """
 
@@ -116,7 +117,7 @@ class Outcome(str, Enum):
     """What :func:`load_progress` found."""
 
     RESUME = "resume"
-    COMPLETED = "completed"
+    ENDED = "ended"
     DIFFERENT = "different"
     CORRUPT = "corrupt"
     MISSING = "missing"
@@ -258,7 +259,51 @@ def load_progress(path: str | Path, expected_hash: str, total: int) -> Resume:
                       f"({rec.mission or 'unnamed'}, {rec.total} way-points, hash "
                       f"{rec.mission_hash[:12]}): starting fresh", rec)
     if rec.state not in _ACTIVE_STATES:
-        return Resume(Outcome.COMPLETED, 0, f"state file {p}: mission {rec.mission or 'unnamed'} "
-                      "was completed", rec)
+        return Resume(Outcome.ENDED, 0, f"state file {p}: mission {rec.mission or 'unnamed'} "
+                      f"had ended ({rec.state}): starting it fresh", rec)
     return Resume(Outcome.RESUME, rec.index, f"state file {p}: resuming mission "
                   f"{rec.mission or 'unnamed'} at way-point {rec.index} of {rec.total}", rec)
+
+
+class ProgressKeeper:
+    """The node's side of the file: write on change only, never raise, remember the error.
+
+    Args:
+        path: the state file.
+        enabled: ``False`` (``resume:=false``) turns every call into a no-op.
+    """
+
+    def __init__(self, path: str | Path, enabled: bool = True) -> None:
+        self.path = Path(path)
+        self.enabled = enabled
+        self.error: str | None = None
+        self._last: Progress | None = None
+
+    def load(self, expected_hash: str, total: int) -> Resume | None:
+        """The verdict on the file for this mission (``None`` when disabled)."""
+        return load_progress(self.path, expected_hash, total) if self.enabled else None
+
+    def save(self, record: Progress) -> str | None:
+        """Write ``record`` unless it is the one written last. Returns a new error message
+        (to log once), else ``None``; the error is kept in :attr:`error` until a write works."""
+        if not self.enabled or record == self._last:
+            return None
+        try:
+            write_progress(self.path, record)
+        except OSError as exc:
+            first = self.error is None
+            self.error = f"cannot write the state file {self.path}: {exc}"
+            return self.error if first else None
+        self._last, self.error = record, None
+        return None
+
+    def clear(self) -> str | None:
+        """Remove the file (the mission was stopped); an error message, else ``None``."""
+        if not self.enabled:
+            return None
+        self._last = None
+        try:
+            clear_progress(self.path)
+        except OSError as exc:
+            return f"cannot remove the state file {self.path}: {exc}"
+        return None

@@ -158,6 +158,23 @@ class MissionRunner:
         self.state, self.reason = State.RUNNING, "resumed"
         return True, "resumed"
 
+    def resume_at(self, index: int, running: bool, now: float, reason: str) -> None:
+        """Continue the loaded mission at way-point ``index`` (from 0), as saved before a
+        restart: running, or paused (``~/resume`` continues, ``~/start`` starts over)."""
+        if self._follower is None or not 0 <= index < self._follower.total:
+            raise ValueError(f"cannot resume at way-point {index}: {self.total} way-points")
+        self._follower.reset()
+        self._follower.index = index
+        self.sigma = math.nan
+        self._t_start = now
+        self.state = State.RUNNING if running else State.PAUSED
+        self.reason = reason
+
+    def fail(self, reason: str) -> None:
+        """End the mission as failed (a safety stop: no motion, geofence excursion)."""
+        if self._follower is not None:
+            self.state, self.reason = State.FAILED, reason
+
     def restart_after_time_jump(self, now: float) -> None:
         """Time went backwards (a bag looped): start the mission over, from way-point 0."""
         self.counters.time_backwards += 1

@@ -20,6 +20,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -47,6 +48,23 @@ from ssmr_control.ros.conversions import (
     sec_to_stamp,
 )
 from ssmr_control.control.step import ControllerCore, Output
+from ssmr_control.control.health import (
+    GRAPH_PERIOD,
+    TWIST,
+    TWIST_STAMPED,
+    Finding,
+    GraphHealth,
+    HealthBoard,
+    Level,
+    MotionWatch,
+)
+from ssmr_control.control.progress import (
+    Outcome,
+    Progress,
+    ProgressKeeper,
+    default_state_path,
+    mission_hash,
+)
 from ssmr_control.control.config import (
     CONTROLLER_PARAMS,
     ConfigError,
@@ -104,22 +122,42 @@ class ControllerNode(Node):
         self._path_pub = self.create_publisher(PathMsg, "~/path", 1)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
 
-        self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
         self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
         self.create_subscription(PathMsg, "~/waypoints", self._on_waypoints, PLAN_QOS)
 
         self.create_service(Trigger, "~/start", self._srv(lambda: self._runner.start(self._now())))
-        self.create_service(Trigger, "~/stop", self._srv(self._runner.stop, zero=True))
+        self.create_service(Trigger, "~/stop", self._srv(lambda: self._stop(), zero=True))
         self.create_service(Trigger, "~/pause", self._srv(self._runner.pause, zero=True))
         self.create_service(Trigger, "~/resume", self._srv(self._runner.resume))
 
         self._control_timer = self.create_timer(cfg.period, self._on_control)
         self.create_timer(1.0, self._on_slow)
 
+        # Loud failures (control/health.py): the graph is read on wall time, also in lock-step.
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._graph_health = GraphHealth()
+        self._graph_findings: list[Finding] = []
+        self._motion = MotionWatch(cfg.stall_timeout)
+        self._excursion: Finding | None = None
+        self._board = HealthBoard()
+        self._was_running = False
+        self.create_timer(GRAPH_PERIOD, self._on_graph, clock=self._steady)
+        # Mission progress (control/progress.py): resume after a crash, same mission only.
+        self._progress = ProgressKeeper(
+            cfg.state_file or default_state_path(self.get_fully_qualified_name()), cfg.resume)
+        self._resume_pending = cfg.resume
+        self._mission_hash = ""
+
         if cfg.mission_file:
             try:
-                self._set_mission(load_mission(cfg.mission_file))
+                mission = load_mission(cfg.mission_file)
+                fenced = self._fence_rejects(mission, cfg)
+                if fenced:
+                    raise MissionError(fenced)
+                self._set_mission(mission)
             except MissionError as exc:
+                self._runner.counters.missions_rejected += 1
                 self._runner.reason = f"mission_file rejected: {exc}"
                 self.get_logger().error(self._runner.reason)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -136,7 +174,13 @@ class ControllerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _log(self, level: str, message: str) -> None:
-        getattr(self.get_logger(), level)(message)
+        log = self.get_logger()   # one call site per severity: rclpy refuses to mix them at one
+        if level == "error":
+            log.error(message)
+        elif level == "warning":
+            log.warning(message)
+        else:
+            log.info(message)
 
     def _on_restart(self) -> None:
         """Time jumped back and the runner restarted: the path and the status start over."""
@@ -195,18 +239,36 @@ class ControllerNode(Node):
                 goal_tolerance=self._cfg.goal_tolerance or (m.goal_tolerance if m else 1e-3),
             )
         except MissionError as exc:
-            self._runner.counters.missions_rejected += 1
-            self._runner.reason = f"~/waypoints rejected: {exc}"
-            self.get_logger().error(self._runner.reason)
-            self._publish_status(force=True)
+            self._reject_waypoints(str(exc))
+            return
+        fenced = self._fence_rejects(mission, self._cfg)
+        if fenced:
+            self._reject_waypoints(fenced)
             return
         self._set_mission(mission)
+
+    def _reject_waypoints(self, why: str) -> None:
+        """A plan on ~/waypoints is refused whole; the mission in progress goes on."""
+        self._runner.counters.missions_rejected += 1
+        self._runner.reason = f"~/waypoints rejected: {why}"
+        self.get_logger().error(self._runner.reason)
+        self._publish_status(force=True)
+
+    @staticmethod
+    def _fence_rejects(mission: Mission, cfg: ControllerConfig) -> str | None:
+        """Why the geofence refuses ``mission`` (a way-point outside), or ``None``."""
+        return cfg.geofence.check_waypoints(mission.waypoints, mission.source)
 
     def _set_mission(self, mission: Mission) -> None:
         was_running = self._runner.state is State.RUNNING
         self._core.set_mission(mission, self._now())
+        self._mission_hash = mission_hash(mission.waypoints, mission.tolerance, mission.goal_tolerance)
+        self._apply_resume(mission)
+        self._motion.reset()
+        self._excursion = None
         if self._runner.state is State.RUNNING and not was_running:
             self._achieved.clear()
+        self._save_progress()
         self._mission_pub.publish(String(data=dump_mission(mission)))
         self._publish_markers()
         self._publish_status(force=True)
@@ -220,11 +282,119 @@ class ControllerNode(Node):
         self._after_step(out, index)
 
     def _after_step(self, out: Output | None, index: int) -> None:
+        out = self._supervise(out)
         if out is not None:
             self._send(out)
+        self._save_progress()            # before the status: what is announced is on disk
         if self._runner.index != index:
             self._publish_markers()
         self._publish_status()
+
+    # -- safety stops, loud failures, progress ---------------------------------------------
+    def _supervise(self, out: Output | None) -> Output | None:
+        """The geofence excursion and no-motion checks on the command about to go out: either
+        one stops the robot (a zero instead of ``out``) and fails the mission with the reason."""
+        r, core = self._runner, self._core
+        now = self._now()
+        running = r.state is State.RUNNING
+        if running and not self._was_running:
+            self._motion.reset()
+            self._excursion = None
+        self._was_running = running
+        if not running:
+            self._motion.update(now, None, None)
+            return out
+        if out is None:          # a timer tick with no step (odometry drives): nothing new
+            return out
+        pose = core.odom_pose
+        fresh = core.odom_rx is not None and 0.0 <= now - core.odom_rx <= self._cfg.odom_timeout
+        found: Finding | None = None
+        why = self._cfg.geofence.excursion(pose.x, pose.y) if pose is not None else None
+        if why is not None:
+            found = self._excursion = Finding("geofence_excursion", Level.ERROR, why)
+        else:
+            found = self._motion.update(now, (out.v, out.w), pose if fresh else None)
+        if found is None:
+            return out
+        r.fail(found.reason)
+        self._was_running = False
+        self._refresh_health()
+        return core.zero(now)
+
+    def _on_graph(self) -> None:
+        """Every GRAPH_PERIOD of wall time: type mismatch, no subscriber, no odometry."""
+        def endpoints(infos: Any) -> list[tuple[str, str]]:
+            return [((i.node_namespace.rstrip("/") + "/" + i.node_name), i.topic_type) for i in infos]
+        cmd_topic, odom_topic = self._cmd_pub.topic_name, self._odom_sub.topic_name
+        core = self._core
+        self._graph_findings = self._graph_health.update(
+            self._steady.now().nanoseconds * 1e-9, cmd_topic=cmd_topic,
+            cmd_type=TWIST_STAMPED if self._cfg.use_stamped_cmd_vel else TWIST,
+            cmd_subscriptions=endpoints(self.get_subscriptions_info_by_topic(cmd_topic)),
+            # "a mission runs" once odometry came: before, no_odometry says what is missing
+            mission_running=self._runner.state is State.RUNNING and core.odom_rx is not None,
+            odom_topic=odom_topic,
+            odom_publishers=endpoints(self.get_publishers_info_by_topic(odom_topic)),
+            topics=self.get_topic_names_and_types())
+        self._refresh_health()
+
+    def _refresh_health(self) -> None:
+        """Log each finding when it appears and when it clears; publish status and
+        /diagnostics at once on a change."""
+        found = self._graph_findings + [f for f in (self._motion.stalled, self._excursion) if f]
+        new, cleared = self._board.set(found)
+        log = self.get_logger()
+        for f in new:     # one call site per severity: rclpy refuses to mix them at one
+            if f.level is Level.ERROR:
+                log.error(f"[{f.name}] {f.reason}")
+            else:
+                log.warning(f"[{f.name}] {f.reason}")
+        for f in cleared:
+            log.info(f"[{f.name}] cleared")
+        if new or cleared:
+            self._publish_status(force=True)
+            self._publish_diagnostics()
+
+    def _apply_resume(self, mission: Mission) -> None:
+        """The first mission after start-up continues where the state file says, if it is
+        the same mission; else it starts fresh (with a warning for a foreign or corrupt file)."""
+        if not self._resume_pending:
+            return
+        self._resume_pending = False
+        verdict = self._progress.load(self._mission_hash, len(mission.waypoints))
+        if verdict is None:
+            return
+        log = self.get_logger()
+        if verdict.outcome is not Outcome.RESUME or verdict.saved is None:
+            if verdict.warn:
+                log.warning(verdict.reason)
+            else:
+                log.info(verdict.reason)
+            return
+        k, n = verdict.index, len(mission.waypoints)
+        running = verdict.saved.state == "running" and self._cfg.autostart
+        how = "running" if running else "paused: ~/resume continues, ~/start starts over"
+        reason = f"resumed at way-point {k} of {n} from the state file ({how})"
+        self._runner.resume_at(k, running, self._now(), reason)
+        log.info(f"{verdict.reason} ({how})")
+
+    def _save_progress(self) -> None:
+        """Write the active way-point when it (or the state) changed; never in idle."""
+        r = self._runner
+        if r.mission is None or r.state is State.IDLE or not self._mission_hash:
+            return
+        err = self._progress.save(Progress(self._mission_hash, r.index, r.total, r.state.value,
+                                           r.mission.name))
+        if err:
+            self.get_logger().error(err)
+
+    def _stop(self) -> tuple[bool, str]:
+        """~/stop: the mission is abandoned, so its progress is forgotten."""
+        result = self._runner.stop()
+        err = self._progress.clear()
+        if err:
+            self.get_logger().error(err)
+        return result
 
     def _on_slow(self) -> None:
         """1 Hz: diagnostics, achieved path, status refresh (Sigma changes continuously)."""
@@ -242,6 +412,7 @@ class ControllerNode(Node):
                 self._achieved.clear()
             response.success, response.message = bool(ok), str(message)
             self._publish_status(force=True)
+            self._save_progress()
             return response
         return handler
 
@@ -257,6 +428,11 @@ class ControllerNode(Node):
                     mission = load_mission(cfg.mission_file)
                 except MissionError as exc:
                     raise ConfigError(str(exc)) from None
+            active = self._runner.mission if self._runner.state in (State.RUNNING, State.PAUSED) else None
+            for m in (mission, active):
+                fenced = self._fence_rejects(m, cfg) if m is not None else None
+                if fenced:
+                    raise ConfigError(fenced)
         except ConfigError as exc:
             self._runner.counters.params_rejected += 1
             self.get_logger().warning(f"parameter change rejected: {exc}")
@@ -273,6 +449,7 @@ class ControllerNode(Node):
         old = self._cfg
         self._cfg = cfg
         self._core.configure(cfg)
+        self._motion.stall_timeout = cfg.stall_timeout
         if cfg.control_rate != old.control_rate:
             self.destroy_timer(self._control_timer)
             self._control_timer = self.create_timer(cfg.period, self._on_control)
@@ -290,6 +467,7 @@ class ControllerNode(Node):
             "sigma": sigma, "law": self._cfg.law, "reason": r.reason, "stale": r.stale,
             "mission": r.mission.name if r.mission else None, "t": self._status_time(),
             "counters": r.counters.as_dict(), "params": self.params_dict(),
+            "health": self._board.as_list(),
         }
 
     def _status_time(self) -> float:
@@ -331,12 +509,17 @@ class ControllerNode(Node):
             st.level = DiagnosticStatus.WARN
         else:
             st.level = DiagnosticStatus.OK
+        st.level = bytes([max(st.level[0], int(self._board.level))])   # the worst finding
         st.message = f"{r.state.value}: {r.reason}"
+        others = [f["reason"] for f in self._board.as_list() if f["reason"] != r.reason]
+        if others:
+            st.message += "; " + "; ".join(others)
         if events:
             st.message += "; since the last report: " + ", ".join(f"{k} +{n}" for k, n in events.items())
         d = self.status_dict()
         pairs = [(k, d[k]) for k in ("state", "index", "total", "reached", "sigma", "law", "stale", "mission")]
         pairs += list(d["counters"].items())
+        pairs.append(("health", ",".join(f["name"] for f in d["health"]) or "ok"))
         st.values = [KeyValue(key=k, value=str(v)) for k, v in pairs]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
