@@ -7,6 +7,7 @@ Sub-commands::
     ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--json]
     ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
     ssmr bench laws [--calls N] [--repeats R] [--json]
+    ssmr bench controllers [--size smoke|full] [--workers N] [--doc FILE.md] [--json]
     ssmr bench eval [--messages N] [--repeats R] [--json]
     ssmr bench lockstep --mission FILE [--realtime | --compare] [--executor E]
                         [--plant kinematic|mujoco] [--json]
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -242,6 +244,61 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
     return _emit(args, r, text)
 
 
+# -- controllers -----------------------------------------------------------------------------
+
+def cmd_controllers(args: argparse.Namespace) -> int:
+    from ssmr_control.bench.controllers import BENCH_LAWS, PLANTS, run_matrix, summarise, write_json
+
+    laws = [s.strip() for s in args.laws.split(",") if s.strip()] if args.laws else list(BENCH_LAWS)
+    for law in laws:
+        if law not in BENCH_LAWS:
+            raise CliError(f"--laws: unknown law {law!r}; choose from {', '.join(BENCH_LAWS)}")
+    plants = [s.strip() for s in args.plants.split(",") if s.strip()] if args.plants else None
+    for p in plants or ():
+        if p not in PLANTS:
+            raise CliError(f"--plants: unknown plant {p!r}; choose from {', '.join(PLANTS)}")
+    from tqdm import tqdm
+
+    from ssmr_control.bench.controllers import scenarios
+
+    n_cells = len(laws) * len(scenarios(args.size, args.seed)) * len(plants or PLANTS)
+    with tqdm(total=n_cells, desc="controller cells", unit="cell", file=sys.stderr,
+              disable=args.no_progress) as bar:
+        r = run_matrix(laws, plants, args.size, seed=args.seed, workers=args.workers, progress=bar.update)
+    r["machine"] = args.machine_at_start
+    if args.out is not None:
+        write_json(r, args.out)
+    if args.doc is not None:
+        from ssmr_control.bench.controllers_report import write_doc
+
+        cmd = "ssmr bench controllers " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else ""
+        write_doc(r, args.doc, command=cmd.strip() or "ssmr bench controllers", machine=args.machine_at_start)
+    summary = summarise(r)
+    if args.json:
+        out = {k: v for k, v in r.items() if k != "cells"}
+        out["cells"] = [{k: v for k, v in c.items() if k != "path"} for c in r["cells"]]
+        out["summary"] = summary
+        print(json.dumps(_clean(out)))
+        return 0
+
+    lines = [f"controller benchmark ({r['size']}): {len(r['cells'])} cells, {r['workers']} worker(s), "
+             f"{r['wall_s']:.0f} s"]
+    for plant, per in summary.items():
+        lines.append(f"  {plant}:  {'law':<13}{'done':>7}{'mean t/t*':>11}{'max':>7}{'hunt':>6}"
+                     f"{'|dw/dt|':>9}{'p50 us':>9}{'p99 us':>9}")
+        for law, s in per.items():
+            lines.append(f"  {'':<{len(plant) + 3}}{law:<13}{s['completed']:>3}/{s['cells']:<3}"
+                         f"{_g(s['t_ratio_mean'], '.2f'):>11}{_g(s['t_ratio_max'], '.2f'):>7}{s['hunting_max']:>6}"
+                         f"{_g(s['dw_dt_mean'], '.3f'):>9}{_g(s['step_p50_us'], '.0f'):>9}{_g(s['step_p99_us'], '.0f'):>9}")
+    for p, why in r["skipped_plants"].items():
+        lines.append(f"  plant {p} skipped: {why}")
+    print("\n".join(lines))
+    m = r["machine"]
+    if m:
+        print(f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}")
+    return 0
+
+
 # -- registration ------------------------------------------------------------------------------
 
 def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
@@ -331,6 +388,22 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="closed-loop steps per start pose for the mppi law's step percentiles (default 400)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_laws))
+
+    p = bs.add_parser("controllers", help="every law x scenario x plant against the physical limit t*",
+                      description="The controller benchmark matrix through the nodes' DDS-free closed loop; "
+                                  "JSON and docs/controllers.md.")
+    p.add_argument("--size", choices=("smoke", "full"), default="full",
+                   help="seeded missions: smoke 1+1, full 4+4 (plus the 5 Table 2 poses and 3 paper missions)")
+    p.add_argument("--laws", metavar="A,B", help="laws (default paper,robust,astolfi,graceful,pure_pursuit,mppi)")
+    p.add_argument("--plants", metavar="A,B", help="plants: kinematic, experiment, mujoco (default all that run here)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random missions and the faults (default 0)")
+    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1, help="processes (default 1)")
+    p.add_argument("--out", type=Path, metavar="FILE.json", help="write the result (no XY paths) as JSON")
+    p.add_argument("--doc", type=Path, metavar="FILE.md",
+                   help="write the Markdown page, its figures (figures/ beside it) and FILE.json")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_controllers))
 
     p = bs.add_parser("eval", help="`ssmr eval` throughput vs a raw rosbags read of the same bag")
     p.add_argument("--messages", type=_positive("--messages", int, high=10_000_000), default=100_000,
