@@ -14,7 +14,10 @@ file. The mission is ``mission_file``, else the params file's, else the installe
 :func:`ssmr_control.control.launch_args.launch_plan`; it is tested without ``launch``.
 
 The controller starts the mission on its own (``autostart``, unless the params file turns it
-off). Follow it with ``ros2 topic echo /controller/status`` or RViz (``/controller/path``,
+off). If it dies, launch starts it again (``respawn``) with the same parameters, and it resumes
+the mission at the way-point it had reached: its progress file (``state_file``) is one per
+launch, in a temporary directory, so a new ``ros2 launch`` (whose fake robot starts over at the
+mission's start) starts the mission fresh. A ``state_file`` in ``params_file`` wins. Follow it with ``ros2 topic echo /controller/status`` or RViz (``/controller/path``,
 ``/controller/markers``).
 
 The ``launch`` imports are inside the functions, so this file can be imported (and
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 import atexit
 import os
+import shutil
 import tempfile
 
 
@@ -69,13 +73,18 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         namespace=context.launch_configurations.get("ros_namespace") or "/",
     )
     actions = [LogInfo(msg="ssmr_control sim.launch.py: " + plan.summary())]
+    state_dir = tempfile.mkdtemp(prefix="ssmr_launch_state_")
+    atexit.register(shutil.rmtree, state_dir, True)
     for node in NODES:
-        parameters = [params_file] if params_file else []
+        parameters: list = [params_file] if params_file else []
         text = plan.override_yaml(node)
         if text:
             parameters.append(_write_overrides(node, text))   # after the params file: it wins
+        respawn = node == "controller"
+        if respawn:   # first, so that a state_file in the params file wins
+            parameters.insert(0, {"state_file": os.path.join(state_dir, "controller.progress.json")})
         actions.append(Node(package="ssmr_control", executable=node, name=node, output="screen",
-                            parameters=parameters))
+                            parameters=parameters, respawn=respawn, respawn_delay=1.0))
     return actions
 
 
