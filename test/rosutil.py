@@ -52,18 +52,21 @@ def qos(name: str) -> Any:
     return QoSProfile(depth=10, reliability=rel)
 
 
-def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[str] = ()) -> subprocess.Popen[bytes]:
-    """Start ``ssmr_control.ros.<name>`` as a child with ``--ros-args [ros_args] -p`` parameters."""
+def start_node(name: str, params: Sequence[str], log: Path,
+               ros_args: Sequence[str] = ()) -> subprocess.Popen[bytes]:
+    """Start ``ssmr_control.ros.<name>`` as a child (``--ros-args [ros_args] -p params``)."""
     return procs.start_node(name, params, log, ros_args).proc
 
 
-def stop_node(p: subprocess.Popen[bytes], sig: int = signal.SIGINT, timeout: float = EXIT_GRACE) -> int:
+def stop_node(p: subprocess.Popen[bytes], sig: int = signal.SIGINT,
+              timeout: float = EXIT_GRACE) -> int:
     """Send ``sig`` and wait; the exit code. AssertionError if it had to be escalated
     (the node did not exit within ``timeout`` [s] after ``sig``)."""
     t0 = time.monotonic()
     code = procs.stop(p, sig, timeout)
     if time.monotonic() - t0 >= timeout:
-        raise AssertionError(f"process {p.args[2]} did not exit within {timeout} s after signal {sig}")
+        raise AssertionError(f"process {p.args[2]} did not exit within {timeout} s "
+                             f"after signal {sig}")
     return code
 
 

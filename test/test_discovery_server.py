@@ -21,7 +21,8 @@ from ssmr_control.orchestration.procs import start_child
 
 pytestmark = pytest.mark.dds
 
-SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
+SSMR = [sys.executable, "-c",
+        "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
 
 
 def _free_udp_port() -> int:
@@ -30,7 +31,8 @@ def _free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
-def test_bringup_completes_with_a_discovery_server(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_bringup_completes_with_a_discovery_server(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     port = _free_udp_port()
     server = start_child("discovery-server", [*SSMR, "discovery-server", "--port", str(port)],
                          tmp_path / "server.log")
@@ -41,8 +43,9 @@ def test_bringup_completes_with_a_discovery_server(tmp_path: Path, monkeypatch: 
             time.sleep(0.1)
         assert f"127.0.0.1]:{port}" in server.log.read_text(), server.tail()
         monkeypatch.setenv("ROS_DISCOVERY_SERVER", f"127.0.0.1:{port}")
-        p = subprocess.run([*SSMR, "bringup", "--mission", str(MISSIONS / "table2_case3.yaml"), "--lockstep",
-                            "--json", "--timeout", "60"], capture_output=True, text=True, timeout=120, cwd=REPO)
+        p = subprocess.run([*SSMR, "bringup", "--mission", str(MISSIONS / "table2_case3.yaml"),
+                            "--lockstep", "--json", "--timeout", "60"],
+                           capture_output=True, text=True, timeout=120, cwd=REPO)
         assert p.returncode == 0, p.stderr
         m = json.loads(p.stdout)
         assert m["completed"] and m["reached"] == m["total"] == 1
@@ -50,8 +53,8 @@ def test_bringup_completes_with_a_discovery_server(tmp_path: Path, monkeypatch: 
         server.stop()
 
 
-def test_a_node_not_discovered_is_named_with_the_likely_cause(tmp_path: Path,
-                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_node_not_discovered_is_named_with_the_likely_cause(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """No server at ROS_DISCOVERY_SERVER: nobody discovers anybody, and the error says so."""
     from ssmr_control.io.mission import load_mission
     from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup

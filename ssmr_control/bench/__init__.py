@@ -1,4 +1,4 @@
-"""Benchmarks of ``ssmr_control`` (``ssmr bench ...``): drivers, a reference echo node, measurement.
+"""Benchmarks of ``ssmr_control`` (``ssmr bench ...``): drivers, a reference echo node.
 
 Nothing here is used by the nodes or the core; it only measures them. Each benchmark reports
 ratios against a baseline measured in the same run (machines differ), and the absolute

@@ -21,13 +21,14 @@ from ssmr_control.orchestration.procs import CpuMeter
 __all__ = ["bench_cpu"]
 
 
-def bench_cpu(duration: float = 20.0, rate: float = 20.0, executor: str = "default") -> dict[str, Any]:
+def bench_cpu(duration: float = 20.0, rate: float = 20.0,
+              executor: str = "default") -> dict[str, Any]:
     """CPU % of one core of each node over ``duration`` [s] while a mission runs."""
     from ssmr_control.orchestration.bringup import Bringup, BringupOptions
 
     if not duration > 0 or not rate > 0:
         raise ValueError("duration and rate must be > 0")
-    mission = Mission(name="bench_cpu", waypoints=(Pose(20.0, 0.0, 0.0),), start=Pose(0.0, 0.0, 0.0))
+    mission = Mission("bench_cpu", (Pose(20.0, 0.0, 0.0),), start=Pose(0.0, 0.0, 0.0))
     host = ("ssmr_control.bench.host", "--executor", executor) if executor != "default" else ()
     with tempfile.TemporaryDirectory(prefix="ssmr_bench_cpu_") as tmp:
         path = Path(tmp) / "bench_cpu.yaml"

@@ -1,4 +1,6 @@
-"""Run one node under a chosen executor: ``python -m ssmr_control.bench.host NODE --executor E --ros-args ...``.
+"""Run one node under a chosen executor.
+
+    python -m ssmr_control.bench.host NODE --executor E --ros-args ...
 
 Nodes:
 
@@ -12,9 +14,9 @@ Nodes:
 Executors: ``single`` (``SingleThreadedExecutor``), ``events``
 (``rclpy.experimental.EventsExecutor``), ``multi`` (``MultiThreadedExecutor``, 2 threads).
 rclpy is imported only when a node or an executor is made, so the names above can be read
-without ROS (the ``ssmr`` parser does). Each is spun with ``spin_once(timeout_sec=0.1)`` in a loop, as the nodes' own ``main`` does,
-so SIGINT/SIGTERM only set a flag and the node shuts down cleanly (the controller sends
-its final zero first).
+without ROS (the ``ssmr`` parser does). Each is spun with ``spin_once(timeout_sec=0.1)`` in a
+loop, as the nodes' own ``main`` does, so SIGINT/SIGTERM only set a flag and the node shuts
+down cleanly (the controller sends its final zero first).
 """
 
 from __future__ import annotations
@@ -75,7 +77,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         own, ros = argv[:i], argv[i:]
     else:
         own, ros = argv, []
-    ap = argparse.ArgumentParser(prog="python -m ssmr_control.bench.host", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m ssmr_control.bench.host",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("node", choices=NODE_NAMES)
     ap.add_argument("--executor", choices=EXECUTORS, default="single")
     a = ap.parse_args(own)

@@ -1,4 +1,4 @@
-"""``ssmr bench latency``: odometry stamp -> receipt of the resulting cmd_vel, over DDS on loopback.
+"""``ssmr bench latency``: odometry stamp -> receipt of the resulting cmd_vel, over DDS.
 
 A driver node in this process publishes ``nav_msgs/Odometry`` at ``rate`` [Hz] (stamped
 with the system clock just before publishing, reliable QoS like the fake robot and
@@ -32,16 +32,17 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ssmr_control.bench.stats import latency_summary
 from ssmr_control.orchestration.procs import Child, CpuMeter, start_node
 
-__all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS", "EXECUTOR_CHOICES"]
+__all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS",
+           "EXECUTOR_CHOICES"]
 
 #: Nodes the driver can measure: name -> how their commands are paired with odometry.
 TARGETS = ("controller", "echo")
-#: ``default`` runs the node's own ``main`` (the shipped spin loop); others go through :mod:`.host`.
+#: ``default``: the node's own ``main`` (the shipped spin loop); the others: :mod:`.host`.
 EXECUTOR_CHOICES = ("default", "single", "events", "multi")
 
 #: Creeping pose of the odometry [m]: start, step per sample, fixed y.
@@ -90,11 +91,12 @@ class TargetResult:
     cpu_percent: float = math.nan
 
     def summary(self) -> dict[str, Any]:
-        s = latency_summary(self.latencies)
+        s: dict[str, Any] = dict(latency_summary(self.latencies))
         s.update({
             "executor": self.executor, "sent": self.sent,
             "answered_fraction": (len(self.latencies) / self.sent) if self.sent else 0.0,
-            "duplicates": self.duplicates, "unmatched": self.unmatched, "cpu_percent": self.cpu_percent,
+            "duplicates": self.duplicates, "unmatched": self.unmatched,
+            "cpu_percent": self.cpu_percent,
         })
         return s
 
@@ -104,7 +106,7 @@ def _mission_file(directory: Path) -> Path:
     from ssmr_control.io.mission import Mission, dump_mission
 
     x, y, th = TARGET_POSE
-    m = Mission(name="bench_latency", waypoints=(Pose(x, y, th),), tolerance=0.1, goal_tolerance=1e-3,
+    m = Mission("bench_latency", (Pose(x, y, th),), tolerance=0.1, goal_tolerance=1e-3,
                 start=Pose(X0, Y0, 0.0))
     path = directory / "bench_latency.yaml"
     path.write_text(dump_mission(m), encoding="utf-8")
@@ -155,7 +157,10 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
     log_dir.mkdir(parents=True, exist_ok=True)
     law = make_law(opts.law)
     res = TargetResult(target, opts.executor)
-    with Session("ssmr_bench_driver", executor=lambda ctx: make_executor(opts.driver_executor, ctx)) as s:
+    def executor(context: Any) -> Any:
+        return make_executor(opts.driver_executor, context)
+
+    with Session("ssmr_bench_driver", executor=executor) as s:
         node = s.node
         pub = node.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
         sent_stamp: list[int] = []          # stamp [ns] of sample k
@@ -165,7 +170,8 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
         def on_cmd(msg: TwistStamped) -> None:
             t = time.time_ns()
             st = msg.header.stamp
-            rx.append((t, st.sec * 1_000_000_000 + st.nanosec, msg.twist.linear.x, msg.twist.angular.z))
+            stamp = st.sec * 1_000_000_000 + st.nanosec
+            rx.append((t, stamp, msg.twist.linear.x, msg.twist.angular.z))
 
         node.create_subscription(TwistStamped, "cmd_vel", on_cmd, CMD_QOS)
         msg = Odometry()
@@ -221,17 +227,13 @@ def _pair(target: str, law: Any, sent_stamp: list[int], rx: list[tuple[int, int,
     Duplicates are counted while odometry was flowing (before ``t_stop`` [ns]); after it
     stops, the controller repeats its last command until odometry goes stale, by design.
     """
-    if target == "echo":
-        index = {st: k for k, st in enumerate(sent_stamp)}
-        key_of: Callable[[tuple[int, int, float, float]], Any] = lambda r: r[1]
-    else:
-        index = {}
-        for k in range(len(sent_stamp)):
-            index.setdefault(expected_command(law, k), k)
-        key_of = lambda r: (r[2], r[3])
+    echo = target == "echo"
+    index: dict[Any, int] = {}
+    for i in range(len(sent_stamp)):
+        index.setdefault(sent_stamp[i] if echo else expected_command(law, i), i)
     done: set[int] = set()
     for r in rx:
-        k = index.get(key_of(r))
+        k = index.get(r[1] if echo else (r[2], r[3]))
         if k is None:
             res.unmatched += 1      # the zeros before the first odometry, the final zero
             continue

@@ -34,8 +34,8 @@ def _run(mission_file: Path, law: str, timeout: float, lockstep: bool, executor:
     mission = load_mission(mission_file)
     host = ("ssmr_control.bench.host", "--executor", executor) if executor != "default" else ()
     robot = [f"plant:={plant}"] if plant != "kinematic" else []
-    res = run_bringup(BringupOptions(mission_file, mission, law=law, timeout=timeout, lockstep=lockstep,
-                                     host=host, robot_params=robot))
+    res = run_bringup(BringupOptions(mission_file, mission, law=law, timeout=timeout,
+                                     lockstep=lockstep, host=host, robot_params=robot))
     rec, wall = res.record, res.mission_wall_s
     t_run, t_end = rec.t_running(), rec.t_terminal()
     if t_run is not None and t_end is None and rec.status:
@@ -60,8 +60,8 @@ def _diff(a: Any, b: Any) -> float | None:
     return abs(a - b) if isinstance(a, (int, float)) and isinstance(b, (int, float)) else None
 
 
-def bench_lockstep(mission_file: Path, *, law: str = "robust", timeout: float = 300.0, realtime: bool = False,
-                   compare: bool = False, executor: str = "default",
+def bench_lockstep(mission_file: Path, *, law: str = "robust", timeout: float = 300.0,
+                   realtime: bool = False, compare: bool = False, executor: str = "default",
                    plant: str = "kinematic") -> dict[str, Any]:
     """The JSON of ``ssmr bench lockstep`` (see the module docstring).
 
@@ -79,7 +79,8 @@ def bench_lockstep(mission_file: Path, *, law: str = "robust", timeout: float = 
     out.update(ls, mode="lockstep", parameter="lockstep")
     if rt is not None:
         out["realtime"] = rt
-        out["metric_diff"] = {k: _diff(ls["metrics"][k], rt["metrics"][k]) for k in METRICS_COMPARED}
+        out["metric_diff"] = {k: _diff(ls["metrics"][k], rt["metrics"][k])
+                              for k in METRICS_COMPARED}
         out["metric_rel_diff"] = {
             k: (d / abs(rt["metrics"][k]) if d is not None and rt["metrics"][k] else None)
             for k, d in out["metric_diff"].items()

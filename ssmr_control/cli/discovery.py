@@ -41,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``discovery-server``."""
     p = sub.add_parser("discovery-server", help="run the Fast DDS discovery server (for fleets)",
                        description=__doc__.splitlines()[0])
-    p.add_argument("--address", default="127.0.0.1", help="UDP address to listen on (default 127.0.0.1)")
+    p.add_argument("--address", default="127.0.0.1",
+                   help="UDP address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=11811, help="UDP port (default 11811)")
     p.set_defaults(func=discovery_server)

@@ -11,9 +11,9 @@ nodes, recorded by :class:`~ssmr_control.ros.recorder.BagRecorder`:
   0.004 rad on the odometry yaw, 0.003 rad on the IMU yaw), and the fake robot emulates
   the OpenCR bridge's ``int32(x*100)`` dead band. Its mission,
   ``bags/missions/paper_case2_experiment.yaml``, is ``paper_case2`` with
-  ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller sends
-  plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. The bag holds
-  the noisy topics the controller saw and the fake robot's ground truth on ``/truth/odom``.
+  ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller
+  sends plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. The bag
+  holds the noisy topics the controller saw and the fake robot's ground truth on ``/truth/odom``.
 - ``paper_case2_experiment`` is a plain ``ssmr bringup --faults experiment`` run: the fake
   robot's own fault injection, calibrated against the paper's experiments (``faults.py``);
 - ``paper_case2_sim`` is the core simulation of the noisy run's mission (``ssmr bag simulate``),
@@ -36,7 +36,7 @@ import sys
 import tempfile
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -89,23 +89,27 @@ class Sample:
     storage: str = "mcap"
     timeout: float = 240.0
     description: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 SAMPLES: dict[str, Sample] = {s.name: s for s in (
     Sample("table2_case3", "table2_case3.yaml",
            description="point stabilisation, Table 2 case 3: (1, 0, pi/2) to the origin"),
-    Sample("paper_case1", "paper_case1.yaml", description="Table 4 case 1: the circle, 10 way-points"),
+    Sample("paper_case1", "paper_case1.yaml",
+           description="Table 4 case 1: the circle, 10 way-points"),
     Sample("paper_case2", "paper_case2.yaml", description="Table 4 case 2"),
     Sample("paper_case3", "paper_case3.yaml", description="Table 4 case 3"),
-    Sample("paper_case2_noisy", "paper_case2_experiment.yaml", noise=NoiseProfile(), stamped=False, quantize=True,
-           description="Table 4 case 2 with odometry/IMU noise, 40+-15 ms latency, the OpenCR dead band, Twist"),
+    Sample("paper_case2_noisy", "paper_case2_experiment.yaml", noise=NoiseProfile(), stamped=False,
+           quantize=True, description="Table 4 case 2 with odometry/IMU noise, 40+-15 ms latency, "
+           "the OpenCR dead band, Twist"),
     Sample("paper_case2_experiment", "paper_case2.yaml",
-           bringup_args=("--faults", "experiment", "--fault-seed", "4", "--goal-tolerance", "0.01"),
-           description="Table 4 case 2 under the fake robot's calibrated 'experiment' fault profile"),
+           bringup_args=("--faults", "experiment", "--fault-seed", "4",
+                         "--goal-tolerance", "0.01"),
+           description="Table 4 case 2 under the fake robot's calibrated 'experiment' faults"),
     Sample("paper_case2_sim", "paper_case2_experiment.yaml", simulate=True,
-           description="the core simulation of the same mission (ssmr bag simulate): the reference of paper_case2_noisy"),
-    Sample("table2_case3_sqlite3", "table2_case3.yaml", convert_from="table2_case3", storage="sqlite3",
+           description="the core simulation of the same mission (ssmr bag simulate): the "
+           "reference of paper_case2_noisy"),
+    Sample("table2_case3_sqlite3", "table2_case3.yaml", convert_from="table2_case3",
+           storage="sqlite3",
            description="table2_case3 converted to sqlite3 storage with rosbags-convert"),
 )}
 
@@ -123,7 +127,8 @@ def mission_path(name: str) -> Path:
 def bringup_command(s: Sample, bag_dir: Path) -> list[str]:
     """The ``ssmr bringup`` command line of a clean sample."""
     return [sys.executable, "-c", _SSMR, "bringup", "--mission", str(mission_path(s.mission)),
-            "--law", s.law, "--record", str(bag_dir), "--timeout", f"{s.timeout:g}", "--json", *s.bringup_args]
+            "--law", s.law, "--record", str(bag_dir), "--timeout", f"{s.timeout:g}", "--json",
+            *s.bringup_args]
 
 
 def generate(name: str, out_dir: str | Path, *, force: bool = False,
@@ -143,24 +148,28 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
         if s.convert_from is not None:
             src = out / s.convert_from
             if not src.exists():
-                raise BagError(f"{s.name} is converted from {src}, which does not exist: generate {s.convert_from} first")
-            cmd = [str(Path(sys.executable).parent / "rosbags-convert"), "--src", str(src), "--dst", str(bag),
-                   "--dst-storage", s.storage]
+                raise BagError(f"{s.name} is converted from {src}, which does not exist: "
+                               f"generate {s.convert_from} first")
+            cmd = [str(Path(sys.executable).parent / "rosbags-convert"), "--src", str(src),
+                   "--dst", str(bag), "--dst-storage", s.storage]
             say(" ".join(cmd))
             subprocess.run(cmd, check=True, capture_output=True)
         elif s.simulate:
-            cmd = [sys.executable, "-c", _SSMR, "bag", "simulate", str(mission_path(s.mission)), str(bag),
-                   "--law", s.law]
+            cmd = [sys.executable, "-c", _SSMR, "bag", "simulate", str(mission_path(s.mission)),
+                   str(bag), "--law", s.law]
             say(" ".join(cmd))
             done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600)
             if done.returncode != 0:
-                raise BagError(f"{s.name}: ssmr bag simulate failed ({done.returncode}):\n{done.stderr[-2000:]}")
+                raise BagError(f"{s.name}: ssmr bag simulate failed ({done.returncode}):\n"
+                               f"{done.stderr[-2000:]}")
         elif s.noise is None:
             cmd = bringup_command(s, bag)
             say(" ".join(cmd))
-            done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=s.timeout + 120)
+            done = subprocess.run(cmd, check=False, capture_output=True, text=True,
+                                  timeout=s.timeout + 120)
             if done.returncode != 0:
-                raise BagError(f"{s.name}: ssmr bringup failed ({done.returncode}):\n{done.stderr[-2000:]}")
+                raise BagError(f"{s.name}: ssmr bringup failed ({done.returncode}):\n"
+                               f"{done.stderr[-2000:]}")
             live = json.loads(done.stdout.strip().splitlines()[-1])
         else:
             say(f"{s.name}: fake_robot -> noise/latency relay -> controller, recorded")
@@ -169,7 +178,8 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
             shutil.rmtree(target)
         os.replace(bag, target)
         if live is not None:
-            (out / f"{s.name}.live.json").write_text(json.dumps(live, indent=1) + "\n", encoding="utf-8")
+            (out / f"{s.name}.live.json").write_text(json.dumps(live, indent=1) + "\n",
+                                                      encoding="utf-8")
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return target
@@ -200,7 +210,8 @@ def _relay(node: Any, noise: NoiseProfile) -> None:
         queue.append((release, pub, msg))
 
     def set_yaw(q: Any, sigma: float) -> None:
-        n = quaternion_from_yaw(yaw_from_quaternion(q.x, q.y, q.z, q.w) + float(rng.normal(0.0, sigma)))
+        yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w) + float(rng.normal(0.0, sigma))
+        n = quaternion_from_yaw(yaw)
         q.x, q.y, q.z, q.w = n.x, n.y, n.z, n.w
 
     def on_odom(msg: Odometry) -> None:
@@ -233,7 +244,7 @@ def _run_noisy(s: Sample, bag: Path, say: Callable[[str], None]) -> dict[str, An
     controller = [f"goal_tolerance:={s.goal_tolerance!r}"] if s.goal_tolerance is not None else []
     opts = BringupOptions(
         mission_path(s.mission), mission, law=s.law, timeout=s.timeout, stamped=s.stamped,
-        controller_params=controller, robot_params=[f"quantize:={'true' if s.quantize else 'false'}"],
+        controller_params=controller, robot_params=[f"quantize:={str(s.quantize).lower()}"],
         robot_ros_args=["-r", "odom:=/truth/odom", "-r", "imu:=/truth/imu"], record=bag,
         record_topics=[("/truth/odom", "nav_msgs/msg/Odometry")])
     noise = s.noise
@@ -243,6 +254,8 @@ def _run_noisy(s: Sample, bag: Path, say: Callable[[str], None]) -> dict[str, An
         raise BagError(f"{s.name}: {exc}") from None
     last = res.record.last_status or {}
     if res.state != "succeeded":
-        raise BagError(f"{s.name}: the mission did not succeed ({res.state}): {last}; logs in {res.log_dir}")
-    return {"law": s.law, "mission": mission.name, "reached": last.get("reached"), "total": last.get("total"),
-            "completed": True, "noise": noise.__dict__, "quantize": s.quantize, "goal_tolerance": s.goal_tolerance}
+        raise BagError(f"{s.name}: the mission did not succeed ({res.state}): {last}; "
+                       f"logs in {res.log_dir}")
+    return {"law": s.law, "mission": mission.name, "reached": last.get("reached"),
+            "total": last.get("total"), "completed": True, "noise": noise.__dict__,
+            "quantize": s.quantize, "goal_tolerance": s.goal_tolerance}

@@ -30,8 +30,8 @@ from ssmr_control.orchestration.discovery import likely_causes
 from ssmr_control.orchestration.procs import ChildExited, Session, node_argv, start_child, stop_all
 from ssmr_control.ros.monitor import TERMINAL, Monitor, RunRecord
 
-__all__ = ["BringupOptions", "BringupError", "BringupResult", "Bringup", "run_bringup", "ros_remaps",
-           "check_namespace", "READY_TIMEOUT"]
+__all__ = ["BringupOptions", "BringupError", "BringupResult", "Bringup", "run_bringup",
+           "ros_remaps", "check_namespace", "READY_TIMEOUT"]
 
 #: How long the nodes get to come up [s] (wall time).
 READY_TIMEOUT = 30.0
@@ -42,7 +42,7 @@ _NS_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 def check_namespace(ns: str) -> str:
-    """``tb3_0`` or ``/tb3_0`` -> ``/tb3_0``; ``""`` stays ``""``. ValueError with a reason if invalid."""
+    """``tb3_0`` or ``/tb3_0`` -> ``/tb3_0``; ``""`` stays ``""``; ValueError saying why not."""
     ns = ns.strip()
     if ns in ("", "/"):
         return ""
@@ -138,7 +138,7 @@ def _commands(opts: BringupOptions, start: Pose | None) -> dict[str, list[str]]:
     stamped = f"use_stamped_cmd_vel:={'true' if opts.stamped else 'false'}"
     robot = [stamped]
     if start is not None:
-        robot.insert(0, f"initial_pose:=[{float(start.x)!r},{float(start.y)!r},{float(start.theta)!r}]")
+        robot.insert(0, "initial_pose:=[{!r},{!r},{!r}]".format(*map(float, start)))
     controller = [f"law:={opts.law}", "autostart:=false", stamped]
     if opts.mission_file is not None:
         controller.insert(0, f"mission_file:={Path(opts.mission_file).resolve()}")
@@ -176,7 +176,7 @@ class Bringup:
         self.say = progress or (lambda msg: None)
         self.log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_bringup_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.start = opts.mission.start_pose(opts.start) if opts.mission is not None else opts.start
+        self.start = opts.mission.start_pose(opts.start) if opts.mission else opts.start
         self.exit_codes: dict[str, int] = {}
         self.recorder: Any = None
         ns = opts.namespace
@@ -204,7 +204,7 @@ class Bringup:
         # Types given, so nothing waits on discovery (a short mission could end before a
         # late-discovered cmd_vel was subscribed); names in the robot's namespace.
         ns = self.opts.namespace
-        twist = "geometry_msgs/msg/TwistStamped" if self.opts.stamped else "geometry_msgs/msg/Twist"
+        twist = f"geometry_msgs/msg/{'TwistStamped' if self.opts.stamped else 'Twist'}"
         self.recorder = BagRecorder(self.monitor, path, topics=[
             (f"{ns}/odom", "nav_msgs/msg/Odometry"), (f"{ns}/imu", "sensor_msgs/msg/Imu"),
             (f"{ns}/cmd_vel", twist), (f"{ns}/controller/status", "std_msgs/msg/String"),
@@ -240,7 +240,7 @@ class Bringup:
             controller.append(f"no mission loaded ({st.get('reason')})")
         if not self.monitor.start_client.service_is_ready():
             controller.append(f"service {ns}/controller/start not available")
-        return {name: what for name, what in (("fake_robot", robot), ("controller", controller)) if what}
+        return {n: what for n, what in (("fake_robot", robot), ("controller", controller)) if what}
 
     def wait_ready(self, need_mission: bool = True) -> None:
         """Wait until both nodes are up (see the module docstring); BringupError naming the
@@ -251,8 +251,8 @@ class Bringup:
             ns = self.opts.namespace
             what = "; ".join(f"{node} ({ns}/{node}): {', '.join(items)}"
                              for node, items in self.missing(need_mission).items())
-            raise BringupError(f"not discovered within {t:g} s: {what}. {likely_causes(self.monitor)} "
-                               f"(node logs in {self.log_dir})")
+            raise BringupError(f"not discovered within {t:g} s: {what}. "
+                               f"{likely_causes(self.monitor)} (node logs in {self.log_dir})")
 
     def start_mission(self) -> str:
         """Call ``/controller/start``; its message. BringupError if it refuses or is silent."""
@@ -301,6 +301,6 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
         mission_wall = time.monotonic() - t_run
         b.session.spin_for(0.2)     # the last samples in flight
         state = b.state() if b.state() in TERMINAL else "timeout"
-    return BringupResult(record=b.record, state=state, wall_s=time.monotonic() - t0, log_dir=b.log_dir,
-                         exit_codes=b.exit_codes, mission_wall_s=mission_wall)
+    return BringupResult(record=b.record, state=state, wall_s=time.monotonic() - t0,
+                         log_dir=b.log_dir, exit_codes=b.exit_codes, mission_wall_s=mission_wall)
 

@@ -47,8 +47,8 @@ def server_binary() -> Path:
             return f
     found = shutil.which("fast-discovery-server")
     if found is None:
-        raise FileNotFoundError("fast-discovery-server: not in the ros-fastrtps wheel and not on PATH "
-                                "(install the requirements, or source a ROS 2 installation)")
+        raise FileNotFoundError("fast-discovery-server: not in the ros-fastrtps wheel and not on "
+                                "PATH (install the requirements, or source a ROS 2 installation)")
     return Path(found)
 
 
@@ -67,7 +67,8 @@ def server_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
     return env
 
 
-def server_argv(address: str = "127.0.0.1", port: int = DEFAULT_PORT, server_id: int = 0) -> list[str]:
+def server_argv(address: str = "127.0.0.1", port: int = DEFAULT_PORT,
+                server_id: int = 0) -> list[str]:
     """The server's command line: listen on UDP ``address:port`` as server ``server_id``."""
     return [str(server_binary()), "-i", str(server_id), "-l", address, "-p", str(port)]
 
@@ -91,9 +92,9 @@ def likely_causes(node: Any = None) -> str:
             seen = f"; this process sees {n} node(s) on domain {domain}"
         except Exception:   # a context already shut down: no count
             pass
-    limit = (f"the participant limit: under ROS_AUTOMATIC_DISCOVERY_RANGE={rng} a participant finds "
-             f"only about {PARTICIPANT_LIMIT} others (each ssmr process is one){seen}; with more, use "
-             "a discovery server (ssmr discovery-server, docs/fleet.md)")
+    limit = (f"the participant limit: under ROS_AUTOMATIC_DISCOVERY_RANGE={rng} a participant "
+             f"finds only about {PARTICIPANT_LIMIT} others (each ssmr process is one){seen}; with "
+             "more, use a discovery server (ssmr discovery-server, docs/fleet.md)")
     ds = (f"the discovery server: ROS_DISCOVERY_SERVER={server} is set; is a server running there "
           "(ssmr discovery-server) and do all nodes use the same one?")
     mismatch = (f"a domain mismatch: this process uses ROS_DOMAIN_ID={domain}; the nodes must use "

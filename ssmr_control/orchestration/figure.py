@@ -1,4 +1,4 @@
-"""The ``ssmr bringup --plot`` figure: the DDS run against the core simulation of the same mission."""
+"""The ``ssmr bringup --plot`` figure: the DDS run against the core simulation of its mission."""
 
 from __future__ import annotations
 

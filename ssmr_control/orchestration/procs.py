@@ -99,8 +99,9 @@ def start_child(name: str, argv: Sequence[str], log: Path,
 
 def node_argv(name: str, params: Sequence[str] = (), ros_args: Sequence[str] = (), *,
               module: str | None = None, args: Sequence[str] = ()) -> list[str]:
-    """``python -m MODULE ARGS --ros-args ROS_ARGS -p P ...`` (MODULE: ``ssmr_control.ros.NAME``)."""
-    cmd = [sys.executable, "-m", module or f"ssmr_control.ros.{name}", *args, "--ros-args", *ros_args]
+    """``python -m MODULE ARGS --ros-args ROS_ARGS -p P ...``; MODULE ``ssmr_control.ros.NAME``."""
+    module = module or f"ssmr_control.ros.{name}"
+    cmd = [sys.executable, "-m", module, *args, "--ros-args", *ros_args]
     for p in params:
         cmd += ["-p", p]
     return cmd
@@ -167,14 +168,14 @@ class Session:
 
     ``node``: the node's name, or a factory ``context -> node`` (a :class:`~.monitor.Monitor`).
     The context does not install signal handlers and does not read ``sys.argv``.
-    ``children`` are watched by :meth:`spin_until`. ``executor``: a factory ``context ->
-    executor`` (default a ``SingleThreadedExecutor``). A context manager; :meth:`close` is
-    idempotent.
+    ``children`` are watched by :meth:`spin_until`. ``executor``: called with ``context=``
+    to make the executor (default ``SingleThreadedExecutor``). A context manager;
+    :meth:`close` is idempotent.
     """
 
     def __init__(self, node: str | Callable[[Any], Any] = "ssmr_driver",
                  children: Sequence[Child] = (),
-                 executor: Callable[[Any], Any] | None = None) -> None:
+                 executor: Callable[..., Any] | None = None) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -186,7 +187,7 @@ class Session:
         self.children = list(children)
         self._clients: dict[tuple[Any, str], Any] = {}
         try:
-            self.executor = (executor or (lambda c: SingleThreadedExecutor(context=c)))(self.context)
+            self.executor = (executor or SingleThreadedExecutor)(context=self.context)
             self.node = self.add_node(node)
         except BaseException:
             self.close()
@@ -204,7 +205,8 @@ class Session:
     def spin_until(self, cond: Callable[[], bool], timeout: float, what: str = "",
                    step: float = 0.02) -> bool:
         """:func:`spin_until` on this session's executor, watching its children."""
-        return spin_until(self.executor, cond, timeout, step=step, children=self.children, what=what)
+        return spin_until(self.executor, cond, timeout, step=step, children=self.children,
+                          what=what)
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)

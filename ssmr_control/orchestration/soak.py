@@ -143,7 +143,7 @@ def summarize(records: Sequence[MissionRecord], rss_start: dict[str, float], *, 
     """
     failed = [r.k for r in records if r.state != "succeeded"]
     names = list(rss_start)
-    base = rss_start if warmup <= 0 or not records else records[min(warmup, len(records)) - 1].rss_mb
+    base = records[min(warmup, len(records)) - 1].rss_mb if warmup > 0 and records else rss_start
     end = records[-1].rss_mb if records else rss_start
     growth = {p: end[p] - base[p] for p in names}
     rmax = {p: max([rss_start[p], *(r.rss_mb[p] for r in records)]) for p in names}
@@ -152,7 +152,8 @@ def summarize(records: Sequence[MissionRecord], rss_start: dict[str, float], *, 
         reasons.append(f"{len(failed)} mission(s) did not succeed: {failed[:10]}")
     for p in names:
         if growth[p] > max_growth_mb:
-            reasons.append(f"{p} grew by {growth[p]:.1f} MB after warm-up (bound {max_growth_mb:g} MB)")
+            reasons.append(f"{p} grew by {growth[p]:.1f} MB after warm-up "
+                           f"(bound {max_growth_mb:g} MB)")
     if len(records) <= warmup:
         reasons.append(f"only {len(records)} missions: not more than the warm-up ({warmup})")
     by_source: dict[str, int] = {}
@@ -160,8 +161,9 @@ def summarize(records: Sequence[MissionRecord], rss_start: dict[str, float], *, 
         by_source[r.source] = by_source.get(r.source, 0) + 1
     return SoakSummary(
         missions=len(records), failed=failed, warmup=warmup, max_growth_mb=max_growth_mb,
-        rss_start_mb=dict(rss_start), rss_after_warmup_mb=dict(base), rss_end_mb=dict(end), rss_max_mb=rmax,
-        growth_after_warmup_mb=growth, sim_time_s=sum(r.t_end for r in records), wall_s=wall_s,
+        rss_start_mb=dict(rss_start), rss_after_warmup_mb=dict(base), rss_end_mb=dict(end),
+        rss_max_mb=rmax, growth_after_warmup_mb=growth, sim_time_s=sum(r.t_end for r in records),
+        wall_s=wall_s,
         by_source=by_source, passed=not reasons, reasons=reasons,
     )
 
@@ -200,7 +202,7 @@ def _run_one(b: Bringup, path_pub: Any, k: int, mission: Mission, timeout: float
 
     _trigger(b, "/controller/stop")
     start = mission.start_pose()
-    _set_param(b, "/fake_robot", "initial_pose", [float(start.x), float(start.y), float(start.theta)])
+    _set_param(b, "/fake_robot", "initial_pose", [float(v) for v in start])
     _trigger(b, "/fake_robot/reset")
     n0 = len(rec.odom)
     _wait(b, lambda: len(rec.odom) >= n0 + SETTLE_SAMPLES
@@ -226,11 +228,12 @@ def _run_one(b: Bringup, path_pub: Any, k: int, mission: Mission, timeout: float
     _wait(b, lambda: bool(ran()) and status().get("state") in TERMINAL, timeout,
           f"for mission {k} ({mission.name}) to end")
     st, t_run = status(), float(ran()[0]["t"])
-    path = np.asarray(rec.odom[i_odom:], float).reshape(-1, 4)
-    g = gamma(path[:, 1], path[:, 2], path[:, 3], mission.waypoints).pos_max if len(path) else math.nan
+    _, x, y, th = np.asarray(rec.odom[i_odom:], float).reshape(-1, 4).T
+    g = gamma(x, y, th, mission.waypoints).pos_max if len(x) else math.nan
     out = MissionRecord(
         k=k, name=mission.name, source=source, state=str(st.get("state")),
-        reached=int(st.get("reached", 0)), total=int(st.get("total", 0)), t_end=float(st["t"]) - t_run,
+        reached=int(st.get("reached", 0)), total=int(st.get("total", 0)),
+        t_end=float(st["t"]) - t_run,
         wall_s=time.monotonic() - t0, gamma_pos_max=float(g) if math.isfinite(g) else None,
         rss_mb={c.name: read_rss_mb(c.pid) for c in b.children},
     )
@@ -239,9 +242,10 @@ def _run_one(b: Bringup, path_pub: Any, k: int, mission: Mission, timeout: float
 
 
 def run_soak(
-    missions: Sequence[Mission], *, faults: str = "", goal_tolerance: float = 0.0, warmup: int = 10,
-    max_growth_mb: float = 10.0, mission_timeout: float = 120.0, log_dir: Path | None = None,
-    controller_params: Sequence[str] = (), progress: Callable[[MissionRecord], None] | None = None,
+    missions: Sequence[Mission], *, faults: str = "", goal_tolerance: float = 0.0,
+    warmup: int = 10, max_growth_mb: float = 10.0, mission_timeout: float = 120.0,
+    log_dir: Path | None = None, controller_params: Sequence[str] = (),
+    progress: Callable[[MissionRecord], None] | None = None,
 ) -> tuple[SoakSummary, list[MissionRecord]]:
     """Run ``missions`` back to back over DDS (see the module docstring).
 
@@ -284,36 +288,42 @@ def run_soak(
 
 
 def _text(s: SoakSummary) -> str:
+    sources = ", ".join(f"{n} via {k}" for k, n in s.by_source.items())
     lines = [
-        f"soak: {s.missions} missions ({', '.join(f'{n} via {k}' for k, n in s.by_source.items())}): "
+        f"soak: {s.missions} missions ({sources}): "
         + ("PASSED" if s.passed else "FAILED: " + "; ".join(s.reasons)),
         f"  simulated {s.sim_time_s:.0f} s in {s.wall_s:.0f} s of wall time",
         f"  failed missions: {s.failed or 'none'}",
     ]
     for p in s.rss_start_mb:
         lines.append(f"  {p:<10} RSS start {s.rss_start_mb[p]:.1f} MB, after warm-up ({s.warmup}) "
-                     f"{s.rss_after_warmup_mb[p]:.1f} MB, end {s.rss_end_mb[p]:.1f} MB, max {s.rss_max_mb[p]:.1f} MB: "
-                     f"growth {s.growth_after_warmup_mb[p]:+.2f} MB (bound {s.max_growth_mb:g})")
+                     f"{s.rss_after_warmup_mb[p]:.1f} MB, end {s.rss_end_mb[p]:.1f} MB, "
+                     f"max {s.rss_max_mb[p]:.1f} MB: growth {s.growth_after_warmup_mb[p]:+.2f} MB "
+                     f"(bound {s.max_growth_mb:g})")
     return "\n".join(lines)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
-    """The soak's options (shared by ``ssmr soak`` and ``python -m ssmr_control.orchestration.soak``)."""
-    ap.add_argument("--missions", type=int, default=200, help="number of missions (default 200)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the random missions (default 0)")
-    ap.add_argument("--paper-every", type=int, default=4,
-                    help="every N-th mission is a paper mission, loaded by mission_file (default 4; 0: none)")
-    ap.add_argument("--faults", default="", help="fault profiles for the fake robot (see ssmr bringup --faults)")
-    ap.add_argument("--goal-tolerance", type=float, default=0.0, help="controller goal tolerance (default: each mission's)")
-    ap.add_argument("--warmup", type=int, default=None, help="missions before memory growth is measured "
-                    "(default: a tenth, at least 1)")
-    ap.add_argument("--max-growth-mb", type=float, default=10.0, help="RSS growth bound after warm-up [MB] (default 10)")
-    ap.add_argument("--mission-timeout", type=float, default=120.0, help="wall-time bound per mission [s]")
-    ap.add_argument("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
-                    help="extra controller parameter (repeatable), e.g. terminal_radius:=0.0")
-    ap.add_argument("--json", type=Path, metavar="FILE", help="write the summary and every mission here ('-': stdout)")
-    ap.add_argument("--log-dir", type=Path, help="keep the nodes' logs here")
-    ap.add_argument("--quiet", action="store_true", help="no line per mission")
+    """The soak's options (``ssmr soak`` and ``python -m ssmr_control.orchestration.soak``)."""
+    arg = ap.add_argument
+    arg("--missions", type=int, default=200, help="number of missions (default 200)")
+    arg("--seed", type=int, default=0, help="seed of the random missions (default 0)")
+    arg("--paper-every", type=int, default=4, help="every N-th mission is a paper mission, "
+        "loaded by mission_file (default 4; 0: none)")
+    arg("--faults", default="", help="fake robot fault profiles (see ssmr bringup --faults)")
+    arg("--goal-tolerance", type=float, default=0.0,
+        help="controller goal tolerance (default: each mission's)")
+    arg("--warmup", type=int, default=None,
+        help="missions before memory growth is measured (default: a tenth, at least 1)")
+    arg("--max-growth-mb", type=float, default=10.0,
+        help="RSS growth bound after warm-up [MB] (default 10)")
+    arg("--mission-timeout", type=float, default=120.0, help="wall-time bound per mission [s]")
+    arg("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
+        help="extra controller parameter (repeatable), e.g. terminal_radius:=0.0")
+    arg("--json", type=Path, metavar="FILE",
+        help="write the summary and every mission here ('-': stdout)")
+    arg("--log-dir", type=Path, help="keep the nodes' logs here")
+    arg("--quiet", action="store_true", help="no line per mission")
 
 
 def run_from_args(a: argparse.Namespace, error: Callable[[str], Exception]) -> int:
@@ -342,18 +352,21 @@ def run_from_args(a: argparse.Namespace, error: Callable[[str], Exception]) -> i
     def progress(r: MissionRecord) -> None:
         if not a.quiet and not to_stdout:
             rss = " ".join(f"{p} {v:.1f} MB" for p, v in r.rss_mb.items())
-            print(f"[{r.k + 1}/{a.missions}] {r.name:<12} {r.state:<9} {r.reached}/{r.total} t_end {r.t_end:6.2f} s "
-                  f"wall {r.wall_s:5.2f} s  RSS {rss}", file=sys.stderr, flush=True)
+            print(f"[{r.k + 1}/{a.missions}] {r.name:<12} {r.state:<9} {r.reached}/{r.total} "
+                  f"t_end {r.t_end:6.2f} s wall {r.wall_s:5.2f} s  RSS {rss}",
+                  file=sys.stderr, flush=True)
 
     try:
-        summary, records = run_soak(plan, faults=a.faults, goal_tolerance=a.goal_tolerance, warmup=warmup,
-                                    max_growth_mb=a.max_growth_mb, mission_timeout=a.mission_timeout,
-                                    log_dir=a.log_dir, controller_params=a.controller_param, progress=progress)
+        summary, records = run_soak(
+            plan, faults=a.faults, goal_tolerance=a.goal_tolerance, warmup=warmup,
+            max_growth_mb=a.max_growth_mb, mission_timeout=a.mission_timeout, log_dir=a.log_dir,
+            controller_params=a.controller_param, progress=progress)
     except SoakError as exc:
         raise error(str(exc)) from None
     doc = {"summary": asdict(summary), "missions": [asdict(r) for r in records],
-           "settings": {"missions": a.missions, "seed": a.seed, "paper_every": a.paper_every, "faults": a.faults,
-                        "goal_tolerance": a.goal_tolerance, "controller_params": a.controller_param}}
+           "settings": {"missions": a.missions, "seed": a.seed, "paper_every": a.paper_every,
+                        "faults": a.faults, "goal_tolerance": a.goal_tolerance,
+                        "controller_params": a.controller_param}}
     if to_stdout:
         print(json.dumps(doc))
     else:
@@ -364,7 +377,8 @@ def run_from_args(a: argparse.Namespace, error: Callable[[str], Exception]) -> i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m ssmr_control.orchestration.soak", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m ssmr_control.orchestration.soak",
+                                 description=__doc__.splitlines()[0])
     add_arguments(ap)
     a = ap.parse_args(argv)
 

@@ -32,12 +32,13 @@ __all__ = ["Monitor", "RunRecord", "run_metrics", "run_series", "METRIC_KEYS", "
 class Monitor(Node):
     """Records ``odom``, ``cmd_vel`` and ``<controller>/status``; calls ``<controller>/start``."""
 
-    def __init__(self, *, stamped: bool = True, controller: str = "/controller", name: str = "ssmr_monitor",
-                 **kwargs: Any) -> None:
+    def __init__(self, *, stamped: bool = True, controller: str = "/controller",
+                 name: str = "ssmr_monitor", **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.record = RunRecord()
         self.create_subscription(Odometry, "odom", self._on_odom, OBS_SENSOR_QOS)
-        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd, OBS_CMD_QOS)
+        self.create_subscription(TwistStamped if stamped else Twist, "cmd_vel", self._on_cmd,
+                                 OBS_CMD_QOS)
         self.create_subscription(String, f"{controller}/status", self._on_status, OBS_STATUS_QOS)
         self.start_client = self.create_client(Trigger, f"{controller}/start")
 
@@ -48,7 +49,10 @@ class Monitor(Node):
 
     def _on_cmd(self, msg: Twist | TwistStamped) -> None:
         v, w = twist_values(msg)
-        t = stamp_to_sec(msg.header.stamp) if isinstance(msg, TwistStamped) else self.get_clock().now().nanoseconds * 1e-9
+        if isinstance(msg, TwistStamped):
+            t = stamp_to_sec(msg.header.stamp)
+        else:
+            t = self.get_clock().now().nanoseconds * 1e-9
         self.record.cmd.append((t, v, w))
 
     def _on_status(self, msg: String) -> None:

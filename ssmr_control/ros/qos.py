@@ -18,28 +18,28 @@ from rclpy.qos import (
 __all__ = ["SENSOR_QOS", "SENSOR_PUB_QOS", "CMD_QOS", "LATCHED_QOS", "PLAN_QOS", "CLOCK_QOS",
            "OBS_SENSOR_QOS", "OBS_CMD_QOS", "OBS_STATUS_QOS"]
 
+_LAST, _RELIABLE = HistoryPolicy.KEEP_LAST, ReliabilityPolicy.RELIABLE
+
 #: Odometry and IMU are sensor data: best effort, keep last. A best-effort subscription
 #: matches both reliable (turtlebot3_node, fake_robot) and best-effort publishers.
 SENSOR_QOS = qos_profile_sensor_data
 #: The fake robot's sensors, like turtlebot3_node: reliable, keep last 10.
-SENSOR_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                            reliability=ReliabilityPolicy.RELIABLE,
+SENSOR_PUB_QOS = QoSProfile(history=_LAST, depth=10, reliability=_RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
 #: Commands must arrive: reliable, volatile (a stale command replayed later is dangerous).
-CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+CMD_QOS = QoSProfile(history=_LAST, depth=10, reliability=_RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 #: Status, mission and markers: latched, so a late subscriber (or a bag) gets the last value.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+LATCHED_QOS = QoSProfile(history=_LAST, depth=1, reliability=_RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Plans from a planner (``~/waypoints``): reliable, a few deep.
-PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE)
+PLAN_QOS = QoSProfile(history=_LAST, depth=5, reliability=_RELIABLE)
 #: ``/clock``: reliable, keep last 10 (rclpy's time source subscribes best effort, which matches).
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(history=_LAST, depth=10, reliability=_RELIABLE)
 
 #: Observers observe, they do not control: deep reader queues, so that a busy machine (a
 #: lock-step run at 15x real time) delays samples rather than overwriting them.
-OBS_SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                            reliability=SENSOR_QOS.reliability)
-OBS_CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=CMD_QOS.reliability)
-OBS_STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+OBS_SENSOR_QOS = QoSProfile(history=_LAST, depth=1000, reliability=SENSOR_QOS.reliability)
+OBS_CMD_QOS = QoSProfile(history=_LAST, depth=1000, reliability=CMD_QOS.reliability)
+OBS_STATUS_QOS = QoSProfile(history=_LAST, depth=100, reliability=_RELIABLE,
                             durability=LATCHED_QOS.durability)
