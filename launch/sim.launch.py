@@ -17,7 +17,8 @@ The controller starts the mission on its own (``autostart``, unless the params f
 off). If it dies, launch starts it again (``respawn``) with the same parameters, and it resumes
 the mission at the way-point it had reached: its progress file (``state_file``) is one per
 launch, in a temporary directory, so a new ``ros2 launch`` (whose fake robot starts over at the
-mission's start) starts the mission fresh. A ``state_file`` in ``params_file`` wins. Follow it with ``ros2 topic echo /controller/status`` or RViz (``/controller/path``,
+mission's start) starts the mission fresh. A ``state_file`` in ``params_file`` wins.
+Follow it with ``ros2 topic echo /controller/status`` or RViz (``/controller/path``,
 ``/controller/markers``).
 
 The ``launch`` imports are inside the functions, so this file can be imported (and
@@ -82,7 +83,8 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
             parameters.append(_write_overrides(node, text))   # after the params file: it wins
         respawn = node == "controller"
         if respawn:   # first, so that a state_file in the params file wins
-            parameters.insert(0, {"state_file": os.path.join(state_dir, "controller.progress.json")})
+            state_file = os.path.join(state_dir, "controller.progress.json")
+            parameters.insert(0, {"state_file": state_file})
         actions.append(Node(package="ssmr_control", executable=node, name=node, output="screen",
                             parameters=parameters, respawn=respawn, respawn_delay=1.0))
     return actions

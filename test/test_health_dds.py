@@ -64,9 +64,10 @@ class Watch:
     def connected(self, h: Harness) -> bool:
         """The controller's status and /diagnostics publishers are on the harness's graph
         (so a report made from now on reaches the harness: /diagnostics is not latched)."""
-        return (h.node.count_publishers(f"{self.node}/status") > 0
-                and any(i.node_name == self.node.rsplit("/", 1)[-1]
-                        for i in h.node.get_publishers_info_by_topic("/diagnostics")))
+        return h.node.count_publishers(f"{self.node}/status") > 0 and any(
+            i.node_name == self.node.rsplit("/", 1)[-1]
+            for i in h.node.get_publishers_info_by_topic("/diagnostics")
+        )
 
     def first_finding(self, name: str) -> tuple[float, dict[str, Any]] | None:
         for t, s in self.status:
@@ -96,10 +97,18 @@ def _log(tmp: Path, name: str = "controller") -> str:
     return (tmp / f"{name}.log").read_text(errors="replace")
 
 
-def _assert_reported(h: Harness, w: Watch, tmp: Path, name: str, level: int, t_detectable: float,
-                     needles: tuple[str, ...]) -> dict[str, Any]:
+def _assert_reported(
+    h: Harness,
+    w: Watch,
+    tmp: Path,
+    name: str,
+    level: int,
+    t_detectable: float,
+    needles: tuple[str, ...],
+) -> dict[str, Any]:
     """The finding is in ~/status and /diagnostics within REPORT_WITHIN of ``t_detectable``
     (the first report that names everything in ``needles``)."""
+
     def named() -> tuple[float, dict[str, Any]] | None:
         for t, s in w.status:
             for f in s.get("health", []):
@@ -107,7 +116,9 @@ def _assert_reported(h: Harness, w: Watch, tmp: Path, name: str, level: int, t_d
                     return t, f
         return None
 
-    h.spin_until(lambda: named() is not None, t_detectable + REPORT_WITHIN + 3.0 - time.monotonic())
+    h.spin_until(
+        lambda: named() is not None, t_detectable + REPORT_WITHIN + 3.0 - time.monotonic()
+    )
     got = named()
     assert got is not None, (w.last, _log(tmp))
     t_status, finding = got
@@ -136,14 +147,21 @@ def test_type_mismatch_is_an_error_within_2_s_and_then_no_motion_fails_the_missi
         def mismatched_on_graph() -> bool:
             infos = h.node.get_subscriptions_info_by_topic("/cmd_vel")
             pubs = h.node.get_publishers_info_by_topic("/cmd_vel")
-            return (any(i.topic_type == "geometry_msgs/msg/Twist" for i in infos)
-                    and any(i.node_name == "controller" for i in pubs))
+            return any(i.topic_type == "geometry_msgs/msg/Twist" for i in infos) and any(
+                i.node_name == "controller" for i in pubs
+            )
 
         assert h.spin_until(lambda: mismatched_on_graph() and w.connected(h), 20.0), _log(tmp_path)
         t_detectable = time.monotonic()
-        f = _assert_reported(h, w, tmp_path, "type_mismatch", 2, t_detectable,
-                             ("/cmd_vel", "/fake_robot", "geometry_msgs/msg/Twist",
-                              "use_stamped_cmd_vel:=false"))
+        f = _assert_reported(
+            h,
+            w,
+            tmp_path,
+            "type_mismatch",
+            2,
+            t_detectable,
+            ("/cmd_vel", "/fake_robot", "geometry_msgs/msg/Twist", "use_stamped_cmd_vel:=false"),
+        )
         # The robot cannot move: no motion after stall_timeout, mission failed with the reason.
         assert h.spin_until(lambda: w.last.get("state") == "failed", 10.0), w.last
         assert "no motion" in w.last["reason"]
@@ -155,7 +173,7 @@ def test_type_mismatch_is_an_error_within_2_s_and_then_no_motion_fails_the_missi
     assert "[no_motion]" in log
 
 
-# -- no subscriber ----------------------------------------------------------------------------------
+# -- no subscriber --------------------------------------------------------------------------------
 def test_no_subscriber_while_running_is_a_warning_within_2_s_and_clears(tmp_path):
     """The only subscriber of /cmd_vel (the test) leaves while the mission runs."""
     mission = write_mission(tmp_path / "m.yaml", [(3.0, 0.0, 0.0)], name="m")
@@ -165,25 +183,31 @@ def test_no_subscriber_while_running_is_a_warning_within_2_s_and_clears(tmp_path
         w = Watch(h)
         OdomSource(h, (0.0, 0.0, 0.0))
         sub = CmdWatch(h)
-        assert h.spin_until(lambda: w.last.get("state") == "running" and w.connected(h)
-                            and len(sub.samples) > 0, 20.0), _log(tmp_path)
-        h.spin_for(STARTUP_GRACE + 0.5)              # settled, healthy
+        assert h.spin_until(
+            lambda: w.last.get("state") == "running" and w.connected(h) and len(sub.samples) > 0,
+            20.0,
+        ), _log(tmp_path)
+        h.spin_for(STARTUP_GRACE + 0.5)  # settled, healthy
         assert w.findings() == set(), w.last["health"]
         for s in list(h.node.subscriptions):
             if s.topic_name == "/cmd_vel":
                 h.node.destroy_subscription(s)
         t_detectable = time.monotonic()
-        _assert_reported(h, w, tmp_path, "no_subscriber", 1, t_detectable, ("/cmd_vel", "no subscriber"))
-        assert w.last["state"] == "running"          # a warning: the mission goes on
-        CmdWatch(h)                                  # a subscriber appears
-        assert h.spin_until(lambda: "no_subscriber" not in {f["name"] for f in w.last["health"]},
-                            REPORT_WITHIN + 1.0), w.last
+        _assert_reported(
+            h, w, tmp_path, "no_subscriber", 1, t_detectable, ("/cmd_vel", "no subscriber")
+        )
+        assert w.last["state"] == "running"  # a warning: the mission goes on
+        CmdWatch(h)  # a subscriber appears
+        assert h.spin_until(
+            lambda: "no_subscriber" not in {f["name"] for f in w.last["health"]},
+            REPORT_WITHIN + 1.0,
+        ), w.last
     finally:
         _stop_all(h, ctl)
     assert "[WARN]" in _log(tmp_path) and "[no_subscriber] cleared" in _log(tmp_path)
 
 
-# -- no odometry --------------------------------------------------------------------------------------
+# -- no odometry ----------------------------------------------------------------------------------
 def test_no_odometry_at_start_names_the_topic_waited_on_and_the_one_that_exists(tmp_path):
     """The robot runs in namespace /robot1, the controller in the root: /odom has no publisher,
     /robot1/odom exists. At start-up an absence is reported once discovery had its chance
@@ -196,12 +220,20 @@ def test_no_odometry_at_start_names_the_topic_waited_on_and_the_one_that_exists(
     ctl = _start(tmp_path, [f"mission_file:={mission}"])
     try:
         # Detectable once the controller is on the graph (discovered, as it discovers others).
-        assert h.spin_until(lambda: w.connected(h) and h.node.count_subscribers("/odom") > 0, 20.0), \
-            _log(tmp_path)
+        assert h.spin_until(
+            lambda: w.connected(h) and h.node.count_subscribers("/odom") > 0, 20.0
+        ), _log(tmp_path)
         t_detectable = time.monotonic() + STARTUP_GRACE
-        _assert_reported(h, w, tmp_path, "no_odometry", 1, t_detectable,
-                         ("on /odom, the topic this controller waits on", "/robot1/odom"))
-        assert w.findings() <= {"no_odometry", "no_subscriber"}   # /cmd_vel has none either
+        _assert_reported(
+            h,
+            w,
+            tmp_path,
+            "no_odometry",
+            1,
+            t_detectable,
+            ("on /odom, the topic this controller waits on", "/robot1/odom"),
+        )
+        assert w.findings() <= {"no_odometry", "no_subscriber"}  # /cmd_vel has none either
     finally:
         _stop_all(h, ctl, robot)
     assert "[WARN]" in _log(tmp_path) and "[no_odometry]" in _log(tmp_path)
@@ -218,20 +250,28 @@ def test_odometry_that_goes_away_is_reported_within_2_s(tmp_path):
         w = Watch(h)
         CmdWatch(h)
         src = OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(lambda: w.last.get("state") == "running" and w.connected(h), 20.0), \
+        assert h.spin_until(lambda: w.last.get("state") == "running" and w.connected(h), 20.0), (
             _log(tmp_path)
-        h.spin_for(STARTUP_GRACE + 0.5)              # settled, healthy
+        )
+        h.spin_for(STARTUP_GRACE + 0.5)  # settled, healthy
         assert w.findings() == set(), w.last["health"]
         src.enabled = False
         h.node.destroy_publisher(src.pub)
         t_detectable = time.monotonic()
-        _assert_reported(h, w, tmp_path, "no_odometry", 1, t_detectable,
-                         ("on /odom, the topic this controller waits on", "/robot1/odom"))
+        _assert_reported(
+            h,
+            w,
+            tmp_path,
+            "no_odometry",
+            1,
+            t_detectable,
+            ("on /odom, the topic this controller waits on", "/robot1/odom"),
+        )
     finally:
         _stop_all(h, ctl, robot)
 
 
-# -- no motion ----------------------------------------------------------------------------------------
+# -- no motion ------------------------------------------------------------------------------------
 def test_no_motion_stops_and_fails_the_mission_within_2_s_of_stall_timeout(tmp_path):
     """The test is a robot with its motors off: it takes the commands, its odometry stays."""
     mission = write_mission(tmp_path / "m.yaml", [(3.0, 0.0, 0.0)], name="m")
@@ -241,24 +281,35 @@ def test_no_motion_stops_and_fails_the_mission_within_2_s_of_stall_timeout(tmp_p
         w = Watch(h)
         cmd = CmdWatch(h)
         OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(lambda: any(abs(v) > 0.01 for _, v, _ in cmd.samples), 20.0), _log(tmp_path)
+        assert h.spin_until(lambda: any(abs(v) > 0.01 for _, v, _ in cmd.samples), 20.0), _log(
+            tmp_path
+        )
         t_first = next(t for t, v, _ in cmd.samples if abs(v) > 0.01)
         # Detectable 2 s (stall_timeout) after the first command of motion.
-        _assert_reported(h, w, tmp_path, "no_motion", 2, t_first + 2.0, ("no motion", "stall_timeout 2 s"))
+        _assert_reported(
+            h, w, tmp_path, "no_motion", 2, t_first + 2.0, ("no motion", "stall_timeout 2 s")
+        )
         h.spin_for(0.5)
         t_fail = next(t for t, s in w.status if s.get("state") == "failed")
-        assert t_fail >= t_first + 2.0 - 0.2          # not before stall_timeout
+        assert t_fail >= t_first + 2.0 - 0.2  # not before stall_timeout
         assert "no motion" in w.last["reason"]
         after = cmd.since(t_fail + 0.2)
-        assert cmd.samples[-1][1:] == (0.0, 0.0) and all(v == 0.0 and r == 0.0 for _, v, r in after)
+        assert cmd.samples[-1][1:] == (0.0, 0.0) and all(
+            v == 0.0 and r == 0.0 for _, v, r in after
+        )
     finally:
         _stop_all(h, ctl)
 
 
-# -- the healthy case ------------------------------------------------------------------------------------
+# -- the healthy case -----------------------------------------------------------------------------
 def test_a_healthy_mission_reports_nothing(tmp_path):
-    mission = write_mission(tmp_path / "m.yaml", [(0.0, 0.0, 0.0), (0.6, 0.2, 0.3)],
-                            tolerance=0.1, goal_tolerance=0.01, name="short")
+    mission = write_mission(
+        tmp_path / "m.yaml",
+        [(0.0, 0.0, 0.0), (0.6, 0.2, 0.3)],
+        tolerance=0.1,
+        goal_tolerance=0.01,
+        name="short",
+    )
     robot = _start(tmp_path, [], "fake_robot")
     h = Harness("test_healthy")
     w = Watch(h)
@@ -267,8 +318,11 @@ def test_a_healthy_mission_reports_nothing(tmp_path):
     assert h.spin_until(lambda: "/odom" in dict(h.node.get_topic_names_and_types()), 20.0)
     ctl = _start(tmp_path, [f"mission_file:={mission}"])
     try:
-        assert h.spin_until(lambda: w.last.get("state") == "succeeded", 60.0), (w.last, _log(tmp_path))
-        h.spin_for(1.5)                               # a few more graph checks and a /diagnostics
+        assert h.spin_until(lambda: w.last.get("state") == "succeeded", 60.0), (
+            w.last,
+            _log(tmp_path),
+        )
+        h.spin_for(1.5)  # a few more graph checks and a /diagnostics
     finally:
         _stop_all(h, ctl, robot)
     assert w.findings() == set()
@@ -277,9 +331,15 @@ def test_a_healthy_mission_reports_nothing(tmp_path):
     assert "[WARN]" not in log and "[ERROR]" not in log, log
 
 
-# -- geofence -------------------------------------------------------------------------------------------
-FENCE = ["geofence_enabled:=true", "geofence_x_min:=-1.0", "geofence_x_max:=4.0",
-         "geofence_y_min:=-1.0", "geofence_y_max:=1.0", "geofence_margin:=0.2"]
+# -- geofence -------------------------------------------------------------------------------------
+FENCE = [
+    "geofence_enabled:=true",
+    "geofence_x_min:=-1.0",
+    "geofence_x_max:=4.0",
+    "geofence_y_min:=-1.0",
+    "geofence_y_max:=1.0",
+    "geofence_margin:=0.2",
+]
 
 
 def _path(points: list[tuple[float, float]]) -> PathMsg:
@@ -303,13 +363,16 @@ def test_a_fenced_plan_is_rejected_while_the_running_mission_goes_on(tmp_path):
         cmd = CmdWatch(h)
         OdomSource(h, (0.0, 0.0, 0.0))
         pub = h.node.create_publisher(PathMsg, f"{C}/waypoints", qos(RELIABLE))
-        assert h.spin_until(lambda: w.last.get("state") == "running" and pub.get_subscription_count() > 0,
-                            20.0), _log(tmp_path)
+        assert h.spin_until(
+            lambda: w.last.get("state") == "running" and pub.get_subscription_count() > 0, 20.0
+        ), _log(tmp_path)
         pub.publish(_path([(1.0, 0.0), (2.0, 0.5), (2.5, 1.5), (3.0, 0.0)]))
         assert h.spin_until(lambda: "rejected" in w.last.get("reason", ""), 5.0), w.last
         reason = w.last["reason"]
         assert "waypoint 2 at (x=2.5, y=1.5)" in reason and "geofence" in reason
-        assert w.last["mission"] == "inside" and w.last["state"] == "running" and w.last["total"] == 1
+        assert (
+            w.last["mission"] == "inside" and w.last["state"] == "running" and w.last["total"] == 1
+        )
         t0 = time.monotonic()
         assert h.spin_until(lambda: any(abs(v) > 0.01 for _, v, _ in cmd.since(t0)), 3.0)
         # an inside plan is accepted
@@ -327,7 +390,10 @@ def test_a_fenced_mission_file_is_rejected_at_start(tmp_path):
         w = Watch(h)
         assert h.spin_until(lambda: bool(w.status), 20.0), _log(tmp_path)
         assert w.last["mission"] is None and w.last["state"] == "idle"
-        assert "mission_file rejected" in w.last["reason"] and "waypoint 1 at (x=5, y=0)" in w.last["reason"]
+        assert (
+            "mission_file rejected" in w.last["reason"]
+            and "waypoint 1 at (x=5, y=0)" in w.last["reason"]
+        )
     finally:
         _stop_all(h, ctl)
 
@@ -340,19 +406,24 @@ def test_an_odometry_excursion_stops_the_robot_with_a_zero_command(tmp_path):
         w = Watch(h)
         cmd = CmdWatch(h)
         src = OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(lambda: any(abs(v) > 0.01 for _, v, _ in cmd.samples), 20.0), _log(tmp_path)
-        src.pose = (0.0, 1.15, 0.0)                    # outside, within the margin: goes on
+        assert h.spin_until(lambda: any(abs(v) > 0.01 for _, v, _ in cmd.samples), 20.0), _log(
+            tmp_path
+        )
+        src.pose = (0.0, 1.15, 0.0)  # outside, within the margin: goes on
         h.spin_for(0.5)
         assert w.last["state"] == "running"
-        src.pose = (0.0, 1.3, 0.0)                     # 0.3 m out: beyond the 0.2 m margin
+        src.pose = (0.0, 1.3, 0.0)  # 0.3 m out: beyond the 0.2 m margin
         t_out = time.monotonic()
         assert h.spin_until(lambda: w.last.get("state") == "failed", 2.0), w.last
         assert "geofence excursion" in w.last["reason"]
-        assert h.spin_until(lambda: bool(cmd.since(t_out)) and cmd.samples[-1][1:] == (0.0, 0.0), 1.0)
+        assert h.spin_until(
+            lambda: bool(cmd.since(t_out)) and cmd.samples[-1][1:] == (0.0, 0.0), 1.0
+        )
         t_zero = next(t for t, v, r in cmd.since(t_out) if v == 0.0 and r == 0.0)
         h.spin_for(0.5)
         assert all(v == 0.0 and r == 0.0 for _, v, r in cmd.since(t_zero))
         assert w.first_diag(2, "geofence excursion") is not None or h.spin_until(
-            lambda: w.first_diag(2, "geofence excursion") is not None, 2.0)
+            lambda: w.first_diag(2, "geofence excursion") is not None, 2.0
+        )
     finally:
         _stop_all(h, ctl)

@@ -46,9 +46,13 @@ def _actions(monkeypatch: pytest.MonkeyPatch, given: dict[str, str]) -> list[Any
     _stub(monkeypatch, "launch_ros")
     _stub(monkeypatch, "launch_ros.actions", Node=_Recorded)
     _stub(monkeypatch, "ament_index_python")
-    _stub(monkeypatch, "ament_index_python.packages", get_package_share_directory=lambda p: str(REPO))
+    _stub(
+        monkeypatch, "ament_index_python.packages", get_package_share_directory=lambda p: str(REPO)
+    )
     monkeypatch.setattr(_Config, "values", given)
-    spec = importlib.util.spec_from_file_location("sim_launch_respawn", REPO / "launch" / "sim.launch.py")
+    spec = importlib.util.spec_from_file_location(
+        "sim_launch_respawn", REPO / "launch" / "sim.launch.py"
+    )
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -73,7 +77,9 @@ def test_each_launch_has_its_own_state_file_and_a_params_file_wins(monkeypatch, 
     files = [p[0]["state_file"] for p in (first, second)]
     assert files[0] != files[1] and all(Path(f).name == "controller.progress.json" for f in files)
     pf = tmp_path / "p.yaml"
-    pf.write_text("controller:\n  ros__parameters:\n    state_file: /var/lib/robot/progress.json\n")
+    pf.write_text(
+        "controller:\n  ros__parameters:\n    state_file: /var/lib/robot/progress.json\n"
+    )
     params = _node(_actions(monkeypatch, {"params_file": str(pf)}), "controller")["parameters"]
     # rcl applies the entries in order: the params file comes after the launch's default
     assert isinstance(params[0], dict) and params.index(str(pf)) > 0

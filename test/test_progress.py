@@ -19,6 +19,7 @@ from ssmr_control.control import progress as pg
 from ssmr_control.control.progress import (
     Outcome,
     Progress,
+    ProgressKeeper,
     clear_progress,
     default_state_path,
     load_progress,
@@ -267,3 +268,50 @@ def test_sigkill_during_writes_never_leaves_a_torn_file(tmp_path: Path) -> None:
         assert r.outcome is Outcome.RESUME, r.reason
     # the killed writers may leave a temporary file behind; it is never the state file
     assert all(name.startswith(".p.json.") for name in _leftovers(tmp_path))
+
+
+# -- the node's keeper ---------------------------------------------------------------------------
+def test_keeper_writes_only_on_change(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    f = tmp_path / "p.json"
+    k = ProgressKeeper(f)
+    writes: list[Progress] = []
+    real = pg.write_progress
+    monkeypatch.setattr(pg, "write_progress", lambda p, r: (writes.append(r), real(p, r)))
+    for _ in range(5):
+        assert k.save(_record(1)) is None
+    assert k.save(_record(2)) is None
+    assert k.save(_record(2)) is None
+    assert writes == [_record(1), _record(2)]
+    assert k.load(H, 3).index == 2
+
+
+def test_keeper_disabled_neither_reads_nor_writes(tmp_path: Path) -> None:
+    f = tmp_path / "p.json"
+    write_progress(f, _record(1))
+    before = f.read_bytes()
+    k = ProgressKeeper(f, enabled=False)
+    assert k.load(H, 3) is None
+    assert k.save(_record(2)) is None and k.clear() is None
+    assert f.read_bytes() == before
+
+
+def test_keeper_reports_a_write_error_once_and_recovers(tmp_path: Path) -> None:
+    blocker = tmp_path / "blocker"
+    blocker.write_text("x")
+    k = ProgressKeeper(blocker / "p.json")
+    first = k.save(_record(1))
+    assert first is not None and "cannot write the state file" in first
+    assert k.save(_record(2)) is None and k.error is not None     # not repeated
+    blocker.unlink()
+    blocker.mkdir()
+    assert k.save(_record(2)) is None and k.error is None
+    assert load_progress(blocker / "p.json", H, 3).index == 2
+
+
+def test_keeper_clear_forgets_the_last_record(tmp_path: Path) -> None:
+    f = tmp_path / "p.json"
+    k = ProgressKeeper(f)
+    k.save(_record(1))
+    assert k.clear() is None and not f.exists()
+    k.save(_record(1))                              # the same record is written again
+    assert f.exists()

@@ -42,9 +42,12 @@ class Status:
 
     def __init__(self, h: Harness) -> None:
         self.history: list[tuple[float, dict[str, Any]]] = []
-        h.node.create_subscription(String, f"{C}/status",
-                                   lambda m: self.history.append((time.monotonic(), json.loads(m.data))),
-                                   qos(LATCHED))
+        h.node.create_subscription(
+            String,
+            f"{C}/status",
+            lambda m: self.history.append((time.monotonic(), json.loads(m.data))),
+            qos(LATCHED),
+        )
 
     @property
     def last(self) -> dict[str, Any]:
@@ -73,11 +76,12 @@ class OdomLog:
 def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tmp_path):
     mission_file = MISSIONS / "paper_case2.yaml"
     m = load_mission(mission_file)
-    k = 5                                           # kill once way-point k is the target
+    k = 5  # kill once way-point k is the target
     state = tmp_path / "progress.json"
     s = m.start
-    robot = start_node("fake_robot", [f"initial_pose:=[{s.x!r},{s.y!r},{s.theta!r}]"],
-                       tmp_path / "fake_robot.log")
+    robot = start_node(
+        "fake_robot", [f"initial_pose:=[{s.x!r},{s.y!r},{s.theta!r}]"], tmp_path / "fake_robot.log"
+    )
     params = [f"mission_file:={mission_file}", f"state_file:={state}"]
     ctl = start_node("controller", params, tmp_path / "controller1.log")
     ctl2 = None
@@ -85,19 +89,23 @@ def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tm
     try:
         st, odom = Status(h), OdomLog(h)
         assert h.spin_until(lambda: st.last.get("index", 0) >= k, 90.0), (
-            st.last, (tmp_path / "controller1.log").read_text())
+            st.last,
+            (tmp_path / "controller1.log").read_text(),
+        )
         ctl.send_signal(signal.SIGKILL)
         ctl.wait(10)
         t_kill = time.monotonic()
-        saved = load_progress(state, mission_hash(m.waypoints, m.tolerance, m.goal_tolerance),
-                              len(m.waypoints))
+        saved = load_progress(
+            state, mission_hash(m.waypoints, m.tolerance, m.goal_tolerance), len(m.waypoints)
+        )
         assert saved.outcome.value == "resume" and saved.index >= k, saved.reason
-        h.spin_for(1.5)                              # the robot's cmd_timeout stops it
+        h.spin_for(1.5)  # the robot's cmd_timeout stops it
         x_restart = odom.samples[-1][1]
         t_restart = time.monotonic()
         ctl2 = start_node("controller", params, tmp_path / "controller2.log")
-        assert h.spin_until(lambda: any(x.get("state") == "succeeded" for x in st.since(t_kill)), 120.0), (
-            st.last, (tmp_path / "controller2.log").read_text())
+        assert h.spin_until(
+            lambda: any(x.get("state") == "succeeded" for x in st.since(t_kill)), 120.0
+        ), (st.last, (tmp_path / "controller2.log").read_text())
         after = st.since(t_kill)
         # The restarted controller's target never goes back before the saved way-point ...
         assert after and all(x["index"] >= saved.index for x in after), [x["index"] for x in after]
@@ -128,20 +136,27 @@ def _run_with_state_file(tmp_path: Path, content: bytes | None) -> tuple[dict[st
     if content is not None:
         state.write_bytes(content)
     log = tmp_path / "controller.log"
-    ctl = start_node("controller", [f"mission_file:={mission}", f"state_file:={state}",
-                                    "stall_timeout:=0.0"], log)
+    ctl = start_node(
+        "controller",
+        [f"mission_file:={mission}", f"state_file:={state}", "stall_timeout:=0.0"],
+        log,
+    )
     h = Harness("test_state_file")
     try:
         st = Status(h)
         cmd = CmdWatch(h)
         OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(lambda: st.last.get("state") == "running"
-                            and any(abs(v) > 0.01 for _, v, _ in cmd.samples), 20.0), log.read_text()
+        assert h.spin_until(
+            lambda: (
+                st.last.get("state") == "running" and any(abs(v) > 0.01 for _, v, _ in cmd.samples)
+            ),
+            20.0,
+        ), log.read_text()
         first = next(s for _, s in st.history if s.get("mission") == "three")
         h.spin_for(0.3)
     finally:
         h.close()
-        assert stop_node(ctl) == 0, log.read_text()      # it never crashed on the file
+        assert stop_node(ctl) == 0, log.read_text()  # it never crashed on the file
     return first, log.read_text()
 
 
@@ -156,16 +171,23 @@ def test_a_saved_index_of_the_same_mission_is_resumed(tmp_path):
     assert "resuming mission three at way-point 2 of 3 (running)" in log
 
 
-@pytest.mark.parametrize("kind, needle, warn", [
-    ("corrupt", "is corrupt", True),
-    ("foreign", "belongs to another mission", True),
-    ("missing", "no state file", False),
-])
+@pytest.mark.parametrize(
+    "kind, needle, warn",
+    [
+        ("corrupt", "is corrupt", True),
+        ("foreign", "belongs to another mission", True),
+        ("missing", "no state file", False),
+    ],
+)
 def test_a_bad_state_file_gives_a_fresh_start(tmp_path, kind, needle, warn):
     if kind == "corrupt":
-        content: bytes | None = b'{"format": "ssmr_control.progress", "version": 1, "index": 2, "tot'
+        content: bytes | None = (
+            b'{"format": "ssmr_control.progress", "version": 1, "index": 2, "tot'
+        )
     elif kind == "foreign":
-        content = Progress(mission_hash([], 0.1, 1e-3), 2, 3, "running", "other").to_json().encode()
+        content = (
+            Progress(mission_hash([], 0.1, 1e-3), 2, 3, "running", "other").to_json().encode()
+        )
     else:
         content = None
     first, log = _run_with_state_file(tmp_path, content)
@@ -183,14 +205,21 @@ def test_an_unwritable_state_file_is_an_error_and_the_mission_goes_on(tmp_path):
     blocker.write_text("x")
     mission = write_mission(tmp_path / "three.yaml", MISSION3, name="three")
     log = tmp_path / "controller.log"
-    ctl = start_node("controller", [f"mission_file:={mission}", f"state_file:={blocker / 'p.json'}",
-                                    "stall_timeout:=0.0"], log)
+    ctl = start_node(
+        "controller",
+        [f"mission_file:={mission}", f"state_file:={blocker / 'p.json'}", "stall_timeout:=0.0"],
+        log,
+    )
     h = Harness("test_state_unwritable")
     try:
         st, cmd = Status(h), CmdWatch(h)
         OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(lambda: st.last.get("state") == "running"
-                            and any(abs(v) > 0.01 for _, v, _ in cmd.samples), 20.0), log.read_text()
+        assert h.spin_until(
+            lambda: (
+                st.last.get("state") == "running" and any(abs(v) > 0.01 for _, v, _ in cmd.samples)
+            ),
+            20.0,
+        ), log.read_text()
     finally:
         h.close()
         assert stop_node(ctl) == 0
@@ -203,8 +232,16 @@ def test_resume_false_neither_reads_nor_writes(tmp_path):
     before = state.read_bytes()
     mission = write_mission(tmp_path / "three.yaml", MISSION3, name="three")
     log = tmp_path / "controller.log"
-    ctl = start_node("controller", [f"mission_file:={mission}", f"state_file:={state}", "resume:=false",
-                                    "stall_timeout:=0.0"], log)
+    ctl = start_node(
+        "controller",
+        [
+            f"mission_file:={mission}",
+            f"state_file:={state}",
+            "resume:=false",
+            "stall_timeout:=0.0",
+        ],
+        log,
+    )
     h = Harness("test_resume_off")
     try:
         st = Status(h)

@@ -43,7 +43,8 @@ from ssmr_control.core.transforms import Pose
 
 __all__ = [
     "Level", "Finding", "Endpoint", "TWIST", "TWIST_STAMPED", "ODOMETRY", "GRAPH_PERIOD",
-    "GRAPH_HOLD", "STARTUP_GRACE", "V_MOVING", "W_MOVING", "MOVED_DISTANCE", "MOVED_ANGLE", "DEFAULT_STALL_TIMEOUT",
+    "GRAPH_HOLD", "STARTUP_GRACE", "V_MOVING", "W_MOVING", "MOVED_DISTANCE", "MOVED_ANGLE",
+    "DEFAULT_STALL_TIMEOUT",
     "type_mismatch", "no_subscriber", "no_odometry", "GraphHealth", "MotionWatch", "HealthBoard",
 ]
 

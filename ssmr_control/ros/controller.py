@@ -262,7 +262,8 @@ class ControllerNode(Node):
     def _set_mission(self, mission: Mission) -> None:
         was_running = self._runner.state is State.RUNNING
         self._core.set_mission(mission, self._now())
-        self._mission_hash = mission_hash(mission.waypoints, mission.tolerance, mission.goal_tolerance)
+        self._mission_hash = mission_hash(mission.waypoints, mission.tolerance,
+                                          mission.goal_tolerance)
         self._apply_resume(mission)
         self._motion.reset()
         self._excursion = None
@@ -324,7 +325,8 @@ class ControllerNode(Node):
     def _on_graph(self) -> None:
         """Every GRAPH_PERIOD of wall time: type mismatch, no subscriber, no odometry."""
         def endpoints(infos: Any) -> list[tuple[str, str]]:
-            return [((i.node_namespace.rstrip("/") + "/" + i.node_name), i.topic_type) for i in infos]
+            return [(i.node_namespace.rstrip("/") + "/" + i.node_name, i.topic_type)
+                    for i in infos]
         cmd_topic, odom_topic = self._cmd_pub.topic_name, self._odom_sub.topic_name
         core = self._core
         self._graph_findings = self._graph_health.update(
@@ -400,7 +402,9 @@ class ControllerNode(Node):
         """1 Hz: diagnostics, achieved path, status refresh (Sigma changes continuously)."""
         self._publish_status(force=True)
         self._publish_diagnostics()
-        self._path_pub.publish(path_msg(self._achieved, self._cfg.odom_frame, self.get_clock().now().to_msg()))
+        if self._path_pub.get_subscription_count():  # built only for a viewer: O(path) each
+            self._path_pub.publish(path_msg(self._achieved, self._cfg.odom_frame,
+                                            self.get_clock().now().to_msg()))
 
     # -- services --------------------------------------------------------------------------
     def _srv(self, action: Any, zero: bool = False) -> Any:
@@ -428,7 +432,8 @@ class ControllerNode(Node):
                     mission = load_mission(cfg.mission_file)
                 except MissionError as exc:
                     raise ConfigError(str(exc)) from None
-            active = self._runner.mission if self._runner.state in (State.RUNNING, State.PAUSED) else None
+            active = (self._runner.mission
+                      if self._runner.state in (State.RUNNING, State.PAUSED) else None)
             for m in (mission, active):
                 fenced = self._fence_rejects(m, cfg) if m is not None else None
                 if fenced:
