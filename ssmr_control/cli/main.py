@@ -4,6 +4,7 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 
 - ``sim`` (:mod:`.sim`): closed-loop simulation, paper reproduction, stability maps;
 - ``sim slip`` (:mod:`.slip`): the MuJoCo robot's emergent chi and x_ICR;
+- ``sim robot`` (:mod:`.robot`): the paper missions on the MuJoCo robot, calibrated or not;
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
 - ``bench`` (:mod:`.bench`): benchmarks;
@@ -19,7 +20,8 @@ import os
 import sys
 from typing import Sequence
 
-_MODULES = ("sim", "slip", "nodes", "bags", "bench", "calibrate", "discovery")   # slip: `ssmr sim slip`
+# slip and robot add `ssmr sim slip` and `ssmr sim robot` to the sim group.
+_MODULES = ("sim", "slip", "robot", "nodes", "bags", "bench", "calibrate", "discovery")
 
 
 class CliError(Exception):
