@@ -8,7 +8,7 @@ controller:
   ros__parameters:
     # posture law: paper, robust, astolfi, graceful, pure_pursuit, mppi
     law: "robust"
-    # ICR offset from the COG along the body x axis, eq. 2 [m]; non-zero [-1, 1]
+    # ICR offset from the pose's reference point along the body x axis, eq. 2 [m]; 0 with turtlebot3_node odometry (docs/method.md); law 'paper' needs it non-zero [-1, 1]
     x_icr: 0.045
     # distance gain of eq. 14, law 'paper' [1/s] [0, 100]
     k1: 1.2

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from ssmr_control.core.laws import ALL_LAW_NAMES, LAW_NAMES
+from ssmr_control.core.laws import ALL_LAW_NAMES, LAW_NAMES, make_law
 from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.core.transforms import Pose
 from ssmr_control.control.geofence import DEFAULT_MARGIN, OFF, Geofence, GeofenceError
@@ -71,7 +71,8 @@ class ConfigError(ValueError):
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("law", "robust", f"posture law: {', '.join(ALL_LAW_NAMES)}"),
-    ParamSpec("x_icr", _T.x_icr, "ICR offset from the COG along the body x axis, eq. 2 [m]; non-zero", -1.0, 1.0),
+    ParamSpec("x_icr", _T.x_icr, "ICR offset from the pose's reference point along the body x axis, eq. 2 [m]; "
+              "0 with turtlebot3_node odometry (docs/method.md); law 'paper' needs it non-zero", -1.0, 1.0),
     ParamSpec("k1", _T.k1, "distance gain of eq. 14, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k2", _T.k2, "angle gain of eq. 15, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k_rho", _T.k_rho, "distance gain of the polar laws (robust, astolfi, pure_pursuit) [1/s]", 0.0, 100.0),
@@ -261,6 +262,7 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     try:
         control = ControlParams(**{k: float(values[k]) for k in
                                    _CONTROL_FIELDS})
+        make_law(law, control)
     except ParamError as exc:
         raise ConfigError(str(exc)) from None
     for name in ("odom_frame", "base_frame"):
