@@ -9,6 +9,7 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
 - ``bench`` (:mod:`.bench`): benchmarks;
 - ``discovery-server`` (:mod:`.discovery`): the Fast DDS discovery server;
+- ``fleet`` (:mod:`.fleet`): N namespaced robots over DDS in three processes;
 - ``calibrate``, ``identify`` (:mod:`.calibrate`): slip calibration of a robot.
 """
 
@@ -21,7 +22,8 @@ import sys
 from typing import Sequence
 
 # slip and robot add `ssmr sim slip` and `ssmr sim robot` to the sim group.
-_MODULES = ("sim", "slip", "robot", "nodes", "bags", "bench", "calibrate", "discovery")
+_MODULES = ("sim", "slip", "robot", "nodes", "bags", "bench", "calibrate", "discovery",
+            "fleet")
 
 
 class CliError(Exception):

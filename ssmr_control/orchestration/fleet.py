@@ -1,0 +1,463 @@
+"""A fleet over DDS: N namespaced robots (fake robot + controller) in three processes.
+
+Whatever N is, :func:`run_fleet` starts two children (:mod:`.procs`):
+
+- one :mod:`~ssmr_control.ros.fleet_host` process with every
+  :class:`~ssmr_control.ros.controller.ControllerNode`, one per namespace, on one executor;
+- one with every :class:`~ssmr_control.ros.fake_robot.FakeRobotNode`;
+
+and this process observes with one :class:`~ssmr_control.ros.monitor.Monitor` per robot in
+one :class:`~.procs.Session`. The nodes are the classes that ``ros2 run`` starts, each with
+its namespace and its own parameters. One rclpy context is one DDS participant, so a fleet
+of any size is three participants, far below the ~32 that a participant finds under
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (:data:`~.discovery.PARTICIPANT_LIMIT`).
+
+Each robot's mission is written to a file in the log folder and loaded by its controller
+(``mission_file``, ``autostart:=false``, ``resume:=false``: a simulated fleet always starts
+afresh). In lock-step each fake robot owns ``<namespace>/clock``. Readiness needs no graph
+introspection, as in :class:`~.bringup.Bringup` (so it holds with ``ROS_DISCOVERY_SERVER``
+set): every monitor has odometry and its controller's latched status with the mission, and
+its ``<namespace>/controller/start`` is matched. Robots not ready within the start-up
+timeout are named with what is missing and the likely cause (:func:`~.discovery.likely_causes`).
+Then every controller is started at once.
+
+Per robot: the ``ssmr sim mission`` metrics from what its monitor received
+(:func:`~ssmr_control.evaluation.report.run_metrics`), and the command latency: the wall time
+from the fake robot host's publication of an odometry sample to the controller host's
+publication of the command that answers it (both taps in the hosts, joined on the
+odometry stamp; :func:`command_latencies`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ssmr_control.core.params import ControlParams
+from ssmr_control.evaluation.report import TERMINAL, RunRecord, run_metrics
+from ssmr_control.io.fleet import Fleet
+from ssmr_control.io.mission import dump_mission
+from ssmr_control.orchestration.discovery import likely_causes
+from ssmr_control.orchestration.procs import (
+    ChildExited,
+    Session,
+    cpu_seconds,
+    start_child,
+    stop_all,
+)
+
+__all__ = ["FleetOptions", "FleetError", "RobotResult", "FleetResult", "run_fleet",
+           "command_latencies", "host_commands", "JSON_KEYS", "READY_TIMEOUT"]
+
+#: The keys every ``ssmr fleet --json`` object has (more follow them).
+JSON_KEYS = ("robots", "completed", "t_end", "gamma_pos_max", "wall_s", "cpu_s_per_robot")
+#: How long the nodes get to come up [s] (wall time), plus :data:`READY_PER_ROBOT` each.
+READY_TIMEOUT = 30.0
+READY_PER_ROBOT = 0.5
+#: How long the start services get to answer, together [s].
+START_TIMEOUT = 20.0
+_HOST = "ssmr_control.ros.fleet_host"
+#: The fake robots' RK4 step of eq. 2 [s] (the node's default is 1 ms): a command is held
+#: for a 50 ms period, over which RK4 at 10 ms stays within 1e-12 m of 1 ms, at a fifth of
+#: the CPU; ``--robot-param integration_dt:=...`` overrides it.
+INTEGRATION_DT = 0.01
+
+
+class FleetError(RuntimeError):
+    """The fleet could not be run (a host died, robots were not discovered)."""
+
+
+@dataclass
+class FleetOptions:
+    """What to run.
+
+    Attributes:
+        fleet: the robots (namespace, start, mission).
+        law: every controller's law.
+        plant: the fake robots' plant, ``kinematic`` or ``mujoco``.
+        lockstep: each fake robot owns ``<namespace>/clock`` and steps as fast as its
+            controller answers; the controllers use simulated time.
+        faults: fault profiles for every fake robot (``drop30,noise``), or ``""``.
+        fault_seed: robot ``k`` draws its random faults from seed ``fault_seed + k``.
+        fault_file: a YAML file of named fault profiles, or None.
+        timeout: wall-time bound for the missions [s].
+        ready_timeout: how long the nodes get to come up [s]; None:
+            :data:`READY_TIMEOUT` + :data:`READY_PER_ROBOT` per robot.
+        controller_params, robot_params: extra ``NAME:=VALUE`` for every controller / robot.
+        executor: ``events`` or ``single`` for the hosts (``SSMR_EXECUTOR``); ``""``: the
+            nodes' default (:func:`~ssmr_control.ros.spin.make_executor`).
+        log_dir: the hosts' logs, specs, mission files and timing taps (default: temporary).
+    """
+
+    fleet: Fleet
+    law: str = "robust"
+    plant: str = "kinematic"
+    lockstep: bool = False
+    faults: str = ""
+    fault_seed: int = 0
+    fault_file: Path | None = None
+    timeout: float = 180.0
+    ready_timeout: float | None = None
+    controller_params: Sequence[str] = ()
+    robot_params: Sequence[str] = ()
+    executor: str = ""
+    log_dir: Path | None = None
+
+
+@dataclass
+class RobotResult:
+    """One robot: its final state, the metrics, what its monitor received, its latencies [s]."""
+
+    namespace: str
+    state: str
+    metrics: dict[str, Any]
+    record: RunRecord
+    latency: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass
+class FleetResult:
+    """The fleet's run.
+
+    Attributes:
+        wall_s: wall time of the whole run, start-up included [s].
+        mission_wall_s: wall time from the start calls to the last robot's end [s].
+        cpu_s: CPU time of each host process (start-up included) and of this observer [s].
+        cpu_mission_s: the same, during the missions only [s].
+    """
+
+    robots: list[RobotResult]
+    lockstep: bool
+    wall_s: float
+    mission_wall_s: float
+    cpu_s: dict[str, float]
+    cpu_mission_s: dict[str, float]
+    executor: str
+    log_dir: Path
+    exit_codes: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def completed(self) -> int:
+        return sum(bool(r.metrics.get("completed")) for r in self.robots)
+
+    def latency_ms(self) -> dict[str, float | None]:
+        """Command latency percentiles over every robot's commands [ms]."""
+        lat = np.concatenate([r.latency for r in self.robots]) if self.robots else np.zeros(0)
+        if lat.size == 0:
+            return {"p50": None, "p99": None, "max": None, "samples": 0}
+        p50, p99 = np.percentile(lat, [50, 99]) * 1e3
+        return {"p50": float(p50), "p99": float(p99), "max": float(lat.max() * 1e3),
+                "samples": int(lat.size)}
+
+    def summary(self) -> dict[str, Any]:
+        """The ``ssmr fleet --json`` object: :data:`JSON_KEYS` first, then details."""
+        n = len(self.robots)
+        hosts = sum(v for k, v in self.cpu_s.items() if k != "observer")
+        hosts_mission = sum(v for k, v in self.cpu_mission_s.items() if k != "observer")
+        t_end = [float(r.metrics["t_end"]) for r in self.robots]
+        done = [t for r, t in zip(self.robots, t_end) if r.metrics.get("completed")]
+        return {
+            "robots": n, "completed": self.completed, "t_end": t_end,
+            "gamma_pos_max": [r.metrics.get("gamma_pos_max") for r in self.robots],
+            "wall_s": self.wall_s, "cpu_s_per_robot": hosts / max(n, 1),
+            "cpu_s_per_robot_mission": hosts_mission / max(n, 1),
+            "t_end_spread": (max(done) - min(done)) if done else None,
+            "mission_wall_s": self.mission_wall_s,
+            "real_time_factor": (max(t_end) / self.mission_wall_s
+                                 if t_end and self.mission_wall_s > 0 else None),
+            "latency_ms": self.latency_ms(), "lockstep": self.lockstep, "executor": self.executor,
+            "cpu_s": self.cpu_s, "namespaces": [r.namespace for r in self.robots],
+            "states": [r.state for r in self.robots],
+        }
+
+
+def _param(name: str, value: Any) -> list[str]:
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, str):
+        text = f"'{value}'"
+    else:
+        text = repr(value)
+    return ["-p", f"{name}:={text}"]
+
+
+def _extra(params: Sequence[str]) -> list[str]:
+    return [a for p in params for a in ("-p", p)]
+
+
+def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
+    """Write the mission files and the two hosts' specs into ``log_dir``; the hosts' command
+    lines, controller host first (it is stopped first, so its final zeros reach the robots)."""
+    missions = log_dir / "missions"
+    missions.mkdir(parents=True, exist_ok=True)
+    ctrl, robot = [], []
+    for k, r in enumerate(opts.fleet.robots):
+        ns = r.namespace
+        mfile = missions / f"{ns.strip('/').replace('/', '__')}.yaml"
+        mfile.write_text(dump_mission(r.mission), encoding="utf-8")
+        clock = ["-r", f"/clock:={ns}/clock"] if opts.lockstep else []
+        c = [*_param("mission_file", str(mfile.resolve())), *_param("law", opts.law),
+             *_param("autostart", False), *_param("resume", False), *clock]
+        if opts.lockstep:
+            c += _param("use_sim_time", True)
+        f = [*_param("initial_pose", [float(r.start.x), float(r.start.y), float(r.start.theta)]),
+             *_param("integration_dt", INTEGRATION_DT), *clock]
+        if opts.lockstep:
+            f += _param("lockstep", True)
+        if opts.plant != "kinematic":
+            f += _param("plant", opts.plant)
+        if opts.faults:
+            f += _param("faults", opts.faults) + _param("fault_seed", int(opts.fault_seed) + k)
+        if opts.fault_file is not None:
+            f += _param("fault_file", str(Path(opts.fault_file).resolve()))
+        ctrl.append({"namespace": ns, "ros_args": c + _extra(opts.controller_params)})
+        robot.append({"namespace": ns, "ros_args": f + _extra(opts.robot_params)})
+    out = {}
+    for kind, robots in (("controller", ctrl), ("fake_robot", robot)):
+        spec = log_dir / f"{kind}_spec.json"
+        spec.write_text(json.dumps({"robots": robots}, indent=1), encoding="utf-8")
+        out[kind] = [sys.executable, "-m", _HOST, kind, "--spec", str(spec),
+                     "--results", str(log_dir / f"{kind}_taps.json")]
+    return out
+
+
+def command_latencies(controller_rows: Sequence[Sequence[float]],
+                      robot_rows: Sequence[Sequence[float]]) -> np.ndarray:
+    """Command latency [s] of each command: its publication (wall) minus the publication
+    (wall) of the odometry sample it answers, matched on that sample's stamp.
+
+    ``controller_rows``: ``[odom_stamp, wall]`` per command; ``robot_rows``: ``[stamp,
+    wall]`` per odometry sample. Commands answering no published sample are skipped.
+    """
+    published: dict[int, float] = {}
+    for stamp, wall in robot_rows:
+        published.setdefault(int(round(stamp * 1e6)), wall)
+    out = []
+    for stamp, wall in controller_rows:
+        if not math.isfinite(stamp):
+            continue
+        t = published.get(int(round(stamp * 1e6)))
+        if t is not None:
+            out.append(wall - t)
+    return np.asarray(out, float)
+
+
+def _executor_factory() -> Callable[[Any], Any]:
+    def make(context: Any) -> Any:
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor(context=context)
+        except (ImportError, RuntimeError):   # pragma: no cover - older rclpy
+            from rclpy.executors import SingleThreadedExecutor
+
+            return SingleThreadedExecutor(context=context)
+    return make
+
+
+class _Observer:
+    """One monitor per robot in one session; readiness and the start calls."""
+
+    def __init__(self, fleet: Fleet) -> None:
+        from ssmr_control.ros.monitor import Monitor
+
+        self.fleet = fleet
+        self.monitors: dict[str, Any] = {}
+        robots = list(fleet.robots)
+
+        def factory(ns: str) -> Callable[[Any], Any]:
+            return lambda ctx: Monitor(context=ctx, namespace=ns, controller=f"{ns}/controller",
+                                       start_parameter_services=False)
+
+        self.session = Session(factory(robots[0].namespace), executor=_executor_factory())
+        try:
+            self.monitors[robots[0].namespace] = self.session.node
+            for r in robots[1:]:
+                self.monitors[r.namespace] = self.session.add_node(factory(r.namespace))
+        except BaseException:
+            self.session.close()
+            raise
+
+    def missing(self, ns: str) -> list[str]:
+        """What readiness of robot ``ns`` still lacks (topics and services not seen)."""
+        m = self.monitors[ns]
+        rec = m.record
+        out = []
+        if not rec.odom:
+            out.append(f"fake_robot: no odometry on {ns}/odom")
+        st = rec.last_status
+        if st is None:
+            out.append(f"controller: no status on {ns}/controller/status")
+        elif int(st.get("total", 0)) <= 0:
+            out.append(f"controller: no mission loaded ({st.get('reason')})")
+        if not m.start_client.service_is_ready():
+            out.append(f"controller: service {ns}/controller/start not available")
+        return out
+
+    def not_ready(self) -> dict[str, list[str]]:
+        return {ns: w for ns in self.monitors if (w := self.missing(ns))}
+
+    def state(self, ns: str) -> str:
+        return str((self.monitors[ns].record.last_status or {}).get("state", "unknown"))
+
+    def close(self) -> None:
+        self.session.close()
+
+
+def _fail_ready(obs: _Observer, timeout: float, log_dir: Path) -> FleetError:
+    """The robots not ready, what each lacks, and the likely cause: which nodes this
+    observer sees tells a participant not discovered at all from endpoints still being
+    matched (a loaded machine)."""
+    missing = obs.not_ready()
+    shown = list(missing.items())[:5]
+    more = f"; and {len(missing) - len(shown)} more robot(s)" if len(missing) > len(shown) else ""
+    what = "; ".join(f"{ns}: {', '.join(items)}" for ns, items in shown)
+    n = len(obs.monitors)
+    cause = likely_causes(None).removeprefix("likely cause: ")
+    if not os.environ.get("ROS_DISCOVERY_SERVER"):
+        monitor = next(iter(obs.monitors.values()))
+        try:
+            seen = {ns.rstrip("/") + "/" + name for name, ns in monitor.get_node_names_and_namespaces()}
+        except Exception:   # a context already shut down: no count
+            seen = set()
+        lost = [ns for ns in missing if not {f"{ns}/controller", f"{ns}/fake_robot"} <= seen]
+        try:
+            load = open("/proc/loadavg", encoding="ascii").read().split()[0]
+        except OSError:
+            load = "?"
+        if lost:
+            cause = (f"the nodes of {len(lost)} robot(s) are not seen at all ({', '.join(lost[:3])}"
+                     f"{', ...' if len(lost) > 3 else ''}): a host did not come up (see its log), or "
+                     + cause)
+        else:
+            cause = (f"every node is seen but endpoints are still being matched: discovery is slow "
+                     f"on a loaded machine (load average {load} on {os.cpu_count()} cores); raise "
+                     f"--ready-timeout. Else " + cause)
+    return FleetError(
+        f"{len(missing)} of {n} robot(s) not ready within {timeout:g} s: {what}{more}. "
+        f"Likely cause: {cause}. This fleet is 3 DDS participants (two hosts and this "
+        f"observer), far below the participant limit; host logs in {log_dir}")
+
+
+def _cpu(children: Sequence[Any]) -> dict[str, float]:
+    out = {}
+    for c in children:
+        try:
+            out[c.name] = cpu_seconds(c.pid)
+        except OSError:
+            out[c.name] = float("nan")
+    out["observer"] = time.process_time()
+    return out
+
+
+def _load_taps(path: Path) -> dict[str, list[list[float]]]:
+    try:
+        return dict(json.loads(path.read_text(encoding="utf-8")).get("taps", {}))
+    except (OSError, ValueError):
+        return {}
+
+
+def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
+              bar: bool = False) -> FleetResult:
+    """Run the fleet over DDS (see the module docstring); FleetError if it cannot start.
+
+    ``progress``: one-line messages; ``bar``: a tqdm bar of finished robots on stderr.
+    """
+    say = progress or (lambda msg: None)
+    t0 = time.monotonic()
+    log_dir = opts.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_fleet_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    n = len(opts.fleet.robots)
+    env = dict(os.environ)
+    if opts.executor:
+        env["SSMR_EXECUTOR"] = opts.executor
+    executor = opts.executor or env.get("SSMR_EXECUTOR", "events")
+    ready_timeout = (opts.ready_timeout if opts.ready_timeout is not None
+                     else READY_TIMEOUT + READY_PER_ROBOT * n)
+    obs = _Observer(opts.fleet)
+    session = obs.session
+    children = session.children
+    exit_codes: dict[str, int] = {}
+    try:
+        for kind, argv in host_commands(opts, log_dir).items():
+            children.append(start_child(f"{kind}_host", argv, log_dir / f"{kind}_host.log", env=env))
+        say(f"{n} robot(s) in 2 host processes (logs in {log_dir})")
+        try:
+            if not session.spin_until(lambda: not obs.not_ready(), ready_timeout, "coming up"):
+                raise _fail_ready(obs, ready_timeout, log_dir)
+            say(f"all {n} robot(s) up after {time.monotonic() - t0:.1f} s; starting")
+            from std_srvs.srv import Trigger
+
+            cpu0 = _cpu(children)
+            t_run = time.monotonic()
+            futures = {ns: m.start_client.call_async(Trigger.Request())
+                       for ns, m in obs.monitors.items()}
+            if not session.spin_until(lambda: all(f.done() for f in futures.values()),
+                                      START_TIMEOUT, "starting the missions"):
+                late = [ns for ns, f in futures.items() if not f.done()]
+                raise FleetError(f"{len(late)} start service(s) did not answer within "
+                                 f"{START_TIMEOUT:g} s: {', '.join(late[:5])}")
+            refused = {ns: (f.result().message if f.result() else "no answer")
+                       for ns, f in futures.items() if not (f.result() and f.result().success)}
+            if refused:
+                raise FleetError("start refused: " + "; ".join(f"{ns}/controller/start: {why}"
+                                                               for ns, why in refused.items()))
+            done: set[str] = set()
+            tq = None
+            if bar:
+                from tqdm import tqdm
+
+                tq = tqdm(total=n, desc="robots finished", unit="robot", file=sys.stderr,
+                          leave=False)
+
+            def all_done() -> bool:
+                for ns in obs.monitors:
+                    if ns not in done and obs.state(ns) in TERMINAL:
+                        done.add(ns)
+                        if tq is not None:
+                            tq.update(1)
+                return len(done) == n
+
+            try:
+                session.spin_until(all_done, opts.timeout, "running", step=0.1)
+            finally:
+                if tq is not None:
+                    tq.close()
+            mission_wall = time.monotonic() - t_run
+            session.spin_for(0.3)       # the last samples in flight
+            cpu1 = _cpu(children)
+        except ChildExited as exc:
+            raise FleetError(str(exc)) from None
+        exit_codes = stop_all(children)
+        children.clear()
+    finally:
+        if children:
+            exit_codes = stop_all(children)
+            children.clear()
+        obs.close()
+    ctrl_taps = _load_taps(log_dir / "controller_taps.json")
+    robot_taps = _load_taps(log_dir / "fake_robot_taps.json")
+    c = ControlParams().c
+    for p in opts.controller_params:
+        if p.startswith("c:="):
+            c = float(p.split(":=", 1)[1])
+    results = []
+    for r in opts.fleet.robots:
+        rec = obs.monitors[r.namespace].record
+        st = obs.state(r.namespace)
+        results.append(RobotResult(
+            r.namespace, st if st in TERMINAL else "timeout",
+            run_metrics(rec, law=opts.law, mission=r.mission.name, waypoints=r.mission.waypoints, c=c),
+            rec, command_latencies(ctrl_taps.get(r.namespace, []), robot_taps.get(r.namespace, []))))
+    return FleetResult(results, opts.lockstep, time.monotonic() - t0, mission_wall,
+                       cpu1, {k: cpu1[k] - cpu0.get(k, 0.0) for k in cpu1}, executor, log_dir,
+                       exit_codes)
