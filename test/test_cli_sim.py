@@ -84,7 +84,7 @@ def test_posture_plot_is_a_png(tmp_path, capsys):
         (["posture", "--start", "1", "2", "0", "--t-max", "abc"], "--t-max"),
         (["posture", "--start", "1", "2", "0", "--tol", "0"], "--tol"),
         (["posture", "--start", "1", "2", "0", "--k1", "nan"], "--k1"),
-        (["posture", "--start", "1", "2", "0", "--x-icr", "0"], "x_icr"),
+        (["posture", "--start", "1", "2", "0", "--v-max", "0"], "v_max"),
         (["posture", "--start", "1", "2", "0", "--law", "nope"], "unknown law"),
         (["posture", "--start", "1", "2", "0", "--t-max", "1e9"], "too many"),
         (["posture", "--start", "1", "2", "0", "--plot", "x.pdf"], ".png"),
@@ -114,14 +114,15 @@ def test_mission_paper_law_stalls(capsys):
     assert not r["completed"] and r["reached"] < r["total"] and r["t_end"] == pytest.approx(30.0)
 
 
-def test_mission_without_start_begins_at_first_waypoint(tmp_path, capsys):
+def test_mission_without_start_begins_at_the_origin(tmp_path, capsys):
     f = tmp_path / "m.yaml"
     f.write_text("name: two\ntolerance: 0.1\nwaypoints:\n  - {x: 1.0, y: 1.0, theta: 0.3}\n"
                  "  - {x: 1.5, y: 1.2, theta: 0.0}\n")
     r = run_json(capsys, "mission", str(f), "--dt", "1e-2")
-    assert r["gamma_pos"][0] == 0.0 and r["completed"]
-    moved = run_json(capsys, "mission", str(f), "--dt", "1e-2", "--start", "0", "0", "0")
-    assert moved["path_length"] > r["path_length"] + 1.0
+    origin = run_json(capsys, "mission", str(f), "--dt", "1e-2", "--start", "0", "0", "0")
+    assert r["completed"] and r == origin
+    at_wp1 = run_json(capsys, "mission", str(f), "--dt", "1e-2", "--start", "1", "1", "0.3")
+    assert at_wp1["gamma_pos"][0] == 0.0 and r["path_length"] > at_wp1["path_length"] + 1.0
 
 
 def test_malformed_mission_names_the_field(tmp_path, capsys):

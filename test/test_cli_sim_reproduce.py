@@ -13,7 +13,7 @@ from ssmr_control.core import ControlParams, Pose, make_law, simulate, simulate_
 from ssmr_control.paper.hypotheses import VARIANTS, polar_identity_residuals, run_variant
 from ssmr_control.io.mission import load_mission
 from ssmr_control.paper.reproduction import gamma_switch
-from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, mission_start
+from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS
 
 from conftest import MISSIONS
 
@@ -27,8 +27,8 @@ def test_literal_variant_is_the_core_simulator():
     np.testing.assert_array_equal(a.theta, b.theta)
     np.testing.assert_array_equal(a.sigma, b.sigma)
     m = load_mission(MISSIONS / "paper_case3.yaml")
-    a = run_variant(V["literal"], mission_start(m), m.waypoints, dt=1e-2, t_max=20.0)
-    b = simulate(make_law("paper"), mission_start(m), m.waypoints, dt=1e-2, t_max=20.0)
+    a = run_variant(V["literal"], m.start_pose(), m.waypoints, dt=1e-2, t_max=20.0)
+    b = simulate(make_law("paper"), m.start_pose(), m.waypoints, dt=1e-2, t_max=20.0)
     np.testing.assert_array_equal(a.x, b.x)
     assert a.reached == b.reached
 
@@ -49,22 +49,22 @@ def test_eq13_15_identities_hold_to_rounding(x_icr):
 def test_stopping_on_position_completes_a_mission_the_literal_law_cannot():
     m = load_mission(MISSIONS / "paper_case2.yaml")
     kw = dict(tolerance=m.tolerance, goal_tolerance=m.goal_tolerance, dt=1e-2, t_max=120.0)
-    lit = run_variant(V["literal"], mission_start(m), m.waypoints, **kw)
-    pos = run_variant(V["stop_position"], mission_start(m), m.waypoints, **kw)
+    lit = run_variant(V["literal"], m.start_pose(), m.waypoints, **kw)
+    pos = run_variant(V["stop_position"], m.start_pose(), m.waypoints, **kw)
     assert not lit.completed and pos.completed and pos.reached == len(m.waypoints)
 
 
 def test_polar_plant_is_refused_for_missions():
     m = load_mission(MISSIONS / "paper_case2.yaml")
     with pytest.raises(ValueError, match="origin"):
-        run_variant(V["polar_plant"], mission_start(m), m.waypoints)
+        run_variant(V["polar_plant"], m.start_pose(), m.waypoints)
 
 
 def test_gamma_switch_is_a_time_step_quantity():
     m = load_mission(MISSIONS / "paper_case2.yaml")
     out = {}
     for dt in (1e-3, 1e-2):
-        tr = simulate(make_law("robust"), mission_start(m), m.waypoints, tolerance=m.tolerance,
+        tr = simulate(make_law("robust"), m.start_pose(), m.waypoints, tolerance=m.tolerance,
                       goal_tolerance=m.goal_tolerance, dt=dt, t_max=100.0)
         g = gamma_switch(tr, m)
         assert g[0] is None  # way-point 1 is the start: within epsilon at t = 0

@@ -148,8 +148,10 @@ def _plot_path(args: argparse.Namespace) -> Path | None:
 
 
 def _emit(obj: Any) -> None:
-    """Print exactly one JSON object (strict JSON: no NaN)."""
-    print(json.dumps(obj, allow_nan=False, indent=None, separators=(", ", ": ")))
+    """Print exactly one JSON object (records through ``to_json``; strict JSON: no NaN)."""
+    from ssmr_control.sim.runs import to_json
+
+    print(json.dumps(to_json(obj), allow_nan=False, indent=None, separators=(", ", ": ")))
 
 
 def _fmt(x: float | None, spec: str = ".4g") -> str:
@@ -219,7 +221,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", metavar="FILE.yaml", help="mission file (config/missions/*.yaml)")
     p.add_argument("--law", default="robust", help="default robust")
     p.add_argument("--start", nargs=3, metavar=("X", "Y", "THETA"),
-                   help="start pose (default: the file's start, else way-point 1)")
+                   help="start pose (default: the file's start, else the origin)")
     _add_params(p)
     _add_sim(p, dt="1e-3", t_max="300", tol=False)
     _add_out(p)
@@ -285,7 +287,8 @@ def cmd_posture(args: argparse.Namespace) -> int:
     kw = _sim_kwargs(args, 60.0)
     plot = _plot_path(args)
     assert start is not None
-    traj, rec = run_posture(law, start, goal, tol=tol, **kw)
+    traj, run = run_posture(law, start, goal, tol=tol, **kw)
+    rec = run.summary
     if plot is not None:
         from ssmr_control import plotting
 
@@ -297,18 +300,21 @@ def cmd_posture(args: argparse.Namespace) -> int:
                   f"({goal.x:g}, {goal.y:g}, {goal.theta:.3g})",
         )
     if args.json:
-        _emit(rec)
+        _emit(run)
         return 0
-    f = rec["final"]
-    print(f"law {rec['law']}: start ({start.x:g}, {start.y:g}, {start.theta:g}) -> "
+    f = rec.final
+    print(f"law {run.law}: start ({start.x:g}, {start.y:g}, {start.theta:g}) -> "
           f"goal ({goal.x:g}, {goal.y:g}, {goal.theta:g})")
-    status = f"yes, at t = {rec['t_end']:.3f} s" if rec["converged"] else f"no (Sigma >= {tol:g} at t_max)"
+    status = (f"yes, at t = {rec.t_end:.3f} s" if rec.converged
+              else f"no (Sigma >= {tol:g} at t_max)")
     print(f"  converged (Sigma < {tol:g}): {status}")
-    print(f"  Sigma_i = {_fmt(rec['sigma_i'])}, Sigma_ss = {_fmt(rec['sigma_ss'], '.3e')}, "
-          f"tau = " + (f"{rec['tau']:.3f} s" if rec["tau"] is not None else "never (Sigma stayed above 3 % of Sigma_i)"))
-    print(f"  final pose: X = {_fmt(f['x'], '.3e')} m, Y = {_fmt(f['y'], '.3e')} m, "
-          f"theta = {_fmt(f['theta'], '.4f')} rad")
-    print(f"  path length {rec['path_length']:.3f} m, max wheel speed {rec['max_wheel_speed']:.4f} m/s")
+    tau = (f"{rec.tau:.3f} s" if rec.tau is not None
+           else "never (Sigma stayed above 3 % of Sigma_i)")
+    print(f"  Sigma_i = {_fmt(rec.sigma_i)}, Sigma_ss = {_fmt(rec.sigma_ss, '.3e')}, tau = {tau}")
+    print(f"  final pose: X = {_fmt(f.x, '.3e')} m, Y = {_fmt(f.y, '.3e')} m, "
+          f"theta = {_fmt(f.theta, '.4f')} rad")
+    print(f"  path length {rec.path_length:.3f} m, "
+          f"max wheel speed {rec.max_wheel_speed:.4f} m/s")
     if plot is not None:
         print(f"  figure: {plot}")
     return 0
@@ -323,14 +329,15 @@ def _load(path: str) -> Any:
 
 def cmd_mission(args: argparse.Namespace) -> int:
     """``ssmr sim mission``."""
-    from ssmr_control.sim.runs import mission_start, run_mission
+    from ssmr_control.sim.runs import run_mission
 
     law = make_law(_law_name(args.law), _params(args))
     mission = _load(args.file)
     start = _pose("--start", args.start)
     kw = _sim_kwargs(args, 300.0)
     plot = _plot_path(args)
-    traj, rec = run_mission(law, mission, start=start, **kw)
+    traj, run = run_mission(law, mission, start=start, **kw)
+    rec = run.summary
     if plot is not None:
         from ssmr_control import plotting
 
@@ -338,22 +345,24 @@ def cmd_mission(args: argparse.Namespace) -> int:
             plot, traj.t, traj.x, traj.y, traj.theta, waypoints=mission.waypoints, v=traj.v,
             w=traj.w, sigma=traj.sigma, tolerance=mission.tolerance, v_max=law.params.v_max,
             w_max=law.params.w_max, labels=(law.name, "reference"),
-            title=f"{mission.name}, law {law.name}: {rec['reached']}/{rec['total']} way-points",
+            title=f"{mission.name}, law {law.name}: {rec.reached}/{rec.total} way-points",
         )
     if args.json:
-        _emit(rec)
+        _emit(run)
         return 0
-    s0 = mission_start(mission, start)
-    print(f"mission {mission.name} ({len(mission.waypoints)} way-points, epsilon {mission.tolerance:g}, "
-          f"goal tolerance {mission.goal_tolerance:g}), law {law.name}, "
-          f"start ({s0.x:g}, {s0.y:g}, {s0.theta:g})")
-    state = "completed" if rec["completed"] else "NOT completed"
-    print(f"  {state}: {rec['reached']}/{rec['total']} way-points reached, t_end = {rec['t_end']:.3f} s")
-    print(f"  gamma_pos_max (XY distance to the nearest path sample) = {_fmt(rec['gamma_pos_max'], '.3e')} m")
+    s0 = mission.start_pose(start)
+    print(f"mission {mission.name} ({len(mission.waypoints)} way-points, "
+          f"epsilon {mission.tolerance:g}, goal tolerance {mission.goal_tolerance:g}), "
+          f"law {law.name}, start ({s0.x:g}, {s0.y:g}, {s0.theta:g})")
+    state = "completed" if rec.completed else "NOT completed"
+    print(f"  {state}: {rec.reached}/{rec.total} way-points reached, t_end = {rec.t_end:.3f} s")
+    print("  gamma_pos_max (XY distance to the nearest path sample) = "
+          f"{_fmt(rec.gamma_pos_max, '.3e')} m")
     print("  gamma per way-point, position [m] / full pose [-]:")
-    for i, (gp, gq) in enumerate(zip(rec["gamma_pos"], rec["gamma_pose"]), start=1):
+    for i, (gp, gq) in enumerate(zip(rec.gamma_pos, rec.gamma_pose), start=1):
         print(f"    {i:3d}: {_fmt(gp, '.3e')} / {_fmt(gq, '.3e')}")
-    print(f"  path length {rec['path_length']:.3f} m, max wheel speed {rec['max_wheel_speed']:.4f} m/s")
+    print(f"  path length {rec.path_length:.3f} m, "
+          f"max wheel speed {rec.max_wheel_speed:.4f} m/s")
     if plot is not None:
         print(f"  figure: {plot}")
     return 0
@@ -383,7 +392,7 @@ class _Progress:
 
 def cmd_region(args: argparse.Namespace) -> int:
     """``ssmr sim region``."""
-    from ssmr_control.sim.runs import ORIGIN, region_record, region_total_steps, run_region
+    from ssmr_control.sim.runs import ORIGIN, region_stats, region_total_steps, run_region
 
     law = make_law(_law_name(args.law), _params(args))
     grid = _integer("--grid", args.grid, 1, 2001)
@@ -406,7 +415,7 @@ def cmd_region(args: argparse.Namespace) -> int:
                             workers=_workers(args.workers), progress=bar, **kw)
     finally:
         bar.close()
-    rec = region_record(region)
+    rec = region_stats(region)
     if plot is not None:
         from ssmr_control import plotting
 
@@ -421,16 +430,17 @@ def cmd_region(args: argparse.Namespace) -> int:
         return 0
     print(f"region, law {law.name}: {grid} x {grid} positions in [-{extent:g}, {extent:g}] m, "
           f"{thetas} headings, {n} starts, dt = {kw['dt']:g} s, t_max = {kw['t_max']:g} s")
-    print(f"  converged (Sigma < {tol:g}): {100 * rec['converged_fraction']:.2f} %"
-          f"  (X0 > 0: {_pct(rec['half_plane']['x_pos'])}, X0 < 0: {_pct(rec['half_plane']['x_neg'])})")
-    print(f"  reached 3 % of Sigma_i: {100 * rec['reached_3pct_fraction']:.2f} %, "
-          f"ended facing backwards: {100 * rec['heading_flipped_fraction']:.2f} %")
-    t = rec["tau"]
-    print(f"  tau over converged starts: median {_fmt(t['median'], '.2f')} s, "
-          f"p95 {_fmt(t['p95'], '.2f')} s, max {_fmt(t['max'], '.2f')} s")
-    for ph in rec["per_heading"]:
-        print(f"    theta0 = {ph['theta']:+.3f} rad: {100 * ph['converged_fraction']:6.2f} % converged, "
-              f"median tau {_fmt(ph['tau_median'], '.2f')} s")
+    hp = rec.half_plane
+    print(f"  converged (Sigma < {tol:g}): {100 * rec.converged_fraction:.2f} %"
+          f"  (X0 > 0: {_pct(hp['x_pos'])}, X0 < 0: {_pct(hp['x_neg'])})")
+    print(f"  reached 3 % of Sigma_i: {100 * rec.reached_3pct_fraction:.2f} %, "
+          f"ended facing backwards: {100 * rec.heading_flipped_fraction:.2f} %")
+    t = rec.tau
+    print(f"  tau over converged starts: median {_fmt(t.median, '.2f')} s, "
+          f"p95 {_fmt(t.p95, '.2f')} s, max {_fmt(t.max, '.2f')} s")
+    for ph in rec.per_heading:
+        print(f"    theta0 = {ph.theta:+.3f} rad: {100 * ph.converged_fraction:6.2f} % converged, "
+              f"median tau {_fmt(ph.tau_median, '.2f')} s")
     if plot is not None:
         print(f"  figure: {plot}")
     return 0
@@ -452,7 +462,7 @@ def _laws(text: str) -> list[str]:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """``ssmr sim compare``."""
-    from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, run_mission, run_posture
+    from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, PostureRun, run_mission, run_posture
 
     if args.table2 == (args.file is not None):
         raise CliError("compare: give either a mission FILE.yaml or --table2")
@@ -462,7 +472,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.table2:
         tol = _number("--tol", args.tol, positive=True)
         kw = _sim_kwargs(args, 60.0)
-        per_law: dict[str, list[dict[str, Any]]] = {}
+        per_law: dict[str, list[PostureRun]] = {}
         trajs: dict[str, list[Any]] = {}
         for name in names:
             law = make_law(name, params)
@@ -473,16 +483,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
             from ssmr_control import plotting
 
             cases = [(f"Table 2 case {i + 1}: ({s.x:g}, {s.y:g}, {s.theta:.3g})",
-                      {n: trajs[n][i] for n in names}, [ORIGIN]) for i, s in enumerate(TABLE2_STARTS)]
+                      {n: trajs[n][i] for n in names}, [ORIGIN])
+                     for i, s in enumerate(TABLE2_STARTS)]
             plotting.figure_cases(plot, cases, title="point stabilisation to the origin, all laws")
         if args.json:
             _emit({"table2": {"starts": [list(s) for s in TABLE2_STARTS], "laws": per_law}})
             return 0
-        print(f"Table 2 cases, Sigma_ss / tau [s] / converged (Sigma < {tol:g} within {kw['t_max']:g} s):")
+        print("Table 2 cases, Sigma_ss / tau [s] / converged "
+              f"(Sigma < {tol:g} within {kw['t_max']:g} s):")
         print("  " + "law".ljust(13) + "".join(f"case {i + 1}".ljust(27) for i in range(5)))
         for name in names:
-            cells = [f"{r['sigma_ss']:.2e} / {_fmt(r['tau'], '.2f')} / {'yes' if r['converged'] else 'no'}"
-                     for r in per_law[name]]
+            cells = [f"{r.sigma_ss:.2e} / {_fmt(r.tau, '.2f')} / {'yes' if r.converged else 'no'}"
+                     for r in (p.summary for p in per_law[name])]
             print("  " + name.ljust(13) + "".join(c.ljust(27) for c in cells))
         if plot is not None:
             print(f"  figure: {plot}")
@@ -505,9 +517,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
         return 0
     print(f"mission {mission.name}: {len(mission.waypoints)} way-points")
     print("  " + "law".ljust(13) + "reached   completed  t_end [s]  gamma_pos_max [m]  path [m]")
-    for name, r in recs.items():
-        print("  " + name.ljust(13) + f"{r['reached']:>3}/{r['total']:<3}   {'yes' if r['completed'] else 'no ':<9}  "
-              f"{r['t_end']:9.2f}  {_fmt(r['gamma_pos_max'], '.3e'):>17}  {r['path_length']:8.3f}")
+    for name, m in recs.items():
+        r = m.summary
+        print("  " + name.ljust(13) + f"{r.reached:>3}/{r.total:<3}   "
+              f"{'yes' if r.completed else 'no ':<9}  {r.t_end:9.2f}  "
+              f"{_fmt(r.gamma_pos_max, '.3e'):>17}  {r.path_length:8.3f}")
     if plot is not None:
         print(f"  figure: {plot}")
     return 0
@@ -515,7 +529,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """``ssmr sim reproduce``."""
-    from ssmr_control.paper import reproduction
+    from ssmr_control.paper import report as paper_report
+    from ssmr_control.paper.reproduction import reproduce
 
     out_dir = Path(args.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -526,12 +541,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         if report.suffix.lower() != ".md":
             raise CliError(f"--report: {report} must end in .md")
     log = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    results = reproduction.reproduce(out_dir, report=report, quick=args.quick,
-                                     workers=_workers(args.workers), log=log)
+    results = reproduce(out_dir, quick=args.quick, workers=_workers(args.workers), log=log)
+    out = results.as_dict()
+    if report is not None:
+        out["report"] = str(paper_report.write(results, report, out_dir))
     if args.json:
-        _emit(results)
+        _emit(out)
         return 0
-    for line in reproduction.summary_lines(results):
+    for line in paper_report.summary_lines(results):
         print(line)
     if report is not None:
         print(f"report: {report}")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Sequence, SupportsFloat
 
 import numpy as np
 
@@ -27,6 +27,7 @@ __all__ = [
     "path_length",
     "max_wheel_speed",
     "saturated_fraction",
+    "finite_or_none",
 ]
 
 #: tau is the first time Sigma falls to this fraction of Sigma_i (Section 5.2).
@@ -164,3 +165,11 @@ def saturated_fraction(v: np.ndarray, w: np.ndarray, c: float, v_max: float, rel
     if v.size == 0:
         return 0.0
     return float(np.mean(np.abs(v) + c * np.abs(np.asarray(w, float)) >= v_max * (1.0 - rel)))
+
+
+def finite_or_none(x: SupportsFloat | None) -> float | None:
+    """A float for JSON: ``None`` for None, nan or inf."""
+    if x is None:
+        return None
+    f = float(x)
+    return f if math.isfinite(f) else None

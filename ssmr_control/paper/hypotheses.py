@@ -1,4 +1,4 @@
-"""Hypotheses for the paper's results (``docs/method.md``, section 9), as simulations one can run.
+"""Hypotheses for the paper's results (``docs/method.md`` §7), as simulations one can run.
 
 The literal eq. 16-17 on eq. 2 do not reproduce the paper's Tables 2, 3 and 5. Each
 :class:`Variant` here changes one thing the paper leaves open or might have done
@@ -109,6 +109,7 @@ class Variant:
 
 
 _NEG = ControlParams(x_icr=-0.045)
+RUNNING, SUCCEEDED = FollowerStatus.RUNNING, FollowerStatus.SUCCEEDED
 
 VARIANTS: tuple[Variant, ...] = (
     Variant("literal", "as printed",
@@ -159,7 +160,7 @@ class _VariantFollower:
 
     def __init__(self, variant: Variant, waypoints: Sequence[Pose], law: Law, tolerance: float,
                  goal_tolerance: float) -> None:
-        self.variant, self.params = variant, law.params
+        self.v, self.p = variant, law.params
         self.waypoints = tuple(Pose(*w) for w in waypoints)
         self.tolerance, self.goal_tolerance = tolerance, goal_tolerance
         self.index = 0
@@ -168,13 +169,13 @@ class _VariantFollower:
     def _error(self, pose: Pose) -> tuple[float, float, float, float, float]:
         """``(X~, Y~, theta~, Sigma, stopping criterion)`` to the active way-point, eq. 10."""
         t = self.waypoints[self.index]
-        ex, ey, eth = target_frame_error(*pose, *t)
-        if not self.variant.wrap:
+        ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, t.x, t.y, t.theta)
+        if not self.v.wrap:
             eth = pose.theta - t.theta
         s = math.sqrt(ex * ex + ey * ey + eth * eth)
-        if self.variant.stop_on == "position":
+        if self.v.stop_on == "position":
             return ex, ey, eth, s, math.hypot(ex, ey)
-        if self.variant.stop_on == "components":
+        if self.v.stop_on == "components":
             return ex, ey, eth, s, max(abs(ex), abs(ey), abs(eth))
         return ex, ey, eth, s, s
 
@@ -185,19 +186,19 @@ class _VariantFollower:
             self.index += 1
             ex, ey, eth, s, crit = self._error(pose)
         if self.index == last and crit < self.goal_tolerance:
-            return FollowerStep(Command(0.0, 0.0, 1.0, s), self.index, 0, FollowerStatus.SUCCEEDED)
+            return FollowerStep(Command(0.0, 0.0, 1.0, s), self.index, 0, SUCCEEDED)
         v = w = 0.0
         if math.isfinite(s):
-            p = self.params
-            v, w = self.variant.law(ex, ey, eth, p, SCALAR)
+            var, p = self.v, self.p
+            v, w = var.law(ex, ey, eth, p, SCALAR)
             v, w = self.gain * v, self.gain * w
-            if self.variant.saturate:
+            if var.saturate:
                 v, w, zeta = saturate(v, w, p.c, p.v_max)
-                if self.variant.ratchet:
+                if var.ratchet:
                     self.gain *= zeta
             if not (math.isfinite(v) and math.isfinite(w)):
                 v = w = 0.0
-        return FollowerStep(Command(v, w, 1.0, s), self.index, 0, FollowerStatus.RUNNING)
+        return FollowerStep(Command(v, w, 1.0, s), self.index, 0, RUNNING)
 
 
 class _Eq9Plant:

@@ -1,49 +1,30 @@
-"""Simulation runs as plain records: what ``ssmr sim`` prints and the reproduction report uses.
+"""Simulation runs as typed records: what ``ssmr sim`` prints and the reproduction uses.
 
 This layer sits between the pure core (:mod:`ssmr_control.core`) and the command line:
-it runs the core's simulators on the paper's cases and turns the results into
-JSON-ready dictionaries (non-finite numbers become ``None``). No argparse, no plotting.
+it runs the core's simulators on the paper's cases and returns small dataclasses;
+:func:`to_json` (non-finite numbers become ``None``) is the JSON edge. No argparse, no
+plotting.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from dataclasses import dataclass, fields, is_dataclass
+from typing import Any, Callable
 
 import numpy as np
 
-from ssmr_control.core import (
-    ControlParams,
-    Law,
-    MissionSummary,
-    Pose,
-    PostureSummary,
-    Trajectory,
-    make_law,
-)
+from ssmr_control.core import ControlParams, Law, MissionSummary, Pose, PostureSummary, Trajectory
 from ssmr_control.core import simulate, simulate_posture, wrap_angle
 from ssmr_control.core._ops import ARRAY as _ARRAY
 from ssmr_control.core.batch import BatchResult, n_samples, simulate_batch
+from ssmr_control.core.metrics import finite_or_none
 from ssmr_control.core.mission import Mission
 
 __all__ = [
-    "TABLE2_STARTS",
-    "ORIGIN",
-    "finite_or_none",
-    "pose_record",
-    "posture_record",
-    "mission_record",
-    "run_posture",
-    "run_mission",
-    "mission_start",
-    "Region",
-    "region_headings",
-    "run_region",
-    "region_record",
-    "region_total_steps",
-    "laws_from",
-    "table",
+    "TABLE2_STARTS", "ORIGIN", "to_json", "PostureRun", "MissionRun", "run_posture",
+    "run_mission", "Region", "region_headings", "run_region", "Stats", "HeadingStats",
+    "RegionStats", "region_stats", "region_total_steps",
 ]
 
 #: Paper Table 2: the five point-stabilisation start poses (X [m], Y [m], theta [rad]).
@@ -57,75 +38,71 @@ TABLE2_STARTS: tuple[Pose, ...] = (
 ORIGIN = Pose(0.0, 0.0, 0.0)
 
 
-def finite_or_none(x: Any) -> float | None:
-    """A float for JSON: ``None`` for None, nan or inf."""
-    if x is None:
-        return None
-    f = float(x)
-    return f if math.isfinite(f) else None
+def to_json(obj: Any) -> Any:
+    """A JSON-ready copy: ``as_dict()`` where defined, dataclasses and named tuples (poses) as
+    objects in field order, tuples as lists, numpy scalars as numbers, nan/inf as None."""
+    if hasattr(obj, "as_dict"):
+        return obj.as_dict()
+    if is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_json(getattr(obj, f.name)) for f in fields(obj)}
+    if hasattr(obj, "_asdict"):
+        return {k: to_json(v) for k, v in obj._asdict().items()}
+    if isinstance(obj, dict):
+        return {str(k): to_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_json(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return finite_or_none(obj)
+    return obj
 
 
-def pose_record(p: Sequence[float]) -> dict[str, float | None]:
-    """``{"x", "y", "theta"}`` of a pose."""
-    return {"x": finite_or_none(p[0]), "y": finite_or_none(p[1]), "theta": finite_or_none(p[2])}
+@dataclass(frozen=True)
+class PostureRun:
+    """One point stabilisation run, the object of ``ssmr sim posture`` (Tables 2-3)."""
+
+    law: str
+    start: Pose
+    goal: Pose
+    summary: PostureSummary
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"law": self.law, "start": to_json(self.start), "goal": to_json(self.goal),
+                **to_json(self.summary)}
 
 
-def posture_record(law: str, start: Pose, goal: Pose, s: PostureSummary) -> dict[str, Any]:
-    """The JSON object of ``ssmr sim posture`` (Tables 2-3 for one run)."""
-    return {
-        "law": law,
-        "start": pose_record(start),
-        "goal": pose_record(goal),
-        "sigma_i": finite_or_none(s.sigma_i),
-        "sigma_ss": finite_or_none(s.sigma_ss),
-        "tau": finite_or_none(s.tau),
-        "t_end": finite_or_none(s.t_end),
-        "converged": bool(s.converged),
-        "final": pose_record(s.final),
-        "max_wheel_speed": finite_or_none(s.max_wheel_speed),
-        "path_length": finite_or_none(s.path_length),
-    }
+@dataclass(frozen=True)
+class MissionRun:
+    """One mission run, the object of ``ssmr sim mission`` (Table 5, both gamma readings)."""
 
+    law: str
+    mission: str
+    summary: MissionSummary
 
-def mission_record(law: str, mission: str, s: MissionSummary) -> dict[str, Any]:
-    """The JSON object of ``ssmr sim mission`` (Table 5 for one run, both gamma readings)."""
-    return {
-        "law": law,
-        "mission": mission,
-        "reached": int(s.reached),
-        "total": int(s.total),
-        "completed": bool(s.completed),
-        "gamma_pos": [finite_or_none(g) for g in s.gamma_pos],
-        "gamma_pose": [finite_or_none(g) for g in s.gamma_pose],
-        "gamma_pos_max": finite_or_none(s.gamma_pos_max),
-        "t_end": finite_or_none(s.t_end),
-        "path_length": finite_or_none(s.path_length),
-        "max_wheel_speed": finite_or_none(s.max_wheel_speed),
-    }
+    def as_dict(self) -> dict[str, Any]:
+        return {"law": self.law, "mission": self.mission, **to_json(self.summary)}
 
 
 def run_posture(
     law: Law, start: Pose, goal: Pose = ORIGIN, *, tol: float = 1e-3, **kw: Any
-) -> tuple[Trajectory, dict[str, Any]]:
+) -> tuple[Trajectory, PostureRun]:
     """Point stabilisation (Section 5.2), returning the trajectory and its record."""
     traj = simulate_posture(law, start, goal, tol=tol, **kw)
-    return traj, posture_record(law.name, start, goal, PostureSummary.of(traj))
-
-
-def mission_start(mission: Mission, start: Pose | None = None) -> Pose:
-    """The start pose of a mission run (:meth:`Mission.start_pose`)."""
-    return mission.start_pose(start)
+    return traj, PostureRun(law.name, start, goal, PostureSummary.of(traj))
 
 
 def run_mission(
     law: Law, mission: Mission, *, start: Pose | None = None, t_max: float = 300.0, **kw: Any
-) -> tuple[Trajectory, dict[str, Any]]:
-    """Algorithm 1 over a mission, returning the trajectory and its record."""
+) -> tuple[Trajectory, MissionRun]:
+    """Algorithm 1 over a mission from :meth:`Mission.start_pose`, with its record."""
     traj = simulate(
-        law, mission_start(mission, start), mission.waypoints, tolerance=mission.tolerance,
+        law, mission.start_pose(start), mission.waypoints, tolerance=mission.tolerance,
         goal_tolerance=mission.goal_tolerance, t_max=t_max, **kw,
     )
-    return traj, mission_record(law.name, mission.name, MissionSummary.of(traj))
+    return traj, MissionRun(law.name, mission.name, MissionSummary.of(traj))
 
 
 def region_headings(m: int) -> np.ndarray:
@@ -197,70 +174,87 @@ def region_total_steps(n: int, t_max: float, dt: float, control_dt: float | None
     return n * n_samples(t_max, dt, control_dt)[0]
 
 
-def _stats(a: np.ndarray) -> dict[str, float | None]:
-    a = a[np.isfinite(a)]
-    if a.size == 0:
-        return {"min": None, "median": None, "mean": None, "p95": None, "max": None}
-    return {
-        "min": float(a.min()), "median": float(np.median(a)), "mean": float(a.mean()),
-        "p95": float(np.percentile(a, 95)), "max": float(a.max()),
-    }
+@dataclass(frozen=True)
+class Stats:
+    """Order statistics of a sample; None when it is empty."""
+
+    min: float | None = None
+    median: float | None = None
+    mean: float | None = None
+    p95: float | None = None
+    max: float | None = None
+
+    @classmethod
+    def of(cls, a: np.ndarray) -> "Stats":
+        a = a[np.isfinite(a)]
+        if a.size == 0:
+            return cls()
+        return cls(float(a.min()), float(np.median(a)), float(a.mean()),
+                   float(np.percentile(a, 95)), float(a.max()))
 
 
-def region_record(region: Region) -> dict[str, Any]:
-    """The JSON object of ``ssmr sim region``.
+@dataclass(frozen=True)
+class HeadingStats:
+    """The map's numbers for one start heading."""
+
+    theta: float
+    converged_fraction: float
+    tau_median: float | None
+
+
+@dataclass(frozen=True)
+class RegionStats:
+    """The numbers of a stability map, the object of ``ssmr sim region``.
 
     - ``converged_fraction``: Sigma < tol before t_max;
     - ``reached_3pct_fraction``: Sigma fell to 3 % of Sigma_i (tau exists), converged or not;
     - ``heading_flipped_fraction``: the final heading error exceeds pi/2 (ended backwards);
-    - ``tau``: statistics of tau [s] over the converged starts;
-    - ``half_plane``: converged fraction for starts with X0 > goal X and X0 < goal X (the
-      sign of eq. 3's rho).
+    - ``tau``, ``t_end``: statistics [s] over the converged starts;
+    - ``half_plane``: converged fraction for starts with X0 > goal X (``x_pos``) and
+      X0 < goal X (``x_neg``), the sign of eq. 3's rho.
     """
+
+    law: str
+    grid: int
+    thetas: tuple[float, ...]
+    extent: float
+    goal: Pose
+    n: int
+    dt: float
+    control_dt: float | None
+    t_max: float
+    tol: float
+    x_icr: float
+    converged_fraction: float
+    reached_3pct_fraction: float
+    heading_flipped_fraction: float
+    tau: Stats
+    t_end: Stats
+    half_plane: dict[str, float | None]
+    per_heading: tuple[HeadingStats, ...]
+
+
+def region_stats(region: Region) -> RegionStats:
+    """The :class:`RegionStats` of a map."""
     r = region.result
     conv = r.converged
     eth = np.abs(wrap_angle(r.theta - region.goal.theta, _ARRAY))
     x0 = r.start[:, 0] - region.goal.x
-    per = []
-    cg = region.grid("converged")
-    tg = region.grid("tau")
-    for j, th in enumerate(region.thetas):
-        tj = tg[j][cg[j]]
-        per.append({
-            "theta": float(th),
-            "converged_fraction": float(cg[j].mean()),
-            "tau_median": finite_or_none(np.median(tj)) if tj.size else None,
-        })
-    return {
-        "law": region.law,
-        "grid": int(region.xs.size),
-        "thetas": [float(t) for t in region.thetas],
-        "extent": float((region.xs[-1] - region.xs[0]) / 2.0),
-        "goal": pose_record(region.goal),
-        "n": r.n,
-        "dt": r.dt,
-        "control_dt": r.control_dt,
-        "t_max": r.t_max,
-        "tol": r.tol,
-        "x_icr": region.params.x_icr,
-        "converged_fraction": r.converged_fraction,
-        "reached_3pct_fraction": float(np.mean(np.isfinite(r.tau))),
-        "heading_flipped_fraction": float(np.mean(eth > math.pi / 2)),
-        "tau": _stats(r.tau[conv]),
-        "t_end": _stats(r.t_end[conv]),
-        "half_plane": {
-            "x_pos": float(conv[x0 > 0].mean()) if np.any(x0 > 0) else None,
-            "x_neg": float(conv[x0 < 0].mean()) if np.any(x0 < 0) else None,
-        },
-        "per_heading": per,
-    }
-
-
-def laws_from(names: Sequence[str], params: ControlParams) -> dict[str, Law]:
-    """``{name: Law}`` for the given law names with shared parameters."""
-    return {n: make_law(n, params) for n in names}
-
-
-def table(records: Mapping[str, Sequence[Mapping[str, Any]]], key: str) -> dict[str, list[Any]]:
-    """``{law: [record[key] per case]}``."""
-    return {law: [r.get(key) for r in recs] for law, recs in records.items()}
+    cg, tg = region.grid("converged"), region.grid("tau")
+    per = tuple(
+        HeadingStats(float(th), float(cg[j].mean()),
+                     finite_or_none(np.median(tg[j][cg[j]])) if cg[j].any() else None)
+        for j, th in enumerate(region.thetas)
+    )
+    half = {"x_pos": float(conv[x0 > 0].mean()) if np.any(x0 > 0) else None,
+            "x_neg": float(conv[x0 < 0].mean()) if np.any(x0 < 0) else None}
+    return RegionStats(
+        law=region.law, grid=int(region.xs.size), thetas=tuple(float(t) for t in region.thetas),
+        extent=float((region.xs[-1] - region.xs[0]) / 2.0), goal=region.goal, n=r.n, dt=r.dt,
+        control_dt=r.control_dt, t_max=r.t_max, tol=r.tol, x_icr=region.params.x_icr,
+        converged_fraction=r.converged_fraction,
+        reached_3pct_fraction=float(np.mean(np.isfinite(r.tau))),
+        heading_flipped_fraction=float(np.mean(eth > math.pi / 2)),
+        tau=Stats.of(r.tau[conv]), t_end=Stats.of(r.t_end[conv]), half_plane=half,
+        per_heading=per,
+    )
