@@ -23,7 +23,7 @@ from typing import Sequence
 
 # slip and robot add `ssmr sim slip` and `ssmr sim robot` to the sim group.
 _MODULES = ("sim", "slip", "robot", "nodes", "bags", "bench", "calibrate", "discovery",
-            "fleet")
+            "fleet", "tune")
 
 
 class CliError(Exception):

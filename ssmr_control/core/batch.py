@@ -19,18 +19,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from ssmr_control.core._ops import ARRAY
-from ssmr_control.core.laws import Law
+from ssmr_control.core.laws import LAWS, Law
 from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
-__all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples"]
+__all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples", "GAIN_NAMES"]
+
+#: Gains that may differ from robot to robot (``simulate_batch(gains=...)``): a sweep over
+#: gain candidates x start poses is one batch.
+GAIN_NAMES = ("k1", "k2", "k_rho", "k_alpha", "k_beta")
 
 #: Robots per chunk: large enough to amortise Python overhead, small enough to stay in cache.
 DEFAULT_CHUNK = 2048  # robots per block: fits the caches (ssmr bench fastpaths)
@@ -81,6 +85,9 @@ class BatchResult:
         max_wheel_speed: ``max |v +- c w|`` over the run (eq. 20) [m/s].
         path_length: length of the sampled XY path [m].
         record: sub-sampled trajectories if requested, else None.
+        hunting: with ``hunting_radius``, the number of sign changes of the yaw-rate command
+            while the COG is within that radius of the goal (zero commands skipped, leaving
+            the disc breaks the chain), else None.
     """
 
     law: str
@@ -101,6 +108,7 @@ class BatchResult:
     max_wheel_speed: np.ndarray
     path_length: np.ndarray
     record: BatchRecord | None = None
+    hunting: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -138,6 +146,8 @@ def simulate_batch(
     record_robots: Any = None,
     progress: ProgressFn | None = None,
     workers: int = 1,
+    gains: Mapping[str, Any] | None = None,
+    hunting_radius: float | None = None,
 ) -> BatchResult:
     """Point stabilisation of N robots to ``goal``, each from its own start pose.
 
@@ -159,6 +169,10 @@ def simulate_batch(
         workers: processes to share the robots among (stdlib ``multiprocessing``, spawned,
             so nothing of the caller's threads is inherited). Results are identical to
             ``workers=1``; with several workers, progress is reported per finished block.
+        gains: per-robot values of some of :data:`GAIN_NAMES` (arrays of length N, or
+            scalars), replacing the law's; each must be > 0.
+        hunting_radius: count the yaw-rate sign changes within this distance of the goal [m]
+            (:attr:`BatchResult.hunting`).
     """
     if integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
@@ -175,12 +189,15 @@ def simulate_batch(
         raise ValueError("chunk must be >= 1")
     st = _as_starts(starts)
     n = st.shape[0]
+    gain_arrays = _check_gains(gains, n, law)
+    if hunting_radius is not None and not (hunting_radius > 0.0 and math.isfinite(hunting_radius)):
+        raise ValueError("hunting_radius must be > 0 and finite")
     goal = Pose(*map(float, goal))
     n_max, n_sub = n_samples(t_max, dt, control_dt)
     if workers > 1 and n >= 2 * chunk and record_every is None:
         return _parallel(law, st, goal, workers, progress, n_max, dict(
             tol=tol, dt=dt, control_dt=control_dt, t_max=t_max, integrator=integrator,
-            x_icr_plant=x_icr_plant, chunk=chunk))
+            x_icr_plant=x_icr_plant, chunk=chunk, hunting_radius=hunting_radius), gain_arrays)
     h = dt * n_sub
     out = {
         "converged": np.zeros(n, bool),
@@ -194,6 +211,8 @@ def simulate_batch(
         "max_wheel_speed": np.zeros(n),
         "path_length": np.zeros(n),
     }
+    if hunting_radius is not None:
+        out["hunting"] = np.zeros(n, int)
     rec = None
     if record_every is not None:
         if record_every < 1:
@@ -208,7 +227,7 @@ def simulate_batch(
             _run_chunk(law, st, lo, min(n, lo + chunk), goal, tol, dt, n_sub, n_max, h,
                        INTEGRATORS[integrator],
                        law.params.x_icr if x_icr_plant is None else float(x_icr_plant),
-                       out, rec, record_every, progress)
+                       out, rec, record_every, progress, gain_arrays, hunting_radius)
     record = None
     if rec is not None:
         record = BatchRecord(robots=rec["robots"], t=rec["ks"] * h, x=rec["x"], y=rec["y"],
@@ -223,9 +242,16 @@ def _run_chunk(
     law: Law, st: np.ndarray, lo: int, hi: int, goal: Pose, tol: float, dt: float, n_sub: int,
     n_max: int, h: float, step_fn: Any, x_icr: float, out: dict[str, np.ndarray],
     rec: dict[str, Any] | None, record_every: int | None, progress: ProgressFn | None,
+    gain_arrays: dict[str, np.ndarray] | None = None, hunting_radius: float | None = None,
 ) -> None:
     """Simulate robots ``lo:hi`` to completion, writing their summaries into ``out``."""
     p = law.params
+    gw = None if not gain_arrays else {k: a[lo:hi].copy() for k, a in gain_arrays.items()}
+    fn = LAWS[law.name] if gw is not None else None
+    hunt = hunting_radius is not None
+    r2 = float(hunting_radius) ** 2 if hunt else 0.0
+    h_count = np.zeros(hi - lo, int)
+    h_last = np.zeros(hi - lo)
     c, chi = p.c, p.chi
     lift = p.deadband_v > 0.0 or p.deadband_w > 0.0
     idx = np.arange(lo, hi)
@@ -250,7 +276,10 @@ def _run_chunk(
             break
         ex, ey, eth = target_frame_error(x, y, th, goal.x, goal.y, goal.theta, ARRAY)
         s = np.sqrt(ex * ex + ey * ey + eth * eth)
-        v, w = law.batch(ex, ey, eth)
+        if gw is None:
+            v, w = law.batch(ex, ey, eth)
+        else:
+            v, w = fn(ex, ey, eth, _Gains(p, gw), ARRAY)  # type: ignore[misc]
         v, w, _ = saturate(v, w, c * chi, p.v_max, ARRAY)
         w = w * chi  # the bridge's command (see follower._finish)
         if lift:
@@ -271,6 +300,11 @@ def _run_chunk(
             pending &= ~new
         # max(|v - c w|, |v + c w|) of eq. 20 is |v| + c |w|
         vmax_w = np.maximum(vmax_w, np.abs(v) + c * np.abs(w))
+        if hunt:
+            inside = (x - goal.x) ** 2 + (y - goal.y) ** 2 <= r2
+            sw = np.where(w > 1e-9, 1.0, np.where(w < -1e-9, -1.0, 0.0))
+            h_count += inside & (sw != 0.0) & (h_last != 0.0) & (sw != h_last)
+            h_last = np.where(inside, np.where(sw != 0.0, sw, h_last), 0.0)
         if rec is not None and k % record_every == 0:  # type: ignore[operator]
             j = k // record_every  # type: ignore[operator]
             m = rmap >= 0
@@ -293,6 +327,8 @@ def _run_chunk(
             out["theta"][ids] = th[stop]
             out["max_wheel_speed"][ids] = vmax_w[stop]
             out["path_length"][ids] = plen[stop]
+            if hunt:
+                out["hunting"][ids] = h_count[stop]
             if rec is not None:
                 _fill_record_tail(rec, rmap[stop], x[stop], y[stop], th[stop], k, record_every)
             if progress is not None:
@@ -303,6 +339,10 @@ def _run_chunk(
             idx, x, y, th, v, w = idx[keep], x[keep], y[keep], th[keep], v[keep], w[keep]
             tau_thr, vmax_w, plen = tau_thr[keep], vmax_w[keep], plen[keep]
             tau_w, pending = tau_w[keep], pending[keep]
+            if hunt:
+                h_count, h_last = h_count[keep], h_last[keep]
+            if gw is not None:
+                gw = {kk: a[keep] for kk, a in gw.items()}
             if rmap is not None:
                 rmap = rmap[keep]
             if idx.size == 0:
@@ -350,9 +390,37 @@ def _fill_record_tail(
     rec["theta"][j0:, c] = th[m]
 
 
+class _Gains:
+    """The law's parameters with some gains replaced by per-robot arrays (the working set)."""
+
+    def __init__(self, base: Any, arrays: dict[str, np.ndarray]) -> None:
+        self._base = base
+        self.__dict__.update(arrays)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._base, name)
+
+
+def _check_gains(gains: Mapping[str, Any] | None, n: int, law: Law) -> dict[str, np.ndarray] | None:
+    """Per-robot gain arrays of length ``n``, checked (names, finiteness, > 0)."""
+    if not gains:
+        return None
+    if law.name not in LAWS:
+        raise ValueError(f"law {law.name!r} has no batch path")
+    out = {}
+    for name, val in gains.items():
+        if name not in GAIN_NAMES:
+            raise ValueError(f"gains: {name!r} is not one of {', '.join(GAIN_NAMES)}")
+        a = np.broadcast_to(np.asarray(val, float), (n,)).copy()
+        if not np.all(np.isfinite(a) & (a > 0.0)):
+            raise ValueError(f"gains: {name} must be finite and > 0 for every robot")
+        out[name] = a
+    return out
+
+
 def _parallel(
     law: Law, st: np.ndarray, goal: Pose, workers: int, progress: ProgressFn | None, n_max: int,
-    kw: dict[str, Any],
+    kw: dict[str, Any], gain_arrays: dict[str, np.ndarray] | None = None,
 ) -> BatchResult:
     """Split the robots into blocks, simulate them in ``workers`` processes, concatenate."""
     import multiprocessing
@@ -365,7 +433,8 @@ def _parallel(
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futs = {
-            pool.submit(simulate_batch, law, st[a:b], goal, **kw): i
+            pool.submit(simulate_batch, law, st[a:b], goal, **kw,
+                        gains=None if gain_arrays is None else {k: g[a:b] for k, g in gain_arrays.items()}): i
             for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))
         }
         from concurrent.futures import as_completed
@@ -378,6 +447,8 @@ def _parallel(
     done = [p for p in parts if p is not None]
     first = done[0]
     cat = {name: np.concatenate([getattr(p, name) for p in done]) for name in _ARRAY_FIELDS}
+    if first.hunting is not None:
+        cat["hunting"] = np.concatenate([p.hunting for p in done])  # type: ignore[misc]
     return BatchResult(
         law=first.law, start=st, goal=goal, tol=first.tol, dt=first.dt, control_dt=first.control_dt,
         t_max=first.t_max, record=None, **cat,
