@@ -6,17 +6,20 @@
 
 The children get the caller's environment unchanged (``ROS_DOMAIN_ID``,
 ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_DISCOVERY_SERVER`` are the caller's business). The
-controller starts with ``autostart:=false``. Readiness needs no graph introspection, so it
+controller starts with ``autostart:=false``. Readiness does not need the full graph, so it
 also holds for a discovery-server client, which only learns about the endpoints it matches:
 the monitor has received odometry and the controller's latched status (with its mission),
-and ``/controller/start`` is matched. Then :meth:`Bringup.start_mission` calls it, so the
-whole run is recorded from its first sample. A node that does not come up within the
-start-up timeout is named, with what is missing and the likely cause
+and ``/controller/start`` is matched. Only the robot's ``cmd_vel`` subscription, which no
+sample shows, is read from the graph, and only without a discovery server. Then
+:meth:`Bringup.start_mission` calls ``/controller/start``, so the whole run is recorded from
+its first sample. A node that does not come up within the start-up timeout is named, with
+what is missing and the likely cause
 (:func:`~.discovery.likely_causes`).
 """
 
 from __future__ import annotations
 
+import os
 import re
 import tempfile
 import time
@@ -233,6 +236,12 @@ class Bringup:
         robot, controller = [], []
         if not rec.odom:
             robot.append(f"no odometry on {ns}/odom")
+        # The one thing no sample shows before the start: the robot's cmd_vel subscription.
+        # It is read from the graph where the graph is complete: a discovery-server client
+        # only learns about its own matches.
+        graph = not os.environ.get("ROS_DISCOVERY_SERVER")
+        if graph and self.monitor.count_subscribers("cmd_vel") < 2:     # the robot and us
+            robot.append(f"no subscription of {ns}/cmd_vel")
         st = rec.last_status
         if st is None:
             controller.append(f"no status on {ns}/controller/status")

@@ -38,8 +38,10 @@ PLAN_QOS = QoSProfile(history=_LAST, depth=5, reliability=_RELIABLE)
 CLOCK_QOS = QoSProfile(history=_LAST, depth=10, reliability=_RELIABLE)
 
 #: Observers observe, they do not control: deep reader queues, so that a busy machine (a
-#: lock-step run at 15x real time) delays samples rather than overwriting them.
-OBS_SENSOR_QOS = QoSProfile(history=_LAST, depth=1000, reliability=SENSOR_QOS.reliability)
+#: lock-step run at 30x real time) delays samples rather than overwriting them. Odometry is
+#: read reliably (the fake robot's writer is reliable): a best-effort reader stalled on a
+#: loaded machine lost consecutive samples next to a way-point, which inflated gamma.
+OBS_SENSOR_QOS = QoSProfile(history=_LAST, depth=1000, reliability=_RELIABLE)
 OBS_CMD_QOS = QoSProfile(history=_LAST, depth=1000, reliability=CMD_QOS.reliability)
 OBS_STATUS_QOS = QoSProfile(history=_LAST, depth=100, reliability=_RELIABLE,
                             durability=LATCHED_QOS.durability)
