@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import time
@@ -24,9 +23,10 @@ import yaml
 
 from ssmr_control.io.bag import Bag, BagError
 from ssmr_control.io.bag_run import load_run
-from ssmr_control.orchestration.procs import Session
+from ssmr_control.orchestration.procs import Session, start_child
 
 N = 40
+SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
 
 
 class Dds(Session):
@@ -187,12 +187,8 @@ def test_ssmr_record_sigint_loses_nothing(dds: Dds, tmp_path: Path) -> None:
 
     pub = dds.pub_node.create_publisher(Twist, "/cmd_vel", QoSProfile(
         history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE))
-    proc = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())",
-         "record", str(bag), "--topics", "/cmd_vel:geometry_msgs/msg/Twist", "/controller/mission",
-         "--storage", "sqlite3"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
+    rec = start_child("record", [*SSMR, "record", str(bag), "--topics", "/cmd_vel:geometry_msgs/msg/Twist",
+                                 "/controller/mission", "--storage", "sqlite3"], tmp_path / "record.log")
     try:
         assert dds.spin_until(lambda: pub.get_subscription_count() >= 1, 30.0), "the recorder never subscribed"
         for k in range(500):                              # a burst larger than any queue depth
@@ -200,13 +196,10 @@ def test_ssmr_record_sigint_loses_nothing(dds: Dds, tmp_path: Path) -> None:
             m.linear.x = float(k)
             pub.publish(m)
         assert pub.wait_for_all_acked(Duration(seconds=10.0))
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, err
+        code = rec.stop()                                 # SIGINT at once
+    err = rec.log.read_text()
+    assert code == 0, err
     assert "Traceback" not in err
     with Bag(bag) as b:
         assert b.topics["/cmd_vel"].count == 500 and b.topics["/controller/mission"].count == 1
@@ -215,11 +208,8 @@ def test_ssmr_record_sigint_loses_nothing(dds: Dds, tmp_path: Path) -> None:
 
 
 def test_ssmr_record_duration_with_nothing_to_record(tmp_path: Path) -> None:
-    p = subprocess.run(
-        [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())",
-         "record", str(tmp_path / "quiet"), "--duration", "0.5", "--wait", "0.1"],
-        capture_output=True, text=True, timeout=60,
-    )
+    p = subprocess.run([*SSMR, "record", str(tmp_path / "quiet"), "--duration", "0.5", "--wait", "0.1"],
+                       capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     assert "never appeared on the graph" in p.stderr
     with Bag(tmp_path / "quiet") as b:

@@ -1,8 +1,8 @@
 """The reference for ``ssmr bench latency``: a bare rclpy node that echoes odometry.
 
 It subscribes ``odom`` and, for each message, publishes a fixed command on ``cmd_vel`` with
-the same QoS and message type as the controller (:data:`~ssmr_control.ros.controller.SENSOR_QOS`
-in, :data:`~ssmr_control.ros.controller.CMD_QOS` out, TwistStamped). The only thing it
+the same QoS and message type as the controller (:data:`~ssmr_control.ros.qos.SENSOR_QOS`
+in, :data:`~ssmr_control.ros.qos.CMD_QOS` out, TwistStamped). The only thing it
 copies is the odometry header stamp into the command's header, so the driver can pair each
 command with the odometry that caused it. No control, no checks: this is the floor that
 rclpy and DDS set on loopback.
@@ -16,7 +16,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from ssmr_control.ros.controller import CMD_QOS, SENSOR_QOS
+from ssmr_control.ros.qos import CMD_QOS, SENSOR_QOS
 
 __all__ = ["EchoNode", "ECHO_V", "ECHO_W"]
 
