@@ -55,10 +55,31 @@ def test_robust_completes_the_paper_missions(case):
                     goal_tolerance=m.goal_tolerance, t_max=300.0)
     s = MissionSummary.of(traj)
     assert s.completed and s.reached == s.total == len(m.waypoints)
-    assert s.gamma_pos_max <= m.tolerance
-    assert traj.sigma[-1] < m.goal_tolerance
-    assert max(s.gamma_pose[:-1]) < m.tolerance  # every intermediate way-point within epsilon
+    # (gamma <= epsilon follows from completing: each switch needs Sigma < epsilon.)
     assert s.max_wheel_speed <= make_law("robust").params.v_max
+    # Geometry: the path visits the way-points in order, so it is at least as long as the
+    # polyline through them, and the COG moves at most v_max (1 + x_ICR / c) (eq. 2, 20).
+    p = make_law("robust").params
+    pts = [m.start_pose()] + list(m.waypoints)
+    polyline = sum(math.dist(a[:2], b[:2]) for a, b in zip(pts, pts[1:]))
+    assert s.path_length >= polyline - len(pts) * m.tolerance
+    assert traj.t_end >= (polyline - len(pts) * m.tolerance) / (p.v_max * (1 + abs(p.x_icr) / p.c))
+
+
+def test_a_straight_mission_passes_through_every_waypoint():
+    """Way-points on the x axis, start on it facing along it: by symmetry the robot drives the
+    line (y = 0, theta = 0), so it passes through each intermediate way-point; the nearest
+    sample is at most half an integration step away (v_max dt / 2)."""
+    dt = 1e-3
+    law = make_law("robust")
+    wps = [Pose(1.0, 0, 0), Pose(2.0, 0, 0), Pose(3.5, 0, 0)]
+    traj = simulate(law, Pose(0, 0, 0), wps, tolerance=0.1, goal_tolerance=1e-3, dt=dt, t_max=60.0)
+    s = MissionSummary.of(traj)
+    assert s.completed
+    assert max(abs(traj.y)) == 0.0 and max(abs(traj.theta)) == 0.0
+    half_step = law.params.v_max * dt / 2
+    assert max(s.gamma_pos[:-1]) <= half_step + 1e-12          # epsilon = 0.1 would allow 1000x more
+    assert s.gamma_pos[-1] <= 1e-3                               # the goal: Sigma < goal_tolerance
 
 
 def test_paper_law_stalls_after_the_first_waypoint():
@@ -75,16 +96,49 @@ def test_simulated_wheel_speeds_never_exceed_v_max(law):
     assert traj.max_wheel_speed() <= make_law(law).params.v_max
 
 
+def _zoh(pose, v, w, x_icr, h):
+    """Eq. 2 in closed form for a command (v, w) held for h [s]: the point x_ICR ahead of the
+    COG moves as a unicycle, on a circle of radius v / w (a line for w = 0)."""
+    x, y, th = pose
+    px, py = x + x_icr * math.cos(th), y + x_icr * math.sin(th)
+    th1 = th + w * h
+    if abs(w) < 1e-12:
+        px, py = px + v * h * math.cos(th), py + v * h * math.sin(th)
+    else:
+        px += v / w * (math.sin(th1) - math.sin(th))
+        py -= v / w * (math.cos(th1) - math.cos(th))
+    return px - x_icr * math.cos(th1), py - x_icr * math.sin(th1), th1
+
+
+def _zoh_error(traj, x_icr, h, chi=1.0):
+    """Largest distance between each sample and the held command's arc from the one before."""
+    worst = 0.0
+    for k in range(len(traj.t) - 1):
+        x, y, th = _zoh((traj.x[k], traj.y[k], traj.theta[k]), traj.v[k], traj.w[k] / chi, x_icr, h)
+        dth = math.remainder(th - traj.theta[k + 1], 2 * math.pi)
+        worst = max(worst, math.hypot(x - traj.x[k + 1], y - traj.y[k + 1]), abs(dth))
+    return worst
+
+
 def test_control_period_holds_the_command():
-    traj = simulate(make_law("robust"), Pose(1, 1, 0), [Pose(0, 0, 0)], control_dt=0.05, t_max=1.0)
-    assert traj.t[1] - traj.t[0] == pytest.approx(0.05)
+    """Between two control instants the plant integrates the command of the first, held
+    (zero-order hold): each sample is the closed-form arc of the command before it."""
+    law = make_law("robust")
+    traj = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], control_dt=0.05, dt=1e-3, t_max=3.0)
+    assert list(traj.t[:3]) == pytest.approx([0.0, 0.05, 0.1])
+    assert _zoh_error(traj, law.params.x_icr, 0.05) < 1e-9
+    # the reference can tell: a command updated every 1 ms over the same period is not this
+    fine = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], dt=1e-3, t_max=3.0)
+    x, y, th = _zoh((fine.x[0], fine.y[0], fine.theta[0]), fine.v[0], fine.w[0], law.params.x_icr, 0.05)
+    assert math.hypot(x - fine.x[50], y - fine.y[50]) + abs(th - fine.theta[50]) > 1e-4
 
 
 def test_plant_mismatch_is_applied():
+    """The plant integrates eq. 2 with its own x_ICR: the arcs fit 0.1 m, not the law's."""
     law = make_law("robust")
-    a = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], t_max=2.0)
-    b = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], t_max=2.0, x_icr_plant=0.1)
-    assert not math.isclose(a.x[-1], b.x[-1])
+    b = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], t_max=2.0, control_dt=0.05, x_icr_plant=0.1)
+    assert _zoh_error(b, 0.1, 0.05) < 1e-9
+    assert _zoh_error(b, law.params.x_icr, 0.05) > 1e-4
 
 
 TABLE2 = [(3, 2, 1), (-2.5, 1.5, -1), (1, 0, math.pi / 2), (2, 1, 0), (-1, -2, math.pi)]

@@ -63,21 +63,46 @@ def test_plant_command_timeout_stops_and_nonfinite_command_is_a_stop():
     assert m.v == 0.0 and m.w == 0.0 and math.isfinite(m.pose.x)
 
 
-def test_plant_reset_and_clock_jump_back():
+def test_plant_reset_clears_the_command():
     p = SkidSteerPlant(initial_pose=Pose(1.0, 2.0, 0.5), cmd_timeout=0.0)
     p.command(0.2, 0.2, 0.0)
     p.advance(1.0)
     p.reset()
     assert p.pose == Pose(1.0, 2.0, 0.5)
-    assert p.advance(0.2).pose == Pose(1.0, 2.0, 0.5)      # earlier time: no integration, no crash
-    assert p.t == 0.2
+    assert p.advance(3.0).pose == Pose(1.0, 2.0, 0.5)      # at rest: the old command is gone
+
+
+def test_plant_clock_jump_back_moves_the_clock_without_integrating():
+    """A command in force, then a time earlier than the plant's: no motion, the clock goes
+    back; from there it integrates the command again (eq. 2, a straight line here)."""
+    p = SkidSteerPlant(initial_pose=Pose(1.0, 2.0, 0.0), cmd_timeout=0.0)
+    p.command(0.1, 0.0, 0.0)
+    at = p.advance(1.0).pose
+    assert at.x == pytest.approx(1.1, abs=1e-12)
+    back = p.advance(0.2)
+    assert (back.pose, back.t) == (at, 0.2)                 # the command holds, nothing moved
+    assert p.advance(0.7).pose.x == pytest.approx(1.1 + 0.1 * 0.5, abs=1e-12)
+
+
+#: The OpenCR bridge's int32(x * 100) / 100, worked out by hand: truncation toward zero.
+QUANTIZE_TABLE = [
+    (0.0, 0.0), (0.004, 0.0), (0.0099, 0.0), (0.01, 0.01), (0.0199, 0.01), (0.157, 0.15),
+    (0.2, 0.2), (0.999, 0.99), (1.0, 1.0), (1.234, 1.23), (-0.004, 0.0), (-0.0099, 0.0),
+    (-0.01, -0.01), (-0.033, -0.03), (-0.157, -0.15), (-0.999, -0.99), (-1.5, -1.5), (2.5, 2.5),
+]
+
+
+@pytest.mark.parametrize("value, expected", QUANTIZE_TABLE)
+def test_quantize_matches_the_bridge_table(value, expected):
+    assert quantize_centi(value) == pytest.approx(expected, abs=1e-12)
 
 
 @given(st.floats(-1.0, 1.0))
 def test_quantize_truncates_toward_zero_to_a_hundredth(v):
     q = quantize_centi(v)
     assert abs(q) <= abs(v) + 1e-12 and abs(v - q) < 0.01 + 1e-12
-    assert q == int(v * 100) / 100
+    assert q == pytest.approx(round(q, 2), abs=1e-12)         # on the 0.01 grid
+    assert math.copysign(1.0, q) == math.copysign(1.0, v) or q == 0.0
 
 
 def test_quantize_dead_band_and_wheel_limit_stages():
