@@ -193,6 +193,8 @@ class ControllerCore:
             self.runner.reason = "waiting for odometry"
             out: tuple[float, float] | None = (0.0, 0.0)
         else:
+            if pose is not None and self.runner.reason == "waiting for odometry":
+                self.runner.reason = "odometry received: running"
             out = self.runner.tick(now, pose, age)
         return None if out is None else self.output(*out, now=now)
 
