@@ -131,6 +131,15 @@ def bringup_command(s: Sample, bag_dir: Path) -> list[str]:
             *s.bringup_args]
 
 
+def _run(what: str, cmd: list[str], timeout: float, say: Callable[[str], None]) -> str:
+    """Run ``cmd``; its stdout, or BagError naming ``what`` with the end of its stderr."""
+    say(" ".join(cmd))
+    done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=timeout)
+    if done.returncode != 0:
+        raise BagError(f"{what} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return done.stdout
+
+
 def generate(name: str, out_dir: str | Path, *, force: bool = False,
              progress: Callable[[str], None] | None = None) -> Path:
     """Make sample ``name`` in ``out_dir`` (see the module docstring); returns the bag path."""
@@ -150,27 +159,15 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
             if not src.exists():
                 raise BagError(f"{s.name} is converted from {src}, which does not exist: "
                                f"generate {s.convert_from} first")
-            cmd = [str(Path(sys.executable).parent / "rosbags-convert"), "--src", str(src),
-                   "--dst", str(bag), "--dst-storage", s.storage]
-            say(" ".join(cmd))
-            subprocess.run(cmd, check=True, capture_output=True)
+            convert = str(Path(sys.executable).parent / "rosbags-convert")
+            _run(f"{s.name}: rosbags-convert", [convert, "--src", str(src), "--dst", str(bag),
+                                                "--dst-storage", s.storage], 600.0, say)
         elif s.simulate:
-            cmd = [sys.executable, "-c", _SSMR, "bag", "simulate", str(mission_path(s.mission)),
-                   str(bag), "--law", s.law]
-            say(" ".join(cmd))
-            done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600)
-            if done.returncode != 0:
-                raise BagError(f"{s.name}: ssmr bag simulate failed ({done.returncode}):\n"
-                               f"{done.stderr[-2000:]}")
+            _run(f"{s.name}: ssmr bag simulate", [sys.executable, "-c", _SSMR, "bag", "simulate",
+                 str(mission_path(s.mission)), str(bag), "--law", s.law], 600.0, say)
         elif s.noise is None:
-            cmd = bringup_command(s, bag)
-            say(" ".join(cmd))
-            done = subprocess.run(cmd, check=False, capture_output=True, text=True,
-                                  timeout=s.timeout + 120)
-            if done.returncode != 0:
-                raise BagError(f"{s.name}: ssmr bringup failed ({done.returncode}):\n"
-                               f"{done.stderr[-2000:]}")
-            live = json.loads(done.stdout.strip().splitlines()[-1])
+            printed = _run(f"{s.name}: ssmr bringup", bringup_command(s, bag), s.timeout + 120, say)
+            live = json.loads(printed.strip().splitlines()[-1])
         else:
             say(f"{s.name}: fake_robot -> noise/latency relay -> controller, recorded")
             live = _run_noisy(s, bag, say)
