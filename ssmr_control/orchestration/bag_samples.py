@@ -166,7 +166,8 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
             _run(f"{s.name}: ssmr bag simulate", [sys.executable, "-c", _SSMR, "bag", "simulate",
                  str(mission_path(s.mission)), str(bag), "--law", s.law], 600.0, say)
         elif s.noise is None:
-            printed = _run(f"{s.name}: ssmr bringup", bringup_command(s, bag), s.timeout + 120, say)
+            printed = _run(f"{s.name}: ssmr bringup", bringup_command(s, bag),
+                           s.timeout + 120, say)
             live = json.loads(printed.strip().splitlines()[-1])
         else:
             say(f"{s.name}: fake_robot -> noise/latency relay -> controller, recorded")
