@@ -50,6 +50,7 @@ def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str
     starts = start_poses(n, extent)
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     scalar_steps = 0
     finals = []
     for p in starts[:n_scalar]:
@@ -57,10 +58,13 @@ def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str
         scalar_steps += int(traj.t.size)
         finals.append((traj.x[-1], traj.y[-1], traj.theta[-1], traj.t_end))
     scalar_s = time.perf_counter() - t0
+    scalar_cpu = time.process_time() - c0
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     res = simulate_batch(lw, starts, tol=tol, dt=dt, t_max=t_sim, workers=workers)
     batch_s = time.perf_counter() - t0
+    batch_cpu = time.process_time() - c0
     batch_steps = int(np.sum(np.rint(res.t_end / res.control_dt) + 1))
 
     f = np.asarray(finals)
@@ -74,6 +78,11 @@ def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str
         "scalar_steps_per_s": scalar_rate,
         "batch_steps_per_s": batch_rate,
         "ratio": batch_rate / scalar_rate,
+        # the same in CPU time of this process (less disturbed by other work on a shared
+        # machine; with workers > 1 the batch's CPU is in the children and this is not comparable)
+        "scalar_cpu_s": scalar_cpu, "batch_cpu_s": batch_cpu,
+        "ratio_cpu": (batch_steps / batch_cpu) / (scalar_steps / scalar_cpu)
+        if workers == 1 and batch_cpu > 0 and scalar_cpu > 0 else None,
         "max_abs_diff_vs_scalar": float(np.max(np.abs(f - b))),
     }
 

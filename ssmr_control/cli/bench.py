@@ -148,7 +148,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
         f"  batch        {r['batch_steps_per_s']:>12.4g}   ({r['n']} robots, {r['workers']} worker(s), "
         f"{r['batch_wall_s']:.2f} s)\n"
         f"  ratio        {r['ratio']:>12.1f} x   (goal >= 50; batch vs scalar on the shared poses: "
-        f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"))
+        f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"
+        + (f"\n  ratio (CPU)  {r['ratio_cpu']:>12.1f} x   (process CPU time of each side)"
+           if r.get("ratio_cpu") else "")))
 
 
 def cmd_region(args: argparse.Namespace) -> int:

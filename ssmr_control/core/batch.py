@@ -287,13 +287,16 @@ def _run_chunk(
         done = s < tol
         # a stopped robot commands zero; a non-finite pose or command is zero as well
         ok = np.isfinite(s) & np.isfinite(v) & np.isfinite(w) & ~done
-        v = np.where(ok, v, 0.0)
-        w = np.where(ok, w, 0.0)
+        if not ok.all():  # the common case needs no masking
+            v = np.where(ok, v, 0.0)
+            w = np.where(ok, w, 0.0)
         if k == 0:
             tau_thr = TAU_FRACTION * s
             out["sigma_i"][idx] = s
         else:
-            plen += np.hypot(x - px, y - py)
+            ddx = x - px
+            ddy = y - py
+            plen += np.sqrt(ddx * ddx + ddy * ddy)  # np.hypot is several times slower
         new = pending & (s <= tau_thr)
         if new.any():
             tau_w[new] = k * h
