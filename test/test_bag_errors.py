@@ -2,8 +2,8 @@
 
 Cases: a missing topic (the message lists the bag's topics), a truncated or
 corrupt bag (cut files, random bytes, flipped bytes), an empty bag, timestamps out of
-order. Plus fuzzing: arbitrary truncations and byte flips of a sample bag never
-crash the reader or the evaluation.
+order. Plus fuzzing: arbitrary truncations and byte flips of a sample bag are refused with a
+message naming the bag and the damage, or read as the original but for what was damaged.
 """
 
 from __future__ import annotations
@@ -157,36 +157,81 @@ def test_no_traceback_from_the_console(tmp_path: Path) -> None:
     assert p.stderr.startswith("ssmr: error:") and "Traceback" not in p.stderr
 
 
-def _load_or_error(bag: Path) -> None:
+#: What a damaged bag may be refused for: each message names the bag and one of these.
+DAMAGE = ("cannot open the bag", "cannot read messages", "corrupt message", "timestamps out of order",
+          "truncated or corrupt", "the bag is empty", "has no messages", "is non-finite",
+          "the mission recorded in the bag is invalid", "no nav_msgs/msg/Odometry topic")
+
+
+@pytest.fixture(scope="module")
+def originals() -> dict[Path, object]:
+    return {src: load_run(src).run for src in (SAMPLE, SAMPLE_DB3)}
+
+
+def _damaged_run(bag: Path):
+    """The loaded run of a damaged bag, or ``None`` when it is refused (with a message that
+    names the bag and the damage: checked here)."""
     try:
-        run = load_run(bag)
-        evaluate(run.run, run.mission.waypoints if run.mission else None)
-    except BagError:
+        return load_run(bag)
+    except BagError as exc:
+        msg = str(exc)
+        assert str(bag) in msg, msg
+        assert any(d in msg for d in DAMAGE), msg
+        return None
+
+
+def _evaluates(loaded) -> None:
+    """The evaluation of what was read either works or refuses with its own error."""
+    from ssmr_control.evaluation.run import EvaluationError
+
+    try:
+        evaluate(loaded.run, loaded.mission.waypoints if loaded.mission else None)
+    except EvaluationError:
         pass
-    except Exception as exc:  # the evaluation may refuse an empty window, with its own error
-        from ssmr_control.evaluation.run import EvaluationError
-
-        assert isinstance(exc, EvaluationError), repr(exc)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.floats(0.0, 1.0), st.sampled_from([SAMPLE, SAMPLE_DB3]))
-def test_fuzzed_truncations_never_crash(tmp_path_factory: pytest.TempPathFactory, fraction: float, src: Path) -> None:
+def test_fuzzed_truncations_are_refused_or_lose_only_the_tail(tmp_path_factory: pytest.TempPathFactory,
+                                                              originals: dict, fraction: float, src: Path) -> None:
     bag = _copy(src, tmp_path_factory.mktemp("fuzz") / "b")
     f = _storage_file(bag)
     data = f.read_bytes()
     f.write_bytes(data[: int(len(data) * fraction)])
-    _load_or_error(bag)
+    loaded = _damaged_run(bag)
+    if loaded is None:
+        return
+    run, o = loaded.run, originals[src]
+    n = run.t.size
+    assert 0 < n <= o.t.size                                   # a prefix of the odometry, exactly
+    assert run.t_origin_ns == o.t_origin_ns
+    np.testing.assert_array_equal(run.t, o.t[:n])
+    np.testing.assert_array_equal(run.x, o.x[:n])
+    np.testing.assert_array_equal(run.theta, o.theta[:n])
+    _evaluates(loaded)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True), st.integers(0, 255)), min_size=1, max_size=8),
        st.sampled_from([SAMPLE, SAMPLE_DB3]))
-def test_fuzzed_byte_flips_never_crash(tmp_path_factory: pytest.TempPathFactory, flips: list, src: Path) -> None:
+def test_fuzzed_byte_flips_are_refused_or_change_at_most_one_sample_each(
+        tmp_path_factory: pytest.TempPathFactory, originals: dict, flips: list, src: Path) -> None:
     bag = _copy(src, tmp_path_factory.mktemp("flip") / "b")
     f = _storage_file(bag)
     data = bytearray(f.read_bytes())
     for where, value in flips:
         data[int(where * len(data))] = value
     f.write_bytes(bytes(data))
-    _load_or_error(bag)
+    loaded = _damaged_run(bag)
+    if loaded is None:
+        return
+    run, o = loaded.run, originals[src]
+    # A flipped byte is in one message at most: the odometry read is the original's, but for
+    # as many samples as there were flips (changed, or dropped as non-finite).
+    assert o.t.size - len(flips) <= run.t.size <= o.t.size
+    assert np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.y)) and np.all(np.diff(run.t) >= 0)
+    if run.t.size == o.t.size:
+        changed = int(np.count_nonzero((run.x != o.x) | (run.y != o.y) | (run.theta != o.theta)
+                                       | (run.t != o.t)))
+        assert changed <= len(flips), changed
+    _evaluates(loaded)
