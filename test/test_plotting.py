@@ -1,4 +1,8 @@
-"""Figures are written as valid PNGs, with the panels the arguments ask for."""
+"""Figures are written as valid PNGs, and they draw what they are given.
+
+Each figure is also inspected before it is written (``plotting.save`` is wrapped): the data of
+the drawn lines are the run's, a missing value is marked, a panel exists when asked for.
+"""
 
 from __future__ import annotations
 
@@ -24,24 +28,59 @@ def _shape(path):
     return mpimg.imread(path).shape
 
 
+@pytest.fixture
+def figs(monkeypatch):
+    """The figures the plotting functions write, kept for inspection."""
+    kept = []
+    real = plotting.save
+
+    def keep(fig, path):
+        kept.append(fig)
+        return real(fig, path)
+
+    monkeypatch.setattr(plotting, "save", keep)
+    return kept
+
+
+def _lines_with(fig, x, y):
+    """Lines of ``fig`` whose data is exactly (x, y) (NaN where the input has NaN)."""
+    out = []
+    for ax in fig.axes:
+        for ln in ax.get_lines():
+            xd, yd = np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)
+            if xd.shape == np.shape(x) and np.array_equal(xd, x, equal_nan=True) and \
+                    np.array_equal(yd, y, equal_nan=True):
+                out.append(ln)
+    return out
+
+
 def test_agg_backend_is_used():
     import matplotlib
 
     assert matplotlib.get_backend().lower() == "agg"
 
 
-def test_figure_run_optional_panels_make_the_figure_taller(tmp_path, run):
+def test_figure_run_optional_panels_make_the_figure_taller(tmp_path, run, figs):
     bare = plotting.figure_run(tmp_path / "a" / "bare.png", run.t, run.x, run.y, run.theta)
+    ref_x = run.x + 0.1
     full = plotting.figure_run(
         tmp_path / "full.png", run.t, run.x, run.y, run.theta, waypoints=run.waypoints,
         v=run.v, w=run.w, sigma=run.sigma, title="t",
-        reference={"t": run.t, "x": run.x + 0.1, "y": run.y, "theta": run.theta, "sigma": run.sigma},
+        reference={"t": run.t, "x": ref_x, "y": run.y, "theta": run.theta, "sigma": run.sigma},
     )
     assert bare.exists() and full.exists()
     assert _shape(full)[0] > 1.3 * _shape(bare)[0]
+    f_bare, f_full = figs
+    assert len(f_full.axes) > len(f_bare.axes) == 4             # XY and X, Y, theta
+    # the run's XY path and its states over time, solid; the reference dashed
+    assert [ln.get_linestyle() for ln in _lines_with(f_full, run.x, run.y)] == ["-"]
+    assert [ln.get_linestyle() for ln in _lines_with(f_full, ref_x, run.y)] == ["--"]
+    for data in (run.x, run.y, run.theta, run.v, run.w):
+        assert _lines_with(f_full, run.t, data), "a state or command over time is not drawn"
+    assert _lines_with(f_full, run.t, run.sigma)
 
 
-def test_figure_run_tolerates_nan_and_zero_sigma(tmp_path, run):
+def test_figure_run_tolerates_nan_and_zero_sigma(tmp_path, run, figs):
     sig = run.sigma.copy()
     sig[1] = 0.0
     sig[2] = math.nan
@@ -49,23 +88,56 @@ def test_figure_run_tolerates_nan_and_zero_sigma(tmp_path, run):
     x[3] = math.nan
     p = plotting.figure_run(tmp_path / "nan.png", run.t, x, run.y, run.theta, sigma=sig)
     _shape(p)
+    (fig,) = figs
+    # the NaN is drawn as a gap (kept in the data), not dropped or joined over
+    (xy,) = _lines_with(fig, x, run.y)
+    assert math.isnan(np.asarray(xy.get_xdata(), float)[3])
+    sigma_axes = [ax for ax in fig.axes if ax.get_yscale() == "log"]
+    assert len(sigma_axes) == 1
+    lo, hi = sigma_axes[0].get_ylim()
+    assert lo > 0.0 and math.isfinite(hi)                       # Sigma = 0 does not break the log axis
 
 
-def test_figure_compare_and_region(tmp_path, run):
-    p = plotting.figure_compare(tmp_path / "cmp.png", {"a": run, "b": {"t": run.t, "x": run.x, "y": run.y,
+def test_figure_compare_and_region(tmp_path, run, figs):
+    p = plotting.figure_compare(tmp_path / "cmp.png", {"a": run, "b": {"t": run.t, "x": run.x + 0.2, "y": run.y,
                                 "theta": run.theta, "sigma": run.sigma}}, run.waypoints, "cmp")
     _shape(p)
+    labels = {ln.get_label() for ax in figs[0].axes for ln in ax.get_lines()}
+    assert {"a", "b"} <= labels
+    assert _lines_with(figs[0], run.x + 0.2, run.y)
     xs = np.linspace(-1, 1, 5)
     th = np.array([0.0, 1.0, 2.0])
     conv = np.zeros((3, 5, 5), bool)
     tau = np.full((3, 5, 5), np.nan)
     conv[0, 2, 2] = True
     tau[0, 2, 2] = 3.0
+    tau[1, 0, 0] = 5.0                          # reached 3 % but did not converge: grey
     _shape(plotting.figure_region(tmp_path / "reg.png", xs, xs, th, conv, tau, title="r"))
+    fig = figs[-1]
+    panels = [ax for ax in fig.axes if ax.get_visible() and ax.images]
+    assert len(panels) == 3
+    titles = [ax.get_title() for ax in panels]
+    assert titles[0].endswith("4 % conv.") and titles[1].endswith("0 % conv.")   # 1 of 25
+    tau_img, fail_img = panels[0].images
+    shown = np.ma.filled(tau_img.get_array().astype(float), np.nan)
+    assert shown[2, 2] == 3.0 and np.isnan(shown).sum() == 24
+    fail = np.ma.filled(panels[1].images[1].get_array().astype(float), np.nan)
+    assert fail[0, 0] == 0.0 and fail[1, 1] == 1.0               # grey (partial) vs red (failed)
+    assert "of 75 starts" in fig._suptitle.get_text()
     _shape(plotting.figure_region(tmp_path / "none.png", xs, xs, th, np.zeros_like(conv), tau))
 
 
-def test_figure_bars_marks_missing_values(tmp_path):
+def test_figure_bars_marks_missing_values(tmp_path, figs):
     p = plotting.figure_bars(tmp_path / "b.png", ["1", "2"], {"a": [1.0, math.nan], "b": [1e-3, 2.0]},
                              ylabel="x", log=True, hline=1e-3)
     _shape(p)
+    (fig,) = figs
+    (ax,) = fig.axes
+    heights = sorted(r.get_height() for r in ax.patches)
+    assert heights == [1e-3, 1.0, 2.0]                            # one bar per finite value
+    marks = [t for t in ax.texts if t.get_text() == "n/a"]
+    assert len(marks) == 1                                       # the one missing value
+    # ... at the missing bar's place: group "2", series "a" (left of the group's centre)
+    assert marks[0].get_position()[0] == pytest.approx(1 - 0.4 + 0.4 * 0.5)
+    assert ax.get_yscale() == "log"
+    assert any(np.allclose(ln.get_ydata(), 1e-3) for ln in ax.get_lines())        # the hline
