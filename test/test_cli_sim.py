@@ -16,6 +16,9 @@ POSTURE_KEYS = {"law", "start", "goal", "sigma_i", "sigma_ss", "tau", "t_end", "
                 "max_wheel_speed", "path_length"}
 MISSION_KEYS = {"law", "mission", "reached", "total", "completed", "gamma_pos", "gamma_pose",
                 "gamma_pos_max", "t_end", "path_length", "max_wheel_speed"}
+REGION_KEYS = {"law", "grid", "thetas", "extent", "goal", "n", "dt", "control_dt", "t_max", "tol",
+               "x_icr", "converged_fraction", "reached_3pct_fraction", "heading_flipped_fraction",
+               "tau", "t_end", "half_plane", "per_heading"}
 TABLE2 = [("3", "2", "1"), ("-2.5", "1.5", "-1"), ("1", "0", "1.5707963267948966"), ("2", "1", "0"),
           ("-1", "-2", "3.141592653589793")]
 
@@ -146,6 +149,8 @@ def test_region_robust_everywhere_paper_not(tmp_path, capsys):
     out = tmp_path / "r.png"
     rob = run_json(capsys, *args, "--law", "robust", "--plot", str(out))
     assert out.read_bytes()[:8] == PNG_MAGIC
+    assert set(rob) == REGION_KEYS and set(rob["half_plane"]) == {"x_pos", "x_neg"}
+    assert set(rob["tau"]) == {"min", "median", "mean", "p95", "max"}
     assert rob["n"] == 50 and rob["grid"] == 5 and len(rob["thetas"]) == 2
     assert rob["converged_fraction"] == 1.0 and rob["tau"]["max"] <= 40.0
     assert [h["theta"] for h in rob["per_heading"]] == pytest.approx([0.0, math.pi])

@@ -87,6 +87,13 @@ def test_reproduce_quick_writes_report_figures_and_json(tmp_path, capsys):
     assert sorted(set(linked)) == sorted(res["figures"])
     for name in res["figures"]:
         assert (figs / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert list(res) == ["settings", "paper", "paper_consistency", "table2", "heading_freeze",
+                         "mission_names", "mission_tolerance", "mission_starts", "missions",
+                         "gamma_switch_dt", "identity", "hypotheses", "regions", "dt_check",
+                         "robust_targets", "figures", "runtime_s", "report"]
+    assert set(res["missions"]["robust"][0]) >= {"gamma_pos", "gamma_pose_max", "gamma_switch_max"}
+    assert set(res["hypotheses"]["literal"]["match"]) == {
+        "sigma_ss_cases", "tau_cases", "tau_rel_err", "missions_completed"}
     assert set(res["table2"]) == {"paper", "robust", "astolfi", "graceful", "pure_pursuit"}
     assert set(res["hypotheses"]) == set(V)
     # the paper law fails Table 2 case 2 and the robust law does not, at any resolution
