@@ -142,7 +142,8 @@ def _commands(opts: BringupOptions, start: Pose | None) -> dict[str, list[str]]:
     robot = [stamped]
     if start is not None:
         robot.insert(0, "initial_pose:=[{!r},{!r},{!r}]".format(*map(float, start)))
-    controller = [f"law:={opts.law}", "autostart:=false", stamped]
+    # A simulated run always starts fresh: no resume from a progress file of an earlier run.
+    controller = [f"law:={opts.law}", "autostart:=false", "resume:=false", stamped]
     if opts.mission_file is not None:
         controller.insert(0, f"mission_file:={Path(opts.mission_file).resolve()}")
     if opts.lockstep:
