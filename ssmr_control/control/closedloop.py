@@ -144,12 +144,9 @@ def run_configs(
             break
     a = np.array(rows)
     law = core.runner.law
-    traj = Trajectory(
-        t=a[:, 0], x=a[:, 1], y=a[:, 2], theta=a[:, 3], v=a[:, 4], w=a[:, 5], sigma=a[:, 6],
-        index=a[:, 7].astype(int), waypoints=mission.waypoints,
-        completed=core.runner.state is State.SUCCEEDED, reached=core.runner.reached,
-        law=law.name, c=law.params.c,
-    )
+    traj = Trajectory.from_rows(a[:, :8], mission.waypoints,
+                                completed=core.runner.state is State.SUCCEEDED,
+                                reached=core.runner.reached, law=law.name, c=law.params.c)
     return LoopResult(traj, a[:, 8], a[:, 9], a[:, 10], core.runner.state,
                       core.runner.counters.stale_events)
 

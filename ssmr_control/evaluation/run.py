@@ -27,7 +27,6 @@ measured alike:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
@@ -36,6 +35,7 @@ import numpy as np
 from ssmr_control.core.metrics import (
     TAU_FRACTION,
     drift_max,
+    finite_or_none,
     gamma,
     max_wheel_speed,
     path_length,
@@ -78,14 +78,6 @@ SETTLE = 0.5
 
 class EvaluationError(ValueError):
     """A run cannot be evaluated (no samples in its window, mismatched arrays)."""
-
-
-def finite_or_none(x: Any) -> float | None:
-    """A float for JSON: ``None`` for None, nan or inf."""
-    if x is None:
-        return None
-    f = float(x)
-    return f if math.isfinite(f) else None
 
 
 def hold(t_samples: np.ndarray, t_values: np.ndarray, values: np.ndarray, before: float = 0.0) -> np.ndarray:
