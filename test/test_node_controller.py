@@ -131,7 +131,8 @@ def test_nan_and_corrupt_odometry_never_produce_a_nonfinite_command(ctl):
     ("v_max", 0.0, "v_max must be > 0"),
     ("v_max", -0.2, "v_max"),
     ("law", "nonsense", "unknown"),
-    ("x_icr", 0.0, "x_icr must be non-zero"),
+    ("chi", 50.0, "chi"),
+    ("terminal_radius", -0.1, "terminal_radius"),
 ])
 def test_invalid_parameters_are_rejected_with_a_reason_and_the_old_value_stays(ctl, name, value, words):
     h = ctl["h"]

@@ -37,13 +37,14 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from ssmr_control.control.excitation import Excitation, default_schedule
 from ssmr_control.core.transforms import Pose
 from ssmr_control.ros.conversions import sec_to_stamp, stamp_to_sec, yaw_from_quaternion
+from ssmr_control.ros.qos import CLOCK_QOS, CMD_QOS
 
 __all__ = [
     "CalibrateOptions",
@@ -54,14 +55,6 @@ __all__ = [
     "recorded_topics",
 ]
 
-#: Commands: reliable, keep last 10 (as the controller publishes them).
-CMD_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
-)
-#: /clock: reliable, keep last 10.
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
-)
 
 
 class CalibrationError(RuntimeError):

@@ -24,13 +24,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_sensor_data,
-)
 from sensor_msgs.msg import Imu
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -71,23 +64,13 @@ from ssmr_control.control.config import (
     ControllerConfig,
     controller_config,
 )
+from ssmr_control.ros.qos import CMD_QOS, LATCHED_QOS, PLAN_QOS, SENSOR_QOS
 from ssmr_control.ros.spin import spin_node
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.control.runner import State
 
 __all__ = ["ControllerNode", "main", "CMD_QOS", "LATCHED_QOS", "SENSOR_QOS"]
 
-#: Odometry and IMU are sensor data: best effort, keep last. A best-effort subscription
-#: matches both reliable (turtlebot3_node, fake_robot) and best-effort publishers.
-SENSOR_QOS = qos_profile_sensor_data
-#: Commands must arrive: reliable, volatile (a stale command replayed later is dangerous).
-CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
-#: Status, mission and markers: latched, so a late subscriber (or a bag) gets the last value.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Plans from a planner: reliable, a few deep.
-PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE)
 
 #: Achieved-path decimation: keep a pose when it moved this far [m] or turned this much [rad].
 PATH_STEP = 0.01

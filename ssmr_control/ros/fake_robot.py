@@ -36,7 +36,6 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
@@ -54,6 +53,7 @@ from ssmr_control.control.config import (
     FakeRobotConfig,
     fake_robot_config,
 )
+from ssmr_control.ros.qos import CLOCK_QOS, CMD_QOS, SENSOR_PUB_QOS
 from ssmr_control.ros.spin import spin_node
 from ssmr_control.sim.faults import build_stages
 from ssmr_control.sim.plant import WHEEL_RADIUS, Measurement
@@ -69,17 +69,10 @@ MOCAP_FRAME = "world"
 #: Joint names, left wheels then right wheels.
 WHEEL_JOINTS = ("wheel_front_left_joint", "wheel_rear_left_joint",
                 "wheel_front_right_joint", "wheel_rear_right_joint")
-#: Like turtlebot3_node: reliable, keep last 10 (a best-effort subscriber still matches).
-SENSOR_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
-#: Commands: reliable, as the controller publishes them.
-CMD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Standard gravity for the IMU's linear acceleration [m/s^2].
 GRAVITY = 9.80665
 #: Lock-step simulated time starts here [ns]: ROS clocks read 0 as "no time received yet".
 LOCKSTEP_T0_NS = 1_000_000_000
-#: /clock: reliable, keep last 10 (rclpy's time source subscribes best effort, which matches).
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class FakeRobotNode(Node):
