@@ -1,4 +1,4 @@
-"""Safety behaviours of the controller over real DDS (issue 5), each with a test that can fail.
+"""Safety behaviours of the controller over real DDS, each with a test that can fail.
 
 - Time going backwards: odometry stamps that loop (a bag played with ``--loop``) and a
   simulation clock (``/clock``) that jumps back: no crash, the follower restarts from
