@@ -123,8 +123,10 @@ def bench_stateful(law_name: str = "mppi", steps: int = 400, repeats: int = 3,
     A stateful law's cost depends on its warm start, so it is timed along real runs: the
     follower steers the kinematic model (eq. 2, RK4) from the five Table 2 start poses to
     the origin, one follower step per ``control_dt`` [s], and every step is timed on its
-    own (``time.perf_counter_ns``). Up to ``steps`` steps per start pose, ``repeats``
-    passes; the percentiles are over all timed steps [µs].
+    own, in wall time (``time.perf_counter_ns``) and in CPU time of the thread
+    (``time.thread_time_ns``: what the step costs, whatever else the machine runs). Up to
+    ``steps`` steps per start pose, ``repeats`` passes; the percentiles are over all timed
+    steps [µs].
     """
     import numpy as np
 
@@ -138,6 +140,7 @@ def bench_stateful(law_name: str = "mppi", steps: int = 400, repeats: int = 3,
     starts = [Pose(3.0, 2.0, 1.0), Pose(-2.5, 1.5, -1.0), Pose(1.0, 0.0, math.pi / 2),
               Pose(2.0, 1.0, 0.0), Pose(-1.0, -2.0, math.pi)]
     times: list[int] = []
+    cpu: list[int] = []
     law = make_law(law_name)
     n_sub = 5
     h = control_dt / n_sub
@@ -147,17 +150,21 @@ def bench_stateful(law_name: str = "mppi", steps: int = 400, repeats: int = 3,
             f.reset()
             x, y, th = s
             for _ in range(steps):
+                c0 = time.thread_time_ns()
                 t0 = time.perf_counter_ns()
                 st = f.step(Pose(x, y, th))
                 times.append(time.perf_counter_ns() - t0)
+                cpu.append(time.thread_time_ns() - c0)
                 if st.status is FollowerStatus.SUCCEEDED:
                     break
                 for _ in range(n_sub):
                     x, y, th = rk4_step(x, y, th, st.command.v, st.command.w, law.params.x_icr, h)
     us = np.asarray(times, float) * 1e-3
+    cus = np.asarray(cpu, float) * 1e-3
     out: dict[str, Any] = {"law": law_name, "steps_timed": int(us.size), "control_dt_s": control_dt,
                            "p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
-                           "max_us": float(us.max()), "budget_us": control_dt * 1e6}
+                           "max_us": float(us.max()), "cpu_p50_us": float(np.percentile(cus, 50)),
+                           "cpu_p99_us": float(np.percentile(cus, 99)), "budget_us": control_dt * 1e6}
     mppi = getattr(law, "_mppi", None)
     if mppi is not None:
         out.update(samples=mppi.config.samples, horizon_s=mppi.config.horizon)

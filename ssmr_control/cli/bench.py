@@ -178,7 +178,7 @@ def cmd_laws(args: argparse.Namespace) -> int:
 
     r = bench_laws(args.calls, args.repeats)
     r["profile"] = profile_step("robust", args.calls)
-    r["stateful"] = {"mppi": bench_stateful("mppi", steps=args.mppi_steps)}
+    r["stateful"] = {"mppi": bench_stateful("mppi", steps=args.mppi_steps, repeats=min(args.repeats, 3))}
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"scalar control step, µs per call (best of {r['repeats']} x {r['calls']})",
@@ -193,8 +193,9 @@ def cmd_laws(args: argparse.Namespace) -> int:
             lines.append(f"    {100 * h['own_time_fraction']:5.1f} %  {h['function']}")
         for name, m in r["stateful"].items():
             lines.append(f"  {name} (stateful, {m.get('samples')} samples, horizon {m.get('horizon_s')} s), "
-                         f"closed loop, {m['steps_timed']} steps: p50 {m['p50_us']:.0f} µs, "
-                         f"p99 {m['p99_us']:.0f} µs, max {m['max_us']:.0f} µs (goal p99 <= 10000)")
+                         f"closed loop, {m['steps_timed']} steps: wall p50 {m['p50_us']:.0f} µs, "
+                         f"p99 {m['p99_us']:.0f} µs, max {m['max_us']:.0f} µs; CPU p50 {m['cpu_p50_us']:.0f} µs, "
+                         f"p99 {m['cpu_p99_us']:.0f} µs (goal p99 <= 10000)")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -220,11 +221,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
     from ssmr_control.bench.lockstep import bench_lockstep
-    from ssmr_control.core.laws import LAW_NAMES
+    from ssmr_control.core.laws import ALL_LAW_NAMES
     from ssmr_control.io.mission import MissionError, load_mission
 
-    if args.law not in LAW_NAMES:
-        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+    if args.law not in ALL_LAW_NAMES:
+        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(ALL_LAW_NAMES)}")
     try:
         load_mission(args.mission)
     except MissionError as exc:
