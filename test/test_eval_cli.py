@@ -1,18 +1,23 @@
-"""``ssmr eval`` on bags: JSON keys, the live metrics of the sample runs, TurtleBot3-style bags,
-references, exports and figures.
+"""``ssmr eval`` on bags: JSON keys, the sample runs against their missions' closed loop,
+TurtleBot3-style bags, references, exports and figures.
 
-Tolerances against the live run (``ssmr bringup --json`` printed when the sample was
-recorded, kept as ``bags/NAME.live.json``):
+No expected value comes from the sample bags or their ``*.live.json`` (both are made by the
+code under test). The sample runs are compared with the DDS-free closed loop of the same
+mission with the nodes' default parameters (``control.closedloop.run_mission``): the same
+controller and plant, stepped in lock-step instead of over DDS at 20 Hz of wall time, so
+the two runs sample the path at different instants. Tolerances:
 
-- ``reached`` and ``total``: equal;
-- ``max_wheel_speed``: within 1e-9 m/s (the same commands);
-- ``gamma_pos`` per way-point: within 1 mm. The bringup monitor and the bag see the same
-  odometry, but the bag evaluation also keeps the samples of the 0.5 s settle after the end
-  (evaluation.SETTLE), where the robot may come to rest nearer;
-- except a way-point at the start pose (paper cases 2 and 3 begin on way-point 1): the
-  monitor keeps odometry from the first sample *after* the start, the bag evaluation also
-  keeps the pose at the start (gamma 0 there). They differ by at most the travel of one
-  odometry period, v_max / 20 Hz = 1 cm.
+- ``reached`` and ``total``: equal to the mission file's way-point count;
+- ``gamma_pos`` per way-point: within half the travel of one odometry period,
+  v_max / 20 Hz / 2 = 5 mm (the nearest sample to a way-point moves by up to that);
+  1 cm for the noisy runs (2 mm position noise, and odometry delayed by 20-55 ms);
+- ``max_wheel_speed``: both runs saturate, at exactly v_max (within 1e-9 m/s);
+- ``duration``: the window from the start to the end plus ``SETTLE``; the live run also
+  counts the wait for the first odometry after the start (under 1 s), so it lies between
+  the closed loop's end time and that plus ``SETTLE`` + 1 s.
+
+The other tests evaluate bags written here from the core simulation, against the
+simulation's own numbers or closed forms (a time shift, a parallel offset).
 """
 
 from __future__ import annotations
@@ -25,10 +30,13 @@ import numpy as np
 import pytest
 
 from ssmr_control.cli.main import main
+from ssmr_control.control.closedloop import run_mission
+from ssmr_control.control.config import NODE_DEADBAND, NODE_TERMINAL_RADIUS
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
-from ssmr_control.core.sim import simulate
-from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS
+from ssmr_control.core.sim import MissionSummary, simulate
+from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS, SETTLE
+from ssmr_control.sim.faults import FaultProfile, parse_faults
 from ssmr_control.io.bag_write import write_run_bag
 from ssmr_control.io.export import read_tum
 from ssmr_control.io.mission import load_mission
@@ -36,7 +44,20 @@ from ssmr_control.io.mission import load_mission
 REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / "bags"
 MISSIONS = REPO / "config" / "missions"
-LIVE = sorted(p.name.removesuffix(".live.json") for p in BAGS.glob("*.live.json"))
+SAMPLE_MISSIONS = BAGS / "missions"
+#: The nodes' robust law as the samples ran it (node defaults: final alignment, dead-band lift).
+NODE_LAW = make_law("robust", ControlParams(terminal_radius=NODE_TERMINAL_RADIUS, deadband_v=NODE_DEADBAND,
+                                            deadband_w=NODE_DEADBAND))
+V_MAX = NODE_LAW.params.v_max
+#: sample -> (mission file, fault profile of its closed loop, goal tolerance, gamma tolerance [m])
+SAMPLE_RUNS = {
+    "table2_case3": (MISSIONS / "table2_case3.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
+    "paper_case1": (MISSIONS / "paper_case1.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
+    "paper_case2": (MISSIONS / "paper_case2.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
+    "paper_case3": (MISSIONS / "paper_case3.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
+    "paper_case2_experiment": (MISSIONS / "paper_case2.yaml", parse_faults("experiment"), 0.01, 0.01),
+    "paper_case2_noisy": (SAMPLE_MISSIONS / "paper_case2_experiment.yaml", parse_faults("quantize"), 0.0, 0.01),
+}
 MISSION_KEYS = ("sigma_i", "sigma_ss", "tau", "reached", "total", "gamma_pos", "gamma_pose", "gamma_pos_max")
 
 
@@ -58,18 +79,22 @@ def tb3_bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object, obj
     return path, tr, m
 
 
-@pytest.mark.parametrize("name", LIVE)
-def test_sample_bags_give_the_live_metrics(capsys: pytest.CaptureFixture[str], name: str) -> None:
-    live = json.loads((BAGS / f"{name}.live.json").read_text())
+@pytest.mark.parametrize("name", sorted(SAMPLE_RUNS))
+def test_sample_bags_agree_with_the_closed_loop_of_their_mission(capsys: pytest.CaptureFixture[str],
+                                                                 name: str) -> None:
+    mission_file, faults, goal, gamma_tol = SAMPLE_RUNS[name]
+    m = load_mission(mission_file)
+    loop = run_mission(NODE_LAW, m, faults=faults, goal_tolerance=goal, seed=4)
+    ref = MissionSummary.of(loop.true)
+    assert ref.completed and ref.reached == ref.total == len(m.waypoints)
     d = _json(capsys, BAGS / name, "--use-imu-yaw")     # the controller's own heading source
     assert list(d) == list(JSON_KEYS)
-    assert (d["reached"], d["total"]) == (live["reached"], live["total"])
-    if "gamma_pos" in live:
-        m = load_mission(MISSIONS / f"{live['mission']}.yaml")
-        at_start = [math.dist(w[:2], m.start[:2]) < 1e-9 for w in m.waypoints]
-        for got, want, start in zip(d["gamma_pos"], live["gamma_pos"], at_start):
-            assert got == pytest.approx(want, abs=0.01 if start else 1e-3)
-        assert d["max_wheel_speed"] == pytest.approx(live["max_wheel_speed"], abs=1e-9)
+    assert (d["reached"], d["total"]) == (len(m.waypoints), len(m.waypoints))
+    for k, (got, want) in enumerate(zip(d["gamma_pos"], ref.gamma_pos, strict=True)):
+        assert got == pytest.approx(want, abs=gamma_tol), f"way-point {k}"
+    assert d["max_wheel_speed"] == pytest.approx(ref.max_wheel_speed, abs=1e-9)
+    assert d["max_wheel_speed"] == pytest.approx(V_MAX, abs=1e-9)
+    assert ref.t_end - 0.1 <= d["duration"] <= ref.t_end + SETTLE + 1.0
     assert d["tau"] is not None and 0 < d["tau"] <= d["duration"]
     assert d["cmd_rate"] == pytest.approx(20.0, rel=0.1)      # the 20 Hz timer, on a loaded machine
 
@@ -99,7 +124,10 @@ def test_without_mission_the_mission_keys_are_null(capsys: pytest.CaptureFixture
 
 def test_bag_carrying_its_mission_needs_no_file(capsys: pytest.CaptureFixture[str]) -> None:
     d = _json(capsys, BAGS / "paper_case2")
-    assert d["total"] == 10 and d["topics"]["mission"] == "/controller/mission"
+    assert d["topics"]["mission"] == "/controller/mission"
+    with_file = _json(capsys, BAGS / "paper_case2", "--mission", MISSIONS / "paper_case2.yaml")
+    assert d["total"] == len(load_mission(MISSIONS / "paper_case2.yaml").waypoints)
+    assert d == with_file          # the recorded mission is the file's
 
 
 def test_namespaced_topics_are_found_or_named(tmp_path: Path, capsys: pytest.CaptureFixture[str], tb3_bag: tuple) -> None:
@@ -113,15 +141,25 @@ def test_namespaced_topics_are_found_or_named(tmp_path: Path, capsys: pytest.Cap
     assert auto == named and auto["reached"] == 10
 
 
-def test_reference_gives_drift_and_delay(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    sim = tmp_path / "sim"
-    assert main(["bag", "simulate", str(MISSIONS / "paper_case2.yaml"), str(sim)]) == 0
-    capsys.readouterr()
-    d = _json(capsys, BAGS / "paper_case2_noisy", "--reference", sim, "--mission", MISSIONS / "paper_case2.yaml")
+def test_reference_gives_drift_and_delay_of_a_known_shift(capsys: pytest.CaptureFixture[str], tmp_path: Path,
+                                                          tb3_bag: tuple) -> None:
+    """Closed forms: the same run started ``lag`` seconds later (standing still at the start
+    meanwhile) is ``lag`` behind its reference; the same path moved by ``offset`` drifts by
+    at most ``offset``, and by all of it where the path runs across the offset."""
+    _, tr, m = tb3_bag
+    lag, offset, dt = 1.5, 0.05, 0.05
+    n = int(round(lag / dt))
+    t = np.concatenate([np.arange(n) * dt, tr.t + lag])
+    late = write_run_bag(tmp_path / "late", t, np.r_[np.full(n, tr.x[0]), tr.x], np.r_[np.full(n, tr.y[0]), tr.y],
+                         np.r_[np.full(n, tr.theta[0]), tr.theta], v=np.r_[np.zeros(n), tr.v],
+                         w=np.r_[np.zeros(n), tr.w], stamped=False)
+    d = _json(capsys, late, "--reference", tb3_bag[0], "--mission", MISSIONS / "paper_case2.yaml")
     assert list(d) == list(JSON_KEYS + REFERENCE_KEYS)
-    assert 0.0 < d["drift_max"] < 0.1          # the same mission, noisier: centimetres apart
-    assert d["delay"] is not None and math.isfinite(d["delay"])
-    same = _json(capsys, sim, "--reference", sim)
+    assert d["delay"] == pytest.approx(lag, abs=1e-6) and d["drift_max"] == pytest.approx(0.0, abs=1e-9)
+    moved = write_run_bag(tmp_path / "moved", tr.t, tr.x, tr.y + offset, tr.theta, v=tr.v, w=tr.w, stamped=False)
+    d = _json(capsys, moved, "--reference", tb3_bag[0], "--mission", MISSIONS / "paper_case2.yaml")
+    assert 0.9 * offset <= d["drift_max"] <= offset + 1e-9
+    same = _json(capsys, tb3_bag[0], "--reference", tb3_bag[0], "--mission", MISSIONS / "paper_case2.yaml")
     assert same["drift_max"] == 0.0 and same["delay"] == 0.0
 
 
@@ -135,18 +173,28 @@ def test_reference_topics_need_not_match(capsys: pytest.CaptureFixture[str], tmp
     assert d["drift_max"] == 0.0 and d["delay"] == pytest.approx(0.0, abs=1e-5)
 
 
-def test_exports_and_figures(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_exports_and_figures(capsys: pytest.CaptureFixture[str], tmp_path: Path, tb3_bag: tuple) -> None:
+    """The TUM export is the odometry of the run window: the simulated poses, exactly."""
+    path, tr, m = tb3_bag
     tum, csv, plots = tmp_path / "run.tum", tmp_path / "run.csv", tmp_path / "fig"
-    rc = main(["eval", str(BAGS / "paper_case2"), "--export-tum", str(tum), "--export-csv", str(csv),
-               "--plot-dir", str(plots)])
+    rc = main(["eval", str(path), "--mission", str(MISSIONS / "paper_case2.yaml"), "--export-tum", str(tum),
+               "--export-csv", str(csv), "--plot-dir", str(plots)])
     out = capsys.readouterr().out
     assert rc == 0 and "Sigma_i" in out and "wrote" in out
     rows = read_tum(tum)
-    assert rows.shape[1] == 8 and rows.shape[0] > 100
-    assert np.all(np.diff(rows[:, 0]) > 0) and rows[0, 0] > 1e9          # absolute seconds
+    assert rows.shape == (len(tr.t), 8)
+    assert np.allclose(rows[:, 0] - rows[0, 0], tr.t, atol=1e-5) and rows[0, 0] > 1e9   # absolute seconds
+    assert np.allclose(rows[:, 1], tr.x, atol=1e-9) and np.allclose(rows[:, 2], tr.y, atol=1e-9)
+    assert np.allclose(rows[:, 3], 0.0)
+    yaw = 2.0 * np.arctan2(rows[:, 6], rows[:, 7])                 # qz, qw of a planar pose
+    assert np.allclose(np.angle(np.exp(1j * (yaw - tr.theta))), 0.0, atol=1e-7)
     assert np.allclose(np.linalg.norm(rows[:, 4:8], axis=1), 1.0)
-    header = csv.read_text().splitlines()[0].split(",")
+    lines = csv.read_text().splitlines()
+    header = lines[0].split(",")
     assert header[:5] == ["t", "stamp", "x", "y", "theta"] and "sigma" in header
+    assert len(lines) - 1 == len(tr.t)
+    first = dict(zip(header, lines[1].split(",")))
+    assert float(first["x"]) == pytest.approx(tr.x[0], abs=1e-9)
     pngs = list(plots.glob("bag_*.png"))
     assert len(pngs) == 1 and pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not any(p.name.startswith(".") for p in plots.iterdir())     # no temporary left
