@@ -190,6 +190,18 @@ def _evaluates(loaded) -> None:
         pass
 
 
+def test_a_flipped_byte_inside_a_compressed_chunk_is_refused_naming_the_bag(tmp_path: Path) -> None:
+    """The fuzzing below rarely lands in a zstd chunk; this one does (middle of the file)."""
+    bag = _copy(SAMPLE, tmp_path / "chunk")
+    f = _storage_file(bag)
+    data = bytearray(f.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    f.write_bytes(bytes(data))
+    with pytest.raises(BagError) as err:
+        load_run(bag)
+    assert str(err.value).startswith(f"{bag}: cannot read messages:") and "Zstandard" in str(err.value)
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.floats(0.0, 1.0), st.sampled_from([SAMPLE, SAMPLE_DB3]))
 def test_fuzzed_truncations_are_refused_or_lose_only_the_tail(tmp_path_factory: pytest.TempPathFactory,
