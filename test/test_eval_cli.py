@@ -11,10 +11,14 @@ the two runs sample the path at different instants. Tolerances:
 - ``gamma_pos`` per way-point: within half the travel of one odometry period,
   v_max / 20 Hz / 2 = 5 mm (the nearest sample to a way-point moves by up to that);
   1 cm for the noisy runs (2 mm position noise, and odometry delayed by 20-55 ms);
+- ``gamma_pose`` (Sigma, with the heading) per way-point: within 0.01, 0.025 for the noisy
+  runs (measured: at most 0.007 and 0.017; the heading turns by up to 0.07 rad in one
+  period, so this is not a bound from first principles). The values of neighbouring
+  way-points differ by 0.03 or more, so a way-point mix-up does not pass;
 - ``max_wheel_speed``: both runs saturate, at exactly v_max (within 1e-9 m/s);
-- ``duration``: the window from the start to the end plus ``SETTLE``; the live run also
-  counts the wait for the first odometry after the start (under 1 s), so it lies between
-  the closed loop's end time and that plus ``SETTLE`` + 1 s.
+- ``duration``: the window from the start to the end plus the evaluation's 0.5 s settle; the
+  live run also counts the wait for the first odometry after the start (under 1 s), so it
+  lies between the closed loop's end time and that plus 1.5 s.
 
 The other tests evaluate bags written here from the core simulation, against the
 simulation's own numbers or closed forms (a time shift, a parallel offset).
@@ -35,7 +39,7 @@ from ssmr_control.control.config import NODE_DEADBAND, NODE_TERMINAL_RADIUS
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.sim import MissionSummary, simulate
-from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS, SETTLE
+from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS
 from ssmr_control.sim.faults import FaultProfile, parse_faults
 from ssmr_control.io.bag_write import write_run_bag
 from ssmr_control.io.export import read_tum
@@ -49,14 +53,16 @@ SAMPLE_MISSIONS = BAGS / "missions"
 NODE_LAW = make_law("robust", ControlParams(terminal_radius=NODE_TERMINAL_RADIUS, deadband_v=NODE_DEADBAND,
                                             deadband_w=NODE_DEADBAND))
 V_MAX = NODE_LAW.params.v_max
-#: sample -> (mission file, fault profile of its closed loop, goal tolerance, gamma tolerance [m])
+CLEAN, NOISY = (V_MAX / 20 / 2, 0.01), (0.01, 0.025)
+#: sample -> (mission file, fault profile of its closed loop, goal tolerance,
+#: (gamma_pos [m], gamma_pose [-]) tolerances)
 SAMPLE_RUNS = {
-    "table2_case3": (MISSIONS / "table2_case3.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
-    "paper_case1": (MISSIONS / "paper_case1.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
-    "paper_case2": (MISSIONS / "paper_case2.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
-    "paper_case3": (MISSIONS / "paper_case3.yaml", FaultProfile(), 0.0, V_MAX / 20 / 2),
-    "paper_case2_experiment": (MISSIONS / "paper_case2.yaml", parse_faults("experiment"), 0.01, 0.01),
-    "paper_case2_noisy": (SAMPLE_MISSIONS / "paper_case2_experiment.yaml", parse_faults("quantize"), 0.0, 0.01),
+    "table2_case3": (MISSIONS / "table2_case3.yaml", FaultProfile(), 0.0, CLEAN),
+    "paper_case1": (MISSIONS / "paper_case1.yaml", FaultProfile(), 0.0, CLEAN),
+    "paper_case2": (MISSIONS / "paper_case2.yaml", FaultProfile(), 0.0, CLEAN),
+    "paper_case3": (MISSIONS / "paper_case3.yaml", FaultProfile(), 0.0, CLEAN),
+    "paper_case2_experiment": (MISSIONS / "paper_case2.yaml", parse_faults("experiment"), 0.01, NOISY),
+    "paper_case2_noisy": (SAMPLE_MISSIONS / "paper_case2_experiment.yaml", parse_faults("quantize"), 0.0, NOISY),
 }
 MISSION_KEYS = ("sigma_i", "sigma_ss", "tau", "reached", "total", "gamma_pos", "gamma_pose", "gamma_pos_max")
 
@@ -82,7 +88,7 @@ def tb3_bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object, obj
 @pytest.mark.parametrize("name", sorted(SAMPLE_RUNS))
 def test_sample_bags_agree_with_the_closed_loop_of_their_mission(capsys: pytest.CaptureFixture[str],
                                                                  name: str) -> None:
-    mission_file, faults, goal, gamma_tol = SAMPLE_RUNS[name]
+    mission_file, faults, goal, (pos_tol, pose_tol) = SAMPLE_RUNS[name]
     m = load_mission(mission_file)
     loop = run_mission(NODE_LAW, m, faults=faults, goal_tolerance=goal, seed=4)
     ref = MissionSummary.of(loop.true)
@@ -91,10 +97,12 @@ def test_sample_bags_agree_with_the_closed_loop_of_their_mission(capsys: pytest.
     assert list(d) == list(JSON_KEYS)
     assert (d["reached"], d["total"]) == (len(m.waypoints), len(m.waypoints))
     for k, (got, want) in enumerate(zip(d["gamma_pos"], ref.gamma_pos, strict=True)):
-        assert got == pytest.approx(want, abs=gamma_tol), f"way-point {k}"
+        assert got == pytest.approx(want, abs=pos_tol), f"way-point {k}"
+    for k, (got, want) in enumerate(zip(d["gamma_pose"], ref.gamma_pose, strict=True)):
+        assert got == pytest.approx(want, abs=pose_tol), f"way-point {k}"
     assert d["max_wheel_speed"] == pytest.approx(ref.max_wheel_speed, abs=1e-9)
     assert d["max_wheel_speed"] == pytest.approx(V_MAX, abs=1e-9)
-    assert ref.t_end - 0.1 <= d["duration"] <= ref.t_end + SETTLE + 1.0
+    assert ref.t_end - 0.1 <= d["duration"] <= ref.t_end + 1.5
     assert d["tau"] is not None and 0 < d["tau"] <= d["duration"]
     assert d["cmd_rate"] == pytest.approx(20.0, rel=0.1)      # the 20 Hz timer, on a loaded machine
 
