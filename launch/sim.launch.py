@@ -91,9 +91,9 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
 
 
 def generate_launch_description():  # noqa: D103  (the launch entry point)
-    from launch import LaunchDescription
     from launch.actions import DeclareLaunchArgument, OpaqueFunction
 
+    from launch import LaunchDescription
     from ssmr_control.control.launch_args import LAUNCH_ARGUMENTS, NOT_GIVEN
 
     args = [DeclareLaunchArgument(a.name, default_value=NOT_GIVEN, description=a.description)

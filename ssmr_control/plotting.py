@@ -32,11 +32,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 __all__ = [
     "DPI",
@@ -240,7 +240,8 @@ def plot_commands(
 ) -> None:
     """Commands over time: v [m/s] on ``axes[0]``, w [rad/s] on ``axes[1]``, with limits dotted."""
     t = _arr(t)
-    for ax, data, ylabel, lim in zip(axes, (v, w), ("v [m/s]", r"$\omega$ [rad/s]"), (v_max, w_max)):
+    for ax, data, ylabel, lim in zip(axes, (v, w), ("v [m/s]", r"$\omega$ [rad/s]"),
+                                     (v_max, w_max)):
         ax.plot(t, _arr(data), style, color=color, lw=1.2, label=label, drawstyle="steps-post")
         if lim is not None:
             for s in (-1, 1):
@@ -281,7 +282,8 @@ def figure_run(
     has_sigma = sigma is not None
     second_row = has_cmd or has_sigma
     fig = plt.figure(figsize=(12.0, 8.0 if second_row else 5.2))
-    outer = fig.add_gridspec(2 if second_row else 1, 2, height_ratios=[1.6, 1.0] if second_row else None,
+    outer = fig.add_gridspec(2 if second_row else 1, 2,
+                             height_ratios=[1.6, 1.0] if second_row else None,
                              width_ratios=[1.1, 1.0])
     ax_xy = fig.add_subplot(outer[0, 0])
     right = outer[0, 1].subgridspec(3, 1, hspace=0.08)
@@ -321,8 +323,10 @@ def figure_run(
             ax_c[0].sharex(ax_c[1])
             ax_c[0].tick_params(labelbottom=False)
             plot_commands(ax_c, t, v, w, label=labels[0], color=c_run, v_max=v_max, w_max=w_max)
-            if reference is not None and _get(reference, "v") is not None and _get(reference, "w") is not None:
-                plot_commands(ax_c, _get(reference, "t"), _get(reference, "v"), _get(reference, "w"),
+            if reference is not None and _get(reference,
+                                              "v") is not None and _get(reference, "w") is not None:
+                plot_commands(ax_c, _get(reference, "t"), _get(reference, "v"),
+                              _get(reference, "w"),
                               label=labels[1], color=c_ref, style="--")
             ax_c[0].set_title("commands")
     if title:
@@ -411,7 +415,8 @@ def figure_region(
     m = th.size
     ncol = min(4, m)
     nrow = int(math.ceil(m / ncol))
-    fig, axs = plt.subplots(nrow, ncol, figsize=(3.3 * ncol + 1.2, 3.2 * nrow + 0.6), squeeze=False,
+    fig, axs = plt.subplots(nrow, ncol, figsize=(3.3 * ncol + 1.2, 3.2 * nrow + 0.6),
+                            squeeze=False,
                             sharex=True, sharey=True)
     finite = tu[np.isfinite(tu) & conv]
     vmax = tau_max if tau_max is not None else (float(finite.max()) if finite.size else 1.0)
@@ -434,7 +439,8 @@ def figure_region(
         fail = np.where(partial, 0.0, np.where(~conv[k], 1.0, np.nan))
         ax.imshow(fail, origin="lower", extent=extent, cmap=fail_cmap, vmin=0, vmax=1,
                   interpolation="nearest", aspect="equal")
-        ax.annotate("", xy=(gx + arrow * math.cos(gth), gy + arrow * math.sin(gth)), xytext=(gx, gy),
+        ax.annotate("", xy=(gx + arrow * math.cos(gth), gy + arrow * math.sin(gth)),
+                    xytext=(gx, gy),
                     arrowprops=dict(arrowstyle="->", color="white", lw=1.5))
         ax.plot(gx, gy, "o", color="white", ms=4)
         frac = float(conv[k].mean()) if conv[k].size else math.nan
@@ -446,10 +452,12 @@ def figure_region(
     if img is not None:
         cb = fig.colorbar(img, ax=axs.ravel().tolist(), shrink=0.85, pad=0.02)
         cb.set_label(r"$\tau$ [s] of converged starts")
-    fig.text(0.5, 0.005, "red: never reached 3 % of $\\Sigma_i$;  grey: reached 3 % but not the tolerance",
+    fig.text(0.5, 0.005,
+             "red: never reached 3 % of $\\Sigma_i$;  grey: reached 3 % but not the tolerance",
              ha="center", fontsize=9)
     total = float(conv.mean()) if conv.size else math.nan
-    fig.suptitle((title + "  " if title else "") + f"converged: {100 * total:.1f} % of {conv.size} starts",
+    fig.suptitle((title + "  " if title else "") + f"converged: {100 * total:.1f} % of "
+                                                   f"{conv.size} starts",
                  fontsize=11)
     return save(fig, path)
 
@@ -596,10 +604,12 @@ def _line_panel(ax: Axes, spec: Mapping[str, Any]) -> None:
         ax.set_title(spec["title"], fontsize=10)
 
 
-def figure_panels(path: str | Path, panels: Sequence[Mapping[str, Any]], *, title: str = "") -> Path:
+def figure_panels(path: str | Path, panels: Sequence[Mapping[str, Any]], *,
+                  title: str = "") -> Path:
     """Line panels side by side. Each panel is a mapping with ``series`` (``label: (x, y)``) and
     optional ``xlabel, ylabel, title, logx, logy, markers, invert_x, ylim, hlines``
-    (``[(value, label)]``)."""
+    (``[(value, label)]``).
+    """
     n = max(1, len(panels))
     fig, axs = plt.subplots(1, n, figsize=(6.2 * n, 4.4), squeeze=False)
     for ax, spec in zip(axs[0], panels):
@@ -626,7 +636,8 @@ def figure_lines(
 ) -> Path:
     """Several ``label: (x, y)`` curves on one axis, with optional log scales and reference lines."""
     fig, ax = plt.subplots(figsize=(7.5, 4.4))
-    _line_panel(ax, dict(series=series, xlabel=xlabel, ylabel=ylabel, title=title, logx=logx, logy=logy,
+    _line_panel(ax, dict(series=series, xlabel=xlabel, ylabel=ylabel, title=title, logx=logx,
+                         logy=logy,
                          markers=markers, invert_x=invert_x, hlines=hlines, ylim=ylim))
     fig.tight_layout()
     return save(fig, path)

@@ -16,23 +16,23 @@ ends with ``ssmr: error: ...`` and exit status 2, no traceback, nothing written.
 from __future__ import annotations
 
 import argparse
+from dataclasses import fields
 import json
 import math
 import os
+from pathlib import Path
 import shutil
 import signal
 import sys
 import tempfile
 import threading
-from dataclasses import fields
-from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ssmr_control.cli.main import CliError
 from ssmr_control.core.laws import LAW_NAMES
 from ssmr_control.core.params import ControlParams
-from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
 
@@ -40,100 +40,138 @@ __all__ = ["register"]
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``record``, ``eval``, ``replay`` and ``bag`` to the ``ssmr`` parser."""
     r = sub.add_parser("record", help="record a live system into a rosbag2 bag",
-                       description="Record topics into a new rosbag2 bag until SIGINT/SIGTERM or --duration.")
+                       description="Record topics into a new rosbag2 bag until SIGINT/SIGTERM or "
+                                   "--duration.")
     r.add_argument("dir", type=Path, help="bag directory to create (must not exist)")
     r.add_argument("--topics", nargs="+", metavar="T",
                    help="topics, each NAME or NAME:pkg/msg/Type (default: /odom /imu /cmd_vel "
                         "/controller/status /controller/mission)")
-    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage plugin (default mcap)")
+    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap",
+                   help="storage plugin (default mcap)")
     r.add_argument("--compress", choices=("zstd", "none"),
                    help="compression (default: zstd chunks for mcap, none for sqlite3)")
-    r.add_argument("--duration", type=float, metavar="S", help="stop after S seconds (default: until SIGINT)")
+    r.add_argument("--duration", type=float, metavar="S",
+                   help="stop after S seconds (default: until SIGINT)")
     r.add_argument("--wait", type=float, default=2.0, metavar="S",
-                   help="wait this long for topic types before starting; later topics are added as they appear (default 2)")
+                   help="wait this long for topic types before starting; later topics are added "
+                        "as they appear (default 2)")
     r.set_defaults(func=cmd_record)
 
     e = sub.add_parser("eval", help="evaluate a recorded run (metrics, figures, export)",
                        description="The paper's metrics of a run recorded in a rosbag2 bag.")
     e.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
-    e.add_argument("--mission", type=Path, metavar="FILE", help="mission YAML (default: the one recorded in the bag)")
+    e.add_argument("--mission", type=Path, metavar="FILE",
+                   help="mission YAML (default: the one recorded in the bag)")
     e.add_argument("--reference", type=Path, metavar="BAG2",
-                   help="reference run (e.g. a simulation, see `ssmr bag simulate`): Drift_max and delay; "
+                   help="reference run (e.g. a simulation, see `ssmr bag simulate`): Drift_max "
+                        "and delay; "
                         "its topics are found by their default names or types")
     _topic_args(e)
-    e.add_argument("--use-imu-yaw", action="store_true", help="heading from the IMU orientation, position from odometry")
+    e.add_argument("--use-imu-yaw", action="store_true",
+                   help="heading from the IMU orientation, position from odometry")
     e.add_argument("--time", dest="time_source", choices=("receive", "header"), default="receive",
                    help="clock: the recorder's receive times (default) or the header stamps")
     e.add_argument("--plot-dir", type=Path, metavar="DIR", help="write the figures here")
     e.add_argument("--json", action="store_true", help="print one JSON object")
-    e.add_argument("--export-tum", type=Path, metavar="FILE", help="write the run's trajectory as TUM text (evo)")
-    e.add_argument("--export-csv", type=Path, metavar="FILE", help="write the run's samples as CSV")
+    e.add_argument("--export-tum", type=Path, metavar="FILE",
+                   help="write the run's trajectory as TUM text (evo)")
+    e.add_argument("--export-csv", type=Path, metavar="FILE",
+                   help="write the run's samples as CSV")
     _param_args(e)
     e.set_defaults(func=cmd_eval)
 
-    p = sub.add_parser("replay", help="replay a bag: recompute its commands offline, or republish it on DDS",
-                       description="Offline: feed the recorded odometry (and IMU yaw) through the controller "
-                                   "core and compare with the recorded commands. --publish: play on DDS.")
+    p = sub.add_parser("replay",
+                       help="replay a bag: recompute its commands offline, or republish it on DDS",
+                       description="Offline: feed the recorded odometry (and IMU yaw) through the "
+                                   "controller "
+                                   "core and compare with the recorded commands. --publish: play "
+                                   "on DDS.")
     p.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
-    p.add_argument("--law", choices=LAW_NAMES, help="posture law (default: the one in the recorded status)")
-    p.add_argument("--mission", type=Path, metavar="FILE", help="mission YAML (default: the one recorded in the bag)")
+    p.add_argument("--law", choices=LAW_NAMES,
+                   help="posture law (default: the one in the recorded status)")
+    p.add_argument("--mission", type=Path, metavar="FILE",
+                   help="mission YAML (default: the one recorded in the bag)")
     _topic_args(p)
     p.add_argument("--use-imu-yaw", choices=("auto", "on", "off"), default="auto",
                    help="heading source of the replayed controller (auto: the recorded setting, "
                         "else whichever reproduces the commands)")
-    p.add_argument("--odom-timeout", type=float, default=0.5, metavar="S", help="IMU freshness bound [s] (default 0.5)")
-    p.add_argument("--tolerance", type=float, metavar="X", help="accepted |difference| on v [m/s] and w [rad/s] (default 1e-6)")
+    p.add_argument("--odom-timeout", type=float, default=0.5, metavar="S",
+                   help="IMU freshness bound [s] (default 0.5)")
+    p.add_argument("--tolerance", type=float, metavar="X",
+                   help="accepted |difference| on v [m/s] and w [rad/s] (default 1e-6)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--publish", action="store_true", help="republish the recorded topics on DDS instead")
-    p.add_argument("--rate", type=float, default=1.0, metavar="R", help="with --publish: speed factor (default 1)")
-    p.add_argument("--loop", action="store_true", help="with --publish: start over at the end, until SIGINT")
+    p.add_argument("--publish", action="store_true",
+                   help="republish the recorded topics on DDS instead")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R",
+                   help="with --publish: speed factor (default 1)")
+    p.add_argument("--loop", action="store_true",
+                   help="with --publish: start over at the end, until SIGINT")
     p.add_argument("--topics", nargs="+", metavar="T", help="with --publish: only these topics")
-    p.add_argument("--clock", type=float, default=0.0, metavar="HZ", help="with --publish: also publish /clock at HZ")
+    p.add_argument("--clock", type=float, default=0.0, metavar="HZ",
+                   help="with --publish: also publish /clock at HZ")
     p.add_argument("--delay", type=float, default=0.5, metavar="S",
-                   help="with --publish: wait S seconds for subscribers to match before playing (default 0.5)")
+                   help="with --publish: wait S seconds for subscribers to match before playing "
+                        "(default 0.5)")
     p.add_argument("--wait-matched", type=float, default=0.0, metavar="S",
-                   help="with --publish: then wait up to S seconds until every topic has a subscriber")
+                   help="with --publish: then wait up to S seconds until every topic has a "
+                        "subscriber")
     _param_args(p)
     p.set_defaults(func=cmd_replay)
 
     b = sub.add_parser("bag", help="bag utilities: info, samples")
     bsub = b.add_subparsers(dest="bag_command", metavar="ACTION", required=True)
-    bi = bsub.add_parser("info", help="list a bag's topics, counts and duration (like ros2 bag info)")
+    bi = bsub.add_parser("info",
+                         help="list a bag's topics, counts and duration (like ros2 bag info)")
     bi.add_argument("bag", type=Path)
     bi.add_argument("--json", action="store_true")
     bi.set_defaults(func=cmd_bag_info)
-    bm = bsub.add_parser("simulate", help="simulate a mission with the core and write it as a bag (a --reference)",
-                         description="Closed-loop simulation (eq. 2, Algorithm 1-2) sampled at the control rate, "
-                                     "written with the topics of a robot bag, the mission and a status.")
+    bm = bsub.add_parser("simulate",
+                         help="simulate a mission with the core and write it as a bag (a "
+                              "--reference)",
+                         description="Closed-loop simulation (eq. 2, Algorithm 1-2) sampled at "
+                                     "the control rate, "
+                                     "written with the topics of a robot bag, the mission and a "
+                                     "status.")
     bm.add_argument("mission", type=Path, help="mission YAML")
     bm.add_argument("dir", type=Path, help="bag directory to create")
-    bm.add_argument("--law", choices=LAW_NAMES, default="robust", help="posture law (default robust)")
-    bm.add_argument("--rate", type=float, default=20.0, metavar="HZ", help="control and odometry rate (default 20)")
-    bm.add_argument("--t-max", type=float, default=120.0, metavar="S", help="time limit [s] (default 120)")
-    bm.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"), help="start pose (default the mission's)")
+    bm.add_argument("--law", choices=LAW_NAMES, default="robust",
+                    help="posture law (default robust)")
+    bm.add_argument("--rate", type=float, default=20.0, metavar="HZ",
+                    help="control and odometry rate (default 20)")
+    bm.add_argument("--t-max", type=float, default=120.0, metavar="S",
+                    help="time limit [s] (default 120)")
+    bm.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
+                    help="start pose (default the mission's)")
     bm.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     bm.add_argument("--twist", action="store_true", help="cmd_vel as Twist (default TwistStamped)")
     _param_args(bm)
     bm.set_defaults(func=cmd_bag_simulate)
     bs = bsub.add_parser("samples", help="regenerate the sample bags (runs the nodes over DDS)")
-    bs.add_argument("dir", type=Path, nargs="?", default=Path("bags"), help="output directory (default bags/)")
+    bs.add_argument("dir", type=Path, nargs="?", default=Path("bags"),
+                    help="output directory (default bags/)")
     bs.add_argument("--only", nargs="+", metavar="NAME", help="only these samples")
     bs.add_argument("--force", action="store_true", help="replace existing sample bags")
     bs.set_defaults(func=cmd_bag_samples)
 
 
 def _topic_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--odom-topic", metavar="T", help="odometry topic (default /odom, or the only Odometry topic)")
-    p.add_argument("--imu-topic", metavar="T", help="IMU topic (default /imu, or the only Imu topic)")
-    p.add_argument("--cmd-topic", metavar="T", help="command topic, Twist or TwistStamped (default /cmd_vel)")
-    p.add_argument("--status-topic", metavar="T", help="controller status (default /controller/status)")
-    p.add_argument("--mission-topic", metavar="T", help="recorded mission (default /controller/mission)")
+    p.add_argument("--odom-topic", metavar="T",
+                   help="odometry topic (default /odom, or the only Odometry topic)")
+    p.add_argument("--imu-topic", metavar="T",
+                   help="IMU topic (default /imu, or the only Imu topic)")
+    p.add_argument("--cmd-topic", metavar="T",
+                   help="command topic, Twist or TwistStamped (default /cmd_vel)")
+    p.add_argument("--status-topic", metavar="T",
+                   help="controller status (default /controller/status)")
+    p.add_argument("--mission-topic", metavar="T",
+                   help="recorded mission (default /controller/mission)")
 
 
 def _param_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
                    help="controller parameter (x_icr, k1, k2, k_rho, k_alpha, k_beta, c, v_max, "
-                        "deadband_v, deadband_w, tolerance, goal_tolerance); overrides the recorded status")
+                        "deadband_v, deadband_w, tolerance, goal_tolerance); overrides the "
+                        "recorded status")
 
 
 # -- helpers --------------------------------------------------------------------------------
@@ -168,7 +206,8 @@ def _parse_params(specs: Sequence[str]) -> dict[str, float]:
         name, sep, value = spec.partition("=")
         name = name.strip().replace("-", "_")
         if not sep or name not in _NUMERIC:
-            raise CliError(f"--param {spec!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(_NUMERIC))}")
+            raise CliError(f"--param {spec!r}: expected NAME=VALUE with NAME one of "
+                           f"{', '.join(sorted(_NUMERIC))}")
         try:
             out[name] = float(value)
         except ValueError:
@@ -208,7 +247,8 @@ def _load(args: argparse.Namespace, path: Path, **kw: Any) -> Any:
 
 def _load_reference(args: argparse.Namespace) -> Any:
     """The reference run: its topics by the default names or types (a simulation bag need not
-    use the experiment's names); the IMU heading only if it has an IMU topic."""
+    use the experiment's names); the IMU heading only if it has an IMU topic.
+    """
     from ssmr_control.io.bag import IMU, Bag
     from ssmr_control.io.bag_run import load_run
 
@@ -252,10 +292,12 @@ def cmd_record(args: argparse.Namespace) -> int:
     recorder = None
     with Session("ssmr_record") as s:
         try:
-            recorder = BagRecorder(s.node, args.dir, args.topics, args.storage, compression=args.compress,
+            recorder = BagRecorder(s.node, args.dir, args.topics, args.storage,
+                                   compression=args.compress,
                                    wait=args.wait, on_event=lambda m: print(m, file=sys.stderr))
             print(f"recording into {args.dir} ({args.storage}); Ctrl-C to stop", file=sys.stderr)
-            s.spin_until(lambda: stop.is_set() or not s.context.ok(), args.duration or math.inf, step=0.05)
+            s.spin_until(lambda: stop.is_set() or not s.context.ok(), args.duration or math.inf,
+                         step=0.05)
             s.spin_for(0.3)   # drain what DDS has already delivered: nothing received is lost
         finally:
             if recorder is not None:
@@ -282,7 +324,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         reference = _load_reference(args).run
     tol = float(settings.get("tolerance", mission.tolerance if mission else 0.1))
     gtol = float(settings.get("goal_tolerance", mission.goal_tolerance if mission else 1e-3))
-    ev = evaluate(loaded.run, mission.waypoints if mission else None, tolerance=tol, goal_tolerance=gtol,
+    ev = evaluate(loaded.run, mission.waypoints if mission else None, tolerance=tol,
+                  goal_tolerance=gtol,
                   params=params, reference=reference)
     out = ev.as_dict()
 
@@ -294,7 +337,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.export_tum is not None:
         stamps = w.t_origin_ns * 1e-9 + w.t
         texts.append((args.export_tum, tum_text(stamps, w.x, w.y, w.theta,
-                                                comment=f"ssmr eval {args.bag}: {w.topics.get('odom')}")))
+                                                comment=f"ssmr eval {args.bag}: "
+                                                        f"{w.topics.get('odom')}")))
     if args.export_csv is not None:
         texts.append((args.export_csv, csv_text(_csv_columns(ev))))
     figures = _figures(args, ev, mission, params) if args.plot_dir is not None else {}
@@ -313,7 +357,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     for note in loaded.notes:
         print(f"note: {note}", file=sys.stderr)
     if mission is None and not args.json:
-        print("note: no mission (none recorded, no --mission): mission metrics are null", file=sys.stderr)
+        print("note: no mission (none recorded, no --mission): mission metrics are null",
+              file=sys.stderr)
     return 0
 
 
@@ -340,26 +385,31 @@ def _eval_text(path: Path, loaded: Any, ev: Any, mission: Any, params: ControlPa
     topics = ", ".join(f"{k}={v}" for k, v in d["topics"].items() if v)
     lines = [
         f"{path} ({loaded.storage}): {topics}",
-        f"  run: {d['duration']:.3f} s of odometry ({len(ev.run.t)} samples), {len(ev.run.t_cmd)} commands",
+        f"  run: {d['duration']:.3f} s of odometry ({len(ev.run.t)} samples), {len(ev.run.t_cmd)} "
+        f"commands",
     ]
     if mission is not None:
         lines += [
             f"  mission {mission.name}: reached {d['reached']}/{d['total']}",
-            f"  Sigma_i = {_fmt(d['sigma_i'])}, Sigma_ss = {_fmt(d['sigma_ss'])}, tau = {_fmt(d['tau'], ' s')}",
+            f"  Sigma_i = {_fmt(d['sigma_i'])}, Sigma_ss = {_fmt(d['sigma_ss'])}, tau = "
+            f"{_fmt(d['tau'], ' s')}",
             f"  gamma_pos_max = {_fmt(d['gamma_pos_max'], ' m')}; gamma_pos [m] = "
             + ", ".join(_fmt(g, digits=3) for g in d["gamma_pos"]),
             "  gamma_pose [-] = " + ", ".join(_fmt(g, digits=3) for g in d["gamma_pose"]),
         ]
     lines.append(
-        f"  commands: max wheel speed {_fmt(d['max_wheel_speed'], ' m/s')} (v_max {params.v_max:g}), "
+        f"  commands: max wheel speed {_fmt(d['max_wheel_speed'], ' m/s')} (v_max "
+        f"{params.v_max:g}), "
         f"saturated {_fmt(d['saturated_fraction'])}, rate {_fmt(d['cmd_rate'], ' Hz')}"
     )
     if "drift_max" in d:
-        lines.append(f"  against the reference: Drift_max = {_fmt(d['drift_max'], ' m')}, delay = {_fmt(d['delay'], ' s')}")
+        lines.append(f"  against the reference: Drift_max = {_fmt(d['drift_max'], ' m')}, delay = "
+                     f"{_fmt(d['delay'], ' s')}")
     return "\n".join(lines)
 
 
-def _figures(args: argparse.Namespace, ev: Any, mission: Any, params: ControlParams) -> dict[str, Callable[[Path], Any]]:
+def _figures(args: argparse.Namespace, ev: Any, mission: Any,
+             params: ControlParams) -> dict[str, Callable[[Path], Any]]:
     """Figure writers by file name, to run into a temporary directory."""
     from ssmr_control import plotting
     from ssmr_control.evaluation.run import hold
@@ -410,7 +460,9 @@ def _commit_figures(figures: dict[str, Callable[[Path], Any]], out_dir: Path) ->
 
 @_user_errors
 def cmd_replay(args: argparse.Namespace) -> int:
-    """Offline regression check (exit 0 when every command is reproduced, 1 otherwise), or --publish."""
+    """Offline regression check (exit 0 when every command is reproduced, 1 otherwise), or
+    --publish.
+    """
     if args.publish:
         return _publish(args)
     from ssmr_control.io.bag_replay import DEFAULT_TOLERANCE, replay_offline
@@ -427,7 +479,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     settings = _settings(loaded, cli)
     law = args.law or settings.get("law")
     if law not in LAW_NAMES:
-        raise CliError(f"{args.bag}: no law recorded in the controller status; give --law ({', '.join(LAW_NAMES)})")
+        raise CliError(f"{args.bag}: no law recorded in the controller status; give --law "
+                       f"({', '.join(LAW_NAMES)})")
     params = control_params(settings, str(args.bag))
     tol = float(settings.get("tolerance", mission.tolerance))
     gtol = float(settings.get("goal_tolerance", mission.goal_tolerance))
@@ -454,12 +507,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(json.dumps(d))
     else:
         verdict = "PASS" if res.passed else "FAIL"
-        print(f"{args.bag}: replayed {d['compared']} of {d['commands']} commands through law {law} "
+        print(f"{args.bag}: replayed {d['compared']} of {d['commands']} commands through law "
+              f"{law} "
               f"(mission {mission.name}, heading from {'IMU' if res.use_imu_yaw else 'odometry'})")
-        print(f"  largest difference: |dv| = {_fmt(d['max_dv'], ' m/s', 3)}, |dw| = {_fmt(d['max_dw'], ' rad/s', 3)}"
+        print(f"  largest difference: |dv| = {_fmt(d['max_dv'], ' m/s', 3)}, |dw| = "
+              f"{_fmt(d['max_dw'], ' rad/s', 3)}"
               f" (tolerance {max_diff:g}): {verdict}")
         if d["held_zero"]:
-            print(f"  {d['held_zero']} zero command(s) while the controller reported waiting/stale/paused: not compared")
+            print(f"  {d['held_zero']} zero command(s) while the controller reported "
+                  f"waiting/stale/paused: not compared")
         if d["first_mismatch"]:
             print(f"  first mismatch: {d['first_mismatch']}")
     return 0 if res.passed else 1
@@ -478,7 +534,8 @@ def _publish(args: argparse.Namespace) -> int:
     stop = _stop_event()
     with Session("ssmr_play") as s:   # play_bag spins nothing: the session only owns the node
         res = play_bag(s.node, args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
-                       clock_hz=args.clock, delay=args.delay, wait_matched=args.wait_matched, stop=stop,
+                       clock_hz=args.clock, delay=args.delay, wait_matched=args.wait_matched,
+                       stop=stop,
                        on_event=lambda m: print(m, file=sys.stderr))
     total = sum(res.counts.values())
     print(f"published {total} messages in {res.wall_s:.2f} s ({res.loops} pass(es)"
@@ -497,12 +554,14 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
         info = {
             "path": str(args.bag), "storage": bag.storage, "messages": bag.message_count,
             "duration": bag.duration, "start": bag.start_ns * 1e-9,
-            "topics": [{"name": t.name, "type": t.msgtype, "count": t.count} for t in bag.topics.values()],
+            "topics": [{"name": t.name, "type": t.msgtype,
+                        "count": t.count} for t in bag.topics.values()],
         }
     if args.json:
         print(json.dumps(info))
         return 0
-    print(f"{info['path']}: {info['storage']}, {info['messages']} messages, {info['duration']:.3f} s")
+    print(f"{info['path']}: {info['storage']}, {info['messages']} messages, "
+          f"{info['duration']:.3f} s")
     width = max((len(t["name"]) for t in info["topics"]), default=0)
     for t in info["topics"]:
         print(f"  {t['name']:<{width}}  {t['count']:>7}  {t['type']}")
@@ -529,19 +588,26 @@ def cmd_bag_simulate(args: argparse.Namespace) -> int:
         raise CliError(f"{args.mission}: no start pose; give --start X Y THETA")
     tol = cli.get("tolerance", mission.tolerance)
     gtol = cli.get("goal_tolerance", mission.goal_tolerance)
-    traj = simulate(make_law(args.law, params), start, mission.waypoints, tolerance=tol, goal_tolerance=gtol,
+    traj = simulate(make_law(args.law, params), start, mission.waypoints, tolerance=tol,
+                    goal_tolerance=gtol,
                     dt=1e-3, control_dt=1.0 / args.rate, t_max=args.t_max)
     settings = {f.name: getattr(params, f.name) for f in fields(ControlParams)}
     settings.update(tolerance=tol, goal_tolerance=gtol, use_imu_yaw=False)
-    base = {"law": args.law, "mission": mission.name, "total": len(mission.waypoints), "params": settings}
+    base = {"law": args.law, "mission": mission.name, "total": len(mission.waypoints),
+            "params": settings}
     status = [(0.0, {**base, "state": "running", "index": 0, "reached": 0, "t": 0.0})]
     if traj.completed:
-        status.append((float(traj.t[-1]) + 1e-4, {**base, "state": "succeeded", "index": len(mission.waypoints) - 1,
-                                                  "reached": traj.reached, "t": float(traj.t[-1])}))
-    write_run_bag(args.dir, traj.t, traj.x, traj.y, traj.theta, v=traj.v, w=traj.w, x_icr=params.x_icr,
-                  mission_yaml=dump_mission(mission), status=status, storage=args.storage, stamped=not args.twist)
+        status.append((float(traj.t[-1]) + 1e-4, {**base, "state": "succeeded",
+                                                  "index": len(mission.waypoints) - 1,
+                                                  "reached": traj.reached,
+                                                  "t": float(traj.t[-1])}))
+    write_run_bag(args.dir, traj.t, traj.x, traj.y, traj.theta, v=traj.v, w=traj.w,
+                  x_icr=params.x_icr,
+                  mission_yaml=dump_mission(mission), status=status, storage=args.storage,
+                  stamped=not args.twist)
     print(f"{args.dir}: {args.law} on {mission.name}, {traj.t.size} samples, {traj.t_end:.2f} s, "
-          f"{'completed' if traj.completed else 'not completed'} ({traj.reached}/{len(mission.waypoints)})")
+          f"{'completed' if traj.completed else 'not completed'} "
+          f"({traj.reached}/{len(mission.waypoints)})")
     return 0
 
 
@@ -555,6 +621,7 @@ def cmd_bag_samples(args: argparse.Namespace) -> int:
     if unknown:
         raise CliError(f"unknown sample(s) {', '.join(unknown)}; known: {', '.join(SAMPLES)}")
     for name in names:
-        path = generate(name, args.dir, force=args.force, progress=lambda s: print(s, file=sys.stderr))
+        path = generate(name, args.dir, force=args.force,
+                        progress=lambda s: print(s, file=sys.stderr))
         print(path)
     return 0

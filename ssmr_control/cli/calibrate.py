@@ -15,10 +15,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 import signal
 import sys
 import tempfile
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -176,7 +176,8 @@ def identify_bag(
     options: IdentifyOptions | None = None,
 ) -> Identification:
     """:func:`load_bag_data` then :func:`~ssmr_control.evaluation.identify.identify`; the
-    loader's notes are prepended to the result's."""
+    loader's notes are prepended to the result's.
+    """
     data = load_bag_data(
         bag_path,
         joint_states=joint_states,

@@ -12,8 +12,8 @@ import argparse
 import importlib
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Any, Sequence
 
 from ssmr_control.core.laws import LAW_NAMES
@@ -30,7 +30,8 @@ def run_node(name: str, argv: Sequence[str]) -> int:
         print(f"usage: ssmr node {{{','.join(NODES)}}} [--ros-args ...]")
         return 0
     if name not in NODES:
-        print(f"ssmr: error: unknown node {name!r}; choose one of {', '.join(NODES)}", file=sys.stderr)
+        print(f"ssmr: error: unknown node {name!r}; choose one of {', '.join(NODES)}",
+              file=sys.stderr)
         return 2
     main = importlib.import_module(NODES[name]).main
     return int(main([f"ssmr-{name}", *argv]) or 0)
@@ -45,20 +46,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     n.add_argument("ros_args", nargs=argparse.REMAINDER, help="--ros-args ... (passed through)")
     n.set_defaults(func=lambda a: run_node(a.name, a.ros_args))
 
-    b = sub.add_parser("bringup", help="run fake robot + controller over DDS and report the mission metrics",
+    b = sub.add_parser("bringup",
+                       help="run fake robot + controller over DDS and report the mission metrics",
                        description=__doc__.splitlines()[0])
     b.add_argument("--mission", required=True, type=Path, help="mission YAML file")
-    b.add_argument("--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)")
+    b.add_argument("--law", default="robust", choices=LAW_NAMES,
+                   help="posture law (default: robust)")
     b.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
-                   help="fake robot start pose [m m rad] (default: the mission's start, else 0 0 0)")
-    b.add_argument("--timeout", type=float, default=180.0, help="wall-time bound for the mission [s] (default 180)")
+                   help="fake robot start pose [m m rad] (default: the mission's start, else 0 0 "
+                        "0)")
+    b.add_argument("--timeout", type=float, default=180.0,
+                   help="wall-time bound for the mission [s] (default 180)")
     b.add_argument("--plot", type=Path, metavar="FILE.png", help="write a figure of the run")
-    b.add_argument("--json", action="store_true", help="print one JSON object (keys of `ssmr sim mission --json`)")
-    b.add_argument("--record", type=Path, metavar="DIR", help="record the run into a rosbag2 (mcap) bag")
-    b.add_argument("--twist", action="store_true", help="cmd_vel as geometry_msgs/Twist (default TwistStamped)")
+    b.add_argument("--json", action="store_true",
+                   help="print one JSON object (keys of `ssmr sim mission --json`)")
+    b.add_argument("--record", type=Path, metavar="DIR",
+                   help="record the run into a rosbag2 (mcap) bag")
+    b.add_argument("--twist", action="store_true",
+                   help="cmd_vel as geometry_msgs/Twist (default TwistStamped)")
     b.add_argument("--lockstep", action="store_true",
-                   help="simulated time: the fake robot publishes /clock and steps as fast as the controller answers")
-    b.add_argument("--quantize", action="store_true", help="fake robot emulates the OpenCR int32(x*100) dead band")
+                   help="simulated time: the fake robot publishes /clock and steps as fast as the "
+                        "controller answers")
+    b.add_argument("--quantize", action="store_true",
+                   help="fake robot emulates the OpenCR int32(x*100) dead band")
     b.add_argument("--goal-tolerance", type=float, help="override the mission's goal tolerance")
     b.add_argument("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra controller parameter (repeatable)")
@@ -67,32 +77,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--faults", default="", metavar="NAME[,NAME...]",
                    help="fault profiles for the fake robot, comma-separated: " + ", ".join(_fault_names())
                         + " (docs/reliability.md)")
-    b.add_argument("--fault-seed", type=int, default=0, help="seed of the random faults (default 0)")
+    b.add_argument("--fault-seed", type=int, default=0,
+                   help="seed of the random faults (default 0)")
     b.add_argument("--fault-file", type=Path, metavar="FILE.yaml",
                    help="YAML file of named fault profiles ('profiles: {name: {setting: value}}')")
     b.add_argument("--namespace", default="", metavar="NS",
-                   help="run both nodes in this namespace (/tb3_0): topics /tb3_0/odom, /tb3_0/cmd_vel, ...; "
+                   help="run both nodes in this namespace (/tb3_0): topics /tb3_0/odom, "
+                        "/tb3_0/cmd_vel, ...; "
                         "in lock-step the clock is NS/clock, so several robots run side by side")
-    b.add_argument("--log-dir", type=Path, help="keep the nodes' logs here (default: a temporary directory)")
+    b.add_argument("--log-dir", type=Path,
+                   help="keep the nodes' logs here (default: a temporary directory)")
     b.add_argument("--plant", default="kinematic", choices=("kinematic", "mujoco"),
-                   help="fake robot plant: kinematic (eq. 2, default) or mujoco (physics, slip emerges; "
+                   help="fake robot plant: kinematic (eq. 2, default) or mujoco (physics, slip "
+                        "emerges; "
                         "docs/physics.md)")
     b.set_defaults(func=bringup)
 
     from ssmr_control.orchestration.soak import add_arguments
 
-    s = sub.add_parser("soak", help="many missions back to back over DDS in lock-step; memory and failures",
-                       description="Soak: missions back to back over real DDS in lock-step simulated time "
-                                   "(paper missions via mission_file, random short ones via ~/waypoints, "
+    s = sub.add_parser("soak",
+                       help="many missions back to back over DDS in lock-step; memory and failures",
+                       description="Soak: missions back to back over real DDS in lock-step "
+                                   "simulated time "
+                                   "(paper missions via mission_file, random short ones via "
+                                   "~/waypoints, "
                                    "resets via ~/reset); fails if a mission fails or memory grows.")
     add_arguments(s)
     s.set_defaults(func=soak)
 
 
 def soak(args: argparse.Namespace) -> int:
-    """``ssmr soak``: see :mod:`ssmr_control.orchestration.soak`. Exit 0 when it passed, 1 when not."""
-    from ssmr_control.orchestration.soak import run_from_args
+    """``ssmr soak``: see :mod:`ssmr_control.orchestration.soak`. Exit 0 when it passed, 1 when
+    not.
+    """
     from ssmr_control.cli.main import CliError
+    from ssmr_control.orchestration.soak import run_from_args
 
     return run_from_args(args, CliError)
 
@@ -115,16 +134,20 @@ def _fmt(x: Any) -> str:
     return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
 
 
-def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any], mission_wall_s: float) -> str:
+def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any],
+             mission_wall_s: float) -> str:
     lines = [
         f"mission {m['mission']} with law {m['law']} over DDS: {state}",
-        f"  final Sigma         {_fmt(status.get('sigma'))}   (to way-point {status.get('index', 0) + 1}; "
+        f"  final Sigma         {_fmt(status.get('sigma'))}   (to way-point "
+        f"{status.get('index', 0) + 1}; "
         f"controller: {status.get('reason', '-')})",
         f"  way-points reached  {m['reached']}/{m['total']}" + ("  (completed)" if m["completed"] else ""),
-        f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each way-point)",
+        f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each "
+        f"way-point)",
         f"  t_end               {m['t_end']:.2f} s   (controller time, start to end)",
         f"  wall time           {mission_wall_s:.2f} s for the mission (real-time factor "
-        f"{m['t_end'] / mission_wall_s if mission_wall_s > 0 else float('nan'):.1f}), {wall_s:.1f} s in all",
+        f"{m['t_end'] / mission_wall_s if mission_wall_s > 0 else float('nan'):.1f}), "
+        f"{wall_s:.1f} s in all",
         f"  path length         {m['path_length']:.3f} m",
         f"  max wheel speed     {m['max_wheel_speed']:.4f} m/s",
         "  gamma_pos per way-point [m]: " + " ".join(_fmt(g) for g in m["gamma_pos"]),
@@ -134,9 +157,9 @@ def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any
 
 def bringup(args: argparse.Namespace) -> int:
     """``ssmr bringup``: see the module docstring. Exit 0 when the mission completed, else 1."""
+    from ssmr_control.cli.main import CliError
     from ssmr_control.core.transforms import Pose
     from ssmr_control.io.mission import MissionError, load_mission
-    from ssmr_control.cli.main import CliError
 
     try:
         mission = load_mission(args.mission)
@@ -176,13 +199,16 @@ def bringup(args: argparse.Namespace) -> int:
         raise CliError(f"--namespace: {exc}") from None
 
     from ssmr_control.core.params import ControlParams
-    from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
     from ssmr_control.evaluation.report import run_metrics
+    from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
 
     opts = BringupOptions(
-        mission_file=args.mission, mission=mission, law=args.law, start=start, timeout=args.timeout,
-        stamped=not args.twist, controller_params=cparams, robot_params=rparams, record=args.record,
-        lockstep=args.lockstep, log_dir=args.log_dir, namespace=namespace, faults=args.faults.strip(),
+        mission_file=args.mission, mission=mission, law=args.law, start=start,
+        timeout=args.timeout,
+        stamped=not args.twist, controller_params=cparams, robot_params=rparams,
+        record=args.record,
+        lockstep=args.lockstep, log_dir=args.log_dir, namespace=namespace,
+        faults=args.faults.strip(),
         fault_seed=args.fault_seed, fault_file=args.fault_file,
     )
     progress = (lambda s: print(s, file=sys.stderr)) if not args.json else None
@@ -196,7 +222,8 @@ def bringup(args: argparse.Namespace) -> int:
     for p in cparams:
         if p.startswith("c:="):
             c = float(p.split(":=", 1)[1])
-    metrics = run_metrics(result.record, law=args.law, mission=mission.name, waypoints=mission.waypoints, c=c)
+    metrics = run_metrics(result.record, law=args.law, mission=mission.name,
+                          waypoints=mission.waypoints, c=c)
     if args.plot is not None:
         from ssmr_control.orchestration.figure import plot_run
 
@@ -204,11 +231,13 @@ def bringup(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(metrics))
     else:
-        print(_summary(metrics, result.state, result.wall_s, result.record.last_status or {}, result.mission_wall_s))
+        print(_summary(metrics, result.state, result.wall_s, result.record.last_status or {},
+                       result.mission_wall_s))
         if args.plot is not None:
             print(f"  figure: {args.plot}")
         if args.record is not None:
             print(f"  bag: {args.record}")
     if result.state != "succeeded":
-        print(f"ssmr bringup: mission ended as {result.state}; node logs in {result.log_dir}", file=sys.stderr)
+        print(f"ssmr bringup: mission ended as {result.state}; node logs in {result.log_dir}",
+              file=sys.stderr)
     return 0 if metrics["completed"] else 1

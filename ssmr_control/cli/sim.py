@@ -20,15 +20,15 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 from typing import Any, Sequence
 
+from ssmr_control.cli.main import CliError
 from ssmr_control.core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
 from ssmr_control.core.batch import n_samples
 from ssmr_control.io.mission import MissionError, load_mission
-from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
 
@@ -117,7 +117,8 @@ def _sim_kwargs(args: argparse.Namespace, t_max_default: float) -> dict[str, Any
     dt = _number("--dt", args.dt, positive=True)
     if dt > 1.0:
         raise CliError(f"--dt: {dt} s is too coarse (at most 1 s)")
-    t_max = _number("--t-max", args.t_max if args.t_max is not None else t_max_default, positive=True)
+    t_max = _number("--t-max", args.t_max if args.t_max is not None else t_max_default,
+                    positive=True)
     control_dt = None
     if getattr(args, "control_dt", None) is not None:
         control_dt = _number("--control-dt", args.control_dt, positive=True)
@@ -170,13 +171,15 @@ def _add_params(p: argparse.ArgumentParser) -> None:
 def _add_sim(p: argparse.ArgumentParser, *, dt: str, t_max: str, tol: bool = True) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument("--dt", default=dt, metavar="S", help=f"integration step [s] (default {dt})")
-    g.add_argument("--control-dt", metavar="S", help="command period [s], a multiple of --dt (default --dt)")
+    g.add_argument("--control-dt", metavar="S",
+                   help="command period [s], a multiple of --dt (default --dt)")
     g.add_argument("--t-max", metavar="S", help=f"time limit [s] (default {t_max})")
     if tol:
         g.add_argument("--tol", default="1e-3", metavar="SIGMA",
                        help="stop once Sigma < SIGMA (default 1e-3)")
     g.add_argument("--integrator", choices=("rk4", "euler"), default="rk4", help="default rk4")
-    g.add_argument("--x-icr-plant", metavar="M", help="plant x_ICR [m] if it differs from the law's")
+    g.add_argument("--x-icr-plant", metavar="M",
+                   help="plant x_ICR [m] if it differs from the law's")
 
 
 def _add_out(p: argparse.ArgumentParser) -> None:
@@ -198,8 +201,10 @@ def _accept_negative_numbers(p: argparse.ArgumentParser) -> argparse.ArgumentPar
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``ssmr sim`` and its sub-commands."""
     sim = sub.add_parser("sim", help="closed-loop simulation, stability maps, paper reproduction",
-                         description="Closed-loop simulation (eq. 2 under Algorithm 1, the law and Algorithm 2), "
-                         "stability maps and the paper reproduction. Defaults: paper Table 1, RK4, dt = 1e-3 s.")
+                         description="Closed-loop simulation (eq. 2 under Algorithm 1, the law "
+                                     "and Algorithm 2), "
+                         "stability maps and the paper reproduction. Defaults: paper Table 1, "
+                         "RK4, dt = 1e-3 s.")
     s = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
 
     p = s.add_parser("posture", help="point stabilisation from one start pose (Tables 2-3)",
@@ -207,15 +212,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "--start to --goal and report Sigma_i, Sigma_ss, tau (Tables 2-3).")
     p.add_argument("--start", nargs=3, required=True, metavar=("X", "Y", "THETA"),
                    help="start pose [m m rad]")
-    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"), help="goal pose (default 0 0 0)")
-    p.add_argument("--law", default="robust", help=f"one of {', '.join(LAW_NAMES)} (default robust)")
+    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"),
+                   help="goal pose (default 0 0 0)")
+    p.add_argument("--law", default="robust",
+                   help=f"one of {', '.join(LAW_NAMES)} (default robust)")
     _add_params(p)
     _add_sim(p, dt="1e-3", t_max="60")
     _add_out(p)
     p.set_defaults(func=cmd_posture)
     _accept_negative_numbers(p)
 
-    p = s.add_parser("mission", help="way-point following over a mission file (Algorithm 1, Table 5)",
+    p = s.add_parser("mission",
+                     help="way-point following over a mission file (Algorithm 1, Table 5)",
                      description="Run Algorithm 1 over a mission YAML file and report the "
                      "way-points reached and gamma (Table 5) in both readings.")
     p.add_argument("file", metavar="FILE.yaml", help="mission file (config/missions/*.yaml)")
@@ -234,8 +242,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--law", default="robust", help="default robust")
     p.add_argument("--grid", default="41", metavar="N", help="N x N start positions (default 41)")
     p.add_argument("--thetas", default="8", metavar="M", help="M start headings (default 8)")
-    p.add_argument("--extent", default="4", metavar="L", help="half width L of the square [m] (default 4)")
-    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"), help="goal pose (default 0 0 0)")
+    p.add_argument("--extent", default="4", metavar="L",
+                   help="half width L of the square [m] (default 4)")
+    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"),
+                   help="goal pose (default 0 0 0)")
     p.add_argument("--workers", metavar="K", help="processes (default: the number of CPUs)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     _add_params(p)
@@ -248,7 +258,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                      description="Run several laws on the same mission file, or on the five "
                      "Table 2 point-stabilisation cases (--table2).")
     p.add_argument("file", nargs="?", metavar="FILE.yaml", help="mission file")
-    p.add_argument("--table2", action="store_true", help="the five Table 2 cases instead of a file")
+    p.add_argument("--table2", action="store_true",
+                   help="the five Table 2 cases instead of a file")
     p.add_argument("--laws", default=",".join(LAW_NAMES), metavar="A,B",
                    help=f"comma-separated laws (default {','.join(LAW_NAMES)})")
     _add_params(p)
@@ -257,17 +268,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_compare)
     _accept_negative_numbers(p)
 
-    p = s.add_parser("reproduce", help="regenerate every number and figure of docs/reproduction.md",
+    p = s.add_parser("reproduce",
+                     help="regenerate every number and figure of docs/reproduction.md",
                      description="Run the paper reproduction: Tables 2, 3, 5 for every law, the "
                      "hypotheses for the discrepancy of docs/method.md §7, stability maps, "
                      "figures, and the report.")
-    p.add_argument("--out-dir", default="docs/figures", metavar="DIR", help="figures (default docs/figures)")
+    p.add_argument("--out-dir", default="docs/figures", metavar="DIR",
+                   help="figures (default docs/figures)")
     p.add_argument("--report", metavar="FILE.md",
-                   help="report to write (default: reproduction.md next to DIR, i.e. docs/reproduction.md)")
+                   help="report to write (default: reproduction.md next to DIR, i.e. "
+                        "docs/reproduction.md)")
     p.add_argument("--no-report", action="store_true", help="do not write the report")
     p.add_argument("--quick", action="store_true",
-                   help="coarse settings (dt 1e-2, small maps) for a smoke run; not the report's numbers")
-    p.add_argument("--workers", metavar="K", help="processes for the maps (default: the number of CPUs)")
+                   help="coarse settings (dt 1e-2, small maps) for a smoke run; not the report's "
+                        "numbers")
+    p.add_argument("--workers", metavar="K",
+                   help="processes for the maps (default: the number of CPUs)")
     p.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
     p.add_argument("--json", action="store_true", help="print all results as one JSON object")
     p.set_defaults(func=cmd_reproduce)
@@ -380,7 +396,8 @@ class _Progress:
     def __init__(self, total: int, desc: str, disable: bool) -> None:
         from tqdm import tqdm
 
-        self.bar = tqdm(total=total, desc=desc, unit="robot-step", unit_scale=True, file=sys.stderr,
+        self.bar = tqdm(total=total, desc=desc, unit="robot-step", unit_scale=True,
+                        file=sys.stderr,
                         disable=True if disable else None, leave=False, dynamic_ncols=True)
 
     def __call__(self, n: int) -> None:
@@ -403,7 +420,8 @@ def cmd_region(args: argparse.Namespace) -> int:
     kw = _sim_kwargs(args, 60.0)
     kw.pop("x_icr_plant")
     if args.x_icr_plant is not None:
-        raise CliError("--x-icr-plant is not supported by region (the batch map uses the law's x_ICR)")
+        raise CliError("--x-icr-plant is not supported by region (the batch map uses the law's "
+                       "x_ICR)")
     n = grid * grid * thetas
     if n > MAX_REGION:
         raise CliError(f"--grid / --thetas: {n} start poses is too many (at most {MAX_REGION})")
@@ -420,7 +438,8 @@ def cmd_region(args: argparse.Namespace) -> int:
         from ssmr_control import plotting
 
         plotting.figure_region(
-            plot, region.xs, region.ys, region.thetas, region.grid("converged"), region.grid("tau"),
+            plot, region.xs, region.ys, region.thetas, region.grid("converged"),
+            region.grid("tau"),
             goal=goal,
             title=f"law {law.name} (x_ICR = {law.params.x_icr:g} m, dt = {kw['dt']:g} s, "
                   f"t_max = {kw['t_max']:g} s)",

@@ -94,7 +94,7 @@ def slip_report(com_offset_x: float, *, mu_lateral: float, mu_longitudinal: floa
 
 
 def slip_figure(report: dict[str, Any], path: Path) -> Path:
-    """chi and x_ICR against commanded curvature, one line per speed, both COM offsets."""
+    """Chi and x_ICR against commanded curvature, one line per speed, both COM offsets."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,7 +113,8 @@ def slip_figure(report: dict[str, Any], path: Path) -> Path:
             k = [r[0] for r in rows]
             label = f"v = {v:g} m/s" if si == 0 else None
             if si == 0:
-                ax_chi.plot(k, [r[1] for r in rows], style, marker="o", color=colors[ci], label=label)
+                ax_chi.plot(k, [r[1] for r in rows], style, marker="o", color=colors[ci],
+                            label=label)
             ax_x.plot(k, [1e3 * r[2] for r in rows], style, marker="o", color=colors[ci],
                       label=label)
         spins = [t for t in turns if t["v_cmd"] == 0 and t["chi"] is not None]

@@ -19,8 +19,8 @@ in lock-step give the same trajectory (tested). It is deterministic for a seed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
+import math
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -52,20 +52,23 @@ PlantFactory = Callable[[FakeRobotConfig, float], Any]
 def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
     """The plant with its command stages (fault stages, then the motor limits) and the sensors.
 
-    The fake robot node and this closed loop build their plant here: the x_ICR mismatch multiplies the plant's ``x_icr``. With
+    The fake robot node and this closed loop build their plant here: the x_ICR mismatch multiplies
+    the plant's ``x_icr``. With
     ``plant:=mujoco`` the servos limit the wheels (no ``WheelSpeedLimit``) and there is no
     ``x_icr`` to scale: it emerges.
     """
     cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
     if cfg.plant == "mujoco":
-        from ssmr_control.sim.mujoco_plant import MujocoPlant   # imports mujoco
+        from ssmr_control.sim.mujoco_plant import MujocoPlant  # imports mujoco
 
         mplant = MujocoPlant(cfg.mujoco, c=cfg.c, cmd_timeout=cfg.cmd_timeout,
                              initial_pose=cfg.initial_pose, stages=list(cmd_stages), t0=t0)
         return mplant, Sensors(meas_stages, t0)
     stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
-    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c, dt=cfg.integration_dt,
-                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose, stages=stages, t0=t0)
+    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c,
+                           dt=cfg.integration_dt,
+                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose,
+                           stages=stages, t0=t0)
     return plant, Sensors(meas_stages, t0)
 
 
@@ -86,7 +89,8 @@ class LoopResult:
 
 
 def node_configs(controller: Mapping[str, Any] | None = None,
-                 robot: Mapping[str, Any] | None = None) -> tuple[ControllerConfig, FakeRobotConfig]:
+                 robot: Mapping[str,
+                                Any] | None = None) -> tuple[ControllerConfig, FakeRobotConfig]:
     """The two nodes' configurations from their defaults and ``name: value`` overrides."""
     c = {s.name: s.default for s in CONTROLLER_PARAMS}
     c.update(controller or {})

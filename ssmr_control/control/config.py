@@ -11,13 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from ssmr_control.core.laws import ALL_LAW_NAMES, LAW_NAMES, make_law
-from ssmr_control.core.params import ControlParams, ParamError
-from ssmr_control.core.transforms import Pose
 from ssmr_control.control.geofence import DEFAULT_MARGIN, OFF, Geofence, GeofenceError
 from ssmr_control.control.health import DEFAULT_STALL_TIMEOUT
-from ssmr_control.sim.faults import PROFILES, FaultProfile
+from ssmr_control.core.laws import ALL_LAW_NAMES, make_law
+from ssmr_control.core.params import ControlParams, ParamError
+from ssmr_control.core.transforms import Pose
 from ssmr_control.sim.fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
+from ssmr_control.sim.faults import PROFILES, FaultProfile
 from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlantError
 
 __all__ = [
@@ -37,7 +37,8 @@ _T = ControlParams()
 #: paper's Algorithm 1, for a faithful reproduction); on a robot, polar laws without it spin on
 #: the spot at the goal under an x_ICR error or latency (docs/reliability.md).
 NODE_TERMINAL_RADIUS = 0.02
-_CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "deadband_v", "deadband_w",
+_CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_max", "deadband_v",
+                   "deadband_w",
                    "terminal_radius", "chi", "mppi_temperature", "mppi_noise_v", "mppi_noise_w")
 #: The controller node's default dead bands [m/s], [rad/s]: the TurtleBot3 bridge truncates
 #: int32(v * 100), so without the lift a mission stops about 1 cm short (the core's default
@@ -71,11 +72,14 @@ class ConfigError(ValueError):
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("law", "robust", f"posture law: {', '.join(ALL_LAW_NAMES)}"),
-    ParamSpec("x_icr", _T.x_icr, "ICR offset from the pose's reference point along the body x axis, eq. 2 [m]; "
-              "0 with turtlebot3_node odometry (docs/method.md); law 'paper' needs it non-zero", -1.0, 1.0),
+    ParamSpec("x_icr", _T.x_icr,
+              "ICR offset from the pose's reference point along the body x axis, eq. 2 [m]; "
+              "0 with turtlebot3_node odometry (docs/method.md); law 'paper' needs it non-zero",
+              -1.0, 1.0),
     ParamSpec("k1", _T.k1, "distance gain of eq. 14, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k2", _T.k2, "angle gain of eq. 15, law 'paper' [1/s]", 0.0, 100.0),
-    ParamSpec("k_rho", _T.k_rho, "distance gain of the polar laws (robust, astolfi, pure_pursuit) [1/s]", 0.0, 100.0),
+    ParamSpec("k_rho", _T.k_rho,
+              "distance gain of the polar laws (robust, astolfi, pure_pursuit) [1/s]", 0.0, 100.0),
     ParamSpec("k_alpha", _T.k_alpha, "bearing gain of the polar laws [1/s]", 0.0, 100.0),
     ParamSpec("k_beta", _T.k_beta, "approach-angle weight of the polar laws [-]", 0.0, 100.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.0, 2.0),
@@ -84,24 +88,36 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "0 = off; 0.01 = the TurtleBot3 bridge's int32(v*100)", 0.0, 1.0),
     ParamSpec("deadband_w", NODE_DEADBAND, "lift commands past this yaw-rate dead band [rad/s]; "
               "0 = off; 0.01 = the TurtleBot3 bridge's int32(w*100)", 0.0, 1.0),
-    ParamSpec("chi", _T.chi, "effective-track multiplier of the robot (ssmr identify): the command's "
-              "yaw rate is chi times the law's, the rhombus bounds the real wheel speeds [-]", 0.2, 10.0),
-    ParamSpec("terminal_radius", NODE_TERMINAL_RADIUS, "final alignment near the last way-point, robust to an "
+    ParamSpec("chi", _T.chi,
+              "effective-track multiplier of the robot (ssmr identify): the command's "
+              "yaw rate is chi times the law's, the rhombus bounds the real wheel speeds [-]", 0.2,
+              10.0),
+    ParamSpec("terminal_radius", NODE_TERMINAL_RADIUS,
+              "final alignment near the last way-point, robust to an "
               "x_icr error and latency [m]; 0 = off (the paper's Algorithm 1)", 0.0, 1.0),
-    ParamSpec("mppi_temperature", _T.mppi_temperature, "law 'mppi': softmin temperature, relative to the "
+    ParamSpec("mppi_temperature", _T.mppi_temperature,
+              "law 'mppi': softmin temperature, relative to the "
               "spread of the sample costs [-]", 1e-4, 10.0),
-    ParamSpec("mppi_noise_v", _T.mppi_noise_v, "law 'mppi': speed noise far from the goal [m/s]", 1e-4, 10.0),
-    ParamSpec("mppi_noise_w", _T.mppi_noise_w, "law 'mppi': yaw-rate noise far from the goal [rad/s]", 1e-4, 100.0),
+    ParamSpec("mppi_noise_v", _T.mppi_noise_v, "law 'mppi': speed noise far from the goal [m/s]",
+              1e-4, 10.0),
+    ParamSpec("mppi_noise_w", _T.mppi_noise_w,
+              "law 'mppi': yaw-rate noise far from the goal [rad/s]", 1e-4, 100.0),
     ParamSpec("tolerance", 0.0, "epsilon of Algorithm 1 [-]; 0 = the mission's value", 0.0, 10.0),
-    ParamSpec("goal_tolerance", 0.0, "Sigma at which the last way-point is reached [-]; 0 = the mission's", 0.0, 10.0),
-    ParamSpec("control_rate", 20.0, "control loop rate [Hz] (TurtleBot3 odometry is 20 Hz)", 1.0, 1000.0),
-    ParamSpec("control_on_odom", True, "run the control step on each accepted odometry sample (lowest latency); "
+    ParamSpec("goal_tolerance", 0.0,
+              "Sigma at which the last way-point is reached [-]; 0 = the mission's", 0.0, 10.0),
+    ParamSpec("control_rate", 20.0, "control loop rate [Hz] (TurtleBot3 odometry is 20 Hz)", 1.0,
+              1000.0),
+    ParamSpec("control_on_odom", True,
+              "run the control step on each accepted odometry sample (lowest latency); "
               "the timer at control_rate then only acts when odometry is older than 1.5 periods"),
-    ParamSpec("odom_timeout", 0.5, "odometry older than this (receipt time) is stale: command zero [s]", 0.01, 60.0),
-    ParamSpec("mission_timeout", 0.0, "a running mission fails after this long [s]; 0 = never", 0.0, 1e6),
+    ParamSpec("odom_timeout", 0.5,
+              "odometry older than this (receipt time) is stale: command zero [s]", 0.01, 60.0),
+    ParamSpec("mission_timeout", 0.0, "a running mission fails after this long [s]; 0 = never",
+              0.0, 1e6),
     ParamSpec("mission_file", "", "YAML mission to load (validated; a bad file is rejected)"),
     ParamSpec("autostart", True, "start the mission as soon as it is loaded and odometry arrives"),
-    ParamSpec("use_imu_yaw", True, "heading from the IMU orientation, position from odometry (as in the paper)"),
+    ParamSpec("use_imu_yaw", True,
+              "heading from the IMU orientation, position from odometry (as in the paper)"),
     ParamSpec("use_stamped_cmd_vel", True, "publish cmd_vel as TwistStamped (else Twist); match "
               "turtlebot3_node's enable_stamped_cmd_vel", read_only=True),
     ParamSpec("odom_frame", "odom", "fixed frame of odometry, way-points and the published path"),
@@ -134,7 +150,8 @@ _FAULT_SETTING_SPECS: tuple[tuple[str, str, float, float], ...] = (
     ("imu_drift", "IMU heading drift [rad/s]", -1.0, 1.0),
     ("slip", "fraction of the track speeds lost to slip [-]", 0.0, 1.0),
     ("lag", "time constant of a first-order actuator lag [s]", 0.0, 10.0),
-    ("x_icr_scale", "the plant's x_icr is x_icr times this (mismatch against the controller) [-]", 0.01, 10.0),
+    ("x_icr_scale", "the plant's x_icr is x_icr times this (mismatch against the controller) [-]",
+     0.01, 10.0),
 )
 assert tuple(n for n, *_ in _FAULT_SETTING_SPECS) == FAULT_SETTINGS
 
@@ -153,28 +170,41 @@ _MUJOCO_SPECS: tuple[tuple[str, str, float, float], ...] = (
     ("seed", "seed of the IMU noise [-]", 0.0, 2.0 ** 31 - 1),
 )
 FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("x_icr", _T.x_icr, "the plant's ICR offset, eq. 2 [m] (may differ from the controller's)", -1.0, 1.0),
+    ParamSpec("x_icr", _T.x_icr,
+              "the plant's ICR offset, eq. 2 [m] (may differ from the controller's)", -1.0, 1.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.001, 2.0),
-    ParamSpec("wheel_speed_limit", 0.22, "each track saturates at this speed [m/s] (TurtleBot3: 0.22)", 0.001, 10.0),
+    ParamSpec("wheel_speed_limit", 0.22,
+              "each track saturates at this speed [m/s] (TurtleBot3: 0.22)", 0.001, 10.0),
     ParamSpec("publish_rate", 20.0, "odom, imu and joint_states rate [Hz]", 1.0, 1000.0),
     ParamSpec("integration_dt", 1e-3, "internal RK4 step of eq. 2 [s]", 1e-5, 0.1),
-    ParamSpec("cmd_timeout", 1.0, "a command older than this stops the robot [s]; 0 = never", 0.0, 60.0),
-    ParamSpec("initial_pose", [0.0, 0.0, 0.0], "start pose [x m, y m, theta rad]; ~/reset returns here"),
+    ParamSpec("cmd_timeout", 1.0, "a command older than this stops the robot [s]; 0 = never", 0.0,
+              60.0),
+    ParamSpec("initial_pose", [0.0, 0.0, 0.0],
+              "start pose [x m, y m, theta rad]; ~/reset returns here"),
     ParamSpec("quantize", False, "emulate the OpenCR bridge: int32(v*100)/100, int32(w*100)/100"),
-    ParamSpec("faults", "", "fault profiles, comma-separated: " + ", ".join(PROFILES) + ", or those of "
+    ParamSpec("faults", "",
+              "fault profiles, comma-separated: " + ", ".join(PROFILES) + ", or those of "
               "fault_file; '' = none (docs/reliability.md)"),
-    ParamSpec("fault_seed", 0, "seed of the random faults (drop, jitter, noise) [-]", 0.0, 2.0 ** 31 - 1),
-    ParamSpec("fault_file", "", "YAML file of named fault profiles ('profiles: {name: {setting: value}}')"),
-    *(ParamSpec(f"fault.{name}", NEUTRAL[name], f"{desc}; replaces the profiles' value unless {NEUTRAL[name]:g}",
+    ParamSpec("fault_seed", 0, "seed of the random faults (drop, jitter, noise) [-]", 0.0,
+              2.0 ** 31 - 1),
+    ParamSpec("fault_file", "",
+              "YAML file of named fault profiles ('profiles: {name: {setting: value}}')"),
+    *(ParamSpec(f"fault.{name}", NEUTRAL[name],
+                f"{desc}; replaces the profiles' value unless {NEUTRAL[name]:g}",
                 lo, hi) for name, desc, lo, hi in _FAULT_SETTING_SPECS),
-    ParamSpec("use_stamped_cmd_vel", True, "subscribe cmd_vel as TwistStamped (else Twist)", read_only=True),
-    ParamSpec("lockstep", False, "own the clock: publish /clock and step the simulation as fast as the "
-              "controller answers (controller with use_sim_time:=true)", read_only=True),
-    ParamSpec("lockstep_dt", 0.05, "lock-step: simulated time per step [s]; one control period", 0.001, 1.0,
+    ParamSpec("use_stamped_cmd_vel", True, "subscribe cmd_vel as TwistStamped (else Twist)",
               read_only=True),
-    ParamSpec("lockstep_wait", 0.05, "lock-step: wall time to wait for an answer before stepping anyway [s] "
+    ParamSpec("lockstep", False,
+              "own the clock: publish /clock and step the simulation as fast as the "
+              "controller answers (controller with use_sim_time:=true)", read_only=True),
+    ParamSpec("lockstep_dt", 0.05, "lock-step: simulated time per step [s]; one control period",
+              0.001, 1.0,
+              read_only=True),
+    ParamSpec("lockstep_wait", 0.05,
+              "lock-step: wall time to wait for an answer before stepping anyway [s] "
               "(so time never runs slower than real time)", 0.001, 10.0),
-    ParamSpec("publish_tf", False, "also broadcast odom -> base_footprint on /tf (needs tf2_msgs)", read_only=True),
+    ParamSpec("publish_tf", False, "also broadcast odom -> base_footprint on /tf (needs tf2_msgs)",
+              read_only=True),
     ParamSpec("odom_frame", "odom", "odometry frame", read_only=True),
     ParamSpec("base_frame", "base_footprint", "robot frame (COG)", read_only=True),
     ParamSpec("imu_frame", "imu_link", "IMU frame", read_only=True),
@@ -277,7 +307,8 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     return ControllerConfig(
         law=law, control=control,
         tolerance=float(values["tolerance"]), goal_tolerance=float(values["goal_tolerance"]),
-        control_rate=float(values["control_rate"]), control_on_odom=bool(values["control_on_odom"]),
+        control_rate=float(values["control_rate"]),
+        control_on_odom=bool(values["control_on_odom"]),
         odom_timeout=float(values["odom_timeout"]),
         mission_timeout=float(values["mission_timeout"]), mission_file=str(values["mission_file"]),
         autostart=bool(values["autostart"]), use_imu_yaw=bool(values["use_imu_yaw"]),
@@ -306,8 +337,10 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
     except MujocoPlantError as exc:
         raise ConfigError(str(exc)) from None
     try:
-        faults = fault_profile(str(values["faults"]), {k: values[f"fault.{k}"] for k in FAULT_SETTINGS},
-                               fault_file=str(values["fault_file"]), quantize=bool(values["quantize"]))
+        faults = fault_profile(str(values["faults"]),
+                               {k: values[f"fault.{k}"] for k in FAULT_SETTINGS},
+                               fault_file=str(values["fault_file"]),
+                               quantize=bool(values["quantize"]))
     except FaultConfigError as exc:
         raise ConfigError(str(exc)) from None
     return FakeRobotConfig(
@@ -316,7 +349,8 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         publish_rate=float(values["publish_rate"]), integration_dt=float(values["integration_dt"]),
         cmd_timeout=float(values["cmd_timeout"]), initial_pose=Pose(*map(float, pose)),
         quantize=bool(values["quantize"]), faults=faults, fault_spec=str(values["faults"]),
-        fault_seed=int(values["fault_seed"]), use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
+        fault_seed=int(values["fault_seed"]),
+        use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
         lockstep=bool(values["lockstep"]), lockstep_dt=float(values["lockstep_dt"]),
         lockstep_wait=float(values["lockstep_wait"]),
         publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),

@@ -24,8 +24,8 @@ with the start heading, measured with odometry:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Sequence
 
 from ssmr_control.core.transforms import Pose
@@ -73,7 +73,8 @@ def default_schedule(
     duration: float = 60.0, v_max: float = 0.2, c: float = 0.1435, scale: float = 0.95
 ) -> tuple[Segment, ...]:
     """:data:`NOMINAL_PATTERN` stretched to ``duration`` [s] on the rhombus of ``v_max`` [m/s]
-    and ``c`` [m], at ``scale`` of its bound (room for the bridge's rounding)."""
+    and ``c`` [m], at ``scale`` of its bound (room for the bridge's rounding).
+    """
     if not (math.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be > 0, got {duration}")
     if not (math.isfinite(v_max) and v_max > 0.0):
@@ -207,7 +208,8 @@ class Excitation:
 
     def command(self, t: float, pose: Pose) -> tuple[float, float]:
         """The command ``(v [m/s], w [rad/s])`` at ``t`` [s] since the start, from the odometry
-        ``pose``; ``(0, 0)`` once the schedule is over."""
+        ``pose``; ``(0, 0)`` once the schedule is over.
+        """
         x, y, th = self.local(pose)
         self.max_excursion = max(self.max_excursion, abs(x), abs(y))
         k = self.segment_at(t)

@@ -19,8 +19,8 @@ The fence is off unless enabled (:data:`OFF`); an off fence accepts everything.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Sequence
 
 from ssmr_control.core.transforms import Pose
@@ -76,7 +76,8 @@ class Geofence:
 
     def outside_by(self, x: float, y: float) -> float:
         """Euclidean distance from ``(x, y)`` [m] to the box; 0 inside or on it, and when off.
-        A non-finite point is infinitely far."""
+        A non-finite point is infinitely far.
+        """
         if not self.enabled:
             return 0.0
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -91,7 +92,8 @@ class Geofence:
 
     def check_waypoints(self, waypoints: Sequence[Pose], source: str = "mission") -> str | None:
         """``None`` if every way-point lies in the box, else why the mission is rejected:
-        the first way-point outside, by index (from 0) and coordinates, and the box."""
+        the first way-point outside, by index (from 0) and coordinates, and the box.
+        """
         if not self.enabled:
             return None
         for i, w in enumerate(waypoints):
@@ -103,7 +105,8 @@ class Geofence:
 
     def excursion(self, x: float, y: float) -> str | None:
         """``None`` while odometry ``(x, y)`` [m] is within ``margin`` of the box, else the
-        reason to stop and fail the mission."""
+        reason to stop and fail the mission.
+        """
         d = self.outside_by(x, y)
         if d <= self.margin:
             return None

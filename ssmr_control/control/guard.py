@@ -15,9 +15,9 @@ The controller drops and counts samples that cannot be true:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import Enum
+import math
 
 from ssmr_control.core.transforms import Pose
 
@@ -64,7 +64,8 @@ class OdomGuard:
         self._candidate = None
         self._agree = 0
 
-    def _plausible(self, ref: tuple[float, float, Pose], stamp: float, receipt: float, pose: Pose) -> bool:
+    def _plausible(self, ref: tuple[float, float, Pose], stamp: float, receipt: float,
+                   pose: Pose) -> bool:
         dt = max(stamp - ref[0], receipt - ref[1], 0.0)
         allowed = JUMP_FACTOR * self.max_speed * dt + JUMP_MARGIN
         return math.hypot(pose.x - ref[2].x, pose.y - ref[2].y) <= allowed

@@ -34,9 +34,9 @@ is reported during the grace too, and any absence that appears later within 1.5 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import IntEnum
+import math
 from typing import Iterable, Sequence
 
 from ssmr_control.core.transforms import Pose
@@ -275,7 +275,8 @@ class MotionWatch:
 class HealthBoard:
     """The findings in force, and what changed: the node logs a finding when it appears (or
     its reason changes) and when it clears, and publishes the board in ``/diagnostics`` and
-    ``~/status``."""
+    ``~/status``.
+    """
 
     active: dict[str, Finding] = field(default_factory=dict)
 

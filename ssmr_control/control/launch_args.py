@@ -30,10 +30,10 @@ user's file would beat.)
 
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
+import re
 from typing import Any, Callable, Mapping
 
 import yaml
@@ -229,7 +229,7 @@ def key_matches(key: str, fqn: str) -> bool:
 
 
 def _check_key(key: str, source: str) -> None:
-    """rcl's check of a node key: ``/**``, or ``[namespace/]node`` with ``*`` for any node."""
+    """Rcl's check of a node key: ``/**``, or ``[namespace/]node`` with ``*`` for any node."""
     if key == "/**":
         return
     ns, sep, node = key.rpartition("/")

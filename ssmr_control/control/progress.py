@@ -26,14 +26,14 @@ or a tolerance gives another. The name is not part of it (renaming changes no mo
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from enum import Enum
 import hashlib
 import json
 import os
+from pathlib import Path
 import re
 import tempfile
-from dataclasses import dataclass
-from enum import Enum
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ssmr_control.core.transforms import Pose
@@ -61,7 +61,8 @@ def _canonical_float(v: float) -> float:
 
 def mission_hash(waypoints: Sequence[Pose], tolerance: float, goal_tolerance: float) -> str:
     """SHA-256 (hex) of the way-points ``(x [m], y [m], theta [rad])`` and the tolerances
-    (epsilon and the goal tolerance of Algorithm 1 [-]) in a canonical JSON form."""
+    (epsilon and the goal tolerance of Algorithm 1 [-]) in a canonical JSON form.
+    """
     doc = {
         "waypoints": [[_canonical_float(c) for c in (w.x, w.y, w.theta)] for w in waypoints],
         "tolerance": _canonical_float(tolerance),
@@ -285,7 +286,8 @@ class ProgressKeeper:
 
     def save(self, record: Progress) -> str | None:
         """Write ``record`` unless it is the one written last. Returns a new error message
-        (to log once), else ``None``; the error is kept in :attr:`error` until a write works."""
+        (to log once), else ``None``; the error is kept in :attr:`error` until a write works.
+        """
         if not self.enabled or record == self._last:
             return None
         try:

@@ -16,14 +16,14 @@ Safety, as the node needs it:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum
+import math
 
 from ssmr_control.core.follower import FollowerStatus, WaypointFollower
 from ssmr_control.core.laws import Law
-from ssmr_control.core.transforms import Pose
 from ssmr_control.core.mission import Mission
+from ssmr_control.core.transforms import Pose
 
 __all__ = ["State", "MissionRunner", "Counters", "INPUT_EVENTS"]
 
@@ -65,7 +65,8 @@ class Counters:
 
 
 #: Counters of rejected input and time jumps: an increase makes /diagnostics WARN for a period.
-INPUT_EVENTS = ("odom_nonfinite", "odom_bad_quaternion", "odom_jump", "odom_relocated", "imu_nonfinite",
+INPUT_EVENTS = ("odom_nonfinite", "odom_bad_quaternion", "odom_jump", "odom_relocated",
+                "imu_nonfinite",
                 "imu_bad_quaternion", "time_backwards", "nonfinite_cmd", "missions_rejected")
 
 
@@ -113,7 +114,8 @@ class MissionRunner:
 
     def set_mission(self, mission: Mission, autostart: bool, now: float) -> None:
         """Replace the mission (already validated). A running or paused mission keeps its
-        state on the new way-points, from the first; otherwise it starts if ``autostart``."""
+        state on the new way-points, from the first; otherwise it starts if ``autostart``.
+        """
         tol, gtol = self._tolerances(mission)
         self.mission = mission
         self._follower = WaypointFollower(mission.waypoints, self.law, tol, gtol)
@@ -160,7 +162,8 @@ class MissionRunner:
 
     def resume_at(self, index: int, running: bool, now: float, reason: str) -> None:
         """Continue the loaded mission at way-point ``index`` (from 0), as saved before a
-        restart: running, or paused (``~/resume`` continues, ``~/start`` starts over)."""
+        restart: running, or paused (``~/resume`` continues, ``~/start`` starts over).
+        """
         if self._follower is None or not 0 <= index < self._follower.total:
             raise ValueError(f"cannot resume at way-point {index}: {self.total} way-points")
         self._follower.reset()

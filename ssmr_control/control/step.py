@@ -18,17 +18,17 @@ sample). Without ``control_on_odom`` the timer steps at every period.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Callable
 
 from ssmr_control.control.config import ControllerConfig
 from ssmr_control.control.guard import OdomGuard, Verdict
 from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.core.laws import make_law
+from ssmr_control.core.mission import Mission
 from ssmr_control.core.saturation import saturate
 from ssmr_control.core.transforms import Pose
-from ssmr_control.core.mission import Mission
 
 __all__ = ["ControllerCore", "Output", "Log"]
 

@@ -38,8 +38,8 @@ effective sample size ``n_eff = n / tau``; the interval uses Student's t with
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Any, Sequence
 
 import numpy as np
@@ -239,7 +239,8 @@ def steady_mask(
     tolerance: float,
 ) -> np.ndarray:
     """True where both wheel speeds stayed within ``tolerance`` [m/s] over
-    ``[t_query - settle_time, t_query]`` (a full window of data is required)."""
+    ``[t_query - settle_time, t_query]`` (a full window of data is required).
+    """
     t_query = np.asarray(t_query, float)
     lo = np.searchsorted(t, t_query - settle_time, side="left")
     hi = np.searchsorted(t, t_query, side="right")

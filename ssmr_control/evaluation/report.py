@@ -98,7 +98,8 @@ def run_series(rec: RunRecord, waypoints: Sequence[Pose]) -> RunSeries:
         m = idx == k
         wp = waypoints[min(max(int(k), 0), len(waypoints) - 1)]
         sigma[m] = sigma_series(od[m, 1], od[m, 2], od[m, 3], Pose(*wp))
-    return RunSeries(t - (t0 if t0 is not None else t[0]), od[:, 1], od[:, 2], od[:, 3], v, w, sigma)
+    return RunSeries(t - (t0 if t0 is not None else t[0]), od[:, 1], od[:, 2], od[:, 3], v, w,
+                     sigma)
 
 
 def run_metrics(rec: RunRecord, *, law: str, mission: str, waypoints: Sequence[Pose],

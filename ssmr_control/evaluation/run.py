@@ -80,7 +80,8 @@ class EvaluationError(ValueError):
     """A run cannot be evaluated (no samples in its window, mismatched arrays)."""
 
 
-def hold(t_samples: np.ndarray, t_values: np.ndarray, values: np.ndarray, before: float = 0.0) -> np.ndarray:
+def hold(t_samples: np.ndarray, t_values: np.ndarray, values: np.ndarray,
+         before: float = 0.0) -> np.ndarray:
     """Zero-order hold of ``values`` given at ``t_values`` onto ``t_samples`` (``before`` earlier)."""
     t_samples = np.asarray(t_samples, float)
     if len(t_values) == 0:
@@ -124,7 +125,8 @@ class RunData:
     @classmethod
     def from_trajectory(cls, traj: Any, source: str = "simulation") -> "RunData":
         """A simulated run (:class:`~ssmr_control.core.sim.Trajectory`): every sample, and
-        the follower's own count of way-points reached."""
+        the follower's own count of way-points reached.
+        """
         return cls(t=traj.t, x=traj.x, y=traj.y, theta=traj.theta, t_cmd=traj.t,
                    v_cmd=traj.v, w_cmd=traj.w, reported_reached=int(traj.reached),
                    reported_completed=bool(traj.completed), source=source)
@@ -133,7 +135,8 @@ class RunData:
     def from_record(cls, rec: Any, total: int) -> "RunData":
         """What a monitor received over DDS (:class:`~ssmr_control.evaluation.report.RunRecord`):
         odometry and commands by stamp, the window from the controller's ``running`` to its
-        ``succeeded``/``failed`` status, and its last count of way-points reached."""
+        ``succeeded``/``failed`` status, and its last count of way-points reached.
+        """
         od = np.asarray(rec.odom, float).reshape(-1, 4)
         cm = np.asarray(rec.cmd, float).reshape(-1, 3)
         last = rec.last_status or {}
@@ -168,7 +171,8 @@ class RunData:
         i1 = int(np.searchsorted(t, t1, side="right"))
         if i1 <= i0 or t[-1] < t0:
             raise EvaluationError(
-                f"{self.source or 'run'}: no pose samples in the run window [{t0:.3f}, {t1:.3f}] s "
+                f"{self.source or 'run'}: no pose samples in the run window [{t0:.3f}, {t1:.3f}] "
+                f"s "
                 f"(samples span [{t[0]:.3f}, {t[-1]:.3f}] s)"
             )
         sl = slice(i0, i1)
@@ -176,7 +180,8 @@ class RunData:
         keep = (tc >= t0) & (tc <= t1)
         return replace(
             self,
-            t=np.maximum(t[sl] - t0, 0.0), x=np.asarray(self.x, float)[sl], y=np.asarray(self.y, float)[sl],
+            t=np.maximum(t[sl] - t0, 0.0), x=np.asarray(self.x, float)[sl],
+            y=np.asarray(self.y, float)[sl],
             theta=np.asarray(self.theta, float)[sl],
             t_cmd=tc[keep] - t0, v_cmd=np.asarray(self.v_cmd, float)[keep],
             w_cmd=np.asarray(self.w_cmd, float)[keep],
@@ -231,7 +236,7 @@ def reached_count(sigma: np.ndarray, index: np.ndarray, total: int, goal_toleran
 
 def arrival_tau(t: np.ndarray, sigma: np.ndarray, index: np.ndarray, total: int,
                 fraction: float = TAU_FRACTION) -> float | None:
-    """tau of the last leg, from the window start [s]: :func:`~.core.metrics.tau` on the samples
+    """Tau of the last leg, from the window start [s]: :func:`~.core.metrics.tau` on the samples
     where the last way-point is active, timed from ``t[0]``. None if never reached.
 
     For one way-point this is exactly the paper's tau.
@@ -337,13 +342,15 @@ def evaluate(
         )
     if len(w.t_cmd):
         fields_["max_wheel_speed"] = max_wheel_speed(w.v_cmd, w.w_cmd, params.c)
-        fields_["saturated_fraction"] = saturated_fraction(w.v_cmd, w.w_cmd, params.c, params.v_max)
+        fields_["saturated_fraction"] = saturated_fraction(w.v_cmd, w.w_cmd, params.c,
+                                                           params.v_max)
         span = float(w.t_cmd[-1] - w.t_cmd[0])
         fields_["cmd_rate"] = (len(w.t_cmd) - 1) / span if span > 0 else None
     ev = Evaluation(**fields_)
     if reference is None:
         return ev
-    ref = evaluate(reference, waypoints, tolerance=tolerance, goal_tolerance=goal_tolerance, params=params,
+    ref = evaluate(reference, waypoints, tolerance=tolerance, goal_tolerance=goal_tolerance,
+                   params=params,
                    settle=settle)
     assert ref.run is not None
     drift = drift_max(np.column_stack([x, y]), np.column_stack([ref.run.x, ref.run.y]))

@@ -334,10 +334,13 @@ class Bag:
     def require_messages(self) -> None:
         """Raise :class:`BagError` if the bag holds no message at all."""
         if self.message_count == 0:
-            raise BagError(f"{self.path}: the bag is empty: no messages (topics: {self.topics_text()})")
+            raise BagError(f"{self.path}: the bag is empty: no messages (topics: "
+                           f"{self.topics_text()})")
 
-    def resolve(self, name: str, types: Sequence[str] | None = None, *, what: str = "topic") -> str:
-        """The bag's name for topic ``name`` (``odom`` matches ``/odom``), checked against ``types``.
+    def resolve(self, name: str, types: Sequence[str] | None = None, *,
+                what: str = "topic") -> str:
+        """The bag's name for topic ``name`` (``odom`` matches ``/odom``), checked against
+        ``types``.
 
         Raises :class:`BagError` listing the bag's topics when it is not there, or has
         another type.
@@ -348,7 +351,8 @@ class Bag:
                 msgtype = self._conns[c][0].msgtype
                 if types and msgtype not in types:
                     raise BagError(
-                        f"{self.path}: {what} {c} has type {msgtype}, expected {' or '.join(types)}"
+                        f"{self.path}: {what} {c} has type {msgtype}, expected "
+                        f"{' or '.join(types)}"
                     )
                 return c
         raise BagError(f"{self.path}: no {what} {name!r} in the bag; it has: {self.topics_text()}")
@@ -367,7 +371,8 @@ class Bag:
         names = list(dict.fromkeys(topics))
         for n in names:
             if n not in self._conns:
-                raise BagError(f"{self.path}: no topic {n!r} in the bag; it has: {self.topics_text()}")
+                raise BagError(f"{self.path}: no topic {n!r} in the bag; it has: "
+                               f"{self.topics_text()}")
         conns = [c for n in names for c in self._conns[n]]
         stamps: dict[str, list[int]] = {n: [] for n in names}
         datas: dict[str, list[bytes]] = {n: [] for n in names}
@@ -385,7 +390,8 @@ class Bag:
     def connection(self, topic: str) -> Any:
         """The rosbags connection of ``topic`` (its type, offered QoS profiles)."""
         if topic not in self._conns:
-            raise BagError(f"{self.path}: no topic {topic!r} in the bag; it has: {self.topics_text()}")
+            raise BagError(f"{self.path}: no topic {topic!r} in the bag; it has: "
+                           f"{self.topics_text()}")
         return self._conns[topic][0]
 
     def msgtype(self, topic: str) -> str:
@@ -450,8 +456,10 @@ def _slow(msgtype: str, datas: Sequence[bytes]) -> dict[str, Any]:
             "child_frame_id": first.child_frame_id if first else "",
             "x": f(lambda m: m.pose.pose.position.x), "y": f(lambda m: m.pose.pose.position.y),
             "z": f(lambda m: m.pose.pose.position.z),
-            "qx": f(lambda m: m.pose.pose.orientation.x), "qy": f(lambda m: m.pose.pose.orientation.y),
-            "qz": f(lambda m: m.pose.pose.orientation.z), "qw": f(lambda m: m.pose.pose.orientation.w),
+            "qx": f(lambda m: m.pose.pose.orientation.x),
+            "qy": f(lambda m: m.pose.pose.orientation.y),
+            "qz": f(lambda m: m.pose.pose.orientation.z),
+            "qw": f(lambda m: m.pose.pose.orientation.w),
             "vx": f(lambda m: m.twist.twist.linear.x), "vy": f(lambda m: m.twist.twist.linear.y),
             "wz": f(lambda m: m.twist.twist.angular.z),
         }
@@ -468,7 +476,8 @@ def _slow(msgtype: str, datas: Sequence[bytes]) -> dict[str, Any]:
         stamped = msgtype == TWIST_STAMPED
         tw = (lambda m: m.twist) if stamped else (lambda m: m)
         return {
-            "stamp_ns": np.array([_stamp_ns(m.header.stamp) for m in msgs], dtype=np.int64) if stamped else None,
+            "stamp_ns": np.array([_stamp_ns(m.header.stamp) for m in msgs],
+                                 dtype=np.int64) if stamped else None,
             "frame_id": first.header.frame_id if (first and stamped) else "",
             "vx": f(lambda m: tw(m).linear.x), "vy": f(lambda m: tw(m).linear.y),
             "wz": f(lambda m: tw(m).angular.z),
@@ -518,7 +527,8 @@ def _joint_states(msgs: Sequence[Any]) -> dict[str, Any]:
 def _decode(topic: str, msgtype: str, t_ns: np.ndarray, datas: Sequence[bytes]) -> _Series:
     if msgtype == JOINT_STATE:
         d = _slow(msgtype, datas)        # variable-length arrays: the generic deserialiser
-        return JointStateSeries(t_ns=t_ns, stamp_ns=d.pop("stamp_ns"), topic=topic, msgtype=msgtype,
+        return JointStateSeries(t_ns=t_ns, stamp_ns=d.pop("stamp_ns"), topic=topic,
+                                msgtype=msgtype,
                                 frame_id=d.pop("frame_id"), **d)
     if msgtype == STRING:
         texts = bag_cdr.decode_strings(datas)
@@ -531,7 +541,8 @@ def _decode(topic: str, msgtype: str, t_ns: np.ndarray, datas: Sequence[bytes]) 
     d = fast(datas)
     if d is None:
         d = _slow(msgtype, datas)
-    common = dict(t_ns=t_ns, stamp_ns=d.pop("stamp_ns"), topic=topic, msgtype=msgtype, frame_id=d.pop("frame_id"))
+    common = dict(t_ns=t_ns, stamp_ns=d.pop("stamp_ns"), topic=topic, msgtype=msgtype,
+                  frame_id=d.pop("frame_id"))
     if msgtype == ODOMETRY:
         return OdomSeries(**common, **d)
     if msgtype == IMU:

@@ -71,19 +71,22 @@ class Joined:
         if bad.size:
             k = int(bad[0])
             raise CdrError(
-                f"message {k} is {int(self.length[k])} bytes, too short for {what} (needs {int(pos[k] - self.start[k])})"
+                f"message {k} is {int(self.length[k])} bytes, too short for {what} (needs "
+                f"{int(pos[k] - self.start[k])})"
             )
 
     def gather(self, pos: np.ndarray, dtype: str, count: int) -> np.ndarray:
         """``count`` values of ``dtype`` at absolute offsets ``pos``, one row per message."""
         size = np.dtype(dtype).itemsize * count
-        self.check(pos + size, f"{count} x {dtype} at offset {int(pos[0] - self.start[0]) if self.n else 0}")
+        self.check(pos + size,
+                   f"{count} x {dtype} at offset {int(pos[0] - self.start[0]) if self.n else 0}")
         if self.n == 0:
             return np.empty((0, count), dtype=dtype)
         rel = pos - self.start
         if self.mat is not None and int(rel.min()) == int(rel.max()):
             off = int(rel[0])
-            return np.ascontiguousarray(self.mat[:, off : off + size]).view(dtype).reshape(self.n, count)
+            return np.ascontiguousarray(self.mat[:,
+                                                 off : off + size]).view(dtype).reshape(self.n, count)
         idx = pos[:, None] + np.arange(size)
         return np.ascontiguousarray(self.buf[idx]).view(dtype).reshape(self.n, count)
 

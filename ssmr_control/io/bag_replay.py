@@ -24,8 +24,8 @@ it was waiting for odometry, stale, paused or idle, is expected and counted apar
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Any, Sequence
 
 import numpy as np
@@ -134,12 +134,15 @@ class ReplayResult:
 def _holding(d: dict[str, Any]) -> bool:
     """Does this status say the controller was holding zero rather than following?"""
     reason = str(d.get("reason", ""))
-    return bool(d.get("stale")) or d.get("state") in ("paused", "idle", "failed") or reason.startswith("waiting")
+    return bool(d.get("stale")) or d.get("state") in ("paused", "idle",
+                                                      "failed") or reason.startswith("waiting")
 
 
-def _expected_zero(t_cmd: np.ndarray, status: Sequence[tuple[float, dict[str, Any]]]) -> np.ndarray:
+def _expected_zero(t_cmd: np.ndarray,
+                   status: Sequence[tuple[float, dict[str, Any]]]) -> np.ndarray:
     """Commands sent while the status in effect (the last one before, or one published up to
-    :data:`STATUS_SLACK` after, in the same control tick) says the controller held zero."""
+    :data:`STATUS_SLACK` after, in the same control tick) says the controller held zero.
+    """
     out = np.zeros(t_cmd.size, dtype=bool)
     if not status:
         return out

@@ -3,7 +3,8 @@
 :func:`load_run` finds the odometry, IMU, command, status and mission topics (by name, or
 by type when the default name is absent: a namespaced ``/tb3_0/odom`` or a TurtleBot3 bag
 work unchanged), reads them in one pass, checks them, and returns a :class:`LoadedRun`
-whose :class:`~ssmr_control.evaluation.run.RunData` feeds :func:`~ssmr_control.evaluation.run.evaluate`.
+whose :class:`~ssmr_control.evaluation.run.RunData` feeds
+:func:`~ssmr_control.evaluation.run.evaluate`.
 
 Clocks. ``time_source="receive"`` (default) times every message by when the recorder
 received it: one clock for all topics, even when the robot's clock is not synchronised
@@ -22,9 +23,9 @@ was reset), a mission in the bag that does not validate.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, fields
 import json
 import math
-from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -94,9 +95,11 @@ class LoadedRun:
         return self.status[-1][1] if self.status else None
 
 
-def select_topics(bag: Bag, given: dict[str, str | None], use_imu_yaw: bool = False) -> dict[str, str | None]:
+def select_topics(bag: Bag, given: dict[str, str | None],
+                  use_imu_yaw: bool = False) -> dict[str, str | None]:
     """The topic for each role: the given name (must exist, with the right type), else the
-    default name, else the only topic of the role's type, else None (odometry is required)."""
+    default name, else the only topic of the role's type, else None (odometry is required).
+    """
     out: dict[str, str | None] = {}
     for role, types in _ROLE_TYPES.items():
         name = given.get(role)
@@ -111,7 +114,8 @@ def select_topics(bag: Bag, given: dict[str, str | None], use_imu_yaw: bool = Fa
         out[role] = cands[0] if len(cands) == 1 else None
         if role == "odom" and out[role] is None:
             why = "several odometry topics" if cands else "no nav_msgs/msg/Odometry topic"
-            raise BagError(f"{bag.path}: {why}; name one with --odom-topic; the bag has: {bag.topics_text()}")
+            raise BagError(f"{bag.path}: {why}; name one with --odom-topic; the bag has: "
+                           f"{bag.topics_text()}")
     if use_imu_yaw and out["imu"] is None:
         raise BagError(f"{bag.path}: --use-imu-yaw needs an IMU topic; name one with --imu-topic; "
                        f"the bag has: {bag.topics_text()}")
@@ -127,7 +131,8 @@ def params_from_status(status: dict[str, Any] | None) -> dict[str, Any]:
     """
     if not isinstance(status, dict):
         return {}
-    names = {f.name for f in fields(ControlParams)} | {"law", "tolerance", "goal_tolerance", "use_imu_yaw", "control_rate"}
+    names = {f.name for f in fields(ControlParams)} | {"law", "tolerance", "goal_tolerance",
+                                                       "use_imu_yaw", "control_rate"}
     src: dict[str, Any] = {}
     src.update({k: v for k, v in status.items() if k in names})
     inner = status.get("params")
@@ -139,7 +144,8 @@ def params_from_status(status: dict[str, Any] | None) -> dict[str, Any]:
 def control_params(overrides: dict[str, Any], source: str = "") -> ControlParams:
     """:class:`ControlParams` from Table 1 defaults updated with ``overrides`` (numbers only)."""
     names = {f.name for f in fields(ControlParams)}
-    kw = {k: float(v) for k, v in overrides.items() if k in names and isinstance(v, (int, float)) and not isinstance(v, bool)}
+    kw = {k: float(v) for k,
+          v in overrides.items() if k in names and isinstance(v, (int, float)) and not isinstance(v, bool)}
     try:
         return ControlParams(**kw)
     except ParamError as exc:
@@ -158,7 +164,8 @@ def _parse_status(series: TextSeries, t: np.ndarray) -> list[tuple[float, dict[s
     return out
 
 
-def _window_from_status(status: list[tuple[float, dict[str, Any]]]) -> tuple[float | None, float | None]:
+def _window_from_status(status: list[tuple[float,
+                                           dict[str, Any]]]) -> tuple[float | None, float | None]:
     t_start = next((t for t, d in status if d.get("state") == "running"), None)
     if t_start is None:
         return None, None
@@ -184,7 +191,8 @@ def load_run(
         bag.require_messages()
         roles = select_topics(
             bag,
-            {"odom": odom_topic, "imu": imu_topic, "cmd": cmd_topic, "status": status_topic, "mission": mission_topic},
+            {"odom": odom_topic, "imu": imu_topic, "cmd": cmd_topic, "status": status_topic,
+             "mission": mission_topic},
             use_imu_yaw,
         )
         wanted = [n for n in roles.values() if n]
@@ -249,7 +257,8 @@ def load_run(
     if isinstance(st, TextSeries) and len(st):
         status = _parse_status(st, rel(st.t_ns))
         if header:  # the controller's own clock, as the odometry stamps (same machine)
-            status = [(float(d["t"]) - origin * 1e-9, d) if isinstance(d.get("t"), (int, float)) else (tk, d)
+            status = [(float(d["t"]) - origin * 1e-9,
+                       d) if isinstance(d.get("t"), (int, float)) else (tk, d)
                       for tk, d in status]
     t_start, t_stop = _window_from_status(status)
     if t_start is None and t_cmd.size:
@@ -268,7 +277,8 @@ def load_run(
         except MissionError as exc:
             raise BagError(f"the mission recorded in the bag is invalid: {exc}") from None
         if len(set(ms.texts)) > 1:
-            notes.append(f"{roles['mission']} holds {len(set(ms.texts))} different missions; using message {k}")
+            notes.append(f"{roles['mission']} holds {len(set(ms.texts))} different missions; "
+                         f"using message {k}")
 
     run = RunData(
         t=t[finite], x=odom.x[finite], y=odom.y[finite], theta=theta[finite],

@@ -34,7 +34,8 @@ __all__ = ["write_run_bag"]
 
 
 def _stamp(ts: Any, ns: int) -> Any:
-    return ts.types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    return ts.types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000),
+                                                   nanosec=int(ns % 1_000_000_000))
 
 
 def write_run_bag(
@@ -85,11 +86,14 @@ def write_run_bag(
     events: list[tuple[int, int, Any, str]] = []
     with writer:
         c_odom = writer.add_connection(odom_topic, "nav_msgs/msg/Odometry", typestore=ts)
-        c_imu = writer.add_connection(imu_topic, "sensor_msgs/msg/Imu", typestore=ts) if imu_topic else None
+        c_imu = writer.add_connection(imu_topic, "sensor_msgs/msg/Imu",
+                                      typestore=ts) if imu_topic else None
         cmd_type = "geometry_msgs/msg/TwistStamped" if stamped else "geometry_msgs/msg/Twist"
         c_cmd = writer.add_connection(cmd_topic, cmd_type, typestore=ts) if cmd_topic else None
-        c_mission = writer.add_connection("/controller/mission", "std_msgs/msg/String", typestore=ts) if mission_yaml else None
-        c_status = writer.add_connection("/controller/status", "std_msgs/msg/String", typestore=ts) if status else None
+        c_mission = writer.add_connection("/controller/mission", "std_msgs/msg/String",
+                                          typestore=ts) if mission_yaml else None
+        c_status = writer.add_connection("/controller/status", "std_msgs/msg/String",
+                                         typestore=ts) if status else None
         zeros36 = np.zeros(36)
         zeros9 = np.zeros(9)
         for k in range(n):
@@ -104,10 +108,12 @@ def write_run_bag(
                 child_frame_id="base_footprint",
                 pose=T["geometry_msgs/msg/PoseWithCovariance"](
                     pose=T["geometry_msgs/msg/Pose"](
-                        position=T["geometry_msgs/msg/Point"](x=float(x[k]), y=float(y[k]), z=0.0), orientation=q),
+                        position=T["geometry_msgs/msg/Point"](x=float(x[k]), y=float(y[k]), z=0.0),
+                        orientation=q),
                     covariance=zeros36),
                 twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=T["geometry_msgs/msg/Twist"](linear=lin, angular=ang), covariance=zeros36),
+                    twist=T["geometry_msgs/msg/Twist"](linear=lin, angular=ang),
+                    covariance=zeros36),
             )
             events.append((ns, 0, c_odom, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry")))
             if c_imu is not None:
@@ -121,18 +127,24 @@ def write_run_bag(
                 events.append((ns + 1000, 1, c_imu, ts.serialize_cdr(imu, "sensor_msgs/msg/Imu")))
             if c_cmd is not None:
                 tw = T["geometry_msgs/msg/Twist"](
-                    linear=T["geometry_msgs/msg/Vector3"](x=float(v[k]), y=0.0, z=0.0), angular=ang)
+                    linear=T["geometry_msgs/msg/Vector3"](x=float(v[k]), y=0.0, z=0.0),
+                    angular=ang)
                 if stamped:
                     cmd = T["geometry_msgs/msg/TwistStamped"](
-                        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns + 2000), frame_id="base_footprint"), twist=tw)
+                        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns + 2000),
+                                                        frame_id="base_footprint"), twist=tw)
                 else:
                     cmd = tw
                 events.append((ns + 2000, 2, c_cmd, ts.serialize_cdr(cmd, cmd_type)))
         if c_mission is not None and mission_yaml:
-            events.append((t0_ns - 1000, -2, c_mission, ts.serialize_cdr(T["std_msgs/msg/String"](data=mission_yaml), "std_msgs/msg/String")))
+            events.append((t0_ns - 1000, -2, c_mission,
+                           ts.serialize_cdr(T["std_msgs/msg/String"](data=mission_yaml),
+                                            "std_msgs/msg/String")))
         for ts_s, d in status or ():
             ns = t0_ns + int(round(ts_s * 1e9))
-            events.append((ns, -1, c_status, ts.serialize_cdr(T["std_msgs/msg/String"](data=json.dumps(d)), "std_msgs/msg/String")))
+            events.append((ns, -1, c_status,
+                           ts.serialize_cdr(T["std_msgs/msg/String"](data=json.dumps(d)),
+                                            "std_msgs/msg/String")))
         events.sort(key=lambda e: (e[0], e[1]))
         for ns, _, conn, data in events:
             writer.write(conn, ns, data)

@@ -15,13 +15,14 @@ failure never leaves a half-written file.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
+import tempfile
 from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["ExportError", "write_atomic", "tum_text", "write_tum", "csv_text", "write_csv", "read_tum"]
+__all__ = ["ExportError", "write_atomic", "tum_text", "write_tum", "csv_text", "write_csv",
+           "read_tum"]
 
 
 class ExportError(OSError):
@@ -47,7 +48,8 @@ def write_atomic(path: str | Path, text: str) -> Path:
     return p
 
 
-def tum_text(stamp_s: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray, comment: str = "") -> str:
+def tum_text(stamp_s: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray,
+             comment: str = "") -> str:
     """TUM lines for planar poses; ``stamp_s`` are absolute times [s]."""
     stamp_s = np.asarray(stamp_s, float)
     half = 0.5 * np.asarray(theta, float)
@@ -62,7 +64,8 @@ def tum_text(stamp_s: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarra
     return head + body + ("\n" if body else "")
 
 
-def write_tum(path: str | Path, stamp_s: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray,
+def write_tum(path: str | Path, stamp_s: np.ndarray, x: np.ndarray, y: np.ndarray,
+              theta: np.ndarray,
               comment: str = "") -> Path:
     """Write a TUM trajectory file (atomically)."""
     return write_atomic(path, tum_text(stamp_s, x, y, theta, comment))
@@ -72,7 +75,8 @@ def read_tum(path: str | Path) -> np.ndarray:
     """Read a TUM file back as an (N, 8) array (for tests and references)."""
     data = np.loadtxt(path, comments="#", ndmin=2)
     if data.size and data.shape[1] != 8:
-        raise ExportError(f"{path}: expected 8 columns (timestamp tx ty tz qx qy qz qw), got {data.shape[1]}")
+        raise ExportError(f"{path}: expected 8 columns (timestamp tx ty tz qx qy qz qw), got "
+                          f"{data.shape[1]}")
     return data.reshape(-1, 8)
 
 
@@ -92,10 +96,12 @@ def csv_text(columns: Mapping[str, Sequence[float] | np.ndarray], comment: str =
     lines = [f"# {line}" for line in comment.splitlines()]
     lines.append(",".join(names))
     for i in range(n):
-        lines.append(",".join(f.format(c[i]) if np.isfinite(c[i]) else "" for f, c in zip(fmts, cols)))
+        lines.append(",".join(f.format(c[i]) if np.isfinite(c[i]) else "" for f,
+                              c in zip(fmts, cols)))
     return "\n".join(lines) + "\n"
 
 
-def write_csv(path: str | Path, columns: Mapping[str, Sequence[float] | np.ndarray], comment: str = "") -> Path:
+def write_csv(path: str | Path, columns: Mapping[str, Sequence[float] | np.ndarray],
+              comment: str = "") -> Path:
     """Write a CSV file (atomically)."""
     return write_atomic(path, csv_text(columns, comment))

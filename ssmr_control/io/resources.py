@@ -14,9 +14,9 @@ Package data inside the Python package (the MuJoCo model) is found with
 
 from __future__ import annotations
 
-import sys
 from importlib import resources
 from pathlib import Path
+import sys
 
 __all__ = ["ResourceError", "share_dir", "config_dir", "missions_dir", "package_file"]
 

@@ -28,16 +28,16 @@ but DDS timing differs from run to run: regenerated bags are equivalent, not ide
 
 from __future__ import annotations
 
+from collections import deque
+from dataclasses import dataclass
 import json
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from collections import deque
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable
 
 from ssmr_control.io.bag import BagError
@@ -187,9 +187,10 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
 
 def _relay(node: Any, noise: NoiseProfile) -> None:
     """On ``node``: ``/truth/odom`` and ``/truth/imu`` in, delayed and noisy ``/odom`` and
-    ``/imu`` out (see the module docstring)."""
-    import numpy as np
+    ``/imu`` out (see the module docstring).
+    """
     from nav_msgs.msg import Odometry
+    import numpy as np
     from sensor_msgs.msg import Imu
 
     from ssmr_control.ros.conversions import quaternion_from_yaw, yaw_from_quaternion

@@ -19,12 +19,12 @@ what is missing and the likely cause
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import os
+from pathlib import Path
 import re
 import tempfile
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from ssmr_control.core.transforms import Pose
@@ -255,7 +255,8 @@ class Bringup:
     def wait_ready(self, need_mission: bool = True) -> None:
         """Wait until both nodes are up (see the module docstring); BringupError naming the
         node, what is missing and the likely cause when they are not within
-        ``opts.ready_timeout``."""
+        ``opts.ready_timeout``.
+        """
         t = self.opts.ready_timeout
         if not self.spin_until(lambda: not self.missing(need_mission), t, "coming up"):
             ns = self.opts.namespace

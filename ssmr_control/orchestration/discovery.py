@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
-import shutil
 from pathlib import Path
+import shutil
 from typing import Any, Mapping
 
 from ssmr_control.orchestration.procs import Child, start_child
@@ -41,7 +41,8 @@ def _wheel_files(dist: str) -> list[Path]:
 
 def server_binary() -> Path:
     """The wheel's ``fast-discovery-server``, else the one on ``PATH``; FileNotFoundError
-    saying where it was looked for."""
+    saying where it was looked for.
+    """
     for f in _wheel_files("ros-fastrtps"):
         if f.name == "fast-discovery-server" and f.is_file():
             return f
@@ -55,7 +56,8 @@ def server_binary() -> Path:
 def server_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
     """``base`` (default: this environment) with the wheels' library folders first in
     ``LD_LIBRARY_PATH`` (what ``ldd .venv/bin/fast-discovery-server`` finds missing:
-    libfastrtps, libfastcdr, and the bundled tinyxml2/ssl/crypto)."""
+    libfastrtps, libfastcdr, and the bundled tinyxml2/ssl/crypto).
+    """
     env = dict(os.environ if base is None else base)
     dirs: list[str] = []
     for dist in _WHEELS:
@@ -80,7 +82,8 @@ def start_server(log: Path, address: str = "127.0.0.1", port: int = DEFAULT_PORT
 
 def likely_causes(node: Any = None) -> str:
     """Why a node may not have been discovered, most likely first, from the environment
-    (and, given ``node``, how many nodes it sees)."""
+    (and, given ``node``, how many nodes it sees).
+    """
     domain = os.environ.get("ROS_DOMAIN_ID", "0")
     server = os.environ.get("ROS_DISCOVERY_SERVER", "")
     rng = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")

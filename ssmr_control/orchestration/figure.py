@@ -7,8 +7,8 @@ from pathlib import Path
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.sim import simulate
 from ssmr_control.core.transforms import Pose
-from ssmr_control.io.mission import Mission
 from ssmr_control.evaluation.report import RunRecord, run_series
+from ssmr_control.io.mission import Mission
 
 __all__ = ["plot_run"]
 

@@ -17,13 +17,13 @@ CPU time comes from ``/proc/PID/stat`` (``utime`` + ``stime``), so it is the chi
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 __all__ = ["EXIT_GRACE", "Child", "ChildExited", "start_child", "start_node", "node_argv", "stop",
@@ -110,7 +110,8 @@ def node_argv(name: str, params: Sequence[str] = (), ros_args: Sequence[str] = (
 def start_node(name: str, params: Sequence[str], log: Path, ros_args: Sequence[str] = (), *,
                module: str | None = None, args: Sequence[str] = ()) -> Child:
     """Start node ``name`` (parameters ``NAME:=VALUE``, extra ROS arguments such as ``-r``)
-    as a child, its output in ``log``; see :func:`node_argv`."""
+    as a child, its output in ``log``; see :func:`node_argv`.
+    """
     return start_child(name, node_argv(name, params, ros_args, module=module, args=args), log)
 
 
@@ -131,7 +132,8 @@ def stop(proc: subprocess.Popen[Any], sig: int = signal.SIGINT, grace: float = E
 
 def stop_all(children: Iterable[Child], grace: float = EXIT_GRACE) -> dict[str, int]:
     """:func:`stop` each child in turn (the given order: the controller first, so that its
-    final zero reaches the robot); their exit codes by name."""
+    final zero reaches the robot); their exit codes by name.
+    """
     return {c.name: c.stop(grace=grace) for c in children}
 
 
@@ -139,7 +141,8 @@ def spin_until(spinner: Any, cond: Callable[[], bool], timeout: float, *, step: 
                children: Sequence[Child] = (), what: str = "") -> bool:
     """Spin ``spinner`` (an executor, or a node) until ``cond()`` holds or ``timeout`` [s]
     passes; returns the final ``cond()``. Raises :class:`ChildExited` if one of
-    ``children`` ends first (``what``: what was being waited for, for the message)."""
+    ``children`` ends first (``what``: what was being waited for, for the message).
+    """
     executor = spinner
     if not hasattr(spinner, "spin_once"):      # a node: an executor of its context
         from rclpy.executors import SingleThreadedExecutor
@@ -220,7 +223,8 @@ class Session:
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
         """Call service ``name`` and return its response; TimeoutError naming the service
-        when it is not available or does not answer within ``timeout`` [s]."""
+        when it is not available or does not answer within ``timeout`` [s].
+        """
         client = self.client(srv_type, name)
         if not self.spin_until(client.service_is_ready, timeout, f"waiting for service {name}"):
             raise TimeoutError(f"service {name} is not available after {timeout:g} s")

@@ -21,13 +21,13 @@ than ``max_growth_mb`` between the end of the warm-up and the end.
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict, dataclass, field
 import json
 import math
+from pathlib import Path
 import random
 import sys
 import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np

@@ -13,9 +13,9 @@ numpy and math only (the law functions and the model come from the core).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from functools import partial
+import math
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -156,7 +156,8 @@ VARIANTS: tuple[Variant, ...] = (
 
 class _VariantFollower:
     """Algorithm 1 under a variant's error, stopping rule and command: the ``follower`` hook
-    of :func:`~ssmr_control.core.sim.simulate` (loop, plant and record are the core's)."""
+    of :func:`~ssmr_control.core.sim.simulate` (loop, plant and record are the core's).
+    """
 
     def __init__(self, variant: Variant, waypoints: Sequence[Pose], law: Law, tolerance: float,
                  goal_tolerance: float) -> None:

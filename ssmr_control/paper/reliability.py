@@ -11,10 +11,10 @@ per seed, so the numbers in ``docs/reliability.md`` are regenerated exactly by::
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, replace
 import json
 import math
 import sys
-from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 from ssmr_control.control.closedloop import run_mission
@@ -93,7 +93,7 @@ def fault_table(
 
 
 def calibration(profile: FaultProfile | None = None, seed: int = 1) -> list[CalibrationRow]:
-    """tau lag and Sigma_ss of ``profile`` (default ``experiment``) against no fault, Table 2."""
+    """Tau lag and Sigma_ss of ``profile`` (default ``experiment``) against no fault, Table 2."""
     profile = profile or PROFILES["experiment"]
     rows = []
     for name, params in (("paper", ControlParams()), ("robust", NODE_PARAMS)):

@@ -9,11 +9,11 @@ tables and lists computed here, one small function per table. The paper's values
 
 from __future__ import annotations
 
+from importlib import resources
 import math
 import os
-import string
-from importlib import resources
 from pathlib import Path
+import string
 from typing import Any, Iterable, Sequence
 
 from ssmr_control.core import LAW_NAMES

@@ -9,28 +9,49 @@ them, so no number in the report is typed by hand. ``Results.as_dict()`` is the 
 
 from __future__ import annotations
 
-import math
-import multiprocessing
-import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, fields, replace
+import math
+import multiprocessing
 from pathlib import Path
+import time
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ssmr_control.core import LAW_NAMES, ControlParams, Pose, Trajectory, make_law, pose_distance
-from ssmr_control.core import wrap_angle
+from ssmr_control.core import (
+    LAW_NAMES,
+    ControlParams,
+    Pose,
+    Trajectory,
+    make_law,
+    pose_distance,
+    wrap_angle,
+)
 from ssmr_control.core._ops import ARRAY
-from ssmr_control.core.metrics import finite_or_none, gamma as gamma_of, tau as tau_of
+from ssmr_control.core.metrics import finite_or_none
+from ssmr_control.core.metrics import gamma as gamma_of
+from ssmr_control.core.metrics import tau as tau_of
 from ssmr_control.io.mission import Mission, load_mission
 from ssmr_control.io.resources import missions_dir
 from ssmr_control.paper.hypotheses import (
-    VARIANTS, IdentityCheck, polar_identity_residuals, run_variant,
+    VARIANTS,
+    IdentityCheck,
+    polar_identity_residuals,
+    run_variant,
 )
 from ssmr_control.sim.runs import (
-    ORIGIN, TABLE2_STARTS, MissionRun, PostureRun, Region, RegionStats, region_stats,
-    run_mission, run_posture, run_region, to_json,
+    ORIGIN,
+    TABLE2_STARTS,
+    MissionRun,
+    PostureRun,
+    Region,
+    RegionStats,
+    region_stats,
+    run_mission,
+    run_posture,
+    run_region,
+    to_json,
 )
 
 __all__ = [

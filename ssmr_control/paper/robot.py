@@ -17,8 +17,8 @@ rate within 0.1 m of the goal.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
+import math
 from typing import Any, Sequence
 
 import numpy as np

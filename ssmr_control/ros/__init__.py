@@ -1,2 +1,3 @@
 """The only modules that import rclpy: the two nodes, message conversions, parameters, QoS,
-spinning, the run monitor, the bag recorder and player."""
+spinning, the run monitor, the bag recorder and player.
+"""

@@ -24,16 +24,16 @@ plant, or a real robot.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import math
+from pathlib import Path
 import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable
 
-import rclpy
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -138,7 +138,8 @@ class CalibrateResult:
 
 def recorded_topics(opts: CalibrateOptions) -> list[str | tuple[str, str]]:
     """The topics recorded (names in the robot's namespace; the ground truth untyped: it may be
-    a PoseStamped or an Odometry, and may be absent)."""
+    a PoseStamped or an Odometry, and may be absent).
+    """
     ns = opts.namespace
     twist = "geometry_msgs/msg/TwistStamped" if opts.stamped else "geometry_msgs/msg/Twist"
     topics: list[str | tuple[str, str]] = [

@@ -29,18 +29,12 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ssmr_control.core.transforms import Pose
-from ssmr_control.io.mission import Mission, MissionError, dump_mission, load_mission
-from ssmr_control.ros.conversions import (
-    fill_twist,
-    imu_yaw,
-    mission_from_path,
-    odom_sample,
-    path_msg,
-    pose_msg,
-    sec_to_stamp,
+from ssmr_control.control.config import (
+    CONTROLLER_PARAMS,
+    ConfigError,
+    ControllerConfig,
+    controller_config,
 )
-from ssmr_control.control.step import ControllerCore, Output
 from ssmr_control.control.health import (
     GRAPH_PERIOD,
     TWIST,
@@ -58,16 +52,22 @@ from ssmr_control.control.progress import (
     default_state_path,
     mission_hash,
 )
-from ssmr_control.control.config import (
-    CONTROLLER_PARAMS,
-    ConfigError,
-    ControllerConfig,
-    controller_config,
+from ssmr_control.control.runner import State
+from ssmr_control.control.step import ControllerCore, Output
+from ssmr_control.core.transforms import Pose
+from ssmr_control.io.mission import Mission, MissionError, dump_mission, load_mission
+from ssmr_control.ros.conversions import (
+    fill_twist,
+    imu_yaw,
+    mission_from_path,
+    odom_sample,
+    path_msg,
+    pose_msg,
+    sec_to_stamp,
 )
+from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CMD_QOS, LATCHED_QOS, PLAN_QOS, SENSOR_QOS
 from ssmr_control.ros.spin import spin_node
-from ssmr_control.ros.parameters import declare_all, merged_values, values_of
-from ssmr_control.control.runner import State
 
 __all__ = ["ControllerNode", "main", "CMD_QOS", "LATCHED_QOS", "SENSOR_QOS"]
 
@@ -87,7 +87,8 @@ class ControllerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
         declare_all(self, CONTROLLER_PARAMS)
-        cfg = controller_config(values_of(self, CONTROLLER_PARAMS))  # ConfigError: bad start-up values
+        # ConfigError: bad start-up values
+        cfg = controller_config(values_of(self, CONTROLLER_PARAMS))
         self._cfg = cfg
         self._core = ControllerCore(cfg, sim_time=bool(self.get_parameter("use_sim_time").value),
                                     log=self._log, on_restart=self._on_restart)
@@ -207,7 +208,8 @@ class ControllerNode(Node):
             return
         if self._achieved:
             last = self._achieved[-1]
-            if math.hypot(pose.x - last.x, pose.y - last.y) < PATH_STEP and abs(pose.theta - last.theta) < PATH_TURN:
+            if math.hypot(pose.x - last.x,
+                          pose.y - last.y) < PATH_STEP and abs(pose.theta - last.theta) < PATH_TURN:
                 return
         self._achieved.append(pose)
         if len(self._achieved) > PATH_MAX:
@@ -256,7 +258,8 @@ class ControllerNode(Node):
         self._mission_pub.publish(String(data=dump_mission(mission)))
         self._publish_markers()
         self._publish_status(force=True)
-        self.get_logger().info(f"mission {mission.name!r}: {len(mission.waypoints)} way-points ({mission.source})")
+        self.get_logger().info(f"mission {mission.name!r}: {len(mission.waypoints)} way-points "
+                               f"({mission.source})")
 
     # -- the loop ------------------------------------------------------------------------
     def _on_control(self) -> None:
@@ -277,7 +280,8 @@ class ControllerNode(Node):
     # -- safety stops, loud failures, progress ---------------------------------------------
     def _supervise(self, out: Output | None) -> Output | None:
         """The geofence excursion and no-motion checks on the command about to go out: either
-        one stops the robot (a zero instead of ``out``) and fails the mission with the reason."""
+        one stops the robot (a zero instead of ``out``) and fails the mission with the reason.
+        """
         r, core = self._runner, self._core
         now = self._now()
         running = r.state is State.RUNNING
@@ -325,7 +329,8 @@ class ControllerNode(Node):
 
     def _refresh_health(self) -> None:
         """Log each finding when it appears and when it clears; publish status and
-        /diagnostics at once on a change."""
+        /diagnostics at once on a change.
+        """
         found = self._graph_findings + [f for f in (self._motion.stalled, self._excursion) if f]
         new, cleared = self._board.set(found)
         log = self.get_logger()
@@ -342,7 +347,8 @@ class ControllerNode(Node):
 
     def _apply_resume(self, mission: Mission) -> None:
         """The first mission after start-up continues where the state file says, if it is
-        the same mission; else it starts fresh (with a warning for a foreign or corrupt file)."""
+        the same mission; else it starts fresh (with a warning for a foreign or corrupt file).
+        """
         if not self._resume_pending:
             return
         self._resume_pending = False
@@ -460,7 +466,8 @@ class ControllerNode(Node):
 
     def _status_time(self) -> float:
         """The time the status refers to [s] (the command's stamp rule, so that a recorder's
-        window from ``running`` to ``succeeded`` includes the sample that ended the mission)."""
+        window from ``running`` to ``succeeded`` includes the sample that ended the mission).
+        """
         return self._core.status_time(self._now())
 
     def params_dict(self) -> dict[str, Any]:
@@ -485,7 +492,8 @@ class ControllerNode(Node):
 
     def _publish_diagnostics(self) -> None:
         """One DiagnosticStatus: ERROR when failed; WARN when stale, paused, or when input was
-        rejected (or time jumped back) since the last one, naming what and how often."""
+        rejected (or time jumped back) since the last one, naming what and how often.
+        """
         r = self._runner
         name = self.get_fully_qualified_name()
         st = DiagnosticStatus(name=f"ssmr_control: {name.lstrip('/')}", hardware_id=name)
@@ -505,7 +513,8 @@ class ControllerNode(Node):
         if events:
             st.message += "; since the last report: " + ", ".join(f"{k} +{n}" for k, n in events.items())
         d = self.status_dict()
-        pairs = [(k, d[k]) for k in ("state", "index", "total", "reached", "sigma", "law", "stale", "mission")]
+        pairs = [(k, d[k]) for k in ("state", "index", "total", "reached", "sigma", "law", "stale",
+                                     "mission")]
         pairs += list(d["counters"].items())
         pairs.append(("health", ",".join(f["name"] for f in d["health"]) or "ok"))
         st.values = [KeyValue(key=k, value=str(v)) for k, v in pairs]
@@ -528,7 +537,8 @@ class ControllerNode(Node):
             m.pose = pose_msg(wp)
             m.scale.x, m.scale.y, m.scale.z = 0.15, 0.02, 0.02
             done = i < self._runner.reached
-            m.color.r, m.color.g, m.color.b, m.color.a = (0.3, 0.3, 0.3, 0.6) if done else (0.1, 0.4, 1.0, 0.9)
+            m.color.r, m.color.g, m.color.b, m.color.a = (0.3, 0.3, 0.3,
+                                                          0.6) if done else (0.1, 0.4, 1.0, 0.9)
             markers.append(m)
         target = self._runner.target
         if target is not None:
@@ -548,7 +558,8 @@ def main(args: Sequence[str] | None = None) -> int:
     SIGINT/SIGTERM the spin loop ends, a zero command goes out and is acknowledged, and
     only then is rclpy shut down.
     """
-    return spin_node("controller", ControllerNode, args, before_destroy=lambda n: n.publish_zero_and_wait())
+    return spin_node("controller", ControllerNode, args,
+                     before_destroy=lambda n: n.publish_zero_and_wait())
 
 
 if __name__ == "__main__":

@@ -14,8 +14,8 @@ from geometry_msgs.msg import Pose as PoseMsg
 from geometry_msgs.msg import PoseStamped, Quaternion, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 
-from ssmr_control.core.transforms import Pose
 from ssmr_control.core.mission import MAX_WAYPOINTS
+from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import Mission, MissionError, parse_mission
 
 __all__ = [
@@ -146,7 +146,8 @@ def path_msg(poses: Sequence[Pose], frame_id: str, stamp: TimeMsg) -> Path:
 
 
 def mission_from_path(
-    msg: Path, *, frame_id: str, tolerance: float, goal_tolerance: float, name: str = "waypoints_topic"
+    msg: Path, *, frame_id: str, tolerance: float, goal_tolerance: float,
+    name: str = "waypoints_topic"
 ) -> Mission:
     """Validate a nav_msgs/Path as a mission: all or nothing, as the mission loader.
 
@@ -158,16 +159,19 @@ def mission_from_path(
     """
     source = "~/waypoints"
     if len(msg.poses) > MAX_WAYPOINTS:
-        raise MissionError(f"{source}: {len(msg.poses)} poses; at most {MAX_WAYPOINTS} way-points are accepted")
+        raise MissionError(f"{source}: {len(msg.poses)} poses; at most {MAX_WAYPOINTS} way-points "
+                           f"are accepted")
     if msg.header.frame_id and msg.header.frame_id != frame_id:
         raise MissionError(
-            f"{source}: header.frame_id is {msg.header.frame_id!r}, expected {frame_id!r} (or empty)"
+            f"{source}: header.frame_id is {msg.header.frame_id!r}, expected {frame_id!r} (or "
+            f"empty)"
         )
     waypoints = []
     for i, ps in enumerate(msg.poses):
         where = f"{source}: waypoint {i}"
         if ps.header.frame_id and ps.header.frame_id != frame_id:
-            raise MissionError(f"{where}: frame_id is {ps.header.frame_id!r}, expected {frame_id!r}")
+            raise MissionError(f"{where}: frame_id is {ps.header.frame_id!r}, expected "
+                               f"{frame_id!r}")
         if not math.isfinite(ps.pose.position.z):      # unused (planar), but a sign of corruption
             raise MissionError(f"{where}: field 'z' is not finite")
         q = ps.pose.orientation
@@ -180,5 +184,6 @@ def mission_from_path(
             {"x": ps.pose.position.x, "y": ps.pose.position.y,
              "theta": yaw_from_quaternion(q.x, q.y, q.z, q.w)}
         )
-    data = {"name": name, "tolerance": tolerance, "goal_tolerance": goal_tolerance, "waypoints": waypoints}
+    data = {"name": name, "tolerance": tolerance, "goal_tolerance": goal_tolerance,
+            "waypoints": waypoints}
     return parse_mission(data, source)

@@ -40,25 +40,25 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from ssmr_control.ros.conversions import (
-    quaternion_from_yaw,
-    sec_to_stamp,
-    stamp_to_sec,
-    twist_values,
-)
-from ssmr_control.sim.fault_config import Sensors, describe
+from ssmr_control.control.closedloop import build_plant
 from ssmr_control.control.config import (
     FAKE_ROBOT_PARAMS,
     ConfigError,
     FakeRobotConfig,
     fake_robot_config,
 )
+from ssmr_control.ros.conversions import (
+    quaternion_from_yaw,
+    sec_to_stamp,
+    stamp_to_sec,
+    twist_values,
+)
+from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CLOCK_QOS, CMD_QOS, SENSOR_PUB_QOS
 from ssmr_control.ros.spin import spin_node
+from ssmr_control.sim.fault_config import Sensors, describe
 from ssmr_control.sim.faults import build_stages
 from ssmr_control.sim.plant import WHEEL_RADIUS, Measurement
-from ssmr_control.control.closedloop import build_plant
-from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 
 __all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS", "TB3_JOINTS"]
 
@@ -83,7 +83,8 @@ class FakeRobotNode(Node):
         declare_all(self, FAKE_ROBOT_PARAMS)
         self._cfg = cfg = fake_robot_config(values_of(self, FAKE_ROBOT_PARAMS))
         if cfg.lockstep and self.get_parameter("use_sim_time").value:
-            raise ConfigError("lockstep: the fake robot publishes /clock itself; do not set use_sim_time")
+            raise ConfigError("lockstep: the fake robot publishes /clock itself; do not set "
+                              "use_sim_time")
         self._t_ns = LOCKSTEP_T0_NS
         self._step_ns = int(round(cfg.lockstep_dt * 1e9))
         self._awaiting = time.monotonic()
@@ -108,7 +109,8 @@ class FakeRobotNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         if cfg.lockstep:
             self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-            self.create_timer(min(0.01, 0.5 * cfg.lockstep_wait), self._on_lock_wait)   # wall clock
+            # wall clock
+            self.create_timer(min(0.01, 0.5 * cfg.lockstep_wait), self._on_lock_wait)
             self._lock_publish(self.plant.measure())
             self._publish_timer = None
         else:
@@ -219,7 +221,8 @@ class FakeRobotNode(Node):
     # -- output --------------------------------------------------------------------------
     def _publish(self, m: Measurement) -> None:
         """Publish ``m`` as the sensors report it: nothing when dropped; a delayed sample with
-        its own (older) stamp; the IMU heading with the IMU's bias and drift."""
+        its own (older) stamp; the IMU heading with the IMU's bias and drift.
+        """
         if self._truth_pub is not None and m.ground_truth is not None:
             self._publish_truth(m)     # motion capture: a separate system, no sensor faults
         sensed = self.sensors(m)

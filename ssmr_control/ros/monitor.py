@@ -16,8 +16,6 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from ssmr_control.ros.conversions import odom_sample, stamp_to_sec, twist_values
-from ssmr_control.ros.qos import OBS_CMD_QOS, OBS_SENSOR_QOS, OBS_STATUS_QOS
 from ssmr_control.evaluation.report import (
     METRIC_KEYS,
     TERMINAL,
@@ -25,6 +23,8 @@ from ssmr_control.evaluation.report import (
     run_metrics,
     run_series,
 )
+from ssmr_control.ros.conversions import odom_sample, stamp_to_sec, twist_values
+from ssmr_control.ros.qos import OBS_CMD_QOS, OBS_SENSOR_QOS, OBS_STATUS_QOS
 
 __all__ = ["Monitor", "RunRecord", "run_metrics", "run_series", "METRIC_KEYS", "TERMINAL"]
 

@@ -18,7 +18,8 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     d = ParameterDescriptor(name=spec.name, description=spec.description, read_only=spec.read_only)
     if spec.low is not None and spec.high is not None and not isinstance(spec.default, bool):
         if isinstance(spec.default, int):
-            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                            step=0)]
         elif isinstance(spec.default, float):
             d.floating_point_range = [
                 FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
@@ -37,7 +38,8 @@ def values_of(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     return {s.name: node.get_parameter(s.name).value for s in specs}
 
 
-def merged_values(node: Node, specs: Iterable[ParamSpec], changes: Iterable[Parameter]) -> dict[str, Any]:
+def merged_values(node: Node, specs: Iterable[ParamSpec],
+                  changes: Iterable[Parameter]) -> dict[str, Any]:
     """Current values with ``changes`` applied on top (what the set would produce)."""
     values: dict[str, Any] = values_of(node, specs)
     for p in changes:

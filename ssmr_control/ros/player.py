@@ -17,14 +17,20 @@ QoS per topic, so that live nodes connect as they did to the recorded publishers
 
 from __future__ import annotations
 
-import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
+import threading
+import time
 from typing import Any, Callable, Iterable
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 
 from ssmr_control.io.bag import Bag, BagError
 from ssmr_control.ros.recorder import LATCHED_TOPICS, SENSOR_TYPES, message_class
@@ -46,11 +52,14 @@ def play_qos(name: str, msgtype: str, offered: Iterable[Any] = ()) -> tuple[QoSP
     """The publisher QoS for a recorded topic (see the module docstring), and its name."""
     if msgtype in SENSOR_TYPES:
         return qos_profile_sensor_data, "sensor data"
-    latched = name in LATCHED_TOPICS or any(getattr(q.durability, "name", "") == "TRANSIENT_LOCAL" for q in offered)
+    latched = name in LATCHED_TOPICS or any(getattr(q.durability, "name",
+                                                    "") == "TRANSIENT_LOCAL" for q in offered)
     if latched:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL), "reliable, transient local"
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE), "reliable"
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE), "reliable"
 
 
 def play_bag(
@@ -100,7 +109,8 @@ def play_bag(
         except BagError as exc:
             say(f"play: skipping {name}: {exc}")
             continue
-        qos, qos_name = play_qos(name, msgtype, getattr(conns[name].ext, "offered_qos_profiles", ()))
+        qos, qos_name = play_qos(name, msgtype, getattr(conns[name].ext, "offered_qos_profiles",
+                                                        ()))
         pubs[name] = node.create_publisher(cls, name, qos)
         say(f"play: {name} [{msgtype}] {raw[name][0].size} messages ({qos_name})")
     # (receive time, topic, bytes) in time order; ties keep the bag's topic order.
@@ -126,7 +136,8 @@ def play_bag(
         while not all(p.get_subscription_count() > 0 for p in pubs.values()):
             if time.monotonic() >= deadline:
                 lonely = [n for n, p in pubs.items() if p.get_subscription_count() == 0]
-                say(f"play: no subscriber after {wait_matched:g} s on {', '.join(lonely)}; playing anyway")
+                say(f"play: no subscriber after {wait_matched:g} s on {', '.join(lonely)}; "
+                    f"playing anyway")
                 break
             if stop.wait(0.02):
                 result.interrupted = True

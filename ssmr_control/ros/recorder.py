@@ -31,12 +31,12 @@ writes everything received, the index and ``metadata.yaml``; call it on shutdown
 
 from __future__ import annotations
 
-import importlib
-import threading
-import time
 from dataclasses import dataclass, field
 from functools import lru_cache
+import importlib
 from pathlib import Path
+import threading
+import time
 from typing import Any, Callable, Iterable, Sequence, Union
 
 from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup
@@ -85,7 +85,8 @@ LATCHED_TOPICS: tuple[str, ...] = ("/controller/status", "/controller/mission")
 #: Storage plugin names, as ``ros2 bag record -s`` spells them.
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 #: Message types recorded with sensor-data QoS.
-SENSOR_TYPES = frozenset({"nav_msgs/msg/Odometry", "sensor_msgs/msg/Imu", "sensor_msgs/msg/JointState"})
+SENSOR_TYPES = frozenset({"nav_msgs/msg/Odometry", "sensor_msgs/msg/Imu",
+                          "sensor_msgs/msg/JointState"})
 #: Queue depth of the recording subscriptions: a burst this long is not dropped [messages].
 DEPTH = 200
 #: Period of the timer that subscribes to topics that appear late [s].
@@ -109,7 +110,8 @@ class TopicSpec:
 
 
 def parse_topic_specs(topics: Iterable[TopicArg]) -> list[tuple[str, str | None]]:
-    """Normalise ``["/odom", ("/cmd_vel", "geometry_msgs/msg/Twist"), "/imu:sensor_msgs/msg/Imu"]``.
+    """Normalise ``["/odom", ("/cmd_vel", "geometry_msgs/msg/Twist"),
+    "/imu:sensor_msgs/msg/Imu"]``.
 
     A string may carry its type after a colon. Returns ``(name, type or None)`` pairs in
     order, without duplicates. Raises :class:`BagError` on a malformed entry.
@@ -120,7 +122,8 @@ def parse_topic_specs(topics: Iterable[TopicArg]) -> list[tuple[str, str | None]
         if isinstance(item, str):
             name, _, msgtype = item.partition(":")
             pair = (name.strip(), msgtype.strip() or None)
-        elif isinstance(item, Sequence) and len(item) == 2 and all(isinstance(s, str) for s in item):
+        elif isinstance(item,
+                        Sequence) and len(item) == 2 and all(isinstance(s, str) for s in item):
             pair = (item[0].strip(), item[1].strip() or None)
         else:
             raise BagError(f"topic {item!r}: expected a name or a (name, type) pair")
@@ -145,7 +148,8 @@ def message_class(msgtype: str) -> type:
     try:
         return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
     except (ImportError, AttributeError, ValueError) as exc:
-        raise BagError(f"message type {msgtype!r} is not available in this Python environment: {exc}") from None
+        raise BagError(f"message type {msgtype!r} is not available in this Python environment: "
+                       f"{exc}") from None
 
 
 def _qos_time(d: Duration) -> QosTime:
@@ -245,13 +249,15 @@ class BagRecorder:
             if self.path.is_dir() and not any(self.path.iterdir()):
                 self.path.rmdir()
             else:
-                raise BagError(f"{self.path}: already exists; a bag is never overwritten (choose a new directory)")
+                raise BagError(f"{self.path}: already exists; a bag is never overwritten (choose "
+                               f"a new directory)")
         if compression is None:
             compression = "zstd" if storage == "mcap" else "none"
         if compression not in ("zstd", "none"):
             raise BagError(f"unknown compression {compression!r}; use zstd or none")
         self.compression = compression
-        self._writer = Writer(self.path, version=Writer.VERSION_LATEST, storage_plugin=STORAGES[storage])
+        self._writer = Writer(self.path, version=Writer.VERSION_LATEST,
+                              storage_plugin=STORAGES[storage])
         if compression == "zstd":
             mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.MESSAGE
             self._writer.set_compression(mode, CompressionFormat.ZSTD)
@@ -326,7 +332,8 @@ class BagRecorder:
                               reliability=ReliabilityPolicy.BEST_EFFORT), offered, "best effort"
         # Reliable and keep-all: a burst larger than any depth is held (flow control), not
         # overwritten in the reader's queue after DDS acknowledged it.
-        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE)
         return qos, offered, "reliable"
 
     def _subscribe(self, spec: TopicSpec, msgtype: str) -> None:

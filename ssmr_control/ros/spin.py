@@ -45,7 +45,8 @@ def spin_node(
     Signals only set a flag, so the spin loop ends first; ``before_destroy`` (the controller's
     last zero command) then still has a working rclpy, and only after it is rclpy shut down.
     """
-    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.set())

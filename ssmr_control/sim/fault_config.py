@@ -1,4 +1,5 @@
-"""The fake robot's fault settings: parameters and YAML -> a :class:`~ssmr_control.sim.faults.FaultProfile`.
+"""The fake robot's fault settings: parameters and YAML -> a
+:class:`~ssmr_control.sim.faults.FaultProfile`.
 
 No ROS here. The fake robot (:mod:`.fake_robot`) takes its faults from three places, which
 combine:
@@ -21,8 +22,8 @@ the IMU heading out, or nothing when the sample is dropped.
 
 from __future__ import annotations
 
-import math
 from dataclasses import fields, replace
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -42,9 +43,11 @@ __all__ = [
 ]
 
 #: The numeric settings of a fault profile, i.e. the ``fault.<name>`` parameters.
-FAULT_SETTINGS: tuple[str, ...] = tuple(f.name for f in fields(FaultProfile) if f.name != "quantize")
+FAULT_SETTINGS: tuple[str,
+                      ...] = tuple(f.name for f in fields(FaultProfile) if f.name != "quantize")
 #: The value of each setting that means "no fault" (and "keep the profile's").
-NEUTRAL: Mapping[str, float] = {name: (1.0 if name == "x_icr_scale" else 0.0) for name in FAULT_SETTINGS}
+NEUTRAL: Mapping[str,
+                 float] = {name: (1.0 if name == "x_icr_scale" else 0.0) for name in FAULT_SETTINGS}
 _ALL_FIELDS = (*FAULT_SETTINGS, "quantize")
 
 
@@ -58,10 +61,12 @@ def _profile_from_mapping(data: Any, where: str) -> FaultProfile:
     kw: dict[str, Any] = {}
     for key, value in data.items():
         if key not in _ALL_FIELDS:
-            raise FaultConfigError(f"{where}: unknown setting {key!r} (allowed: {', '.join(_ALL_FIELDS)})")
+            raise FaultConfigError(f"{where}: unknown setting {key!r} (allowed: "
+                                   f"{', '.join(_ALL_FIELDS)})")
         if key == "quantize":
             if not isinstance(value, bool):
-                raise FaultConfigError(f"{where}: setting 'quantize' must be true or false, got {value!r}")
+                raise FaultConfigError(f"{where}: setting 'quantize' must be true or false, got "
+                                       f"{value!r}")
         elif isinstance(value, bool) or not isinstance(value, (int, float)):
             raise FaultConfigError(f"{where}: setting {key!r} must be a number, got {value!r}")
         kw[str(key)] = float(value) if key != "quantize" else value
@@ -85,12 +90,15 @@ def load_fault_file(path: str | Path) -> dict[str, FaultProfile]:
         raise FaultConfigError(f"{p}: cannot read: {exc}") from None
     except yaml.YAMLError as exc:
         raise FaultConfigError(f"{p}: not valid YAML: {exc}") from None
-    if not isinstance(data, Mapping) or set(data) != {"profiles"} or not isinstance(data["profiles"], Mapping):
-        raise FaultConfigError(f"{p}: expected a single key 'profiles' mapping names to fault settings")
+    if not isinstance(data,
+                      Mapping) or set(data) != {"profiles"} or not isinstance(data["profiles"], Mapping):
+        raise FaultConfigError(f"{p}: expected a single key 'profiles' mapping names to fault "
+                               f"settings")
     out: dict[str, FaultProfile] = {}
     for name, settings in data["profiles"].items():
         if not isinstance(name, str) or not name.strip() or "," in name:
-            raise FaultConfigError(f"{p}: profile name {name!r} must be a non-empty string without commas")
+            raise FaultConfigError(f"{p}: profile name {name!r} must be a non-empty string "
+                                   f"without commas")
         if name in PROFILES:
             raise FaultConfigError(f"{p}: profile {name!r} is built in; choose another name")
         out[name] = _profile_from_mapping(settings, f"{p}: profile {name!r}")
@@ -104,7 +112,8 @@ def fault_profile(
     fault_file: str = "",
     quantize: bool = False,
 ) -> FaultProfile:
-    """The combined profile of ``names``, the file's profiles, ``fault.*`` settings and ``quantize``.
+    """The combined profile of ``names``, the file's profiles, ``fault.*`` settings and
+    ``quantize``.
 
     Named profiles combine as :meth:`FaultProfile.combine` does (the larger of each setting,
     scales multiplied); a non-neutral setting in ``settings`` then replaces the result's.
@@ -119,12 +128,14 @@ def fault_profile(
         if not name:
             continue
         if name not in known:
-            raise FaultConfigError(f"faults: unknown fault profile {name!r}; choose from {', '.join(known)}")
+            raise FaultConfigError(f"faults: unknown fault profile {name!r}; choose from "
+                                   f"{', '.join(known)}")
         profile = profile.combine(known[name])
     override: dict[str, Any] = {}
     for key, value in (settings or {}).items():
         if key not in NEUTRAL:
-            raise FaultConfigError(f"fault.{key}: unknown setting (allowed: {', '.join(FAULT_SETTINGS)})")
+            raise FaultConfigError(f"fault.{key}: unknown setting (allowed: "
+                                   f"{', '.join(FAULT_SETTINGS)})")
         value = float(value)
         if not math.isfinite(value):
             raise FaultConfigError(f"fault.{key}: must be finite, got {value}")

@@ -14,10 +14,10 @@ OpenCR quantisation dead band. Stages on the measurement (what the robot reports
 
 from __future__ import annotations
 
-import math
-import random
 from collections import deque
 from dataclasses import dataclass, fields, replace
+import math
+import random
 from typing import Mapping
 
 from ssmr_control.core.transforms import Pose, wrap_angle
@@ -114,7 +114,8 @@ class FaultProfile:
 
 
 #: The ``experiment`` profile, calibrated against the paper's experiments (docs/reliability.md,
-#: ``python -m ssmr_control.paper.reliability --calibrate``): Wi-Fi latency on odometry (20 ms plus up
+#: ``python -m ssmr_control.paper.reliability --calibrate``): Wi-Fi latency on odometry (20 ms plus
+#: up
 #: to 20 ms jitter) and on commands (20 ms), a 0.1 s first-order motor lag, the OpenCR dead
 #: band and 2 mm / 2 mrad odometry noise. With the paper's law it lags the simulation by
 #: 0.3-0.85 s in tau and stops at Sigma_ss of 0.007-0.02 (paper: 0.31-0.67 s, 0.0075-0.0098).

@@ -22,9 +22,9 @@ OpenCR bridge does. ``mujoco`` is imported only when a :class:`MujocoPlant` is b
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib import resources
+import math
 from pathlib import Path
 from typing import Any, Sequence
 

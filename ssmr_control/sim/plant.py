@@ -16,8 +16,8 @@ Two extension points carry the faults of :mod:`ssmr_control.sim.faults`:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
+import math
 from typing import Iterable, Protocol, Sequence
 
 from ssmr_control.core.model import rk4_step, wheel_speeds
@@ -207,7 +207,8 @@ class SkidSteerPlant:
             v, w = self._active_command(self.t)
             for stage in self.stages:
                 v, w = stage(v, w, self.t)
-            self._x, self._y, self._theta = rk4_step(self._x, self._y, self._theta, v, w, self.x_icr, h)
+            self._x, self._y, self._theta = rk4_step(self._x, self._y, self._theta, v, w,
+                                                     self.x_icr, h)
             vl, vr = wheel_speeds(v, w, self.c)
             self._wheel_left += h * vl / WHEEL_RADIUS
             self._wheel_right += h * vr / WHEEL_RADIUS
@@ -226,7 +227,8 @@ class SkidSteerPlant:
         )
 
 
-def apply_measurement_stages(m: Measurement, stages: Iterable[MeasurementStage]) -> Measurement | None:
+def apply_measurement_stages(m: Measurement,
+                             stages: Iterable[MeasurementStage]) -> Measurement | None:
     """Run ``m`` through ``stages`` in order; ``None`` as soon as one drops it."""
     out: Measurement | None = m
     for stage in stages:

@@ -8,14 +8,23 @@ plotting.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields, is_dataclass
+import math
 from typing import Any, Callable
 
 import numpy as np
 
-from ssmr_control.core import ControlParams, Law, MissionSummary, Pose, PostureSummary, Trajectory
-from ssmr_control.core import simulate, simulate_posture, wrap_angle
+from ssmr_control.core import (
+    ControlParams,
+    Law,
+    MissionSummary,
+    Pose,
+    PostureSummary,
+    Trajectory,
+    simulate,
+    simulate_posture,
+    wrap_angle,
+)
 from ssmr_control.core._ops import ARRAY as _ARRAY
 from ssmr_control.core.batch import BatchResult, n_samples, simulate_batch
 from ssmr_control.core.metrics import finite_or_none
@@ -40,7 +49,8 @@ ORIGIN = Pose(0.0, 0.0, 0.0)
 
 def to_json(obj: Any) -> Any:
     """A JSON-ready copy: ``as_dict()`` where defined, dataclasses and named tuples (poses) as
-    objects in field order, tuples as lists, numpy scalars as numbers, nan/inf as None."""
+    objects in field order, tuples as lists, numpy scalars as numbers, nan/inf as None.
+    """
     if hasattr(obj, "as_dict"):
         return obj.as_dict()
     if is_dataclass(obj) and not isinstance(obj, type):

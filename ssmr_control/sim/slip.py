@@ -14,8 +14,8 @@ x_ICR is measured from the pose source's reference point; here that is the groun
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
+import math
 from typing import Any, Iterable, Sequence
 
 from ssmr_control.sim.mujoco_plant import TRACK, MujocoParams, MujocoPlant
