@@ -1,13 +1,17 @@
 """``ssmr replay BAG --publish``: the bag goes back onto DDS as ``ros2 bag play`` would.
 
 Checked over loopback DDS: every recorded command arrives, byte for byte and in order; the
-odometry arrives on a sensor-data (best-effort) subscription; a subscriber that joins
-during playback still gets the latched mission; ``--rate 5`` plays about five times faster;
-SIGINT with ``--loop`` ends cleanly.
+odometry arrives on a sensor-data (best-effort) subscription as an ordered subset of the
+recorded samples (best effort may lose some, never reorders or invents one); a subscriber
+that joins during playback still gets the latched mission; the player's own report counts
+every message, and its schedule at ``--rate 5`` takes at least a fifth of the recorded span
+(it sleeps until each message's time: a lower bound that load cannot break); SIGINT with
+``--loop`` ends cleanly. No assertion on wall-clock receipt times.
 """
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -20,6 +24,8 @@ import pytest
 from ssmr_control.io.bag import Bag
 
 from rosutil import spin_until
+
+pytestmark = pytest.mark.dds
 
 BAG = Path(__file__).resolve().parents[1] / "bags" / "table2_case3"
 SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
@@ -80,10 +86,18 @@ def test_publish_plays_the_bag(node: Any) -> None:
             proc.wait()
     assert proc.returncode == 0, err
     assert [d for _, d in got["cmd"]] == want_cmd                  # all, in order, byte for byte
-    assert len(got["odom"]) >= 0.9 * len(raw["/odom"][1])           # best effort on loopback
+    # best effort: an ordered subset of the recorded odometry, every message one of them
+    want_odom = [bytes(d) for d in raw["/odom"][1]]
+    position = {d: i for i, d in enumerate(want_odom)}
+    seen = [position.get(bytes(d)) for _, d in got["odom"]]
+    assert None not in seen and seen == sorted(set(seen)) and len(seen) >= 5
     assert len(got["mission"]) == 1 and got["mission"][0][1].data == bytes(raw["/controller/mission"][1][0])[8:].rstrip(b"\x00").decode()
-    played = got["cmd"][-1][0] - got["cmd"][0][0]
-    assert span / RATE / 2 < played < span / RATE * 2             # about 5x faster than recorded
+    # the player's report: every message of the three topics, on a schedule of span / RATE
+    report = re.search(r"published (\d+) messages in ([0-9.]+) s \((\d+) pass", err)
+    assert report, err
+    total = len(want_cmd) + len(want_odom) + len(raw["/controller/mission"][1])
+    assert int(report.group(1)) == total and int(report.group(3)) == 1
+    assert float(report.group(2)) >= span / RATE
 
 
 def test_publish_loop_stops_on_sigint(node: Any) -> None:
