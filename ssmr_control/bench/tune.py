@@ -47,6 +47,8 @@ TUNABLE: dict[str, dict[str, tuple[float, float]]] = {
 #: The MPPI grid: temperatures and noise multipliers (of the default noise_v, noise_w).
 MPPI_TEMPERATURES = (0.01, 0.03, 0.1)
 MPPI_NOISE_SCALES = (0.5, 1.0, 2.0)
+#: ... and k_rho, which for mppi only sets the speed of the node's final alignment.
+MPPI_K_RHO = (1.2, 4.0)
 CONTROL_DT = 0.05
 DT = 0.01
 T_MAX = 60.0
@@ -199,20 +201,21 @@ def _node_table2(law: str, overrides: dict[str, float]) -> list[dict[str, Any]]:
 def _mppi_grid(train: np.ndarray, workers: int, progress: Callable[[int], None] | None) -> dict[str, Any]:
     """The MPPI grid through the nodes' closed loop on the training poses."""
     p0 = ControlParams()
-    cands = [(t, s) for t in MPPI_TEMPERATURES for s in MPPI_NOISE_SCALES]
+    cands = [(t, s, k) for t in MPPI_TEMPERATURES for s in MPPI_NOISE_SCALES for k in MPPI_K_RHO]
     jobs = []
-    for t, s in cands:
-        ov = {"mppi_temperature": t, "mppi_noise_v": p0.mppi_noise_v * s, "mppi_noise_w": p0.mppi_noise_w * s}
+    for t, s, k in cands:
+        ov = {"mppi_temperature": t, "mppi_noise_v": p0.mppi_noise_v * s, "mppi_noise_w": p0.mppi_noise_w * s,
+              "k_rho": k}
         jobs += [("mppi", ov, tuple(map(float, st))) for st in train]
     cells = _node_cells(jobs, workers, progress)
     rows = []
     n = len(train)
-    for ci, (t, s) in enumerate(cands):
+    for ci, (t, s, k) in enumerate(cands):
         cs = cells[ci * n:(ci + 1) * n]
         ratios = [c["t_ratio"] for c in cs]
         feas = all(c["completed"] for c in cs) and max(c["hunting"] for c in cs) <= MAX_HUNTING and \
             sum(c["rhombus_violations"] for c in cs) == 0
-        rows.append({"temperature": t, "noise_scale": s, "mean_ratio": float(np.mean(ratios)),
+        rows.append({"temperature": t, "noise_scale": s, "k_rho": k, "mean_ratio": float(np.mean(ratios)),
                      "converged": float(np.mean([c["completed"] for c in cs])),
                      "max_hunting": max(c["hunting"] for c in cs), "feasible": feas})
     feasible = [r for r in rows if r["feasible"]]
@@ -353,7 +356,8 @@ def tune(
         g = _mppi_grid(train_m, workers, progress)
         b = g["best"]
         ov = {"mppi_temperature": b["temperature"], "mppi_noise_v": p0.mppi_noise_v * b["noise_scale"],
-              "mppi_noise_w": p0.mppi_noise_w * b["noise_scale"]}
+              "mppi_noise_w": p0.mppi_noise_w * b["noise_scale"], "k_rho": b["k_rho"]}
+        out["n_mppi"] = n_mppi
         out["mppi"] = {**g, "gains": ov, "table2_node": {"default": _node_table2("mppi", {}),
                                                           "tuned": _node_table2("mppi", ov)}}
     return out
@@ -511,11 +515,12 @@ def _report(result: dict[str, Any], figs: list[tuple[str, str]], command: str,
     if "mppi" in result:
         m = result["mppi"]
         L += ["## MPPI temperature and noise", "",
-              f"A grid through the nodes' closed loop on {len(result['train_poses'][:6])} training poses "
+              f"A grid through the nodes' closed loop on the first {result.get('n_mppi', 6)} training poses "
               "(mppi has no batch path).", "",
-              "| temperature | noise scale | mean t/t* | converged | max hunting | feasible |", "|---|---|---|---|---|---|"]
+              "| temperature | noise scale | k_rho (final alignment) | mean t/t* | converged | max hunting | feasible |",
+              "|---|---|---|---|---|---|---|"]
         for row in m["grid"]:
-            L.append(f"| {row['temperature']:g} | {row['noise_scale']:g} | {_f(row['mean_ratio'])} | "
+            L.append(f"| {row['temperature']:g} | {row['noise_scale']:g} | {row['k_rho']:g} | {_f(row['mean_ratio'])} | "
                      f"{100 * row['converged']:.0f} % | {row['max_hunting']} | {row['feasible']} |")
         L += ["", f"Chosen: {m['gains']} ({'feasible' if m['feasible_found'] else 'no candidate met every constraint; the best converging one'}).", ""]
     L += ["## Held-out poses", ""]

@@ -49,14 +49,16 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ssmr_control.bench.stats import machine
-    from ssmr_control.bench.tune import MPPI_NOISE_SCALES, MPPI_TEMPERATURES, TUNABLE, tune, write_outputs
+    from ssmr_control.bench.tune import (MPPI_K_RHO, MPPI_NOISE_SCALES, MPPI_TEMPERATURES, TUNABLE, tune,
+                                         write_outputs)
 
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
     for law in laws:
         if law not in TUNABLE:
             raise CliError(f"--laws: {law!r} cannot be tuned; choose from {', '.join(TUNABLE)} (and --mppi)")
     m0 = machine()
-    total = len(laws) * args.rounds + (len(MPPI_TEMPERATURES) * len(MPPI_NOISE_SCALES) * args.mppi_poses
+    total = len(laws) * args.rounds + (len(MPPI_TEMPERATURES) * len(MPPI_NOISE_SCALES) * len(MPPI_K_RHO)
+                                       * args.mppi_poses
                                        if args.mppi else 0)
     with tqdm(total=total, desc="tuning", file=sys.stderr, disable=args.no_progress) as bar:
         r = tune(laws, n_train=args.train, n_test=args.test, seed=args.seed, rounds=args.rounds,
