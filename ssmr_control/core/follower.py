@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import Enum
+import math
 from typing import Sequence
 
 from ssmr_control.core.laws import Law, icr_error
@@ -40,7 +40,8 @@ ZERO = Command(0.0, 0.0, 1.0, 0.0)
 def _finish(v: float, w: float, law: Law, sigma: float) -> Command:
     """Algorithm 2, the slip compensation ``chi``, the optional dead-band lift, and a last
     finiteness check. ``w`` in the result is what the bridge is sent: ``chi`` times the law's
-    yaw rate (:class:`~ssmr_control.core.params.ControlParams`)."""
+    yaw rate (:class:`~ssmr_control.core.params.ControlParams`).
+    """
     p = law.params
     v, w, zeta = saturate(v, w, p.c * p.chi, p.v_max)
     w = w * p.chi

@@ -32,8 +32,8 @@ Laws:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Callable, Sequence
 
 from ssmr_control.core._ops import ARRAY, SCALAR
@@ -294,7 +294,8 @@ class Law:
     ) -> tuple[float, float]:
         """Scalar path with the mission's context: ``ahead`` are the next way-points in the
         active target's frame and ``tolerance`` Algorithm 1's epsilon. Only ``mppi`` looks
-        at them (its way-point progress critic); for the others this is :meth:`__call__`."""
+        at them (its way-point progress critic); for the others this is :meth:`__call__`.
+        """
         if self.name == "mppi":
             return self._mppi.command(ex, ey, eth, ahead, tolerance)  # type: ignore[attr-defined,no-any-return]
         return self(ex, ey, eth)
@@ -314,5 +315,6 @@ class Law:
 
 def make_law(name: str, params: ControlParams | None = None) -> Law:
     """Build a law by name (``paper``, ``robust``, ``astolfi``, ``graceful``, ``pure_pursuit``,
-    ``mppi``). A stateful law gets a fresh state."""
+    ``mppi``). A stateful law gets a fresh state.
+    """
     return Law(name, params or ControlParams())

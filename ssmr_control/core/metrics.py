@@ -6,8 +6,8 @@ All inputs are numpy arrays sampled along a run; nothing here knows how they wer
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Sequence, SupportsFloat
 
 import numpy as np

@@ -13,8 +13,8 @@ robot whose odometry has just started believes it is. Every runner uses
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Any, Mapping
 

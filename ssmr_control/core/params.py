@@ -5,8 +5,8 @@ No ROS in sight: the nodes fill these from ROS parameters, the CLI from argparse
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
+import math
 
 __all__ = ["ControlParams", "ParamError"]
 

@@ -6,8 +6,8 @@ The loop is the same as on the robot: sample the pose, compute a command, hold i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
