@@ -194,6 +194,7 @@ def test_garbage_paths_over_dds_never_crash_and_never_half_load(tmp_path):
         rng = random.Random(5)
         current = mission_from_text(texts[-1])
         seen = {"accepted": 0, "rejected": 0}
+        n_start = len(texts)
         messages = [_garbage(rng) for _ in range(40)]
         big = PathMsg()
         big.header.frame_id = FRAME
@@ -216,16 +217,27 @@ def test_garbage_paths_over_dds_never_crash_and_never_half_load(tmp_path):
                 seen["rejected"] += 1
                 assert last["reason"] == f"~/waypoints rejected: {exc}"
                 assert (last["mission"], last["total"]) == (current.name, len(current.waypoints))
-                h.spin_for(0.05)
-                assert len(texts) == n_texts, "a rejected Path changed ~/mission"
-                continue
+                continue     # no ~/mission for it: checked by the count at the next accepted Path
             seen["accepted"] += 1
             assert h.spin_until(lambda: len(texts) > n_texts, 3.0), "no ~/mission for an accepted Path"
+            # ~/mission is one reliable, ordered stream: had a rejected Path before this one
+            # published, its text would have come first (and differ from this one)
+            assert len(texts) == n_texts + 1, "a rejected Path changed ~/mission"
             got = mission_from_text(texts[-1])
             assert got.waypoints == want.waypoints          # whole, in order, exactly
             assert (last["mission"], last["total"], last["state"]) == (want.name, len(want.waypoints), "running")
             current = got
         assert seen["accepted"] >= 10 and seen["rejected"] >= 10, seen
+        # a last valid Path closes the stream: after it, exactly one text per accepted Path
+        end = PathMsg()
+        end.header.frame_id = FRAME
+        end.poses = [PoseStamped()]
+        end.poses[0].pose.position.x, end.poses[0].pose.orientation.w = 1.0, 1.0
+        n_texts = len(texts)
+        pub.publish(end)
+        assert h.spin_until(lambda: len(texts) > n_texts, 5.0)
+        assert len(texts) == n_texts + 1 and mission_from_text(texts[-1]).waypoints == convert(end).waypoints
+        assert len(texts) == n_start + seen["accepted"] + 1, "a rejected Path changed ~/mission"
         h.spin_for(0.3)
         assert proc.poll() is None
         assert cmd.samples and all(math.isfinite(v) and math.isfinite(w) for _, v, w in cmd.samples)
