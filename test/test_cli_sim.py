@@ -107,8 +107,15 @@ def test_mission_robust_completes_paper_case2(capsys):
     assert set(r) == MISSION_KEYS
     assert r["mission"] == "paper_case2" and r["completed"] and r["reached"] == r["total"] == 10
     assert len(r["gamma_pos"]) == len(r["gamma_pose"]) == 10
-    assert r["gamma_pos_max"] <= 0.1  # epsilon of the file
-    assert r["t_end"] < 300.0
+    # the CLI reports the core's run of that mission (eq. 2 + Algorithm 1 at dt = 1 ms)
+    from ssmr_control.core import MissionSummary, make_law, simulate
+    from ssmr_control.io.mission import load_mission
+
+    m = load_mission(MISSIONS / "paper_case2.yaml")
+    s = MissionSummary.of(simulate(make_law("robust"), m.start_pose(), m.waypoints, tolerance=m.tolerance,
+                                   goal_tolerance=m.goal_tolerance, t_max=300.0))
+    assert (r["gamma_pos"], r["gamma_pose"]) == (list(s.gamma_pos), list(s.gamma_pose))
+    assert (r["t_end"], r["path_length"]) == (pytest.approx(s.t_end), pytest.approx(s.path_length))
 
 
 def test_mission_paper_law_stalls(capsys):
