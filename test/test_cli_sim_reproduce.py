@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
@@ -96,6 +97,12 @@ def test_reproduce_quick_writes_report_figures_and_json(tmp_path, capsys):
         "sigma_ss_cases", "tau_cases", "tau_rel_err", "missions_completed"}
     assert set(res["table2"]) == {"paper", "robust", "astolfi", "graceful", "pure_pursuit"}
     assert set(res["hypotheses"]) == set(V)
+    # values, not only keys: Sigma_i of each Table 2 start is sqrt(X^2 + Y^2 + theta^2) (the
+    # goal is the origin), the same for every law; the robust law converges on all five
+    for law, rows in res["table2"].items():
+        assert [r["sigma_i"] for r in rows] == pytest.approx(
+            [math.sqrt(x * x + y * y + th * th) for x, y, th in TABLE2_STARTS], abs=1e-9), law
+    assert all(r["converged"] and r["sigma_ss"] < 1e-3 and r["tau"] > 0 for r in res["table2"]["robust"])
     # the paper law fails Table 2 case 2 and the robust law does not, at any resolution
     assert res["table2"]["paper"][1]["tau"] is None and res["table2"]["robust"][1]["converged"]
     # numbers in the report are the JSON's
