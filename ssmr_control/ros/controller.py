@@ -37,6 +37,7 @@ from ssmr_control.control.config import (
 )
 from ssmr_control.control.health import (
     GRAPH_PERIOD,
+    ODOMETRY,
     TWIST,
     TWIST_STAMPED,
     Finding,
@@ -208,8 +209,8 @@ class ControllerNode(Node):
             return
         if self._achieved:
             last = self._achieved[-1]
-            if math.hypot(pose.x - last.x,
-                          pose.y - last.y) < PATH_STEP and abs(pose.theta - last.theta) < PATH_TURN:
+            near = math.hypot(pose.x - last.x, pose.y - last.y) < PATH_STEP
+            if near and abs(pose.theta - last.theta) < PATH_TURN:
                 return
         self._achieved.append(pose)
         if len(self._achieved) > PATH_MAX:
@@ -263,7 +264,7 @@ class ControllerNode(Node):
 
     # -- the loop ------------------------------------------------------------------------
     def _on_control(self) -> None:
-        """The timer: a watchdog with ``control_on_odom`` (see :mod:`ssmr_control.control.step`)."""
+        """The timer; a watchdog with ``control_on_odom`` (:mod:`ssmr_control.control.step`)."""
         index = self._runner.index
         out = self._core.on_timer(self._now())
         self._after_step(out, index)
@@ -316,6 +317,10 @@ class ControllerNode(Node):
                     for i in infos]
         cmd_topic, odom_topic = self._cmd_pub.topic_name, self._odom_sub.topic_name
         core = self._core
+        odom_publishers = endpoints(self.get_publishers_info_by_topic(odom_topic))
+        # The whole graph only names other odometry topics when none is published here: it
+        # grows with the graph (fifty controllers in one process spent 12 % of it there).
+        has_odom = any(t == ODOMETRY for _, t in odom_publishers)
         self._graph_findings = self._graph_health.update(
             self._steady.now().nanoseconds * 1e-9, cmd_topic=cmd_topic,
             cmd_type=TWIST_STAMPED if self._cfg.use_stamped_cmd_vel else TWIST,
@@ -323,8 +328,8 @@ class ControllerNode(Node):
             # "a mission runs" once odometry came: before, no_odometry says what is missing
             mission_running=self._runner.state is State.RUNNING and core.odom_rx is not None,
             odom_topic=odom_topic,
-            odom_publishers=endpoints(self.get_publishers_info_by_topic(odom_topic)),
-            topics=self.get_topic_names_and_types())
+            odom_publishers=odom_publishers,
+            topics=[] if has_odom else self.get_topic_names_and_types())
         self._refresh_health()
 
     def _refresh_health(self) -> None:
@@ -511,7 +516,8 @@ class ControllerNode(Node):
         if others:
             st.message += "; " + "; ".join(others)
         if events:
-            st.message += "; since the last report: " + ", ".join(f"{k} +{n}" for k, n in events.items())
+            counts = ", ".join(f"{k} +{n}" for k, n in events.items())
+            st.message += f"; since the last report: {counts}"
         d = self.status_dict()
         pairs = [(k, d[k]) for k in ("state", "index", "total", "reached", "sigma", "law", "stale",
                                      "mission")]
