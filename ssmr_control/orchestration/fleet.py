@@ -21,11 +21,16 @@ its ``<namespace>/controller/start`` is matched. Robots not ready within the sta
 timeout are named with what is missing and the likely cause (:func:`~.discovery.likely_causes`).
 Then every controller is started at once.
 
-Per robot: the ``ssmr sim mission`` metrics from what its monitor received
-(:func:`~ssmr_control.evaluation.report.run_metrics`), and the command latency: the wall time
-from the fake robot host's publication of an odometry sample to the controller host's
-publication of the command that answers it (both taps in the hosts, joined on the
-odometry stamp; :func:`command_latencies`).
+Once every robot is up, the monitors keep only the status: the samples come from taps in
+the hosts (each odometry sample and command as published, with its wall time of
+publication; :mod:`~ssmr_control.ros.fleet_host`). An observer subscribed to every robot's
+``odom`` and ``cmd_vel`` would deserialize 40 messages per robot and second and make the
+nodes send each one twice, which at fifty robots costs more CPU than the controllers' own
+work. Per robot: the ``ssmr sim mission`` metrics
+(:func:`~ssmr_control.evaluation.report.run_metrics` on a :class:`RunRecord` of the taps and
+the status), and the command latency: the wall time from the fake robot host's
+publication of an odometry sample to the controller host's publication of the command
+that answers it (joined on the odometry stamp; :func:`command_latencies`).
 """
 
 from __future__ import annotations
@@ -56,7 +61,7 @@ from ssmr_control.orchestration.procs import (
 )
 
 __all__ = ["FleetOptions", "FleetError", "RobotResult", "FleetResult", "run_fleet",
-           "command_latencies", "host_commands", "JSON_KEYS", "READY_TIMEOUT"]
+           "command_latencies", "tap_record", "host_commands", "JSON_KEYS", "READY_TIMEOUT"]
 
 #: The keys every ``ssmr fleet --json`` object has (more follow them).
 JSON_KEYS = ("robots", "completed", "t_end", "gamma_pos_max", "wall_s", "cpu_s_per_robot")
@@ -232,23 +237,34 @@ def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
 
 def command_latencies(controller_rows: Sequence[Sequence[float]],
                       robot_rows: Sequence[Sequence[float]]) -> np.ndarray:
-    """Command latency [s] of each command: its publication (wall) minus the publication
-    (wall) of the odometry sample it answers, matched on that sample's stamp.
+    """Command latency [s] of each command sent while the mission ran: its publication
+    (wall) minus the publication (wall) of the odometry sample it answers, matched on that
+    sample's stamp.
 
-    ``controller_rows``: ``[odom_stamp, wall]`` per command; ``robot_rows``: ``[stamp,
-    wall]`` per odometry sample. Commands answering no published sample are skipped.
+    ``controller_rows``: ``[odom_stamp, wall, running, ...]`` per command; ``robot_rows``:
+    ``[stamp, wall, ...]`` per odometry sample (the host taps). Commands answering no
+    published sample are skipped.
     """
     published: dict[int, float] = {}
-    for stamp, wall in robot_rows:
-        published.setdefault(int(round(stamp * 1e6)), wall)
+    for row in robot_rows:
+        published.setdefault(int(round(row[0] * 1e6)), row[1])
     out = []
-    for stamp, wall in controller_rows:
-        if not math.isfinite(stamp):
+    for row in controller_rows:
+        stamp, wall = row[0], row[1]
+        if (len(row) > 2 and not row[2]) or not math.isfinite(stamp):
             continue
         t = published.get(int(round(stamp * 1e6)))
         if t is not None:
             out.append(wall - t)
     return np.asarray(out, float)
+
+
+def tap_record(status: Sequence[dict[str, Any]], controller_rows: Sequence[Sequence[float]],
+               robot_rows: Sequence[Sequence[float]]) -> RunRecord:
+    """A robot's :class:`RunRecord` from the hosts' taps (odometry and commands as
+    published) and the status its monitor received."""
+    return RunRecord(odom=[(r[0], r[2], r[3], r[4]) for r in robot_rows],
+                     cmd=[(r[3], r[4], r[5]) for r in controller_rows], status=list(status))
 
 
 def _executor_factory() -> Callable[[Any], Any]:
@@ -308,6 +324,15 @@ class _Observer:
 
     def state(self, ns: str) -> str:
         return str((self.monitors[ns].record.last_status or {}).get("state", "unknown"))
+
+    def drop_samples(self) -> None:
+        """Unsubscribe every monitor from ``odom`` and ``cmd_vel`` (their status stays):
+        once the robots are up, the hosts' taps record the samples, so that neither this
+        process deserializes every robot's messages nor the nodes send each one twice."""
+        for m in self.monitors.values():
+            for sub in list(m.subscriptions):
+                if sub.topic_name.rsplit("/", 1)[-1] in ("odom", "cmd_vel"):
+                    m.destroy_subscription(sub)
 
     def close(self) -> None:
         self.session.close()
@@ -395,6 +420,7 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
             if not session.spin_until(lambda: not obs.not_ready(), ready_timeout, "coming up"):
                 raise _fail_ready(obs, ready_timeout, log_dir)
             say(f"all {n} robot(s) up after {time.monotonic() - t0:.1f} s; starting")
+            obs.drop_samples()
             from std_srvs.srv import Trigger
 
             cpu0 = _cpu(children)
@@ -452,12 +478,14 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
             c = float(p.split(":=", 1)[1])
     results = []
     for r in opts.fleet.robots:
-        rec = obs.monitors[r.namespace].record
-        st = obs.state(r.namespace)
+        ns = r.namespace
+        ctrl_rows, robot_rows = ctrl_taps.get(ns, []), robot_taps.get(ns, [])
+        rec = tap_record(obs.monitors[ns].record.status, ctrl_rows, robot_rows)
+        st = obs.state(ns)
         results.append(RobotResult(
-            r.namespace, st if st in TERMINAL else "timeout",
+            ns, st if st in TERMINAL else "timeout",
             run_metrics(rec, law=opts.law, mission=r.mission.name, waypoints=r.mission.waypoints, c=c),
-            rec, command_latencies(ctrl_taps.get(r.namespace, []), robot_taps.get(r.namespace, []))))
+            rec, command_latencies(ctrl_rows, robot_rows)))
     return FleetResult(results, opts.lockstep, time.monotonic() - t0, mission_wall,
                        cpu1, {k: cpu1[k] - cpu0.get(k, 0.0) for k in cpu1}, executor, log_dir,
                        exit_codes)

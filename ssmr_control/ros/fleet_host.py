@@ -14,16 +14,19 @@ The spec file::
 
     {"robots": [{"namespace": "/tb3_0", "ros_args": ["-p", "law:=robust", ...]}, ...]}
 
-Timing taps (``--results``): the host wraps each node's publisher, not its class, and
-writes at exit, per namespace, the wall time (``time.time()``, CLOCK_REALTIME, the same in
-every process of the machine) of
+Taps (``--results``): the host wraps each node's publisher (not its class) and writes at
+exit, per namespace, what it published, with the wall time of publication (``time.time()``,
+CLOCK_REALTIME, the same in every process of the machine):
 
-- ``controller``: each ``cmd_vel`` published while the mission runs, with the header stamp
-  of the odometry sample it answers ``[[odom_stamp, wall], ...]``;
-- ``fake_robot``: each ``odom`` published ``[[stamp, wall], ...]``.
+- ``controller``: each ``cmd_vel`` as ``[odom_stamp, wall, running, stamp, v, w]``: the
+  header stamp of the odometry sample it answers, whether the mission was running (1/0),
+  the command's stamp and its ``v`` [m/s], ``w`` [rad/s];
+- ``fake_robot``: each ``odom`` as ``[stamp, wall, x, y, theta]`` (usable samples).
 
 Joined on the odometry stamp, they give the command latency, odometry publication to
-command publication (:func:`ssmr_control.orchestration.fleet.command_latencies`).
+command publication (:func:`ssmr_control.orchestration.fleet.command_latencies`); the
+samples are the run's record, as an observer subscribed to every robot would receive them,
+without the cost of one.
 
 SIGINT/SIGTERM end the spin loop; the controllers then each send their final zero command
 (acknowledged, within :data:`ZERO_BUDGET` for all), and the nodes are destroyed.
@@ -79,30 +82,40 @@ def _node_class(kind: str) -> Callable[..., Any]:
 
 
 def _tap_controller(node: Any, rows: list[list[float]]) -> None:
-    """Record ``[odom_stamp, wall]`` for each command published while the mission runs."""
+    """Record ``[odom_stamp, wall, running, stamp, v, w]`` for each command published."""
+    from geometry_msgs.msg import TwistStamped
+
     from ssmr_control.control.runner import State
+    from ssmr_control.ros.conversions import stamp_to_sec, twist_values
 
     pub, core, runner = node._cmd_pub, node._core, node._runner
     publish = pub.publish
 
     def tapped(msg: Any) -> None:
         publish(msg)
-        if runner.state is State.RUNNING and len(rows) < TAP_MAX:
-            rows.append([core.odom_stamp, time.time()])
+        if len(rows) < TAP_MAX:
+            wall = time.time()
+            v, w = twist_values(msg)
+            stamp = stamp_to_sec(msg.header.stamp) if isinstance(msg, TwistStamped) else node._now()
+            rows.append([core.odom_stamp, wall, float(runner.state is State.RUNNING), stamp, v, w])
 
     pub.publish = tapped
 
 
 def _tap_fake_robot(node: Any, rows: list[list[float]]) -> None:
-    """Record ``[stamp, wall]`` for each odometry sample published."""
+    """Record ``[stamp, wall, x, y, theta]`` for each usable odometry sample published."""
+    from ssmr_control.ros.conversions import odom_sample
+
     pub = node._odom_pub
     publish = pub.publish
 
     def tapped(msg: Any) -> None:
         publish(msg)
         if len(rows) < TAP_MAX:
-            st = msg.header.stamp
-            rows.append([st.sec + st.nanosec * 1e-9, time.time()])
+            wall = time.time()
+            s = odom_sample(msg)
+            if not s.problem:
+                rows.append([s.stamp, wall, s.pose.x, s.pose.y, s.pose.theta])
 
     pub.publish = tapped
 
