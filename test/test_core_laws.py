@@ -76,8 +76,18 @@ def test_paper_law_leaves_heading_free_from_the_left_half_plane():
 
 @pytest.mark.parametrize("case", range(5))
 def test_robust_meets_sigma_ss_on_table2(case):
-    s = PostureSummary.of(simulate_posture(make_law("robust"), Pose(*TABLE2[case])))
-    assert s.converged and s.sigma_ss < 1e-3
+    law = make_law("robust")
+    x, y, th = TABLE2[case]
+    s = PostureSummary.of(simulate_posture(law, Pose(x, y, th)))
+    assert s.converged                   # (Sigma_ss < 1e-3: the stopping rule of a converged run)
+    # Geometry: Sigma_i is the start's distance to the goal in (X, Y, theta); the COG must
+    # cover the XY distance at no more than v_max (1 + x_ICR / c) (eq. 2 in the rhombus).
+    assert s.sigma_i == pytest.approx(math.sqrt(x * x + y * y + th * th), abs=1e-12)
+    dist = math.hypot(x, y) - 1e-3
+    p = law.params
+    assert s.path_length >= dist
+    assert s.t_end >= dist / (p.v_max * (1 + abs(p.x_icr) / p.c))
+    assert s.tau is not None and 0.0 < s.tau <= s.t_end
 
 
 def _random_starts(n, seed):
@@ -210,14 +220,28 @@ def test_deadband_lift_reaches_1e3_through_the_bridge_quantisation(case):
     assert lifted < 1e-3
 
 
-@given(v=st.floats(-0.02, 0.02), w=st.floats(-0.05, 0.05))
-def test_deadband_lift_keeps_direction_and_rhombus(v, w):
+_inside = st.floats(-0.0099, 0.0099).filter(lambda a: abs(a) >= 1e-6)
+
+
+@given(v=_inside, w=_inside)
+def test_deadband_lift_gets_a_command_inside_both_bands_through_the_bridge(v, w):
+    """Every draw is inside both dead bands (|v| < 0.01 m/s, |w| < 0.01 rad/s): the lifted
+    command survives int32(x * 100), keeps its direction and stays in the rhombus."""
     from ssmr_control.core.saturation import lift_deadband
 
     lv, lw = lift_deadband(v, w, 0.01, 0.01)
+    assert (_quantise(v), _quantise(w)) == (0.0, 0.0)             # the bridge would drop it
+    assert max(abs(_quantise(lv)), abs(_quantise(lw))) >= 0.01     # the lift gets it through
     assert in_rhombus(lv, lw, 0.1435, 0.2)
-    if v != 0.0 or w != 0.0:
-        assert max(abs(_quantise(lv)), abs(_quantise(lw))) >= 0.01 or max(abs(v), abs(w)) >= 0.01
-        assert lv * w == pytest.approx(lw * v, abs=1e-15)
-    else:
-        assert (lv, lw) == (0.0, 0.0)
+    assert lv * w == pytest.approx(lw * v, abs=1e-15)              # same curvature
+    assert lv * v > 0 or lw * w > 0                                # same sense, not reversed
+
+
+@given(v=st.floats(-0.2, 0.2), w=st.floats(-1.0, 1.0))
+def test_deadband_lift_leaves_a_command_past_a_band_and_zero_alone(v, w):
+    from ssmr_control.core.saturation import lift_deadband
+
+    if abs(v) < 0.0101 and abs(w) < 0.0101:          # inside both (with the lift's margin)
+        v = math.copysign(0.02, v)
+    assert lift_deadband(v, w, 0.01, 0.01) == (v, w)
+    assert lift_deadband(0.0, 0.0, 0.01, 0.01) == (0.0, 0.0)
