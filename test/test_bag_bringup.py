@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = [pytest.mark.dds, pytest.mark.slow]     # two bring-ups of the nodes over DDS
+
 REPO = Path(__file__).resolve().parents[1]
 SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
 
