@@ -64,7 +64,7 @@ _STATE_LABELS = ("X [m]", "Y [m]", r"$\theta$ [rad]")
 
 
 def _get(run: Any, key: str) -> Any:
-    """Field ``key`` of a run given as an object with attributes or as a mapping; None if absent."""
+    """Field ``key`` of a run (an object with attributes or a mapping); None if absent."""
     if isinstance(run, Mapping):
         value = run.get(key)
     else:
@@ -114,7 +114,7 @@ def _span(*arrays: np.ndarray) -> float:
 def plot_waypoints(
     ax: Axes, waypoints: Iterable[Any], *, arrow_len: float | None = None, numbers: bool = True
 ) -> None:
-    """Way-points as squares with a heading arrow each (length ``arrow_len`` [m]), numbered from 1."""
+    """Way-points as numbered squares, each with a heading arrow ``arrow_len`` [m] long."""
     wps = [_pose_tuple(w) for w in waypoints]
     if not wps:
         return
@@ -323,11 +323,11 @@ def figure_run(
             ax_c[0].sharex(ax_c[1])
             ax_c[0].tick_params(labelbottom=False)
             plot_commands(ax_c, t, v, w, label=labels[0], color=c_run, v_max=v_max, w_max=w_max)
-            if reference is not None and _get(reference,
-                                              "v") is not None and _get(reference, "w") is not None:
+            ref_has_cmd = (reference is not None and _get(reference, "v") is not None
+                           and _get(reference, "w") is not None)
+            if ref_has_cmd:
                 plot_commands(ax_c, _get(reference, "t"), _get(reference, "v"),
-                              _get(reference, "w"),
-                              label=labels[1], color=c_ref, style="--")
+                              _get(reference, "w"), label=labels[1], color=c_ref, style="--")
             ax_c[0].set_title("commands")
     if title:
         fig.suptitle(title, fontsize=12)
@@ -634,10 +634,10 @@ def figure_lines(
     hlines: Sequence[tuple[float, str]] = (),
     ylim: tuple[float, float] | None = None,
 ) -> Path:
-    """Several ``label: (x, y)`` curves on one axis, with optional log scales and reference lines."""
+    """Several ``label: (x, y)`` curves on one axis, optional log scales and reference lines."""
     fig, ax = plt.subplots(figsize=(7.5, 4.4))
     _line_panel(ax, dict(series=series, xlabel=xlabel, ylabel=ylabel, title=title, logx=logx,
-                         logy=logy,
-                         markers=markers, invert_x=invert_x, hlines=hlines, ylim=ylim))
+                         logy=logy, markers=markers, invert_x=invert_x, hlines=hlines,
+                         ylim=ylim))
     fig.tight_layout()
     return save(fig, path)

@@ -496,7 +496,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     else:
         modes = [True, False] if loaded.imu is not None and len(loaded.imu) else [False]
     if True in modes and (loaded.imu is None or len(loaded.imu) == 0):
-        raise CliError(f"{args.bag}: --use-imu-yaw on needs an IMU topic; the bag has: " + ", ".join(loaded.bag_topics))
+        raise CliError(f"{args.bag}: --use-imu-yaw on needs an IMU topic; the bag has: "
+                       + ", ".join(loaded.bag_topics))
     results = [replay_offline(loaded, mission.waypoints, law=law, params=params, tolerance=tol,
                               goal_tolerance=gtol, use_imu_yaw=m, odom_timeout=args.odom_timeout,
                               max_diff=max_diff, mission_name=mission.name) for m in modes]

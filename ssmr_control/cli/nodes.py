@@ -75,33 +75,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra fake_robot parameter (repeatable)")
     b.add_argument("--faults", default="", metavar="NAME[,NAME...]",
-                   help="fault profiles for the fake robot, comma-separated: " + ", ".join(_fault_names())
-                        + " (docs/reliability.md)")
+                   help="fault profiles for the fake robot, comma-separated: "
+                        + ", ".join(_fault_names()) + " (docs/reliability.md)")
     b.add_argument("--fault-seed", type=int, default=0,
                    help="seed of the random faults (default 0)")
     b.add_argument("--fault-file", type=Path, metavar="FILE.yaml",
                    help="YAML file of named fault profiles ('profiles: {name: {setting: value}}')")
     b.add_argument("--namespace", default="", metavar="NS",
                    help="run both nodes in this namespace (/tb3_0): topics /tb3_0/odom, "
-                        "/tb3_0/cmd_vel, ...; "
-                        "in lock-step the clock is NS/clock, so several robots run side by side")
+                        "/tb3_0/cmd_vel, ...; in lock-step the clock is NS/clock, so several "
+                        "robots run side by side")
     b.add_argument("--log-dir", type=Path,
                    help="keep the nodes' logs here (default: a temporary directory)")
     b.add_argument("--plant", default="kinematic", choices=("kinematic", "mujoco"),
                    help="fake robot plant: kinematic (eq. 2, default) or mujoco (physics, slip "
-                        "emerges; "
-                        "docs/physics.md)")
+                        "emerges; docs/physics.md)")
     b.set_defaults(func=bringup)
 
     from ssmr_control.orchestration.soak import add_arguments
 
-    s = sub.add_parser("soak",
-                       help="many missions back to back over DDS in lock-step; memory and failures",
-                       description="Soak: missions back to back over real DDS in lock-step "
-                                   "simulated time "
-                                   "(paper missions via mission_file, random short ones via "
-                                   "~/waypoints, "
-                                   "resets via ~/reset); fails if a mission fails or memory grows.")
+    s = sub.add_parser(
+        "soak",
+        help="many missions back to back over DDS in lock-step; memory and failures",
+        description="Soak: missions back to back over real DDS in lock-step simulated time "
+                    "(paper missions via mission_file, random short ones via ~/waypoints, "
+                    "resets via ~/reset); fails if a mission fails or memory grows.")
     add_arguments(s)
     s.set_defaults(func=soak)
 
@@ -136,14 +134,14 @@ def _fmt(x: Any) -> str:
 
 def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any],
              mission_wall_s: float) -> str:
+    completed = "  (completed)" if m["completed"] else ""
     lines = [
         f"mission {m['mission']} with law {m['law']} over DDS: {state}",
         f"  final Sigma         {_fmt(status.get('sigma'))}   (to way-point "
-        f"{status.get('index', 0) + 1}; "
-        f"controller: {status.get('reason', '-')})",
-        f"  way-points reached  {m['reached']}/{m['total']}" + ("  (completed)" if m["completed"] else ""),
+        f"{status.get('index', 0) + 1}; controller: {status.get('reason', '-')})",
+        f"  way-points reached  {m['reached']}/{m['total']}" + completed,
         f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each "
-        f"way-point)",
+        "way-point)",
         f"  t_end               {m['t_end']:.2f} s   (controller time, start to end)",
         f"  wall time           {mission_wall_s:.2f} s for the mission (real-time factor "
         f"{m['t_end'] / mission_wall_s if mission_wall_s > 0 else float('nan'):.1f}), "

@@ -238,7 +238,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = s.add_parser("region", help="stability map over start poses (batch simulator)",
                      description="Point stabilisation to --goal from a grid of start poses: "
-                     "X, Y in [-L, L] around the goal, M headings. Uses the numpy batch simulator.")
+                                 "X, Y in [-L, L] around the goal, M headings. Uses the numpy "
+                                 "batch simulator.")
     p.add_argument("--law", default="robust", help="default robust")
     p.add_argument("--grid", default="41", metavar="N", help="N x N start positions (default 41)")
     p.add_argument("--thetas", default="8", metavar="M", help="M start headings (default 8)")

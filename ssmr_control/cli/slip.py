@@ -49,11 +49,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"torsional friction per contact [m] (default {d.torsional:g})")
     p.add_argument("--timestep", type=float, default=d.timestep, metavar="S",
                    help=f"physics step [s] (default {d.timestep:g})")
+    speeds = " ".join(f"{v:g}" for v in SWEEP_SPEEDS)
+    curvatures = " ".join(f"{k:g}" for k in SWEEP_CURVATURES)
     p.add_argument("--speeds", type=float, nargs="+", default=list(SWEEP_SPEEDS), metavar="V",
-                   help="body speeds [m/s] (default " + " ".join(f"{v:g}" for v in SWEEP_SPEEDS) + ")")
+                   help=f"body speeds [m/s] (default {speeds})")
     p.add_argument("--curvatures", type=float, nargs="+", default=list(SWEEP_CURVATURES),
-                   metavar="K", help="path curvatures w/v [1/m] (default "
-                   + " ".join(f"{k:g}" for k in SWEEP_CURVATURES) + ")")
+                   metavar="K", help=f"path curvatures w/v [1/m] (default {curvatures})")
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="write the figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_slip)

@@ -88,9 +88,9 @@ class LoopResult:
         return MissionSummary.of(self.true)
 
 
-def node_configs(controller: Mapping[str, Any] | None = None,
-                 robot: Mapping[str,
-                                Any] | None = None) -> tuple[ControllerConfig, FakeRobotConfig]:
+def node_configs(
+    controller: Mapping[str, Any] | None = None, robot: Mapping[str, Any] | None = None
+) -> tuple[ControllerConfig, FakeRobotConfig]:
     """The two nodes' configurations from their defaults and ``name: value`` overrides."""
     c = {s.name: s.default for s in CONTROLLER_PARAMS}
     c.update(controller or {})

@@ -110,7 +110,8 @@ class MissionRunner:
         self.odom_timeout, self.mission_timeout = odom_timeout, mission_timeout
         if self._follower is not None and self.mission is not None:
             self._follower.law = law
-            self._follower.tolerance, self._follower.goal_tolerance = self._tolerances(self.mission)
+            tolerances = self._tolerances(self.mission)
+            self._follower.tolerance, self._follower.goal_tolerance = tolerances
 
     def set_mission(self, mission: Mission, autostart: bool, now: float) -> None:
         """Replace the mission (already validated). A running or paused mission keeps its
@@ -218,8 +219,14 @@ class MissionRunner:
         if self.stale:
             self.stale = False
             self.reason = "odometry fresh again: resumed"
-        if self.mission_timeout > 0.0 and self._t_start is not None and now - self._t_start > self.mission_timeout:
-            self.state, self.reason = State.FAILED, f"mission_timeout {self.mission_timeout:g} s exceeded"
+        timed_out = (
+            self.mission_timeout > 0.0
+            and self._t_start is not None
+            and now - self._t_start > self.mission_timeout
+        )
+        if timed_out:
+            self.state = State.FAILED
+            self.reason = f"mission_timeout {self.mission_timeout:g} s exceeded"
             return 0.0, 0.0
         out = self._follower.step(pose)
         self.sigma = out.command.sigma

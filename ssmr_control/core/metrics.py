@@ -44,7 +44,7 @@ def sigma_series(x: np.ndarray, y: np.ndarray, theta: np.ndarray, goal: Pose) ->
 
 
 def tau(t: np.ndarray, sigma: np.ndarray, fraction: float = TAU_FRACTION) -> float | None:
-    """First time [s] (relative to ``t[0]``) with ``Sigma <= fraction * Sigma_i``; None if never."""
+    """First time [s] after ``t[0]`` with ``Sigma <= fraction * Sigma_i``; None if never."""
     sigma = np.asarray(sigma, float)
     if sigma.size == 0:
         return None
@@ -133,7 +133,9 @@ def drift_max(a_xy: np.ndarray, b_xy: np.ndarray, max_points: int = 2000) -> flo
     return float(max(_point_to_polyline(a, b).max(), _point_to_polyline(b, a).max()))
 
 
-def delay(t_a: np.ndarray, sigma_a: np.ndarray, t_b: np.ndarray, sigma_b: np.ndarray) -> float | None:
+def delay(
+    t_a: np.ndarray, sigma_a: np.ndarray, t_b: np.ndarray, sigma_b: np.ndarray
+) -> float | None:
     """Lag of run b behind run a [s], as the paper measures it: ``tau_b - tau_a``."""
     ta = tau(t_a, sigma_a)
     tb = tau(t_b, sigma_b)
@@ -159,7 +161,9 @@ def max_wheel_speed(v: np.ndarray, w: np.ndarray, c: float) -> float:
     return float(max(np.max(np.abs(vl)), np.max(np.abs(vr))))
 
 
-def saturated_fraction(v: np.ndarray, w: np.ndarray, c: float, v_max: float, rel: float = 1e-6) -> float:
+def saturated_fraction(
+    v: np.ndarray, w: np.ndarray, c: float, v_max: float, rel: float = 1e-6
+) -> float:
     """Fraction of command samples on the rhombus edge, ``|v| + c|w| >= v_max (1 - rel)``."""
     v = np.asarray(v, float)
     if v.size == 0:

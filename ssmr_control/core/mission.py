@@ -100,9 +100,8 @@ def parse_mission(data: Any, source: str = "<memory>") -> Mission:
         raise MissionError(f"{source}: a mission must be a mapping, got {type(data).__name__}")
     unknown = sorted(set(map(str, data)) - _TOP_KEYS)
     if unknown:
-        raise MissionError(
-            f"{source}: unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(_TOP_KEYS))})"
-        )
+        allowed = ", ".join(sorted(_TOP_KEYS))
+        raise MissionError(f"{source}: unknown key(s) {', '.join(unknown)} (allowed: {allowed})")
     name = data.get("name", Path(source).stem if source != "<memory>" else "mission")
     if not isinstance(name, str) or not name.strip():
         raise MissionError(f"{source}: field 'name' must be a non-empty string")

@@ -98,14 +98,14 @@ def run_series(rec: RunRecord, waypoints: Sequence[Pose]) -> RunSeries:
         m = idx == k
         wp = waypoints[min(max(int(k), 0), len(waypoints) - 1)]
         sigma[m] = sigma_series(od[m, 1], od[m, 2], od[m, 3], Pose(*wp))
-    return RunSeries(t - (t0 if t0 is not None else t[0]), od[:, 1], od[:, 2], od[:, 3], v, w,
-                     sigma)
+    t_rel = t - (t0 if t0 is not None else t[0])
+    return RunSeries(t_rel, od[:, 1], od[:, 2], od[:, 3], v, w, sigma)
 
 
 def run_metrics(rec: RunRecord, *, law: str, mission: str, waypoints: Sequence[Pose],
                 c: float) -> dict[str, Any]:
     """The ``ssmr sim mission`` metrics of a run received over DDS, through the one
-    evaluation path (:meth:`RunData.from_record` -> :func:`evaluate`):
+    evaluation path (:meth:`RunData.from_record` -> :func:`evaluate`).
 
     - ``reached``, ``total``, ``completed``: from the controller's last status;
     - ``gamma_*``, ``path_length``: from odometry between start and end (Section 5.3);

@@ -82,7 +82,10 @@ class EvaluationError(ValueError):
 
 def hold(t_samples: np.ndarray, t_values: np.ndarray, values: np.ndarray,
          before: float = 0.0) -> np.ndarray:
-    """Zero-order hold of ``values`` given at ``t_values`` onto ``t_samples`` (``before`` earlier)."""
+    """Zero-order hold of ``values`` given at ``t_values`` onto ``t_samples``.
+
+    ``before`` is the value before the first of ``t_values``.
+    """
     t_samples = np.asarray(t_samples, float)
     if len(t_values) == 0:
         return np.full(t_samples.shape, before)
@@ -279,8 +282,10 @@ class Evaluation:
     reference: "Evaluation | None" = field(default=None, repr=False, compare=False)
 
     def as_dict(self, with_reference: bool | None = None) -> dict[str, Any]:
-        """The ``--json`` object: :data:`JSON_KEYS`, plus :data:`REFERENCE_KEYS` with a reference."""
-        keys = JSON_KEYS + (REFERENCE_KEYS if (self.reference is not None if with_reference is None else with_reference) else ())
+        """The ``--json`` object: :data:`JSON_KEYS` (+ :data:`REFERENCE_KEYS` with a reference)."""
+        if with_reference is None:
+            with_reference = self.reference is not None
+        keys = JSON_KEYS + (REFERENCE_KEYS if with_reference else ())
         out: dict[str, Any] = {}
         for k in keys:
             v = getattr(self, k)
@@ -342,8 +347,9 @@ def evaluate(
         )
     if len(w.t_cmd):
         fields_["max_wheel_speed"] = max_wheel_speed(w.v_cmd, w.w_cmd, params.c)
-        fields_["saturated_fraction"] = saturated_fraction(w.v_cmd, w.w_cmd, params.c,
-                                                           params.v_max)
+        fields_["saturated_fraction"] = saturated_fraction(
+            w.v_cmd, w.w_cmd, params.c, params.v_max
+        )
         span = float(w.t_cmd[-1] - w.t_cmd[0])
         fields_["cmd_rate"] = (len(w.t_cmd) - 1) / span if span > 0 else None
     ev = Evaluation(**fields_)

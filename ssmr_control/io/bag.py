@@ -232,7 +232,7 @@ def _describe(exc: BaseException) -> str:
 
 def _hint(text: str) -> str:
     low = text.lower()
-    if "magic" in low or "footer" in low or "malformed" in low or "not a database" in low or "truncat" in low:
+    if any(s in low for s in ("magic", "footer", "malformed", "not a database", "truncat")):
         return " (truncated or corrupt: was the recorder killed before it closed the bag?)"
     return ""
 
@@ -261,10 +261,9 @@ class Bag:
             if not (p / "metadata.yaml").is_file():
                 files = sorted(p.glob("*.mcap")) + sorted(p.glob("*.db3"))
                 if len(files) != 1:
-                    raise BagError(
-                        f"{p}: not a rosbag2 bag: no metadata.yaml"
-                        + (f" and {len(files)} storage files" if files else " and no .mcap or .db3 file")
-                    )
+                    found = (f" and {len(files)} storage files" if files
+                             else " and no .mcap or .db3 file")
+                    raise BagError(f"{p}: not a rosbag2 bag: no metadata.yaml{found}")
                 target = files[0]
         elif p.suffix not in (".mcap", ".db3"):
             raise BagError(f"{p}: not a rosbag2 bag: expected a directory, a .mcap or a .db3 file")
@@ -403,7 +402,9 @@ class Bag:
         try:
             return _decode(topic, msgtype, t_ns, datas)
         except bag_cdr.CdrError as exc:
-            raise BagError(f"{self.path}: topic {topic} [{msgtype}]: corrupt message: {exc}") from None
+            raise BagError(
+                f"{self.path}: topic {topic} [{msgtype}]: corrupt message: {exc}"
+            ) from None
         except BagError as exc:
             raise BagError(f"{self.path}: {exc}") from None
 

@@ -63,7 +63,8 @@ class Joined:
             return True
         if np.any(self.length < 4):
             return False
-        return bool(np.all(self.buf[self.start] == _CDR_LE[0]) and np.all(self.buf[self.start + 1] == _CDR_LE[1]))
+        first_ok = np.all(self.buf[self.start] == _CDR_LE[0])
+        return bool(first_ok and np.all(self.buf[self.start + 1] == _CDR_LE[1]))
 
     def check(self, pos: np.ndarray, what: str) -> None:
         """Raise :class:`CdrError` if any message ends before absolute offset ``pos``."""
@@ -78,15 +79,15 @@ class Joined:
     def gather(self, pos: np.ndarray, dtype: str, count: int) -> np.ndarray:
         """``count`` values of ``dtype`` at absolute offsets ``pos``, one row per message."""
         size = np.dtype(dtype).itemsize * count
-        self.check(pos + size,
-                   f"{count} x {dtype} at offset {int(pos[0] - self.start[0]) if self.n else 0}")
+        offset = int(pos[0] - self.start[0]) if self.n else 0
+        self.check(pos + size, f"{count} x {dtype} at offset {offset}")
         if self.n == 0:
             return np.empty((0, count), dtype=dtype)
         rel = pos - self.start
         if self.mat is not None and int(rel.min()) == int(rel.max()):
             off = int(rel[0])
-            return np.ascontiguousarray(self.mat[:,
-                                                 off : off + size]).view(dtype).reshape(self.n, count)
+            block = self.mat[:, off : off + size]
+            return np.ascontiguousarray(block).view(dtype).reshape(self.n, count)
         idx = pos[:, None] + np.arange(size)
         return np.ascontiguousarray(self.buf[idx]).view(dtype).reshape(self.n, count)
 

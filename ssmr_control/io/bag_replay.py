@@ -132,10 +132,10 @@ class ReplayResult:
 
 
 def _holding(d: dict[str, Any]) -> bool:
-    """Does this status say the controller was holding zero rather than following?"""
+    """True when this status says the controller was holding zero rather than following."""
     reason = str(d.get("reason", ""))
-    return bool(d.get("stale")) or d.get("state") in ("paused", "idle",
-                                                      "failed") or reason.startswith("waiting")
+    return (bool(d.get("stale")) or d.get("state") in ("paused", "idle", "failed")
+            or reason.startswith("waiting"))
 
 
 def _expected_zero(t_cmd: np.ndarray,
@@ -202,7 +202,9 @@ def replay_offline(
         out: list[float | None] = []
         for d in IMU_NEIGHBOURS:
             i = m + d
-            if 0 <= i < t_imu.size and math.isfinite(yaw_imu[i]) and abs(t_ref - t_imu[i]) <= odom_timeout:
+            fresh = (0 <= i < t_imu.size and math.isfinite(yaw_imu[i])
+                     and abs(t_ref - t_imu[i]) <= odom_timeout)
+            if fresh:
                 out.append(float(yaw_imu[i]))
         # The controller falls back to the odometry heading while it has no fresh IMU sample:
         # at the start (the first IMU sample may reach it just after this command) or when stale.

@@ -144,8 +144,11 @@ def params_from_status(status: dict[str, Any] | None) -> dict[str, Any]:
 def control_params(overrides: dict[str, Any], source: str = "") -> ControlParams:
     """:class:`ControlParams` from Table 1 defaults updated with ``overrides`` (numbers only)."""
     names = {f.name for f in fields(ControlParams)}
-    kw = {k: float(v) for k,
-          v in overrides.items() if k in names and isinstance(v, (int, float)) and not isinstance(v, bool)}
+    kw = {
+        k: float(v)
+        for k, v in overrides.items()
+        if k in names and isinstance(v, (int, float)) and not isinstance(v, bool)
+    }
     try:
         return ControlParams(**kw)
     except ParamError as exc:
@@ -164,8 +167,9 @@ def _parse_status(series: TextSeries, t: np.ndarray) -> list[tuple[float, dict[s
     return out
 
 
-def _window_from_status(status: list[tuple[float,
-                                           dict[str, Any]]]) -> tuple[float | None, float | None]:
+def _window_from_status(
+    status: list[tuple[float, dict[str, Any]]],
+) -> tuple[float | None, float | None]:
     t_start = next((t for t, d in status if d.get("state") == "running"), None)
     if t_start is None:
         return None, None
@@ -257,9 +261,11 @@ def load_run(
     if isinstance(st, TextSeries) and len(st):
         status = _parse_status(st, rel(st.t_ns))
         if header:  # the controller's own clock, as the odometry stamps (same machine)
-            status = [(float(d["t"]) - origin * 1e-9,
-                       d) if isinstance(d.get("t"), (int, float)) else (tk, d)
-                      for tk, d in status]
+            status = [
+                (float(d["t"]) - origin * 1e-9, d) if isinstance(d.get("t"), (int, float))
+                else (tk, d)
+                for tk, d in status
+            ]
     t_start, t_stop = _window_from_status(status)
     if t_start is None and t_cmd.size:
         t_start = float(t_cmd[0])

@@ -57,9 +57,10 @@ def tum_text(stamp_s: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarra
         stamp_s, np.asarray(x, float), np.asarray(y, float), np.zeros(stamp_s.size),
         np.zeros(stamp_s.size), np.zeros(stamp_s.size), np.sin(half), np.cos(half),
     ])
-    head = "".join(f"# {line}\n" for line in comment.splitlines()) + "# timestamp tx ty tz qx qy qz qw\n"
+    head = "".join(f"# {line}\n" for line in comment.splitlines())
+    head += "# timestamp tx ty tz qx qy qz qw\n"
     body = "\n".join(
-        f"{r[0]:.9f} {r[1]:.9g} {r[2]:.9g} {r[3]:.9g} {r[4]:.9g} {r[5]:.9g} {r[6]:.9g} {r[7]:.9g}" for r in rows
+        f"{r[0]:.9f} " + " ".join(f"{value:.9g}" for value in r[1:8]) for r in rows
     )
     return head + body + ("\n" if body else "")
 

@@ -203,7 +203,7 @@ class _VariantFollower:
 
 
 class _Eq9Plant:
-    """The paper's printed polar model, eq. 9 (typos included), as the ``plant`` hook:
+    """The paper's printed polar model, eq. 9 (typos included), as the ``plant`` hook.
 
     ``rho' = cos(psi) v - x_ICR sin(psi) w``, ``psi' = -sin(psi) v + (x_ICR cos(psi)/rho - 1) w``,
     ``theta' = w``, RK4 on ``(rho, psi)``; the loop's ``(x, y)`` are read back from it.

@@ -122,8 +122,8 @@ def parse_topic_specs(topics: Iterable[TopicArg]) -> list[tuple[str, str | None]
         if isinstance(item, str):
             name, _, msgtype = item.partition(":")
             pair = (name.strip(), msgtype.strip() or None)
-        elif isinstance(item,
-                        Sequence) and len(item) == 2 and all(isinstance(s, str) for s in item):
+        elif (isinstance(item, Sequence) and len(item) == 2
+              and all(isinstance(s, str) for s in item)):
             pair = (item[0].strip(), item[1].strip() or None)
         else:
             raise BagError(f"topic {item!r}: expected a name or a (name, type) pair")
@@ -323,7 +323,9 @@ class BagRecorder:
                 durability=DurabilityPolicy.VOLATILE,
             )
             return qos, offered, "sensor data (best effort)"
-        all_tl = bool(pubs) and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+        all_tl = bool(pubs) and all(
+            p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs
+        )
         if all_tl or (not pubs and spec.name in LATCHED_TOPICS):
             return _latched_qos(), offered, "reliable, transient local"
         any_be = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs)

@@ -43,11 +43,13 @@ __all__ = [
 ]
 
 #: The numeric settings of a fault profile, i.e. the ``fault.<name>`` parameters.
-FAULT_SETTINGS: tuple[str,
-                      ...] = tuple(f.name for f in fields(FaultProfile) if f.name != "quantize")
+FAULT_SETTINGS: tuple[str, ...] = tuple(
+    f.name for f in fields(FaultProfile) if f.name != "quantize"
+)
 #: The value of each setting that means "no fault" (and "keep the profile's").
-NEUTRAL: Mapping[str,
-                 float] = {name: (1.0 if name == "x_icr_scale" else 0.0) for name in FAULT_SETTINGS}
+NEUTRAL: Mapping[str, float] = {
+    name: (1.0 if name == "x_icr_scale" else 0.0) for name in FAULT_SETTINGS
+}
 _ALL_FIELDS = (*FAULT_SETTINGS, "quantize")
 
 
@@ -90,10 +92,14 @@ def load_fault_file(path: str | Path) -> dict[str, FaultProfile]:
         raise FaultConfigError(f"{p}: cannot read: {exc}") from None
     except yaml.YAMLError as exc:
         raise FaultConfigError(f"{p}: not valid YAML: {exc}") from None
-    if not isinstance(data,
-                      Mapping) or set(data) != {"profiles"} or not isinstance(data["profiles"], Mapping):
-        raise FaultConfigError(f"{p}: expected a single key 'profiles' mapping names to fault "
-                               f"settings")
+    well_formed = (
+        isinstance(data, Mapping)
+        and set(data) == {"profiles"}
+        and isinstance(data["profiles"], Mapping)
+    )
+    if not well_formed:
+        raise FaultConfigError(f"{p}: expected a single key 'profiles' mapping names to "
+                               "fault settings")
     out: dict[str, FaultProfile] = {}
     for name, settings in data["profiles"].items():
         if not isinstance(name, str) or not name.strip() or "," in name:
@@ -151,7 +157,11 @@ def fault_profile(
 
 def describe(profile: FaultProfile) -> str:
     """The non-neutral settings, ``odom_drop=0.3 quantize`` (``none`` for a perfect robot)."""
-    parts = [f"{k}={getattr(profile, k):g}" for k in FAULT_SETTINGS if getattr(profile, k) != NEUTRAL[k]]
+    parts = [
+        f"{k}={getattr(profile, k):g}"
+        for k in FAULT_SETTINGS
+        if getattr(profile, k) != NEUTRAL[k]
+    ]
     if profile.quantize:
         parts.append("quantize")
     return " ".join(parts) or "none"
