@@ -23,16 +23,31 @@ C, VMAX, XI = 0.1435, 0.2, 0.045
 
 def _straight(n: int = 101, dt: float = 0.05) -> dict[str, np.ndarray]:
     t = np.arange(n) * dt
-    return {"t": t, "x": VMAX * t, "y": np.zeros(n), "theta": np.zeros(n),
-            "v": np.full(n, VMAX), "w": np.zeros(n)}
+    return {
+        "t": t,
+        "x": VMAX * t,
+        "y": np.zeros(n),
+        "theta": np.zeros(n),
+        "v": np.full(n, VMAX),
+        "w": np.zeros(n),
+    }
 
 
 @pytest.mark.parametrize("law", ["paper", "robust"])
 def test_a_straight_line_at_full_speed_is_at_the_limit(law):
     """1 m straight ahead at v_max takes 5 s, and t* is 5 s at either regulated point."""
     r = _straight()
-    m = cell_metrics(law=law, **r, start=Pose(0.0, 0.0, 0.0), waypoints=[Pose(1.0, 0.0, 0.0)],
-                     completed=True, x_icr=XI, c=C, v_max=VMAX, step_us=[10.0, 20.0, 30.0])
+    m = cell_metrics(
+        law=law,
+        **r,
+        start=Pose(0.0, 0.0, 0.0),
+        waypoints=[Pose(1.0, 0.0, 0.0)],
+        completed=True,
+        x_icr=XI,
+        c=C,
+        v_max=VMAX,
+        step_us=[10.0, 20.0, 30.0],
+    )
     assert m.t_star == pytest.approx(5.0)
     assert m.t_ratio == pytest.approx(1.0)
     assert m.path_ratio == pytest.approx(1.0)
@@ -44,12 +59,20 @@ def test_a_straight_line_at_full_speed_is_at_the_limit(law):
 
 def test_a_slow_run_and_a_detour_show_in_the_ratios():
     r = _straight()
-    r["t"] = r["t"] * 2.0            # the same path at half speed
+    r["t"] = r["t"] * 2.0  # the same path at half speed
     r["v"] = r["v"] / 2.0
-    m = cell_metrics(law="robust", **r, start=Pose(0.0, 0.0, 0.0), waypoints=[Pose(2.0, 0.0, 0.0)],
-                     completed=False, x_icr=XI, c=C, v_max=VMAX)
-    assert m.t_ratio == pytest.approx(1.0)      # 10 s for 2 m: t* is 10 s ...
-    assert m.path_ratio == pytest.approx(0.5)   # ... but only half of the way was covered
+    m = cell_metrics(
+        law="robust",
+        **r,
+        start=Pose(0.0, 0.0, 0.0),
+        waypoints=[Pose(2.0, 0.0, 0.0)],
+        completed=False,
+        x_icr=XI,
+        c=C,
+        v_max=VMAX,
+    )
+    assert m.t_ratio == pytest.approx(1.0)  # 10 s for 2 m: t* is 10 s ...
+    assert m.path_ratio == pytest.approx(0.5)  # ... but only half of the way was covered
     assert m.final_sigma == pytest.approx(1.0)
     assert not m.completed and m.saturated_fraction == 0.0
     assert math.isnan(m.step_p99_us)
@@ -58,14 +81,17 @@ def test_a_slow_run_and_a_detour_show_in_the_ratios():
 def test_t_star_of_a_turn_on_the_spot_and_of_a_mission():
     # the COG does not move: t* is the rotation alone for the COG-regulating paper law
     assert t_star(Pose(0, 0, 0), [Pose(0, 0, math.pi / 2)], C, VMAX, 0.0) == pytest.approx(
-        C * math.pi / 2 / VMAX)
+        C * math.pi / 2 / VMAX
+    )
     # ... while the ICR point P moves by x_ICR * sqrt(2)
     assert t_star(Pose(0, 0, 0), [Pose(0, 0, math.pi / 2)], C, VMAX, XI) == pytest.approx(
-        (XI * math.sqrt(2) + C * math.pi / 2) / VMAX)
+        (XI * math.sqrt(2) + C * math.pi / 2) / VMAX
+    )
     # a mission sums its legs; headings wrap (from 3 to -3 rad is 0.28 rad)
     legs = [Pose(1, 0, 3.0), Pose(1, 2, -3.0)]
     assert t_star(Pose(0, 0, 3.0), legs, C, VMAX, 0.0) == pytest.approx(
-        (1.0 + 2.0 + C * (2 * math.pi - 6.0)) / VMAX)
+        (1.0 + 2.0 + C * (2 * math.pi - 6.0)) / VMAX
+    )
     assert regulated_x_icr("paper", XI) == 0.0 and regulated_x_icr("mppi", XI) == XI
 
 
@@ -78,9 +104,11 @@ def test_hunting_counts_the_sign_changes_of_a_known_oscillation_near_the_goal():
     assert hunting(x, y, w, goal) == 9
     # zeros in between are skipped: + 0 - 0 + is still two changes
     assert hunting(np.full(5, 1.0), np.full(5, 1.0), [1.0, 0.0, -1.0, 0.0, 1.0], goal) == 2
-    # a 1 Hz sinusoid sampled at 20 Hz for 2 s (phase 0.3 rad) crosses zero at t = 0.45, 0.95, 1.45 s
+    # a 1 Hz sinusoid at 20 Hz for 2 s (phase 0.3 rad) crosses zero at t = 0.45, 0.95, 1.45 s
     t = np.arange(40) * 0.05
-    assert hunting(np.full(40, 1.0), np.full(40, 1.0), np.sin(2 * math.pi * 1.0 * t + 0.3), goal) == 3
+    assert (
+        hunting(np.full(40, 1.0), np.full(40, 1.0), np.sin(2 * math.pi * 1.0 * t + 0.3), goal) == 3
+    )
     # the same oscillation 0.2 m away does not count, and leaving the disc breaks the chain
     assert hunting(x + 0.2, y, w, goal) == 0
     xs = np.array([1.0, 1.5, 1.0])
@@ -103,10 +131,10 @@ def test_a_cell_runs_the_nodes_loop_and_reports_every_metric():
     for law in ("robust", "mppi"):
         c = run_cell(law, sc, "kinematic")
         assert c["completed"] and c["final_sigma"] < 1e-3
-        assert c["t_ratio"] >= 1.0                    # nothing beats the physical limit
+        assert c["t_ratio"] >= 1.0  # nothing beats the physical limit
         assert c["rhombus_violations"] == 0
         assert c["step_p50_us"] > 0 and c["step_p99_us"] >= c["step_p50_us"]
-    assert c["step_p50_us"] > 100.0                   # mppi costs more than a closed-form law
+    assert c["step_p50_us"] > 100.0  # mppi costs more than a closed-form law
 
 
 def test_smoke_matrix_writes_json_and_the_page(tmp_path):
@@ -120,7 +148,9 @@ def test_smoke_matrix_writes_json_and_the_page(tmp_path):
     assert s["robust"]["completed"] == s["robust"]["cells"] == 3
     # a failing cell keeps its numbers: the paper law leaves the heading free (Table 2 case 2)
     bad = [c for c in r["cells"] if c["law"] == "paper" and not c["completed"]]
-    assert bad and all(math.isfinite(c["t_ratio"]) and math.isfinite(c["final_sigma"]) for c in bad)
+    assert bad and all(
+        math.isfinite(c["t_ratio"]) and math.isfinite(c["final_sigma"]) for c in bad
+    )
     doc = write_doc(r, tmp_path / "controllers.md", command="test")
     text = doc.read_text()
     assert "## Verdict" in text and "| robust |" in text and "reverse1" in text

@@ -75,7 +75,8 @@ def test_mppi_drives_towards_the_goal_with_the_goal_behind():
 
 def test_progress_critic_prefers_rollouts_that_go_on_to_the_next_waypoint():
     """Two rollouts that reach the active target (within epsilon): the one that continues
-    towards the next way-point costs less than the one that stops at the target."""
+    towards the next way-point costs less than the one that stops at the target.
+    """
     law = Mppi(XI, C, VMAX, MppiConfig(samples=3, steps=4))
     # P - P_d coordinates; COG at the target from the first state on (Sigma < epsilon)
     x = np.zeros((4, 3), np.float32)
@@ -83,12 +84,18 @@ def test_progress_critic_prefers_rollouts_that_go_on_to_the_next_waypoint():
     x[2:, 1] = [0.05, 0.1]  # the second rollout moves on along +x, towards the next one
     th = np.zeros((4, 3), np.float32)
     q0 = np.full((4, 3), 1.0, np.float32)
-    q = law._progress(q0.copy(), x, y, th, np.cos(th), np.sin(th), np.abs(th), (1.0, 0.0, 0.0), 0.1)
+    q = law._progress(
+        q0.copy(), x, y, th, np.cos(th), np.sin(th), np.abs(th), (1.0, 0.0, 0.0), 0.1
+    )
     assert q[:, 1].sum() < q[:, 0].sum()
     # without a way-point reached nothing changes
     far = np.full((4, 3), 5.0, np.float32)
-    assert np.array_equal(law._progress(q0.copy(), far, far, th, np.cos(th), np.sin(th), np.abs(th),
-                                        (1.0, 0.0, 0.0), 0.1), q0)
+    assert np.array_equal(
+        law._progress(
+            q0.copy(), far, far, th, np.cos(th), np.sin(th), np.abs(th), (1.0, 0.0, 0.0), 0.1
+        ),
+        q0,
+    )
 
 
 def test_mppi_is_a_law_of_the_follower_but_not_of_the_batch_path():
@@ -104,8 +111,16 @@ def test_mppi_is_a_law_of_the_follower_but_not_of_the_batch_path():
 @pytest.mark.parametrize("start", [Pose(0.8, -0.4, 1.0), Pose(-0.6, 0.5, -2.5)])
 def test_mppi_reaches_a_goal_in_the_follower_with_the_node_final_alignment(start):
     law = make_law("mppi", ControlParams(terminal_radius=0.02))
-    traj = simulate(law, start, [Pose(0.0, 0.0, 0.0)], tolerance=1e-3, goal_tolerance=1e-3,
-                    dt=0.01, control_dt=0.05, t_max=30.0)
+    traj = simulate(
+        law,
+        start,
+        [Pose(0.0, 0.0, 0.0)],
+        tolerance=1e-3,
+        goal_tolerance=1e-3,
+        dt=0.01,
+        control_dt=0.05,
+        t_max=30.0,
+    )
     assert traj.completed
     assert np.all(np.abs(traj.v) + C * np.abs(traj.w) <= VMAX)
 

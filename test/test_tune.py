@@ -21,14 +21,23 @@ STARTS = np.array([[1.0, 0.5, 0.3], [-1.0, -1.0, 2.0], [0.5, -1.0, -2.5]])
 def test_per_robot_gains_give_the_runs_of_separate_laws_and_their_hunting():
     k_rho = np.array([1.0, 3.0, 8.0])
     k_alpha = np.array([2.0, 6.0, 12.0])
-    r = simulate_batch(make_law("robust"), STARTS, dt=0.01, control_dt=0.05, t_max=40.0,
-                       gains={"k_rho": k_rho, "k_alpha": k_alpha}, hunting_radius=0.1)
+    r = simulate_batch(
+        make_law("robust"),
+        STARTS,
+        dt=0.01,
+        control_dt=0.05,
+        t_max=40.0,
+        gains={"k_rho": k_rho, "k_alpha": k_alpha},
+        hunting_radius=0.1,
+    )
     assert r.hunting is not None
     for i in range(3):
         law = make_law("robust", ControlParams(k_rho=k_rho[i], k_alpha=k_alpha[i]))
         tr = simulate_posture(law, Pose(*STARTS[i]), dt=0.01, control_dt=0.05, t_max=40.0)
         assert r.converged[i] == tr.completed and r.t_end[i] == pytest.approx(tr.t_end)
-        assert r.x[i] == pytest.approx(tr.x[-1], abs=1e-9) and r.theta[i] == pytest.approx(tr.theta[-1], abs=1e-9)
+        assert r.x[i] == pytest.approx(tr.x[-1], abs=1e-9) and r.theta[i] == pytest.approx(
+            tr.theta[-1], abs=1e-9
+        )
         assert r.hunting[i] == hunting(tr.x, tr.y, tr.w, Pose(0.0, 0.0, 0.0))
 
 
@@ -46,7 +55,9 @@ def test_t_star_of_the_poses_is_the_evaluation_layers():
     for law, off in (("robust", p.x_icr), ("paper", 0.0)):
         ts = t_star_poses(STARTS, law, p)
         for i, s in enumerate(STARTS):
-            assert ts[i] == pytest.approx(t_star(Pose(*s), [Pose(0.0, 0.0, 0.0)], p.c, p.v_max, off))
+            assert ts[i] == pytest.approx(
+                t_star(Pose(*s), [Pose(0.0, 0.0, 0.0)], p.c, p.v_max, off)
+            )
 
 
 def test_search_never_ends_worse_than_the_table1_gains_it_starts_from():
@@ -55,7 +66,9 @@ def test_search_never_ends_worse_than_the_table1_gains_it_starts_from():
     train = start_poses(6, 3)
     s = search("robust", train, rounds=2, per_round=8, seed=1)
     p = ControlParams()
-    ev = evaluate("robust", {k: np.array([getattr(p, k)]) for k in ("k_rho", "k_alpha", "k_beta")}, train)
+    ev = evaluate(
+        "robust", {k: np.array([getattr(p, k)]) for k in ("k_rho", "k_alpha", "k_beta")}, train
+    )
     default = ev["mean_ratio"][0] if ev["feasible"][0] else math.inf
     assert s["best_score"] <= default
     assert len(s["scores"]) == 16
@@ -76,4 +89,6 @@ def test_tune_smoke_writes_a_yaml_the_controller_accepts(tmp_path):
     cfg = controller_config(values)
     assert cfg.law == "robust" and cfg.control.k_rho == pytest.approx(x["gains"]["k_rho"])
     text = files["report"].read_text()
-    assert "Table 2 cases" in text and (tmp_path / "figures" / "tuning_robust_held_out.png").exists()
+    assert (
+        "Table 2 cases" in text and (tmp_path / "figures" / "tuning_robust_held_out.png").exists()
+    )

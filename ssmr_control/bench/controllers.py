@@ -29,11 +29,11 @@ the other work on a shared machine) and as wall time (``step_wall_*``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import os
-import time
-from dataclasses import dataclass
 from pathlib import Path
+import time
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -82,10 +82,14 @@ def _table2_and_paper() -> list[Scenario]:
     from ssmr_control.io.resources import missions_dir
 
     d = missions_dir()
-    out = [Scenario(f"table2_case{i}", "table2", load_mission(d / f"table2_case{i}.yaml"))
-           for i in range(1, 6)]
-    out += [Scenario(f"paper_case{i}", "paper", load_mission(d / f"paper_case{i}.yaml"))
-            for i in range(1, 4)]
+    out = [
+        Scenario(f"table2_case{i}", "table2", load_mission(d / f"table2_case{i}.yaml"))
+        for i in range(1, 6)
+    ]
+    out += [
+        Scenario(f"paper_case{i}", "paper", load_mission(d / f"paper_case{i}.yaml"))
+        for i in range(1, 4)
+    ]
     return out
 
 
@@ -103,17 +107,19 @@ def random_mission(rng: np.random.Generator, name: str, n_wp: int = 4) -> Missio
 
 def reverse_mission(rng: np.random.Generator, name: str) -> Mission:
     """A reversing leg (the way-point straight behind, same heading), a tight U-turn (a
-    way-point 0.3-0.5 m to the side facing back), another reversing leg and a U-turn back."""
+    way-point 0.3-0.5 m to the side facing back), another reversing leg and a U-turn back.
+    """
     back = rng.uniform(0.5, 1.0)
     side = rng.uniform(0.3, 0.5) * (1.0 if rng.random() < 0.5 else -1.0)
     wps = [
-        Pose(-round(back, 3), 0.0, 0.0),                                   # behind: reverse
-        Pose(-round(back, 3), round(side, 3), math.pi),                     # U-turn on the spot
+        Pose(-round(back, 3), 0.0, 0.0),  # behind: reverse
+        Pose(-round(back, 3), round(side, 3), math.pi),  # U-turn on the spot
         Pose(round(-back + rng.uniform(0.5, 1.0), 3), round(side, 3), math.pi),  # behind again
-        Pose(0.0, 0.0, 0.0),                                                # U-turn back
+        Pose(0.0, 0.0, 0.0),  # U-turn back
     ]
-    return Mission(name, tuple(wps), 0.1, 1e-3, Pose(0.0, 0.0, 0.0),
-                   "seeded reversing legs and tight U-turns")
+    return Mission(
+        name, tuple(wps), 0.1, 1e-3, Pose(0.0, 0.0, 0.0), "seeded reversing legs and tight U-turns"
+    )
 
 
 def scenarios(size: str = "full", seed: int = 0) -> list[Scenario]:
@@ -123,10 +129,14 @@ def scenarios(size: str = "full", seed: int = 0) -> list[Scenario]:
     n_rand, n_rev = SIZES[size]
     rng = np.random.default_rng(seed)
     out = _table2_and_paper()
-    out += [Scenario(f"random{i + 1}", "random", random_mission(rng, f"random{i + 1}"))
-            for i in range(n_rand)]
-    out += [Scenario(f"reverse{i + 1}", "reverse", reverse_mission(rng, f"reverse{i + 1}"))
-            for i in range(n_rev)]
+    out += [
+        Scenario(f"random{i + 1}", "random", random_mission(rng, f"random{i + 1}"))
+        for i in range(n_rand)
+    ]
+    out += [
+        Scenario(f"reverse{i + 1}", "reverse", reverse_mission(rng, f"reverse{i + 1}"))
+        for i in range(n_rev)
+    ]
     return out
 
 
@@ -137,6 +147,7 @@ def available_plants() -> dict[str, str | None]:
         import mujoco  # noqa: F401
 
         from ssmr_control.sim import mujoco_plant  # noqa: F401
+
         out["mujoco"] = None
     except ImportError as exc:
         out["mujoco"] = f"not available: {exc}"
@@ -147,7 +158,8 @@ class _TimedPlant:
     """The plant, unchanged, plus a stopwatch: from each measurement handed to the loop to
     the command that answers it (the controller's share of the tick), in CPU time of this
     thread and in wall time [ns]. CPU time is what the step costs; wall time adds whatever
-    else the machine runs meanwhile."""
+    else the machine runs meanwhile.
+    """
 
     def __init__(self, plant: Any) -> None:
         self._plant = plant
@@ -176,17 +188,28 @@ def _t_max(mission: Mission, t_star: float) -> float:
     return 3.0 * t_star + 30.0
 
 
-def run_cell(law: str, scenario: Scenario, plant: str, seed: int = 0,
-             controller: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_cell(
+    law: str,
+    scenario: Scenario,
+    plant: str,
+    seed: int = 0,
+    controller: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """One cell: run, measure, and return the metrics, the XY path and the run's settings."""
     from ssmr_control.control.closedloop import build_plant, node_configs, run_configs
     from ssmr_control.evaluation.controllers import cell_metrics, regulated_x_icr, t_star
 
     m = scenario.mission
     start = m.start_pose(None)
-    ctl, robot = node_configs({"law": law, "control_rate": CONTROL_RATE, **(controller or {})},
-                              {"initial_pose": list(start), "lockstep_dt": 1.0 / CONTROL_RATE,
-                               "fault_seed": seed, **PLANTS[plant]})
+    ctl, robot = node_configs(
+        {"law": law, "control_rate": CONTROL_RATE, **(controller or {})},
+        {
+            "initial_pose": list(start),
+            "lockstep_dt": 1.0 / CONTROL_RATE,
+            "fault_seed": seed,
+            **PLANTS[plant],
+        },
+    )
     p = ctl.control
     c_eff = p.c * p.chi
     ts = t_star(start, m.waypoints, c_eff, p.v_max, regulated_x_icr(law, p.x_icr))
@@ -204,13 +227,32 @@ def run_cell(law: str, scenario: Scenario, plant: str, seed: int = 0,
     tr = res.true
     steps_us = np.asarray(timed[0].cpu_ns, float) * 1e-3 if timed else np.zeros(0)
     wall_us = np.asarray(timed[0].wall_ns, float) * 1e-3 if timed else np.zeros(0)
-    met = cell_metrics(law=law, t=tr.t, x=tr.x, y=tr.y, theta=tr.theta, v=tr.v, w=tr.w,
-                       start=start, waypoints=m.waypoints, completed=tr.completed,
-                       x_icr=p.x_icr, c=c_eff, v_max=p.v_max, step_us=steps_us)
+    met = cell_metrics(
+        law=law,
+        t=tr.t,
+        x=tr.x,
+        y=tr.y,
+        theta=tr.theta,
+        v=tr.v,
+        w=tr.w,
+        start=start,
+        waypoints=m.waypoints,
+        completed=tr.completed,
+        x_icr=p.x_icr,
+        c=c_eff,
+        v_max=p.v_max,
+        step_us=steps_us,
+    )
     return {
-        "law": law, "scenario": scenario.name, "group": scenario.group, "plant": plant,
-        "seed": seed, "reached": int(tr.reached), "waypoints": len(m.waypoints),
-        "wall_s": wall, **met.as_dict(),
+        "law": law,
+        "scenario": scenario.name,
+        "group": scenario.group,
+        "plant": plant,
+        "seed": seed,
+        "reached": int(tr.reached),
+        "waypoints": len(m.waypoints),
+        "wall_s": wall,
+        **met.as_dict(),
         "step_wall_p50_us": float(np.percentile(wall_us, 50)) if wall_us.size else math.nan,
         "step_wall_p99_us": float(np.percentile(wall_us, 99)) if wall_us.size else math.nan,
         "path": {"x": tr.x[::PATH_EVERY].tolist(), "y": tr.y[::PATH_EVERY].tolist()},
@@ -222,8 +264,14 @@ def _run_one(args: tuple[str, Scenario, str, int]) -> dict[str, Any]:
     try:
         return run_cell(law, sc, plant, seed)
     except Exception as exc:  # noqa: BLE001 - a broken cell is reported, not fatal
-        return {"law": law, "scenario": sc.name, "group": sc.group, "plant": plant, "seed": seed,
-                "error": f"{type(exc).__name__}: {exc}"}
+        return {
+            "law": law,
+            "scenario": sc.name,
+            "group": sc.group,
+            "plant": plant,
+            "seed": seed,
+            "error": f"{type(exc).__name__}: {exc}",
+        }
 
 
 def _cost_guess(law: str, plant: str) -> float:
@@ -259,7 +307,10 @@ def run_matrix(
     if only is not None:
         unknown = set(only) - {s.name for s in scs}
         if unknown:
-            raise ValueError(f"unknown scenarios {sorted(unknown)}; choose from {', '.join(s.name for s in scs)}")
+            raise ValueError(
+                f"unknown scenarios {sorted(unknown)}; choose from "
+                f"{', '.join(s.name for s in scs)}"
+            )
         scs = [s for s in scs if s.name in set(only)]
     jobs = [(law, sc, plant, seed) for plant in run_plants for sc in scs for law in laws]
     jobs.sort(key=lambda j: -_cost_guess(j[0], j[2]))  # long cells first: better balance
@@ -271,8 +322,8 @@ def run_matrix(
             if progress is not None:
                 progress(1)
     else:
-        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
+        import multiprocessing
 
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
@@ -281,15 +332,33 @@ def run_matrix(
                 cells.append(f.result())
                 if progress is not None:
                     progress(1)
-    order = {(law, sc.name, plant): i for i, (law, sc, plant, _) in enumerate(
-        (law, sc, plant, seed) for plant in run_plants for sc in scs for law in laws)}
+    order = {
+        (law, sc.name, plant): i
+        for i, (law, sc, plant, _) in enumerate(
+            (law, sc, plant, seed) for plant in run_plants for sc in scs for law in laws
+        )
+    }
     cells.sort(key=lambda c: order[(c["law"], c["scenario"], c["plant"])])
     return {
-        "size": size, "seed": seed, "workers": workers, "control_rate_hz": CONTROL_RATE,
-        "laws": list(laws), "plants": run_plants, "skipped_plants": skipped,
-        "scenarios": [{"name": s.name, "group": s.group, "waypoints": [list(w) for w in s.mission.waypoints],
-                       "start": list(s.mission.start_pose(None))} for s in scs],
-        "wall_s": time.perf_counter() - t0, "cpu_count": os.cpu_count(), "cells": cells,
+        "size": size,
+        "seed": seed,
+        "workers": workers,
+        "control_rate_hz": CONTROL_RATE,
+        "laws": list(laws),
+        "plants": run_plants,
+        "skipped_plants": skipped,
+        "scenarios": [
+            {
+                "name": s.name,
+                "group": s.group,
+                "waypoints": [list(w) for w in s.mission.waypoints],
+                "start": list(s.mission.start_pose(None)),
+            }
+            for s in scs
+        ],
+        "wall_s": time.perf_counter() - t0,
+        "cpu_count": os.cpu_count(),
+        "cells": cells,
     }
 
 
@@ -299,30 +368,46 @@ def _finite(xs: Sequence[float]) -> list[float]:
 
 def summarise(result: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
     """Per plant and law: completion, mean/median/max ``t_end / t*`` over completed cells,
-    hunting, saturation, smoothness and step time. ``{plant: {law: {...}}}``."""
+    hunting, saturation, smoothness and step time. ``{plant: {law: {...}}}``.
+    """
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for plant in result["plants"]:
         out[plant] = {}
         for law in result["laws"]:
-            cs = [c for c in result["cells"] if c["plant"] == plant and c["law"] == law and "error" not in c]
+            cs = [
+                c
+                for c in result["cells"]
+                if c["plant"] == plant and c["law"] == law and "error" not in c
+            ]
             done = [c for c in cs if c["completed"]]
             ratios = _finite([c["t_ratio"] for c in done])
             out[plant][law] = {
-                "cells": len(cs), "completed": len(done),
-                "errors": sum(1 for c in result["cells"] if c["plant"] == plant and c["law"] == law
-                              and "error" in c),
+                "cells": len(cs),
+                "completed": len(done),
+                "errors": sum(
+                    1
+                    for c in result["cells"]
+                    if c["plant"] == plant and c["law"] == law and "error" in c
+                ),
                 "t_ratio_mean": float(np.mean(ratios)) if ratios else math.nan,
                 "t_ratio_median": float(np.median(ratios)) if ratios else math.nan,
                 "t_ratio_max": float(np.max(ratios)) if ratios else math.nan,
                 "hunting_max": max((c["hunting"] for c in cs), default=0),
                 "hunting_mean": float(np.mean([c["hunting"] for c in cs])) if cs else math.nan,
-                "saturated_mean": float(np.mean([c["saturated_fraction"] for c in cs])) if cs else math.nan,
-                "dw_dt_mean": float(np.mean(_finite([c["mean_abs_dw_dt"] for c in cs]))) if cs else math.nan,
+                "saturated_mean": float(np.mean([c["saturated_fraction"] for c in cs]))
+                if cs
+                else math.nan,
+                "dw_dt_mean": float(np.mean(_finite([c["mean_abs_dw_dt"] for c in cs])))
+                if cs
+                else math.nan,
                 "gamma_max": max(_finite([c["gamma_pos_max"] for c in cs]), default=math.nan),
-                "step_p50_us": float(np.median(_finite([c["step_p50_us"] for c in cs]))) if cs else math.nan,
+                "step_p50_us": float(np.median(_finite([c["step_p50_us"] for c in cs])))
+                if cs
+                else math.nan,
                 "step_p99_us": max(_finite([c["step_p99_us"] for c in cs]), default=math.nan),
-                "step_wall_p99_us": max(_finite([c.get("step_wall_p99_us", math.nan) for c in cs]),
-                                        default=math.nan),
+                "step_wall_p99_us": max(
+                    _finite([c.get("step_wall_p99_us", math.nan) for c in cs]), default=math.nan
+                ),
                 "rhombus_violations": sum(c["rhombus_violations"] for c in cs),
             }
     return out

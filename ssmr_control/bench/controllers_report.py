@@ -18,11 +18,21 @@ from ssmr_control.bench.controllers import summarise
 
 __all__ = ["render_markdown", "write_figures", "write_doc"]
 
-_COLOURS = {"paper": "tab:gray", "robust": "tab:blue", "astolfi": "tab:green",
-            "graceful": "tab:purple", "pure_pursuit": "tab:orange", "mppi": "tab:red"}
+_COLOURS = {
+    "paper": "tab:gray",
+    "robust": "tab:blue",
+    "astolfi": "tab:green",
+    "graceful": "tab:purple",
+    "pure_pursuit": "tab:orange",
+    "mppi": "tab:red",
+}
 _MARKERS = {"kinematic": "o", "experiment": "s", "mujoco": "^"}
-_GROUP_TITLE = {"table2": "Table 2 poses", "paper": "paper missions", "random": "seeded random missions",
-                "reverse": "reversing legs and U-turns"}
+_GROUP_TITLE = {
+    "table2": "Table 2 poses",
+    "paper": "paper missions",
+    "random": "seeded random missions",
+    "reverse": "reversing legs and U-turns",
+}
 
 
 def _f(x: Any, fmt: str = ".2f") -> str:
@@ -32,16 +42,24 @@ def _f(x: Any, fmt: str = ".2f") -> str:
 
 
 def _cells(result: dict[str, Any], **match: Any) -> list[dict[str, Any]]:
-    return [c for c in result["cells"] if "error" not in c and all(c.get(k) == v for k, v in match.items())]
+    return [
+        c
+        for c in result["cells"]
+        if "error" not in c and all(c.get(k) == v for k, v in match.items())
+    ]
 
 
-def _group_mean(result: dict[str, Any], plant: str, law: str, group: str) -> tuple[float, int, int]:
+def _group_mean(
+    result: dict[str, Any], plant: str, law: str, group: str
+) -> tuple[float, int, int]:
     cs = _cells(result, plant=plant, law=law, group=group)
     r = [c["t_ratio"] for c in cs if c["completed"] and math.isfinite(c["t_ratio"])]
     return (float(np.mean(r)) if r else math.nan), sum(c["completed"] for c in cs), len(cs)
 
 
-def write_figures(result: dict[str, Any], out_dir: str | Path, prefix: str = "controllers") -> dict[str, str]:
+def write_figures(
+    result: dict[str, Any], out_dir: str | Path, prefix: str = "controllers"
+) -> dict[str, str]:
     """The Pareto figure and one XY-overlay figure per plant; returns ``{name: file name}``."""
     import matplotlib
 
@@ -57,10 +75,22 @@ def write_figures(result: dict[str, Any], out_dir: str | Path, prefix: str = "co
         for law, s in per_law.items():
             if not math.isfinite(s["t_ratio_mean"]):
                 continue
-            ax.scatter(s["dw_dt_mean"], s["t_ratio_mean"], c=_COLOURS.get(law, "k"),
-                       marker=_MARKERS.get(plant, "o"), s=60, edgecolors="k", linewidths=0.5)
-            ax.annotate(f"{law} ({s['completed']}/{s['cells']})", (s["dw_dt_mean"], s["t_ratio_mean"]),
-                        fontsize=7, xytext=(4, 3), textcoords="offset points")
+            ax.scatter(
+                s["dw_dt_mean"],
+                s["t_ratio_mean"],
+                c=_COLOURS.get(law, "k"),
+                marker=_MARKERS.get(plant, "o"),
+                s=60,
+                edgecolors="k",
+                linewidths=0.5,
+            )
+            ax.annotate(
+                f"{law} ({s['completed']}/{s['cells']})",
+                (s["dw_dt_mean"], s["t_ratio_mean"]),
+                fontsize=7,
+                xytext=(4, 3),
+                textcoords="offset points",
+            )
     ax.set_xscale("symlog", linthresh=0.01)
     ax.set_xlabel("mean |dω/dt| over the run [rad/s²] (smoothness; lower is smoother)")
     ax.set_ylabel("mean t_end / t* over completed cells [-]")
@@ -88,12 +118,26 @@ def write_figures(result: dict[str, Any], out_dir: str | Path, prefix: str = "co
                 if not cs or "path" not in cs[0]:
                     continue
                 c = cs[0]
-                ax.plot(c["path"]["x"], c["path"]["y"], color=_COLOURS.get(law, "k"), lw=1.0,
-                        ls="-" if c["completed"] else "--", label=law)
+                ax.plot(
+                    c["path"]["x"],
+                    c["path"]["y"],
+                    color=_COLOURS.get(law, "k"),
+                    lw=1.0,
+                    ls="-" if c["completed"] else "--",
+                    label=law,
+                )
             wp = np.asarray(sc["waypoints"], float)
             ax.plot(wp[:, 0], wp[:, 1], "k.", ms=5)
             for x, y, th in wp:
-                ax.arrow(x, y, 0.12 * math.cos(th), 0.12 * math.sin(th), head_width=0.04, color="k", lw=0.6)
+                ax.arrow(
+                    x,
+                    y,
+                    0.12 * math.cos(th),
+                    0.12 * math.sin(th),
+                    head_width=0.04,
+                    color="k",
+                    lw=0.6,
+                )
             s0 = sc["start"]
             ax.plot([s0[0]], [s0[1]], "kx", ms=6)
             ax.set_title(sc["name"], fontsize=8)
@@ -103,7 +147,9 @@ def write_figures(result: dict[str, Any], out_dir: str | Path, prefix: str = "co
             ax.axis("off")
         handles, labels = axes.flat[0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="lower center", ncol=len(result["laws"]), fontsize=8)
-        fig.suptitle(f"XY paths of the COG per law, plant {plant} (dashed: did not complete)", fontsize=10)
+        fig.suptitle(
+            f"XY paths of the COG per law, plant {plant} (dashed: did not complete)", fontsize=10
+        )
         fig.tight_layout(rect=(0, 0.04, 1, 0.97))
         name = f"{prefix}_xy_{plant}.png"
         fig.savefig(out / name, dpi=90)
@@ -116,14 +162,21 @@ def _verdict(result: dict[str, Any]) -> list[str]:
     """Sentences from rules on the numbers."""
     summ = summarise(result)
     lines: list[str] = []
-    groups = [g for g in ("table2", "paper", "random", "reverse")
-              if any(s["group"] == g for s in result["scenarios"])]
+    groups = [
+        g
+        for g in ("table2", "paper", "random", "reverse")
+        if any(s["group"] == g for s in result["scenarios"])
+    ]
     for plant in result["plants"]:
         best: list[str] = []
         for g in groups:
             means = {law: _group_mean(result, plant, law, g) for law in result["laws"]}
             # a law counts for a group only if it completed every cell of it
-            full = {law: m for law, (m, done, n) in means.items() if n and done == n and math.isfinite(m)}
+            full = {
+                law: m
+                for law, (m, done, n) in means.items()
+                if n and done == n and math.isfinite(m)
+            }
             if not full:
                 best.append(f"{_GROUP_TITLE[g]}: no law completed every cell")
                 continue
@@ -131,8 +184,10 @@ def _verdict(result: dict[str, Any]) -> list[str]:
             ranked = sorted(full, key=lambda k: full[k])
             second = f", then {ranked[1]} {full[ranked[1]]:.2f}" if len(ranked) > 1 else ""
             best.append(f"{_GROUP_TITLE[g]}: **{win}** ({full[win]:.2f}{second})")
-        lines.append(f"- **{plant}**, lowest mean t_end/t* among the laws that completed every cell "
-                     f"of a group: " + "; ".join(best) + ".")
+        lines.append(
+            f"- **{plant}**, lowest mean t_end/t* among the laws that completed every cell "
+            f"of a group: " + "; ".join(best) + "."
+        )
     for plant in result["plants"]:
         s = summ[plant]
         if "mppi" not in s:
@@ -142,69 +197,125 @@ def _verdict(result: dict[str, Any]) -> list[str]:
         fail = [k for k, v in s.items() if v["completed"] < v["cells"]]
         smooth = min(others, key=lambda k: others[k]["dw_dt_mean"]) if others else None
         hunt = [k for k, v in s.items() if v["hunting_max"] > 1]
-        txt = (f"- **{plant}**: mppi completed {m['completed']}/{m['cells']} cells "
-               f"(mean t_end/t* {_f(m['t_ratio_mean'])}); ")
+        txt = (
+            f"- **{plant}**: mppi completed {m['completed']}/{m['cells']} cells "
+            f"(mean t_end/t* {_f(m['t_ratio_mean'])}); "
+        )
         if "robust" in s:
             r = s["robust"]
-            txt += (f"robust {r['completed']}/{r['cells']} ({_f(r['t_ratio_mean'])}), "
-                    f"paper {s['paper']['completed']}/{s['paper']['cells']} ({_f(s['paper']['t_ratio_mean'])}). "
-                    if "paper" in s else ". ")
+            txt += (
+                f"robust {r['completed']}/{r['cells']} ({_f(r['t_ratio_mean'])}), "
+                f"paper {s['paper']['completed']}/{s['paper']['cells']} "
+                f"({_f(s['paper']['t_ratio_mean'])}). "
+                if "paper" in s
+                else ". "
+            )
         if smooth is not None:
-            txt += (f"Smoothness: mppi's mean |dω/dt| is {_f(m['dw_dt_mean'])} rad/s², "
-                    f"{m['dw_dt_mean'] / max(others[smooth]['dw_dt_mean'], 1e-9):.0f}x that of the smoothest law "
-                    f"({smooth}, {_f(others[smooth]['dw_dt_mean'], '.3f')}). ")
-        txt += ("Laws with more than one ω sign change within 0.1 m of a goal in some cell: "
-                + (", ".join(f"{k} (max {s[k]['hunting_max']})" for k in hunt) if hunt else "none") + ". ")
+            txt += (
+                f"Smoothness: mppi's mean |dω/dt| is {_f(m['dw_dt_mean'])} rad/s², "
+                f"{m['dw_dt_mean'] / max(others[smooth]['dw_dt_mean'], 1e-9):.0f}x that of the "
+                f"smoothest law "
+                f"({smooth}, {_f(others[smooth]['dw_dt_mean'], '.3f')}). "
+            )
+        txt += (
+            "Laws with more than one ω sign change within 0.1 m of a goal in some cell: "
+            + (", ".join(f"{k} (max {s[k]['hunting_max']})" for k in hunt) if hunt else "none")
+            + ". "
+        )
         if fail:
-            txt += "Laws that failed some cell: " + ", ".join(
-                f"{k} ({s[k]['cells'] - s[k]['completed']})" for k in fail) + "."
+            txt += (
+                "Laws that failed some cell: "
+                + ", ".join(f"{k} ({s[k]['cells'] - s[k]['completed']})" for k in fail)
+                + "."
+            )
         lines.append(txt)
     k = summ[result["plants"][0]] if result["plants"] else {}
     if "mppi" in k:
-        cheap = [v["step_p50_us"] for n, v in k.items() if n != "mppi" and math.isfinite(v["step_p50_us"])]
+        cheap = [
+            v["step_p50_us"]
+            for n, v in k.items()
+            if n != "mppi" and math.isfinite(v["step_p50_us"])
+        ]
+        cheap_us = float(np.median(cheap)) if cheap else 1.0
         lines.append(
-            f"- **Compute**: an mppi control step takes {_f(k['mppi']['step_p50_us'], '.0f')} µs of CPU at the "
+            f"- **Compute**: an mppi control step takes {_f(k['mppi']['step_p50_us'], '.0f')} µs "
+            f"of CPU at the "
             f"median and {_f(k['mppi']['step_p99_us'], '.0f')} µs at the worst cell's p99 "
             f"({result['plants'][0]} plant; wall-time p99 on this shared machine "
             f"{_f(k['mppi'].get('step_wall_p99_us'), '.0f')} µs), "
-            f"against {_f(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the closed-form laws: "
-            f"about {k['mppi']['step_p50_us'] / max(float(np.median(cheap)) if cheap else 1.0, 1e-9):.0f}x; "
-            + ("the CPU p99 is within the 10 ms budget" if k["mppi"]["step_p99_us"] <= 10_000.0
-               else "the CPU p99 is over the 10 ms budget")
-            + f" (the period at {result['control_rate_hz']:g} Hz is {1e3 / result['control_rate_hz']:g} ms).")
+            f"against {_f(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the "
+            f"closed-form laws: "
+            f"about "
+            f"{k['mppi']['step_p50_us'] / max(cheap_us, 1e-9):.0f}x; "
+            + (
+                "the CPU p99 is within the 10 ms budget"
+                if k["mppi"]["step_p99_us"] <= 10_000.0
+                else "the CPU p99 is over the 10 ms budget"
+            )
+            + f" (the period at {result['control_rate_hz']:g} Hz is "
+              f"{1e3 / result['control_rate_hz']:g} ms)."
+        )
     return lines
 
 
-def render_markdown(result: dict[str, Any], figures: dict[str, str], *, figure_dir: str = "figures",
-                    command: str = "", machine: dict[str, Any] | None = None) -> str:
+def render_markdown(
+    result: dict[str, Any],
+    figures: dict[str, str],
+    *,
+    figure_dir: str = "figures",
+    command: str = "",
+    machine: dict[str, Any] | None = None,
+) -> str:
     """The page as Markdown; figures are linked relative to the page (``figure_dir``)."""
     summ = summarise(result)
     laws = result["laws"]
-    L: list[str] = ["# Controller benchmark: every law against an MPPI peer and the physical limit", ""]
-    L += [f"Generated by `{command or 'ssmr bench controllers --doc docs/controllers.md'}`; do not edit by hand.",
-          ""]
-    if machine:
-        L += [f"Machine: {machine.get('cpu')}, {machine.get('nproc')} CPUs, load average at start "
-              f"{machine.get('loadavg')}; {result['workers']} worker(s), wall time {result['wall_s']:.0f} s.", ""]
-    L += [
-        "## What is measured", "",
-        "Each cell runs one law on one scenario on one plant through the nodes' own control step "
-        "(the controller's core with the node's default parameters: final alignment radius, dead-band "
-        f"lift) in lock-step time at {result['control_rate_hz']:g} Hz, with the DDS-free closed loop. "
-        "A cell that does not complete runs to its time limit (3 t* + 30 s) and reports its numbers too.",
+    L: list[str] = [
+        "# Controller benchmark: every law against an MPPI peer and the physical limit",
         "",
-        "- **t\\***: under Algorithm 2's rhombus |v| + c|ω| ≤ v_max, the regulated point's path length L "
+    ]
+    L += [
+        f"Generated by `{command or 'ssmr bench controllers --doc docs/controllers.md'}`; do not "
+        f"edit by hand.",
+        "",
+    ]
+    if machine:
+        L += [
+            f"Machine: {machine.get('cpu')}, {machine.get('nproc')} CPUs, load average at start "
+            f"{machine.get('loadavg')}; {result['workers']} worker(s), wall time "
+            f"{result['wall_s']:.0f} s.",
+            "",
+        ]
+    L += [
+        "## What is measured",
+        "",
+        "Each cell runs one law on one scenario on one plant through the nodes' own control step "
+        "(the controller's core with the node's default parameters: final alignment radius, "
+        "dead-band "
+        f"lift) in lock-step time at {result['control_rate_hz']:g} Hz, with the DDS-free closed "
+        f"loop. "
+        "A cell that does not complete runs to its time limit (3 t* + 30 s) and reports its "
+        "numbers too.",
+        "",
+        "- **t\\***: under Algorithm 2's rhombus |v| + c|ω| ≤ v_max, the regulated point's path "
+        "length L "
         "and the total rotation R obey L + c·R ≤ v_max·T, so no law can finish faster than "
-        "t* = Σ (d + c·|Δθ|)/v_max over the legs. d is measured at the point the law regulates: the COG for "
-        "`paper` (eq. 16-17 act on the COG error), the ICR point P for the others (and for `mppi`).",
+        "t* = Σ (d + c·|Δθ|)/v_max over the legs. d is measured at the point the law regulates: "
+        "the COG for "
+        "`paper` (eq. 16-17 act on the COG error), the ICR point P for the others (and for "
+        "`mppi`).",
         "- **t_end/t\\***: 1 is the physical limit; completed cells only in the means.",
         "- **hunting**: sign changes of ω while the COG is within 0.1 m of the goal.",
-        "- **smoothness**: mean |dω/dt| over the run; **sat**: share of commands on the rhombus edge.",
-        "- **step**: compute time of the controller's share of a tick (sensor stages, guard, runner, law, "
-        "Algorithm 2), p50 and p99 [µs], in CPU time of the thread (the wall-time p99 of the worst cell, "
+        "- **smoothness**: mean |dω/dt| over the run; **sat**: share of commands on the rhombus "
+        "edge.",
+        "- **step**: compute time of the controller's share of a tick (sensor stages, guard, "
+        "runner, law, "
+        "Algorithm 2), p50 and p99 [µs], in CPU time of the thread (the wall-time p99 of the "
+        "worst cell, "
         "which adds the other work of a shared machine, is in the last column).",
-        "- **Plants**: `kinematic` (eq. 2), `experiment` (the `experiment` fault profile: latency, noise, slip, "
-        "lag, dead band, x_ICR error), `mujoco` (the physics plant; slip and x_ICR emerge from contact).",
+        "- **Plants**: `kinematic` (eq. 2), `experiment` (the `experiment` fault profile: "
+        "latency, noise, slip, "
+        "lag, dead band, x_ICR error), `mujoco` (the physics plant; slip and x_ICR emerge from "
+        "contact).",
         "",
     ]
     if result.get("skipped_plants"):
@@ -214,40 +325,65 @@ def render_markdown(result: dict[str, Any], figures: dict[str, str], *, figure_d
     L += ["## Verdict", ""] + _verdict(result) + [""]
     L += ["## Summary per plant", ""]
     for plant in result["plants"]:
-        L += [f"### {plant}", "",
-              "| law | completed | mean t/t* | median | max | table2 | paper | random | reverse | "
-              "hunting max | sat | mean abs dω/dt | γ_pos max [m] | step p50 / p99 [µs] | wall p99 [µs] |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        L += [
+            f"### {plant}",
+            "",
+            "| law | completed | mean t/t* | median | max | table2 | paper | random | reverse | "
+            "hunting max | sat | mean abs dω/dt | γ_pos max [m] | step p50 / p99 [µs] | wall p99 "
+            "[µs] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for law in laws:
             s = summ[plant][law]
             g = []
             for grp in ("table2", "paper", "random", "reverse"):
                 m, done, n = _group_mean(result, plant, law, grp)
                 g.append(f"{_f(m)} ({done}/{n})" if n else "-")
-            L.append(f"| {law} | {s['completed']}/{s['cells']} | {_f(s['t_ratio_mean'])} | "
-                     f"{_f(s['t_ratio_median'])} | {_f(s['t_ratio_max'])} | " + " | ".join(g) +
-                     f" | {s['hunting_max']} | {_f(s['saturated_mean'])} | {_f(s['dw_dt_mean'], '.3f')} | "
-                     f"{_f(s['gamma_max'], '.3f')} | {_f(s['step_p50_us'], '.0f')} / {_f(s['step_p99_us'], '.0f')} | "
-                     f"{_f(s.get('step_wall_p99_us'), '.0f')} |")
+            L.append(
+                f"| {law} | {s['completed']}/{s['cells']} | {_f(s['t_ratio_mean'])} | "
+                f"{_f(s['t_ratio_median'])} | {_f(s['t_ratio_max'])} | "
+                + " | ".join(g)
+                + f" | {s['hunting_max']} | {_f(s['saturated_mean'])} | "
+                  f"{_f(s['dw_dt_mean'], '.3f')} | "
+                f"{_f(s['gamma_max'], '.3f')} | {_f(s['step_p50_us'], '.0f')} / "
+                f"{_f(s['step_p99_us'], '.0f')} | "
+                f"{_f(s.get('step_wall_p99_us'), '.0f')} |"
+            )
         L.append("")
     if "pareto" in figures:
-        L += ["## Time against smoothness", "",
-              f"![t_end/t* against mean |dω/dt|]({figure_dir}/{figures['pareto']})", ""]
+        L += [
+            "## Time against smoothness",
+            "",
+            f"![t_end/t* against mean |dω/dt|]({figure_dir}/{figures['pareto']})",
+            "",
+        ]
     L += ["## XY paths", ""]
     for plant in result["plants"]:
         if f"xy_{plant}" in figures:
             L += [f"![XY paths, {plant}]({figure_dir}/{figures[f'xy_{plant}']})", ""]
-    L += ["## Every cell", "",
-          "t_end/t* of each cell; ✗ marks a cell that did not complete (its t_end/t* is the time limit's), "
-          "with the way-points reached and the final Σ.", ""]
+    L += [
+        "## Every cell",
+        "",
+        "t_end/t* of each cell; ✗ marks a cell that did not complete (its t_end/t* is the time "
+        "limit's), "
+        "with the way-points reached and the final Σ.",
+        "",
+    ]
     for plant in result["plants"]:
-        L += [f"### {plant}", "", "| scenario | " + " | ".join(laws) + " |",
-              "|---|" + "---|" * len(laws)]
+        L += [
+            f"### {plant}",
+            "",
+            "| scenario | " + " | ".join(laws) + " |",
+            "|---|" + "---|" * len(laws),
+        ]
         for sc in result["scenarios"]:
             row = []
             for law in laws:
-                cs = [c for c in result["cells"] if c["plant"] == plant and c["law"] == law
-                      and c["scenario"] == sc["name"]]
+                cs = [
+                    c
+                    for c in result["cells"]
+                    if c["plant"] == plant and c["law"] == law and c["scenario"] == sc["name"]
+                ]
                 if not cs:
                     row.append("-")
                 elif "error" in cs[0]:
@@ -256,7 +392,9 @@ def render_markdown(result: dict[str, Any], figures: dict[str, str], *, figure_d
                     c = cs[0]
                     txt = f"{_f(c['t_ratio'])}"
                     if not c["completed"]:
-                        txt += f" ✗ {c['reached']}/{c['waypoints']}, Σ {_f(c['final_sigma'], '.2g')}"
+                        txt += (
+                            f" ✗ {c['reached']}/{c['waypoints']}, Σ {_f(c['final_sigma'], '.2g')}"
+                        )
                     elif c["hunting"] > 1:
                         txt += f" (h {c['hunting']})"
                     row.append(txt)
@@ -264,25 +402,41 @@ def render_markdown(result: dict[str, Any], figures: dict[str, str], *, figure_d
         L.append("")
     errs = [c for c in result["cells"] if "error" in c]
     if errs:
-        L += ["## Cells that raised", ""] + [f"- {c['law']} / {c['scenario']} / {c['plant']}: {c['error']}"
-                                              for c in errs] + [""]
-    L += ["## Reproduce", "",
-          "```",
-          "ssmr bench controllers --workers 2 --doc docs/controllers.md   # this page, its figures and JSON",
-          "ssmr bench controllers --size smoke --plants kinematic --json    # a quick look",
-          "```", ""]
+        L += (
+            ["## Cells that raised", ""]
+            + [f"- {c['law']} / {c['scenario']} / {c['plant']}: {c['error']}" for c in errs]
+            + [""]
+        )
+    L += [
+        "## Reproduce",
+        "",
+        "```",
+        "ssmr bench controllers --workers 2 --doc docs/controllers.md   # this page, its figures "
+        "and JSON",
+        "ssmr bench controllers --size smoke --plants kinematic --json    # a quick look",
+        "```",
+        "",
+    ]
     return "\n".join(L)
 
 
-def write_doc(result: dict[str, Any], doc: str | Path, *, command: str = "",
-              machine: dict[str, Any] | None = None, figure_subdir: str = "figures") -> Path:
+def write_doc(
+    result: dict[str, Any],
+    doc: str | Path,
+    *,
+    command: str = "",
+    machine: dict[str, Any] | None = None,
+    figure_subdir: str = "figures",
+) -> Path:
     """Write the page, its figures (``<doc dir>/figures``) and the JSON next to the page."""
     from ssmr_control.bench.controllers import write_json
 
     doc = Path(doc)
     figs = write_figures(result, doc.parent / figure_subdir)
     doc.parent.mkdir(parents=True, exist_ok=True)
-    doc.write_text(render_markdown(result, figs, figure_dir=figure_subdir, command=command, machine=machine))
+    doc.write_text(
+        render_markdown(result, figs, figure_dir=figure_subdir, command=command, machine=machine)
+    )
     write_json(result, doc.with_suffix(".json"))
     return doc
 

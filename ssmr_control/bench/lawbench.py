@@ -161,10 +161,12 @@ def bench_stateful(law_name: str = "mppi", steps: int = 400, repeats: int = 3,
                     x, y, th = rk4_step(x, y, th, st.command.v, st.command.w, law.params.x_icr, h)
     us = np.asarray(times, float) * 1e-3
     cus = np.asarray(cpu, float) * 1e-3
-    out: dict[str, Any] = {"law": law_name, "steps_timed": int(us.size), "control_dt_s": control_dt,
-                           "p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
-                           "max_us": float(us.max()), "cpu_p50_us": float(np.percentile(cus, 50)),
-                           "cpu_p99_us": float(np.percentile(cus, 99)), "budget_us": control_dt * 1e6}
+    out: dict[str, Any] = {
+        "law": law_name, "steps_timed": int(us.size), "control_dt_s": control_dt,
+        "p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
+        "max_us": float(us.max()), "cpu_p50_us": float(np.percentile(cus, 50)),
+        "cpu_p99_us": float(np.percentile(cus, 99)), "budget_us": control_dt * 1e6,
+    }
     mppi = getattr(law, "_mppi", None)
     if mppi is not None:
         out.update(samples=mppi.config.samples, horizon_s=mppi.config.horizon)

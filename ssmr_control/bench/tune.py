@@ -21,8 +21,9 @@ batch candidates are checked in order in the nodes' closed loop on training pose
 first that meets every constraint there too is the one chosen.
 
 The ``mppi`` law is stateful and has no batch path: its temperature and noise are chosen
-on a small grid with the closed loop of the nodes (:func:`ssmr_control.bench.controllers.run_cell`),
-on fewer training poses, and reported the same way.
+on a small grid with the closed loop of the nodes
+(:func:`ssmr_control.bench.controllers.run_cell`), on fewer training poses, and reported the
+same way.
 """
 
 from __future__ import annotations
@@ -57,13 +58,21 @@ HUNTING_RADIUS = 0.1
 MAX_HUNTING = 1
 #: Node parameters of the fallback when no candidate passes with the node's defaults.
 NO_LIFT = {"deadband_v": 0.0, "deadband_w": 0.0}
-TABLE2 = np.array([[3.0, 2.0, 1.0], [-2.5, 1.5, -1.0], [1.0, 0.0, math.pi / 2], [2.0, 1.0, 0.0],
-                   [-1.0, -2.0, math.pi]])
+TABLE2 = np.array(
+    [
+        [3.0, 2.0, 1.0],
+        [-2.5, 1.5, -1.0],
+        [1.0, 0.0, math.pi / 2],
+        [2.0, 1.0, 0.0],
+        [-1.0, -2.0, math.pi],
+    ]
+)
 
 
 def start_poses(n: int, seed: int, extent: float = 3.0, min_dist: float = 0.3) -> np.ndarray:
     """``n`` start poses uniform in ``[-extent, extent]^2 x [-pi, pi)``, at least ``min_dist``
-    [m] from the goal (the origin), from ``seed``."""
+    [m] from the goal (the origin), from ``seed``.
+    """
     rng = np.random.default_rng(seed)
     out = np.empty((0, 3))
     while out.shape[0] < n:
@@ -75,8 +84,10 @@ def start_poses(n: int, seed: int, extent: float = 3.0, min_dist: float = 0.3) -
 
 
 def t_star_poses(starts: np.ndarray, law: str, p: ControlParams) -> np.ndarray:
-    """``t*`` of each start pose to the origin [s] (:func:`~ssmr_control.evaluation.controllers.t_star`,
-    vectorised): the regulated point's distance plus ``c |theta|``, over ``v_max``."""
+    """``t*`` of each start pose to the origin [s]
+    (:func:`~ssmr_control.evaluation.controllers.t_star`, vectorised): the regulated point's
+    distance plus ``c |theta|``, over ``v_max``.
+    """
     from ssmr_control.evaluation.controllers import regulated_x_icr
 
     off = regulated_x_icr(law, p.x_icr)
@@ -86,8 +97,14 @@ def t_star_poses(starts: np.ndarray, law: str, p: ControlParams) -> np.ndarray:
     return (d + p.c * p.chi * rot) / p.v_max
 
 
-def evaluate(law: str, cands: dict[str, np.ndarray], starts: np.ndarray, *, workers: int = 1,
-             base: ControlParams | None = None) -> dict[str, np.ndarray]:
+def evaluate(
+    law: str,
+    cands: dict[str, np.ndarray],
+    starts: np.ndarray,
+    *,
+    workers: int = 1,
+    base: ControlParams | None = None,
+) -> dict[str, np.ndarray]:
     """Every candidate (arrays of equal length M in ``cands``) on every pose, in one batch.
 
     Returns per-candidate arrays: ``mean_ratio`` (over converged poses), ``converged``
@@ -103,8 +120,17 @@ def evaluate(law: str, cands: dict[str, np.ndarray], starts: np.ndarray, *, work
     n_p = starts.shape[0]
     st = np.tile(starts, (m, 1))
     gains = {k: np.repeat(np.asarray(v, float), n_p) for k, v in cands.items()}
-    res = simulate_batch(make_law(law, p), st, tol=TOL, dt=DT, control_dt=CONTROL_DT, t_max=T_MAX,
-                         gains=gains or None, hunting_radius=HUNTING_RADIUS, workers=workers)
+    res = simulate_batch(
+        make_law(law, p),
+        st,
+        tol=TOL,
+        dt=DT,
+        control_dt=CONTROL_DT,
+        t_max=T_MAX,
+        gains=gains or None,
+        hunting_radius=HUNTING_RADIUS,
+        workers=workers,
+    )
     ts = np.tile(t_star_poses(starts, law, p), m)
     ratio = (res.t_end / ts).reshape(m, n_p)
     conv = res.converged.reshape(m, n_p)
@@ -114,9 +140,16 @@ def evaluate(law: str, cands: dict[str, np.ndarray], starts: np.ndarray, *, work
     n_conv = conv.sum(axis=1)
     mean_ratio = np.where(n_conv > 0, np.nansum(r_conv, axis=1) / np.maximum(n_conv, 1), np.nan)
     feasible = conv.all(axis=1) & (hunt.max(axis=1) <= MAX_HUNTING) & ~viol.any(axis=1)
-    return {"mean_ratio": mean_ratio, "converged": conv.mean(axis=1), "max_hunting": hunt.max(axis=1),
-            "violations": viol.sum(axis=1), "feasible": feasible, "ratio": ratio, "conv": conv,
-            "hunting": hunt}
+    return {
+        "mean_ratio": mean_ratio,
+        "converged": conv.mean(axis=1),
+        "max_hunting": hunt.max(axis=1),
+        "violations": viol.sum(axis=1),
+        "feasible": feasible,
+        "ratio": ratio,
+        "conv": conv,
+        "hunting": hunt,
+    }
 
 
 def _score(ev: dict[str, np.ndarray]) -> np.ndarray:
@@ -124,8 +157,16 @@ def _score(ev: dict[str, np.ndarray]) -> np.ndarray:
     return np.where(ev["feasible"], ev["mean_ratio"], 1e6 - ev["converged"])
 
 
-def search(law: str, train: np.ndarray, *, rounds: int = 3, per_round: int = 96, seed: int = 0,
-           workers: int = 1, progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+def search(
+    law: str,
+    train: np.ndarray,
+    *,
+    rounds: int = 3,
+    per_round: int = 96,
+    seed: int = 0,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, Any]:
     """Random search in log space, then ``rounds - 1`` refinements around the best."""
     ranges = TUNABLE[law]
     rng = np.random.default_rng(seed)
@@ -144,8 +185,14 @@ def search(law: str, train: np.ndarray, *, rounds: int = 3, per_round: int = 96,
                 cand[k][0] = getattr(p0, k)
         else:
             spread *= 0.4
-            cand = {k: np.clip(best[k] * np.exp(rng.normal(0.0, spread, per_round)),
-                               math.exp(lo[k]), math.exp(hi[k])) for k in ranges}
+            cand = {
+                k: np.clip(
+                    best[k] * np.exp(rng.normal(0.0, spread, per_round)),
+                    math.exp(lo[k]),
+                    math.exp(hi[k]),
+                )
+                for k in ranges
+            }
             for k in ranges:
                 cand[k][0] = best[k]
         ev = evaluate(law, cand, train, workers=workers)
@@ -156,25 +203,43 @@ def search(law: str, train: np.ndarray, *, rounds: int = 3, per_round: int = 96,
         for k in ranges:
             tried[k] += cand[k].tolist()
         scores += sc.tolist()
-        history.append({"round": r + 1, "candidates": per_round, "feasible": int(ev["feasible"].sum()),
-                        "best_score": float(min(scores))})
+        history.append(
+            {
+                "round": r + 1,
+                "candidates": per_round,
+                "feasible": int(ev["feasible"].sum()),
+                "best_score": float(min(scores)),
+            }
+        )
         if progress is not None:
             progress(1)
-    return {"law": law, "best": best, "best_score": float(min(scores)), "history": history,
-            "tried": {k: v for k, v in tried.items()}, "scores": scores,
-            "feasible_found": bool(min(scores) < 1e5)}
+    return {
+        "law": law,
+        "best": best,
+        "best_score": float(min(scores)),
+        "history": history,
+        "tried": {k: v for k, v in tried.items()},
+        "scores": scores,
+        "feasible_found": bool(min(scores) < 1e5),
+    }
 
 
 def _summary(ev: dict[str, np.ndarray], i: int) -> dict[str, Any]:
-    return {"mean_ratio": float(ev["mean_ratio"][i]), "converged": float(ev["converged"][i]),
-            "max_hunting": int(ev["max_hunting"][i]), "violations": int(ev["violations"][i]),
-            "feasible": bool(ev["feasible"][i]), "ratios": ev["ratio"][i].tolist(),
-            "conv": ev["conv"][i].tolist()}
+    return {
+        "mean_ratio": float(ev["mean_ratio"][i]),
+        "converged": float(ev["converged"][i]),
+        "max_hunting": int(ev["max_hunting"][i]),
+        "violations": int(ev["violations"][i]),
+        "feasible": bool(ev["feasible"][i]),
+        "ratios": ev["ratio"][i].tolist(),
+        "conv": ev["conv"][i].tolist(),
+    }
 
 
 def _node_check(law: str, gains: dict[str, float], poses: np.ndarray) -> dict[str, Any]:
     """The gains through the nodes' closed loop (final alignment, dead-band lift) on ``poses``,
-    stopping at the first run that breaks a constraint."""
+    stopping at the first run that breaks a constraint.
+    """
     cells = []
     for st in poses:
         c = _pose_cell((law, gains, tuple(map(float, st))))
@@ -182,8 +247,11 @@ def _node_check(law: str, gains: dict[str, float], poses: np.ndarray) -> dict[st
         if not c["completed"] or c["hunting"] > MAX_HUNTING or c["rhombus_violations"]:
             break
     ok = len(cells) == len(poses) and _node_summary(cells)["feasible"]
-    return {"feasible": ok, "runs": len(cells),
-            "mean_ratio": float(np.mean([c["t_ratio"] for c in cells])) if ok else math.nan}
+    return {
+        "feasible": ok,
+        "runs": len(cells),
+        "mean_ratio": float(np.mean([c["t_ratio"] for c in cells])) if ok else math.nan,
+    }
 
 
 def _node_table2(law: str, overrides: dict[str, float]) -> list[dict[str, Any]]:
@@ -193,31 +261,54 @@ def _node_table2(law: str, overrides: dict[str, float]) -> list[dict[str, Any]]:
     out = []
     for sc in scenarios("smoke")[:5]:
         c = run_cell(law, sc, "kinematic", controller=overrides)
-        out.append({"scenario": sc.name, "t_ratio": c["t_ratio"], "completed": c["completed"],
-                    "hunting": c["hunting"]})
+        out.append(
+            {
+                "scenario": sc.name,
+                "t_ratio": c["t_ratio"],
+                "completed": c["completed"],
+                "hunting": c["hunting"],
+            }
+        )
     return out
 
 
-def _mppi_grid(train: np.ndarray, workers: int, progress: Callable[[int], None] | None) -> dict[str, Any]:
+def _mppi_grid(
+    train: np.ndarray, workers: int, progress: Callable[[int], None] | None
+) -> dict[str, Any]:
     """The MPPI grid through the nodes' closed loop on the training poses."""
     p0 = ControlParams()
     cands = [(t, s, k) for t in MPPI_TEMPERATURES for s in MPPI_NOISE_SCALES for k in MPPI_K_RHO]
     jobs = []
     for t, s, k in cands:
-        ov = {"mppi_temperature": t, "mppi_noise_v": p0.mppi_noise_v * s, "mppi_noise_w": p0.mppi_noise_w * s,
-              "k_rho": k}
+        ov = {
+            "mppi_temperature": t,
+            "mppi_noise_v": p0.mppi_noise_v * s,
+            "mppi_noise_w": p0.mppi_noise_w * s,
+            "k_rho": k,
+        }
         jobs += [("mppi", ov, tuple(map(float, st))) for st in train]
     cells = _node_cells(jobs, workers, progress)
     rows = []
     n = len(train)
     for ci, (t, s, k) in enumerate(cands):
-        cs = cells[ci * n:(ci + 1) * n]
+        cs = cells[ci * n : (ci + 1) * n]
         ratios = [c["t_ratio"] for c in cs]
-        feas = all(c["completed"] for c in cs) and max(c["hunting"] for c in cs) <= MAX_HUNTING and \
-            sum(c["rhombus_violations"] for c in cs) == 0
-        rows.append({"temperature": t, "noise_scale": s, "k_rho": k, "mean_ratio": float(np.mean(ratios)),
-                     "converged": float(np.mean([c["completed"] for c in cs])),
-                     "max_hunting": max(c["hunting"] for c in cs), "feasible": feas})
+        feas = (
+            all(c["completed"] for c in cs)
+            and max(c["hunting"] for c in cs) <= MAX_HUNTING
+            and sum(c["rhombus_violations"] for c in cs) == 0
+        )
+        rows.append(
+            {
+                "temperature": t,
+                "noise_scale": s,
+                "k_rho": k,
+                "mean_ratio": float(np.mean(ratios)),
+                "converged": float(np.mean([c["completed"] for c in cs])),
+                "max_hunting": max(c["hunting"] for c in cs),
+                "feasible": feas,
+            }
+        )
     feasible = [r for r in rows if r["feasible"]]
     pool = feasible or rows
     best = min(pool, key=lambda r: r["mean_ratio"] if r["feasible"] else 1e6 - r["converged"])
@@ -237,7 +328,9 @@ def _pose_cell(job: tuple[str, dict[str, float], tuple[float, float, float]]) ->
     return c
 
 
-def _node_cells(jobs: Sequence[Any], workers: int, progress: Callable[[int], None] | None) -> list[Any]:
+def _node_cells(
+    jobs: Sequence[Any], workers: int, progress: Callable[[int], None] | None
+) -> list[Any]:
     """:func:`_pose_cell` of every job, in ``workers`` spawned processes, in order."""
     if workers <= 1:
         out = []
@@ -246,11 +339,13 @@ def _node_cells(jobs: Sequence[Any], workers: int, progress: Callable[[int], Non
             if progress is not None:
                 progress(1)
         return out
-    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    import multiprocessing
 
     res: list[Any] = [None] * len(jobs)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn")
+    ) as pool:
         futs = {pool.submit(_pose_cell, j): i for i, j in enumerate(jobs)}
         for f in as_completed(futs):
             res[futs[f]] = f.result()
@@ -265,10 +360,15 @@ def _node_summary(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
     done = [r for r, ok in zip(ratios, conv) if ok]
     hunt = [c["hunting"] for c in cells]
     viol = sum(1 for c in cells if c["rhombus_violations"])
-    return {"mean_ratio": float(np.mean(done)) if done else math.nan, "converged": float(np.mean(conv)),
-            "max_hunting": int(max(hunt)), "violations": viol,
-            "feasible": all(conv) and max(hunt) <= MAX_HUNTING and viol == 0,
-            "ratios": ratios, "conv": conv}
+    return {
+        "mean_ratio": float(np.mean(done)) if done else math.nan,
+        "converged": float(np.mean(conv)),
+        "max_hunting": int(max(hunt)),
+        "violations": viol,
+        "feasible": all(conv) and max(hunt) <= MAX_HUNTING and viol == 0,
+        "ratios": ratios,
+        "conv": conv,
+    }
 
 
 def tune(
@@ -298,13 +398,30 @@ def tune(
     train = start_poses(n_train, seed)
     test = start_poses(n_test, seed + 1000)
     p0 = ControlParams()
-    out: dict[str, Any] = {"seed": seed, "n_train": n_train, "n_test": n_test, "rounds": rounds,
-                           "per_round": per_round, "control_dt_s": CONTROL_DT, "dt_s": DT, "tol": TOL,
-                           "t_max_s": T_MAX, "laws": {}, "test_poses": test.tolist(),
-                           "train_poses": train.tolist()}
+    out: dict[str, Any] = {
+        "seed": seed,
+        "n_train": n_train,
+        "n_test": n_test,
+        "rounds": rounds,
+        "per_round": per_round,
+        "control_dt_s": CONTROL_DT,
+        "dt_s": DT,
+        "tol": TOL,
+        "t_max_s": T_MAX,
+        "laws": {},
+        "test_poses": test.tolist(),
+        "train_poses": train.tolist(),
+    }
     for law in laws:
-        s = search(law, train, rounds=rounds, per_round=per_round, seed=seed, workers=workers,
-                   progress=progress)
+        s = search(
+            law,
+            train,
+            rounds=rounds,
+            per_round=per_round,
+            seed=seed,
+            workers=workers,
+            progress=progress,
+        )
         names = list(TUNABLE[law])
         # the batch runs the pure law; the node adds its final alignment and dead-band lift, so
         # the best batch candidates are checked in the nodes' loop and the first that passes wins
@@ -324,7 +441,14 @@ def tune(
                     continue
                 seen.append(g)
                 chk = _node_check(law, {**g, **variant}, train[:n_node])
-                checks.append({"gains": g, "overrides": dict(variant), "batch_score": float(s["scores"][i]), **chk})
+                checks.append(
+                    {
+                        "gains": g,
+                        "overrides": dict(variant),
+                        "batch_score": float(s["scores"][i]),
+                        **chk,
+                    }
+                )
                 if chk["feasible"]:
                     chosen, extra = g, dict(variant)
                     break
@@ -338,41 +462,69 @@ def tune(
         t2 = evaluate(law, both, TABLE2, workers=1)
         node_held = {}
         for which, g in (("default", default), ("tuned", {**s["best"], **extra})):
-            node_held[which] = _node_summary(_node_cells(
-                [(law, g, tuple(map(float, st))) for st in test], workers, None))
+            node_held[which] = _node_summary(
+                _node_cells([(law, g, tuple(map(float, st))) for st in test], workers, None)
+            )
         out["laws"][law] = {
-            "gains": s["best"], "default_gains": default, "search": {k: v for k, v in s.items() if k != "tried"},
-            "node_checks": checks, "node_check_passed": chosen is not None,
+            "gains": s["best"],
+            "default_gains": default,
+            "search": {k: v for k, v in s.items() if k != "tried"},
+            "node_checks": checks,
+            "node_check_passed": chosen is not None,
             "held_out": {"default": _summary(held, 0), "tuned": _summary(held, 1)},
             "table2": {"default": _summary(t2, 0), "tuned": _summary(t2, 1)},
-            "table2_node": {"default": _node_table2(law, {}), "tuned": _node_table2(law, {**s["best"], **extra})},
+            "table2_node": {
+                "default": _node_table2(law, {}),
+                "tuned": _node_table2(law, {**s["best"], **extra}),
+            },
             "node_overrides": extra,
             "held_out_node": node_held,
             "improvement": 1.0 - held["mean_ratio"][1] / held["mean_ratio"][0],
-            "improvement_node": 1.0 - node_held["tuned"]["mean_ratio"] / node_held["default"]["mean_ratio"],
+            "improvement_node": 1.0
+            - node_held["tuned"]["mean_ratio"] / node_held["default"]["mean_ratio"],
         }
     if mppi:
         train_m = train[:n_mppi]
         g = _mppi_grid(train_m, workers, progress)
         b = g["best"]
-        ov = {"mppi_temperature": b["temperature"], "mppi_noise_v": p0.mppi_noise_v * b["noise_scale"],
-              "mppi_noise_w": p0.mppi_noise_w * b["noise_scale"], "k_rho": b["k_rho"]}
+        ov = {
+            "mppi_temperature": b["temperature"],
+            "mppi_noise_v": p0.mppi_noise_v * b["noise_scale"],
+            "mppi_noise_w": p0.mppi_noise_w * b["noise_scale"],
+            "k_rho": b["k_rho"],
+        }
         out["n_mppi"] = n_mppi
-        out["mppi"] = {**g, "gains": ov, "table2_node": {"default": _node_table2("mppi", {}),
-                                                          "tuned": _node_table2("mppi", ov)}}
+        out["mppi"] = {
+            **g,
+            "gains": ov,
+            "table2_node": {
+                "default": _node_table2("mppi", {}),
+                "tuned": _node_table2("mppi", ov),
+            },
+        }
     return out
 
 
 def _yaml(law: str, gains: dict[str, float], note: str) -> str:
-    lines = [f"# {note}", "# Use: ros2 run ssmr_control controller --ros-args --params-file THIS_FILE",
-             "controller:", "  ros__parameters:", f"    law: {law}"]
+    lines = [
+        f"# {note}",
+        "# Use: ros2 run ssmr_control controller --ros-args --params-file THIS_FILE",
+        "controller:",
+        "  ros__parameters:",
+        f"    law: {law}",
+    ]
     for k, v in gains.items():
         lines.append(f"    {k}: {float(v)!r}")
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(result: dict[str, Any], out_dir: str | Path, *, command: str = "",
-                  machine: dict[str, Any] | None = None) -> dict[str, Path]:
+def write_outputs(
+    result: dict[str, Any],
+    out_dir: str | Path,
+    *,
+    command: str = "",
+    machine: dict[str, Any] | None = None,
+) -> dict[str, Path]:
     """The parameter YAML of each tuned law, the JSON, and the report with its figures."""
     import json
 
@@ -390,9 +542,13 @@ def write_outputs(result: dict[str, Any], out_dir: str | Path, *, command: str =
         ov = r.get("node_overrides") or {}
         n2 = note
         if ov:
-            n2 += ("\n# deadband_v/w 0: with the dead-band lift on, no tuned candidate met the constraints "
-                   "in the node's\n# final alignment (see tuning.md); on a bridge that truncates commands "
-                   "(TurtleBot3) keep the lift\n# and the Table 1 gains")
+            n2 += (
+                "\n# deadband_v/w 0: with the dead-band lift on, no tuned candidate met the "
+                "constraints "
+                "in the node's\n# final alignment (see tuning.md); on a bridge that truncates "
+                "commands "
+                "(TurtleBot3) keep the lift\n# and the Table 1 gains"
+            )
         f.write_text(_yaml(law, {**r["gains"], **ov}, n2))
         files[law] = f
     if "mppi" in result:
@@ -426,8 +582,12 @@ def write_outputs(result: dict[str, Any], out_dir: str | Path, *, command: str =
         ax[0].set_xlabel("t_end/t*, Table 1 gains")
         ax[0].set_ylabel("t_end/t*, tuned gains")
         ax[0].set_title(f"{law}: held-out poses (below the diagonal: tuned faster)", fontsize=9)
-        sc = ax[1].scatter(test[:, 0], test[:, 1], c=t / d, cmap="coolwarm", vmin=0.5, vmax=1.5, s=18)
-        ax[1].quiver(test[:, 0], test[:, 1], np.cos(test[:, 2]), np.sin(test[:, 2]), scale=25, width=0.003)
+        sc = ax[1].scatter(
+            test[:, 0], test[:, 1], c=t / d, cmap="coolwarm", vmin=0.5, vmax=1.5, s=18
+        )
+        ax[1].quiver(
+            test[:, 0], test[:, 1], np.cos(test[:, 2]), np.sin(test[:, 2]), scale=25, width=0.003
+        )
         ax[1].plot(0, 0, "k+", ms=10)
         ax[1].set_aspect("equal")
         ax[1].set_title("held-out start poses, coloured by tuned / Table 1 time", fontsize=9)
@@ -449,41 +609,82 @@ def _f(x: Any, fmt: str = ".3f") -> str:
     return format(x, fmt)
 
 
-def _report(result: dict[str, Any], figs: list[tuple[str, str]], command: str,
-            machine: dict[str, Any] | None) -> str:
-    L = ["# Tuned gains: `ssmr tune`", "",
-         f"Generated by `{command or 'ssmr tune'}`; do not edit by hand.", ""]
+def _report(
+    result: dict[str, Any],
+    figs: list[tuple[str, str]],
+    command: str,
+    machine: dict[str, Any] | None,
+) -> str:
+    L = [
+        "# Tuned gains: `ssmr tune`",
+        "",
+        f"Generated by `{command or 'ssmr tune'}`; do not edit by hand.",
+        "",
+    ]
     if machine:
-        L += [f"Machine: {machine.get('cpu')}, {machine.get('nproc')} CPUs, load average at start "
-              f"{machine.get('loadavg')}.", ""]
+        L += [
+            f"Machine: {machine.get('cpu')}, {machine.get('nproc')} CPUs, load average at start "
+            f"{machine.get('loadavg')}.",
+            "",
+        ]
     L += [
-        f"Objective: mean t_end/t* over {result['n_train']} training start poses (seed {result['seed']}; "
-        f"point stabilisation to the origin, Σ < {result['tol']:g}, the law at {1 / result['control_dt_s']:g} Hz "
-        f"on eq. 2, RK4 at {result['dt_s']:g} s, limit {result['t_max_s']:g} s), with the batch simulator over "
-        f"gain candidates x poses ({result['rounds']} rounds of {result['per_round']} candidates). Constraints on "
-        f"every training pose: converged (final Σ within the tolerance), no command outside the rhombus, at most "
-        f"{MAX_HUNTING} yaw-rate sign change within {HUNTING_RADIUS} m of the goal. Scored on {result['n_test']} "
-        f"held-out poses (seed {result['seed'] + 1000}) against the Table 1 gains.", "",
-        "Held-out means are over converged runs; *feasible* means every held-out run converged, hunted at "
-        "most once and stayed in the rhombus. *node* is the same poses through the nodes' closed loop "
-        "(final alignment and dead-band lift on), the regime the gains are for.", "",
-        "| law | tuned gains (Table 1) | regime | held-out mean t/t*, Table 1 | tuned | improvement | "
+        f"Objective: mean t_end/t* over {result['n_train']} training start poses (seed "
+        f"{result['seed']}; "
+        f"point stabilisation to the origin, Σ < {result['tol']:g}, the law at "
+        f"{1 / result['control_dt_s']:g} Hz "
+        f"on eq. 2, RK4 at {result['dt_s']:g} s, limit {result['t_max_s']:g} s), with the batch "
+        f"simulator over "
+        f"gain candidates x poses ({result['rounds']} rounds of {result['per_round']} "
+        f"candidates). Constraints on "
+        f"every training pose: converged (final Σ within the tolerance), no command outside the "
+        f"rhombus, at most "
+        f"{MAX_HUNTING} yaw-rate sign change within {HUNTING_RADIUS} m of the goal. Scored on "
+        f"{result['n_test']} "
+        f"held-out poses (seed {result['seed'] + 1000}) against the Table 1 gains.",
+        "",
+        "Held-out means are over converged runs; *feasible* means every held-out run converged, "
+        "hunted at "
+        "most once and stayed in the rhombus. *node* is the same poses through the nodes' closed "
+        "loop "
+        "(final alignment and dead-band lift on), the regime the gains are for.",
+        "",
+        "| law | tuned gains (Table 1) | regime | held-out mean t/t*, Table 1 | tuned | "
+        "improvement | "
         "Table 1: conv, max hunting | tuned: conv, max hunting, violations | tuned feasible |",
-        "|---|---|---|---|---|---|---|---|---|"]
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for law, r in result["laws"].items():
         g = ", ".join(f"{k} {v:.3g}" for k, v in r["gains"].items())
         g0 = ", ".join(f"{k} {v:.3g}" for k, v in r["default_gains"].items())
-        for regime, key, imp in (("batch", "held_out", "improvement"), ("node", "held_out_node", "improvement_node")):
+        for regime, key, imp in (
+            ("batch", "held_out", "improvement"),
+            ("node", "held_out_node", "improvement_node"),
+        ):
             d, t = r[key]["default"], r[key]["tuned"]
-            L.append(f"| {law} | {g} ({g0}) | {regime} | {_f(d['mean_ratio'])} | {_f(t['mean_ratio'])} | "
-                     f"{100 * r[imp]:.1f} % | {100 * d['converged']:.0f} %, {d['max_hunting']} | "
-                     f"{100 * t['converged']:.0f} %, {t['max_hunting']}, {t['violations']} | {t['feasible']} |")
+            L.append(
+                f"| {law} | {g} ({g0}) | {regime} | {_f(d['mean_ratio'])} | "
+                f"{_f(t['mean_ratio'])} | "
+                f"{100 * r[imp]:.1f} % | {100 * d['converged']:.0f} %, {d['max_hunting']} | "
+                f"{100 * t['converged']:.0f} %, {t['max_hunting']}, {t['violations']} | "
+                f"{t['feasible']} |"
+            )
         if not r.get("node_check_passed", True):
-            L.append(f"| {law} | no batch candidate passed the node check; the batch best is shown | | | | | | | |")
-    L += ["", "## Table 2 cases", "",
-          "t_end/t* per case, in the batch regime above (pure law) and through the nodes' closed loop "
-          "(the controller's core with its default final alignment and dead-band lift, `ssmr bench controllers`).",
-          "", "| law | gains | regime | case 1 | case 2 | case 3 | case 4 | case 5 | max |", "|---|---|---|---|---|---|---|---|---|"]
+            L.append(
+                f"| {law} | no batch candidate passed the node check; the batch best is shown | "
+                f"| | | | | | |"
+            )
+    L += [
+        "",
+        "## Table 2 cases",
+        "",
+        "t_end/t* per case, in the batch regime above (pure law) and through the nodes' closed "
+        "loop "
+        "(the controller's core with its default final alignment and dead-band lift, `ssmr bench "
+        "controllers`).",
+        "",
+        "| law | gains | regime | case 1 | case 2 | case 3 | case 4 | case 5 | max |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     best_case = [math.inf] * 5
     best_who = [""] * 5
     for law, r in result["laws"].items():
@@ -491,45 +692,94 @@ def _report(result: dict[str, Any], figs: list[tuple[str, str]], command: str,
             rat = r["table2"][which]["ratios"]
             conv = r["table2"][which]["conv"]
             cells = [(_f(x, ".2f") if c else f"{_f(x, '.2f')} ✗") for x, c in zip(rat, conv)]
-            L.append(f"| {law} | {which} | batch | " + " | ".join(cells) + f" | {_f(max(rat), '.2f')} |")
+            L.append(
+                f"| {law} | {which} | batch | " + " | ".join(cells) + f" | {_f(max(rat), '.2f')} |"
+            )
             node = r["table2_node"][which]
             nr = [c["t_ratio"] for c in node]
-            cells = [(_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗") for c in node]
-            L.append(f"| {law} | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |")
+            cells = [
+                (_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗")
+                for c in node
+            ]
+            L.append(
+                f"| {law} | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |"
+            )
             for i in range(5):
-                for val, ok, regime in ((rat[i], conv[i], "batch"), (nr[i], node[i]["completed"], "node")):
+                for val, ok, regime in (
+                    (rat[i], conv[i], "batch"),
+                    (nr[i], node[i]["completed"], "node"),
+                ):
                     if ok and val < best_case[i]:
                         best_case[i], best_who[i] = val, f"{law} {which} ({regime})"
     if "mppi" in result:
         for which in ("default", "tuned"):
             node = result["mppi"]["table2_node"][which]
             nr = [c["t_ratio"] for c in node]
-            cells = [(_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗") for c in node]
-            L.append(f"| mppi | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |")
+            cells = [
+                (_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗")
+                for c in node
+            ]
+            L.append(
+                f"| mppi | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |"
+            )
             for i in range(5):
                 if node[i]["completed"] and nr[i] < best_case[i]:
                     best_case[i], best_who[i] = nr[i], f"mppi {which} (node)"
-    L += ["", "Best per case: " + "; ".join(f"case {i + 1}: {_f(best_case[i], '.2f')} ({best_who[i]})"
-                                           for i in range(5)) +
-          f". Target t_end/t* <= 1.2 in every case: {'met' if max(best_case) <= 1.2 else 'not met'}.", ""]
+    L += [
+        "",
+        "Best per case: "
+        + "; ".join(f"case {i + 1}: {_f(best_case[i], '.2f')} ({best_who[i]})" for i in range(5))
+        + f". Target t_end/t* <= 1.2 in every case: "
+          f"{'met' if max(best_case) <= 1.2 else 'not met'}.",
+        "",
+    ]
     if "mppi" in result:
         m = result["mppi"]
-        L += ["## MPPI temperature and noise", "",
-              f"A grid through the nodes' closed loop on the first {result.get('n_mppi', 6)} training poses "
-              "(mppi has no batch path).", "",
-              "| temperature | noise scale | k_rho (final alignment) | mean t/t* | converged | max hunting | feasible |",
-              "|---|---|---|---|---|---|---|"]
+        L += [
+            "## MPPI temperature and noise",
+            "",
+            f"A grid through the nodes' closed loop on the first {result.get('n_mppi', 6)} "
+            f"training poses "
+            "(mppi has no batch path).",
+            "",
+            "| temperature | noise scale | k_rho (final alignment) | mean t/t* | converged | max "
+            "hunting | feasible |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for row in m["grid"]:
-            L.append(f"| {row['temperature']:g} | {row['noise_scale']:g} | {row['k_rho']:g} | {_f(row['mean_ratio'])} | "
-                     f"{100 * row['converged']:.0f} % | {row['max_hunting']} | {row['feasible']} |")
-        L += ["", f"Chosen: {m['gains']} ({'feasible' if m['feasible_found'] else 'no candidate met every constraint; the best converging one'}).", ""]
+            L.append(
+                f"| {row['temperature']:g} | {row['noise_scale']:g} | {row['k_rho']:g} | "
+                f"{_f(row['mean_ratio'])} | "
+                f"{100 * row['converged']:.0f} % | {row['max_hunting']} | {row['feasible']} |"
+            )
+        L += [
+            "",
+            f"Chosen: {m['gains']} ("
+            + ("feasible" if m["feasible_found"]
+               else "no candidate met every constraint; the best converging one")
+            + ").",
+            "",
+        ]
     L += ["## Held-out poses", ""]
     for law, name in figs:
         L += [f"![{law} held out](figures/{name})", ""]
     L += ["## Search", ""]
     for law, r in result["laws"].items():
-        L.append(f"- {law}: " + "; ".join(f"round {h['round']}: {h['feasible']}/{h['candidates']} feasible, "
-                                           f"best {_f(h['best_score'])}" for h in r["search"]["history"]))
-    L += ["", "## Use", "", "```", "ros2 run ssmr_control controller --ros-args --params-file docs/tuning/robust.yaml",
-          "```", ""]
+        L.append(
+            f"- {law}: "
+            + "; ".join(
+                f"round {h['round']}: {h['feasible']}/{h['candidates']} feasible, "
+                f"best {_f(h['best_score'])}"
+                for h in r["search"]["history"]
+            )
+        )
+    L += [
+        "",
+        "## Use",
+        "",
+        "```",
+        "ros2 run ssmr_control controller --ros-args --params-file docs/tuning/robust.yaml",
+        "```",
+        "",
+    ]
     return "\n".join(L)

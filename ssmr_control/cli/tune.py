@@ -1,4 +1,4 @@
-"""``ssmr tune``: tune the laws' gains against the physical limit t* (see :mod:`ssmr_control.bench.tune`).
+"""``ssmr tune``: the laws' gains against the physical limit t* (:mod:`ssmr_control.bench.tune`).
 
 ::
 
@@ -14,8 +14,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Any
 
 from ssmr_control.cli.main import CliError
@@ -28,10 +28,13 @@ def _pos_int(name: str, high: int) -> Any:
         try:
             v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected an integer, got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"{name}: expected an integer, got {text!r}"
+            ) from None
         if not 1 <= v <= high:
             raise argparse.ArgumentTypeError(f"{name}: must be in [1, {high}], got {v}")
         return v
+
     return parse
 
 
@@ -49,21 +52,40 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ssmr_control.bench.stats import machine
-    from ssmr_control.bench.tune import (MPPI_K_RHO, MPPI_NOISE_SCALES, MPPI_TEMPERATURES, TUNABLE, tune,
-                                         write_outputs)
+    from ssmr_control.bench.tune import (
+        MPPI_K_RHO,
+        MPPI_NOISE_SCALES,
+        MPPI_TEMPERATURES,
+        TUNABLE,
+        tune,
+        write_outputs,
+    )
 
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
     for law in laws:
         if law not in TUNABLE:
-            raise CliError(f"--laws: {law!r} cannot be tuned; choose from {', '.join(TUNABLE)} (and --mppi)")
+            raise CliError(
+                f"--laws: {law!r} cannot be tuned; choose from {', '.join(TUNABLE)} (and --mppi)"
+            )
     m0 = machine()
-    total = len(laws) * args.rounds + (len(MPPI_TEMPERATURES) * len(MPPI_NOISE_SCALES) * len(MPPI_K_RHO)
-                                       * args.mppi_poses
-                                       if args.mppi else 0)
+    total = len(laws) * args.rounds + (
+        len(MPPI_TEMPERATURES) * len(MPPI_NOISE_SCALES) * len(MPPI_K_RHO) * args.mppi_poses
+        if args.mppi
+        else 0
+    )
     with tqdm(total=total, desc="tuning", file=sys.stderr, disable=args.no_progress) as bar:
-        r = tune(laws, n_train=args.train, n_test=args.test, seed=args.seed, rounds=args.rounds,
-                 per_round=args.per_round, mppi=args.mppi, n_mppi=args.mppi_poses, workers=args.workers,
-                 progress=bar.update)
+        r = tune(
+            laws,
+            n_train=args.train,
+            n_test=args.test,
+            seed=args.seed,
+            rounds=args.rounds,
+            per_round=args.per_round,
+            mppi=args.mppi,
+            n_mppi=args.mppi_poses,
+            workers=args.workers,
+            progress=bar.update,
+        )
     r["machine"] = m0
     if args.out is not None:
         cmd = "ssmr tune " + " ".join(sys.argv[2:])
@@ -74,37 +96,85 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return 0
     for law, x in r["laws"].items():
         hb, hn = x["held_out"], x["held_out_node"]
-        print(f"{law}: gains {', '.join(f'{k}={v:.3g}' for k, v in {**x['gains'], **x['node_overrides']}.items())}")
-        print(f"  held out, batch: mean t/t* {hb['default']['mean_ratio']:.3f} (Table 1) -> "
-              f"{hb['tuned']['mean_ratio']:.3f} ({100 * x['improvement']:.1f} %), feasible {hb['tuned']['feasible']}")
-        print(f"  held out, node:  mean t/t* {hn['default']['mean_ratio']:.3f} (Table 1) -> "
-              f"{hn['tuned']['mean_ratio']:.3f} ({100 * x['improvement_node']:.1f} %), feasible {hn['tuned']['feasible']}")
-        print("  Table 2, node: " + ", ".join(f"{c['t_ratio']:.2f}" for c in x["table2_node"]["tuned"]))
+        print(
+            f"{law}: gains "
+            + ", ".join(f"{k}={v:.3g}" for k, v in {**x["gains"], **x["node_overrides"]}.items())
+        )
+        print(
+            f"  held out, batch: mean t/t* {hb['default']['mean_ratio']:.3f} (Table 1) -> "
+            f"{hb['tuned']['mean_ratio']:.3f} ({100 * x['improvement']:.1f} %), feasible "
+            f"{hb['tuned']['feasible']}"
+        )
+        print(
+            f"  held out, node:  mean t/t* {hn['default']['mean_ratio']:.3f} (Table 1) -> "
+            f"{hn['tuned']['mean_ratio']:.3f} ({100 * x['improvement_node']:.1f} %), feasible "
+            f"{hn['tuned']['feasible']}"
+        )
+        print(
+            "  Table 2, node: "
+            + ", ".join(f"{c['t_ratio']:.2f}" for c in x["table2_node"]["tuned"])
+        )
     if "mppi" in r:
-        print(f"mppi: {r['mppi']['gains']}; Table 2, node: "
-              + ", ".join(f"{c['t_ratio']:.2f}" for c in r["mppi"]["table2_node"]["tuned"]))
+        print(
+            f"mppi: {r['mppi']['gains']}; Table 2, node: "
+            + ", ".join(f"{c['t_ratio']:.2f}" for c in r["mppi"]["table2_node"]["tuned"])
+        )
     print(f"  machine: {m0['cpu']}, {m0['nproc']} CPUs, load average at start {m0['loadavg']}")
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``tune``."""
-    p = sub.add_parser("tune", help="tune the laws' gains against the physical limit t* (batch simulator)",
-                       description="Gains that minimise mean t_end/t* on seeded training poses under "
-                                   "convergence, rhombus and hunting constraints; scored on held-out poses.")
-    p.add_argument("--laws", default="robust", metavar="A,B",
-                   help="laws to tune: robust, astolfi, paper, pure_pursuit (default robust)")
-    p.add_argument("--mppi", action="store_true", help="also choose mppi's temperature and noise (closed loop)")
-    p.add_argument("--mppi-poses", type=_pos_int("--mppi-poses", 1000), default=6,
-                   help="training poses of the mppi grid (default 6)")
-    p.add_argument("--train", type=_pos_int("--train", 100_000), default=48, help="training poses (default 48)")
-    p.add_argument("--test", type=_pos_int("--test", 100_000), default=64, help="held-out poses (default 64)")
-    p.add_argument("--rounds", type=_pos_int("--rounds", 20), default=3, help="search rounds (default 3)")
-    p.add_argument("--per-round", type=_pos_int("--per-round", 100_000), default=96,
-                   help="candidates per round (default 96)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the training poses and the search (default 0)")
-    p.add_argument("--workers", type=_pos_int("--workers", 256), default=1, help="processes (default 1)")
-    p.add_argument("--out", type=Path, metavar="DIR", help="write DIR/<law>.yaml, tuning.json, tuning.md")
+    p = sub.add_parser(
+        "tune",
+        help="tune the laws' gains against the physical limit t* (batch simulator)",
+        description="Gains that minimise mean t_end/t* on seeded training poses under "
+        "convergence, rhombus and hunting constraints; scored on held-out poses.",
+    )
+    p.add_argument(
+        "--laws",
+        default="robust",
+        metavar="A,B",
+        help="laws to tune: robust, astolfi, paper, pure_pursuit (default robust)",
+    )
+    p.add_argument(
+        "--mppi",
+        action="store_true",
+        help="also choose mppi's temperature and noise (closed loop)",
+    )
+    p.add_argument(
+        "--mppi-poses",
+        type=_pos_int("--mppi-poses", 1000),
+        default=6,
+        help="training poses of the mppi grid (default 6)",
+    )
+    p.add_argument(
+        "--train",
+        type=_pos_int("--train", 100_000),
+        default=48,
+        help="training poses (default 48)",
+    )
+    p.add_argument(
+        "--test", type=_pos_int("--test", 100_000), default=64, help="held-out poses (default 64)"
+    )
+    p.add_argument(
+        "--rounds", type=_pos_int("--rounds", 20), default=3, help="search rounds (default 3)"
+    )
+    p.add_argument(
+        "--per-round",
+        type=_pos_int("--per-round", 100_000),
+        default=96,
+        help="candidates per round (default 96)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the training poses and the search (default 0)"
+    )
+    p.add_argument(
+        "--workers", type=_pos_int("--workers", 256), default=1, help="processes (default 1)"
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="write DIR/<law>.yaml, tuning.json, tuning.md"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_tune)

@@ -252,7 +252,8 @@ ALL_LAW_NAMES: tuple[str, ...] = LAW_NAMES + STATEFUL_LAW_NAMES
 
 def mppi_config(p: ControlParams) -> MppiConfig:
     """The ``mppi`` law's settings from the controller parameters (temperature and noise)."""
-    return MppiConfig(temperature=p.mppi_temperature, noise_v=p.mppi_noise_v, noise_w=p.mppi_noise_w)
+    return MppiConfig(temperature=p.mppi_temperature, noise_v=p.mppi_noise_v,
+                      noise_w=p.mppi_noise_w)
 
 
 @dataclass(frozen=True)
@@ -268,7 +269,8 @@ class Law:
 
     def __post_init__(self) -> None:
         if self.name not in ALL_LAW_NAMES:
-            raise ValueError(f"unknown law {self.name!r}; choose one of {', '.join(ALL_LAW_NAMES)}")
+            raise ValueError(
+                f"unknown law {self.name!r}; choose one of {', '.join(ALL_LAW_NAMES)}")
         if self.name == "paper" and abs(self.params.x_icr) < 1e-6:
             raise ParamError("law 'paper' needs a non-zero x_icr: eq. 17 divides by it")
         if self.name == "mppi":
@@ -297,7 +299,8 @@ class Law:
         at them (its way-point progress critic); for the others this is :meth:`__call__`.
         """
         if self.name == "mppi":
-            return self._mppi.command(ex, ey, eth, ahead, tolerance)  # type: ignore[attr-defined,no-any-return]
+            mppi: Mppi = self._mppi  # type: ignore[attr-defined]
+            return mppi.command(ex, ey, eth, ahead, tolerance)
         return self(ex, ey, eth)
 
     def reset(self) -> None:

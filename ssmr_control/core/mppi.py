@@ -57,8 +57,8 @@ numpy and math only; no ROS.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Sequence
 
 import numpy as np
@@ -121,17 +121,33 @@ class MppiConfig:
 
     def __post_init__(self) -> None:
         if self.samples < 3 or self.steps < 1 or self.noise_knot < 1:
-            raise ValueError("samples must be >= 3, steps and noise_knot >= 1, got "
-                             f"{self.samples}, {self.steps}, {self.noise_knot}")
-        for name in ("dt", "temperature", "noise_v", "noise_w", "noise_radius", "noise_floor",
-                     "length_scale"):
+            raise ValueError(
+                "samples must be >= 3, steps and noise_knot >= 1, got "
+                f"{self.samples}, {self.steps}, {self.noise_knot}"
+            )
+        for name in (
+            "dt",
+            "temperature",
+            "noise_v",
+            "noise_w",
+            "noise_radius",
+            "noise_floor",
+            "length_scale",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be > 0 and finite, got {v}")
         if not 0.0 <= self.edge_fraction <= 1.0:
             raise ValueError(f"edge_fraction must be in [0, 1], got {self.edge_fraction}")
-        for name in ("w_distance", "w_path_angle", "w_path_align", "w_goal_angle", "w_progress",
-                     "w_forward", "w_terminal"):
+        for name in (
+            "w_distance",
+            "w_path_angle",
+            "w_path_align",
+            "w_goal_angle",
+            "w_progress",
+            "w_forward",
+            "w_terminal",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {v}")
@@ -142,7 +158,9 @@ class MppiConfig:
         return self.steps * self.dt
 
 
-def project_rhombus(v: np.ndarray, w: np.ndarray, c: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
+def project_rhombus(
+    v: np.ndarray, w: np.ndarray, c: float, v_max: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Algorithm 2's scaling on arrays: ``(v, w)`` times ``min(1, v_max / (|v| + c |w|))``.
 
     The result lies in ``|v| + c |w| <= v_max`` (to the rounding of the dtype) with the
@@ -175,21 +193,25 @@ class _Work:
     def __init__(self, t: int, k: int, n_knots: int = 0) -> None:
         def buf() -> np.ndarray:
             return np.empty((t, k), np.float32)
+
         self.noise = np.empty((t, 2 * k), np.float32)
         self.knots = np.empty((max(n_knots, 1), 2 * k), np.float32)
         self.v, self.w = self.noise[:, :k], self.noise[:, k:]
-        self.theta, self.x, self.y, self.cth, self.sth, self.ath, self.q = (buf() for _ in range(7))
+        self.theta, self.x, self.y, self.cth, self.sth, self.ath, self.q = (
+            buf() for _ in range(7)
+        )
         self.a, self.b, self.c, self.d, self.e = (buf() for _ in range(5))
         self.flag = np.empty((t, k), bool)
         self.flag2 = np.empty((t, k), bool)
 
 
-def _project(v: np.ndarray, w: np.ndarray, c: float, v_max: float, wk: _Work,
-             edge: bool = False) -> None:
+def _project(
+    v: np.ndarray, w: np.ndarray, c: float, v_max: float, wk: _Work, edge: bool = False
+) -> None:
     """Algorithm 2's scaling in place on float32 buffers; ``edge``: scale *onto* the edge."""
     f32 = np.float32
-    req = np.abs(v, out=wk.a[:, :v.shape[1]])
-    t = np.abs(w, out=wk.b[:, :v.shape[1]])
+    req = np.abs(v, out=wk.a[:, : v.shape[1]])
+    t = np.abs(w, out=wk.b[:, : v.shape[1]])
     t *= f32(c)
     req += t
     np.maximum(req, f32(1e-30), out=req)
@@ -201,7 +223,12 @@ def _project(v: np.ndarray, w: np.ndarray, c: float, v_max: float, wk: _Work,
 
 
 def rollout(
-    px: float, py: float, th: float, v: np.ndarray, w: np.ndarray, dt: float,
+    px: float,
+    py: float,
+    th: float,
+    v: np.ndarray,
+    w: np.ndarray,
+    dt: float,
     work: _Work | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """States of the ICR point P after each period for sequences ``v, w`` of shape (T, K).
@@ -218,11 +245,11 @@ def rollout(
     w = np.asarray(w, np.float32)
     wk = work if work is not None else _Work(*v.shape)
     f32 = np.float32
-    half = np.multiply(w, f32(0.5 * dt), out=wk.a)             # h = w dt / 2
+    half = np.multiply(w, f32(0.5 * dt), out=wk.a)  # h = w dt / 2
     theta = np.multiply(half, f32(2.0), out=wk.theta)
     _cumsum_rows(theta)
     theta += f32(th)
-    mid = np.subtract(theta, half, out=wk.b)                   # heading at mid-period
+    mid = np.subtract(theta, half, out=wk.b)  # heading at mid-period
     # chord = v dt sinc(h), sinc(h) = 1 - h^2/6 + h^4/120; |h| <= w_max dt / 2 is small
     h2 = np.multiply(half, half, out=half)
     chord = np.multiply(h2, f32(1.0 / 120.0), out=wk.c)
@@ -245,7 +272,8 @@ def rollout(
 def _knot_weights(t: int, knot: int) -> list[tuple[int, float, float]]:
     """For each period: the knot before it and the weights of that knot and the next, for a
     linear interpolation between knots every ``knot`` periods, normalised so that
-    independent unit knots give unit variance in every period."""
+    independent unit knots give unit variance in every period.
+    """
     out = []
     for j in range(t):
         i, f = divmod(j, knot)
@@ -290,11 +318,20 @@ class Mppi:
         self.history = np.zeros((2, 2))
 
     # -- critics -------------------------------------------------------------------------
-    def _cost(self, x: np.ndarray, y: np.ndarray, cth: np.ndarray, sth: np.ndarray,
-              ath: np.ndarray, ell: float, out: np.ndarray) -> np.ndarray:
+    def _cost(
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        cth: np.ndarray,
+        sth: np.ndarray,
+        ath: np.ndarray,
+        ell: float,
+        out: np.ndarray,
+    ) -> np.ndarray:
         """Stage cost [m] of P at ``(x, y)`` relative to P_d, heading cos/sin ``(cth, sth)``,
         heading error ``ath = |theta~|``; the angle critics weigh ``ell`` metres per radian.
-        Written into ``out``; uses the work buffers ``d`` and ``e``."""
+        Written into ``out``; uses the work buffers ``d`` and ``e``.
+        """
         cfg = self.config
         f32 = np.float32
         wk = self._work
@@ -338,9 +375,12 @@ class Mppi:
         path_angle = math.atan2(abs(x * s - y * c), abs(x * c + y * s))
         path_align = math.atan2(abs(y), abs(x))
         ath = abs(math.atan2(s, c))
-        return (cfg.w_distance * math.hypot(x, y) + ell * cfg.w_path_angle * path_angle
-                + ell * cfg.w_path_align * path_align
-                + ell / cfg.length_scale * cfg.w_goal_angle * self.c * ath)
+        return (
+            cfg.w_distance * math.hypot(x, y)
+            + ell * cfg.w_path_angle * path_angle
+            + ell * cfg.w_path_align * path_align
+            + ell / cfg.length_scale * cfg.w_goal_angle * self.c * ath
+        )
 
     def command(
         self,
@@ -433,20 +473,31 @@ class Mppi:
 
     def _smooth(self, u: np.ndarray) -> np.ndarray:
         """Savitzky-Golay smoothing of the sequence (window 5, quadratic), as Nav2 does, with
-        the two commands sent before it as history; projected back onto the rhombus."""
+        the two commands sent before it as history; projected back onto the rhombus.
+        """
         padded = np.vstack([self.history, u, u[-1:], u[-1:]])
-        out = sum(cf * padded[i:i + u.shape[0]] for i, cf in enumerate(_SAVGOL5))
+        out = sum(cf * padded[i : i + u.shape[0]] for i, cf in enumerate(_SAVGOL5))
         v, w = project_rhombus(out[:, 0], out[:, 1], self.c, self.v_max)
         out = np.column_stack([v, w])
         self.history = np.vstack([self.history[1:], out[:1]])
         return out
 
-    def _progress(self, q: np.ndarray, x: np.ndarray, y: np.ndarray, th: np.ndarray,
-                  cth: np.ndarray, sth: np.ndarray, ath: np.ndarray,
-                  nxt: tuple[float, float, float], tolerance: float) -> np.ndarray:
+    def _progress(
+        self,
+        q: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        th: np.ndarray,
+        cth: np.ndarray,
+        sth: np.ndarray,
+        ath: np.ndarray,
+        nxt: tuple[float, float, float],
+        tolerance: float,
+    ) -> np.ndarray:
         """Way-point progress: once a rollout's COG is within epsilon of the active target,
         score it against the next way-point; before that, add the cost of the active target
-        seen from the next one (the rest of the way)."""
+        seen from the next one (the rest of the way).
+        """
         f32 = np.float32
         wk = self._work
         xi = f32(self.x_icr)
@@ -485,8 +536,12 @@ class Mppi:
         qn = self._cost(xn, yn, cthn, sthn, athn, ell, np.empty_like(x))
         # the active target (COG at the origin, heading 0, P at (x_ICR, 0)) from the next one
         tdx, tdy = float(xi) - nx, -ny
-        link = self._cost_scalar(float(cn) * tdx + float(sn) * tdy - float(xi),
-                                 float(cn) * tdy - float(sn) * tdx, -nth, ell)
+        link = self._cost_scalar(
+            float(cn) * tdx + float(sn) * tdy - float(xi),
+            float(cn) * tdy - float(sn) * tdx,
+            -nth,
+            ell,
+        )
         w = f32(self.config.w_progress)
         qn *= w
         q += w * f32(link)

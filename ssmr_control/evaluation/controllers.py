@@ -21,8 +21,8 @@ they were made. numpy only.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Sequence
 
 import numpy as np
@@ -51,19 +51,21 @@ W_EPS = 1e-9
 
 def regulated_x_icr(law: str, x_icr: float) -> float:
     """Offset of the point a law regulates from the COG [m]: 0 for ``paper`` (the COG), else
-    ``x_icr`` (the ICR point P)."""
+    ``x_icr`` (the ICR point P).
+    """
     return 0.0 if law == "paper" else float(x_icr)
 
 
 def regulated_point(x: Any, y: Any, theta: Any, offset: float) -> tuple[np.ndarray, np.ndarray]:
-    """The point ``offset`` metres ahead of the COG on the body axis, ``COG + offset (cos, sin)``."""
+    """The point ``offset`` [m] ahead of the COG on the body axis, ``COG + offset (cos, sin)``."""
     th = np.asarray(theta, float)
     return (np.asarray(x, float) + offset * np.cos(th), np.asarray(y, float) + offset * np.sin(th))
 
 
 def _legs(start: Pose, waypoints: Sequence[Pose], offset: float) -> tuple[float, float]:
     """Sum of the legs' straight-line distances [m] (between regulated points) and of the
-    wrapped heading changes [rad]."""
+    wrapped heading changes [rad].
+    """
     d = 0.0
     rot = 0.0
     prev = Pose(*start)
@@ -102,7 +104,8 @@ def hunting(x: Any, y: Any, w: Any, goal: Pose, radius: float = HUNTING_RADIUS) 
     """Number of sign changes of the yaw rate ``w`` among the samples within ``radius`` [m]
     of the goal position (COG). Zero yaw rates (``|w| <= 1e-9``) are skipped, so a stop
     between two turns the same way is no change; samples outside the disc break the chain
-    (a pass far away and a return are not compared)."""
+    (a pass far away and a return are not compared).
+    """
     x = np.asarray(x, float)
     y = np.asarray(y, float)
     w = np.asarray(w, float)
@@ -209,13 +212,19 @@ def cell_metrics(
     ts = t_star(start, waypoints, c, v_max, off)
     t_end = float(t[-1] - t[0]) if t.size else 0.0
     goal = Pose(*waypoints[-1])
-    final = pose_distance(Pose(float(x[-1]), float(y[-1]), float(theta[-1])), goal) if x.size else math.nan
+    final = (
+        pose_distance(Pose(float(x[-1]), float(y[-1]), float(theta[-1])), goal)
+        if x.size
+        else math.nan
+    )
     px, py = regulated_point(x, y, theta, off)
     line = straight_line_length(start, waypoints, off)
     plen = path_length(px, py)
     steps = np.asarray(step_us, float)
     return CellMetrics(
-        completed=bool(completed), t_end=t_end, t_star=ts,
+        completed=bool(completed),
+        t_end=t_end,
+        t_star=ts,
         t_ratio=t_end / ts if ts > 0.0 else math.nan,
         final_sigma=float(final),
         gamma_pos_max=gamma(x, y, theta, waypoints).pos_max,
