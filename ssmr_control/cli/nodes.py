@@ -16,7 +16,7 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.core.laws import ALL_LAW_NAMES
 
 __all__ = ["register", "run_node", "NODES"]
 
@@ -50,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="run fake robot + controller over DDS and report the mission metrics",
                        description=__doc__.splitlines()[0])
     b.add_argument("--mission", required=True, type=Path, help="mission YAML file")
-    b.add_argument("--law", default="robust", choices=LAW_NAMES,
+    b.add_argument("--law", default="robust", choices=ALL_LAW_NAMES,
                    help="posture law (default: robust)")
     b.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
                    help="fake robot start pose [m m rad] (default: the mission's start, else 0 0 "
