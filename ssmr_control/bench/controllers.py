@@ -60,6 +60,16 @@ PLANTS: dict[str, dict[str, Any]] = {
     "experiment": {"faults": "experiment"},
     "mujoco": {"plant": "mujoco"},
 }
+#: Plant name -> the controller's parameters for it. The MuJoCo robot runs with its
+#: calibration (``ssmr calibrate`` + ``ssmr identify`` on the default model, docs/physics.md):
+#: chi 1.610 and, on its turtlebot3-style odometry, x_icr 0 (the law ``paper`` cannot take 0:
+#: it gets the identified offset of the ground-truth point, 0.0256 m).
+PLANT_CONTROLLER: dict[str, dict[str, Any]] = {
+    "kinematic": {},
+    "experiment": {},
+    "mujoco": {"chi": 1.610, "x_icr": 0.0},
+}
+PAPER_X_ICR_MUJOCO = 0.0256
 #: Sizes: ``(random missions, reverse/U-turn missions)``.
 SIZES: dict[str, tuple[int, int]] = {"smoke": (1, 1), "full": (4, 4)}
 #: Control rate of the runs [Hz] (the node's default).
@@ -201,8 +211,11 @@ def run_cell(
 
     m = scenario.mission
     start = m.start_pose(None)
+    calibration = dict(PLANT_CONTROLLER[plant])
+    if law == "paper" and calibration.get("x_icr") == 0.0:
+        calibration["x_icr"] = PAPER_X_ICR_MUJOCO
     ctl, robot = node_configs(
-        {"law": law, "control_rate": CONTROL_RATE, **(controller or {})},
+        {"law": law, "control_rate": CONTROL_RATE, **calibration, **(controller or {})},
         {
             "initial_pose": list(start),
             "lockstep_dt": 1.0 / CONTROL_RATE,
