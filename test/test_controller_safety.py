@@ -230,6 +230,27 @@ def test_control_on_odom_false_completes_a_mission_in_lock_step(tmp_path: Path) 
         assert stop_node(robot) == 0
 
 
+def test_a_control_rate_change_at_run_time_changes_the_timer_period(node_factory) -> None:
+    """20 Hz, then 10 Hz: every second tick gets a command, one tick apart no more (by stamps).
+
+    Timer only (``control_on_odom:=false``) and old stamps, so each command is the timer's.
+    The commands come in one ordered stream: once the command of a later tick is in, one
+    for a tick in between would already have come."""
+    n = node_factory(["control_on_odom:=false"])
+    kw = dict(stamp_offset_ns=OLD)
+    n.sim.tick((0.0, 0.0, 0.0), **kw)
+    assert all(_ahead(*c) for c in n.sim.run(5, pose=(0.0, 0.0, 0.0), **kw))
+    (res,) = n.h.set_params(C, control_rate=10.0)
+    assert res.successful, res.reason
+    t_change = n.sim.now_ns             # the clock stood here while the timer was made again
+    for _ in range(5):
+        n.sim.tick((0.0, 0.0, 0.0), expect=False, **kw)            # t_change + 50 ms: no command
+        assert _ahead(*n.sim.tick((0.0, 0.0, 0.0), **kw))           # t_change + 100 ms: one
+    after = [s for s, _, _ in n.sim.cmds if s > t_change]
+    assert after == [t_change + k * 2 * DT_NS for k in range(1, 6)]
+    assert n.h.get_params(C, "control_rate") == [10.0]
+
+
 # -- parameters ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize("name, value", [("use_stamped_cmd_vel", False), ("resume", False),
