@@ -73,21 +73,31 @@ def test_twist_end_to_end_in_real_time_with_plot_and_record(tmp_path):
     assert "/cmd_vel" in (bag / "metadata.yaml").read_text()
 
 
-def test_quantized_robot_stalls_in_the_dead_band_but_finishes_at_the_documented_tolerance(tmp_path):
-    """docs/nodes.md: under int32(x*100) the robust law stalls at Sigma ~ 0.009 (goal 0.02 holds)."""
+_NO_LIFT = ("--controller-param", "deadband_v:=0.0", "--controller-param", "deadband_w:=0.0")
+
+
+def test_without_the_deadband_lift_the_quantized_robot_stalls_short_of_1e3(tmp_path):
+    """Under int32(x*100) the robust law without the lift stops at Sigma ~ 0.009: a goal of
+    0.02 holds, 0.001 is never reached (the mission times out)."""
     f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
-    rc, m, err = bringup("--mission", str(f), "--quantize", "--goal-tolerance", "0.02", "--lockstep", "--twist",
-                         "--timeout", "60")
+    rc, m, err = bringup("--mission", str(f), "--quantize", "--goal-tolerance", "0.02",
+                         "--lockstep", "--twist", "--timeout", "60", *_NO_LIFT)
     assert rc == 0, err
     assert m["completed"] and m["gamma_pose"][0] < 0.02
-
-
-def test_quantized_robot_with_deadband_lift_reaches_1e3(tmp_path):
-    f = write_mission(tmp_path / "short.yaml", SHORT, name="short")
     rc, m, err = bringup("--mission", str(f), "--quantize", "--lockstep", "--timeout", "60",
-                         "--controller-param", "deadband_v:=0.01", "--controller-param", "deadband_w:=0.01")
+                         *_NO_LIFT, "--controller-param", "mission_timeout:=40.0")
+    assert rc == 1 and not m["completed"], err
+
+
+def test_with_the_node_defaults_paper_case2_completes_through_the_bridge_truncation():
+    """The defaults are the robot's: ``--faults quantize`` (the OpenCR bridge) and no extra
+    parameter complete paper_case2 at the file's goal tolerance, 0.001."""
+    mission = load_mission(MISSIONS / "paper_case2.yaml")
+    assert mission.goal_tolerance == 1e-3
+    rc, m, err = bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--law", "robust",
+                         "--faults", "quantize", "--lockstep", "--timeout", "120")
     assert rc == 0, err
-    assert m["completed"] and m["gamma_pose"][0] < 1.5e-3
+    assert m["completed"] and m["reached"] == m["total"] == 10
 
 
 def test_bad_input_is_a_clear_error_without_traceback(tmp_path):
