@@ -97,22 +97,24 @@ def _random_starts(n, seed):
     return [Pose(float(a), float(b), float(t)) for (a, b), t in zip(xy, th)]
 
 
+def _batch_failures(law, starts):
+    """Starts that do not reach Sigma < 1e-3 within 120 s, with the vectorised simulator
+    (the same eq. 2 and law as ``simulate_posture``; test_batch checks it against it)."""
+    from ssmr_control.core.batch import simulate_batch
+
+    r = simulate_batch(law, np.array([tuple(s) for s in starts]), t_max=120.0, dt=5e-3)
+    return [(starts[i], float(r.sigma_ss[i])) for i in np.flatnonzero(~r.converged)]
+
+
 def test_robust_converges_from_200_random_poses():
     """Sigma < 1e-3 within 120 s from 200 seeded poses, |X|, |Y| <= 4 m, theta in (-pi, pi]."""
-    law = make_law("robust")
-    failures = []
-    for start in _random_starts(200, seed=2024):
-        traj = simulate_posture(law, start, t_max=120.0, dt=5e-3)
-        if not traj.completed:
-            failures.append((start, float(traj.sigma[-1])))
-    assert not failures
+    assert not _batch_failures(make_law("robust"), _random_starts(200, seed=2024))
 
 
 @pytest.mark.parametrize("x_icr", [-0.045, 0.1, 0.01])
 def test_robust_converges_for_other_icr_offsets(x_icr):
     law = make_law("robust", ControlParams(x_icr=x_icr))
-    for start in _random_starts(25, seed=7) + [Pose(*c) for c in TABLE2]:
-        assert simulate_posture(law, start, t_max=120.0, dt=5e-3).completed, start
+    assert not _batch_failures(law, _random_starts(25, seed=7) + [Pose(*c) for c in TABLE2])
 
 
 def test_robust_converges_at_20hz_control():

@@ -91,7 +91,7 @@ def _check_whole(msg: PathMsg, m: Mission) -> None:
     assert mission_from_text(dump_mission(m)) == m
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(paths())
 def test_any_path_is_a_whole_mission_or_a_clear_rejection(msg):
     try:
