@@ -34,9 +34,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Callable, Sequence
+from typing import Protocol, Sequence
 
-from ssmr_control.core._ops import ARRAY, SCALAR
+from ssmr_control.core._ops import ARRAY, SCALAR, FloatArray, Ops, Real
 from ssmr_control.core.mppi import Mppi, MppiConfig
 from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.core.transforms import signed_polar, wrap_angle
@@ -55,7 +55,14 @@ __all__ = [
     "pure_pursuit_law",
 ]
 
-LawFn = Callable[[Any, Any, Any, ControlParams, Any], tuple[Any, Any]]
+
+class LawFn(Protocol):
+    """A posture law: ``(v [m/s], w [rad/s])`` from the target-frame error of eq. 10."""
+
+    def __call__(
+        self, ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = ..., /
+    ) -> tuple[Real, Real]: ...
+
 
 #: Below this distance to P_d [m] the baselines stop translating and turn to the goal heading.
 FINAL_ROTATION_RADIUS = 2.5e-4
@@ -69,8 +76,10 @@ GRACEFUL_SLOWDOWN = 0.2
 GRACEFUL_ROTATE_FIRST = math.pi / 2.0
 
 
-def paper_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
-    """Eq. 16-17 as printed, with ``psi + theta = phi`` (eq. 4):
+def paper_law(
+    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
+    """Eq. 16-17 as printed, with ``psi + theta = phi`` (eq. 4).
 
     ``v = rho (k2 phi sin(psi) - k1 cos(psi))``,
     ``w = (rho / x_ICR)(k2 phi cos(psi) + k1 sin(psi))``.
@@ -93,7 +102,7 @@ def paper_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -
     return v, w
 
 
-def icr_error(ex: Any, ey: Any, c: Any, s: Any, x_icr: float) -> tuple[Any, Any]:
+def icr_error(ex: Real, ey: Real, c: Real, s: Real, x_icr: float) -> tuple[Real, Real]:
     """Position of the ICR point P relative to the goal's P_d, in the target frame [m].
 
     ``(ex, ey)`` is the COG error of eq. 10 and ``(c, s)`` the cosine and sine of the heading
@@ -103,8 +112,9 @@ def icr_error(ex: Any, ey: Any, c: Any, s: Any, x_icr: float) -> tuple[Any, Any]
 
 
 def _lyapunov_polar(
-    px: Any, py: Any, th: Any, c: Any, s: Any, k_e: float, k_a: float, h: float, ops: Any
-) -> tuple[Any, Any]:
+    px: Real, py: Real, th: Real, c: Real, s: Real, k_e: float, k_a: float, h: float,
+    ops: Ops[Real],
+) -> tuple[Real, Real]:
     """Forward Lyapunov polar law for a unicycle at ``(px, py, th)`` going to the origin.
 
     ``c, s`` are ``cos(th), sin(th)``, which the caller already has.
@@ -138,7 +148,9 @@ def _lyapunov_polar(
     return u, w
 
 
-def robust_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+def robust_law(
+    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
     """Ours: bidirectional signed-polar Lyapunov law at the ICR point P.
 
     Why it converges from every pose, for any ``x_ICR`` (including ``x_ICR < 0``):
@@ -168,11 +180,13 @@ def robust_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) 
     return sgn * u, w
 
 
-def astolfi_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+def astolfi_law(
+    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
     """Baseline: forward-only Aicardi/Astolfi polar law at the ICR point P.
 
-    Same Lyapunov law as ``robust`` (gains ``k_rho``, ``k_alpha``, ``k_beta``) but always forward, so
-    a goal behind the robot costs a turn.
+    Same Lyapunov law as ``robust`` (gains ``k_rho``, ``k_alpha``, ``k_beta``) but always
+    forward, so a goal behind the robot costs a turn.
     """
     c = ops.cos(eth)
     s = ops.sin(eth)
@@ -180,7 +194,9 @@ def astolfi_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR)
     return _lyapunov_polar(px, py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
 
 
-def graceful_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR) -> tuple[Any, Any]:
+def graceful_law(
+    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
     """Baseline: Park-Kuipers smooth law at P, as in Nav2's graceful controller.
 
     Egocentric polar coordinates of P: ``r`` the distance to ``P_d``, ``theta_t`` the goal
@@ -215,8 +231,8 @@ def graceful_law(ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
 
 
 def pure_pursuit_law(
-    ex: Any, ey: Any, eth: Any, p: ControlParams, ops: Any = SCALAR
-) -> tuple[Any, Any]:
+    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
     """Baseline: pure pursuit of P_d with rotate-in-place and a final rotation.
 
     Speed ``v = min(v_max, k_rho e)``, curvature ``2 sin(alpha) / e``. When the goal is
@@ -286,7 +302,7 @@ class Law:
     def __call__(self, ex: float, ey: float, eth: float) -> tuple[float, float]:
         """Scalar path: floats in, floats out."""
         if self.name == "mppi":
-            return self._mppi.command(ex, ey, eth)  # type: ignore[attr-defined,no-any-return]
+            return self._mppi.command(ex, ey, eth)  # type: ignore[attr-defined]
         v, w = LAWS[self.name](ex, ey, eth, self.params, SCALAR)
         return float(v), float(w)
 
@@ -308,7 +324,9 @@ class Law:
         if self.name == "mppi":
             self._mppi.reset()  # type: ignore[attr-defined]
 
-    def batch(self, ex: Any, ey: Any, eth: Any) -> tuple[Any, Any]:
+    def batch(
+        self, ex: FloatArray, ey: FloatArray, eth: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
         """Array path: numpy arrays in, arrays out."""
         if self.name not in LAWS:
             raise ValueError(f"law {self.name!r} is stateful and runs on the scalar path only; "

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-from ssmr_control.core._ops import SCALAR
+from ssmr_control.core._ops import SCALAR, Ops, Real
 
 __all__ = ["derivative", "rk4_step", "euler_step", "wheel_speeds", "icr_point", "INTEGRATORS"]
 
 
 def derivative(
-    x: Any, y: Any, theta: Any, v: Any, w: Any, x_icr: float, ops: Any = SCALAR
-) -> tuple[Any, Any, Any]:
+    x: Real, y: Real, theta: Real, v: Real, w: Real, x_icr: float, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real, Real]:
     """State derivative of eq. 2.
 
     ``X' = v cos(theta) + x_ICR w sin(theta)``, ``Y' = v sin(theta) - x_ICR w cos(theta)``,
@@ -26,16 +24,18 @@ def derivative(
 
 
 def euler_step(
-    x: Any, y: Any, theta: Any, v: Any, w: Any, x_icr: float, dt: float, ops: Any = SCALAR
-) -> tuple[Any, Any, Any]:
+    x: Real, y: Real, theta: Real, v: Real, w: Real, x_icr: float, dt: float,
+    ops: Ops[Real] = SCALAR,
+) -> tuple[Real, Real, Real]:
     """One explicit Euler step of eq. 2 with ``(v, w)`` held over ``dt`` [s]."""
     dx, dy, dth = derivative(x, y, theta, v, w, x_icr, ops)
     return x + dt * dx, y + dt * dy, theta + dt * dth
 
 
 def rk4_step(
-    x: Any, y: Any, theta: Any, v: Any, w: Any, x_icr: float, dt: float, ops: Any = SCALAR
-) -> tuple[Any, Any, Any]:
+    x: Real, y: Real, theta: Real, v: Real, w: Real, x_icr: float, dt: float,
+    ops: Ops[Real] = SCALAR,
+) -> tuple[Real, Real, Real]:
     """One classical Runge-Kutta step of eq. 2 with ``(v, w)`` held over ``dt`` [s].
 
     The input is a zero-order hold, as on the robot. Since the derivative does not depend on
@@ -64,12 +64,14 @@ def rk4_step(
 INTEGRATORS = {"rk4": rk4_step, "euler": euler_step}
 
 
-def wheel_speeds(v: Any, w: Any, c: float) -> tuple[Any, Any]:
+def wheel_speeds(v: Real, w: Real, c: float) -> tuple[Real, Real]:
     """Left and right track speeds, eq. 20: ``v_L = v - c w``, ``v_R = v + c w`` [m/s]."""
     return v - c * w, v + c * w
 
 
-def icr_point(x: Any, y: Any, theta: Any, x_icr: float, ops: Any = SCALAR) -> tuple[Any, Any]:
+def icr_point(
+    x: Real, y: Real, theta: Real, x_icr: float, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
     """The point P on the body axis at ``x_ICR``: ``P = (X + x_ICR cos, Y + x_ICR sin)``.
 
     From eq. 2, ``P' = v [cos(theta), sin(theta)]``: P moves like a unicycle.

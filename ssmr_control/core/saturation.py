@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-from ssmr_control.core._ops import SCALAR
+from ssmr_control.core._ops import SCALAR, Ops, Real
 
 __all__ = ["saturate", "lift_deadband", "in_rhombus", "SHRINK", "DEADBAND_MARGIN"]
 
@@ -13,7 +11,9 @@ __all__ = ["saturate", "lift_deadband", "in_rhombus", "SHRINK", "DEADBAND_MARGIN
 SHRINK = 1.0 - 1e-12
 
 
-def saturate(v: Any, w: Any, c: float, v_max: float, ops: Any = SCALAR) -> tuple[Any, Any, Any]:
+def saturate(
+    v: Real, w: Real, c: float, v_max: float, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real, Real]:
     """Algorithm 2: scale ``(v, w)`` so that both track speeds of eq. 20 are within ``v_max``.
 
     1. ``v_req = max(|v_L|, |v_R|) = |v| + c |w|`` [m/s];

@@ -7,9 +7,9 @@ serves floats and numpy arrays.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-from ssmr_control.core._ops import SCALAR, TWO_PI
+from ssmr_control.core._ops import SCALAR, TWO_PI, Ops, Real
 
 __all__ = [
     "Pose",
@@ -29,14 +29,15 @@ class Pose(NamedTuple):
     theta: float
 
 
-def wrap_angle(a: Any, ops: Any = SCALAR) -> Any:
+def wrap_angle(a: Real, ops: Ops[Real] = SCALAR) -> Real:
     """Wrap an angle [rad] to the half-open interval (-pi, pi]."""
     return a - TWO_PI * ops.ceil((a - math.pi) / TWO_PI)
 
 
 def target_frame_error(
-    x: Any, y: Any, theta: Any, xd: Any, yd: Any, thetad: Any, ops: Any = SCALAR
-) -> tuple[Any, Any, Any]:
+    x: Real, y: Real, theta: Real, xd: Real | float, yd: Real | float, thetad: Real | float,
+    ops: Ops[Real] = SCALAR,
+) -> tuple[Real, Real, Real]:
     """Express the robot pose in the target frame, eq. 10.
 
     Returns ``(X~, Y~, theta~)`` with ``theta~ = theta - theta_d`` wrapped to (-pi, pi]
@@ -49,7 +50,9 @@ def target_frame_error(
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(theta - thetad, ops)
 
 
-def signed_polar(x: Any, y: Any, theta: Any, ops: Any = SCALAR) -> tuple[Any, Any, Any]:
+def signed_polar(
+    x: Real, y: Real, theta: Real, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real, Real]:
     """Signed polar coordinates of eq. 3-4: ``(rho, phi, psi)``.
 
     - ``rho = sgn(X) * sqrt(X^2 + Y^2)`` [m], eq. 3;
@@ -67,7 +70,7 @@ def signed_polar(x: Any, y: Any, theta: Any, ops: Any = SCALAR) -> tuple[Any, An
     return rho, phi, phi - theta
 
 
-def sigma(ex: Any, ey: Any, eth: Any, ops: Any = SCALAR) -> Any:
+def sigma(ex: Real, ey: Real, eth: Real, ops: Ops[Real] = SCALAR) -> Real:
     """Error norm of Section 5.2: ``Sigma = sqrt(X~^2 + Y~^2 + theta~^2)``."""
     return ops.sqrt(ex * ex + ey * ey + eth * eth)
 
