@@ -125,7 +125,8 @@ def run_configs(
     while True:
         t = k * dt
         m: Measurement = plant.advance(t)
-        truth = m.ground_truth if getattr(m, "ground_truth", None) is not None else m.pose
+        ground_truth: Pose | None = getattr(m, "ground_truth", None)
+        truth = ground_truth if ground_truth is not None else m.pose
         out = None
         sensed = sensors(m)
         if sensed is not None:

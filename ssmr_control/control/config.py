@@ -299,8 +299,10 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
         if not str(values[name]).strip():
             raise ConfigError(f"{name} must not be empty")
     try:
-        box = (float(values[f"geofence_{k}"]) for k in ("x_min", "x_max", "y_min", "y_max"))
-        fence = Geofence(bool(values["geofence_enabled"]), *box,
+        x_min, x_max, y_min, y_max = (
+            float(values[f"geofence_{k}"]) for k in ("x_min", "x_max", "y_min", "y_max")
+        )
+        fence = Geofence(bool(values["geofence_enabled"]), x_min, x_max, y_min, y_max,
                          margin=float(values["geofence_margin"]))
     except GeofenceError as exc:
         raise ConfigError(str(exc)) from None
@@ -331,9 +333,12 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
     if plant not in ("kinematic", "mujoco"):
         raise ConfigError(f"plant must be 'kinematic' or 'mujoco', got {plant!r}")
     try:
-        mujoco = MujocoParams(**{n: (int(values[f"mujoco.{n}"]) if n == "seed" else
-                                     float(values[f"mujoco.{n}"]))
-                                 for n, *_ in _MUJOCO_SPECS if f"mujoco.{n}" in values})
+        # Keyword arguments of several types (an int seed, float settings).
+        settings: dict[str, Any] = {
+            n: int(values[f"mujoco.{n}"]) if n == "seed" else float(values[f"mujoco.{n}"])
+            for n, *_ in _MUJOCO_SPECS if f"mujoco.{n}" in values
+        }
+        mujoco = MujocoParams(**settings)
     except MujocoPlantError as exc:
         raise ConfigError(str(exc)) from None
     try:

@@ -18,7 +18,7 @@ from collections import deque
 from dataclasses import dataclass, fields, replace
 import math
 import random
-from typing import Mapping
+from typing import Any, Mapping
 
 from ssmr_control.core.transforms import Pose, wrap_angle
 from ssmr_control.sim.plant import CommandStage, Measurement, MeasurementStage, Quantize, with_pose
@@ -105,9 +105,10 @@ class FaultProfile:
                 kw[f.name] = max(a, b)
         return FaultProfile(**kw)
 
-    def with_settings(self, **kw: float) -> "FaultProfile":
-        """A copy with some settings changed (validated)."""
-        return replace(self, **kw)
+    def with_settings(self, **kw: float | bool) -> "FaultProfile":
+        """A copy with some settings changed (validated); ``quantize`` is a bool."""
+        changes: dict[str, Any] = kw  # float settings and the bool quantize, by name
+        return replace(self, **changes)
 
     def as_dict(self) -> dict[str, float | bool]:
         return {f.name: getattr(self, f.name) for f in fields(self)}

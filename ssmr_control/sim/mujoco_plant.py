@@ -114,7 +114,10 @@ def _model_path(params: MujocoParams) -> Path:
             raise MujocoPlantError(f"MuJoCo plant: model_file {p} does not exist")
         return p
     # importlib.resources, as ssmr_control.io.resources.package_file (sim may not import io)
-    p = Path(str(resources.files("ssmr_control").joinpath(*MODEL_FILE)))
+    model = resources.files("ssmr_control")
+    for part in MODEL_FILE:  # one name per joinpath: Python 3.10 takes no more
+        model = model.joinpath(part)
+    p = Path(str(model))
     if not p.is_file():
         raise MujocoPlantError(f"MuJoCo plant: packaged model not found at {p} "
                                "(is models/*.xml in setup.py package_data?)")
