@@ -72,13 +72,46 @@ def _colcon() -> list[str] | None:
     return [exe] if exe else None
 
 
+_FIND = ("from ssmr_control.io.resources import missions_dir, package_file;"
+         "print(missions_dir()); print(package_file('models', 'tb3_ssmr.xml'));"
+         "print(package_file('paper', 'report_template.md'))")
+
+
 @pytest.mark.skipif(_colcon() is None, reason="colcon is not installed (pip install colcon-ros); set SSMR_COLCON")
-def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
+@pytest.mark.parametrize("symlink", [False, True], ids=["copy", "symlink-install"])
+def test_colcon_build_gives_the_ros2_run_layout_and_finds_its_resources(tmp_path, symlink):
+    """``colcon build`` with and without ``--symlink-install``: the ``ros2 run`` layout, and
+    the package finds its missions and package data from the install tree, both with the
+    workspace sourced (ament index) and without (the install prefix from its own location)."""
     _source_copy(tmp_path)
-    p = subprocess.run([*_colcon(), "build", "--base-paths", "src"], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=300)
+    args = ["build", "--base-paths", "src"] + (["--symlink-install"] if symlink else [])
+    p = subprocess.run([*_colcon(), *args], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=300)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    _check_layout(tmp_path / "install" / PKG)
+    prefix = tmp_path / "install" / PKG
+    _check_layout(prefix)
+    site = prefix / "lib" / PY / "site-packages"
+    # ``python -S`` with the venv's site-packages on PYTHONPATH: the venv's libraries without
+    # its .pth files, so this checkout's editable install cannot shadow the workspace's.
+    venv_site = next(p for p in sys.path if p.endswith("site-packages"))
+    setup = tmp_path / "install" / "local_setup.sh"
+    runs = {  # sourced as a user does (colcon's PYTHONPATH and AMENT_PREFIX_PATH hooks) ...
+        "sourced": ["bash", "-c", f". {setup} && PYTHONPATH=$PYTHONPATH:{venv_site} "
+                                  f"{sys.executable} -S -c \"{_FIND}\""],
+    }
+    if not symlink:   # ... and not sourced: only the install's site-packages on the path
+        runs["plain"] = [sys.executable, "-S", "-c", _FIND]
+    for how, cmd in runs.items():
+        env = dict(os.environ, AMENT_PREFIX_PATH="",
+                   PYTHONPATH="" if how == "sourced" else f"{site}:{venv_site}")
+        q = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60,
+                           cwd=tmp_path)
+        assert q.returncode == 0, q.stderr
+        missions, model, template = (Path(x) for x in q.stdout.split())
+        assert (missions / "paper_case2.yaml").is_file() and model.is_file() and template.is_file()
+        # the workspace's package (installed, or symlinked to its src/), never this checkout
+        assert str(missions.resolve()).startswith(str(tmp_path)), (how, missions)
+        assert str(model.resolve()).startswith(str(tmp_path)), (how, model)
 
 
 def test_launch_file_compiles_and_imports_without_launch(tmp_path):
