@@ -4,8 +4,9 @@
                [--faults ...] [--json] [--plot FILE.png]
     ssmr fleet FLEET.yaml [...]
 
-The robots run in three processes whatever N is (one hosts every controller, one every
-fake robot, this one observes; :mod:`ssmr_control.orchestration.fleet`). With ``--robots``
+The robots run in a bounded number of processes whatever N is: K host every controller,
+K every fake robot (K = one per 50 robots, at most 4 and the cores, or ``--hosts``), this
+one observes (:mod:`ssmr_control.orchestration.fleet`). With ``--robots``
 the mission is repeated on a grid, each copy translated into its own cell
 (:func:`ssmr_control.io.fleet.grid_fleet`); a fleet file gives each robot's namespace, start
 and mission (:mod:`ssmr_control.io.fleet`). Prints per-robot status and metrics and a fleet
@@ -18,8 +19,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Any
 
 from ssmr_control.core.laws import LAW_NAMES
@@ -33,28 +34,36 @@ def _fmt(x: Any, spec: str = ".4g") -> str:
 
 def _text(summary: dict[str, Any], result: Any) -> str:
     lat = summary["latency_ms"]
-    lines = [f"{'robot':<12} {'state':<10} {'reached':>8} {'t_end [s]':>10} {'gamma_pos_max [m]':>18} "
-             f"{'latency p99 [ms]':>17}"]
+    lines = [
+        f"{'robot':<12} {'state':<10} {'reached':>8} {'t_end [s]':>10} {'gamma_pos_max [m]':>18} "
+        f"{'latency p99 [ms]':>17}"
+    ]
     import numpy as np
 
     for r in result.robots:
         m = r.metrics
         p99 = float(np.percentile(r.latency, 99)) * 1e3 if r.latency.size else None
-        lines.append(f"{r.namespace:<12} {r.state:<10} {m['reached']:>4}/{m['total']:<3} "
-                     f"{m['t_end']:>10.2f} {_fmt(m['gamma_pos_max']):>18} {_fmt(p99, '.1f'):>17}")
+        lines.append(
+            f"{r.namespace:<12} {r.state:<10} {m['reached']:>4}/{m['total']:<3} "
+            f"{m['t_end']:>10.2f} {_fmt(m['gamma_pos_max']):>18} {_fmt(p99, '.1f'):>17}"
+        )
     t = summary["t_end"]
     mode = "lock-step" if summary["lockstep"] else "real time"
+    k = summary["hosts"]
+    gmax = max((g for g in summary["gamma_pos_max"] if g is not None), default=None)
+    spread = _fmt(summary["t_end_spread"], ".3f")
+    rtf = _fmt(summary["real_time_factor"], ".2f")
     lines += [
-        f"fleet of {summary['robots']} over DDS ({mode}, hosts on {summary['executor']} executors): "
-        f"{summary['completed']}/{summary['robots']} completed",
-        f"  t_end               {min(t):.2f} .. {max(t):.2f} s (spread {_fmt(summary['t_end_spread'], '.3f')} s)",
-        f"  gamma_pos_max       <= {_fmt(max((g for g in summary['gamma_pos_max'] if g is not None), default=None))} m",
-        f"  command latency     p50 {_fmt(lat['p50'], '.2f')} ms, p99 {_fmt(lat['p99'], '.2f')} ms, "
-        f"max {_fmt(lat['max'], '.1f')} ms ({lat['samples']} commands)",
+        f"fleet of {summary['robots']} over DDS ({mode}, {k} + {k} hosts on "
+        f"{summary['executor']} executors): {summary['completed']}/{summary['robots']} completed",
+        f"  t_end               {min(t):.2f} .. {max(t):.2f} s (spread {spread} s)",
+        f"  gamma_pos_max       <= {_fmt(gmax)} m",
+        f"  command latency     p50 {_fmt(lat['p50'], '.2f')} ms, p99 {_fmt(lat['p99'], '.2f')} "
+        f"ms, max {_fmt(lat['max'], '.1f')} ms ({lat['samples']} commands)",
         f"  CPU per robot       {summary['cpu_s_per_robot']:.2f} s in all, "
-        f"{summary['cpu_s_per_robot_mission']:.2f} s during the missions (both hosts)",
-        f"  wall time           {summary['mission_wall_s']:.1f} s for the missions (real-time factor "
-        f"{_fmt(summary['real_time_factor'], '.2f')}), {summary['wall_s']:.1f} s in all",
+        f"{summary['cpu_s_per_robot_mission']:.2f} s during the missions (all hosts)",
+        f"  wall time           {summary['mission_wall_s']:.1f} s for the missions (real-time "
+        f"factor {rtf}), {summary['wall_s']:.1f} s in all",
     ]
     return "\n".join(lines)
 
@@ -67,7 +76,9 @@ def fleet(args: argparse.Namespace) -> int:
 
     if args.fleet_file is not None:
         if args.robots is not None or args.mission is not None or args.spacing is not None:
-            raise CliError("give either FLEET.yaml or --robots N --mission FILE [--spacing M], not both")
+            raise CliError(
+                "give either FLEET.yaml or --robots N --mission FILE [--spacing M], not both"
+            )
         try:
             fl = load_fleet(args.fleet_file)
         except FleetError as exc:
@@ -76,12 +87,17 @@ def fleet(args: argparse.Namespace) -> int:
         if args.robots is None or args.mission is None:
             raise CliError("give FLEET.yaml, or --robots N and --mission FILE")
         try:
-            fl = grid_fleet(load_mission(args.mission), args.robots,
-                            DEFAULT_SPACING if args.spacing is None else args.spacing)
+            fl = grid_fleet(
+                load_mission(args.mission),
+                args.robots,
+                DEFAULT_SPACING if args.spacing is None else args.spacing,
+            )
         except MissionError as exc:
             raise CliError(str(exc)) from None
         except FleetError as exc:
             raise CliError(f"--{exc}") from None
+    if not 0 <= args.hosts <= 16:
+        raise CliError(f"--hosts must be in 1..16 (0: automatic), got {args.hosts}")
     for name in ("timeout", "ready_timeout"):
         v = getattr(args, name)
         if v is not None and not (v > 0 and math.isfinite(v)):
@@ -96,17 +112,28 @@ def fleet(args: argparse.Namespace) -> int:
     except FaultConfigError as exc:
         msg = str(exc)
         raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
-    if not 0 <= args.fault_seed < 2 ** 31 - len(fl.robots):
+    if not 0 <= args.fault_seed < 2**31 - len(fl.robots):
         raise CliError(f"--fault-seed must be in [0, 2^31 - N), got {args.fault_seed}")
 
     from ssmr_control.orchestration.fleet import FleetError as RunError
     from ssmr_control.orchestration.fleet import FleetOptions, run_fleet
 
     opts = FleetOptions(
-        fleet=fl, law=args.law, plant=args.plant, lockstep=args.lockstep, faults=args.faults.strip(),
-        fault_seed=args.fault_seed, fault_file=args.fault_file, timeout=args.timeout,
-        ready_timeout=args.ready_timeout, controller_params=cparams, robot_params=rparams,
-        executor=args.executor or "", log_dir=args.log_dir)
+        fleet=fl,
+        law=args.law,
+        plant=args.plant,
+        lockstep=args.lockstep,
+        faults=args.faults.strip(),
+        fault_seed=args.fault_seed,
+        fault_file=args.fault_file,
+        timeout=args.timeout,
+        ready_timeout=args.ready_timeout,
+        controller_params=cparams,
+        robot_params=rparams,
+        executor=args.executor or "",
+        hosts=args.hosts,
+        log_dir=args.log_dir,
+    )
     say = (lambda s: print(s, file=sys.stderr)) if not args.json else None
     try:
         result = run_fleet(opts, say, bar=not args.json)
@@ -124,8 +151,11 @@ def fleet(args: argparse.Namespace) -> int:
         if args.plot is not None:
             print(f"  figure: {args.plot}")
     if result.completed < len(result.robots):
-        print(f"ssmr fleet: {len(result.robots) - result.completed} robot(s) did not complete; "
-              f"host logs in {result.log_dir}", file=sys.stderr)
+        print(
+            f"ssmr fleet: {len(result.robots) - result.completed} robot(s) did not complete; "
+            f"host logs in {result.log_dir}",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
@@ -134,36 +164,98 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``fleet``."""
     from ssmr_control.io.fleet import DEFAULT_SPACING, MAX_ROBOTS
 
-    p = sub.add_parser("fleet", help="run N namespaced robots (fake robot + controller) over DDS",
-                       description=__doc__.splitlines()[0],
-                       epilog="docs/fleet.md: the fleet file, the discovery server, scale.")
-    p.add_argument("fleet_file", nargs="?", type=Path, metavar="FLEET.yaml",
-                   help="robots with namespace, start and mission (instead of --robots/--mission)")
+    p = sub.add_parser(
+        "fleet",
+        help="run N namespaced robots (fake robot + controller) over DDS",
+        description=__doc__.splitlines()[0],
+        epilog="docs/fleet.md: the fleet file, the discovery server, scale.",
+    )
+    p.add_argument(
+        "fleet_file",
+        nargs="?",
+        type=Path,
+        metavar="FLEET.yaml",
+        help="robots with namespace, start and mission (instead of --robots/--mission)",
+    )
     p.add_argument("--robots", type=int, metavar="N", help=f"number of robots (1..{MAX_ROBOTS})")
-    p.add_argument("--mission", type=Path, metavar="FILE", help="mission YAML repeated for every robot")
-    p.add_argument("--spacing", type=float, metavar="M",
-                   help=f"clearance between the grid cells of neighbouring robots [m] "
-                        f"(default {DEFAULT_SPACING:g})")
-    p.add_argument("--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)")
-    p.add_argument("--plant", default="kinematic", choices=("kinematic", "mujoco"),
-                   help="fake robot plant (default kinematic; mujoco: docs/physics.md)")
-    p.add_argument("--lockstep", action="store_true",
-                   help="simulated time: each fake robot owns NS/clock and steps as its controller answers")
-    p.add_argument("--faults", default="", metavar="NAME[,NAME...]",
-                   help="fault profiles for every fake robot (docs/reliability.md); robot k uses "
-                        "seed --fault-seed + k")
-    p.add_argument("--fault-seed", type=int, default=0, help="seed of robot 0's random faults (default 0)")
-    p.add_argument("--fault-file", type=Path, metavar="FILE.yaml", help="YAML file of named fault profiles")
-    p.add_argument("--timeout", type=float, default=180.0, help="wall-time bound for the missions [s] (default 180)")
-    p.add_argument("--ready-timeout", type=float,
-                   help="wall time for every robot to be discovered [s] (default 30 + 0.5 per robot)")
-    p.add_argument("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
-                   help="extra parameter for every controller (repeatable)")
-    p.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
-                   help="extra parameter for every fake robot (repeatable)")
-    p.add_argument("--executor", choices=("events", "single"),
-                   help="the hosts' executor (default: the nodes' own, events)")
+    p.add_argument(
+        "--mission", type=Path, metavar="FILE", help="mission YAML repeated for every robot"
+    )
+    p.add_argument(
+        "--spacing",
+        type=float,
+        metavar="M",
+        help=f"clearance between the grid cells of neighbouring robots [m] "
+        f"(default {DEFAULT_SPACING:g})",
+    )
+    p.add_argument(
+        "--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)"
+    )
+    p.add_argument(
+        "--plant",
+        default="kinematic",
+        choices=("kinematic", "mujoco"),
+        help="fake robot plant (default kinematic; mujoco: docs/physics.md)",
+    )
+    p.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="simulated time: each fake robot owns NS/clock and steps as its controller answers",
+    )
+    p.add_argument(
+        "--faults",
+        default="",
+        metavar="NAME[,NAME...]",
+        help="fault profiles for every fake robot (docs/reliability.md); robot k uses "
+        "seed --fault-seed + k",
+    )
+    p.add_argument(
+        "--fault-seed", type=int, default=0, help="seed of robot 0's random faults (default 0)"
+    )
+    p.add_argument(
+        "--fault-file", type=Path, metavar="FILE.yaml", help="YAML file of named fault profiles"
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=180.0,
+        help="wall-time bound for the missions [s] (default 180)",
+    )
+    p.add_argument(
+        "--ready-timeout",
+        type=float,
+        help="wall time for every robot to be discovered [s] (default 30 + 0.5 per robot)",
+    )
+    p.add_argument(
+        "--controller-param",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="extra parameter for every controller (repeatable)",
+    )
+    p.add_argument(
+        "--robot-param",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="extra parameter for every fake robot (repeatable)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=("events", "single"),
+        help="the hosts' executor (default: the nodes' own, events)",
+    )
+    p.add_argument(
+        "--hosts",
+        type=int,
+        default=0,
+        metavar="K",
+        help="processes for the controllers, and as many for the fake robots "
+        "(default: one per 50 robots, at most 4 and the CPU cores)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", type=Path, metavar="FILE.png", help="draw every robot's path on one figure")
+    p.add_argument(
+        "--plot", type=Path, metavar="FILE.png", help="draw every robot's path on one figure"
+    )
     p.add_argument("--log-dir", type=Path, help="keep the hosts' logs, specs and missions here")
     p.set_defaults(func=fleet)

@@ -9,7 +9,7 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
 - ``bench`` (:mod:`.bench`): benchmarks;
 - ``discovery-server`` (:mod:`.discovery`): the Fast DDS discovery server;
-- ``fleet`` (:mod:`.fleet`): N namespaced robots over DDS in three processes;
+- ``fleet`` (:mod:`.fleet`): N namespaced robots over DDS in a bounded number of processes;
 - ``calibrate``, ``identify`` (:mod:`.calibrate`): slip calibration of a robot.
 """
 

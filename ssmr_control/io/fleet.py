@@ -25,10 +25,10 @@ into its cell: robot ``k`` is ``/tb3_k`` in row ``k // columns``, column ``k % c
 
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass, replace
+import math
 from pathlib import Path
+import re
 from typing import Any, Mapping, Sequence
 
 import yaml
@@ -38,8 +38,19 @@ from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission
 from ssmr_control.io.resources import missions_dir
 
-__all__ = ["FOOTPRINT_RADIUS", "MAX_ROBOTS", "DEFAULT_SPACING", "FleetError", "FleetRobot", "Fleet",
-           "shift_mission", "check_starts", "grid_fleet", "parse_fleet", "load_fleet"]
+__all__ = [
+    "FOOTPRINT_RADIUS",
+    "MAX_ROBOTS",
+    "DEFAULT_SPACING",
+    "FleetError",
+    "FleetRobot",
+    "Fleet",
+    "shift_mission",
+    "check_starts",
+    "grid_fleet",
+    "parse_fleet",
+    "load_fleet",
+]
 
 #: Radius of the circle around a TurtleBot3-SSMR's wheels and chassis [m] (wheel centres
 #: at +-0.055 m, +-0.1435 m from base_footprint, wheel radius 0.033 m: 0.17 m, rounded up).
@@ -77,30 +88,37 @@ class Fleet:
 
 def shift_mission(mission: Mission, dx: float, dy: float) -> Mission:
     """``mission`` translated by ``(dx, dy)`` [m]: way-points and start; headings unchanged."""
+
     def move(p: Pose) -> Pose:
         return Pose(p.x + dx, p.y + dy, p.theta)
 
-    return replace(mission, waypoints=tuple(move(w) for w in mission.waypoints),
-                   start=move(mission.start) if mission.start is not None else None)
+    return replace(
+        mission,
+        waypoints=tuple(move(w) for w in mission.waypoints),
+        start=move(mission.start) if mission.start is not None else None,
+    )
 
 
 def check_starts(robots: Sequence[FleetRobot], source: str) -> None:
     """FleetError naming the first two robots whose footprints overlap at the start
-    (centres closer than ``2 * FOOTPRINT_RADIUS``)."""
+    (centres closer than ``2 * FOOTPRINT_RADIUS``).
+    """
     limit = 2.0 * FOOTPRINT_RADIUS
     pts = [(r.start.x, r.start.y) for r in robots]
     order = sorted(range(len(pts)), key=lambda k: pts[k])
-    for a, i in enumerate(order):       # sweep along x: only neighbours within `limit`
-        for j in order[a + 1:]:
+    for a, i in enumerate(order):  # sweep along x: only neighbours within `limit`
+        for j in order[a + 1 :]:
             if pts[j][0] - pts[i][0] >= limit:
                 break
             d = math.hypot(pts[j][0] - pts[i][0], pts[j][1] - pts[i][1])
             if d < limit:
                 i0, j0 = sorted((i, j))
                 raise FleetError(
-                    f"{source}: robot {j0} ({robots[j0].namespace}): field 'start' is {d:.3f} m from "
-                    f"robot {i0} ({robots[i0].namespace}); robots closer than {limit:.2f} m "
-                    f"(twice the footprint radius {FOOTPRINT_RADIUS:g} m) would collide")
+                    f"{source}: robot {j0} ({robots[j0].namespace}): field 'start' is "
+                    f"{d:.3f} m from robot {i0} ({robots[i0].namespace}); robots closer than "
+                    f"{limit:.2f} m (twice the footprint radius {FOOTPRINT_RADIUS:g} m) "
+                    "would collide"
+                )
 
 
 def _extent(mission: Mission) -> tuple[float, float, float, float]:
@@ -109,8 +127,9 @@ def _extent(mission: Mission) -> tuple[float, float, float, float]:
     return min(xs), max(xs), min(ys), max(ys)
 
 
-def grid_fleet(mission: Mission, n: int, spacing: float = DEFAULT_SPACING,
-               prefix: str = "tb3") -> Fleet:
+def grid_fleet(
+    mission: Mission, n: int, spacing: float = DEFAULT_SPACING, prefix: str = "tb3"
+) -> Fleet:
     """``n`` copies of ``mission`` on a grid (see the module docstring); ``/PREFIX_k``.
 
     ``spacing``: the clearance between neighbouring cells [m]; at least twice the
@@ -119,8 +138,10 @@ def grid_fleet(mission: Mission, n: int, spacing: float = DEFAULT_SPACING,
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ROBOTS:
         raise FleetError(f"robots: expected an integer in 1..{MAX_ROBOTS}, got {n!r}")
     if not (math.isfinite(spacing) and spacing >= 2.0 * FOOTPRINT_RADIUS):
-        raise FleetError(f"spacing: {spacing!r} m is less than twice the footprint radius "
-                         f"({2.0 * FOOTPRINT_RADIUS:.2f} m); robots in neighbouring cells would collide")
+        raise FleetError(
+            f"spacing: {spacing!r} m is less than twice the footprint radius "
+            f"({2.0 * FOOTPRINT_RADIUS:.2f} m); robots in neighbouring cells would collide"
+        )
     x0, x1, y0, y1 = _extent(mission)
     cols = math.ceil(math.sqrt(n))
     cell_x, cell_y = (x1 - x0) + spacing, (y1 - y0) + spacing
@@ -144,7 +165,9 @@ def _fields(obj: Any, keys: Sequence[str], where: str) -> list[float]:
         raise FleetError(f"{where}: expected a mapping with {', '.join(keys)}, got {obj!r}")
     unknown = sorted(set(map(str, obj)) - set(keys))
     if unknown:
-        raise FleetError(f"{where}: unknown key(s) {', '.join(unknown)} (allowed: {', '.join(keys)})")
+        raise FleetError(
+            f"{where}: unknown key(s) {', '.join(unknown)} (allowed: {', '.join(keys)})"
+        )
     missing = [k for k in keys if k not in obj]
     if missing:
         raise FleetError(f"{where}: missing field '{missing[0]}'")
@@ -153,12 +176,19 @@ def _fields(obj: Any, keys: Sequence[str], where: str) -> list[float]:
 
 def _namespace(value: Any, where: str) -> str:
     if not isinstance(value, str) or not value.strip().strip("/"):
-        raise FleetError(f"{where}: field 'namespace' must be a non-empty string such as tb3_0, "
-                         f"got {value!r}")
+        raise FleetError(
+            f"{where}: field 'namespace' must be a non-empty string such as tb3_0, got {value!r}"
+        )
     tokens = value.strip().strip("/").split("/")
-    if any(not _NS_TOKEN.match(t) for t in tokens) or value.strip().endswith("/") and len(value) > 1:
-        raise FleetError(f"{where}: field 'namespace' {value!r} is not a valid ROS name: tokens "
-                         "are letters, digits and _, not starting with a digit, separated by '/'")
+    if (
+        any(not _NS_TOKEN.match(t) for t in tokens)
+        or value.strip().endswith("/")
+        and len(value) > 1
+    ):
+        raise FleetError(
+            f"{where}: field 'namespace' {value!r} is not a valid ROS name: tokens "
+            "are letters, digits and _, not starting with a digit, separated by '/'"
+        )
     return "/" + "/".join(tokens)
 
 
@@ -168,25 +198,35 @@ def _mission(value: Any, where: str, base: Path | None) -> Mission:
             p = Path(value)
             if not p.is_absolute():
                 here = (base or Path.cwd()) / p
-                p = here if here.exists() or not (missions_dir() / p).exists() else missions_dir() / p
+                p = (
+                    here
+                    if here.exists() or not (missions_dir() / p).exists()
+                    else missions_dir() / p
+                )
             return load_mission(p)
         if isinstance(value, Mapping):
             return parse_mission(value, f"{where}: field 'mission'")
     except MissionError as exc:
         raise FleetError(f"{where}: field 'mission': {exc}") from None
-    raise FleetError(f"{where}: field 'mission' must be a mission file name or a mission mapping, "
-                     f"got {value!r}")
+    raise FleetError(
+        f"{where}: field 'mission' must be a mission file name or a mission mapping, got {value!r}"
+    )
 
 
 def parse_fleet(data: Any, source: str = "<memory>", base: Path | None = None) -> Fleet:
     """Validate a fleet already parsed from YAML; relative mission files are looked up in
-    ``base`` (the fleet file's folder), else in the package's ``config/missions``."""
+    ``base`` (the fleet file's folder), else in the package's ``config/missions``.
+    """
     if not isinstance(data, Mapping):
-        raise FleetError(f"{source}: a fleet must be a mapping with 'robots', got {type(data).__name__}")
+        raise FleetError(
+            f"{source}: a fleet must be a mapping with 'robots', got {type(data).__name__}"
+        )
     unknown = sorted(set(map(str, data)) - _TOP_KEYS)
     if unknown:
-        raise FleetError(f"{source}: unknown key(s) {', '.join(unknown)} "
-                         f"(allowed: {', '.join(sorted(_TOP_KEYS))})")
+        raise FleetError(
+            f"{source}: unknown key(s) {', '.join(unknown)} "
+            f"(allowed: {', '.join(sorted(_TOP_KEYS))})"
+        )
     name = data.get("name", Path(source).stem if source != "<memory>" else "fleet")
     if not isinstance(name, str) or not name.strip():
         raise FleetError(f"{source}: field 'name' must be a non-empty string")
@@ -194,21 +234,27 @@ def parse_fleet(data: Any, source: str = "<memory>", base: Path | None = None) -
     if not isinstance(items, list) or not items:
         raise FleetError(f"{source}: field 'robots' must be a non-empty list of robots")
     if len(items) > MAX_ROBOTS:
-        raise FleetError(f"{source}: field 'robots' has {len(items)} entries; at most {MAX_ROBOTS}")
+        raise FleetError(
+            f"{source}: field 'robots' has {len(items)} entries; at most {MAX_ROBOTS}"
+        )
     robots: list[FleetRobot] = []
     seen: dict[str, int] = {}
     for i, item in enumerate(items):
         where = f"{source}: robot {i}"
         if not isinstance(item, Mapping):
-            raise FleetError(f"{where}: expected a mapping with namespace and mission, got {item!r}")
+            raise FleetError(
+                f"{where}: expected a mapping with namespace and mission, got {item!r}"
+            )
         if "namespace" not in item:
             raise FleetError(f"{where}: missing field 'namespace'")
         ns = _namespace(item["namespace"], where)
         where = f"{source}: robot {i} ({ns})"
         unknown = sorted(set(map(str, item)) - _ROBOT_KEYS)
         if unknown:
-            raise FleetError(f"{where}: unknown key(s) {', '.join(unknown)} "
-                             f"(allowed: {', '.join(sorted(_ROBOT_KEYS))})")
+            raise FleetError(
+                f"{where}: unknown key(s) {', '.join(unknown)} "
+                f"(allowed: {', '.join(sorted(_ROBOT_KEYS))})"
+            )
         if ns in seen:
             raise FleetError(f"{where}: field 'namespace' repeats robot {seen[ns]}'s")
         seen[ns] = i
@@ -218,8 +264,11 @@ def parse_fleet(data: Any, source: str = "<memory>", base: Path | None = None) -
         if item.get("offset") is not None:
             dx, dy = _fields(item["offset"], ("x", "y"), f"{where}: field 'offset'")
             mission = shift_mission(mission, dx, dy)
-        start = (Pose(*_fields(item["start"], ("x", "y", "theta"), f"{where}: field 'start'"))
-                 if item.get("start") is not None else mission.start_pose())
+        start = (
+            Pose(*_fields(item["start"], ("x", "y", "theta"), f"{where}: field 'start'"))
+            if item.get("start") is not None
+            else mission.start_pose()
+        )
         robots.append(FleetRobot(ns, start, mission))
     check_starts(robots, source)
     return Fleet(name.strip(), tuple(robots), source)

@@ -1,16 +1,21 @@
-"""A fleet over DDS: N namespaced robots (fake robot + controller) in three processes.
+"""A fleet over DDS: N namespaced robots (fake robot + controller), a bounded number of processes.
 
-Whatever N is, :func:`run_fleet` starts two children (:mod:`.procs`):
+Whatever N is, :func:`run_fleet` starts ``2 K`` children (:mod:`.procs`), ``K`` from
+:func:`auto_hosts` (one per 50 robots, at most 4 and the number of cores) or given:
 
-- one :mod:`~ssmr_control.ros.fleet_host` process with every
-  :class:`~ssmr_control.ros.controller.ControllerNode`, one per namespace, on one executor;
-- one with every :class:`~ssmr_control.ros.fake_robot.FakeRobotNode`;
+- ``K`` :mod:`~ssmr_control.ros.fleet_host` processes that each run their share of the
+  controller nodes (:class:`~ssmr_control.ros.controller.ControllerNode`), one per
+  namespace, on one executor;
+- ``K`` that each run their share of the fake robots
+  (:class:`~ssmr_control.ros.fake_robot.FakeRobotNode`);
 
 and this process observes with one :class:`~ssmr_control.ros.monitor.Monitor` per robot in
 one :class:`~.procs.Session`. The nodes are the classes that ``ros2 run`` starts, each with
 its namespace and its own parameters. One rclpy context is one DDS participant, so a fleet
-of any size is three participants, far below the ~32 that a participant finds under
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (:data:`~.discovery.PARTICIPANT_LIMIT`).
+of any size is ``2 K + 1`` participants (at most 9), below the ~32 that a participant finds
+under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (:data:`~.discovery.PARTICIPANT_LIMIT`).
+Several hosts of a kind matter because one Python process runs on one core at a time:
+fifty controllers in one process keep it busy most of the time, and their commands queue.
 
 Each robot's mission is written to a file in the log folder and loaded by its controller
 (``mission_file``, ``autostart:=false``, ``resume:=false``: a simulated fleet always starts
@@ -35,14 +40,14 @@ that answers it (joined on the odometry stamp; :func:`command_latencies`).
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 import math
 import os
+from pathlib import Path
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -60,8 +65,19 @@ from ssmr_control.orchestration.procs import (
     stop_all,
 )
 
-__all__ = ["FleetOptions", "FleetError", "RobotResult", "FleetResult", "run_fleet",
-           "command_latencies", "tap_record", "host_commands", "JSON_KEYS", "READY_TIMEOUT"]
+__all__ = [
+    "FleetOptions",
+    "FleetError",
+    "RobotResult",
+    "FleetResult",
+    "run_fleet",
+    "command_latencies",
+    "tap_record",
+    "host_commands",
+    "auto_hosts",
+    "JSON_KEYS",
+    "READY_TIMEOUT",
+]
 
 #: The keys every ``ssmr fleet --json`` object has (more follow them).
 JSON_KEYS = ("robots", "completed", "t_end", "gamma_pos_max", "wall_s", "cpu_s_per_robot")
@@ -71,6 +87,10 @@ READY_PER_ROBOT = 0.5
 #: How long the start services get to answer, together [s].
 START_TIMEOUT = 20.0
 _HOST = "ssmr_control.ros.fleet_host"
+#: Automatic host count: one host of each kind per this many robots, at most
+#: :data:`MAX_HOSTS` and the number of CPU cores (2 x hosts + 1 participants in all).
+ROBOTS_PER_HOST = 50
+MAX_HOSTS = 4
 #: The fake robots' RK4 step of eq. 2 [s] (the node's default is 1 ms): a command is held
 #: for a 50 ms period, over which RK4 at 10 ms stays within 1e-12 m of 1 ms, at a fifth of
 #: the CPU; ``--robot-param integration_dt:=...`` overrides it.
@@ -100,6 +120,8 @@ class FleetOptions:
         controller_params, robot_params: extra ``NAME:=VALUE`` for every controller / robot.
         executor: ``events`` or ``single`` for the hosts (``SSMR_EXECUTOR``); ``""``: the
             nodes' default (:func:`~ssmr_control.ros.spin.make_executor`).
+        hosts: processes of each kind (controllers, fake robots), robots dealt round robin;
+            0: :func:`auto_hosts`. One Python process runs on one core at a time.
         log_dir: the hosts' logs, specs, mission files and timing taps (default: temporary).
     """
 
@@ -115,6 +137,7 @@ class FleetOptions:
     controller_params: Sequence[str] = ()
     robot_params: Sequence[str] = ()
     executor: str = ""
+    hosts: int = 0
     log_dir: Path | None = None
 
 
@@ -160,8 +183,12 @@ class FleetResult:
         if lat.size == 0:
             return {"p50": None, "p99": None, "max": None, "samples": 0}
         p50, p99 = np.percentile(lat, [50, 99]) * 1e3
-        return {"p50": float(p50), "p99": float(p99), "max": float(lat.max() * 1e3),
-                "samples": int(lat.size)}
+        return {
+            "p50": float(p50),
+            "p99": float(p99),
+            "max": float(lat.max() * 1e3),
+            "samples": int(lat.size),
+        }
 
     def summary(self) -> dict[str, Any]:
         """The ``ssmr fleet --json`` object: :data:`JSON_KEYS` first, then details."""
@@ -171,16 +198,24 @@ class FleetResult:
         t_end = [float(r.metrics["t_end"]) for r in self.robots]
         done = [t for r, t in zip(self.robots, t_end) if r.metrics.get("completed")]
         return {
-            "robots": n, "completed": self.completed, "t_end": t_end,
+            "robots": n,
+            "completed": self.completed,
+            "t_end": t_end,
             "gamma_pos_max": [r.metrics.get("gamma_pos_max") for r in self.robots],
-            "wall_s": self.wall_s, "cpu_s_per_robot": hosts / max(n, 1),
+            "wall_s": self.wall_s,
+            "cpu_s_per_robot": hosts / max(n, 1),
             "cpu_s_per_robot_mission": hosts_mission / max(n, 1),
             "t_end_spread": (max(done) - min(done)) if done else None,
             "mission_wall_s": self.mission_wall_s,
-            "real_time_factor": (max(t_end) / self.mission_wall_s
-                                 if t_end and self.mission_wall_s > 0 else None),
-            "latency_ms": self.latency_ms(), "lockstep": self.lockstep, "executor": self.executor,
-            "cpu_s": self.cpu_s, "namespaces": [r.namespace for r in self.robots],
+            "real_time_factor": (
+                max(t_end) / self.mission_wall_s if t_end and self.mission_wall_s > 0 else None
+            ),
+            "latency_ms": self.latency_ms(),
+            "lockstep": self.lockstep,
+            "executor": self.executor,
+            "hosts": sum(1 for k in self.cpu_s if k.startswith("controller_host")),
+            "cpu_s": self.cpu_s,
+            "namespaces": [r.namespace for r in self.robots],
             "states": [r.state for r in self.robots],
         }
 
@@ -199,9 +234,18 @@ def _extra(params: Sequence[str]) -> list[str]:
     return [a for p in params for a in ("-p", p)]
 
 
+def auto_hosts(n: int) -> int:
+    """Hosts of each kind for ``n`` robots: ``ceil(n / ROBOTS_PER_HOST)``, at most
+    :data:`MAX_HOSTS` and the CPU cores; so the processes stay bounded whatever ``n``.
+    """
+    return max(1, min(math.ceil(n / ROBOTS_PER_HOST), MAX_HOSTS, os.cpu_count() or 1))
+
+
 def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
-    """Write the mission files and the two hosts' specs into ``log_dir``; the hosts' command
-    lines, controller host first (it is stopped first, so its final zeros reach the robots)."""
+    """Write the mission files and the hosts' specs into ``log_dir``; the hosts' command
+    lines by name (``controller_host_0``, ..., ``fake_robot_host_0``, ...), controller hosts
+    first (they are stopped first, so that their final zeros reach the robots).
+    """
     missions = log_dir / "missions"
     missions.mkdir(parents=True, exist_ok=True)
     ctrl, robot = [], []
@@ -210,12 +254,20 @@ def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
         mfile = missions / f"{ns.strip('/').replace('/', '__')}.yaml"
         mfile.write_text(dump_mission(r.mission), encoding="utf-8")
         clock = ["-r", f"/clock:={ns}/clock"] if opts.lockstep else []
-        c = [*_param("mission_file", str(mfile.resolve())), *_param("law", opts.law),
-             *_param("autostart", False), *_param("resume", False), *clock]
+        c = [
+            *_param("mission_file", str(mfile.resolve())),
+            *_param("law", opts.law),
+            *_param("autostart", False),
+            *_param("resume", False),
+            *clock,
+        ]
         if opts.lockstep:
             c += _param("use_sim_time", True)
-        f = [*_param("initial_pose", [float(r.start.x), float(r.start.y), float(r.start.theta)]),
-             *_param("integration_dt", INTEGRATION_DT), *clock]
+        f = [
+            *_param("initial_pose", [float(r.start.x), float(r.start.y), float(r.start.theta)]),
+            *_param("integration_dt", INTEGRATION_DT),
+            *clock,
+        ]
         if opts.lockstep:
             f += _param("lockstep", True)
         if opts.plant != "kinematic":
@@ -226,17 +278,28 @@ def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
             f += _param("fault_file", str(Path(opts.fault_file).resolve()))
         ctrl.append({"namespace": ns, "ros_args": c + _extra(opts.controller_params)})
         robot.append({"namespace": ns, "ros_args": f + _extra(opts.robot_params)})
+    k_hosts = max(1, min(opts.hosts or auto_hosts(len(ctrl)), len(ctrl)))
     out = {}
     for kind, robots in (("controller", ctrl), ("fake_robot", robot)):
-        spec = log_dir / f"{kind}_spec.json"
-        spec.write_text(json.dumps({"robots": robots}, indent=1), encoding="utf-8")
-        out[kind] = [sys.executable, "-m", _HOST, kind, "--spec", str(spec),
-                     "--results", str(log_dir / f"{kind}_taps.json")]
+        for h in range(k_hosts):
+            spec = log_dir / f"{kind}_spec_{h}.json"
+            spec.write_text(json.dumps({"robots": robots[h::k_hosts]}, indent=1), encoding="utf-8")
+            out[f"{kind}_host_{h}"] = [
+                sys.executable,
+                "-m",
+                _HOST,
+                kind,
+                "--spec",
+                str(spec),
+                "--results",
+                str(log_dir / f"{kind}_taps_{h}.json"),
+            ]
     return out
 
 
-def command_latencies(controller_rows: Sequence[Sequence[float]],
-                      robot_rows: Sequence[Sequence[float]]) -> np.ndarray:
+def command_latencies(
+    controller_rows: Sequence[Sequence[float]], robot_rows: Sequence[Sequence[float]]
+) -> np.ndarray:
     """Command latency [s] of each command sent while the mission ran: its publication
     (wall) minus the publication (wall) of the odometry sample it answers, matched on that
     sample's stamp.
@@ -259,12 +322,19 @@ def command_latencies(controller_rows: Sequence[Sequence[float]],
     return np.asarray(out, float)
 
 
-def tap_record(status: Sequence[dict[str, Any]], controller_rows: Sequence[Sequence[float]],
-               robot_rows: Sequence[Sequence[float]]) -> RunRecord:
+def tap_record(
+    status: Sequence[dict[str, Any]],
+    controller_rows: Sequence[Sequence[float]],
+    robot_rows: Sequence[Sequence[float]],
+) -> RunRecord:
     """A robot's :class:`RunRecord` from the hosts' taps (odometry and commands as
-    published) and the status its monitor received."""
-    return RunRecord(odom=[(r[0], r[2], r[3], r[4]) for r in robot_rows],
-                     cmd=[(r[3], r[4], r[5]) for r in controller_rows], status=list(status))
+    published) and the status its monitor received.
+    """
+    return RunRecord(
+        odom=[(r[0], r[2], r[3], r[4]) for r in robot_rows],
+        cmd=[(r[3], r[4], r[5]) for r in controller_rows],
+        status=list(status),
+    )
 
 
 def _executor_factory() -> Callable[[Any], Any]:
@@ -273,10 +343,11 @@ def _executor_factory() -> Callable[[Any], Any]:
             from rclpy.experimental import EventsExecutor
 
             return EventsExecutor(context=context)
-        except (ImportError, RuntimeError):   # pragma: no cover - older rclpy
+        except (ImportError, RuntimeError):  # pragma: no cover - older rclpy
             from rclpy.executors import SingleThreadedExecutor
 
             return SingleThreadedExecutor(context=context)
+
     return make
 
 
@@ -291,8 +362,12 @@ class _Observer:
         robots = list(fleet.robots)
 
         def factory(ns: str) -> Callable[[Any], Any]:
-            return lambda ctx: Monitor(context=ctx, namespace=ns, controller=f"{ns}/controller",
-                                       start_parameter_services=False)
+            return lambda ctx: Monitor(
+                context=ctx,
+                namespace=ns,
+                controller=f"{ns}/controller",
+                start_parameter_services=False,
+            )
 
         self.session = Session(factory(robots[0].namespace), executor=_executor_factory())
         try:
@@ -328,7 +403,8 @@ class _Observer:
     def drop_samples(self) -> None:
         """Unsubscribe every monitor from ``odom`` and ``cmd_vel`` (their status stays):
         once the robots are up, the hosts' taps record the samples, so that neither this
-        process deserializes every robot's messages nor the nodes send each one twice."""
+        process deserializes every robot's messages nor the nodes send each one twice.
+        """
         for m in self.monitors.values():
             for sub in list(m.subscriptions):
                 if sub.topic_name.rsplit("/", 1)[-1] in ("odom", "cmd_vel"):
@@ -341,7 +417,8 @@ class _Observer:
 def _fail_ready(obs: _Observer, timeout: float, log_dir: Path) -> FleetError:
     """The robots not ready, what each lacks, and the likely cause: which nodes this
     observer sees tells a participant not discovered at all from endpoints still being
-    matched (a loaded machine)."""
+    matched (a loaded machine).
+    """
     missing = obs.not_ready()
     shown = list(missing.items())[:5]
     more = f"; and {len(missing) - len(shown)} more robot(s)" if len(missing) > len(shown) else ""
@@ -351,8 +428,10 @@ def _fail_ready(obs: _Observer, timeout: float, log_dir: Path) -> FleetError:
     if not os.environ.get("ROS_DISCOVERY_SERVER"):
         monitor = next(iter(obs.monitors.values()))
         try:
-            seen = {ns.rstrip("/") + "/" + name for name, ns in monitor.get_node_names_and_namespaces()}
-        except Exception:   # a context already shut down: no count
+            seen = {
+                ns.rstrip("/") + "/" + name for name, ns in monitor.get_node_names_and_namespaces()
+            }
+        except Exception:  # a context already shut down: no count
             seen = set()
         lost = [ns for ns in missing if not {f"{ns}/controller", f"{ns}/fake_robot"} <= seen]
         try:
@@ -360,17 +439,22 @@ def _fail_ready(obs: _Observer, timeout: float, log_dir: Path) -> FleetError:
         except OSError:
             load = "?"
         if lost:
-            cause = (f"the nodes of {len(lost)} robot(s) are not seen at all ({', '.join(lost[:3])}"
-                     f"{', ...' if len(lost) > 3 else ''}): a host did not come up (see its log), or "
-                     + cause)
+            cause = (
+                f"the nodes of {len(lost)} robot(s) are not seen at all ({', '.join(lost[:3])}"
+                f"{', ...' if len(lost) > 3 else ''}): a host did not come up (see its log), or "
+                + cause
+            )
         else:
-            cause = (f"every node is seen but endpoints are still being matched: discovery is slow "
-                     f"on a loaded machine (load average {load} on {os.cpu_count()} cores); raise "
-                     f"--ready-timeout. Else " + cause)
+            cause = (
+                f"every node is seen but endpoints are still being matched: discovery is slow "
+                f"on a loaded machine (load average {load} on {os.cpu_count()} cores); raise "
+                f"--ready-timeout. Else " + cause
+            )
     return FleetError(
         f"{len(missing)} of {n} robot(s) not ready within {timeout:g} s: {what}{more}. "
-        f"Likely cause: {cause}. This fleet is 3 DDS participants (two hosts and this "
-        f"observer), far below the participant limit; host logs in {log_dir}")
+        f"Likely cause: {cause}. This fleet is {len(obs.session.children) + 1} DDS participants "
+        f"(the hosts and this observer), below the participant limit; host logs in {log_dir}"
+    )
 
 
 def _cpu(children: Sequence[Any]) -> dict[str, float]:
@@ -384,15 +468,20 @@ def _cpu(children: Sequence[Any]) -> dict[str, float]:
     return out
 
 
-def _load_taps(path: Path) -> dict[str, list[list[float]]]:
-    try:
-        return dict(json.loads(path.read_text(encoding="utf-8")).get("taps", {}))
-    except (OSError, ValueError):
-        return {}
+def _load_taps(paths: Sequence[Path]) -> dict[str, list[list[float]]]:
+    """The hosts' taps by namespace, merged over their result files."""
+    out: dict[str, list[list[float]]] = {}
+    for p in paths:
+        try:
+            out.update(json.loads(p.read_text(encoding="utf-8")).get("taps", {}))
+        except (OSError, ValueError):
+            continue
+    return out
 
 
-def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
-              bar: bool = False) -> FleetResult:
+def run_fleet(
+    opts: FleetOptions, progress: Callable[[str], None] | None = None, bar: bool = False
+) -> FleetResult:
     """Run the fleet over DDS (see the module docstring); FleetError if it cannot start.
 
     ``progress``: one-line messages; ``bar``: a tqdm bar of finished robots on stderr.
@@ -406,16 +495,19 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
     if opts.executor:
         env["SSMR_EXECUTOR"] = opts.executor
     executor = opts.executor or env.get("SSMR_EXECUTOR", "events")
-    ready_timeout = (opts.ready_timeout if opts.ready_timeout is not None
-                     else READY_TIMEOUT + READY_PER_ROBOT * n)
+    ready_timeout = (
+        opts.ready_timeout
+        if opts.ready_timeout is not None
+        else READY_TIMEOUT + READY_PER_ROBOT * n
+    )
     obs = _Observer(opts.fleet)
     session = obs.session
     children = session.children
     exit_codes: dict[str, int] = {}
     try:
-        for kind, argv in host_commands(opts, log_dir).items():
-            children.append(start_child(f"{kind}_host", argv, log_dir / f"{kind}_host.log", env=env))
-        say(f"{n} robot(s) in 2 host processes (logs in {log_dir})")
+        for name, argv in host_commands(opts, log_dir).items():
+            children.append(start_child(name, argv, log_dir / f"{name}.log", env=env))
+        say(f"{n} robot(s) in {len(children)} host processes (logs in {log_dir})")
         try:
             if not session.spin_until(lambda: not obs.not_ready(), ready_timeout, "coming up"):
                 raise _fail_ready(obs, ready_timeout, log_dir)
@@ -425,25 +517,37 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
 
             cpu0 = _cpu(children)
             t_run = time.monotonic()
-            futures = {ns: m.start_client.call_async(Trigger.Request())
-                       for ns, m in obs.monitors.items()}
-            if not session.spin_until(lambda: all(f.done() for f in futures.values()),
-                                      START_TIMEOUT, "starting the missions"):
+            futures = {
+                ns: m.start_client.call_async(Trigger.Request()) for ns, m in obs.monitors.items()
+            }
+            if not session.spin_until(
+                lambda: all(f.done() for f in futures.values()),
+                START_TIMEOUT,
+                "starting the missions",
+            ):
                 late = [ns for ns, f in futures.items() if not f.done()]
-                raise FleetError(f"{len(late)} start service(s) did not answer within "
-                                 f"{START_TIMEOUT:g} s: {', '.join(late[:5])}")
-            refused = {ns: (f.result().message if f.result() else "no answer")
-                       for ns, f in futures.items() if not (f.result() and f.result().success)}
+                raise FleetError(
+                    f"{len(late)} start service(s) did not answer within "
+                    f"{START_TIMEOUT:g} s: {', '.join(late[:5])}"
+                )
+            refused = {
+                ns: (f.result().message if f.result() else "no answer")
+                for ns, f in futures.items()
+                if not (f.result() and f.result().success)
+            }
             if refused:
-                raise FleetError("start refused: " + "; ".join(f"{ns}/controller/start: {why}"
-                                                               for ns, why in refused.items()))
+                raise FleetError(
+                    "start refused: "
+                    + "; ".join(f"{ns}/controller/start: {why}" for ns, why in refused.items())
+                )
             done: set[str] = set()
             tq = None
             if bar:
                 from tqdm import tqdm
 
-                tq = tqdm(total=n, desc="robots finished", unit="robot", file=sys.stderr,
-                          leave=False)
+                tq = tqdm(
+                    total=n, desc="robots finished", unit="robot", file=sys.stderr, leave=False
+                )
 
             def all_done() -> bool:
                 for ns in obs.monitors:
@@ -459,7 +563,7 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
                 if tq is not None:
                     tq.close()
             mission_wall = time.monotonic() - t_run
-            session.spin_for(0.3)       # the last samples in flight
+            session.spin_for(0.3)  # the last samples in flight
             cpu1 = _cpu(children)
         except ChildExited as exc:
             raise FleetError(str(exc)) from None
@@ -470,8 +574,8 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
             exit_codes = stop_all(children)
             children.clear()
         obs.close()
-    ctrl_taps = _load_taps(log_dir / "controller_taps.json")
-    robot_taps = _load_taps(log_dir / "fake_robot_taps.json")
+    ctrl_taps = _load_taps(sorted(log_dir.glob("controller_taps_*.json")))
+    robot_taps = _load_taps(sorted(log_dir.glob("fake_robot_taps_*.json")))
     c = ControlParams().c
     for p in opts.controller_params:
         if p.startswith("c:="):
@@ -482,10 +586,25 @@ def run_fleet(opts: FleetOptions, progress: Callable[[str], None] | None = None,
         ctrl_rows, robot_rows = ctrl_taps.get(ns, []), robot_taps.get(ns, [])
         rec = tap_record(obs.monitors[ns].record.status, ctrl_rows, robot_rows)
         st = obs.state(ns)
-        results.append(RobotResult(
-            ns, st if st in TERMINAL else "timeout",
-            run_metrics(rec, law=opts.law, mission=r.mission.name, waypoints=r.mission.waypoints, c=c),
-            rec, command_latencies(ctrl_rows, robot_rows)))
-    return FleetResult(results, opts.lockstep, time.monotonic() - t0, mission_wall,
-                       cpu1, {k: cpu1[k] - cpu0.get(k, 0.0) for k in cpu1}, executor, log_dir,
-                       exit_codes)
+        results.append(
+            RobotResult(
+                ns,
+                st if st in TERMINAL else "timeout",
+                run_metrics(
+                    rec, law=opts.law, mission=r.mission.name, waypoints=r.mission.waypoints, c=c
+                ),
+                rec,
+                command_latencies(ctrl_rows, robot_rows),
+            )
+        )
+    return FleetResult(
+        results,
+        opts.lockstep,
+        time.monotonic() - t0,
+        mission_wall,
+        cpu1,
+        {k: cpu1[k] - cpu0.get(k, 0.0) for k in cpu1},
+        executor,
+        log_dir,
+        exit_codes,
+    )

@@ -20,14 +20,19 @@ __all__ = ["plot_fleet", "plot_scale"]
 def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> Path:
     """The XY path of every robot of a :class:`~.fleet.FleetResult` (odometry between the
     start of its mission and its end), its way-points, start (circle) and end (cross);
-    robots that did not complete are drawn red and named."""
+    robots that did not complete are drawn red and named.
+    """
     import matplotlib.pyplot as plt
 
     from ssmr_control.plotting import COLORS, plot_waypoints, save
 
     by_ns = {r.namespace: r for r in fleet.robots}
-    xs = [r.start.x for r in fleet.robots] + [w.x for r in fleet.robots for w in r.mission.waypoints]
-    ys = [r.start.y for r in fleet.robots] + [w.y for r in fleet.robots for w in r.mission.waypoints]
+    xs = [r.start.x for r in fleet.robots] + [
+        w.x for r in fleet.robots for w in r.mission.waypoints
+    ]
+    ys = [r.start.y for r in fleet.robots] + [
+        w.y for r in fleet.robots for w in r.mission.waypoints
+    ]
     span_x, span_y = max(np.ptp(xs), 1.0), max(np.ptp(ys), 1.0)
     width = 11.0
     fig, ax = plt.subplots(figsize=(width, min(max(3.0, width * span_y / span_x + 1.0), 16.0)))
@@ -41,13 +46,31 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
         if s.x.size:
             ax.plot(s.x, s.y, "-", color=color, lw=1.0 if many else 1.6, label=label, zorder=3)
             ax.plot(s.x[-1], s.y[-1], "X", color=color, ms=4 if many else 7, zorder=6)
-        ax.plot(robot.start.x, robot.start.y, "o", color=color, mfc="white", ms=4 if many else 6,
-                mew=1.2, zorder=6)
+        ax.plot(
+            robot.start.x,
+            robot.start.y,
+            "o",
+            color=color,
+            mfc="white",
+            ms=4 if many else 6,
+            mew=1.2,
+            zorder=6,
+        )
         if not ok:
-            ax.annotate(f"{rr.namespace}: {rr.state}", (robot.start.x, robot.start.y),
-                        xytext=(4, -10), textcoords="offset points", fontsize=7, color="red")
-        plot_waypoints(ax, robot.mission.waypoints, numbers=not many,
-                       arrow_len=min(0.02 * max(span_x, span_y), 0.25))
+            ax.annotate(
+                f"{rr.namespace}: {rr.state}",
+                (robot.start.x, robot.start.y),
+                xytext=(4, -10),
+                textcoords="offset points",
+                fontsize=7,
+                color="red",
+            )
+        plot_waypoints(
+            ax,
+            robot.mission.waypoints,
+            numbers=not many,
+            arrow_len=min(0.02 * max(span_x, span_y), 0.25),
+        )
     handles, labels = ax.get_legend_handles_labels()
     keep = [(h, lab) for h, lab in zip(handles, labels) if lab != "way-points"][:12]
     if keep:
@@ -57,8 +80,12 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     done = sum(bool(r.metrics.get("completed")) for r in result.robots)
-    ax.set_title(title or f"{fleet.name}: {done}/{len(result.robots)} robots completed "
-                 f"({'lock-step' if result.lockstep else 'real time'})", fontsize=11)
+    ax.set_title(
+        title
+        or f"{fleet.name}: {done}/{len(result.robots)} robots completed "
+        f"({'lock-step' if result.lockstep else 'real time'})",
+        fontsize=11,
+    )
     fig.tight_layout()
     return save(fig, path)
 
@@ -85,16 +112,44 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
         for mode, xy in series(f"latency_{q}_ms").items():
             lat[f"{mode} {q}"] = xy
     panels = [
-        dict(series=series("", lambda r: 100.0 * r["completed"] / r["n"]), xlabel="robots N",
-             ylabel="completed [%]", title="completion", markers=True, ylim=(0, 105)),
-        dict(series=series("", lambda r: 100.0 * (r["t_end_max"] - r["t_end_min"]) / r["t_end_ref"]
-                           if r.get("t_end_ref") else None),
-             xlabel="robots N", ylabel="t_end spread [% of N = 1]", title="t_end spread",
-             markers=True, hlines=[(2.0, "2 %")]),
-        dict(series=series("cpu_s_per_robot_mission"), xlabel="robots N",
-             ylabel="CPU per robot during the mission [s]", title="CPU per robot", markers=True),
-        dict(series=lat, xlabel="robots N", ylabel="command latency [ms]",
-             title="odometry -> command latency", markers=True, logy=True,
-             hlines=[(20.0, "20 ms")]),
+        dict(
+            series=series("", lambda r: 100.0 * r["completed"] / r["n"]),
+            xlabel="robots N",
+            ylabel="completed [%]",
+            title="completion",
+            markers=True,
+            ylim=(0, 105),
+        ),
+        dict(
+            series=series(
+                "",
+                lambda r: (
+                    100.0 * (r["t_end_max"] - r["t_end_min"]) / r["t_end_ref"]
+                    if r.get("t_end_ref")
+                    else None
+                ),
+            ),
+            xlabel="robots N",
+            ylabel="t_end spread [% of N = 1]",
+            title="t_end spread",
+            markers=True,
+            hlines=[(2.0, "2 %")],
+        ),
+        dict(
+            series=series("cpu_s_per_robot_mission"),
+            xlabel="robots N",
+            ylabel="CPU per robot during the mission [s]",
+            title="CPU per robot",
+            markers=True,
+        ),
+        dict(
+            series=lat,
+            xlabel="robots N",
+            ylabel="command latency [ms]",
+            title="odometry -> command latency",
+            markers=True,
+            logy=True,
+            hlines=[(20.0, "20 ms")],
+        ),
     ]
     return figure_panels(path, panels, title=title)

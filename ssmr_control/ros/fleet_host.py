@@ -37,11 +37,11 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import signal
 import sys
 import threading
 import time
-from pathlib import Path
 from typing import Any, Callable, Sequence
 
 __all__ = ["KINDS", "ZERO_BUDGET", "load_spec", "build_nodes", "main"]
@@ -63,9 +63,14 @@ def load_spec(path: Path) -> list[dict[str, Any]]:
     if not isinstance(robots, list) or not robots:
         raise ValueError(f"{path}: expected {{'robots': [...]}} with at least one robot")
     for i, r in enumerate(robots):
-        if not (isinstance(r, dict) and isinstance(r.get("namespace"), str)
-                and isinstance(r.get("ros_args", []), list)):
-            raise ValueError(f"{path}: robot {i}: expected {{'namespace': str, 'ros_args': [str]}}")
+        if not (
+            isinstance(r, dict)
+            and isinstance(r.get("namespace"), str)
+            and isinstance(r.get("ros_args", []), list)
+        ):
+            raise ValueError(
+                f"{path}: robot {i}: expected {{'namespace': str, 'ros_args': [str]}}"
+            )
     return robots
 
 
@@ -96,7 +101,9 @@ def _tap_controller(node: Any, rows: list[list[float]]) -> None:
         if len(rows) < TAP_MAX:
             wall = time.time()
             v, w = twist_values(msg)
-            stamp = stamp_to_sec(msg.header.stamp) if isinstance(msg, TwistStamped) else node._now()
+            stamp = (
+                stamp_to_sec(msg.header.stamp) if isinstance(msg, TwistStamped) else node._now()
+            )
             rows.append([core.odom_stamp, wall, float(runner.state is State.RUNNING), stamp, v, w])
 
     pub.publish = tapped
@@ -120,8 +127,12 @@ def _tap_fake_robot(node: Any, rows: list[list[float]]) -> None:
     pub.publish = tapped
 
 
-def build_nodes(kind: str, robots: Sequence[dict[str, Any]], context: Any = None,
-                taps: dict[str, list[list[float]]] | None = None) -> list[Any]:
+def build_nodes(
+    kind: str,
+    robots: Sequence[dict[str, Any]],
+    context: Any = None,
+    taps: dict[str, list[list[float]]] | None = None,
+) -> list[Any]:
     """One node of ``kind`` per robot, in its namespace with its ROS arguments.
 
     ``taps``: filled with the timing rows by namespace (see the module docstring).
@@ -136,8 +147,11 @@ def build_nodes(kind: str, robots: Sequence[dict[str, Any]], context: Any = None
         for r in robots:
             ns = r["namespace"]
             try:
-                node = cls(context=context, namespace=ns or None,
-                           cli_args=["--ros-args", *map(str, r.get("ros_args", []))])
+                node = cls(
+                    context=context,
+                    namespace=ns or None,
+                    cli_args=["--ros-args", *map(str, r.get("ros_args", []))],
+                )
             except ConfigError as exc:
                 raise ConfigError(f"{ns or '/'}/{kind}: {exc}") from None
             nodes.append(node)
@@ -169,10 +183,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ssmr_control.control.config import ConfigError
     from ssmr_control.ros.spin import make_executor
 
-    ap = argparse.ArgumentParser(prog="python -m ssmr_control.ros.fleet_host",
-                                 description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m ssmr_control.ros.fleet_host", description=__doc__.splitlines()[0]
+    )
     ap.add_argument("kind", choices=KINDS)
-    ap.add_argument("--spec", type=Path, required=True, help="JSON: the robots and their ROS arguments")
+    ap.add_argument(
+        "--spec", type=Path, required=True, help="JSON: the robots and their ROS arguments"
+    )
     ap.add_argument("--results", type=Path, help="write the timing taps and CPU here at exit")
     a = ap.parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
@@ -194,8 +211,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor = make_executor()
         for n in nodes:
             executor.add_node(n)
-        print(f"fleet_host: {len(nodes)} {a.kind} node(s) on {type(executor).__name__}, built in "
-              f"{time.monotonic() - t0:.2f} s", flush=True)
+        print(
+            f"fleet_host: {len(nodes)} {a.kind} node(s) on {type(executor).__name__}, built in "
+            f"{time.monotonic() - t0:.2f} s",
+            flush=True,
+        )
         while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -206,15 +226,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         acked = _send_zeros(nodes, ZERO_BUDGET) if rclpy.ok() else 0
         if a.kind == "controller" and nodes:
-            print(f"fleet_host: final zero acknowledged by {acked}/{len(nodes)} robot(s)", flush=True)
+            print(
+                f"fleet_host: final zero acknowledged by {acked}/{len(nodes)} robot(s)", flush=True
+            )
         for n in nodes:
             if executor is not None:
                 executor.remove_node(n)
             n.destroy_node()
         rclpy.try_shutdown()
         if a.results is not None:
-            a.results.write_text(json.dumps({"kind": a.kind, "taps": taps,
-                                             "cpu_s": time.process_time()}))
+            a.results.write_text(
+                json.dumps({"kind": a.kind, "taps": taps, "cpu_s": time.process_time()})
+            )
     return rc
 
 
