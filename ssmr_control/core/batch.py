@@ -3,10 +3,10 @@
 The arithmetic is the scalar :func:`ssmr_control.core.sim.simulate` with one way-point
 (:func:`~ssmr_control.core.sim.simulate_posture`), written on numpy arrays: at each
 control step every robot samples its pose, computes eq. 10, the law and Algorithm 2 (the
-same functions with ``ops=ARRAY``; the optional dead-band lift in array form), stops once ``Sigma < tol`` (its pose is then frozen
-and ``t_end`` recorded), otherwise holds the command for ``control_dt`` while eq. 2 is
-integrated with ``dt``. Final poses, ``t_end``, ``tau`` and ``converged`` agree with the
-scalar simulator to rounding (tested to 1e-9).
+same functions with ``ops=ARRAY``; the optional dead-band lift in array form), stops once
+``Sigma < tol`` (its pose is then frozen and ``t_end`` recorded), otherwise holds the
+command for ``control_dt`` while eq. 2 is integrated with ``dt``. Final poses, ``t_end``,
+``tau`` and ``converged`` agree with the scalar simulator to rounding (tested to 1e-9).
 
 Memory is bounded: only per-robot summaries are kept (a few arrays of length N), robots
 that have stopped are dropped from the working set, and work proceeds in chunks of
@@ -17,16 +17,17 @@ numpy only; no ROS imports.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ssmr_control.core._ops import ARRAY
+from ssmr_control.core._ops import ARRAY, FloatArray
 from ssmr_control.core.laws import LAWS, Law
 from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
+from ssmr_control.core.params import ControlParams
 from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
@@ -175,7 +176,8 @@ def simulate_batch(
             (:attr:`BatchResult.hunting`).
     """
     if integrator not in INTEGRATORS:
-        raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+        raise ValueError(f"unknown integrator {integrator!r}; choose one of "
+                         f"{', '.join(INTEGRATORS)}")
     if law.params.terminal_radius > 0.0:
         raise ValueError("simulate_batch runs the posture law without the follower's final "
                          "alignment: terminal_radius must be 0 (use core.sim.simulate)")
@@ -220,8 +222,8 @@ def simulate_batch(
         robots = np.arange(n) if record_robots is None else np.asarray(record_robots, int).ravel()
         ks = np.arange(0, n_max, record_every)
         shape = (ks.size, robots.size)
-        rec = {"robots": robots, "ks": ks, "x": np.full(shape, np.nan), "y": np.full(shape, np.nan),
-               "theta": np.full(shape, np.nan), "sigma": np.full(shape, np.nan)}
+        rec = {"robots": robots, "ks": ks,
+               **{name: np.full(shape, np.nan) for name in ("x", "y", "theta", "sigma")}}
     with np.errstate(all="ignore"):
         for lo in range(0, n, chunk):
             _run_chunk(law, st, lo, min(n, lo + chunk), goal, tol, dt, n_sub, n_max, h,
@@ -249,7 +251,7 @@ def _run_chunk(
     gw = None if not gain_arrays else {k: a[lo:hi].copy() for k, a in gain_arrays.items()}
     fn = LAWS[law.name] if gw is not None else None
     hunt = hunting_radius is not None
-    r2 = float(hunting_radius) ** 2 if hunt else 0.0
+    r2 = 0.0 if hunting_radius is None else float(hunting_radius) ** 2  # [m^2]
     h_count = np.zeros(hi - lo, int)
     h_last = np.zeros(hi - lo)
     c, chi = p.c, p.chi
@@ -264,9 +266,11 @@ def _run_chunk(
     vmax_w = np.zeros(hi - lo)
     plen = np.zeros(hi - lo)
     px = py = None  # previous sample, for the path length
-    rmap = None
+    rmap: np.ndarray = np.empty(0, int)  # record column of each working robot, -1 if none
+    every = 0  # record every this many control samples
     if rec is not None:
-        # column in the record for each working robot, -1 if not recorded
+        assert record_every is not None, "a record is kept only with record_every"
+        every = record_every
         col = np.full(st.shape[0], -1)
         col[rec["robots"]] = np.arange(rec["robots"].size)
         rmap = col[idx]
@@ -279,7 +283,8 @@ def _run_chunk(
         if gw is None:
             v, w = law.batch(ex, ey, eth)
         else:
-            v, w = fn(ex, ey, eth, _Gains(p, gw), ARRAY)  # type: ignore[misc]
+            assert fn is not None  # set together with gw
+            v, w = fn(ex, ey, eth, _Gains(p, gw), ARRAY)
         v, w, _ = saturate(v, w, c * chi, p.v_max, ARRAY)
         w = w * chi  # the bridge's command (see follower._finish)
         if lift:
@@ -308,8 +313,8 @@ def _run_chunk(
             sw = np.where(w > 1e-9, 1.0, np.where(w < -1e-9, -1.0, 0.0))
             h_count += inside & (sw != 0.0) & (h_last != 0.0) & (sw != h_last)
             h_last = np.where(inside, np.where(sw != 0.0, sw, h_last), 0.0)
-        if rec is not None and k % record_every == 0:  # type: ignore[operator]
-            j = k // record_every  # type: ignore[operator]
+        if rec is not None and k % every == 0:
+            j = k // every
             m = rmap >= 0
             if m.any():
                 cols = rmap[m]
@@ -346,7 +351,7 @@ def _run_chunk(
                 h_count, h_last = h_count[keep], h_last[keep]
             if gw is not None:
                 gw = {kk: a[keep] for kk, a in gw.items()}
-            if rmap is not None:
+            if rec is not None:
                 rmap = rmap[keep]
             if idx.size == 0:
                 break
@@ -380,7 +385,7 @@ def _fill_record_tail(
     rec: dict[str, Any], cols: np.ndarray, x: np.ndarray, y: np.ndarray, th: np.ndarray, k: int,
     record_every: int | None,
 ) -> None:
-    """After a robot stops, repeat its final pose in the remaining record rows (sigma stays nan)."""
+    """After a robot stops, repeat its last pose in the remaining record rows (sigma stays nan)."""
     m = cols >= 0
     if not m.any() or record_every is None:
         return
@@ -394,9 +399,21 @@ def _fill_record_tail(
 
 
 class _Gains:
-    """The law's parameters with some gains replaced by per-robot arrays (the working set)."""
+    """The law's parameters with some gains replaced by per-robot arrays (the working set).
 
-    def __init__(self, base: Any, arrays: dict[str, np.ndarray]) -> None:
+    A :class:`~ssmr_control.core.laws.LawGains` of arrays: the gains named in ``arrays`` are
+    instance attributes, every other name is read from ``base``.
+    """
+
+    x_icr: float  # [m]
+    v_max: float  # [m/s]
+    k1: FloatArray | float  # [1/s], and the same for the other gains of GAIN_NAMES
+    k2: FloatArray | float
+    k_rho: FloatArray | float
+    k_alpha: FloatArray | float
+    k_beta: FloatArray | float
+
+    def __init__(self, base: ControlParams, arrays: dict[str, np.ndarray]) -> None:
         self._base = base
         self.__dict__.update(arrays)
 
@@ -404,7 +421,9 @@ class _Gains:
         return getattr(self._base, name)
 
 
-def _check_gains(gains: Mapping[str, Any] | None, n: int, law: Law) -> dict[str, np.ndarray] | None:
+def _check_gains(
+    gains: Mapping[str, Any] | None, n: int, law: Law
+) -> dict[str, np.ndarray] | None:
     """Per-robot gain arrays of length ``n``, checked (names, finiteness, > 0)."""
     if not gains:
         return None
@@ -426,18 +445,21 @@ def _parallel(
     kw: dict[str, Any], gain_arrays: dict[str, np.ndarray] | None = None,
 ) -> BatchResult:
     """Split the robots into blocks, simulate them in ``workers`` processes, concatenate."""
-    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
 
     n = st.shape[0]
     n_blocks = min(int(math.ceil(n / kw["chunk"])), 4 * workers)
     bounds = np.linspace(0, n, n_blocks + 1).astype(int)
     parts: list[BatchResult | None] = [None] * n_blocks
     ctx = multiprocessing.get_context("spawn")
+
+    def block_gains(a: int, b: int) -> dict[str, np.ndarray] | None:
+        return None if gain_arrays is None else {k: g[a:b] for k, g in gain_arrays.items()}
+
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futs = {
-            pool.submit(simulate_batch, law, st[a:b], goal, **kw,
-                        gains=None if gain_arrays is None else {k: g[a:b] for k, g in gain_arrays.items()}): i
+            pool.submit(simulate_batch, law, st[a:b], goal, **kw, gains=block_gains(a, b)): i
             for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))
         }
         from concurrent.futures import as_completed
@@ -451,10 +473,10 @@ def _parallel(
     first = done[0]
     cat = {name: np.concatenate([getattr(p, name) for p in done]) for name in _ARRAY_FIELDS}
     if first.hunting is not None:
-        cat["hunting"] = np.concatenate([p.hunting for p in done])  # type: ignore[misc]
+        cat["hunting"] = np.concatenate([p.hunting for p in done])
     return BatchResult(
-        law=first.law, start=st, goal=goal, tol=first.tol, dt=first.dt, control_dt=first.control_dt,
-        t_max=first.t_max, record=None, **cat,
+        law=first.law, start=st, goal=goal, tol=first.tol, dt=first.dt,
+        control_dt=first.control_dt, t_max=first.t_max, record=None, **cat,
     )
 
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Protocol, Sequence
+from typing import Protocol, Sequence, TypeVar
 
 from ssmr_control.core._ops import ARRAY, SCALAR, FloatArray, Ops, Real
 from ssmr_control.core.mppi import Mppi, MppiConfig
@@ -56,11 +56,40 @@ __all__ = [
 ]
 
 
+#: The value type of a law's gains: a float, or one value per robot of a batch.
+_G = TypeVar("_G", float, FloatArray, covariant=True)
+
+
+class LawGains(Protocol[_G]):
+    """The parameters a law reads: a :class:`ControlParams`, or the batch simulator's view
+    of one with some gains given per robot (``simulate_batch(gains=...)``).
+
+    ``x_icr`` [m] and ``v_max`` [m/s] are one value for every robot; the gains of eq. 14-17
+    (``k1``, ``k2``) and of the Lyapunov polar law (``k_rho``, ``k_alpha``, ``k_beta``)
+    [1/s] are a float or, on the batch path, one float per robot.
+    """
+
+    @property
+    def x_icr(self) -> float: ...
+    @property
+    def v_max(self) -> float: ...
+    @property
+    def k1(self) -> _G | float: ...
+    @property
+    def k2(self) -> _G | float: ...
+    @property
+    def k_rho(self) -> _G | float: ...
+    @property
+    def k_alpha(self) -> _G | float: ...
+    @property
+    def k_beta(self) -> _G | float: ...
+
+
 class LawFn(Protocol):
     """A posture law: ``(v [m/s], w [rad/s])`` from the target-frame error of eq. 10."""
 
     def __call__(
-        self, ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = ..., /
+        self, ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = ..., /
     ) -> tuple[Real, Real]: ...
 
 
@@ -77,7 +106,7 @@ GRACEFUL_ROTATE_FIRST = math.pi / 2.0
 
 
 def paper_law(
-    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+    ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real]:
     """Eq. 16-17 as printed, with ``psi + theta = phi`` (eq. 4).
 
@@ -112,8 +141,8 @@ def icr_error(ex: Real, ey: Real, c: Real, s: Real, x_icr: float) -> tuple[Real,
 
 
 def _lyapunov_polar(
-    px: Real, py: Real, th: Real, c: Real, s: Real, k_e: float, k_a: float, h: float,
-    ops: Ops[Real],
+    px: Real, py: Real, th: Real, c: Real, s: Real, k_e: Real | float, k_a: Real | float,
+    h: Real | float, ops: Ops[Real],
 ) -> tuple[Real, Real]:
     """Forward Lyapunov polar law for a unicycle at ``(px, py, th)`` going to the origin.
 
@@ -149,7 +178,7 @@ def _lyapunov_polar(
 
 
 def robust_law(
-    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+    ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real]:
     """Ours: bidirectional signed-polar Lyapunov law at the ICR point P.
 
@@ -181,7 +210,7 @@ def robust_law(
 
 
 def astolfi_law(
-    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+    ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real]:
     """Baseline: forward-only Aicardi/Astolfi polar law at the ICR point P.
 
@@ -195,7 +224,7 @@ def astolfi_law(
 
 
 def graceful_law(
-    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+    ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real]:
     """Baseline: Park-Kuipers smooth law at P, as in Nav2's graceful controller.
 
@@ -231,7 +260,7 @@ def graceful_law(
 
 
 def pure_pursuit_law(
-    ex: Real, ey: Real, eth: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+    ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real]:
     """Baseline: pure pursuit of P_d with rotate-in-place and a final rotation.
 
