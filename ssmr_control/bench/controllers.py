@@ -394,6 +394,9 @@ def summarise(result: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
             ]
             done = [c for c in cs if c["completed"]]
             ratios = _finite([c["t_ratio"] for c in done])
+            saturated = float(np.mean([c["saturated_fraction"] for c in cs])) if cs else math.nan
+            dw_dt = float(np.mean(_finite([c["mean_abs_dw_dt"] for c in cs]))) if cs else math.nan
+            p50 = float(np.median(_finite([c["step_p50_us"] for c in cs]))) if cs else math.nan
             out[plant][law] = {
                 "cells": len(cs),
                 "completed": len(done),
@@ -407,16 +410,10 @@ def summarise(result: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
                 "t_ratio_max": float(np.max(ratios)) if ratios else math.nan,
                 "hunting_max": max((c["hunting"] for c in cs), default=0),
                 "hunting_mean": float(np.mean([c["hunting"] for c in cs])) if cs else math.nan,
-                "saturated_mean": float(np.mean([c["saturated_fraction"] for c in cs]))
-                if cs
-                else math.nan,
-                "dw_dt_mean": float(np.mean(_finite([c["mean_abs_dw_dt"] for c in cs])))
-                if cs
-                else math.nan,
+                "saturated_mean": saturated,
+                "dw_dt_mean": dw_dt,
                 "gamma_max": max(_finite([c["gamma_pos_max"] for c in cs]), default=math.nan),
-                "step_p50_us": float(np.median(_finite([c["step_p50_us"] for c in cs])))
-                if cs
-                else math.nan,
+                "step_p50_us": p50,
                 "step_p99_us": max(_finite([c["step_p99_us"] for c in cs]), default=math.nan),
                 "step_wall_p99_us": max(
                     _finite([c.get("step_wall_p99_us", math.nan) for c in cs]), default=math.nan

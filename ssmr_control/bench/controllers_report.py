@@ -214,8 +214,7 @@ def _verdict(result: dict[str, Any]) -> list[str]:
             txt += (
                 f"Smoothness: mppi's mean |dω/dt| is {_f(m['dw_dt_mean'])} rad/s², "
                 f"{m['dw_dt_mean'] / max(others[smooth]['dw_dt_mean'], 1e-9):.0f}x that of the "
-                f"smoothest law "
-                f"({smooth}, {_f(others[smooth]['dw_dt_mean'], '.3f')}). "
+                f"smoothest law ({smooth}, {_f(others[smooth]['dw_dt_mean'], '.3f')}). "
             )
         txt += (
             "Laws with more than one ω sign change within 0.1 m of a goal in some cell: "
@@ -237,23 +236,18 @@ def _verdict(result: dict[str, Any]) -> list[str]:
             if n != "mppi" and math.isfinite(v["step_p50_us"])
         ]
         cheap_us = float(np.median(cheap)) if cheap else 1.0
+        mp = k["mppi"]
+        budget = "within" if mp["step_p99_us"] <= 10_000.0 else "over"
+        rate = result["control_rate_hz"]  # [Hz]
         lines.append(
-            f"- **Compute**: an mppi control step takes {_f(k['mppi']['step_p50_us'], '.0f')} µs "
-            f"of CPU at the "
-            f"median and {_f(k['mppi']['step_p99_us'], '.0f')} µs at the worst cell's p99 "
-            f"({result['plants'][0]} plant; wall-time p99 on this shared machine "
-            f"{_f(k['mppi'].get('step_wall_p99_us'), '.0f')} µs), "
+            f"- **Compute**: an mppi control step takes {_f(mp['step_p50_us'], '.0f')} µs "
+            f"of CPU at the median and {_f(mp['step_p99_us'], '.0f')} µs at the worst cell's "
+            f"p99 ({result['plants'][0]} plant; wall-time p99 on this shared machine "
+            f"{_f(mp.get('step_wall_p99_us'), '.0f')} µs), "
             f"against {_f(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the "
-            f"closed-form laws: "
-            f"about "
-            f"{k['mppi']['step_p50_us'] / max(cheap_us, 1e-9):.0f}x; "
-            + (
-                "the CPU p99 is within the 10 ms budget"
-                if k["mppi"]["step_p99_us"] <= 10_000.0
-                else "the CPU p99 is over the 10 ms budget"
-            )
-            + f" (the period at {result['control_rate_hz']:g} Hz is "
-              f"{1e3 / result['control_rate_hz']:g} ms)."
+            f"closed-form laws: about {mp['step_p50_us'] / max(cheap_us, 1e-9):.0f}x; "
+            f"the CPU p99 is {budget} the 10 ms budget "
+            f"(the period at {rate:g} Hz is {1e3 / rate:g} ms)."
         )
     return lines
 

@@ -10,8 +10,8 @@ that busy-waits would show close to 100 %.
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
+import tempfile
 from typing import Any
 
 from ssmr_control.core.transforms import Pose

@@ -13,8 +13,9 @@ sides read all of them.
   the metrics and the JSON.
 
 Each side is timed ``repeats`` times, alternating, and the best is kept (the bag is in the
-page cache for both; the modules of both sides are imported before timing). The whole command, in a fresh interpreter, is timed once as well (``cli_wall_s``):
-that includes Python start-up and imports.
+page cache for both; the modules of both sides are imported before timing). The whole
+command, in a fresh interpreter, is timed once as well (``cli_wall_s``): that includes
+Python start-up and imports.
 """
 
 from __future__ import annotations
@@ -22,11 +23,11 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+from pathlib import Path
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,8 @@ def write_bench_bag(path: Path, messages: int) -> int:
     Header = ts.types["std_msgs/msg/Header"]
     Time = ts.types["builtin_interfaces/msg/Time"]
     g = ts.types
+    Point = g["geometry_msgs/msg/Point"]
+    Quaternion = g["geometry_msgs/msg/Quaternion"]
     w_rate = SPEED / RADIUS
     cov = np.zeros(36)
     n = 0
@@ -66,9 +69,9 @@ def write_bench_bag(path: Path, messages: int) -> int:
                 header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_footprint",
                 pose=g["geometry_msgs/msg/PoseWithCovariance"](
                     pose=g["geometry_msgs/msg/Pose"](
-                        position=g["geometry_msgs/msg/Point"](x=RADIUS * math.cos(a), y=RADIUS * math.sin(a), z=0.0),
-                        orientation=g["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(th / 2),
-                                                                      w=math.cos(th / 2))),
+                        position=Point(x=RADIUS * math.cos(a), y=RADIUS * math.sin(a), z=0.0),
+                        orientation=Quaternion(x=0.0, y=0.0,
+                                               z=math.sin(th / 2), w=math.cos(th / 2))),
                     covariance=cov),
                 twist=g["geometry_msgs/msg/TwistWithCovariance"](
                     twist=g["geometry_msgs/msg/Twist"](
@@ -93,7 +96,8 @@ def _mission_file(directory: Path) -> Path:
     from ssmr_control.core.transforms import Pose
     from ssmr_control.io.mission import Mission, dump_mission
 
-    wps = tuple(Pose(RADIUS * math.cos(a), RADIUS * math.sin(a), a + math.pi / 2) for a in (0.5, 1.5, 2.5))
+    wps = tuple(Pose(RADIUS * math.cos(a), RADIUS * math.sin(a), a + math.pi / 2)
+                for a in (0.5, 1.5, 2.5))
     path = directory / "bench_eval_mission.yaml"
     path.write_text(dump_mission(Mission(name="bench_eval", waypoints=wps)), encoding="utf-8")
     return path
@@ -142,8 +146,8 @@ def bench_eval(messages: int = 100_000, repeats: int = 3, workdir: Path | None =
     import rosbags.highlevel  # noqa: F401
 
     from ssmr_control.cli import bags  # noqa: F401
-    from ssmr_control.io import bag_run  # noqa: F401
     from ssmr_control.evaluation import run as evaluation  # noqa: F401
+    from ssmr_control.io import bag_run  # noqa: F401
     with tempfile.TemporaryDirectory(prefix="ssmr_bench_eval_", dir=workdir) as tmp:
         d = Path(tmp)
         bag = d / "bench_bag"
@@ -164,8 +168,9 @@ def bench_eval(messages: int = 100_000, repeats: int = 3, workdir: Path | None =
         cli_s = None
         if cli:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "ssmr_control.cli.main", "eval", str(bag), "--json",
-                            "--mission", str(mission)], check=True, stdout=subprocess.DEVNULL)
+            cmd = [sys.executable, "-m", "ssmr_control.cli.main", "eval", str(bag), "--json",
+                   "--mission", str(mission)]
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
             cli_s = time.perf_counter() - t0
         bag_bytes = sum(f.stat().st_size for f in bag.iterdir())
     return {

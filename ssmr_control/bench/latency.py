@@ -26,12 +26,12 @@ phase that is fixed for a run and random between runs.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import math
+from pathlib import Path
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from ssmr_control.bench.stats import latency_summary

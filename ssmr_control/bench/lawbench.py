@@ -47,12 +47,13 @@ def time_per_call(fn: Callable[[int], Any], calls: int, repeats: int) -> float:
 def _poses(n: int, seed: int = 1) -> list[Any]:
     from ssmr_control.core.transforms import Pose
 
-    rng = random.Random(seed)
-    return [Pose(rng.uniform(-_BOX, _BOX), rng.uniform(-_BOX, _BOX), rng.uniform(-math.pi, math.pi))
-            for _ in range(n)]
+    u = random.Random(seed).uniform
+    return [Pose(u(-_BOX, _BOX), u(-_BOX, _BOX), u(-math.pi, math.pi)) for _ in range(n)]
 
 
-def bench_laws(calls: int = 20000, repeats: int = 5, laws: tuple[str, ...] | None = None) -> dict[str, Any]:
+def bench_laws(
+    calls: int = 20000, repeats: int = 5, laws: tuple[str, ...] | None = None
+) -> dict[str, Any]:
     """µs per call of each law at the three levels (see the module docstring)."""
     from ssmr_control.core.follower import WaypointFollower, posture_command
     from ssmr_control.core.laws import LAW_NAMES, make_law
@@ -71,37 +72,40 @@ def bench_laws(calls: int = 20000, repeats: int = 5, laws: tuple[str, ...] | Non
         follower = WaypointFollower([target], law, tolerance=0.1, goal_tolerance=1e-3)
         out[name] = {
             "law_us": time_per_call(lambda i: law(*errors[i & mask]), calls, repeats),
-            "posture_us": time_per_call(lambda i: posture_command(law, poses[i & mask], target), calls, repeats),
+            "posture_us": time_per_call(
+                lambda i: posture_command(law, poses[i & mask], target), calls, repeats),
             "step_us": time_per_call(lambda i: follower.step(poses[i & mask]), calls, repeats),
         }
     p = make_law("robust").params
     parts = {
-        "target_frame_error_us": time_per_call(lambda i: target_frame_error(*poses[i & mask], *target),
-                                               calls, repeats),
-        "saturate_us": time_per_call(lambda i: saturate(0.3, 2.0 * (i & 1) - 0.5, p.c, p.v_max), calls, repeats),
+        "target_frame_error_us": time_per_call(
+            lambda i: target_frame_error(*poses[i & mask], *target), calls, repeats),
+        "saturate_us": time_per_call(
+            lambda i: saturate(0.3, 2.0 * (i & 1) - 0.5, p.c, p.v_max), calls, repeats),
     }
     return {"calls": calls, "repeats": repeats, "laws": out, "parts": parts}
 
 
 def profile_step(law_name: str = "robust", calls: int = 20000, top: int = 8) -> dict[str, Any]:
-    """cProfile of ``calls`` follower steps: the top functions by own time, and numpy calls."""
+    """Profile ``calls`` follower steps (cProfile): top functions by own time, numpy calls."""
     from ssmr_control.core.follower import WaypointFollower
     from ssmr_control.core.laws import make_law
     from ssmr_control.core.transforms import Pose
 
     poses = _poses(1024)
     mask = len(poses) - 1
-    follower = WaypointFollower([Pose(*_TARGET)], make_law(law_name), tolerance=0.1, goal_tolerance=1e-3)
+    target = Pose(*_TARGET)
+    follower = WaypointFollower([target], make_law(law_name), tolerance=0.1, goal_tolerance=1e-3)
     prof = cProfile.Profile()
     prof.enable()
     for i in range(calls):
         follower.step(poses[i & mask])
     prof.disable()
-    st = pstats.Stats(prof)
-    total = sum(v[2] for v in st.stats.values()) or 1.0  # type: ignore[attr-defined]
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in stats.values()) or 1.0
     rows = []
     numpy_calls = 0
-    for (file, line, func), (cc, nc, tt, ct, callers) in st.stats.items():  # type: ignore[attr-defined]
+    for (file, line, func), (cc, nc, tt, ct, callers) in stats.items():
         where = f"{file.rsplit('/', 2)[-1] if '/' in file else file}:{line}({func})"
         if "numpy" in file:
             numpy_calls += nc

@@ -36,7 +36,8 @@ def start_poses(n: int, extent: float = 2.0, seed: int = 1) -> np.ndarray:
 
 
 def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str = "robust",
-              dt: float = 1e-3, tol: float = 1e-3, extent: float = 2.0, workers: int = 1) -> dict[str, Any]:
+              dt: float = 1e-3, tol: float = 1e-3, extent: float = 2.0,
+              workers: int = 1) -> dict[str, Any]:
     """Scalar vs batch robot-steps per second (see the module docstring)."""
     from ssmr_control.core.batch import simulate_batch
     from ssmr_control.core.laws import make_law
@@ -101,9 +102,11 @@ def _agreement(res: Any, ref: Any) -> dict[str, Any]:
     }
 
 
-def bench_region(grid: int = 112, thetas: int = 8, dts: Sequence[float] = (1e-2,), *, ref_dt: float | None = 1e-3,
-                 t_max: float = 60.0, law: str = "robust", extent: float = 4.0, workers: int = 2,
-                 tol: float = 1e-3) -> dict[str, Any]:
+def bench_region(
+    grid: int = 112, thetas: int = 8, dts: Sequence[float] = (1e-2,), *,
+    ref_dt: float | None = 1e-3, t_max: float = 60.0, law: str = "robust", extent: float = 4.0,
+    workers: int = 2, tol: float = 1e-3,
+) -> dict[str, Any]:
     """Wall time of the region map at each ``dt``, and agreement with ``ref_dt`` start by start."""
     from ssmr_control.core.laws import make_law
     from ssmr_control.sim.runs import run_region
@@ -112,8 +115,8 @@ def bench_region(grid: int = 112, thetas: int = 8, dts: Sequence[float] = (1e-2,
     runs: dict[float, tuple[Any, float]] = {}
     for dt in sorted(set([*dts, *([ref_dt] if ref_dt else [])]), reverse=True):
         t0 = time.perf_counter()
-        region = run_region(lw, grid=grid, thetas=thetas, extent=extent, tol=tol, dt=dt, t_max=t_max,
-                            workers=workers)
+        region = run_region(lw, grid=grid, thetas=thetas, extent=extent, tol=tol, dt=dt,
+                            t_max=t_max, workers=workers)
         runs[dt] = (region.result, time.perf_counter() - t0)
     ref = runs[ref_dt][0] if ref_dt else None
     rows = []

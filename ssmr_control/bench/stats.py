@@ -54,7 +54,8 @@ def machine() -> dict[str, object]:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:
         load = []
-    return {"cpu": model, "nproc": os.cpu_count(), "python": platform.python_version(), "loadavg": load}
+    return {"cpu": model, "nproc": os.cpu_count(), "python": platform.python_version(),
+            "loadavg": load}
 
 
 def finite_positive(x: object) -> bool:

@@ -23,8 +23,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Any, Callable
 
 from ssmr_control.cli.main import CliError
@@ -32,7 +32,8 @@ from ssmr_control.cli.main import CliError
 __all__ = ["register"]
 
 
-def _positive(name: str, kind: Callable[[str], Any] = float, low: float = 0.0, high: float = math.inf) -> Callable[[str], Any]:
+def _positive(name: str, kind: Callable[[str], Any] = float, low: float = 0.0,
+              high: float = math.inf) -> Callable[[str], Any]:
     def parse(text: str) -> Any:
         try:
             v = kind(text)
@@ -48,7 +49,8 @@ def _float_list(text: str) -> list[float]:
     try:
         vals = [float(t) for t in text.split(",") if t.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
     if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
         raise argparse.ArgumentTypeError(f"expected positive numbers, got {text!r}")
     return vals
@@ -65,7 +67,8 @@ def _clean(obj: Any) -> Any:
     return obj
 
 
-def _emit(args: argparse.Namespace, obj: dict[str, Any], text: Callable[[dict[str, Any]], str]) -> int:
+def _emit(args: argparse.Namespace, obj: dict[str, Any],
+          text: Callable[[dict[str, Any]], str]) -> int:
     obj.setdefault("machine", getattr(args, "machine_at_start", None))
     if args.json:
         print(json.dumps(_clean(obj)))
@@ -73,8 +76,12 @@ def _emit(args: argparse.Namespace, obj: dict[str, Any], text: Callable[[dict[st
         print(text(obj))
         m = obj["machine"]
         if m:
-            print(f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}")
+            print(_machine_line(m))
     return 0
+
+
+def _machine_line(m: dict[str, Any]) -> str:
+    return f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}"
 
 
 def _g(x: Any, fmt: str = ".3g") -> str:
@@ -89,8 +96,8 @@ def cmd_latency(args: argparse.Namespace) -> int:
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
-    opts = LatencyOptions(rate=args.rate, duration=args.duration, executor=args.executor, law=args.law,
-                          control_rate=args.control_rate, warmup=args.warmup,
+    opts = LatencyOptions(rate=args.rate, duration=args.duration, executor=args.executor,
+                          law=args.law, control_rate=args.control_rate, warmup=args.warmup,
                           driver_executor=args.driver_executor)
     raw: dict[str, list[float]] = {}
     try:
@@ -102,17 +109,22 @@ def cmd_latency(args: argparse.Namespace) -> int:
 
         curves = {"echo (bare rclpy)": raw["echo"],
                   f"controller (control_rate {r['control_rate']:g} Hz)": raw["controller"]}
-        plot_latency_cdf(args.plot, curves, f"odom -> cmd_vel over DDS at {args.rate:g} Hz, executor {args.executor}")
+        title = f"odom -> cmd_vel over DDS at {args.rate:g} Hz, executor {args.executor}"
+        plot_latency_cdf(args.plot, curves, title)
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"odom -> cmd_vel latency at {r['rate']:g} Hz, executor {r['executor']}, "
-                 f"{r['controller_node']} (control_rate {r['control_rate']:g} Hz), {r['duration_s']:g} s",
-                 f"  {'node':<17}{'p50 ms':>9}{'p99 ms':>9}{'max ms':>9}{'answered':>10}{'CPU %':>8}"]
+                 f"{r['controller_node']} (control_rate {r['control_rate']:g} Hz), "
+                 f"{r['duration_s']:g} s",
+                 f"  {'node':<17}{'p50 ms':>9}{'p99 ms':>9}{'max ms':>9}"
+                 f"{'answered':>10}{'CPU %':>8}"]
         for name in ("controller", "echo"):
             s = r[name]
             lines.append(f"  {name:<17}{_g(s['p50_ms'], '.3f'):>9}{_g(s['p99_ms'], '.3f'):>9}"
-                         f"{_g(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%{_g(s['cpu_percent'], '.1f'):>8}")
-        lines.append(f"  ratio p50 {_g(r['ratio_p50'], '.2f')}  p99 {_g(r['ratio_p99'], '.2f')}  (goal p50 <= 1.25)")
+                         f"{_g(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%"
+                         f"{_g(s['cpu_percent'], '.1f'):>8}")
+        lines.append(f"  ratio p50 {_g(r['ratio_p50'], '.2f')}  p99 {_g(r['ratio_p99'], '.2f')}"
+                     "  (goal p50 <= 1.25)")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -127,7 +139,8 @@ def cmd_cpu(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
     return _emit(args, r, lambda r: (
-        f"CPU over {r['duration_s']:g} s at {r['rate']:g} Hz (executor {r['executor']}), % of one core:\n"
+        f"CPU over {r['duration_s']:g} s at {r['rate']:g} Hz (executor {r['executor']}), "
+        "% of one core:\n"
         f"  controller  {_g(r['controller_cpu_percent'], '.2f')} %\n"
         f"  fake_robot  {_g(r['fake_robot_cpu_percent'], '.2f')} %\n"
         f"  (controller state at the end: {r['state']})"))
@@ -141,13 +154,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
-    r = bench_sim(args.n, args.t_sim, n_scalar=args.n_scalar, law=args.law, dt=args.dt, workers=args.workers)
+    r = bench_sim(args.n, args.t_sim, n_scalar=args.n_scalar, law=args.law, dt=args.dt,
+                  workers=args.workers)
     return _emit(args, r, lambda r: (
-        f"simulator, law {r['law']}, dt {r['dt_s']:g} s, t_sim {r['t_sim_s']:g} s (robot-control-steps per second)\n"
-        f"  scalar loop  {r['scalar_steps_per_s']:>12.4g}   ({r['n_scalar']} robots, {r['scalar_wall_s']:.2f} s)\n"
-        f"  batch        {r['batch_steps_per_s']:>12.4g}   ({r['n']} robots, {r['workers']} worker(s), "
-        f"{r['batch_wall_s']:.2f} s)\n"
-        f"  ratio        {r['ratio']:>12.1f} x   (goal >= 50; batch vs scalar on the shared poses: "
+        f"simulator, law {r['law']}, dt {r['dt_s']:g} s, t_sim {r['t_sim_s']:g} s "
+        "(robot-control-steps per second)\n"
+        f"  scalar loop  {r['scalar_steps_per_s']:>12.4g}   "
+        f"({r['n_scalar']} robots, {r['scalar_wall_s']:.2f} s)\n"
+        f"  batch        {r['batch_steps_per_s']:>12.4g}   "
+        f"({r['n']} robots, {r['workers']} worker(s), {r['batch_wall_s']:.2f} s)\n"
+        f"  ratio        {r['ratio']:>12.1f} x   "
+        "(goal >= 50; batch vs scalar on the shared poses: "
         f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"
         + (f"\n  ratio (CPU)  {r['ratio_cpu']:>12.1f} x   (process CPU time of each side)"
            if r.get("ratio_cpu") else "")))
@@ -157,15 +174,20 @@ def cmd_region(args: argparse.Namespace) -> int:
     from ssmr_control.bench.simbench import bench_region
 
     ref = None if args.ref_dt.lower() == "none" else _positive("--ref-dt")(args.ref_dt)
-    r = bench_region(args.grid, args.thetas, args.dts, ref_dt=ref, t_max=args.t_max, workers=args.workers)
+    r = bench_region(args.grid, args.thetas, args.dts, ref_dt=ref, t_max=args.t_max,
+                     workers=args.workers)
 
     def text(r: dict[str, Any]) -> str:
-        lines = [f"ssmr sim region: {r['n']} start poses ({r['grid']}^2 x {r['thetas']}), t_max {r['t_max_s']:g} s, "
-                 f"{r['workers']} worker(s); reference dt {r['ref_dt_s']}",
-                 f"  {'dt s':>8}{'wall s':>9}{'conv %':>8}{'flags differ':>14}{'|dtau| p99 s':>14}{'max s':>8}"]
+        lines = [f"ssmr sim region: {r['n']} start poses ({r['grid']}^2 x {r['thetas']}), "
+                 f"t_max {r['t_max_s']:g} s, {r['workers']} worker(s); "
+                 f"reference dt {r['ref_dt_s']}",
+                 f"  {'dt s':>8}{'wall s':>9}{'conv %':>8}{'flags differ':>14}"
+                 f"{'|dtau| p99 s':>14}{'max s':>8}"]
         for row in r["runs"]:
-            lines.append(f"  {row['dt_s']:>8g}{row['wall_s']:>9.1f}{100 * row['converged_fraction']:>8.2f}"
-                         f"{_g(row.get('converged_differ'), 'd'):>14}{_g(row.get('tau_abs_diff_p99_s')):>14}"
+            lines.append(f"  {row['dt_s']:>8g}{row['wall_s']:>9.1f}"
+                         f"{100 * row['converged_fraction']:>8.2f}"
+                         f"{_g(row.get('converged_differ'), 'd'):>14}"
+                         f"{_g(row.get('tau_abs_diff_p99_s')):>14}"
                          f"{_g(row.get('tau_abs_diff_max_s')):>8}")
         return "\n".join(lines)
     return _emit(args, r, text)
@@ -178,23 +200,28 @@ def cmd_laws(args: argparse.Namespace) -> int:
 
     r = bench_laws(args.calls, args.repeats)
     r["profile"] = profile_step("robust", args.calls)
-    r["stateful"] = {"mppi": bench_stateful("mppi", steps=args.mppi_steps, repeats=min(args.repeats, 3))}
+    mppi = bench_stateful("mppi", steps=args.mppi_steps, repeats=min(args.repeats, 3))
+    r["stateful"] = {"mppi": mppi}
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"scalar control step, µs per call (best of {r['repeats']} x {r['calls']})",
                  f"  {'law':<14}{'law':>8}{'+eq.10+Alg.2':>14}{'Alg.1 step':>12}"]
         for name, s in r["laws"].items():
-            lines.append(f"  {name:<14}{s['law_us']:>8.2f}{s['posture_us']:>14.2f}{s['step_us']:>12.2f}")
+            lines.append(f"  {name:<14}{s['law_us']:>8.2f}{s['posture_us']:>14.2f}"
+                         f"{s['step_us']:>12.2f}")
         lines.append(f"  parts: eq. 10 {r['parts']['target_frame_error_us']:.2f} µs, "
                      f"Algorithm 2 {r['parts']['saturate_us']:.2f} µs")
         p = r["profile"]
-        lines.append(f"  hot spots of one robust step (cProfile, numpy calls: {p['numpy_calls']}):")
+        lines.append("  hot spots of one robust step "
+                     f"(cProfile, numpy calls: {p['numpy_calls']}):")
         for h in p["hotspots"]:
             lines.append(f"    {100 * h['own_time_fraction']:5.1f} %  {h['function']}")
         for name, m in r["stateful"].items():
-            lines.append(f"  {name} (stateful, {m.get('samples')} samples, horizon {m.get('horizon_s')} s), "
-                         f"closed loop, {m['steps_timed']} steps: wall p50 {m['p50_us']:.0f} µs, "
-                         f"p99 {m['p99_us']:.0f} µs, max {m['max_us']:.0f} µs; CPU p50 {m['cpu_p50_us']:.0f} µs, "
+            lines.append(f"  {name} (stateful, {m.get('samples')} samples, "
+                         f"horizon {m.get('horizon_s')} s), closed loop, "
+                         f"{m['steps_timed']} steps: wall p50 {m['p50_us']:.0f} µs, "
+                         f"p99 {m['p99_us']:.0f} µs, max {m['max_us']:.0f} µs; "
+                         f"CPU p50 {m['cpu_p50_us']:.0f} µs, "
                          f"p99 {m['cpu_p99_us']:.0f} µs (goal p99 <= 10000)")
         return "\n".join(lines)
     return _emit(args, r, text)
@@ -212,9 +239,12 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return _emit(args, r, lambda r: (
         f"bag of {r['messages']} messages ({r['odom_messages']} odometry + as many cmd_vel, "
         f"{r['bag_bytes'] / 1e6:.1f} MB)\n"
-        f"  raw rosbags read+deserialise  {r['raw_msgs_per_s']:>10.4g} msg/s  ({r['raw_s']:.2f} s)\n"
-        f"  ssmr eval (in process)        {r['eval_msgs_per_s']:>10.4g} msg/s  ({r['eval_s']:.2f} s)\n"
-        f"  ratio {r['ratio']:.2f} (goal >= 0.5); ssmr eval as a command: {_g(r['cli_wall_s'], '.2f')} s"))
+        f"  raw rosbags read+deserialise  {r['raw_msgs_per_s']:>10.4g} msg/s  "
+        f"({r['raw_s']:.2f} s)\n"
+        f"  ssmr eval (in process)        {r['eval_msgs_per_s']:>10.4g} msg/s  "
+        f"({r['eval_s']:.2f} s)\n"
+        f"  ratio {r['ratio']:.2f} (goal >= 0.5); ssmr eval as a command: "
+        f"{_g(r['cli_wall_s'], '.2f')} s"))
 
 
 # -- lockstep --------------------------------------------------------------------------------
@@ -231,18 +261,22 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
     except MissionError as exc:
         raise CliError(str(exc)) from None
     try:
-        r = bench_lockstep(args.mission, law=args.law, timeout=args.timeout, realtime=args.realtime,
-                           compare=args.compare, executor=args.executor, plant=args.plant)
+        r = bench_lockstep(args.mission, law=args.law, timeout=args.timeout,
+                           realtime=args.realtime, compare=args.compare,
+                           executor=args.executor, plant=args.plant)
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
 
     def text(r: dict[str, Any]) -> str:
         lines = [f"mission {r['mission']} ({r['mode']}): sim time {_g(r['sim_time_s'], '.2f')} s, "
-                 f"wall {_g(r['wall_s'], '.2f')} s, RTF {_g(r['rtf'], '.2f')}, completed {r['completed']}"]
+                 f"wall {_g(r['wall_s'], '.2f')} s, RTF {_g(r['rtf'], '.2f')}, "
+                 f"completed {r['completed']}"]
         if "realtime" in r:
             rt = r["realtime"]
-            lines.append(f"  real time: sim {_g(rt['sim_time_s'], '.2f')} s, wall {_g(rt['wall_s'], '.2f')} s")
-            lines.append("  |lockstep - realtime|: " + ", ".join(f"{k} {_g(v)}" for k, v in r["metric_diff"].items()))
+            lines.append(f"  real time: sim {_g(rt['sim_time_s'], '.2f')} s, "
+                         f"wall {_g(rt['wall_s'], '.2f')} s")
+            diffs = ", ".join(f"{k} {_g(v)}" for k, v in r["metric_diff"].items())
+            lines.append("  |lockstep - realtime|: " + diffs)
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -250,9 +284,17 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
 # -- controllers -----------------------------------------------------------------------------
 
 def cmd_controllers(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.controllers import BENCH_LAWS, PLANTS, run_matrix, summarise, write_json
+    from ssmr_control.bench.controllers import (
+        BENCH_LAWS,
+        PLANTS,
+        run_matrix,
+        summarise,
+        write_json,
+    )
 
-    laws = [s.strip() for s in args.laws.split(",") if s.strip()] if args.laws else list(BENCH_LAWS)
+    laws = list(BENCH_LAWS)
+    if args.laws:
+        laws = [s.strip() for s in args.laws.split(",") if s.strip()]
     for law in laws:
         if law not in BENCH_LAWS:
             raise CliError(f"--laws: unknown law {law!r}; choose from {', '.join(BENCH_LAWS)}")
@@ -267,7 +309,8 @@ def cmd_controllers(args: argparse.Namespace) -> int:
     n_cells = len(laws) * len(scenarios(args.size, args.seed)) * len(plants or PLANTS)
     with tqdm(total=n_cells, desc="controller cells", unit="cell", file=sys.stderr,
               disable=args.no_progress) as bar:
-        r = run_matrix(laws, plants, args.size, seed=args.seed, workers=args.workers, progress=bar.update)
+        r = run_matrix(laws, plants, args.size, seed=args.seed, workers=args.workers,
+                       progress=bar.update)
     r["machine"] = args.machine_at_start
     if args.out is not None:
         write_json(r, args.out)
@@ -275,7 +318,8 @@ def cmd_controllers(args: argparse.Namespace) -> int:
         from ssmr_control.bench.controllers_report import write_doc
 
         cmd = "ssmr bench controllers " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else ""
-        write_doc(r, args.doc, command=cmd.strip() or "ssmr bench controllers", machine=args.machine_at_start)
+        write_doc(r, args.doc, command=cmd.strip() or "ssmr bench controllers",
+                  machine=args.machine_at_start)
     summary = summarise(r)
     if args.json:
         out = {k: v for k, v in r.items() if k != "cells"}
@@ -284,21 +328,22 @@ def cmd_controllers(args: argparse.Namespace) -> int:
         print(json.dumps(_clean(out)))
         return 0
 
-    lines = [f"controller benchmark ({r['size']}): {len(r['cells'])} cells, {r['workers']} worker(s), "
-             f"{r['wall_s']:.0f} s"]
+    lines = [f"controller benchmark ({r['size']}): {len(r['cells'])} cells, "
+             f"{r['workers']} worker(s), {r['wall_s']:.0f} s"]
     for plant, per in summary.items():
         lines.append(f"  {plant}:  {'law':<13}{'done':>7}{'mean t/t*':>11}{'max':>7}{'hunt':>6}"
                      f"{'|dw/dt|':>9}{'p50 us':>9}{'p99 us':>9}")
         for law, s in per.items():
             lines.append(f"  {'':<{len(plant) + 3}}{law:<13}{s['completed']:>3}/{s['cells']:<3}"
-                         f"{_g(s['t_ratio_mean'], '.2f'):>11}{_g(s['t_ratio_max'], '.2f'):>7}{s['hunting_max']:>6}"
-                         f"{_g(s['dw_dt_mean'], '.3f'):>9}{_g(s['step_p50_us'], '.0f'):>9}{_g(s['step_p99_us'], '.0f'):>9}")
+                         f"{_g(s['t_ratio_mean'], '.2f'):>11}{_g(s['t_ratio_max'], '.2f'):>7}"
+                         f"{s['hunting_max']:>6}{_g(s['dw_dt_mean'], '.3f'):>9}"
+                         f"{_g(s['step_p50_us'], '.0f'):>9}{_g(s['step_p99_us'], '.0f'):>9}")
     for p, why in r["skipped_plants"].items():
         lines.append(f"  plant {p} skipped: {why}")
     print("\n".join(lines))
     m = r["machine"]
     if m:
-        print(f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}")
+        print(_machine_line(m))
     return 0
 
 
@@ -319,21 +364,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``bench`` and its sub-commands."""
     from ssmr_control.bench.host import EXECUTORS
 
-    b = sub.add_parser("bench", help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
-                       description="Benchmarks of the loop, the simulator, the laws and the evaluator; "
-                                   "every ratio against a baseline measured in the same run.")
+    b = sub.add_parser("bench",
+                       help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
+                       description="Benchmarks of the loop, the simulator, the laws and the "
+                                   "evaluator; every ratio against a baseline measured in the "
+                                   "same run.")
     bs = b.add_subparsers(dest="bench", metavar="BENCH", required=True)
     ex_choices = ("default", *EXECUTORS)
 
-    p = bs.add_parser("latency", help="odom -> cmd_vel latency of the controller vs a bare rclpy echo",
-                      description="Drive the controller and a bare rclpy echo node with odometry at --rate "
-                                  "and measure header stamp -> receipt of the resulting cmd_vel.")
+    p = bs.add_parser("latency",
+                      help="odom -> cmd_vel latency of the controller vs a bare rclpy echo",
+                      description="Drive the controller and a bare rclpy echo node with "
+                                  "odometry at --rate and measure header stamp -> receipt of "
+                                  "the resulting cmd_vel.")
     p.add_argument("--rate", type=_positive("--rate", high=1000.0), required=True, metavar="HZ",
                    help="odometry rate [Hz] (e.g. 20 or 200)")
-    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=10.0, metavar="S",
-                   help="measured window per node [s] (default 10)")
+    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=10.0,
+                   metavar="S", help="measured window per node [s] (default 10)")
     p.add_argument("--executor", choices=ex_choices, default="default",
-                   help="executor of the node under test; default: the node's own main (SingleThreadedExecutor)")
+                   help="executor of the node under test; default: the node's own main "
+                        "(SingleThreadedExecutor)")
     p.add_argument("--control-rate", type=_positive("--control-rate", high=1000.0), metavar="HZ",
                    help="controller control_rate [Hz] (default: --rate)")
     p.add_argument("--law", default="robust", help="controller law (default robust)")
@@ -341,67 +391,89 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="unmeasured seconds after the first answer (default 1)")
     p.add_argument("--driver-executor", choices=("single", "events"), default="single",
                    help="the driver's own executor (default single)")
-    p.add_argument("--plot", type=Path, metavar="FILE.png", help="write the latency CDFs of both nodes")
+    p.add_argument("--plot", type=Path, metavar="FILE.png",
+                   help="write the latency CDFs of both nodes")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_latency))
 
     p = bs.add_parser("cpu", help="CPU use of the controller and the fake robot during a mission",
-                      description="CPU % of one core of each node, from /proc/PID/stat, while a mission runs.")
+                      description="CPU % of one core of each node, from /proc/PID/stat, while a "
+                                  "mission runs.")
     p.add_argument("--rate", type=_positive("--rate", high=1000.0), default=20.0, metavar="HZ",
                    help="control_rate and publish_rate [Hz] (default 20)")
-    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=20.0, metavar="S",
-                   help="measured window [s] (default 20)")
-    p.add_argument("--executor", choices=ex_choices, default="default", help="executor of both nodes")
+    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=20.0,
+                   metavar="S", help="measured window [s] (default 20)")
+    p.add_argument("--executor", choices=ex_choices, default="default",
+                   help="executor of both nodes")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_cpu))
 
     p = bs.add_parser("sim", help="batch simulator vs the scalar loop, robot-steps per second",
-                      description="The batch simulator and the scalar closed loop on the same start poses.")
-    p.add_argument("--n", type=_positive("--n", int, high=10_000_000), default=4096, help="robots (default 4096)")
+                      description="The batch simulator and the scalar closed loop on the same "
+                                  "start poses.")
+    p.add_argument("--n", type=_positive("--n", int, high=10_000_000), default=4096,
+                   help="robots (default 4096)")
     p.add_argument("--t-sim", type=_positive("--t-sim", high=3600.0), default=10.0, metavar="S",
                    help="simulated time per robot [s] (default 10)")
-    p.add_argument("--n-scalar", type=_positive("--n-scalar", int, high=10_000), default=8, metavar="M",
+    p.add_argument("--n-scalar", type=_positive("--n-scalar", int, high=10_000), default=8,
+                   metavar="M",
                    help="robots run by the scalar loop: the first M poses (default 8)")
-    p.add_argument("--dt", type=_positive("--dt", high=1.0), default=1e-3, help="step [s] (default 1e-3)")
+    p.add_argument("--dt", type=_positive("--dt", high=1.0), default=1e-3,
+                   help="step [s] (default 1e-3)")
     p.add_argument("--law", default="robust", help="law (default robust)")
     p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1,
                    help="batch processes (default 1: the same single core as the scalar loop)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_sim))
 
-    p = bs.add_parser("region", help="`ssmr sim region` wall time per dt and agreement with a reference dt",
-                      description="Time the region map at several dt and compare each start pose with --ref-dt.")
+    p = bs.add_parser("region",
+                      help="`ssmr sim region` wall time per dt and agreement with a reference dt",
+                      description="Time the region map at several dt and compare each start pose "
+                                  "with --ref-dt.")
     p.add_argument("--grid", type=_positive("--grid", int, high=2001), default=112,
                    help="N x N positions (default 112: 112^2 x 8 = 100352 starts)")
-    p.add_argument("--thetas", type=_positive("--thetas", int, high=360), default=8, help="headings (default 8)")
-    p.add_argument("--dts", type=_float_list, default=[1e-2], metavar="A,B", help="dt values [s] (default 1e-2)")
-    p.add_argument("--ref-dt", default="1e-3", metavar="D", help="reference dt [s], or none (default 1e-3)")
+    p.add_argument("--thetas", type=_positive("--thetas", int, high=360), default=8,
+                   help="headings (default 8)")
+    p.add_argument("--dts", type=_float_list, default=[1e-2], metavar="A,B",
+                   help="dt values [s] (default 1e-2)")
+    p.add_argument("--ref-dt", default="1e-3", metavar="D",
+                   help="reference dt [s], or none (default 1e-3)")
     p.add_argument("--t-max", type=_positive("--t-max", high=3600.0), default=60.0, metavar="S",
                    help="simulated time [s] (default 60)")
-    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=2, help="processes (default 2)")
+    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=2,
+                   help="processes (default 2)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_region))
 
-    p = bs.add_parser("laws", help="µs per control step of each law on the scalar path, with hot spots")
+    p = bs.add_parser("laws",
+                      help="µs per control step of each law on the scalar path, with hot spots")
     p.add_argument("--calls", type=_positive("--calls", int, high=10_000_000), default=20000,
                    help="calls per timing loop (default 20000)")
     p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=5,
                    help="timing loops; the best is kept (default 5)")
     p.add_argument("--mppi-steps", type=_positive("--mppi-steps", int, high=100_000), default=400,
-                   help="closed-loop steps per start pose for the mppi law's step percentiles (default 400)")
+                   help="closed-loop steps per start pose for the mppi law's step percentiles "
+                        "(default 400)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_laws))
 
-    p = bs.add_parser("controllers", help="every law x scenario x plant against the physical limit t*",
-                      description="The controller benchmark matrix through the nodes' DDS-free closed loop; "
-                                  "JSON and docs/controllers.md.")
+    p = bs.add_parser("controllers",
+                      help="every law x scenario x plant against the physical limit t*",
+                      description="The controller benchmark matrix through the nodes' DDS-free "
+                                  "closed loop; JSON and docs/controllers.md.")
     p.add_argument("--size", choices=("smoke", "full"), default="full",
-                   help="seeded missions: smoke 1+1, full 4+4 (plus the 5 Table 2 poses and 3 paper missions)")
-    p.add_argument("--laws", metavar="A,B", help="laws (default paper,robust,astolfi,graceful,pure_pursuit,mppi)")
-    p.add_argument("--plants", metavar="A,B", help="plants: kinematic, experiment, mujoco (default all that run here)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random missions and the faults (default 0)")
-    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1, help="processes (default 1)")
-    p.add_argument("--out", type=Path, metavar="FILE.json", help="write the result (no XY paths) as JSON")
+                   help="seeded missions: smoke 1+1, full 4+4 (plus the 5 Table 2 poses and 3 "
+                        "paper missions)")
+    p.add_argument("--laws", metavar="A,B",
+                   help="laws (default paper,robust,astolfi,graceful,pure_pursuit,mppi)")
+    p.add_argument("--plants", metavar="A,B",
+                   help="plants: kinematic, experiment, mujoco (default all that run here)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the random missions and the faults (default 0)")
+    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1,
+                   help="processes (default 1)")
+    p.add_argument("--out", type=Path, metavar="FILE.json",
+                   help="write the result (no XY paths) as JSON")
     p.add_argument("--doc", type=Path, metavar="FILE.md",
                    help="write the Markdown page, its figures (figures/ beside it) and FILE.json")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -409,25 +481,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run(cmd_controllers))
 
     p = bs.add_parser("eval", help="`ssmr eval` throughput vs a raw rosbags read of the same bag")
-    p.add_argument("--messages", type=_positive("--messages", int, high=10_000_000), default=100_000,
-                   help="odometry messages in the generated bag (as many cmd_vel are added; default 100000)")
+    p.add_argument("--messages", type=_positive("--messages", int, high=10_000_000),
+                   default=100_000,
+                   help="odometry messages in the generated bag (as many cmd_vel are added; "
+                        "default 100000)")
     p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=3,
                    help="timings of each side; the best is kept (default 3)")
-    p.add_argument("--no-cli", action="store_true", help="skip timing `ssmr eval` in a fresh interpreter")
+    p.add_argument("--no-cli", action="store_true",
+                   help="skip timing `ssmr eval` in a fresh interpreter")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_eval))
 
-    p = bs.add_parser("lockstep", help="a mission over DDS in lock-step sim time: wall time and RTF",
-                      description="Run a mission over DDS with the fake robot stepping the simulation "
-                                  "as fast as the controller answers (needs the fake robot's lock-step mode).")
+    p = bs.add_parser("lockstep",
+                      help="a mission over DDS in lock-step sim time: wall time and RTF",
+                      description="Run a mission over DDS with the fake robot stepping the "
+                                  "simulation as fast as the controller answers (needs the "
+                                  "fake robot's lock-step mode).")
     p.add_argument("--mission", type=Path, required=True, help="mission YAML")
     p.add_argument("--law", default="robust", help="controller law (default robust)")
-    p.add_argument("--timeout", type=_positive("--timeout", high=36000.0), default=300.0, metavar="S",
-                   help="wall-time bound per run [s] (default 300)")
+    p.add_argument("--timeout", type=_positive("--timeout", high=36000.0), default=300.0,
+                   metavar="S", help="wall-time bound per run [s] (default 300)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--realtime", action="store_true", help="only the real-time run (no lock-step needed)")
-    g.add_argument("--compare", action="store_true", help="lock-step and real time, with metric differences")
-    p.add_argument("--executor", choices=ex_choices, default="default", help="executor of both nodes")
+    g.add_argument("--realtime", action="store_true",
+                   help="only the real-time run (no lock-step needed)")
+    g.add_argument("--compare", action="store_true",
+                   help="lock-step and real time, with metric differences")
+    p.add_argument("--executor", choices=ex_choices, default="default",
+                   help="executor of both nodes")
     p.add_argument("--plant", choices=("kinematic", "mujoco"), default="kinematic",
                    help="fake robot plant (default kinematic; mujoco: physics, docs/physics.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
