@@ -27,7 +27,8 @@ setup(
     zip_safe=True,
     maintainer="ssmr_control developers",
     maintainer_email="ssmr-control@example.org",
-    description="Path following for skid-steering mobile robots (Ibrahim et al.), paper and robust laws.",
+    description=("Path following for skid-steering mobile robots (Ibrahim et al.): the paper's "
+                 "law, a robust law, baselines and MPPI; a MuJoCo robot; slip calibration."),
     license="Apache-2.0",
     python_requires=">=3.10",
     tests_require=["pytest"],

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ssmr_control.cli.main import main
-from ssmr_control.core import ControlParams, Pose, make_law, simulate, simulate_posture
+from ssmr_control.core import ControlParams, make_law, simulate, simulate_posture
 from ssmr_control.paper.hypotheses import VARIANTS, polar_identity_residuals, run_variant
 from ssmr_control.io.mission import load_mission
 from ssmr_control.paper.reproduction import gamma_switch

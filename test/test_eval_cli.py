@@ -27,7 +27,6 @@ simulation's own numbers or closed forms (a time shift, a parallel offset).
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np

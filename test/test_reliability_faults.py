@@ -141,8 +141,15 @@ def test_imu_bias_and_drift_show_on_the_imu_heading_only(robot):
     _set_faults(robot, faults="imu")
     h, rx = robot["h"], robot["rx"]
     h.spin_for(1.0)
-    (t_o, o), (t_i, i) = rx["odom"][-1], rx["imu"][-1]
-    assert o.header.stamp == i.header.stamp
+
+    def pair():   # the latest odometry sample with the IMU sample of the same stamp
+        imu = {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in rx["imu"]}
+        both = [(o, imu[k]) for _, o in rx["odom"]
+                if (k := (o.header.stamp.sec, o.header.stamp.nanosec)) in imu]
+        return both[-1] if both else None
+
+    assert h.spin_until(lambda: pair() is not None, 3.0), "no odom/imu pair with one stamp"
+    o, i = pair()
     q, p = o.pose.pose.orientation, i.orientation
     diff = yaw_from_quaternion(p.x, p.y, p.z, p.w) - yaw_from_quaternion(q.x, q.y, q.z, q.w)
     assert 0.01 < diff < 0.01 + 0.0005 * 5.0          # bias plus a drift counted from the change

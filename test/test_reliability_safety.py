@@ -154,7 +154,7 @@ def test_odometry_stamps_looping_back_reset_the_follower_and_are_reported(ctl):
 
 
 def test_a_loop_that_also_jumps_the_pose_back_is_accepted_at_once_not_as_a_jump(ctl):
-    h, st, cmd, robot = ctl["h"], ctl["st"], ctl["cmd"], ctl["robot"]
+    h, st, robot = ctl["h"], ctl["st"], ctl["robot"]
     robot.bag_k = 0
     try:
         h.spin_for(0.5)
@@ -174,7 +174,7 @@ def test_a_loop_that_also_jumps_the_pose_back_is_accepted_at_once_not_as_a_jump(
 
 
 def test_bad_values_are_rejected_counted_and_on_diagnostics(ctl):
-    h, st, cmd, robot, diag = ctl["h"], ctl["st"], ctl["cmd"], ctl["robot"], ctl["diag"]
+    h, cmd, robot, diag = ctl["h"], ctl["cmd"], ctl["robot"], ctl["diag"]
     nominal = _nominal(ctl)
     imu = Imu()
 
