@@ -13,7 +13,7 @@ export ROS_DOMAIN_ID ?= 23
 # (the test suite picks its own domain in test/conftest.py)
 export MPLBACKEND ?= Agg
 
-.PHONY: all venv test demo soak bags clean
+.PHONY: all venv lint test test-fast demo soak bags clean
 
 all: test
 
@@ -28,10 +28,20 @@ $(STAMP): requirements.txt setup.py | $(VPY)
 
 venv: $(STAMP)
 
-# DDS tests are timing-sensitive on 2 shared cores: a failed test is run once more (it must
-# pass on its own then); a real failure fails twice and stays red.
-test: $(STAMP)
-	$(VPY) -m pytest -q --reruns 1
+# The ament_flake8 / ament_pep257 equivalent (ruff.toml) on the package, pyflakes on the
+# tests, and mypy on the pure layers (setup.cfg [mypy]).
+lint: $(STAMP)
+	$(VENV)/bin/ruff check ssmr_control launch setup.py
+	$(VENV)/bin/ruff check --select F test
+	$(VENV)/bin/mypy
+
+# Lint, then every test once: no reruns (a flaky test is a bug to fix, not to retry).
+test: lint
+	$(VPY) -m pytest -q
+
+# The tests that start no DDS process (about a minute).
+test-fast: $(STAMP)
+	$(VPY) -m pytest -q -m "not dds"
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
