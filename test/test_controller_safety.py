@@ -10,10 +10,12 @@ the robust law then commands the speed limit straight ahead, ``(v_max, 0)`` (the
 is dead ahead: no bearing error, the rhombus lets the full v_max through at w = 0). Any
 other command has a reason, which the tests name.
 
-Staleness is measured by receipt on the controller's clock. The last sample before a gap
-is published after the clock of the previous tick, but DDS may deliver the clock message
-and the sample of two topics in either order, so its receipt time is one of two ticks;
-the tests that depend on it allow exactly those two.
+Staleness is measured by receipt on the controller's clock. The tests that time it send
+odometry stamped far in the past (a robot whose clock is behind): such a sample is not
+ahead of the clock, so every command is the control timer's, at its tick, and the command
+of tick k shows that the controller's clock has reached k. A sample sent after it and
+before ``/clock`` of tick k + 1 is taken at the clock of k or of k + 1 (two topics, either
+order): the tests allow exactly those two ticks.
 """
 
 from __future__ import annotations
@@ -39,6 +41,15 @@ FAR = (3.0, 0.0, 0.0)
 ODOM_TIMEOUT = 0.52
 #: Stamps this far in the past: a robot whose clock is not synchronised [ns].
 OLD = -100_000_000_000
+
+
+@pytest.fixture(autouse=True)
+def _single_threaded_executor(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The controllers here run the single-threaded executor. With rclpy's EventsExecutor (the
+    nodes' default) a sim-time timer tick is sometimes never run: about one controller in
+    ten, two or three ticks after the first /clock, misses the command of that tick (the
+    next tick comes). The tests count commands per tick, so they would fail on it."""
+    monkeypatch.setenv("SSMR_EXECUTOR", "single")
 
 
 class Node:
@@ -129,19 +140,20 @@ def test_an_all_nan_stream_gives_exactly_zero_commands(node_factory) -> None:
 
 def test_nan_after_valid_odometry_gives_zero_from_the_timeout_on(node_factory) -> None:
     n = node_factory()
-    valid = n.sim.run(10, pose=(0.0, 0.0, 0.0))
+    kw = dict(stamp_offset_ns=OLD)           # timer-answered: see the module docstring
+    n.sim.tick((0.0, 0.0, 0.0), **kw)
+    valid = n.sim.run(10, pose=(0.0, 0.0, 0.0), **kw)
     assert all(_ahead(v, w) for v, w in valid), valid
-    k_last = n.sim.k                       # the last valid sample, stamped at this tick
+    k_last = n.sim.k                       # the last valid sample, sent for this tick
     cmds = n.sim.run(30, pose=NAN_POSE)
     first_zero = next(i for i, c in enumerate(cmds) if _zero(*c)) + 1       # ticks after k_last
-    # received one or two ticks before its stamp (see the module docstring); zero at the first
-    # tick whose age exceeds ODOM_TIMEOUT = 10.4 ticks
-    assert first_zero in (9, 10), first_zero
+    # taken at the clock of its tick or of the one before; ODOM_TIMEOUT is 10.4 ticks
+    assert first_zero in (10, 11), first_zero
     assert all(_ahead(*c) for c in cmds[: first_zero - 1]), cmds
     assert all(_zero(*c) for c in cmds[first_zero - 1:]), "a non-zero command from NaN odometry"
     assert n.st.last["stale"] is True and n.st.last["state"] == "running"
     _one_command_per_tick(n.sim)
-    assert k_last == 9
+    assert k_last == 10
 
 
 def test_odometry_with_old_stamps_is_used_staleness_is_by_receipt(node_factory) -> None:
