@@ -78,6 +78,9 @@ PATH_STEP = 0.01
 PATH_TURN = 0.02
 #: At most this many poses in ~/path (the oldest are dropped).
 PATH_MAX = 20000
+#: With a matched subscriber and odometry publisher, the graph is read every this many
+#: GRAPH_PERIODs (a subscriber of another type beside them is reported within 2 s).
+GRAPH_FULL_EVERY = 4
 #: How long a shutdown waits for the final zero command to be acknowledged [s].
 ZERO_ACK_TIMEOUT = 1.0
 
@@ -123,6 +126,7 @@ class ControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._graph_health = GraphHealth()
         self._graph_findings: list[Finding] = []
+        self._graph_tick = 0
         self._motion = MotionWatch(cfg.stall_timeout)
         self._excursion: Finding | None = None
         self._board = HealthBoard()
@@ -317,14 +321,24 @@ class ControllerNode(Node):
                     for i in infos]
         cmd_topic, odom_topic = self._cmd_pub.topic_name, self._odom_sub.topic_name
         core = self._core
-        odom_publishers = endpoints(self.get_publishers_info_by_topic(odom_topic))
-        # The whole graph only names other odometry topics when none is published here: it
-        # grows with the graph (fifty controllers in one process spent 12 % of it there).
+        cmd_type = TWIST_STAMPED if self._cfg.use_stamped_cmd_vel else TWIST
+        # A subscriber and an odometry publisher matched (so of our types): the graph, whose
+        # reads cost about 0.5 ms each in a busy process (fifty controllers in one process
+        # spent 13 % of a core on them), is read only every GRAPH_FULL_EVERY periods, for a
+        # subscriber of another type beside the matched one. Else it is read every period.
+        n_sub, n_pub = self._cmd_pub.get_subscription_count(), self._odom_sub.get_publisher_count()
+        self._graph_tick += 1
+        if n_sub and n_pub and self._graph_tick % GRAPH_FULL_EVERY:
+            cmd_subscriptions = [("(matched)", cmd_type)] * n_sub
+            odom_publishers = [("(matched)", ODOMETRY)] * n_pub
+        else:
+            cmd_subscriptions = endpoints(self.get_subscriptions_info_by_topic(cmd_topic))
+            odom_publishers = endpoints(self.get_publishers_info_by_topic(odom_topic))
+        # The whole graph only names other odometry topics when none is published here.
         has_odom = any(t == ODOMETRY for _, t in odom_publishers)
         self._graph_findings = self._graph_health.update(
-            self._steady.now().nanoseconds * 1e-9, cmd_topic=cmd_topic,
-            cmd_type=TWIST_STAMPED if self._cfg.use_stamped_cmd_vel else TWIST,
-            cmd_subscriptions=endpoints(self.get_subscriptions_info_by_topic(cmd_topic)),
+            self._steady.now().nanoseconds * 1e-9, cmd_topic=cmd_topic, cmd_type=cmd_type,
+            cmd_subscriptions=cmd_subscriptions,
             # "a mission runs" once odometry came: before, no_odometry says what is missing
             mission_running=self._runner.state is State.RUNNING and core.odom_rx is not None,
             odom_topic=odom_topic,
