@@ -32,7 +32,7 @@ def _stamp_ns(stamp: Any) -> int:
 class LockstepRobot:
     """A lock-step fake robot and what it publishes, every sample kept."""
 
-    def __init__(self, tmp: Path, cmd_timeout: float) -> None:
+    def __init__(self, tmp: Path, cmd_timeout: float, wait: float = 0.02) -> None:
         from geometry_msgs.msg import TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -40,7 +40,7 @@ class LockstepRobot:
         from rosutil import RELIABLE, Harness, qos, start_node
 
         self.log = tmp / "fake_robot.log"
-        self.proc = start_node("fake_robot", ["lockstep:=true", "lockstep_dt:=0.05", "lockstep_wait:=0.02",
+        self.proc = start_node("fake_robot", ["lockstep:=true", "lockstep_dt:=0.05", f"lockstep_wait:={wait}",
                                               f"cmd_timeout:={cmd_timeout}"], self.log)
         self.h = Harness("test_fake_robot_timeout")
         self.odom: list[tuple[int, float, float]] = []       # (stamp [ns], x [m], v [m/s])
@@ -51,7 +51,7 @@ class LockstepRobot:
             keep_all)
         self.pub = self.h.node.create_publisher(TwistStamped, "cmd_vel", qos(RELIABLE))
         self._msg = TwistStamped
-        ok = self.h.spin_until(lambda: len(self.odom) > 3 and self.pub.get_subscription_count() > 0, 20.0)
+        ok = self.h.spin_until(lambda: bool(self.odom) and self.pub.get_subscription_count() > 0, 20.0)
         assert ok, self.log.read_text()
 
     def command(self, v: float) -> None:
@@ -164,3 +164,51 @@ def test_sigterm_ends_the_fake_robot_cleanly(tmp_path: Path, lockstep: bool) -> 
         h.close()
         if proc.poll() is None:
             stop_node(proc)
+
+
+@pytest.mark.dds
+def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_last_command(tmp_path: Path) -> None:
+    """No zero on the way out (SIGKILL): the robot's own command timeout stops it, at the
+    last command's time plus cmd_timeout, by the stamps of lock-step. While the controller
+    runs the robot waits for every answer (lockstep_wait 10 s), so each command is taken at
+    the step it answers; once the controller is frozen, the robot steps on its own."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from rosutil import StatusWatch, start_node, stop_node, write_mission
+
+    timeout = 0.5
+    r = LockstepRobot(tmp_path, timeout, wait=10.0)
+    mission = write_mission(tmp_path / "far.yaml", [(5.0, 0.0, 0.0)], name="far")
+    ctl = start_node("controller", [f"mission_file:={mission}", "use_sim_time:=true", "resume:=false"],
+                     tmp_path / "controller.log")
+    try:
+        cmds: list[tuple[int, float]] = []
+        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        r.h.node.create_subscription(TwistStamped, "cmd_vel",
+                                     lambda m: cmds.append((_stamp_ns(m.header.stamp), m.twist.linear.x)), keep_all)
+        st = StatusWatch(r.h)
+        assert r.h.spin_until(lambda: st.last.get("state") == "running" and len(_moving(r.odom)) > 20, 60.0), \
+            (tmp_path / "controller.log").read_text()
+        # Frozen first, so that everything it sent is delivered (to the robot and to this
+        # observer alike) before it dies; then killed.
+        ctl.send_signal(signal.SIGSTOP)
+        (res,) = r.h.set_params("/fake_robot", lockstep_wait=0.02)
+        assert res.successful, res.reason
+        frozen_at = r.odom[-1][0]
+        r.run_until(frozen_at + 500_000_000)
+        ctl.kill()
+        ctl.wait(10.0)
+        last_cmd = max(s for s, _ in cmds)
+        assert [v for s, v in cmds if s == last_cmd][0] > 0.0        # it was driving: no zero came
+        r.run_until(last_cmd + 1_500_000_000)
+        moving = [o for o in r.odom if o[0] > last_cmd and o[2] != 0.0]
+        stopped = [o for o in r.odom if o[0] > last_cmd + int(timeout * 1e9)]
+        # moving up to last command + timeout (the command of the last step holds), then not
+        assert moving and moving[-1][0] == last_cmd + int(timeout * 1e9)
+        assert len(stopped) >= 15 and all(o[2] == 0.0 for o in stopped)
+        assert all(o[1] == stopped[0][1] for o in stopped)
+    finally:
+        if ctl.poll() is None:
+            stop_node(ctl)
+        assert r.close() == 0
