@@ -24,8 +24,9 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from rosutil import RELIABLE, Harness, odom, qos
 from ssmr_control.ros.conversions import quaternion_from_yaw
+
+from rosutil import RELIABLE, Harness, odom, qos
 
 __all__ = ["SimDriver", "T0_NS", "DT_NS", "ns_to_stamp", "stamp_ns", "NAN_POSE"]
 
@@ -67,7 +68,9 @@ class SimDriver:
         self.clock_pub = h.node.create_publisher(Clock, "/clock", qos(RELIABLE))
         self.odom_pub = h.node.create_publisher(Odometry, "odom", qos(RELIABLE))
         self.imu_pub = h.node.create_publisher(Imu, "imu", qos(RELIABLE))
-        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        keep_all = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
+        )
         h.node.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, keep_all)
 
     def _on_cmd(self, m: TwistStamped) -> None:
@@ -83,10 +86,15 @@ class SimDriver:
 
     def wait_connected(self, timeout: float = 20.0) -> None:
         """Until the controller subscribes /clock, odom and imu and publishes cmd_vel."""
-        ok = self.h.spin_until(lambda: self.clock_pub.get_subscription_count() > 0
-                               and self.odom_pub.get_subscription_count() > 0
-                               and self.imu_pub.get_subscription_count() > 0
-                               and self.h.node.count_publishers("cmd_vel") > 0, timeout)
+        ok = self.h.spin_until(
+            lambda: (
+                self.clock_pub.get_subscription_count() > 0
+                and self.odom_pub.get_subscription_count() > 0
+                and self.imu_pub.get_subscription_count() > 0
+                and self.h.node.count_publishers("cmd_vel") > 0
+            ),
+            timeout,
+        )
         assert ok, f"the controller did not connect:\n{self.tail()}"
 
     def tail(self, n: int = 30) -> str:
@@ -102,8 +110,15 @@ class SimDriver:
                 return v, w
         return None
 
-    def tick(self, pose: Sequence[float] | None = (0.0, 0.0, 0.0), *, imu_yaw: float | None = None,
-             stamp_offset_ns: int = 0, expect: bool = True, timeout: float = 10.0) -> tuple[float, float] | None:
+    def tick(
+        self,
+        pose: Sequence[float] | None = (0.0, 0.0, 0.0),
+        *,
+        imu_yaw: float | None = None,
+        stamp_offset_ns: int = 0,
+        expect: bool = True,
+        timeout: float = 10.0,
+    ) -> tuple[float, float] | None:
         """Tick ``k + 1``: the samples (odometry at ``pose`` unless ``None``; the IMU heading
         ``imu_yaw`` [rad] unless ``None``), stamped ``t + stamp_offset_ns``, then ``/clock = t``.
 
@@ -132,11 +147,15 @@ class SimDriver:
             if self.h.spin_until(lambda: self.command_at(t) is not None, RESEND):
                 return self.command_at(t)
             waited += RESEND
-            send()           # a best-effort sample or clock message was lost: the same again
-        raise AssertionError(f"no command stamped for tick {self.k} (t = {t * 1e-9:.3f} s) within "
-                             f"{timeout:g} s:\n{self.tail()}")
+            send()  # a best-effort sample or clock message was lost: the same again
+        raise AssertionError(
+            f"no command stamped for tick {self.k} (t = {t * 1e-9:.3f} s) within "
+            f"{timeout:g} s:\n{self.tail()}"
+        )
 
-    def run(self, n: int, pose: Sequence[float] | None = (0.0, 0.0, 0.0), **kw: Any) -> list[tuple[float, float]]:
+    def run(
+        self, n: int, pose: Sequence[float] | None = (0.0, 0.0, 0.0), **kw: Any
+    ) -> list[tuple[float, float]]:
         """``n`` ticks with the same inputs; their commands."""
         out = []
         for _ in range(n):

@@ -29,7 +29,9 @@ def _line(n: int = 20) -> tuple[np.ndarray, ...]:
     return t, 0.1 * t, np.zeros(n), np.zeros(n)
 
 
-def _raw_bag(path: Path, topics: Sequence[tuple[str, str]], messages: Sequence[tuple[str, int, Any]]) -> Path:
+def _raw_bag(
+    path: Path, topics: Sequence[tuple[str, str]], messages: Sequence[tuple[str, int, Any]]
+) -> Path:
     """A bag with the given connections and ``(topic, receive time [ns], message)`` entries."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -48,13 +50,23 @@ def _odom(ts_types: Any, ns: int, x: float) -> Any:
     stamp = T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
     z36 = np.zeros(36)
     return T["nav_msgs/msg/Odometry"](
-        header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom"), child_frame_id="base_footprint",
-        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=T["geometry_msgs/msg/Pose"](
-            position=T["geometry_msgs/msg/Point"](x=x, y=0.0, z=0.0),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)), covariance=z36),
-        twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=T["geometry_msgs/msg/Twist"](
-            linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-            angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)), covariance=z36))
+        header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="odom"),
+        child_frame_id="base_footprint",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=x, y=0.0, z=0.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            ),
+            covariance=z36,
+        ),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](
+            twist=T["geometry_msgs/msg/Twist"](
+                linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+            ),
+            covariance=z36,
+        ),
+    )
 
 
 def _types() -> Any:
@@ -65,31 +77,54 @@ def _types() -> Any:
 
 # -- io/bag_run --------------------------------------------------------------------------
 
+
 def test_two_odometry_topics_and_none_named_odom_asks_for_one(tmp_path: Path) -> None:
     T = _types()
     odom = "nav_msgs/msg/Odometry"
-    bag = _raw_bag(tmp_path / "two", [("/a/odom", odom), ("/b/odom", odom)],
-                   [(n, 1_000_000_000 + k, _odom(T, 1_000_000_000 + k, 0.0)) for k in range(3)
-                    for n in ("/a/odom", "/b/odom")])
+    bag = _raw_bag(
+        tmp_path / "two",
+        [("/a/odom", odom), ("/b/odom", odom)],
+        [
+            (n, 1_000_000_000 + k, _odom(T, 1_000_000_000 + k, 0.0))
+            for k in range(3)
+            for n in ("/a/odom", "/b/odom")
+        ],
+    )
     with pytest.raises(BagError) as err:
         load_run(bag)
     msg = str(err.value)
-    assert "several odometry topics" in msg and "--odom-topic" in msg and "/a/odom" in msg and "/b/odom" in msg
-    assert load_run(bag, odom_topic="/b/odom").run.topics["odom"] == "/b/odom"   # naming one works
+    assert (
+        "several odometry topics" in msg
+        and "--odom-topic" in msg
+        and "/a/odom" in msg
+        and "/b/odom" in msg
+    )
+    assert load_run(bag, odom_topic="/b/odom").run.topics["odom"] == "/b/odom"  # naming one works
 
 
 def test_imu_heading_without_an_imu_topic_says_so(tmp_path: Path) -> None:
     bag = write_run_bag(tmp_path / "noimu", *_line(), imu_topic=None)
-    assert load_run(bag).run.t.size == 20            # fine without the IMU heading
-    with pytest.raises(BagError, match=r"--use-imu-yaw needs an IMU topic; name one with --imu-topic"):
+    assert load_run(bag).run.t.size == 20  # fine without the IMU heading
+    with pytest.raises(
+        BagError, match=r"--use-imu-yaw needs an IMU topic; name one with --imu-topic"
+    ):
         load_run(bag, use_imu_yaw=True)
 
 
 def test_an_imu_topic_without_messages_is_refused_for_the_imu_heading(tmp_path: Path) -> None:
     T = _types()
-    bag = _raw_bag(tmp_path / "emptyimu", [("/odom", "nav_msgs/msg/Odometry"), ("/imu", "sensor_msgs/msg/Imu")],
-                   [("/odom", 1_000_000_000 + k * 50_000_000, _odom(T, 1_000_000_000 + k * 50_000_000, 0.01 * k))
-                    for k in range(5)])
+    bag = _raw_bag(
+        tmp_path / "emptyimu",
+        [("/odom", "nav_msgs/msg/Odometry"), ("/imu", "sensor_msgs/msg/Imu")],
+        [
+            (
+                "/odom",
+                1_000_000_000 + k * 50_000_000,
+                _odom(T, 1_000_000_000 + k * 50_000_000, 0.01 * k),
+            )
+            for k in range(5)
+        ],
+    )
     assert load_run(bag).run.t.size == 5
     with pytest.raises(BagError, match=r"--use-imu-yaw: IMU topic /imu has no messages"):
         load_run(bag, use_imu_yaw=True)
@@ -97,7 +132,7 @@ def test_an_imu_topic_without_messages_is_refused_for_the_imu_heading(tmp_path: 
 
 def test_an_odometry_topic_without_messages(tmp_path: Path) -> None:
     z = np.zeros(0)
-    bag = write_run_bag(tmp_path / "noodom", z, z, z, z, mission_yaml=MISSION)   # only the mission
+    bag = write_run_bag(tmp_path / "noodom", z, z, z, z, mission_yaml=MISSION)  # only the mission
     with pytest.raises(BagError, match=r"odometry topic /odom has no messages"):
         load_run(bag)
 
@@ -138,17 +173,22 @@ def test_recorded_controller_parameters_that_are_invalid_name_the_source() -> No
     assert params == {"v_max": -1.0, "law": "robust"}
     with pytest.raises(BagError) as err:
         control_params(params, "bags/x")
-    assert str(err.value).startswith("bags/x: controller parameters:") and "v_max" in str(err.value)
+    assert str(err.value).startswith("bags/x: controller parameters:") and "v_max" in str(
+        err.value
+    )
 
 
 def test_status_parameters_are_read_leniently() -> None:
-    assert params_from_status(None) == {} and params_from_status("text") == {}     # type: ignore[arg-type]
+    assert params_from_status(None) == {} and params_from_status("text") == {}  # type: ignore[arg-type]
     assert params_from_status({"k_rho": 2.0, "params": "nope"}) == {"k_rho": 2.0}
-    p = control_params({"k_rho": 2.0, "law": "robust", "v_max": True}, "s")      # bools are not numbers
+    p = control_params(
+        {"k_rho": 2.0, "law": "robust", "v_max": True}, "s"
+    )  # bools are not numbers
     assert p.k_rho == 2.0 and p.v_max == control_params({}, "s").v_max
 
 
 # -- ros/recorder and ros/player ---------------------------------------------------------------
+
 
 @pytest.fixture
 def node() -> Any:
@@ -159,12 +199,15 @@ def node() -> Any:
     h.close()
 
 
-@pytest.mark.parametrize("topics, needle", [
-    ([42], "expected a name or a (name, type) pair"),
-    ([("", "std_msgs/msg/String")], "empty name"),
-    (["/x:std_msgs/String"], "is not of the form pkg/msg/Name"),
-    ([("/x", "std_msgs", "extra")], "expected a name or a (name, type) pair"),
-])
+@pytest.mark.parametrize(
+    "topics, needle",
+    [
+        ([42], "expected a name or a (name, type) pair"),
+        ([("", "std_msgs/msg/String")], "empty name"),
+        (["/x:std_msgs/String"], "is not of the form pkg/msg/Name"),
+        ([("/x", "std_msgs", "extra")], "expected a name or a (name, type) pair"),
+    ],
+)
 def test_recorder_topic_specs_are_checked(topics: list, needle: str) -> None:
     from ssmr_control.ros.recorder import parse_topic_specs
 
@@ -176,8 +219,14 @@ def test_recorder_topic_specs_are_checked(topics: list, needle: str) -> None:
 def test_recorder_topic_specs_keep_order_and_drop_duplicates() -> None:
     from ssmr_control.ros.recorder import parse_topic_specs
 
-    got = parse_topic_specs(["/odom", ("/cmd_vel", "geometry_msgs/msg/Twist"), "/imu:sensor_msgs/msg/Imu", "/odom"])
-    assert got == [("/odom", None), ("/cmd_vel", "geometry_msgs/msg/Twist"), ("/imu", "sensor_msgs/msg/Imu")]
+    got = parse_topic_specs(
+        ["/odom", ("/cmd_vel", "geometry_msgs/msg/Twist"), "/imu:sensor_msgs/msg/Imu", "/odom"]
+    )
+    assert got == [
+        ("/odom", None),
+        ("/cmd_vel", "geometry_msgs/msg/Twist"),
+        ("/imu", "sensor_msgs/msg/Imu"),
+    ]
 
 
 def test_message_class_of_an_unavailable_type() -> None:
@@ -199,20 +248,24 @@ def test_recorder_refuses_an_existing_bag_and_keeps_it(node: Any, tmp_path: Path
     assert sorted((p.name, p.stat().st_size) for p in bag.iterdir()) == before
     assert load_run(bag).run.t.size == 20
     empty = tmp_path / "empty"
-    empty.mkdir()                              # an empty directory is taken
+    empty.mkdir()  # an empty directory is taken
     rec = BagRecorder(node, empty, ["/odom:nav_msgs/msg/Odometry"], wait=0.0)
     rec.close()
     assert (empty / "metadata.yaml").exists()
 
 
 @pytest.mark.dds
-@pytest.mark.parametrize("kw, needle", [
-    (dict(storage="hdf5"), "unknown storage 'hdf5'; use one of: mcap, sqlite3"),
-    (dict(compression="lz4"), "unknown compression 'lz4'; use zstd or none"),
-    (dict(topics=["/bad topic name"]), "topic '/bad topic name': invalid name"),
-])
-def test_recorder_arguments_are_checked_before_anything_is_written(node: Any, tmp_path: Path, kw: dict,
-                                                                  needle: str) -> None:
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        (dict(storage="hdf5"), "unknown storage 'hdf5'; use one of: mcap, sqlite3"),
+        (dict(compression="lz4"), "unknown compression 'lz4'; use zstd or none"),
+        (dict(topics=["/bad topic name"]), "topic '/bad topic name': invalid name"),
+    ],
+)
+def test_recorder_arguments_are_checked_before_anything_is_written(
+    node: Any, tmp_path: Path, kw: dict, needle: str
+) -> None:
     from ssmr_control.ros.recorder import BagRecorder
 
     kw.setdefault("topics", ["/odom:nav_msgs/msg/Odometry"])
@@ -237,7 +290,9 @@ def test_recorder_records_an_unknown_type_as_not_recorded(node: Any, tmp_path: P
     """A type this Python cannot import is reported in the summary; the rest is recorded."""
     from ssmr_control.ros.recorder import BagRecorder
 
-    rec = BagRecorder(node, tmp_path / "b", ["/odom:nav_msgs/msg/Odometry", "/x:nope_msgs/msg/Thing"], wait=0.0)
+    rec = BagRecorder(
+        node, tmp_path / "b", ["/odom:nav_msgs/msg/Odometry", "/x:nope_msgs/msg/Thing"], wait=0.0
+    )
     rec.close()
     summary = rec.summary()
     assert "/x: not recorded (" in summary and "nope_msgs/msg/Thing" in summary
@@ -252,15 +307,17 @@ def test_recorder_that_cannot_finish_says_so(node: Any, tmp_path: Path) -> None:
 
     bag = tmp_path / "gone"
     rec = BagRecorder(node, bag, ["/odom:nav_msgs/msg/Odometry"], wait=0.0)
-    shutil.rmtree(bag)                      # the directory disappears under the recorder
+    shutil.rmtree(bag)  # the directory disappears under the recorder
     with pytest.raises(BagError, match=r"could not finish the bag"):
         rec.close()
-    rec.close()                             # a second close is a no-op
+    rec.close()  # a second close is a no-op
 
 
 @pytest.mark.dds
 @pytest.mark.parametrize("rate", [0.0, -1.0, math.nan])
-def test_player_refuses_a_rate_that_is_not_positive(node: Any, tmp_path: Path, rate: float) -> None:
+def test_player_refuses_a_rate_that_is_not_positive(
+    node: Any, tmp_path: Path, rate: float
+) -> None:
     from ssmr_control.ros.player import play_bag
 
     bag = write_run_bag(tmp_path / "b", *_line())

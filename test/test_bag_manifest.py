@@ -1,4 +1,4 @@
-"""The sample bags change only on purpose: ``bags/SHA256SUMS`` is their committed reference.
+r"""The sample bags change only on purpose: ``bags/SHA256SUMS`` is their committed reference.
 
 The samples in ``bags/`` are recordings made by the code under test
 (``ssmr_control/orchestration/bag_samples.py``). No test takes its expected values from
@@ -14,18 +14,19 @@ regression would become the new sample.
   named, with the generating code it changed.
 
 After regenerating the samples on purpose (``ssmr bag samples bags --force``), check them
-(``ssmr eval``, ``ssmr replay``, the plots) and write the manifest again, in the same commit::
+(``ssmr eval``, ``ssmr replay``, the plots) and write the manifest again, in the same
+commit::
 
-    cd bags && find . -type f ! -name SHA256SUMS ! -name README.md | sed 's|^\\./||' \\
+    cd bags && find . -type f ! -name SHA256SUMS ! -name README.md | sed 's|^\./||' \
         | LC_ALL=C sort | xargs sha256sum > SHA256SUMS
 """
 
 from __future__ import annotations
 
 import hashlib
+from pathlib import Path
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
@@ -35,8 +36,13 @@ MANIFEST = BAGS / "SHA256SUMS"
 #: Files of bags/ that are not samples.
 NOT_SAMPLES = {"README.md", "SHA256SUMS"}
 #: The code that makes the samples: the generator and what decides their content.
-GENERATORS = ("ssmr_control/orchestration/bag_samples.py", "ssmr_control/core/", "ssmr_control/control/",
-              "ssmr_control/sim/", "ssmr_control/ros/")
+GENERATORS = (
+    "ssmr_control/orchestration/bag_samples.py",
+    "ssmr_control/core/",
+    "ssmr_control/control/",
+    "ssmr_control/sim/",
+    "ssmr_control/ros/",
+)
 
 
 def _manifest() -> dict[str, str]:
@@ -50,8 +56,11 @@ def _manifest() -> dict[str, str]:
 
 
 def _samples() -> dict[str, str]:
-    return {p.relative_to(BAGS).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(BAGS.rglob("*")) if p.is_file() and p.relative_to(BAGS).as_posix() not in NOT_SAMPLES}
+    return {
+        p.relative_to(BAGS).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(BAGS.rglob("*"))
+        if p.is_file() and p.relative_to(BAGS).as_posix() not in NOT_SAMPLES
+    }
 
 
 def is_sample(path: str) -> bool:
@@ -66,8 +75,12 @@ def violations(commits: list[tuple[str, list[str]]]) -> list[str]:
         samples = [p for p in paths if is_sample(p)]
         if samples and "bags/SHA256SUMS" not in paths:
             gen = [p for p in paths if p.startswith(GENERATORS)]
-            also = f", together with the code that makes them ({', '.join(gen[:5])})" if gen else ""
-            out.append(f"{sha[:10]} changes {', '.join(samples[:5])}{also}, but not bags/SHA256SUMS")
+            also = (
+                f", together with the code that makes them ({', '.join(gen[:5])})" if gen else ""
+            )
+            out.append(
+                f"{sha[:10]} changes {', '.join(samples[:5])}{also}, but not bags/SHA256SUMS"
+            )
     return out
 
 
@@ -78,16 +91,27 @@ def test_the_samples_are_the_ones_the_manifest_lists() -> None:
     missing = sorted(listed.keys() - present.keys())
     unlisted = sorted(present.keys() - listed.keys())
     assert not (changed or missing or unlisted), (
-        f"bags/ differs from bags/SHA256SUMS: changed {changed}, gone {missing}, not listed {unlisted}. "
-        "A sample changes only on purpose: see this test's docstring.")
+        f"bags/ differs from bags/SHA256SUMS: changed {changed}, gone {missing}, "
+        f"not listed {unlisted}. A sample changes only on purpose: see this test's docstring."
+    )
 
 
 def test_the_rule_on_commits_catches_a_sample_changed_with_its_generator() -> None:
     """The history check itself, on made-up commits."""
-    ok = [("a" * 40, ["bags/paper_case2/paper_case2.mcap", "bags/SHA256SUMS", "ssmr_control/core/laws.py"]),
-          ("b" * 40, ["ssmr_control/core/laws.py", "bags/README.md"])]
-    bad = [("c" * 40, ["bags/paper_case2/paper_case2.mcap", "ssmr_control/orchestration/bag_samples.py"]),
-           ("d" * 40, ["bags/table2_case3.live.json"])]
+    ok = [
+        (
+            "a" * 40,
+            ["bags/paper_case2/paper_case2.mcap", "bags/SHA256SUMS", "ssmr_control/core/laws.py"],
+        ),
+        ("b" * 40, ["ssmr_control/core/laws.py", "bags/README.md"]),
+    ]
+    bad = [
+        (
+            "c" * 40,
+            ["bags/paper_case2/paper_case2.mcap", "ssmr_control/orchestration/bag_samples.py"],
+        ),
+        ("d" * 40, ["bags/table2_case3.live.json"]),
+    ]
     assert violations(ok) == []
     found = violations(bad)
     assert len(found) == 2 and "bag_samples.py" in found[0] and "cccccccccc" in found[0]
@@ -95,13 +119,16 @@ def test_the_rule_on_commits_catches_a_sample_changed_with_its_generator() -> No
 
 
 def _git(*args: str) -> str:
-    return subprocess.run(["git", "-C", str(REPO), *args], check=True, capture_output=True, text=True,
-                          timeout=60).stdout
+    return subprocess.run(
+        ["git", "-C", str(REPO), *args], check=True, capture_output=True, text=True, timeout=60
+    ).stdout
 
 
 def test_every_commit_that_changes_a_sample_changes_the_manifest() -> None:
     if shutil.which("git") is None or not (REPO / ".git").exists():
-        pytest.skip("no git repository here (an installed or unpacked copy): the working-tree check applies")
+        pytest.skip(
+            "no git repository here (an installed or unpacked copy): the working tree is checked"
+        )
     added = _git("log", "--diff-filter=A", "--format=%H", "--", "bags/SHA256SUMS").split()
     if not added:
         pytest.skip("bags/SHA256SUMS is not committed yet: the working-tree check applies")

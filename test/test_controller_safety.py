@@ -24,18 +24,19 @@ import math
 from pathlib import Path
 from typing import Any
 
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import pytest
+from simclock import DT_NS, NAN_POSE, SimDriver
 from std_msgs.msg import String
 
-from rosutil import LATCHED, Harness, StatusWatch, qos, start_node, stop_node, write_mission
-from simclock import DT_NS, NAN_POSE, SimDriver
 from ssmr_control.io.mission import load_mission, mission_from_text
+
+from rosutil import LATCHED, Harness, StatusWatch, qos, start_node, stop_node, write_mission
 
 pytestmark = pytest.mark.dds
 
 C = "/controller"
-V_MAX = 0.2                  # the default wheel speed limit [m/s]
+V_MAX = 0.2  # the default wheel speed limit [m/s]
 FAR = (3.0, 0.0, 0.0)
 #: Odometry timeout of these tests: not a multiple of the tick, so no tick lies on it [s].
 ODOM_TIMEOUT = 0.52
@@ -48,25 +49,40 @@ def _single_threaded_executor(monkeypatch: pytest.MonkeyPatch) -> None:
     """The controllers here run the single-threaded executor. With rclpy's EventsExecutor (the
     nodes' default) a sim-time timer tick is sometimes never run: about one controller in
     ten, two or three ticks after the first /clock, misses the command of that tick (the
-    next tick comes). The tests count commands per tick, so they would fail on it."""
+    next tick comes). The tests count commands per tick, so they would fail on it.
+    """
     monkeypatch.setenv("SSMR_EXECUTOR", "single")
 
 
 class Node:
     """One controller process with its driver, status watch and /diagnostics."""
 
-    def __init__(self, tmp: Path, params: list[str], mission: list[tuple[float, float, float]] | None = None,
-                 name: str = "far") -> None:
+    def __init__(
+        self,
+        tmp: Path,
+        params: list[str],
+        mission: list[tuple[float, float, float]] | None = None,
+        name: str = "far",
+    ) -> None:
         self.log = tmp / "controller.log"
         self.mission = write_mission(tmp / f"{name}.yaml", mission or [FAR], name=name)
-        args = [f"mission_file:={self.mission}", "use_sim_time:=true", "stall_timeout:=0.0",
-                f"odom_timeout:={ODOM_TIMEOUT}", *params]
+        args = [
+            f"mission_file:={self.mission}",
+            "use_sim_time:=true",
+            "stall_timeout:=0.0",
+            f"odom_timeout:={ODOM_TIMEOUT}",
+            *params,
+        ]
         self.proc = start_node("controller", args, self.log)
         self.h = Harness("test_controller_safety")
         self.st = StatusWatch(self.h)
         self.diag: list[DiagnosticStatus] = []
-        self.h.node.create_subscription(DiagnosticArray, "/diagnostics",
-                                        lambda a: self.diag.extend(s for s in a.status if s.hardware_id == C), 10)
+        self.h.node.create_subscription(
+            DiagnosticArray,
+            "/diagnostics",
+            lambda a: self.diag.extend(s for s in a.status if s.hardware_id == C),
+            10,
+        )
         self.sim = SimDriver(self.h, self.log)
         self.sim.wait_connected()
         assert self.h.spin_until(lambda: bool(self.st.history), 20.0), self.sim.tail()
@@ -77,9 +93,14 @@ class Node:
 
     def status_where(self, pred: Any, timeout: float = 5.0) -> dict[str, Any]:
         """Wait (bounded) for a status that satisfies ``pred``; the first such."""
+
         def hit() -> dict[str, Any] | None:
             return next((s for s in self.st.history if pred(s)), None)
-        assert self.h.spin_until(lambda: hit() is not None, timeout), (self.st.last, self.sim.tail())
+
+        assert self.h.spin_until(lambda: hit() is not None, timeout), (
+            self.st.last,
+            self.sim.tail(),
+        )
         found = hit()
         assert found is not None
         return found
@@ -116,6 +137,7 @@ def _one_command_per_tick(sim: SimDriver) -> None:
 
 # -- inputs that never come, or come wrong -------------------------------------------------
 
+
 def test_odometry_that_never_arrives_gives_zero_and_the_status_says_why(node_factory) -> None:
     n = node_factory()
     cmds = n.sim.run(30, pose=None)
@@ -133,24 +155,24 @@ def test_an_all_nan_stream_gives_exactly_zero_commands(node_factory) -> None:
     assert all(_zero(v, w) for v, w in cmds), cmds
     # every sample was seen and dropped, none used
     n.h.spin_until(lambda: n.st.last["counters"]["odom_nonfinite"] >= 20, 5.0)
-    n.sim.run(25, pose=NAN_POSE)          # the 1 s status refresh (simulated time) carries the counters
+    n.sim.run(25, pose=NAN_POSE)  # the 1 s status refresh (simulated time) carries the counters
     assert n.st.last["counters"]["odom_nonfinite"] >= 30
     assert n.st.last["reason"] == "waiting for odometry"
 
 
 def test_nan_after_valid_odometry_gives_zero_from_the_timeout_on(node_factory) -> None:
     n = node_factory()
-    kw = dict(stamp_offset_ns=OLD)           # timer-answered: see the module docstring
+    kw = dict(stamp_offset_ns=OLD)  # timer-answered: see the module docstring
     n.sim.tick((0.0, 0.0, 0.0), **kw)
     valid = n.sim.run(10, pose=(0.0, 0.0, 0.0), **kw)
     assert all(_ahead(v, w) for v, w in valid), valid
-    k_last = n.sim.k                       # the last valid sample, sent for this tick
+    k_last = n.sim.k  # the last valid sample, sent for this tick
     cmds = n.sim.run(30, pose=NAN_POSE)
-    first_zero = next(i for i, c in enumerate(cmds) if _zero(*c)) + 1       # ticks after k_last
+    first_zero = next(i for i, c in enumerate(cmds) if _zero(*c)) + 1  # ticks after k_last
     # taken at the clock of its tick or of the one before; ODOM_TIMEOUT is 10.4 ticks
     assert first_zero in (10, 11), first_zero
     assert all(_ahead(*c) for c in cmds[: first_zero - 1]), cmds
-    assert all(_zero(*c) for c in cmds[first_zero - 1:]), "a non-zero command from NaN odometry"
+    assert all(_zero(*c) for c in cmds[first_zero - 1 :]), "a non-zero command from NaN odometry"
     assert n.st.last["stale"] is True and n.st.last["state"] == "running"
     _one_command_per_tick(n.sim)
     assert k_last == 10
@@ -158,7 +180,8 @@ def test_nan_after_valid_odometry_gives_zero_from_the_timeout_on(node_factory) -
 
 def test_odometry_with_old_stamps_is_used_staleness_is_by_receipt(node_factory) -> None:
     """A robot whose clock is 100 s behind: its odometry steers, and the stale rule uses the
-    receipt time (the stamps alone would call every sample stale)."""
+    receipt time (the stamps alone would call every sample stale).
+    """
     n = node_factory()
     # Not ahead of the clock, a sample is answered by the timer of the tick, which may run
     # before the sample is taken: the first tick may still be "waiting for odometry".
@@ -167,29 +190,30 @@ def test_odometry_with_old_stamps_is_used_staleness_is_by_receipt(node_factory) 
     assert all(_ahead(v, w) for v, w in cmds), cmds
     assert n.st.last["stale"] is False and n.st.last["counters"]["time_backwards"] == 0
     k_last = n.sim.k
-    gap = n.sim.run(15, pose=None)          # the stream stops: zero after the timeout, by receipt
+    gap = n.sim.run(15, pose=None)  # the stream stops: zero after the timeout, by receipt
     first_zero = next(i for i, c in enumerate(gap) if _zero(*c)) + 1
     # an old-stamped sample is not ahead of the clock: answered by the timer, received at its
     # own tick or the one after
     assert first_zero in (10, 11), first_zero
-    assert all(_zero(*c) for c in gap[first_zero - 1:])
+    assert all(_zero(*c) for c in gap[first_zero - 1 :])
     assert k_last == 30
 
 
 # -- mission timeout ----------------------------------------------------------------------
 
+
 def test_mission_timeout_fails_with_a_zero_and_an_error_on_diagnostics(node_factory) -> None:
     timeout = 0.52
     n = node_factory(["autostart:=false", f"mission_timeout:={timeout}"])
-    for _ in range(2):       # the clock starts and odometry comes; idle: no command
+    for _ in range(2):  # the clock starts and odometry comes; idle: no command
         n.sim.tick((0.0, 0.0, 0.0), stamp_offset_ns=OLD, expect=False)
     r = n.h.trigger(f"{C}/start")
     assert r.success, r.message
     started = n.status_where(lambda s: s["reason"] == "started")
     t_start = started["t"]
-    assert t_start == pytest.approx(n.sim.now_ns * 1e-9, abs=1e-6)     # the clock had reached it
+    assert t_start == pytest.approx(n.sim.now_ns * 1e-9, abs=1e-6)  # the clock had reached it
     # Old stamps: every command is the timer's at its tick, so "now" is exactly the tick.
-    expected_fail = math.floor(timeout / (DT_NS * 1e-9)) + 1             # first tick beyond it
+    expected_fail = math.floor(timeout / (DT_NS * 1e-9)) + 1  # first tick beyond it
     cmds = [n.sim.tick((0.0, 0.0, 0.0), stamp_offset_ns=OLD) for _ in range(expected_fail)]
     assert all(_ahead(*c) for c in cmds[:-1]), cmds
     assert _zero(*cmds[-1]), cmds[-1]
@@ -209,27 +233,41 @@ def test_mission_timeout_fails_with_a_zero_and_an_error_on_diagnostics(node_fact
 
 # -- the control timer alone --------------------------------------------------------------
 
+
 def test_control_on_odom_false_completes_a_mission_in_lock_step(tmp_path: Path) -> None:
     """Lock-step with the fake robot: every command is the timer's, one per tick."""
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
     from simclock import stamp_ns
 
-    mission = load_mission(Path(__file__).resolve().parents[1] / "config" / "missions" / "table2_case3.yaml")
+    mission = load_mission(
+        Path(__file__).resolve().parents[1] / "config" / "missions" / "table2_case3.yaml"
+    )
     start = mission.start_pose()
-    robot = start_node("fake_robot", ["lockstep:=true", "lockstep_wait:=10.0",
-                                      f"initial_pose:=[{start.x},{start.y},{start.theta}]"],
-                       tmp_path / "robot.log")
-    ctl = start_node("controller", [f"mission_file:={mission.source}", "use_sim_time:=true",
-                                    "control_on_odom:=false"], tmp_path / "controller.log")
+    robot = start_node(
+        "fake_robot",
+        [
+            "lockstep:=true",
+            "lockstep_wait:=10.0",
+            f"initial_pose:=[{start.x},{start.y},{start.theta}]",
+        ],
+        tmp_path / "robot.log",
+    )
+    ctl = start_node(
+        "controller",
+        [f"mission_file:={mission.source}", "use_sim_time:=true", "control_on_odom:=false"],
+        tmp_path / "controller.log",
+    )
     h = Harness("test_timer_only")
     try:
         st = StatusWatch(h)
         stamps: list[int] = []
-        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-        h.node.create_subscription(TwistStamped, "cmd_vel", lambda m: stamps.append(stamp_ns(m.header.stamp)),
-                                   keep_all)
+        keep_all = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
+        )
+        h.node.create_subscription(
+            TwistStamped, "cmd_vel", lambda m: stamps.append(stamp_ns(m.header.stamp)), keep_all
+        )
         done = h.spin_until(lambda: st.last.get("state") in ("succeeded", "failed"), 120.0)
         assert done, (st.last, (tmp_path / "controller.log").read_text()[-2000:])
         assert st.last["state"] == "succeeded" and st.last["reached"] == st.last["total"] == 1
@@ -247,17 +285,18 @@ def test_a_control_rate_change_at_run_time_changes_the_timer_period(node_factory
 
     Timer only (``control_on_odom:=false``) and old stamps, so each command is the timer's.
     The commands come in one ordered stream: once the command of a later tick is in, one
-    for a tick in between would already have come."""
+    for a tick in between would already have come.
+    """
     n = node_factory(["control_on_odom:=false"])
     kw = dict(stamp_offset_ns=OLD)
     n.sim.tick((0.0, 0.0, 0.0), **kw)
     assert all(_ahead(*c) for c in n.sim.run(5, pose=(0.0, 0.0, 0.0), **kw))
     (res,) = n.h.set_params(C, control_rate=10.0)
     assert res.successful, res.reason
-    t_change = n.sim.now_ns             # the clock stood here while the timer was made again
+    t_change = n.sim.now_ns  # the clock stood here while the timer was made again
     for _ in range(5):
-        n.sim.tick((0.0, 0.0, 0.0), expect=False, **kw)            # t_change + 50 ms: no command
-        assert _ahead(*n.sim.tick((0.0, 0.0, 0.0), **kw))           # t_change + 100 ms: one
+        n.sim.tick((0.0, 0.0, 0.0), expect=False, **kw)  # t_change + 50 ms: no command
+        assert _ahead(*n.sim.tick((0.0, 0.0, 0.0), **kw))  # t_change + 100 ms: one
     after = [s for s, _, _ in n.sim.cmds if s > t_change]
     assert after == [t_change + k * 2 * DT_NS for k in range(1, 6)]
     assert n.h.get_params(C, "control_rate") == [10.0]
@@ -265,8 +304,11 @@ def test_a_control_rate_change_at_run_time_changes_the_timer_period(node_factory
 
 # -- parameters ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name, value", [("use_stamped_cmd_vel", False), ("resume", False),
-                                         ("state_file", "/tmp/elsewhere.json")])
+
+@pytest.mark.parametrize(
+    "name, value",
+    [("use_stamped_cmd_vel", False), ("resume", False), ("state_file", "/tmp/elsewhere.json")],
+)
 def test_read_only_parameters_are_refused_and_nothing_changes(node_factory, name, value) -> None:
     n = node_factory()
     before = n.h.get_params(C, name)[0]
@@ -287,7 +329,9 @@ def test_a_valid_mission_file_replaces_the_running_mission(node_factory, tmp_pat
     assert (st["state"], st["index"], st["total"]) == ("running", 0, 2)
     # the latched ~/mission is the new file's mission
     texts: list[str] = []
-    n.h.node.create_subscription(String, f"{C}/mission", lambda m: texts.append(m.data), qos(LATCHED))
+    n.h.node.create_subscription(
+        String, f"{C}/mission", lambda m: texts.append(m.data), qos(LATCHED)
+    )
     assert n.h.spin_until(lambda: bool(texts), 5.0)
     assert mission_from_text(texts[-1]).waypoints == load_mission(left).waypoints
     # and the commands follow it: the target is now ahead and to the left, the robot turns left
@@ -295,17 +339,24 @@ def test_a_valid_mission_file_replaces_the_running_mission(node_factory, tmp_pat
     assert w > 0.05 and 0.0 < v < V_MAX, (v, w)
 
 
-@pytest.mark.parametrize("content, needle", [
-    (None, "cannot read"),
-    ("name: bad\nwaypoints:\n  - {x: 1.0, y: 0.0}\n", "waypoint 0: missing field 'theta'"),
-    ("name: bad\nwaypoints:\n  - {x: 20000.0, y: 0.0, theta: 0.0}\n", "beyond"),
-])
-def test_a_bad_mission_file_at_start_up_is_rejected_and_the_node_waits(tmp_path: Path, content, needle) -> None:
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        (None, "cannot read"),
+        ("name: bad\nwaypoints:\n  - {x: 1.0, y: 0.0}\n", "waypoint 0: missing field 'theta'"),
+        ("name: bad\nwaypoints:\n  - {x: 20000.0, y: 0.0, theta: 0.0}\n", "beyond"),
+    ],
+)
+def test_a_bad_mission_file_at_start_up_is_rejected_and_the_node_waits(
+    tmp_path: Path, content, needle
+) -> None:
     bad = tmp_path / "bad.yaml"
     if content is not None:
         bad.write_text(content)
     log = tmp_path / "controller.log"
-    proc = start_node("controller", [f"mission_file:={bad}", "use_sim_time:=true", "stall_timeout:=0.0"], log)
+    proc = start_node(
+        "controller", [f"mission_file:={bad}", "use_sim_time:=true", "stall_timeout:=0.0"], log
+    )
     h = Harness("test_bad_start")
     try:
         st = StatusWatch(h)
@@ -330,25 +381,29 @@ def test_a_bad_mission_file_at_start_up_is_rejected_and_the_node_waits(tmp_path:
 
 # -- heading source -----------------------------------------------------------------------
 
-def test_imu_heading_steers_and_odometry_heading_takes_over_when_the_imu_goes_stale(node_factory) -> None:
+
+def test_imu_heading_steers_and_odometry_heading_takes_over_when_the_imu_goes_stale(
+    node_factory,
+) -> None:
     """Old-stamped odometry: every step is the timer's at its tick (see the old-stamps test),
     so the IMU's age is taken at the tick. A tick's command may use the sample of that tick
-    or of the one before: the first command after each change of input is not checked."""
+    or of the one before: the first command after each change of input is not checked.
+    """
     n = node_factory()
     psi = 0.5
     kw = dict(stamp_offset_ns=OLD)
     # the command of the odometry heading psi (no IMU yet): the reference for the IMU heading
     ref = n.sim.run(3, pose=(0.0, 0.0, psi), **kw)[-1]
-    assert ref[1] < -0.05, ref                     # turn right, toward the target
+    assert ref[1] < -0.05, ref  # turn right, toward the target
     n.sim.run(3, pose=(0.0, 0.0, 0.0), **kw)
     with_imu = n.sim.run(10, pose=(0.0, 0.0, 0.0), imu_yaw=psi, **kw)[1:]
     assert all(c == pytest.approx(ref, abs=1e-12) for c in with_imu), (with_imu, ref)
-    after = n.sim.run(15, pose=(0.0, 0.0, 0.0), **kw)     # the IMU stops
+    after = n.sim.run(15, pose=(0.0, 0.0, 0.0), **kw)  # the IMU stops
     first = next(i for i, c in enumerate(after) if _ahead(*c)) + 1
     # the last IMU sample is taken at its own tick or the one before; stale after 10.4 ticks
     assert first in (10, 11), (first, after)
     assert all(c == pytest.approx(ref, abs=1e-12) for c in after[: first - 1])
-    assert all(_ahead(*c) for c in after[first - 1:])
+    assert all(_ahead(*c) for c in after[first - 1 :])
 
 
 def test_without_use_imu_yaw_the_imu_is_ignored(node_factory) -> None:
@@ -384,17 +439,32 @@ sys.exit(main())
 
 
 @pytest.mark.parametrize("where", ["odometry callback", "control timer"])
-def test_an_exception_in_a_callback_ends_the_node_with_a_zero_command(tmp_path: Path, where: str) -> None:
+def test_an_exception_in_a_callback_ends_the_node_with_a_zero_command(
+    tmp_path: Path, where: str
+) -> None:
     """Nothing catches it (ros/spin.py): the node stops, and on its way out it sends a zero
-    that the robot acknowledges, so the robot does not keep the last motion command."""
+    that the robot acknowledges, so the robot does not keep the last motion command.
+    """
     import sys
 
     from ssmr_control.orchestration import procs
 
     mission = write_mission(tmp_path / "far.yaml", [FAR], name="far")
     log = tmp_path / "controller.log"
-    argv = [sys.executable, "-c", _FAULTY, "--ros-args", "-p", f"mission_file:={mission}",
-            "-p", "use_sim_time:=true", "-p", "stall_timeout:=0.0", "-p", "use_imu_yaw:=true"]
+    argv = [
+        sys.executable,
+        "-c",
+        _FAULTY,
+        "--ros-args",
+        "-p",
+        f"mission_file:={mission}",
+        "-p",
+        "use_sim_time:=true",
+        "-p",
+        "stall_timeout:=0.0",
+        "-p",
+        "use_imu_yaw:=true",
+    ]
     child = procs.start_child("controller", argv, log)
     h = Harness("test_callback_exception")
     try:
@@ -406,9 +476,10 @@ def test_an_exception_in_a_callback_ends_the_node_with_a_zero_command(tmp_path: 
         else:
             sim.tick((0.0, 0.0, 0.0), imu_yaw=2.0, expect=False)
             sim.tick((0.0, 0.0, 0.0), imu_yaw=2.0, stamp_offset_ns=OLD, expect=False)
-        assert h.spin_until(lambda: child.proc.poll() is not None and _zero(*sim.cmds[-1][1:]), 15.0), \
-            (child.proc.poll(), sim.cmds[-3:], child.tail())
-        assert child.proc.returncode == 1          # a crash, not a clean exit
+        assert h.spin_until(
+            lambda: child.proc.poll() is not None and _zero(*sim.cmds[-1][1:]), 15.0
+        ), (child.proc.poll(), sim.cmds[-3:], child.tail())
+        assert child.proc.returncode == 1  # a crash, not a clean exit
         assert f"injected fault in the {where}" in log.read_text()
         # the zero came after the last motion command, on the clock of the crash
         last_motion = max(s for s, v, w in sim.cmds if not _zero(v, w))

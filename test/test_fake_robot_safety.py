@@ -13,15 +13,15 @@ refuses a negative value, the plant treats it as "never".
 from __future__ import annotations
 
 import math
-import signal
 from pathlib import Path
+import signal
 from typing import Any
 
 import pytest
 
 from ssmr_control.sim.plant import SkidSteerPlant
 
-V = 0.1             # the one command [m/s]
+V = 0.1  # the one command [m/s]
 DT_NS = 50_000_000  # lockstep_dt [ns]
 
 
@@ -40,18 +40,34 @@ class LockstepRobot:
         from rosutil import RELIABLE, Harness, qos, start_node
 
         self.log = tmp / "fake_robot.log"
-        self.proc = start_node("fake_robot", ["lockstep:=true", "lockstep_dt:=0.05", f"lockstep_wait:={wait}",
-                                              f"cmd_timeout:={cmd_timeout}"], self.log)
+        self.proc = start_node(
+            "fake_robot",
+            [
+                "lockstep:=true",
+                "lockstep_dt:=0.05",
+                f"lockstep_wait:={wait}",
+                f"cmd_timeout:={cmd_timeout}",
+            ],
+            self.log,
+        )
         self.h = Harness("test_fake_robot_timeout")
-        self.odom: list[tuple[int, float, float]] = []       # (stamp [ns], x [m], v [m/s])
-        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        self.odom: list[tuple[int, float, float]] = []  # (stamp [ns], x [m], v [m/s])
+        keep_all = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
+        )
         self.h.node.create_subscription(
-            Odometry, "odom",
-            lambda m: self.odom.append((_stamp_ns(m.header.stamp), m.pose.pose.position.x, m.twist.twist.linear.x)),
-            keep_all)
+            Odometry,
+            "odom",
+            lambda m: self.odom.append(
+                (_stamp_ns(m.header.stamp), m.pose.pose.position.x, m.twist.twist.linear.x)
+            ),
+            keep_all,
+        )
         self.pub = self.h.node.create_publisher(TwistStamped, "cmd_vel", qos(RELIABLE))
         self._msg = TwistStamped
-        ok = self.h.spin_until(lambda: bool(self.odom) and self.pub.get_subscription_count() > 0, 20.0)
+        ok = self.h.spin_until(
+            lambda: bool(self.odom) and self.pub.get_subscription_count() > 0, 20.0
+        )
         assert ok, self.log.read_text()
 
     def command(self, v: float) -> None:
@@ -61,7 +77,9 @@ class LockstepRobot:
         self.pub.publish(m)
 
     def run_until(self, t_ns: int) -> None:
-        assert self.h.spin_until(lambda: bool(self.odom) and self.odom[-1][0] >= t_ns, 30.0), self.log.read_text()
+        assert self.h.spin_until(lambda: bool(self.odom) and self.odom[-1][0] >= t_ns, 30.0), (
+            self.log.read_text()
+        )
 
     def close(self) -> int:
         from rosutil import stop_node
@@ -81,7 +99,7 @@ def test_lockstep_stop_is_at_the_last_command_plus_the_timeout_by_stamps(tmp_pat
     try:
         r.command(V)
         assert r.h.spin_until(lambda: bool(_moving(r.odom)), 10.0), r.log.read_text()
-        first = _moving(r.odom)[0][0]            # the step after the command: t_c + one step
+        first = _moving(r.odom)[0][0]  # the step after the command: t_c + one step
         t_c = first - DT_NS
         r.run_until(t_c + 2_000_000_000)
         moving = _moving(r.odom)
@@ -105,11 +123,11 @@ def test_lockstep_cmd_timeout_zero_never_stops(tmp_path: Path) -> None:
         r.command(V)
         assert r.h.spin_until(lambda: bool(_moving(r.odom)), 10.0), r.log.read_text()
         t_c = _moving(r.odom)[0][0] - DT_NS
-        r.run_until(t_c + 3_000_000_000)          # six times the default timeout
+        r.run_until(t_c + 3_000_000_000)  # six times the default timeout
         x0 = next(o[1] for o in r.odom if o[0] == t_c)
         after = [o for o in r.odom if o[0] > t_c]
         assert len(after) >= 60 and all(o[2] == pytest.approx(V) for o in after)
-        for s, x, _ in after:                     # straight line at V: x = x0 + V (t - t_c)
+        for s, x, _ in after:  # straight line at V: x = x0 + V (t - t_c)
             assert x - x0 == pytest.approx(V * (s - t_c) * 1e-9, abs=1e-9)
     finally:
         assert r.close() == 0
@@ -139,7 +157,9 @@ def test_plant_timeout_edge_is_inclusive() -> None:
     p = SkidSteerPlant(cmd_timeout=0.5, dt=0.1)
     p.command(V, 0.0, 0.0)
     assert p.advance(0.5).pose.x == pytest.approx(V * 0.5, abs=1e-12)
-    assert p.advance(0.6).pose.x == pytest.approx(V * 0.6, abs=1e-12)   # step from t = 0.5 still driven
+    assert p.advance(0.6).pose.x == pytest.approx(
+        V * 0.6, abs=1e-12
+    )  # step from t = 0.5 still driven
     assert p.advance(2.0).pose.x == pytest.approx(V * 0.6, abs=1e-12)
 
 
@@ -156,8 +176,8 @@ def test_sigterm_ends_the_fake_robot_cleanly(tmp_path: Path, lockstep: bool) -> 
     try:
         got: list[Any] = []
         h.node.create_subscription(Odometry, "odom", got.append, qos(BEST_EFFORT))
-        assert h.spin_until(lambda: len(got) > 2, 20.0), log.read_text()      # it runs
-        assert stop_node(proc, signal.SIGTERM) == 0        # within the grace, exit status 0
+        assert h.spin_until(lambda: len(got) > 2, 20.0), log.read_text()  # it runs
+        assert stop_node(proc, signal.SIGTERM) == 0  # within the grace, exit status 0
         assert "Traceback" not in log.read_text()
         assert not math.isnan(got[-1].pose.pose.position.x)
     finally:
@@ -167,11 +187,14 @@ def test_sigterm_ends_the_fake_robot_cleanly(tmp_path: Path, lockstep: bool) -> 
 
 
 @pytest.mark.dds
-def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_last_command(tmp_path: Path) -> None:
+def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_last_command(
+    tmp_path: Path,
+) -> None:
     """No zero on the way out (SIGKILL): the robot's own command timeout stops it, at the
     last command's time plus cmd_timeout, by the stamps of lock-step. While the controller
     runs the robot waits for every answer (lockstep_wait 10 s), so each command is taken at
-    the step it answers; once the controller is frozen, the robot steps on its own."""
+    the step it answers; once the controller is frozen, the robot steps on its own.
+    """
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -180,16 +203,26 @@ def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_l
     timeout = 0.5
     r = LockstepRobot(tmp_path, timeout, wait=10.0)
     mission = write_mission(tmp_path / "far.yaml", [(5.0, 0.0, 0.0)], name="far")
-    ctl = start_node("controller", [f"mission_file:={mission}", "use_sim_time:=true", "resume:=false"],
-                     tmp_path / "controller.log")
+    ctl = start_node(
+        "controller",
+        [f"mission_file:={mission}", "use_sim_time:=true", "resume:=false"],
+        tmp_path / "controller.log",
+    )
     try:
         cmds: list[tuple[int, float]] = []
-        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-        r.h.node.create_subscription(TwistStamped, "cmd_vel",
-                                     lambda m: cmds.append((_stamp_ns(m.header.stamp), m.twist.linear.x)), keep_all)
+        keep_all = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
+        )
+        r.h.node.create_subscription(
+            TwistStamped,
+            "cmd_vel",
+            lambda m: cmds.append((_stamp_ns(m.header.stamp), m.twist.linear.x)),
+            keep_all,
+        )
         st = StatusWatch(r.h)
-        assert r.h.spin_until(lambda: st.last.get("state") == "running" and len(_moving(r.odom)) > 20, 60.0), \
-            (tmp_path / "controller.log").read_text()
+        assert r.h.spin_until(
+            lambda: st.last.get("state") == "running" and len(_moving(r.odom)) > 20, 60.0
+        ), (tmp_path / "controller.log").read_text()
         # Frozen first, so that everything it sent is delivered (to the robot and to this
         # observer alike) before it dies; then killed.
         ctl.send_signal(signal.SIGSTOP)
@@ -200,7 +233,7 @@ def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_l
         ctl.kill()
         ctl.wait(10.0)
         last_cmd = max(s for s, _ in cmds)
-        assert [v for s, v in cmds if s == last_cmd][0] > 0.0        # it was driving: no zero came
+        assert [v for s, v in cmds if s == last_cmd][0] > 0.0  # it was driving: no zero came
         r.run_until(last_cmd + 1_500_000_000)
         moving = [o for o in r.odom if o[0] > last_cmd and o[2] != 0.0]
         stopped = [o for o in r.odom if o[0] > last_cmd + int(timeout * 1e9)]

@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import pytest
-import yaml
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
+import pytest
+import yaml
 
 from ssmr_control.core.mission import MAX_COORD, MAX_WAYPOINTS
 from ssmr_control.io.mission import MissionError, load_mission, mission_from_text
@@ -53,25 +53,46 @@ def test_the_limits_are_the_documented_numbers() -> None:
 
 @pytest.mark.parametrize("field", ["x", "y"])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
-def test_coordinates_up_to_max_coord_load_and_beyond_are_refused(tmp_path: Path, field: str, sign: float) -> None:
+def test_coordinates_up_to_max_coord_load_and_beyond_are_refused(
+    tmp_path: Path, field: str, sign: float
+) -> None:
     edge = _wp(**{field: sign * 1e4})
-    assert getattr(load_mission(_file(tmp_path, _mission([_wp(), edge]))).waypoints[1], field) == sign * 1e4
+    assert (
+        getattr(load_mission(_file(tmp_path, _mission([_wp(), edge]))).waypoints[1], field)
+        == sign * 1e4
+    )
     beyond = _wp(**{field: sign * math.nextafter(1e4, math.inf)})
-    _refused(_file(tmp_path, _mission([_wp(), beyond]), "far.yaml"), "waypoint 1", f"field '{field}'", "beyond")
+    _refused(
+        _file(tmp_path, _mission([_wp(), beyond]), "far.yaml"),
+        "waypoint 1",
+        f"field '{field}'",
+        "beyond",
+    )
 
 
 def test_the_start_pose_has_the_same_coordinate_limit(tmp_path: Path) -> None:
     ok = _mission([_wp()], start=_wp(x=-1e4))
     assert load_mission(_file(tmp_path, ok)).start.x == -1e4
-    _refused(_file(tmp_path, _mission([_wp()], start=_wp(y=1e4 + 1.0)), "s.yaml"), "start", "field 'y'", "beyond")
+    _refused(
+        _file(tmp_path, _mission([_wp()], start=_wp(y=1e4 + 1.0)), "s.yaml"),
+        "start",
+        "field 'y'",
+        "beyond",
+    )
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
-def test_theta_up_to_100_rad_loads_and_beyond_is_not_a_plausible_heading(tmp_path: Path, sign: float) -> None:
+def test_theta_up_to_100_rad_loads_and_beyond_is_not_a_plausible_heading(
+    tmp_path: Path, sign: float
+) -> None:
     m = load_mission(_file(tmp_path, _mission([_wp(theta=sign * MAX_THETA)])))
     assert m.waypoints[0].theta == sign * MAX_THETA
-    _refused(_file(tmp_path, _mission([_wp(), _wp(theta=sign * 100.5)]), "t.yaml"),
-             "waypoint 1", "field 'theta'", "not a plausible heading")
+    _refused(
+        _file(tmp_path, _mission([_wp(), _wp(theta=sign * 100.5)]), "t.yaml"),
+        "waypoint 1",
+        "field 'theta'",
+        "not a plausible heading",
+    )
 
 
 def test_theta_in_degrees_is_caught(tmp_path: Path) -> None:
@@ -107,7 +128,8 @@ def test_a_string_description_is_kept(tmp_path: Path) -> None:
 
 def _yaml_waypoints(n: int) -> str:
     """``n`` way-points as YAML aliases of one (the pure-Python YAML parser takes about 0.5 ms
-    per written-out way-point; an alias costs a few microseconds)."""
+    per written-out way-point; an alias costs a few microseconds).
+    """
     return "name: many\nwaypoints:\n  - &w {x: 1.0, y: 0.5, theta: 0.25}\n" + "  - *w\n" * (n - 1)
 
 
@@ -127,12 +149,20 @@ def test_the_waypoint_cap_is_the_same_for_files_and_paths(tmp_path: Path) -> Non
     f = tmp_path / "cap.yaml"
     f.write_text(_yaml_waypoints(MAX_WAYPOINTS))
     assert len(load_mission(f).waypoints) == MAX_WAYPOINTS
-    assert len(mission_from_path(_path(MAX_WAYPOINTS), frame_id="odom", tolerance=0.1,
-                                 goal_tolerance=1e-3).waypoints) == MAX_WAYPOINTS
+    assert (
+        len(
+            mission_from_path(
+                _path(MAX_WAYPOINTS), frame_id="odom", tolerance=0.1, goal_tolerance=1e-3
+            ).waypoints
+        )
+        == MAX_WAYPOINTS
+    )
     f.write_text(_yaml_waypoints(MAX_WAYPOINTS + 1))
     _refused(f, f"{MAX_WAYPOINTS + 1} entries", f"at most {MAX_WAYPOINTS}")
     with pytest.raises(MissionError, match=f"at most {MAX_WAYPOINTS} way-points"):
-        mission_from_path(_path(MAX_WAYPOINTS + 1), frame_id="odom", tolerance=0.1, goal_tolerance=1e-3)
+        mission_from_path(
+            _path(MAX_WAYPOINTS + 1), frame_id="odom", tolerance=0.1, goal_tolerance=1e-3
+        )
 
 
 def test_the_cap_is_checked_before_the_waypoints_are_parsed() -> None:
