@@ -8,15 +8,15 @@ message naming the bag and the damage, or read as the original but for what was 
 
 from __future__ import annotations
 
+from pathlib import Path
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
-import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from ssmr_control.cli.main import main
 from ssmr_control.evaluation.run import evaluate
@@ -78,7 +78,13 @@ def test_missing_topic_lists_the_topics(capsys: pytest.CaptureFixture[str]) -> N
     rc, _, err = _eval(capsys, SAMPLE, "--odom-topic", "/robot/odom")
     assert rc == 2
     assert "no odom topic '/robot/odom'" in err
-    for topic in ("/odom [nav_msgs/msg/Odometry]", "/imu", "/cmd_vel", "/controller/status", "/controller/mission"):
+    for topic in (
+        "/odom [nav_msgs/msg/Odometry]",
+        "/imu",
+        "/cmd_vel",
+        "/controller/status",
+        "/controller/mission",
+    ):
         assert topic in err
 
 
@@ -88,15 +94,29 @@ def test_topic_of_the_wrong_type(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_bag_without_odometry(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    subprocess.run([str(Path(sys.executable).parent / "rosbags-convert"), "--src", str(SAMPLE), "--dst",
-                    str(tmp_path / "noodom"), "--dst-storage", "mcap", "--exclude-topic", "/odom"],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [
+            str(Path(sys.executable).parent / "rosbags-convert"),
+            "--src",
+            str(SAMPLE),
+            "--dst",
+            str(tmp_path / "noodom"),
+            "--dst-storage",
+            "mcap",
+            "--exclude-topic",
+            "/odom",
+        ],
+        check=True,
+        capture_output=True,
+    )
     rc, _, err = _eval(capsys, tmp_path / "noodom")
     assert rc == 2 and "no nav_msgs/msg/Odometry topic" in err and "/imu" in err
 
 
 @pytest.mark.parametrize("fraction", [0.0001, 0.3, 0.7, 0.999])
-def test_truncated_mcap(tmp_path: Path, capsys: pytest.CaptureFixture[str], fraction: float) -> None:
+def test_truncated_mcap(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], fraction: float
+) -> None:
     bag = _copy(SAMPLE, tmp_path / "cut")
     f = _storage_file(bag)
     data = f.read_bytes()
@@ -105,7 +125,7 @@ def test_truncated_mcap(tmp_path: Path, capsys: pytest.CaptureFixture[str], frac
     rc, out, err = _eval(capsys, bag, "--export-tum", tum, "--plot-dir", plots, "--json")
     assert rc == 2 and out == ""
     assert "truncated or corrupt" in err
-    assert not tum.exists() and not plots.exists()      # nothing written half-way
+    assert not tum.exists() and not plots.exists()  # nothing written half-way
 
 
 @pytest.mark.parametrize("name", ["x.mcap", "x.db3"])
@@ -134,10 +154,12 @@ def test_corrupt_metadata(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
 def test_header_stamps_out_of_order(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     t, x, y, th = _line()
     offsets = [0] * len(t)
-    offsets[20] = -2_000_000_000                    # message 20 stamped 2 s in the past
+    offsets[20] = -2_000_000_000  # message 20 stamped 2 s in the past
     write_run_bag(tmp_path / "ooo", t, x, y, th, stamp_offsets_ns=offsets)
     rc, _, err = _eval(capsys, tmp_path / "ooo")
-    assert rc == 2 and "timestamps out of order: message 20" in err and "/odom header stamps" in err
+    assert (
+        rc == 2 and "timestamps out of order: message 20" in err and "/odom header stamps" in err
+    )
 
 
 def test_metadata_lost_reads_the_storage_file(tmp_path: Path) -> None:
@@ -151,16 +173,36 @@ def test_no_traceback_from_the_console(tmp_path: Path) -> None:
     """The installed entry point: exit 2, one line, no traceback."""
     f = tmp_path / "junk.mcap"
     f.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
-    p = subprocess.run([sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())",
-                        "eval", str(f), "--json"], capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from ssmr_control.cli.main import main; sys.exit(main())",
+            "eval",
+            str(f),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.startswith("ssmr: error:") and "Traceback" not in p.stderr
 
 
 #: What a damaged bag may be refused for: each message names the bag and one of these.
-DAMAGE = ("cannot open the bag", "cannot read messages", "corrupt message", "timestamps out of order",
-          "truncated or corrupt", "the bag is empty", "has no messages", "is non-finite",
-          "the mission recorded in the bag is invalid", "no nav_msgs/msg/Odometry topic")
+DAMAGE = (
+    "cannot open the bag",
+    "cannot read messages",
+    "corrupt message",
+    "timestamps out of order",
+    "truncated or corrupt",
+    "the bag is empty",
+    "has no messages",
+    "is non-finite",
+    "the mission recorded in the bag is invalid",
+    "no nav_msgs/msg/Odometry topic",
+)
 
 
 @pytest.fixture(scope="module")
@@ -190,7 +232,9 @@ def _evaluates(loaded) -> None:
         pass
 
 
-def test_a_flipped_byte_inside_a_compressed_chunk_is_refused_naming_the_bag(tmp_path: Path) -> None:
+def test_a_flipped_byte_inside_a_compressed_chunk_is_refused_naming_the_bag(
+    tmp_path: Path,
+) -> None:
     """The fuzzing below rarely lands in a zstd chunk; this one does (middle of the file)."""
     bag = _copy(SAMPLE, tmp_path / "chunk")
     f = _storage_file(bag)
@@ -199,13 +243,18 @@ def test_a_flipped_byte_inside_a_compressed_chunk_is_refused_naming_the_bag(tmp_
     f.write_bytes(bytes(data))
     with pytest.raises(BagError) as err:
         load_run(bag)
-    assert str(err.value).startswith(f"{bag}: cannot read messages:") and "Zstandard" in str(err.value)
+    assert str(err.value).startswith(f"{bag}: cannot read messages:") and "Zstandard" in str(
+        err.value
+    )
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(st.floats(0.0, 1.0), st.sampled_from([SAMPLE, SAMPLE_DB3]))
-def test_fuzzed_truncations_are_refused_or_lose_only_the_tail(tmp_path_factory: pytest.TempPathFactory,
-                                                              originals: dict, fraction: float, src: Path) -> None:
+def test_fuzzed_truncations_are_refused_or_lose_only_the_tail(
+    tmp_path_factory: pytest.TempPathFactory, originals: dict, fraction: float, src: Path
+) -> None:
     bag = _copy(src, tmp_path_factory.mktemp("fuzz") / "b")
     f = _storage_file(bag)
     data = f.read_bytes()
@@ -215,7 +264,7 @@ def test_fuzzed_truncations_are_refused_or_lose_only_the_tail(tmp_path_factory: 
         return
     run, o = loaded.run, originals[src]
     n = run.t.size
-    assert 0 < n <= o.t.size                                   # a prefix of the odometry, exactly
+    assert 0 < n <= o.t.size  # a prefix of the odometry, exactly
     assert run.t_origin_ns == o.t_origin_ns
     np.testing.assert_array_equal(run.t, o.t[:n])
     np.testing.assert_array_equal(run.x, o.x[:n])
@@ -223,11 +272,20 @@ def test_fuzzed_truncations_are_refused_or_lose_only_the_tail(tmp_path_factory: 
     _evaluates(loaded)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True), st.integers(0, 255)), min_size=1, max_size=8),
-       st.sampled_from([SAMPLE, SAMPLE_DB3]))
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    st.lists(
+        st.tuples(st.floats(0.0, 1.0, exclude_max=True), st.integers(0, 255)),
+        min_size=1,
+        max_size=8,
+    ),
+    st.sampled_from([SAMPLE, SAMPLE_DB3]),
+)
 def test_fuzzed_byte_flips_are_refused_or_change_at_most_one_sample_each(
-        tmp_path_factory: pytest.TempPathFactory, originals: dict, flips: list, src: Path) -> None:
+    tmp_path_factory: pytest.TempPathFactory, originals: dict, flips: list, src: Path
+) -> None:
     bag = _copy(src, tmp_path_factory.mktemp("flip") / "b")
     f = _storage_file(bag)
     data = bytearray(f.read_bytes())
@@ -241,9 +299,14 @@ def test_fuzzed_byte_flips_are_refused_or_change_at_most_one_sample_each(
     # A flipped byte is in one message at most: the odometry read is the original's, but for
     # as many samples as there were flips (changed, or dropped as non-finite).
     assert o.t.size - len(flips) <= run.t.size <= o.t.size
-    assert np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.y)) and np.all(np.diff(run.t) >= 0)
+    assert (
+        np.all(np.isfinite(run.x)) and np.all(np.isfinite(run.y)) and np.all(np.diff(run.t) >= 0)
+    )
     if run.t.size == o.t.size:
-        changed = int(np.count_nonzero((run.x != o.x) | (run.y != o.y) | (run.theta != o.theta)
-                                       | (run.t != o.t)))
+        changed = int(
+            np.count_nonzero(
+                (run.x != o.x) | (run.y != o.y) | (run.theta != o.theta) | (run.t != o.t)
+            )
+        )
         assert changed <= len(flips), changed
     _evaluates(loaded)

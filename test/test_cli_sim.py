@@ -112,8 +112,9 @@ def test_mission_robust_completes_paper_case2(capsys):
     from ssmr_control.io.mission import load_mission
 
     m = load_mission(MISSIONS / "paper_case2.yaml")
-    s = MissionSummary.of(simulate(make_law("robust"), m.start_pose(), m.waypoints, tolerance=m.tolerance,
-                                   goal_tolerance=m.goal_tolerance, t_max=300.0))
+    tr = simulate(make_law("robust"), m.start_pose(), m.waypoints, tolerance=m.tolerance,
+                  goal_tolerance=m.goal_tolerance, t_max=300.0)
+    s = MissionSummary.of(tr)
     assert (r["gamma_pos"], r["gamma_pose"]) == (list(s.gamma_pos), list(s.gamma_pose))
     assert (r["t_end"], r["path_length"]) == (pytest.approx(s.t_end), pytest.approx(s.path_length))
 

@@ -102,7 +102,8 @@ def test_reproduce_quick_writes_report_figures_and_json(tmp_path, capsys):
     for law, rows in res["table2"].items():
         assert [r["sigma_i"] for r in rows] == pytest.approx(
             [math.sqrt(x * x + y * y + th * th) for x, y, th in TABLE2_STARTS], abs=1e-9), law
-    assert all(r["converged"] and r["sigma_ss"] < 1e-3 and r["tau"] > 0 for r in res["table2"]["robust"])
+    robust = res["table2"]["robust"]
+    assert all(r["converged"] and r["sigma_ss"] < 1e-3 and r["tau"] > 0 for r in robust)
     # the paper law fails Table 2 case 2 and the robust law does not, at any resolution
     assert res["table2"]["paper"][1]["tau"] is None and res["table2"]["robust"][1]["converged"]
     # numbers in the report are the JSON's

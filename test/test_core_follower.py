@@ -78,7 +78,7 @@ def test_a_straight_mission_passes_through_every_waypoint():
     assert s.completed
     assert max(abs(traj.y)) == 0.0 and max(abs(traj.theta)) == 0.0
     half_step = law.params.v_max * dt / 2
-    assert max(s.gamma_pos[:-1]) <= half_step + 1e-12          # epsilon = 0.1 would allow 1000x more
+    assert max(s.gamma_pos[:-1]) <= half_step + 1e-12      # epsilon = 0.1 would allow 1000x more
     assert s.gamma_pos[-1] <= 1e-3                               # the goal: Sigma < goal_tolerance
 
 
@@ -114,7 +114,8 @@ def _zoh_error(traj, x_icr, h, chi=1.0):
     """Largest distance between each sample and the held command's arc from the one before."""
     worst = 0.0
     for k in range(len(traj.t) - 1):
-        x, y, th = _zoh((traj.x[k], traj.y[k], traj.theta[k]), traj.v[k], traj.w[k] / chi, x_icr, h)
+        pose = (traj.x[k], traj.y[k], traj.theta[k])
+        x, y, th = _zoh(pose, traj.v[k], traj.w[k] / chi, x_icr, h)
         dth = math.remainder(th - traj.theta[k + 1], 2 * math.pi)
         worst = max(worst, math.hypot(x - traj.x[k + 1], y - traj.y[k + 1]), abs(dth))
     return worst
@@ -129,7 +130,8 @@ def test_control_period_holds_the_command():
     assert _zoh_error(traj, law.params.x_icr, 0.05) < 1e-9
     # the reference can tell: a command updated every 1 ms over the same period is not this
     fine = simulate(law, Pose(1, 1, 0), [Pose(0, 0, 0)], dt=1e-3, t_max=3.0)
-    x, y, th = _zoh((fine.x[0], fine.y[0], fine.theta[0]), fine.v[0], fine.w[0], law.params.x_icr, 0.05)
+    pose = (fine.x[0], fine.y[0], fine.theta[0])
+    x, y, th = _zoh(pose, fine.v[0], fine.w[0], law.params.x_icr, 0.05)
     assert math.hypot(x - fine.x[50], y - fine.y[50]) + abs(th - fine.theta[50]) > 1e-4
 
 

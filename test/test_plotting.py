@@ -95,12 +95,12 @@ def test_figure_run_tolerates_nan_and_zero_sigma(tmp_path, run, figs):
     sigma_axes = [ax for ax in fig.axes if ax.get_yscale() == "log"]
     assert len(sigma_axes) == 1
     lo, hi = sigma_axes[0].get_ylim()
-    assert lo > 0.0 and math.isfinite(hi)                       # Sigma = 0 does not break the log axis
+    assert lo > 0.0 and math.isfinite(hi)            # Sigma = 0 does not break the log axis
 
 
 def test_figure_compare_and_region(tmp_path, run, figs):
-    p = plotting.figure_compare(tmp_path / "cmp.png", {"a": run, "b": {"t": run.t, "x": run.x + 0.2, "y": run.y,
-                                "theta": run.theta, "sigma": run.sigma}}, run.waypoints, "cmp")
+    other = {"t": run.t, "x": run.x + 0.2, "y": run.y, "theta": run.theta, "sigma": run.sigma}
+    p = plotting.figure_compare(tmp_path / "cmp.png", {"a": run, "b": other}, run.waypoints, "cmp")
     _shape(p)
     labels = {ln.get_label() for ax in figs[0].axes for ln in ax.get_lines()}
     assert {"a", "b"} <= labels

@@ -236,7 +236,8 @@ def test_garbage_paths_over_dds_never_crash_and_never_half_load(tmp_path):
         n_texts = len(texts)
         pub.publish(end)
         assert h.spin_until(lambda: len(texts) > n_texts, 5.0)
-        assert len(texts) == n_texts + 1 and mission_from_text(texts[-1]).waypoints == convert(end).waypoints
+        assert len(texts) == n_texts + 1
+        assert mission_from_text(texts[-1]).waypoints == convert(end).waypoints
         assert len(texts) == n_start + seen["accepted"] + 1, "a rejected Path changed ~/mission"
         h.spin_for(0.3)
         assert proc.poll() is None

@@ -38,7 +38,9 @@ REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / "bags"
 MISSIONS = REPO / "config" / "missions"
 SAMPLES = sorted(p.parent.name for p in BAGS.glob("*/metadata.yaml"))
-NODE_PARAMS = ControlParams(terminal_radius=NODE_TERMINAL_RADIUS, deadband_v=NODE_DEADBAND, deadband_w=NODE_DEADBAND)
+NODE_PARAMS = ControlParams(
+    terminal_radius=NODE_TERMINAL_RADIUS, deadband_v=NODE_DEADBAND, deadband_w=NODE_DEADBAND
+)
 T0_NS = 1_700_000_000_000_000_000
 
 
@@ -57,9 +59,17 @@ def _exact_quaternion(yaw: float) -> tuple[float, float]:
     return z0, w0
 
 
-def _loop_bag(path: Path, mission: Mission, *, law: str = "robust", params: ControlParams = NODE_PARAMS,
-              faults: FaultProfile = FaultProfile(), use_imu_yaw: bool = True, rate: float = 20.0,
-              stamped: bool = True) -> Path:
+def _loop_bag(
+    path: Path,
+    mission: Mission,
+    *,
+    law: str = "robust",
+    params: ControlParams = NODE_PARAMS,
+    faults: FaultProfile = FaultProfile(),
+    use_imu_yaw: bool = True,
+    rate: float = 20.0,
+    stamped: bool = True,
+) -> Path:
     """Run ``mission`` in the nodes' closed loop and write what the controller saw and sent.
 
     The IMU heading is the odometry heading plus ``faults.imu_bias`` (with no heading noise
@@ -68,17 +78,30 @@ def _loop_bag(path: Path, mission: Mission, *, law: str = "robust", params: Cont
     from rosbags.typesys import Stores, get_typestore
 
     assert faults.yaw_noise == faults.odom_delay == faults.imu_drift == 0.0
-    loop = run_mission(make_law(law, params), mission, faults=faults, control_rate=rate, seed=1,
-                       controller={"use_imu_yaw": use_imu_yaw})
+    loop = run_mission(
+        make_law(law, params),
+        mission,
+        faults=faults,
+        control_rate=rate,
+        seed=1,
+        controller={"use_imu_yaw": use_imu_yaw},
+    )
     tr = loop.true
     settings: dict[str, Any] = dataclasses.asdict(params)
-    settings.update(law=law, use_imu_yaw=use_imu_yaw, control_rate=rate, tolerance=mission.tolerance,
-                    goal_tolerance=mission.goal_tolerance)
+    settings.update(
+        law=law,
+        use_imu_yaw=use_imu_yaw,
+        control_rate=rate,
+        tolerance=mission.tolerance,
+        goal_tolerance=mission.goal_tolerance,
+    )
     ts = get_typestore(Stores.ROS2_JAZZY)
     T = ts.types
 
     def stamp(ns: int) -> Any:
-        return T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return T["builtin_interfaces/msg/Time"](
+            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+        )
 
     def quat(yaw: float) -> Any:
         z, w = _exact_quaternion(yaw)
@@ -98,32 +121,75 @@ def _loop_bag(path: Path, mission: Mission, *, law: str = "robust", params: Cont
         c_cmd = w.add_connection("/cmd_vel", cmd_type, typestore=ts)
         c_st = w.add_connection("/controller/status", "std_msgs/msg/String", typestore=ts)
         c_m = w.add_connection("/controller/mission", "std_msgs/msg/String", typestore=ts)
-        base = {"law": law, "mission": mission.name, "total": len(mission.waypoints), "params": settings}
+        base = {
+            "law": law,
+            "mission": mission.name,
+            "total": len(mission.waypoints),
+            "params": settings,
+        }
         w.write(c_m, T0_NS - 2000, text(dump_mission(mission)))
-        w.write(c_st, T0_NS - 1000, text(json.dumps({**base, "state": "running", "index": 0, "t": 0.0})))
+        w.write(
+            c_st,
+            T0_NS - 1000,
+            text(json.dumps({**base, "state": "running", "index": 0, "t": 0.0})),
+        )
         for k, t in enumerate(tr.t):
             ns = T0_NS + int(round(t * 1e9))
             x, y, th = float(loop.seen_x[k]), float(loop.seen_y[k]), float(loop.seen_theta[k])
             imu = T["sensor_msgs/msg/Imu"](
                 header=T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id="imu_link"),
-                orientation=quat(wrap_angle(th + faults.imu_bias + 0.0)), orientation_covariance=z9, angular_velocity=vec(),
-                angular_velocity_covariance=z9, linear_acceleration=vec(z=9.80665),
-                linear_acceleration_covariance=z9)
-            w.write(c_imu, ns, ts.serialize_cdr(imu, "sensor_msgs/msg/Imu"))     # the IMU first, as the robot
+                orientation=quat(wrap_angle(th + faults.imu_bias + 0.0)),
+                orientation_covariance=z9,
+                angular_velocity=vec(),
+                angular_velocity_covariance=z9,
+                linear_acceleration=vec(z=9.80665),
+                linear_acceleration_covariance=z9,
+            )
+            w.write(
+                c_imu, ns, ts.serialize_cdr(imu, "sensor_msgs/msg/Imu")
+            )  # the IMU first, as the robot
             od = T["nav_msgs/msg/Odometry"](
-                header=T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id="odom"), child_frame_id="base_footprint",
-                pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=T["geometry_msgs/msg/Pose"](
-                    position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0), orientation=quat(th)), covariance=z36),
+                header=T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id="odom"),
+                child_frame_id="base_footprint",
+                pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                    pose=T["geometry_msgs/msg/Pose"](
+                        position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                        orientation=quat(th),
+                    ),
+                    covariance=z36,
+                ),
                 twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=T["geometry_msgs/msg/Twist"](linear=vec(), angular=vec()), covariance=z36))
+                    twist=T["geometry_msgs/msg/Twist"](linear=vec(), angular=vec()), covariance=z36
+                ),
+            )
             w.write(c_odom, ns + 1000, ts.serialize_cdr(od, "nav_msgs/msg/Odometry"))
-            tw = T["geometry_msgs/msg/Twist"](linear=vec(x=float(tr.v[k])), angular=vec(z=float(tr.w[k])))
-            cmd = T["geometry_msgs/msg/TwistStamped"](
-                header=T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id="base_footprint"), twist=tw) if stamped else tw
+            tw = T["geometry_msgs/msg/Twist"](
+                linear=vec(x=float(tr.v[k])), angular=vec(z=float(tr.w[k]))
+            )
+            cmd = (
+                T["geometry_msgs/msg/TwistStamped"](
+                    header=T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id="base_footprint"),
+                    twist=tw,
+                )
+                if stamped
+                else tw
+            )
             w.write(c_cmd, ns + 2000, ts.serialize_cdr(cmd, cmd_type))
         end = T0_NS + int(round(tr.t[-1] * 1e9)) + 3000
-        w.write(c_st, end, text(json.dumps({**base, "state": loop.state.value, "index": len(mission.waypoints) - 1,
-                                            "t": float(tr.t[-1])})))
+        w.write(
+            c_st,
+            end,
+            text(
+                json.dumps(
+                    {
+                        **base,
+                        "state": loop.state.value,
+                        "index": len(mission.waypoints) - 1,
+                        "t": float(tr.t[-1]),
+                    }
+                )
+            ),
+        )
     return path
 
 
@@ -131,8 +197,11 @@ def _loop_bag(path: Path, mission: Mission, *, law: str = "robust", params: Cont
 def case2(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Table 2 case 3 in the closed loop, the controller steering on an IMU heading 0.02 rad
     off the odometry's (the replay must take the heading from the IMU to match)."""
-    return _loop_bag(tmp_path_factory.mktemp("case2") / "case2", load_mission(MISSIONS / "table2_case3.yaml"),
-                     faults=FaultProfile(imu_bias=0.02))
+    return _loop_bag(
+        tmp_path_factory.mktemp("case2") / "case2",
+        load_mission(MISSIONS / "table2_case3.yaml"),
+        faults=FaultProfile(imu_bias=0.02),
+    )
 
 
 def _replay(capsys: pytest.CaptureFixture[str], *args: object) -> tuple[int, dict]:
@@ -142,18 +211,32 @@ def _replay(capsys: pytest.CaptureFixture[str], *args: object) -> tuple[int, dic
 
 
 def test_there_are_samples() -> None:
-    assert {"paper_case1", "paper_case2", "paper_case3", "paper_case2_noisy", "table2_case3"} <= set(SAMPLES)
+    assert {
+        "paper_case1",
+        "paper_case2",
+        "paper_case3",
+        "paper_case2_noisy",
+        "table2_case3",
+    } <= set(SAMPLES)
 
 
-@pytest.mark.parametrize("mission, kw", [
-    ("paper_case2.yaml", {}),
-    ("table2_case3.yaml", {"stamped": False}),
-    ("table2_case1.yaml", {"law": "astolfi"}),
-    ("table2_case3.yaml", {"faults": FaultProfile(pose_noise=0.003, odom_drop=0.2), "use_imu_yaw": False}),
-    ("table2_case4.yaml", {"faults": FaultProfile(quantize=True), "rate": 10.0}),
-], ids=["case2", "table2_case3_twist", "table2_case1_astolfi", "noise_drop", "quantize_10hz"])
-def test_a_closed_loop_run_replays_exactly(capsys: pytest.CaptureFixture[str], tmp_path: Path, mission: str,
-                                           kw: dict) -> None:
+@pytest.mark.parametrize(
+    "mission, kw",
+    [
+        ("paper_case2.yaml", {}),
+        ("table2_case3.yaml", {"stamped": False}),
+        ("table2_case1.yaml", {"law": "astolfi"}),
+        (
+            "table2_case3.yaml",
+            {"faults": FaultProfile(pose_noise=0.003, odom_drop=0.2), "use_imu_yaw": False},
+        ),
+        ("table2_case4.yaml", {"faults": FaultProfile(quantize=True), "rate": 10.0}),
+    ],
+    ids=["case2", "table2_case3_twist", "table2_case1_astolfi", "noise_drop", "quantize_10hz"],
+)
+def test_a_closed_loop_run_replays_exactly(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, mission: str, kw: dict
+) -> None:
     bag = _loop_bag(tmp_path / "b", load_mission(MISSIONS / mission), **kw)
     rc, d = _replay(capsys, bag)
     assert rc == 0, d
@@ -170,8 +253,9 @@ def test_every_sample_bag_replays(capsys: pytest.CaptureFixture[str], name: str)
     assert rc in (0, 1) and d["commands"] > 100 and d["compared"] > 0, d
 
 
-def test_the_imu_heading_is_needed_when_the_controller_steered_on_it(capsys: pytest.CaptureFixture[str],
-                                                                    case2: Path) -> None:
+def test_the_imu_heading_is_needed_when_the_controller_steered_on_it(
+    capsys: pytest.CaptureFixture[str], case2: Path
+) -> None:
     """The controller steered on the IMU yaw, 0.02 rad off the odometry yaw."""
     rc, d = _replay(capsys, case2, "--use-imu-yaw", "on")
     assert rc == 0 and d["use_imu_yaw"] is True and d["max_diff"] < 1e-9
@@ -179,9 +263,18 @@ def test_the_imu_heading_is_needed_when_the_controller_steered_on_it(capsys: pyt
     assert rc == 1 and d["max_diff"] > 1e-3
 
 
-@pytest.mark.parametrize("change", [("--law", "graceful"), ("-p", "k_alpha=2.5"), ("-p", "v_max=0.18"),
-                                    ("--mission", str(MISSIONS / "paper_case3.yaml"))])
-def test_a_different_controller_does_not_pass(capsys: pytest.CaptureFixture[str], case2: Path, change: tuple) -> None:
+@pytest.mark.parametrize(
+    "change",
+    [
+        ("--law", "graceful"),
+        ("-p", "k_alpha=2.5"),
+        ("-p", "v_max=0.18"),
+        ("--mission", str(MISSIONS / "paper_case3.yaml")),
+    ],
+)
+def test_a_different_controller_does_not_pass(
+    capsys: pytest.CaptureFixture[str], case2: Path, change: tuple
+) -> None:
     rc, d = _replay(capsys, case2, *change)  # (astolfi = robust when always forward)
     assert rc == 1 and not d["passed"] and d["max_diff"] > 1e-3
     assert d["first_mismatch"] is not None
@@ -189,8 +282,21 @@ def test_a_different_controller_does_not_pass(capsys: pytest.CaptureFixture[str]
 
 def test_simulated_bag_replays_exactly(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     sim = tmp_path / "sim"
-    assert main(["bag", "simulate", str(MISSIONS / "table2_case1.yaml"), str(sim), "--law", "robust",
-                 "--storage", "sqlite3"]) == 0
+    assert (
+        main(
+            [
+                "bag",
+                "simulate",
+                str(MISSIONS / "table2_case1.yaml"),
+                str(sim),
+                "--law",
+                "robust",
+                "--storage",
+                "sqlite3",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     rc, d = _replay(capsys, sim)
     assert rc == 0 and d["max_diff"] < 1e-12 and d["law"] == "robust"
@@ -202,7 +308,9 @@ def test_text_report(capsys: pytest.CaptureFixture[str], case2: Path) -> None:
     assert "largest difference" in out and "PASS" in out and "tolerance 1e-06" in out
 
 
-def test_a_bag_without_mission_or_law_is_an_error(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_a_bag_without_mission_or_law_is_an_error(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     import numpy as np
 
     from ssmr_control.io.bag_write import write_run_bag
@@ -219,7 +327,12 @@ def test_recorded_parameters_are_used(capsys: pytest.CaptureFixture[str], tmp_pa
     """The status carries the controller's settings: a run with k_alpha = 2.5 replays as is,
     and fails when the command line forces the default gain back."""
     sim = tmp_path / "gains"
-    assert main(["bag", "simulate", str(MISSIONS / "table2_case4.yaml"), str(sim), "-p", "k_alpha=2.5"]) == 0
+    assert (
+        main(
+            ["bag", "simulate", str(MISSIONS / "table2_case4.yaml"), str(sim), "-p", "k_alpha=2.5"]
+        )
+        == 0
+    )
     capsys.readouterr()
     rc, d = _replay(capsys, sim)
     assert rc == 0 and d["max_diff"] < 1e-12
