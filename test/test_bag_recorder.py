@@ -25,6 +25,8 @@ from ssmr_control.io.bag import Bag, BagError
 from ssmr_control.io.bag_run import load_run
 from ssmr_control.orchestration.procs import Session, start_child
 
+pytestmark = pytest.mark.dds
+
 N = 40
 SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
 

@@ -88,11 +88,21 @@ def test_cpu_seconds_of_this_process_grows() -> None:
 
     from ssmr_control.orchestration.procs import cpu_seconds
 
-    a = cpu_seconds(os.getpid())
+    import resource
+
+    def rusage() -> float:
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
+
+    a, ra = cpu_seconds(os.getpid()), rusage()
     x = 0.0
-    for i in range(300_000):
+    for i in range(2_000_000):
         x += i * 0.5
-    assert cpu_seconds(os.getpid()) >= a
+    b, rb = cpu_seconds(os.getpid()), rusage()
+    tick = 2.0 / os.sysconf("SC_CLK_TCK")
+    # /proc's counter agrees with the kernel's getrusage, and it grew by what the loop used
+    assert abs(b - rb) <= tick + 0.05
+    assert rb - ra > 0.05 and b - a >= 0.9 * (rb - ra) - tick
 
 
 # -- the commands, tiny --------------------------------------------------------------------------
@@ -129,6 +139,7 @@ def test_bench_eval_json() -> None:
     assert_positive(r, "messages", "eval_msgs_per_s", "raw_msgs_per_s", "ratio")
 
 
+@pytest.mark.dds
 def test_bench_latency_json_over_dds() -> None:
     r = run_json("latency", "--rate", "50", "--duration", "1", "--warmup", "0.2")
     assert r["rate"] == 50.0
@@ -139,6 +150,7 @@ def test_bench_latency_json_over_dds() -> None:
     assert_positive(r, "ratio_p50")
 
 
+@pytest.mark.dds
 def test_bench_cpu_json_over_dds() -> None:
     r = run_json("cpu", "--duration", "1")
     assert_positive(r, "controller_cpu_percent", "fake_robot_cpu_percent")
@@ -152,11 +164,12 @@ def _tiny_mission(tmp_path: Path) -> Path:
     return p
 
 
+@pytest.mark.dds
 def test_bench_lockstep(tmp_path: Path) -> None:
     r = run_json("lockstep", "--mission", str(_tiny_mission(tmp_path)), "--timeout", "30")
     assert r["completed"] is True and r["mode"] == "lockstep"
     assert_positive(r, "sim_time_s", "wall_s", "rtf")
-    assert r["odom_samples"] >= 0.9 * r["odom_expected"], "the observer saw (nearly) every sample"
+    assert r["odom_samples"] == r["odom_expected"], "lock-step is lossless: every sample seen"
 
 
 def test_bench_lockstep_bad_mission(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

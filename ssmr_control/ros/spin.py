@@ -2,8 +2,11 @@
 
 Executor: ``rclpy.experimental.EventsExecutor`` by default (lowest latency and about half the
 CPU of the single-threaded executor at 200 Hz in ``ssmr bench latency``/``cpu``, see
-docs/benchmarks.md), ``SingleThreadedExecutor`` if it is not available or if
-``SSMR_EXECUTOR=single`` is set.
+docs/benchmarks.md), ``SingleThreadedExecutor`` if it is not available, if
+``SSMR_EXECUTOR=single`` is set, or if the node runs on simulated time (``use_sim_time``):
+rclpy 7.1's EventsExecutor skips a sim-time timer tick in about one run in ten (2-3 ticks
+after the first ``/clock``; measured 4 of 40 runs, 0 of 40 with the single-threaded one), and
+in simulated time that timer is the stale-odometry watchdog.
 """
 
 from __future__ import annotations
@@ -24,9 +27,11 @@ from ssmr_control.control.config import ConfigError
 __all__ = ["make_executor", "spin_node"]
 
 
-def make_executor() -> Any:
-    """The executor named by ``SSMR_EXECUTOR`` (``events``, the default, or ``single``)."""
-    if os.environ.get("SSMR_EXECUTOR", "events") == "events":
+def make_executor(sim_time: bool = False) -> Any:
+    """The executor named by ``SSMR_EXECUTOR`` (``events``, the default, or ``single``);
+    always the single-threaded one on simulated time (see the module docstring).
+    """
+    if os.environ.get("SSMR_EXECUTOR", "events") == "events" and not sim_time:
         try:
             from rclpy.experimental import EventsExecutor
 
@@ -54,7 +59,7 @@ def spin_node(
     rc = 0
     try:
         node = make_node()
-        executor = make_executor()
+        executor = make_executor(bool(node.get_parameter("use_sim_time").value))
         executor.add_node(node)
         while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
