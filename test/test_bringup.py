@@ -113,5 +113,7 @@ def test_bad_input_is_a_clear_error_without_traceback(tmp_path):
 def test_metric_keys_are_those_of_ssmr_sim_mission():
     p = subprocess.run([sys.executable, "-c", SSMR, "sim", "mission", str(MISSIONS / "table2_case3.yaml"), "--json"],
                        capture_output=True, text=True, timeout=120, cwd=REPO)
-    assert p.returncode in (0, 1), p.stderr
-    assert tuple(json.loads(p.stdout)) == METRIC_KEYS
+    assert p.returncode == 0, p.stderr          # robust (the default) completes table2 case 3
+    m = json.loads(p.stdout)
+    assert tuple(m) == METRIC_KEYS
+    assert m["completed"] and m["reached"] == m["total"] == 1 and m["law"] == "robust"

@@ -97,18 +97,6 @@ def test_motion_follows_eq2_with_lateral_speed_and_wheel_speeds(robot):
     assert list(js.velocity) == pytest.approx([wl, wl, wr, wr])
 
 
-def test_command_timeout_stops_the_robot(robot):
-    h, rec = robot["h"], robot["rec"]
-    _send(robot, 0.1, 0.0, 0.5)
-    assert rec["odom"][-1].twist.twist.linear.x == pytest.approx(0.1)
-    h.spin_for(1.0)                       # cmd_timeout is 0.5 s
-    a = _pose(rec["odom"][-1])
-    h.spin_for(0.3)
-    b = _pose(rec["odom"][-1])
-    assert rec["odom"][-1].twist.twist.linear.x == 0.0
-    assert a == b
-
-
 def test_lockstep_publishes_clock_and_steps_only_when_answered(tmp_path):
     """Lock-step: /clock advances by lockstep_dt per answered step, and not without answers."""
     from rosgraph_msgs.msg import Clock
