@@ -94,17 +94,21 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
     """The scale measurement: per fleet size N and mode (``real time``, ``lock-step``),
     completion, t_end spread, CPU per robot and command latency p50/p99.
 
-    ``rows``: ``{"n", "mode", "completed", "t_end_min", "t_end_max", "cpu_s_per_robot",
-    "latency_p50_ms", "latency_p99_ms", "real_time_factor"}`` each.
+    ``rows``: ``{"n", "mode", "executor", "completed", "t_end_min", "t_end_max", "t_end_ref",
+    "cpu_s_per_robot_mission", "latency_p50_ms", "latency_p99_ms"}`` each; a series per mode
+    and executor.
     """
-    from ssmr_control.plotting import figure_panels
+
+    def label(r: Mapping[str, Any]) -> str:
+        ex = r.get("executor", "events")
+        return str(r["mode"]) + ("" if ex == "events" else f", {ex} executor")
 
     def series(key: str, fn: Any = None) -> dict[str, tuple[list[float], list[float]]]:
         out: dict[str, tuple[list[float], list[float]]] = {}
-        for mode in dict.fromkeys(r["mode"] for r in rows):
-            pts = sorted((r["n"], fn(r) if fn else r[key]) for r in rows if r["mode"] == mode)
+        for name in dict.fromkeys(label(r) for r in rows):
+            pts = sorted((r["n"], fn(r) if fn else r[key]) for r in rows if label(r) == name)
             pts = [(n, v) for n, v in pts if v is not None]
-            out[mode] = ([p[0] for p in pts], [p[1] for p in pts])
+            out[name] = ([p[0] for p in pts], [p[1] for p in pts])
         return out
 
     lat: dict[str, tuple[list[float], list[float]]] = {}
@@ -124,14 +128,18 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
             series=series(
                 "",
                 lambda r: (
-                    100.0 * (r["t_end_max"] - r["t_end_min"]) / r["t_end_ref"]
+                    100.0
+                    * max(
+                        abs(r["t_end_max"] - r["t_end_ref"]), abs(r["t_end_min"] - r["t_end_ref"])
+                    )
+                    / r["t_end_ref"]
                     if r.get("t_end_ref")
                     else None
                 ),
             ),
             xlabel="robots N",
-            ylabel="t_end spread [% of N = 1]",
-            title="t_end spread",
+            ylabel="largest |t_end - t_end(N = 1)| [%]",
+            title="t_end against the single robot",
             markers=True,
             hlines=[(2.0, "2 %")],
         ),
@@ -152,4 +160,14 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
             hlines=[(20.0, "20 ms")],
         ),
     ]
-    return figure_panels(path, panels, title=title)
+    import matplotlib.pyplot as plt
+
+    from ssmr_control.plotting import _line_panel, save
+
+    fig, axs = plt.subplots(2, 2, figsize=(11.0, 8.0))
+    for ax, spec in zip(axs.ravel(), panels):
+        _line_panel(ax, spec)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return save(fig, path)

@@ -36,6 +36,7 @@ A parameter set that a node refuses exits with status 2, naming the robot.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 from pathlib import Path
 import signal
@@ -86,7 +87,7 @@ def _node_class(kind: str) -> Callable[..., Any]:
     raise ValueError(f"unknown node kind {kind!r}; choose one of {', '.join(KINDS)}")
 
 
-def _tap_controller(node: Any, rows: list[list[float]]) -> None:
+def _tap_controller(node: Any, rows: list[tuple[float, ...]]) -> None:
     """Record ``[odom_stamp, wall, running, stamp, v, w]`` for each command published."""
     from geometry_msgs.msg import TwistStamped
 
@@ -104,12 +105,12 @@ def _tap_controller(node: Any, rows: list[list[float]]) -> None:
             stamp = (
                 stamp_to_sec(msg.header.stamp) if isinstance(msg, TwistStamped) else node._now()
             )
-            rows.append([core.odom_stamp, wall, float(runner.state is State.RUNNING), stamp, v, w])
+            rows.append((core.odom_stamp, wall, float(runner.state is State.RUNNING), stamp, v, w))
 
     pub.publish = tapped
 
 
-def _tap_fake_robot(node: Any, rows: list[list[float]]) -> None:
+def _tap_fake_robot(node: Any, rows: list[tuple[float, ...]]) -> None:
     """Record ``[stamp, wall, x, y, theta]`` for each usable odometry sample published."""
     from ssmr_control.ros.conversions import odom_sample
 
@@ -122,7 +123,7 @@ def _tap_fake_robot(node: Any, rows: list[list[float]]) -> None:
             wall = time.time()
             s = odom_sample(msg)
             if not s.problem:
-                rows.append([s.stamp, wall, s.pose.x, s.pose.y, s.pose.theta])
+                rows.append((s.stamp, wall, s.pose.x, s.pose.y, s.pose.theta))
 
     pub.publish = tapped
 
@@ -131,7 +132,7 @@ def build_nodes(
     kind: str,
     robots: Sequence[dict[str, Any]],
     context: Any = None,
-    taps: dict[str, list[list[float]]] | None = None,
+    taps: dict[str, list[tuple[float, ...]]] | None = None,
 ) -> list[Any]:
     """One node of ``kind`` per robot, in its namespace with its ROS arguments.
 
@@ -201,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.set())
-    taps: dict[str, list[list[float]]] = {}
+    taps: dict[str, list[tuple[float, ...]]] = {}
     nodes: list[Any] = []
     rc = 0
     executor: Any = None
@@ -209,6 +210,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         t0 = time.monotonic()
         nodes = build_nodes(a.kind, robots, taps=taps if a.results else None)
         executor = make_executor()
+        # The nodes live as long as the process: keep their objects out of the collector's
+        # full passes (a gen-2 collection of fifty nodes took ~80 ms, a latency spike).
+        gc.freeze()
         for n in nodes:
             executor.add_node(n)
         print(
