@@ -217,6 +217,7 @@ class FleetResult:
             "cpu_s": self.cpu_s,
             "namespaces": [r.namespace for r in self.robots],
             "states": [r.state for r in self.robots],
+            "reasons": [str((r.record.last_status or {}).get("reason", "")) for r in self.robots],
         }
 
 

@@ -65,12 +65,20 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
                 fontsize=7,
                 color="red",
             )
-        plot_waypoints(
-            ax,
-            robot.mission.waypoints,
-            numbers=not many,
-            arrow_len=min(0.02 * max(span_x, span_y), 0.25),
-        )
+        if many:  # small marks: at fleet scale the way-point squares hide the paths
+            wps = robot.mission.waypoints
+            ax.plot(
+                [w.x for w in wps],
+                [w.y for w in wps],
+                "s",
+                ms=2.5,
+                mfc="none",
+                mec="0.35",
+                mew=0.6,
+                zorder=4,
+            )
+        else:
+            plot_waypoints(ax, robot.mission.waypoints)
     handles, labels = ax.get_legend_handles_labels()
     keep = [(h, lab) for h, lab in zip(handles, labels) if lab != "way-points"][:12]
     if keep:
