@@ -14,8 +14,9 @@ one :class:`~.procs.Session`. The nodes are the classes that ``ros2 run`` starts
 its namespace and its own parameters. One rclpy context is one DDS participant, so a fleet
 of any size is ``2 K + 1`` participants (at most 9), below the ~32 that a participant finds
 under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (:data:`~.discovery.PARTICIPANT_LIMIT`).
-Several hosts of a kind matter because one Python process runs on one core at a time:
-fifty controllers in one process keep it busy most of the time, and their commands queue.
+Several hosts of a kind let a fleet use several cores (a Python process runs on one core
+at a time), but each host also pays its own discovery and graph upkeep: on two cores, one
+host of each kind costs less CPU up to fifty robots (``docs/fleet.md``).
 
 Each robot's mission is written to a file in the log folder and loaded by its controller
 (``mission_file``, ``autostart:=false``, ``resume:=false``: a simulated fleet always starts
