@@ -8,11 +8,15 @@ before anything imports rclpy, and child processes inherit them.
 from __future__ import annotations
 
 import atexit
+import itertools
 import os
+import signal
+import time
 import shutil
 import sys
 import tempfile
 from pathlib import Path
+from typing import Iterator
 
 import pytest
 
@@ -39,3 +43,66 @@ def _own_ros_home(tmp_path_factory: pytest.TempPathFactory,
                   monkeypatch: pytest.MonkeyPatch) -> None:
     """Each test's node children get a ROS_HOME of their own (mission progress files)."""
     monkeypatch.setenv("ROS_HOME", str(tmp_path_factory.mktemp("ros_home")))
+
+
+_BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
+_MODULE_COUNT = itertools.count()
+
+
+def _children() -> set[int]:
+    """Live direct children of this pytest process (the nodes that tests started)."""
+    me, out = os.getpid(), set()
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == me and fields[0] != "Z":
+            out.add(int(d))
+    return out
+
+
+def _stop(pids: set[int]) -> None:
+    for sig, wait in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 1.0)):
+        live = set()
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+                live.add(pid)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        while live and time.monotonic() < deadline:
+            for pid in list(live):
+                try:
+                    if os.waitpid(pid, os.WNOHANG)[0] == pid:
+                        live.discard(pid)
+                except ChildProcessError:
+                    live.discard(pid)
+            time.sleep(0.05)
+        pids = live
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _own_domain_and_no_leftovers() -> Iterator[None]:
+    """Each test module runs on a ROS domain of its own (61-101 in turn), and any node it
+    started that is still running afterwards (a test that failed before its cleanup) is
+    stopped: a node left behind can never talk to the next module's nodes."""
+    k = next(_MODULE_COUNT)
+    if "SSMR_TEST_DOMAIN_ID" in os.environ:
+        domain = _BASE_DOMAIN
+    else:
+        domain = 61 + (_BASE_DOMAIN - 61 + k) % 41
+    old = os.environ["ROS_DOMAIN_ID"]
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    before = _children()
+    try:
+        yield
+    finally:
+        os.environ["ROS_DOMAIN_ID"] = old
+        left = _children() - before
+        if left:
+            _stop(left)
