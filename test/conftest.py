@@ -10,14 +10,15 @@ from __future__ import annotations
 import atexit
 import itertools
 import os
-import signal
-import time
+from pathlib import Path
 import shutil
+import signal
 import sys
 import tempfile
-from pathlib import Path
+import time
 from typing import Iterator
 
+from hypothesis import settings
 import pytest
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -30,6 +31,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # interrupted in one test is never resumed in another.
 os.environ["ROS_HOME"] = tempfile.mkdtemp(prefix="ssmr_test_ros_home_")
 atexit.register(shutil.rmtree, os.environ["ROS_HOME"], True)
+
+# Property tests draw the same examples on every run (``derandomize``): the suite gives the same
+# verdict twice, and a failure reproduces. ``HYPOTHESIS_PROFILE=explore`` draws new examples
+# (and more of them) to hunt for new counterexamples.
+settings.register_profile("suite", derandomize=True, database=None)
+settings.register_profile("explore", max_examples=500)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
 
 REPO = Path(__file__).resolve().parents[1]
 MISSIONS = REPO / "config" / "missions"
