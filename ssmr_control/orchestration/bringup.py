@@ -310,7 +310,13 @@ def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = N
         t_run = time.monotonic()
         b.spin_until(lambda: b.state() in TERMINAL, opts.timeout, "running")
         mission_wall = time.monotonic() - t_run
-        b.session.spin_for(0.2)     # the last samples in flight
+        # The samples still in flight: until odometry stamped at or after the end has arrived
+        # (the monitor reads reliably, so nothing before it is lost), at most 2 s.
+        t_end = b.record.t_terminal()
+        if t_end is not None:
+            b.session.spin_until(lambda: bool(b.record.odom) and b.record.odom[-1][0] >= t_end,
+                                 2.0)
+        b.session.spin_for(0.05)
         state = b.state() if b.state() in TERMINAL else "timeout"
     return BringupResult(record=b.record, state=state, wall_s=time.monotonic() - t0,
                          log_dir=b.log_dir, exit_codes=b.exit_codes, mission_wall_s=mission_wall)
