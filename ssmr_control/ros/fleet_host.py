@@ -8,7 +8,8 @@ starts, each constructed with its namespace and its own ``--ros-args`` (paramete
 ``-p NAME:=VALUE``, remaps such as ``-r /clock:=/tb3_0/clock``), exactly as a separate
 process would receive them. All of them share one rclpy context, so the process is one DDS
 participant whatever the number of robots (the localhost peer list covers only about 32),
-and one executor (:func:`~ssmr_control.ros.spin.make_executor`: ``SSMR_EXECUTOR``).
+and one executor (:func:`~ssmr_control.ros.spin.make_executor`: ``SSMR_EXECUTOR``, events by
+default, also on simulated time, see :func:`main`).
 
 The spec file::
 
@@ -209,6 +210,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         t0 = time.monotonic()
         nodes = build_nodes(a.kind, robots, taps=taps if a.results else None)
+        # The events executor on simulated time too, unlike one node alone (ros/spin.py): the
+        # tick it may skip comes 2-3 ticks after the first /clock, before a fleet's missions
+        # start; fifty controllers on the single-threaded one ran lock-step slower than real
+        # time (docs/fleet.md).
         executor = make_executor()
         # The nodes live as long as the process: keep their objects out of the collector's
         # full passes (a gen-2 collection of fifty nodes took ~80 ms, a latency spike).
