@@ -53,17 +53,35 @@ def test_bringup_completes_with_a_discovery_server(tmp_path: Path,
         server.stop()
 
 
+_NOT_DISCOVERED = """
+import sys
+from pathlib import Path
+from ssmr_control.io.mission import load_mission
+from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
+f = Path(sys.argv[1])
+try:
+    run_bringup(BringupOptions(f, load_mission(f), ready_timeout=3.0, log_dir=Path(sys.argv[2])))
+except BringupError as exc:
+    print(exc)
+    sys.exit(0)
+sys.exit(1)
+"""
+
+
 def test_a_node_not_discovered_is_named_with_the_likely_cause(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """No server at ROS_DISCOVERY_SERVER: nobody discovers anybody, and the error says so."""
-    from ssmr_control.io.mission import load_mission
-    from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
+    """No server at ROS_DISCOVERY_SERVER: nobody discovers anybody, and the error says so.
 
+    In a child interpreter: Fast DDS reads ROS_DISCOVERY_SERVER once per process, so a
+    participant made here with it set would make every later one in this process a client of
+    that (absent) server.
+    """
     monkeypatch.setenv("ROS_DISCOVERY_SERVER", f"127.0.0.1:{_free_udp_port()}")
-    f = MISSIONS / "table2_case3.yaml"
-    with pytest.raises(BringupError) as err:
-        run_bringup(BringupOptions(f, load_mission(f), ready_timeout=3.0, log_dir=tmp_path))
-    msg = str(err.value)
+    p = subprocess.run([sys.executable, "-c", _NOT_DISCOVERED,
+                        str(MISSIONS / "table2_case3.yaml"), str(tmp_path)],
+                       capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    msg = p.stdout
     assert "fake_robot (/fake_robot): no odometry on /odom" in msg
     assert "controller (/controller): no status on /controller/status" in msg
     assert "service /controller/start not available" in msg

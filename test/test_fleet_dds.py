@@ -23,7 +23,7 @@ import pytest
 
 from ssmr_control.control.closedloop import node_configs, run_configs
 from ssmr_control.io.fleet import parse_fleet
-from ssmr_control.orchestration.fleet import INTEGRATION_DT, FleetError, FleetOptions, run_fleet
+from ssmr_control.orchestration.fleet import INTEGRATION_DT, FleetOptions, run_fleet
 from ssmr_control.orchestration.procs import start_child
 
 from rosutil import MISSIONS, REPO
@@ -146,27 +146,37 @@ def test_a_fleet_completes_with_a_discovery_server(tmp_path: Path, monkeypatch) 
         server.stop()
 
 
+_NOT_DISCOVERED = """
+import sys
+from pathlib import Path
+from ssmr_control.io.fleet import parse_fleet
+from ssmr_control.orchestration.fleet import FleetError, FleetOptions, run_fleet
+fleet = parse_fleet({"robots": [{"namespace": f"tb3_{k}", "mission": sys.argv[1],
+                                 "offset": {"x": 0.0, "y": 2.0 * k}} for k in range(2)]})
+try:
+    run_fleet(FleetOptions(fleet, ready_timeout=4.0, log_dir=Path(sys.argv[2])))
+except FleetError as exc:
+    print(exc)
+    sys.exit(0)
+sys.exit(1)
+"""
+
+
 def test_robots_not_discovered_are_named_with_the_likely_cause(
     tmp_path: Path, monkeypatch
 ) -> None:
-    """No server at ROS_DISCOVERY_SERVER: nobody finds anybody, and the error says who and why."""
+    """No server at ROS_DISCOVERY_SERVER: nobody finds anybody, and the error says who and why.
+
+    In a child interpreter: Fast DDS reads ROS_DISCOVERY_SERVER once per process, so a
+    participant made here with it set would make every later one a client of that server.
+    """
     monkeypatch.setenv("ROS_DISCOVERY_SERVER", f"127.0.0.1:{_free_udp_port()}")
-    fleet = parse_fleet(
-        {
-            "robots": [
-                {
-                    "namespace": f"tb3_{k}",
-                    "mission": str(MISSIONS / "table2_case3.yaml"),
-                    "offset": {"x": 0.0, "y": 2.0 * k},
-                }
-                for k in range(2)
-            ]
-        }
-    )
     t0 = time.monotonic()
-    with pytest.raises(FleetError) as err:
-        run_fleet(FleetOptions(fleet, ready_timeout=4.0, log_dir=tmp_path))
-    msg = str(err.value)
+    p = subprocess.run([sys.executable, "-c", _NOT_DISCOVERED,
+                        str(MISSIONS / "table2_case3.yaml"), str(tmp_path)],
+                       capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    msg = p.stdout
     assert time.monotonic() - t0 < 60.0
     assert "2 of 2 robot(s) not ready within 4 s" in msg
     assert "/tb3_0: fake_robot: no odometry on /tb3_0/odom" in msg
