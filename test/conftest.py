@@ -68,9 +68,19 @@ def _children() -> set[int]:
                 fields = f.read().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        if int(fields[1]) == me and fields[0] != "Z":
+        if int(fields[1]) == me and fields[0] != "Z" and not _is_resource_tracker(d):
             out.add(int(d))
     return out
+
+
+def _is_resource_tracker(pid: str) -> bool:
+    """multiprocessing's resource tracker (started by a spawned pool) lives as long as pytest
+    and ignores SIGTERM: it is not a node a test left behind."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return b"multiprocessing.resource_tracker" in f.read()
+    except OSError:
+        return False
 
 
 def _stop(pids: set[int]) -> None:
