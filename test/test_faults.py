@@ -133,3 +133,20 @@ def test_short_random_missions_finish_thanks_to_the_back_off(fault, gtol):
         if not r.true.completed:
             failed.append((k, float(r.true.sigma[-1])))
     assert not failed
+
+
+def test_the_dead_band_lift_limit_cycle_still_backs_off():
+    """With the node defaults (dead-band lift 0.01 at 20 Hz) the smallest heading step is
+    5e-4 rad: the final alignment cycles at |theta~| 2-3e-4 about zero, above the 2e-4 that
+    the back-off used to wait for, and this arrival (a soak mission started 0.3 mm off) kept
+    its 1.9 mm of lateral error until the mission timed out. It must back off and finish."""
+    from ssmr_control.control.closedloop import node_configs, run_configs
+    from ssmr_control.core.mission import Mission
+
+    m = Mission("soak_random_1", (Pose(1.2762, 0.4638, 0.748), Pose(0.7384, 0.5741, 2.6554)),
+                tolerance=0.1, goal_tolerance=1e-3)
+    start = [0.6892917323936625, 0.5155310862209738, -0.49860929916371416]
+    ctl, robot = node_configs({"law": "robust"}, {"initial_pose": start})
+    assert ctl.control.deadband_w == 0.01 and ctl.control.terminal_radius > 0.0
+    r = run_configs(ctl, robot, m, t_max=120.0)
+    assert r.true.completed and r.true.sigma[-1] < 1e-3

@@ -163,8 +163,8 @@ class WaypointFollower:
     under ``TERMINAL_LATERAL`` of the radius, and otherwise (a start inside the disc, or a
     sideways arrival) only once that error is under half the goal tolerance; until then the
     polar law, whose Lyapunov convergence needs no latch, keeps working. If the alignment
-    converges along the axis and in heading with the lateral error still above the goal
-    tolerance, the follower backs straight off along the goal axis to ``BACKOFF_DISTANCE``
+    converges along the axis and in heading (or cycles about zero in the dead-band lift's
+    smallest step) with the lateral error still above the goal tolerance, the follower backs straight off along the goal axis to ``BACKOFF_DISTANCE``
     radii behind the goal and lets the polar law approach again; each approach from there
     needs little turning, so it shrinks the lateral error (by about 30x nominally, 3x under
     a 30 % x_ICR error). At most ``MAX_RETRIES`` times.
@@ -191,6 +191,8 @@ class WaypointFollower:
         self.backing = False
         self.retries = 0
         self._outside = False
+        self._last = [0.0, 0.0]  # along-axis error [m], heading error [rad] at the last step
+        self._crossed = [False, False]
 
     @property
     def total(self) -> int:
@@ -216,6 +218,8 @@ class WaypointFollower:
         self.backing = False
         self.retries = 0
         self._outside = False
+        self._last = [0.0, 0.0]  # along-axis error [m], heading error [rad] at the last step
+        self._crossed = [False, False]
 
     def _final_approach(self, pose: Pose, cmd: Command) -> Command:
         r = self.law.params.terminal_radius
@@ -247,13 +251,33 @@ class WaypointFollower:
         # Converged along the axis and in heading, but the lateral error it kept is above the
         # goal tolerance: back off and approach again (a parking manoeuvre).
         ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, *self.target)
-        along = abs(ex * math.cos(eth) + ey * math.sin(eth))
-        if (self.retries < MAX_RETRIES and along < 0.2 * self.goal_tolerance
-                and abs(eth) < 0.2 * self.goal_tolerance and cmd.sigma >= self.goal_tolerance):
+        along = ex * math.cos(eth) + ey * math.sin(eth)
+        if (self._settled(along, eth) and self.retries < MAX_RETRIES
+                and cmd.sigma >= self.goal_tolerance):
             self.terminal = False
             self.backing = True
             self.retries += 1
+            self._last, self._crossed = [0.0, 0.0], [False, False]
         return out
+
+    def _settled(self, along: float, eth: float) -> bool:
+        """The final alignment has done what it can along the axis [m] and in heading [rad].
+
+        Each error is under a fifth of the goal tolerance, or under the goal tolerance and it
+        has changed sign since it last was above it: with the dead-band lift on, the smallest
+        step the bridge takes (``deadband * period``, 5e-4 at 0.01 and 20 Hz) overshoots
+        zero, and the error cycles about zero as close as the actuator gets.
+        """
+        g = self.goal_tolerance
+        settled = True
+        for i, e in enumerate((along, eth)):
+            if abs(e) >= g:
+                self._crossed[i] = False
+            elif self._last[i] * e < 0.0:
+                self._crossed[i] = True
+            self._last[i] = e
+            settled = settled and (abs(e) < 0.2 * g or self._crossed[i])
+        return settled
 
     def step(self, pose: Pose) -> FollowerStep:
         """One control step from the current pose (Algorithm 1, steps 1-5)."""
