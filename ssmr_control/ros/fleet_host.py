@@ -40,9 +40,7 @@ import argparse
 import gc
 import json
 from pathlib import Path
-import signal
 import sys
-import threading
 import time
 from typing import Any, Callable, Sequence
 
@@ -179,11 +177,8 @@ def _send_zeros(nodes: Sequence[Any], budget: float) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point (see the module docstring)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
 
-    from ssmr_control.control.config import ConfigError
-    from ssmr_control.ros.spin import make_executor
+    from ssmr_control.ros.spin import make_executor, spin_nodes
 
     ap = argparse.ArgumentParser(
         prog="python -m ssmr_control.ros.fleet_host", description=__doc__.splitlines()[0]
@@ -199,17 +194,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"fleet_host: {exc}", file=sys.stderr)
         return 2
-    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop.set())
     taps: dict[str, list[tuple[float, ...]]] = {}
-    nodes: list[Any] = []
-    rc = 0
-    executor: Any = None
-    try:
+    t0 = 0.0
+
+    def build() -> list[Any]:
+        nonlocal t0
         t0 = time.monotonic()
-        nodes = build_nodes(a.kind, robots, taps=taps if a.results else None)
+        return build_nodes(a.kind, robots, taps=taps if a.results else None)
+
+    def executor_for(nodes: Sequence[Any]) -> Any:
         # The events executor on simulated time too, unlike one node alone (ros/spin.py): the
         # tick it may skip comes 2-3 ticks after the first /clock, before a fleet's missions
         # start; fifty controllers on the single-threaded one ran lock-step slower than real
@@ -218,36 +211,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The nodes live as long as the process: keep their objects out of the collector's
         # full passes (a gen-2 collection of fifty nodes took ~80 ms, a latency spike).
         gc.freeze()
-        for n in nodes:
-            executor.add_node(n)
+        return executor
+
+    def started(nodes: Sequence[Any], executor: Any) -> None:
         print(
             f"fleet_host: {len(nodes)} {a.kind} node(s) on {type(executor).__name__}, built in "
             f"{time.monotonic() - t0:.2f} s",
             flush=True,
         )
-        while rclpy.ok() and not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as exc:
-        print(f"fleet_host: invalid parameters: {exc}", file=sys.stderr)
-        rc = 2
-    finally:
+
+    def send_zeros(nodes: Sequence[Any]) -> None:
         acked = _send_zeros(nodes, ZERO_BUDGET) if rclpy.ok() else 0
         if a.kind == "controller" and nodes:
             print(
                 f"fleet_host: final zero acknowledged by {acked}/{len(nodes)} robot(s)", flush=True
             )
-        for n in nodes:
-            if executor is not None:
-                executor.remove_node(n)
-            n.destroy_node()
-        rclpy.try_shutdown()
+
+    try:
+        return spin_nodes(
+            "fleet_host", build, [], executor_for, started=started, before_destroy=send_zeros,
+        )
+    finally:
         if a.results is not None:
             a.results.write_text(
                 json.dumps({"kind": a.kind, "taps": taps, "cpu_s": time.process_time()})
             )
-    return rc
 
 
 if __name__ == "__main__":

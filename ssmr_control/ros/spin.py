@@ -1,4 +1,7 @@
-"""The one way both nodes run: init, spin, stop on SIGINT/SIGTERM, clean up (ros2/demos pattern).
+"""The one way the nodes run: init, spin, stop on SIGINT/SIGTERM, clean up (ros2/demos pattern).
+
+:func:`spin_nodes` runs any number of nodes on one executor (the fleet host);
+:func:`spin_node` one node (``ros2 run`` of the controller or the fake robot).
 
 Executor: ``rclpy.experimental.EventsExecutor`` by default (lowest latency and about half the
 CPU of the single-threaded executor at 200 Hz in ``ssmr bench latency``/``cpu``, see
@@ -24,7 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ssmr_control.control.config import ConfigError
 
-__all__ = ["make_executor", "spin_node"]
+__all__ = ["make_executor", "spin_node", "spin_nodes"]
 
 
 def make_executor(sim_time: bool = False) -> Any:
@@ -41,26 +44,35 @@ def make_executor(sim_time: bool = False) -> Any:
     return SingleThreadedExecutor()
 
 
-def spin_node(
-    name: str, make_node: Callable[[], Node], args: Sequence[str] | None,
-    before_destroy: Callable[[Node], None] | None = None,
+def spin_nodes(
+    name: str, make_nodes: Callable[[], Sequence[Node]], args: Sequence[str] | None,
+    executor_for: Callable[[Sequence[Node]], Any],
+    started: Callable[[Sequence[Node], Any], None] | None = None,
+    before_destroy: Callable[[Sequence[Node]], None] | None = None,
 ) -> int:
-    """Run one node until SIGINT/SIGTERM; exit status 2 on invalid parameters.
+    """Run nodes on one executor until SIGINT/SIGTERM; exit status 2 on invalid parameters.
 
-    Signals only set a flag, so the spin loop ends first; ``before_destroy`` (the controller's
-    last zero command) then still has a working rclpy, and only after it is rclpy shut down.
+    ``make_nodes`` builds the nodes, ``executor_for`` makes their executor (given the nodes),
+    ``started`` is called once they are all on it. Signals only set a flag, so the spin loop
+    ends first; ``before_destroy`` (the controllers' last zero command) is then called, also
+    when rclpy is already down (it checks ``rclpy.ok()``), and before the nodes are removed and
+    destroyed; only after that is rclpy shut down.
     """
     rclpy.init(args=list(args) if args is not None else None,
                signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.set())
-    node: Node | None = None
+    nodes: list[Node] = []
+    executor: Any = None
     rc = 0
     try:
-        node = make_node()
-        executor = make_executor(bool(node.get_parameter("use_sim_time").value))
-        executor.add_node(node)
+        nodes = list(make_nodes())
+        executor = executor_for(nodes)
+        for node in nodes:
+            executor.add_node(node)
+        if started is not None:
+            started(nodes, executor)
         while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -69,9 +81,31 @@ def spin_node(
         print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
         rc = 2
     finally:
-        if node is not None:
-            if before_destroy is not None and rclpy.ok():
-                before_destroy(node)
+        if before_destroy is not None:
+            before_destroy(nodes)
+        for node in nodes:
+            if executor is not None:
+                executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return rc
+
+
+def spin_node(
+    name: str, make_node: Callable[[], Node], args: Sequence[str] | None,
+    before_destroy: Callable[[Node], None] | None = None,
+) -> int:
+    """Run one node until SIGINT/SIGTERM (:func:`spin_nodes`); exit status 2 on invalid
+    parameters. The executor is :func:`make_executor` for the node's ``use_sim_time``;
+    ``before_destroy`` runs only while rclpy is up.
+    """
+
+    def last(nodes: Sequence[Node]) -> None:
+        if before_destroy is not None and nodes and rclpy.ok():
+            before_destroy(nodes[0])
+
+    return spin_nodes(
+        name, lambda: [make_node()], args,
+        lambda nodes: make_executor(bool(nodes[0].get_parameter("use_sim_time").value)),
+        before_destroy=last,
+    )
