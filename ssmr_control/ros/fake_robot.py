@@ -23,10 +23,16 @@ or any Twist), integrates eq. 2 to ``t + lockstep_dt`` and repeats. Without an a
 within ``lockstep_wait`` of wall time it steps anyway, so time never runs slower than real
 time (an idle controller sends nothing). A mission then runs as fast as the round trip
 allows.
+
+**Cost per tick**: a topic with no matched subscriber is not built or serialised (all of them
+are volatile, so nobody could have received it), and the messages are reused rather than
+allocated per tick; the fault stages and noise streams still run for every sample, so what a
+subscriber sees does not depend on who else listens.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any, Sequence
@@ -48,8 +54,6 @@ from ssmr_control.control.config import (
     fake_robot_config,
 )
 from ssmr_control.ros.conversions import (
-    quaternion_from_yaw,
-    sec_to_stamp,
     stamp_to_sec,
     twist_values,
 )
@@ -107,6 +111,7 @@ class FakeRobotNode(Node):
             except ImportError:
                 self.get_logger().warning("publish_tf: tf2_msgs is not installed; no /tf")
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self._make_messages()
         if cfg.lockstep:
             self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
             # wall clock
@@ -131,16 +136,13 @@ class FakeRobotNode(Node):
             return self._t_ns * 1e-9
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _stamp(self) -> Any:
-        if self._cfg.lockstep:
-            return sec_to_stamp(self._t_ns * 1e-9)
-        return self.get_clock().now().to_msg()
-
     # -- lock-step -----------------------------------------------------------------------
     def _lock_publish(self, m: Measurement) -> None:
         """State at t first, then /clock = t: the controller's step at t sees this state."""
         self._publish(m)
-        self._clock_pub.publish(Clock(clock=self._stamp()))
+        clock = self._clock_msg
+        _set_stamp(clock.clock, self._t_ns * 1e-9)
+        self._clock_pub.publish(clock)
         self._awaiting = time.monotonic()
 
     def _lock_step(self) -> None:
@@ -219,73 +221,100 @@ class FakeRobotNode(Node):
         self.plant.x_icr = fresh.x_icr
 
     # -- output --------------------------------------------------------------------------
+    def _make_messages(self) -> None:
+        """The messages reused on every tick (rclpy serialises on publish)."""
+        self._clock_msg = Clock()
+        self._truth_msg = PoseStamped()
+        self._truth_msg.header.frame_id = MOCAP_FRAME
+        self._odom_msg = odom = Odometry()
+        for i in (0, 7, 14, 21, 28, 35):
+            odom.pose.covariance[i] = 1e-4
+            odom.twist.covariance[i] = 1e-4
+        self._imu_msg = imu = Imu()
+        imu.linear_acceleration.z = GRAVITY
+        self._joint_msg = js = JointState()
+        # turtlebot3_node (plant:=mujoco): one joint per side
+        js.name = list(TB3_JOINTS if self._cfg.plant == "mujoco" else WHEEL_JOINTS)
+        self._tf_msg: Any = None
+        if self._tf_pub is not None:
+            from geometry_msgs.msg import TransformStamped
+            self._tf_msg = self._tf_type(transforms=[TransformStamped()])
+
     def _publish(self, m: Measurement) -> None:
         """Publish ``m`` as the sensors report it: nothing when dropped; a delayed sample with
-        its own (older) stamp; the IMU heading with the IMU's bias and drift.
+        its own (older) stamp; the IMU heading with the IMU's bias and drift. A topic with no
+        matched subscriber is skipped (the sensor stages run all the same).
         """
-        if self._truth_pub is not None and m.ground_truth is not None:
+        if (self._truth_pub is not None and m.ground_truth is not None
+                and self._truth_pub.get_subscription_count()):
             self._publish_truth(m)     # motion capture: a separate system, no sensor faults
         sensed = self.sensors(m)
         if sensed is None:
             return
         m, imu_theta = sensed
         cfg = self._cfg
-        stamp = sec_to_stamp(m.t)
-        q = quaternion_from_yaw(m.pose.theta)
-        odom = Odometry()
-        odom.header.stamp, odom.header.frame_id = stamp, cfg.odom_frame
-        odom.child_frame_id = cfg.base_frame
-        odom.pose.pose.position.x, odom.pose.pose.position.y = m.pose.x, m.pose.y
-        odom.pose.pose.orientation = q
-        odom.twist.twist.linear.x, odom.twist.twist.linear.y = m.v, m.v_y
-        odom.twist.twist.angular.z = m.w
-        for i in (0, 7, 14, 21, 28, 35):
-            odom.pose.covariance[i] = 1e-4
-            odom.twist.covariance[i] = 1e-4
-
-        imu = Imu()
-        imu.header.stamp, imu.header.frame_id = stamp, cfg.imu_frame
-        imu.orientation = quaternion_from_yaw(imu_theta)
-        imu.angular_velocity.z = m.w
-        imu.linear_acceleration.y = m.v * m.w   # centripetal, body frame
-        imu.linear_acceleration.z = GRAVITY
+        qz, qw = math.sin(0.5 * m.pose.theta), math.cos(0.5 * m.pose.theta)  # yaw about z
         # The IMU first: a controller that steps on odometry (control_on_odom) and takes its
         # heading from the IMU then has the IMU sample of the same instant.
-        self._imu_pub.publish(imu)
-        self._odom_pub.publish(odom)
+        if self._imu_pub.get_subscription_count():
+            imu = self._imu_msg
+            _set_stamp(imu.header.stamp, m.t)
+            imu.header.frame_id = cfg.imu_frame
+            imu.orientation.z = math.sin(0.5 * imu_theta)
+            imu.orientation.w = math.cos(0.5 * imu_theta)
+            imu.angular_velocity.z = float(m.w)
+            imu.linear_acceleration.y = float(m.v * m.w)   # centripetal, body frame
+            self._imu_pub.publish(imu)
 
-        js = JointState()
-        js.header.stamp = stamp
-        wl, wr = m.v_left / WHEEL_RADIUS, m.v_right / WHEEL_RADIUS
-        if cfg.plant == "mujoco":       # turtlebot3_node: one joint per side
-            js.name = list(TB3_JOINTS)
-            js.position = [m.wheel_angle_left, m.wheel_angle_right]
-            js.velocity = [wl, wr]
-        else:
-            js.name = list(WHEEL_JOINTS)
-            js.position = [m.wheel_angle_left, m.wheel_angle_left, m.wheel_angle_right,
-                           m.wheel_angle_right]
-            js.velocity = [wl, wl, wr, wr]
-        self._joint_pub.publish(js)
+        if self._odom_pub.get_subscription_count():
+            odom = self._odom_msg
+            _set_stamp(odom.header.stamp, m.t)
+            odom.header.frame_id = cfg.odom_frame
+            odom.child_frame_id = cfg.base_frame
+            pose, twist = odom.pose.pose, odom.twist.twist
+            pose.position.x, pose.position.y = float(m.pose.x), float(m.pose.y)
+            pose.orientation.z, pose.orientation.w = qz, qw
+            twist.linear.x, twist.linear.y = float(m.v), float(m.v_y)
+            twist.angular.z = float(m.w)
+            self._odom_pub.publish(odom)
 
-        if self._tf_pub is not None:
-            from geometry_msgs.msg import TransformStamped
-            tf = TransformStamped()
-            tf.header.stamp, tf.header.frame_id = stamp, cfg.odom_frame
-            tf.child_frame_id = cfg.base_frame
-            tf.transform.translation.x, tf.transform.translation.y = m.pose.x, m.pose.y
-            tf.transform.rotation = q
-            self._tf_pub.publish(self._tf_type(transforms=[tf]))
+        if self._joint_pub.get_subscription_count():
+            js = self._joint_msg
+            _set_stamp(js.header.stamp, m.t)
+            wl, wr = m.v_left / WHEEL_RADIUS, m.v_right / WHEEL_RADIUS
+            if cfg.plant == "mujoco":
+                js.position = [m.wheel_angle_left, m.wheel_angle_right]
+                js.velocity = [wl, wr]
+            else:
+                js.position = [m.wheel_angle_left, m.wheel_angle_left, m.wheel_angle_right,
+                               m.wheel_angle_right]
+                js.velocity = [wl, wl, wr, wr]
+            self._joint_pub.publish(js)
 
+        if self._tf_pub is not None and self._tf_pub.get_subscription_count():
+            tf = self._tf_msg.transforms[0]
+            _set_stamp(tf.header.stamp, m.t)
+            tf.header.frame_id, tf.child_frame_id = cfg.odom_frame, cfg.base_frame
+            tf.transform.translation.x = float(m.pose.x)
+            tf.transform.translation.y = float(m.pose.y)
+            tf.transform.rotation.z, tf.transform.rotation.w = qz, qw
+            self._tf_pub.publish(self._tf_msg)
 
     def _publish_truth(self, m: Measurement) -> None:
         """``ground_truth/pose``: the true pose of base_footprint (plant:=mujoco)."""
         assert self._truth_pub is not None and m.ground_truth is not None
-        gt = PoseStamped()
-        gt.header.stamp, gt.header.frame_id = sec_to_stamp(m.t), MOCAP_FRAME
-        gt.pose.position.x, gt.pose.position.y = m.ground_truth.x, m.ground_truth.y
-        gt.pose.orientation = quaternion_from_yaw(m.ground_truth.theta)
+        gt, truth = self._truth_msg, m.ground_truth
+        _set_stamp(gt.header.stamp, m.t)
+        gt.pose.position.x, gt.pose.position.y = float(truth.x), float(truth.y)
+        gt.pose.orientation.z = math.sin(0.5 * truth.theta)
+        gt.pose.orientation.w = math.cos(0.5 * truth.theta)
         self._truth_pub.publish(gt)
+
+
+def _set_stamp(stamp: Any, t: float) -> None:
+    """Write ``t`` [s] into a builtin_interfaces/Time in place (as ``sec_to_stamp``)."""
+    ns = max(0, int(round(t * 1e9)))
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -299,7 +299,8 @@ class MujocoPlant:
         """Simulate up to time ``t`` [s] and return the state (see :meth:`measure`).
 
         The physics steps at the model timestep; the command (after the stages) is applied
-        and the odometry integrated every 10 ms of physics at most. A ``t`` earlier than the
+        and the odometry integrated every 10 ms of physics at most. A divergence raises
+        :class:`MujocoPlantError` at the end of the call. A ``t`` earlier than the
         plant time (a clock jump back) moves the plant clock back without simulating.
         """
         if t <= self._t:
@@ -322,10 +323,12 @@ class MujocoPlant:
             for i in self._act_r:
                 d.ctrl[i] = ur
             mj.mj_step(m, d, nstep=k)
-            self._check_finite()
             self._phys_t += k * h
             n -= k
             self._integrate_odometry()
+        # Once per call: a NaN stays in the state and MuJoCo's bad-acceleration warning
+        # counts, so a divergence in any chunk is still caught (and dated to this call).
+        self._check_finite()
         self._t = float(t)
         return self.measure()
 
@@ -392,7 +395,8 @@ class MujocoPlant:
         o.wheel_left, o.wheel_right = wl, wr
         self._wheel_left += dl
         self._wheel_right += dr
-        yaw = self.ground_truth.theta
+        q, a = self.data.qpos, self._free_q
+        yaw = yaw_of_quat(float(q[a + 3]), float(q[a + 4]), float(q[a + 5]), float(q[a + 6]))
         dth = wrap_angle(yaw - o.imu_yaw)
         o.imu_yaw = yaw
         ds = 0.5 * WHEEL_RADIUS * (dl + dr)
