@@ -40,6 +40,7 @@ import numpy as np
 
 from ssmr_control.core.mission import Mission
 from ssmr_control.core.transforms import Pose
+from ssmr_control.sim.pool import map_jobs
 
 __all__ = [
     "BENCH_LAWS",
@@ -50,6 +51,8 @@ __all__ = [
     "run_cell",
     "run_matrix",
     "summarise",
+    "json_object",
+    "write_json",
 ]
 
 #: The laws of the matrix, in table order.
@@ -328,23 +331,7 @@ def run_matrix(
     jobs = [(law, sc, plant, seed) for plant in run_plants for sc in scs for law in laws]
     jobs.sort(key=lambda j: -_cost_guess(j[0], j[2]))  # long cells first: better balance
     t0 = time.perf_counter()
-    cells: list[dict[str, Any]] = []
-    if workers <= 1:
-        for j in jobs:
-            cells.append(_run_one(j))
-            if progress is not None:
-                progress(1)
-    else:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futs = [pool.submit(_run_one, j) for j in jobs]
-            for f in as_completed(futs):
-                cells.append(f.result())
-                if progress is not None:
-                    progress(1)
+    cells = map_jobs(_run_one, jobs, workers, progress)
     order = {
         (law, sc.name, plant): i
         for i, (law, sc, plant, _) in enumerate(
@@ -423,24 +410,22 @@ def summarise(result: dict[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
     return out
 
 
-def write_json(result: dict[str, Any], path: str | Path, *, paths: bool = False) -> Path:
-    """The result as JSON (non-finite numbers as null); the XY paths only if ``paths``."""
-    import json
+def json_object(result: dict[str, Any], *, paths: bool = False) -> dict[str, Any]:
+    """The result with its summary, ready for JSON (non-finite numbers as None); the cells' XY
+    paths only if ``paths``.
+    """
+    from ssmr_control.sim.runs import to_json
 
-    def clean(o: Any) -> Any:
-        if isinstance(o, float):
-            return o if math.isfinite(o) else None
-        if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items() if paths or k != "path"}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if isinstance(o, (np.floating, np.integer)):
-            return clean(o.item())
-        if isinstance(o, np.bool_):
-            return bool(o)
-        return o
+    cells = [c if paths else {k: v for k, v in c.items() if k != "path"} for c in result["cells"]]
+    out: dict[str, Any] = to_json({**result, "cells": cells, "summary": summarise(result)})
+    return out
+
+
+def write_json(result: dict[str, Any], path: str | Path, *, paths: bool = False) -> Path:
+    """:func:`json_object` written to ``path``."""
+    import json
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(clean({**result, "summary": summarise(result)}), indent=1) + "\n")
+    p.write_text(json.dumps(json_object(result, paths=paths), indent=1) + "\n")
     return p

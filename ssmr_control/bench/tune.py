@@ -35,6 +35,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ssmr_control.core.params import ControlParams
+from ssmr_control.sim.pool import map_jobs
+from ssmr_control.sim.runs import to_json
 
 __all__ = ["TUNABLE", "start_poses", "t_star_poses", "evaluate", "search", "tune", "write_outputs"]
 
@@ -287,7 +289,7 @@ def _mppi_grid(
             "k_rho": k,
         }
         jobs += [("mppi", ov, tuple(map(float, st))) for st in train]
-    cells = _node_cells(jobs, workers, progress)
+    cells = map_jobs(_pose_cell, jobs, workers, progress)
     rows = []
     n = len(train)
     for ci, (t, s, k) in enumerate(cands):
@@ -326,32 +328,6 @@ def _pose_cell(job: tuple[str, dict[str, float], tuple[float, float, float]]) ->
     c = run_cell(law, Scenario(m.name, "pose", m), "kinematic", controller=ov)
     c.pop("path", None)
     return c
-
-
-def _node_cells(
-    jobs: Sequence[Any], workers: int, progress: Callable[[int], None] | None
-) -> list[Any]:
-    """:func:`_pose_cell` of every job, in ``workers`` spawned processes, in order."""
-    if workers <= 1:
-        out = []
-        for j in jobs:
-            out.append(_pose_cell(j))
-            if progress is not None:
-                progress(1)
-        return out
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    import multiprocessing
-
-    res: list[Any] = [None] * len(jobs)
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn")
-    ) as pool:
-        futs = {pool.submit(_pose_cell, j): i for i, j in enumerate(jobs)}
-        for f in as_completed(futs):
-            res[futs[f]] = f.result()
-            if progress is not None:
-                progress(1)
-    return res
 
 
 def _node_summary(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -463,7 +439,7 @@ def tune(
         node_held = {}
         for which, g in (("default", default), ("tuned", {**s["best"], **extra})):
             node_held[which] = _node_summary(
-                _node_cells([(law, g, tuple(map(float, st))) for st in test], workers, None)
+                map_jobs(_pose_cell, [(law, g, tuple(map(float, st))) for st in test], workers)
             )
         out["laws"][law] = {
             "gains": s["best"],
@@ -556,20 +532,7 @@ def write_outputs(
         f.write_text(_yaml("mppi", result["mppi"]["gains"], note))
         files["mppi"] = f
 
-    def clean(o: Any) -> Any:
-        if isinstance(o, float):
-            return o if math.isfinite(o) else None
-        if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if isinstance(o, (np.floating, np.integer)):
-            return clean(o.item())
-        if isinstance(o, np.bool_):
-            return bool(o)
-        return o
-
-    (out / "tuning.json").write_text(json.dumps(clean(result), indent=1) + "\n")
+    (out / "tuning.json").write_text(json.dumps(to_json(result), indent=1) + "\n")
     test = np.asarray(result["test_poses"])
     figs = []
     for law, r in result["laws"].items():
@@ -607,6 +570,16 @@ def _f(x: Any, fmt: str = ".3f") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
     return format(x, fmt)
+
+
+def _node_row(who: str, which: str, node: Sequence[dict[str, Any]]) -> tuple[str, list[float]]:
+    """The Table 2 row of the node's cells (t/t*, ✗ where not completed) and its ratios."""
+    nr = [c["t_ratio"] for c in node]
+    cells = [
+        (_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗")
+        for c in node
+    ]
+    return f"| {who} | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |", nr
 
 
 def _report(
@@ -696,14 +669,8 @@ def _report(
                 f"| {law} | {which} | batch | " + " | ".join(cells) + f" | {_f(max(rat), '.2f')} |"
             )
             node = r["table2_node"][which]
-            nr = [c["t_ratio"] for c in node]
-            cells = [
-                (_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗")
-                for c in node
-            ]
-            L.append(
-                f"| {law} | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |"
-            )
+            row, nr = _node_row(law, which, node)
+            L.append(row)
             for i in range(5):
                 for val, ok, regime in (
                     (rat[i], conv[i], "batch"),
@@ -714,14 +681,8 @@ def _report(
     if "mppi" in result:
         for which in ("default", "tuned"):
             node = result["mppi"]["table2_node"][which]
-            nr = [c["t_ratio"] for c in node]
-            cells = [
-                (_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗")
-                for c in node
-            ]
-            L.append(
-                f"| mppi | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |"
-            )
+            row, nr = _node_row("mppi", which, node)
+            L.append(row)
             for i in range(5):
                 if node[i]["completed"] and nr[i] < best_case[i]:
                     best_case[i], best_who[i] = nr[i], f"mppi {which} (node)"
