@@ -27,22 +27,10 @@ from pathlib import Path
 import sys
 from typing import Any, Callable
 
+from ssmr_control.cli.common import ROBOT_PLANTS, machine_line, positive
 from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
-
-
-def _positive(name: str, kind: Callable[[str], Any] = float, low: float = 0.0,
-              high: float = math.inf) -> Callable[[str], Any]:
-    def parse(text: str) -> Any:
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a number, got {text!r}") from None
-        if not (math.isfinite(v) and low < v <= high):
-            raise argparse.ArgumentTypeError(f"{name}: must be in ({low:g}, {high:g}], got {text}")
-        return v
-    return parse
 
 
 def _float_list(text: str) -> list[float]:
@@ -56,32 +44,19 @@ def _float_list(text: str) -> list[float]:
     return vals
 
 
-def _clean(obj: Any) -> Any:
-    """JSON-safe: non-finite floats become None."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    return obj
-
-
 def _emit(args: argparse.Namespace, obj: dict[str, Any],
           text: Callable[[dict[str, Any]], str]) -> int:
+    from ssmr_control.sim.runs import to_json
+
     obj.setdefault("machine", getattr(args, "machine_at_start", None))
     if args.json:
-        print(json.dumps(_clean(obj)))
+        print(json.dumps(to_json(obj)))
     else:
         print(text(obj))
         m = obj["machine"]
         if m:
-            print(_machine_line(m))
+            print(machine_line(m))
     return 0
-
-
-def _machine_line(m: dict[str, Any]) -> str:
-    return f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}"
 
 
 def _g(x: Any, fmt: str = ".3g") -> str:
@@ -173,7 +148,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 def cmd_region(args: argparse.Namespace) -> int:
     from ssmr_control.bench.simbench import bench_region
 
-    ref = None if args.ref_dt.lower() == "none" else _positive("--ref-dt")(args.ref_dt)
+    ref = None if args.ref_dt.lower() == "none" else positive("--ref-dt")(args.ref_dt)
     r = bench_region(args.grid, args.thetas, args.dts, ref_dt=ref, t_max=args.t_max,
                      workers=args.workers)
 
@@ -287,6 +262,7 @@ def cmd_controllers(args: argparse.Namespace) -> int:
     from ssmr_control.bench.controllers import (
         BENCH_LAWS,
         PLANTS,
+        json_object,
         run_matrix,
         summarise,
         write_json,
@@ -320,13 +296,10 @@ def cmd_controllers(args: argparse.Namespace) -> int:
         cmd = "ssmr bench controllers " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else ""
         write_doc(r, args.doc, command=cmd.strip() or "ssmr bench controllers",
                   machine=args.machine_at_start)
-    summary = summarise(r)
     if args.json:
-        out = {k: v for k, v in r.items() if k != "cells"}
-        out["cells"] = [{k: v for k, v in c.items() if k != "path"} for c in r["cells"]]
-        out["summary"] = summary
-        print(json.dumps(_clean(out)))
+        print(json.dumps(json_object(r)))
         return 0
+    summary = summarise(r)
 
     lines = [f"controller benchmark ({r['size']}): {len(r['cells'])} cells, "
              f"{r['workers']} worker(s), {r['wall_s']:.0f} s"]
@@ -343,7 +316,7 @@ def cmd_controllers(args: argparse.Namespace) -> int:
     print("\n".join(lines))
     m = r["machine"]
     if m:
-        print(_machine_line(m))
+        print(machine_line(m))
     return 0
 
 
@@ -377,17 +350,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                       description="Drive the controller and a bare rclpy echo node with "
                                   "odometry at --rate and measure header stamp -> receipt of "
                                   "the resulting cmd_vel.")
-    p.add_argument("--rate", type=_positive("--rate", high=1000.0), required=True, metavar="HZ",
+    p.add_argument("--rate", type=positive("--rate", high=1000.0), required=True, metavar="HZ",
                    help="odometry rate [Hz] (e.g. 20 or 200)")
-    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=10.0,
+    p.add_argument("--duration", type=positive("--duration", high=3600.0), default=10.0,
                    metavar="S", help="measured window per node [s] (default 10)")
     p.add_argument("--executor", choices=ex_choices, default="default",
                    help="executor of the node under test; default: the node's own main "
                         "(SingleThreadedExecutor)")
-    p.add_argument("--control-rate", type=_positive("--control-rate", high=1000.0), metavar="HZ",
+    p.add_argument("--control-rate", type=positive("--control-rate", high=1000.0), metavar="HZ",
                    help="controller control_rate [Hz] (default: --rate)")
     p.add_argument("--law", default="robust", help="controller law (default robust)")
-    p.add_argument("--warmup", type=_positive("--warmup", high=60.0), default=1.0, metavar="S",
+    p.add_argument("--warmup", type=positive("--warmup", high=60.0), default=1.0, metavar="S",
                    help="unmeasured seconds after the first answer (default 1)")
     p.add_argument("--driver-executor", choices=("single", "events"), default="single",
                    help="the driver's own executor (default single)")
@@ -399,9 +372,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = bs.add_parser("cpu", help="CPU use of the controller and the fake robot during a mission",
                       description="CPU % of one core of each node, from /proc/PID/stat, while a "
                                   "mission runs.")
-    p.add_argument("--rate", type=_positive("--rate", high=1000.0), default=20.0, metavar="HZ",
+    p.add_argument("--rate", type=positive("--rate", high=1000.0), default=20.0, metavar="HZ",
                    help="control_rate and publish_rate [Hz] (default 20)")
-    p.add_argument("--duration", type=_positive("--duration", high=3600.0), default=20.0,
+    p.add_argument("--duration", type=positive("--duration", high=3600.0), default=20.0,
                    metavar="S", help="measured window [s] (default 20)")
     p.add_argument("--executor", choices=ex_choices, default="default",
                    help="executor of both nodes")
@@ -411,17 +384,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = bs.add_parser("sim", help="batch simulator vs the scalar loop, robot-steps per second",
                       description="The batch simulator and the scalar closed loop on the same "
                                   "start poses.")
-    p.add_argument("--n", type=_positive("--n", int, high=10_000_000), default=4096,
+    p.add_argument("--n", type=positive("--n", int, high=10_000_000), default=4096,
                    help="robots (default 4096)")
-    p.add_argument("--t-sim", type=_positive("--t-sim", high=3600.0), default=10.0, metavar="S",
+    p.add_argument("--t-sim", type=positive("--t-sim", high=3600.0), default=10.0, metavar="S",
                    help="simulated time per robot [s] (default 10)")
-    p.add_argument("--n-scalar", type=_positive("--n-scalar", int, high=10_000), default=8,
+    p.add_argument("--n-scalar", type=positive("--n-scalar", int, high=10_000), default=8,
                    metavar="M",
                    help="robots run by the scalar loop: the first M poses (default 8)")
-    p.add_argument("--dt", type=_positive("--dt", high=1.0), default=1e-3,
+    p.add_argument("--dt", type=positive("--dt", high=1.0), default=1e-3,
                    help="step [s] (default 1e-3)")
     p.add_argument("--law", default="robust", help="law (default robust)")
-    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1,
+    p.add_argument("--workers", type=positive("--workers", int, high=256), default=1,
                    help="batch processes (default 1: the same single core as the scalar loop)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_sim))
@@ -430,28 +403,28 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="`ssmr sim region` wall time per dt and agreement with a reference dt",
                       description="Time the region map at several dt and compare each start pose "
                                   "with --ref-dt.")
-    p.add_argument("--grid", type=_positive("--grid", int, high=2001), default=112,
+    p.add_argument("--grid", type=positive("--grid", int, high=2001), default=112,
                    help="N x N positions (default 112: 112^2 x 8 = 100352 starts)")
-    p.add_argument("--thetas", type=_positive("--thetas", int, high=360), default=8,
+    p.add_argument("--thetas", type=positive("--thetas", int, high=360), default=8,
                    help="headings (default 8)")
     p.add_argument("--dts", type=_float_list, default=[1e-2], metavar="A,B",
                    help="dt values [s] (default 1e-2)")
     p.add_argument("--ref-dt", default="1e-3", metavar="D",
                    help="reference dt [s], or none (default 1e-3)")
-    p.add_argument("--t-max", type=_positive("--t-max", high=3600.0), default=60.0, metavar="S",
+    p.add_argument("--t-max", type=positive("--t-max", high=3600.0), default=60.0, metavar="S",
                    help="simulated time [s] (default 60)")
-    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=2,
+    p.add_argument("--workers", type=positive("--workers", int, high=256), default=2,
                    help="processes (default 2)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_region))
 
     p = bs.add_parser("laws",
                       help="µs per control step of each law on the scalar path, with hot spots")
-    p.add_argument("--calls", type=_positive("--calls", int, high=10_000_000), default=20000,
+    p.add_argument("--calls", type=positive("--calls", int, high=10_000_000), default=20000,
                    help="calls per timing loop (default 20000)")
-    p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=5,
+    p.add_argument("--repeats", type=positive("--repeats", int, high=100), default=5,
                    help="timing loops; the best is kept (default 5)")
-    p.add_argument("--mppi-steps", type=_positive("--mppi-steps", int, high=100_000), default=400,
+    p.add_argument("--mppi-steps", type=positive("--mppi-steps", int, high=100_000), default=400,
                    help="closed-loop steps per start pose for the mppi law's step percentiles "
                         "(default 400)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -470,7 +443,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="plants: kinematic, experiment, mujoco (default all that run here)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the random missions and the faults (default 0)")
-    p.add_argument("--workers", type=_positive("--workers", int, high=256), default=1,
+    p.add_argument("--workers", type=positive("--workers", int, high=256), default=1,
                    help="processes (default 1)")
     p.add_argument("--out", type=Path, metavar="FILE.json",
                    help="write the result (no XY paths) as JSON")
@@ -481,11 +454,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run(cmd_controllers))
 
     p = bs.add_parser("eval", help="`ssmr eval` throughput vs a raw rosbags read of the same bag")
-    p.add_argument("--messages", type=_positive("--messages", int, high=10_000_000),
+    p.add_argument("--messages", type=positive("--messages", int, high=10_000_000),
                    default=100_000,
                    help="odometry messages in the generated bag (as many cmd_vel are added; "
                         "default 100000)")
-    p.add_argument("--repeats", type=_positive("--repeats", int, high=100), default=3,
+    p.add_argument("--repeats", type=positive("--repeats", int, high=100), default=3,
                    help="timings of each side; the best is kept (default 3)")
     p.add_argument("--no-cli", action="store_true",
                    help="skip timing `ssmr eval` in a fresh interpreter")
@@ -499,7 +472,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                   "fake robot's lock-step mode).")
     p.add_argument("--mission", type=Path, required=True, help="mission YAML")
     p.add_argument("--law", default="robust", help="controller law (default robust)")
-    p.add_argument("--timeout", type=_positive("--timeout", high=36000.0), default=300.0,
+    p.add_argument("--timeout", type=positive("--timeout", high=36000.0), default=300.0,
                    metavar="S", help="wall-time bound per run [s] (default 300)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--realtime", action="store_true",
@@ -508,7 +481,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="lock-step and real time, with metric differences")
     p.add_argument("--executor", choices=ex_choices, default="default",
                    help="executor of both nodes")
-    p.add_argument("--plant", choices=("kinematic", "mujoco"), default="kinematic",
+    p.add_argument("--plant", choices=ROBOT_PLANTS, default="kinematic",
                    help="fake robot plant (default kinematic; mujoco: physics, docs/physics.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_lockstep))

@@ -13,39 +13,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 import sys
-from typing import Any
 
+from ssmr_control.cli.common import machine_line, positive
 from ssmr_control.cli.main import CliError
 
 __all__ = ["register"]
-
-
-def _pos_int(name: str, high: int) -> Any:
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{name}: expected an integer, got {text!r}"
-            ) from None
-        if not 1 <= v <= high:
-            raise argparse.ArgumentTypeError(f"{name}: must be in [1, {high}], got {v}")
-        return v
-
-    return parse
-
-
-def _clean(o: Any) -> Any:
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -60,6 +34,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         tune,
         write_outputs,
     )
+    from ssmr_control.sim.runs import to_json
 
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
     for law in laws:
@@ -92,7 +67,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         write_outputs(r, args.out, command=cmd.strip(), machine=m0)
     if args.json:
         slim = {k: v for k, v in r.items() if k not in ("train_poses", "test_poses")}
-        print(json.dumps(_clean(slim)))
+        print(json.dumps(to_json(slim)))
         return 0
     for law, x in r["laws"].items():
         hb, hn = x["held_out"], x["held_out_node"]
@@ -119,7 +94,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             f"mppi: {r['mppi']['gains']}; Table 2, node: "
             + ", ".join(f"{c['t_ratio']:.2f}" for c in r["mppi"]["table2_node"]["tuned"])
         )
-    print(f"  machine: {m0['cpu']}, {m0['nproc']} CPUs, load average at start {m0['loadavg']}")
+    print(machine_line(m0))
     return 0
 
 
@@ -144,25 +119,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--mppi-poses",
-        type=_pos_int("--mppi-poses", 1000),
+        type=positive("--mppi-poses", int, 1000),
         default=6,
         help="training poses of the mppi grid (default 6)",
     )
     p.add_argument(
         "--train",
-        type=_pos_int("--train", 100_000),
+        type=positive("--train", int, 100_000),
         default=48,
         help="training poses (default 48)",
     )
     p.add_argument(
-        "--test", type=_pos_int("--test", 100_000), default=64, help="held-out poses (default 64)"
+        "--test", type=positive("--test", int, 100_000), default=64,
+        help="held-out poses (default 64)",
     )
     p.add_argument(
-        "--rounds", type=_pos_int("--rounds", 20), default=3, help="search rounds (default 3)"
+        "--rounds", type=positive("--rounds", int, 20), default=3, help="search rounds (default 3)"
     )
     p.add_argument(
         "--per-round",
-        type=_pos_int("--per-round", 100_000),
+        type=positive("--per-round", int, 100_000),
         default=96,
         help="candidates per round (default 96)",
     )
@@ -170,7 +146,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--seed", type=int, default=0, help="seed of the training poses and the search (default 0)"
     )
     p.add_argument(
-        "--workers", type=_pos_int("--workers", 256), default=1, help="processes (default 1)"
+        "--workers", type=positive("--workers", int, 256), default=1, help="processes (default 1)"
     )
     p.add_argument(
         "--out", type=Path, metavar="DIR", help="write DIR/<law>.yaml, tuning.json, tuning.md"

@@ -1,0 +1,66 @@
+"""What several commands share: option types, option groups, the machine line of a benchmark.
+
+argparse only (the command modules import this at start-up, so nothing heavy here).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any, Callable
+
+__all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "machine_line"]
+
+#: The fake robot's ``plant`` values.
+ROBOT_PLANTS = ("kinematic", "mujoco")
+
+
+def positive(
+    name: str, kind: Callable[[str], Any] = float, high: float = math.inf
+) -> Callable[[str], Any]:
+    """An argparse type: a finite number in (0, ``high``], with ``kind=int`` an integer in
+    [1, ``high``]; the error names the option ``name``.
+    """
+    integer = kind is int
+    what = "an integer" if integer else "a number"
+    span = f"[1, {int(high)}]" if integer and math.isfinite(high) else f"(0, {high:g}]"
+
+    def parse(text: str) -> Any:
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected {what}, got {text!r}") from None
+        if not (math.isfinite(v) and 0 < v <= high):
+            raise argparse.ArgumentTypeError(f"{name}: must be in {span}, got {text}")
+        return v
+
+    return parse
+
+
+def add_node_options(
+    p: argparse.ArgumentParser, robots: str, controllers: str | None = None
+) -> None:
+    """``--plant`` and ``--robot-param`` of the fake robot(s) a command starts (``robots``
+    names them in the help), and ``--controller-param`` if ``controllers`` names controllers.
+    """
+    p.add_argument(
+        "--plant",
+        default="kinematic",
+        choices=ROBOT_PLANTS,
+        help=f"plant of {robots}: kinematic (eq. 2, the default) or mujoco (physics, slip "
+        "emerges; docs/physics.md)",
+    )
+    params = ([("controller", controllers)] if controllers else []) + [("robot", robots)]
+    for node, who in params:
+        p.add_argument(
+            f"--{node}-param",
+            action="append",
+            default=[],
+            metavar="NAME:=VALUE",
+            help=f"extra parameter of {who} (repeatable)",
+        )
+
+
+def machine_line(m: dict[str, Any]) -> str:
+    """The machine a benchmark ran on (:func:`ssmr_control.bench.stats.machine`), one line."""
+    return f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}"
