@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ssmr_control.cli.common import add_node_options
 from ssmr_control.evaluation.identify import (
     DEFAULT_WHEEL_RADIUS,
     DEFAULT_WHEEL_SEPARATION,
@@ -166,25 +167,16 @@ def load_bag_data(
 
 
 def identify_bag(
+    data: BagData,
     bag_path: Path,
     *,
-    joint_states: str = "/joint_states",
-    imu: str = "/imu",
-    ground_truth: str | None = None,
-    wheel_radius: float = DEFAULT_WHEEL_RADIUS,
     wheel_separation: float = DEFAULT_WHEEL_SEPARATION,
     options: IdentifyOptions | None = None,
 ) -> Identification:
-    """:func:`load_bag_data` then :func:`~ssmr_control.evaluation.identify.identify`; the
-    loader's notes are prepended to the result's.
+    """:func:`~ssmr_control.evaluation.identify.identify` on the data :func:`load_bag_data`
+    read from ``bag_path`` (named in the errors); the loader's notes are prepended to the
+    result's.
     """
-    data = load_bag_data(
-        bag_path,
-        joint_states=joint_states,
-        imu=imu,
-        ground_truth=ground_truth,
-        wheel_radius=wheel_radius,
-    )
     try:
         result = identify(
             data.t_wheels,
@@ -345,17 +337,6 @@ def plot_identification(path: Path, result: Identification, title: str = "") -> 
     plt.close(fig)
 
 
-def _finite(x: Any) -> Any:
-    """JSON has no infinity: a non-finite number becomes null (recursively)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, list):
-        return [_finite(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    return x
-
-
 def _summary(result: Identification, bag: Path) -> str:
     lo, hi = result.chi_ci95
     f = result.chi_fit
@@ -403,6 +384,7 @@ def identify_cmd(args: argparse.Namespace) -> int:
     """``ssmr identify``: see the module docstring."""
     from ssmr_control.cli.main import CliError
     from ssmr_control.io.bag import BagError
+    from ssmr_control.sim.runs import to_json
 
     _positive("--wheel-radius", args.wheel_radius)
     _positive("--wheel-separation", args.wheel_separation)
@@ -411,14 +393,14 @@ def identify_cmd(args: argparse.Namespace) -> int:
             "--pose-source ground-truth writes the identified x_icr, which needs --ground-truth"
         )
     try:
-        result = identify_bag(
+        data = load_bag_data(
             args.bag,
             joint_states=args.joint_states,
             imu=args.imu,
             ground_truth=args.ground_truth or None,
             wheel_radius=args.wheel_radius,
-            wheel_separation=args.wheel_separation,
         )
+        result = identify_bag(data, args.bag, wheel_separation=args.wheel_separation)
     except (IdentifyError, BagError) as exc:
         raise CliError(str(exc)) from None
     if args.params_out is not None:
@@ -436,7 +418,7 @@ def identify_cmd(args: argparse.Namespace) -> int:
     for note in result.notes:
         print(f"ssmr identify: note: {note}", file=sys.stderr)
     if args.json:
-        print(json.dumps(_finite(result.as_dict())))
+        print(json.dumps(to_json(result.as_dict())))
     else:
         print(_summary(result, args.bag))
         if args.params_out is not None:
@@ -668,19 +650,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument(
         "--spawn-fake-robot", action="store_true", help="start the fake robot as a child process"
     )
-    c.add_argument(
-        "--plant",
-        default="kinematic",
-        choices=("kinematic", "mujoco"),
-        help="plant of the spawned fake robot (default kinematic)",
-    )
-    c.add_argument(
-        "--robot-param",
-        action="append",
-        default=[],
-        metavar="NAME:=VALUE",
-        help="extra parameter of the spawned fake robot (repeatable)",
-    )
+    add_node_options(c, "the spawned fake robot")
     c.add_argument("--log-dir", type=Path, help="the spawned fake robot's log goes here")
     c.add_argument("--json", action="store_true", help="print one JSON object summarising the run")
     c.set_defaults(func=calibrate_cmd)

@@ -23,6 +23,7 @@ from pathlib import Path
 import sys
 from typing import Any
 
+from ssmr_control.cli.common import add_node_options
 from ssmr_control.core.laws import LAW_NAMES
 
 __all__ = ["register"]
@@ -192,12 +193,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)"
     )
     p.add_argument(
-        "--plant",
-        default="kinematic",
-        choices=("kinematic", "mujoco"),
-        help="fake robot plant (default kinematic; mujoco: docs/physics.md)",
-    )
-    p.add_argument(
         "--lockstep",
         action="store_true",
         help="simulated time: each fake robot owns NS/clock and steps as its controller answers",
@@ -226,20 +221,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         help="wall time for every robot to be discovered [s] (default 30 + 0.5 per robot)",
     )
-    p.add_argument(
-        "--controller-param",
-        action="append",
-        default=[],
-        metavar="NAME:=VALUE",
-        help="extra parameter for every controller (repeatable)",
-    )
-    p.add_argument(
-        "--robot-param",
-        action="append",
-        default=[],
-        metavar="NAME:=VALUE",
-        help="extra parameter for every fake robot (repeatable)",
-    )
+    add_node_options(p, "every fake robot", "every controller")
     p.add_argument(
         "--executor",
         choices=("events", "single"),
