@@ -39,9 +39,10 @@ lint: $(STAMP)
 test: lint
 	$(VPY) -m pytest -q
 
-# The tests that start no DDS process (about a minute).
+# The tests that start no DDS process, on two cores (pytest-xdist; under a minute). The full
+# suite runs serially: its DDS tests share the loopback participants and the CPU.
 test-fast: $(STAMP)
-	$(VPY) -m pytest -q -m "not dds"
+	$(VPY) -m pytest -q -m "not dds" -n 2
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
