@@ -34,10 +34,15 @@ __all__ = [
 ]
 
 
+#: libyaml's safe loader when PyYAML has it (a 10 000-way-point file: 1 s instead of 6 s here);
+#: like ``yaml.SafeLoader`` it builds plain data only (no Python objects).
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def mission_from_text(text: str, source: str = "<memory>") -> Mission:
-    """Parse and validate mission YAML text (``yaml.safe_load``)."""
+    """Parse and validate mission YAML text (the safe loader: plain data only)."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_LOADER)  # noqa: S506  (a safe loader)
     except yaml.YAMLError as exc:
         raise MissionError(f"{source}: not valid YAML: {exc}") from None
     return parse_mission(data, source)
