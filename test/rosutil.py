@@ -29,7 +29,7 @@ from std_msgs.msg import String
 from ssmr_control.orchestration import procs
 from ssmr_control.orchestration.procs import EXIT_GRACE, Session, spin_until
 
-__all__ = ["spin_until", "start_node", "stop_node", "Harness"]
+__all__ = ["spin_until", "start_node", "stop_node", "close_and_stop", "Harness"]
 
 REPO = Path(__file__).resolve().parents[1]
 MISSIONS = REPO / "config" / "missions"
@@ -68,6 +68,13 @@ def stop_node(p: subprocess.Popen[bytes], sig: int = signal.SIGINT,
         raise AssertionError(f"process {p.args[2]} did not exit within {timeout} s "
                              f"after signal {sig}")
     return code
+
+
+def close_and_stop(h: Harness, *nodes: subprocess.Popen[bytes] | None) -> list[int]:
+    """Close the harness, then :func:`stop_node` every node that was started (not None);
+    their exit codes."""
+    h.close()
+    return [stop_node(p) for p in nodes if p is not None]
 
 
 def write_mission(path: Path, waypoints: Iterable[tuple[float, float, float]], *, tolerance: float = 0.1,
@@ -122,15 +129,29 @@ class Harness(Session):
 
 
 class StatusWatch:
-    """Keeps the controller's latched status (JSON) as it arrives."""
+    """Keeps the controller's latched status (JSON) as it arrives, with the receipt time
+    (monotonic) of each in ``times``."""
 
     def __init__(self, h: Harness, topic: str = "/controller/status") -> None:
         self.history: list[dict[str, Any]] = []
-        h.node.create_subscription(String, topic, lambda m: self.history.append(json.loads(m.data)), qos(LATCHED))
+        self.times: list[float] = []
+        h.node.create_subscription(String, topic, self._on, qos(LATCHED))
+
+    def _on(self, m: String) -> None:
+        self.times.append(time.monotonic())
+        self.history.append(json.loads(m.data))
 
     @property
     def last(self) -> dict[str, Any]:
         return self.history[-1] if self.history else {}
+
+    def timed(self) -> list[tuple[float, dict[str, Any]]]:
+        """``(receipt time, status)`` of every status so far."""
+        return list(zip(self.times, self.history))
+
+    def since(self, t: float) -> list[dict[str, Any]]:
+        """The statuses received at or after ``t`` (monotonic)."""
+        return [s for tt, s in self.timed() if tt >= t]
 
 
 class CmdWatch:

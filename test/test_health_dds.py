@@ -8,7 +8,6 @@ goes on, and an odometry excursion stops the robot with a zero command.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -17,18 +16,17 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
-from std_msgs.msg import String
 
 from ssmr_control.control.health import STARTUP_GRACE
 from rosutil import (
-    LATCHED,
     RELIABLE,
     CmdWatch,
     Harness,
     OdomSource,
+    StatusWatch,
+    close_and_stop,
     qos,
     start_node,
-    stop_node,
     write_mission,
 )
 
@@ -39,27 +37,20 @@ C = "/controller"
 REPORT_WITHIN = 2.0
 
 
-class Watch:
-    """The controller's status and /diagnostics, each with its receipt time (monotonic)."""
+class Watch(StatusWatch):
+    """The controller's status (:class:`StatusWatch`) and /diagnostics, each with its receipt
+    time (monotonic)."""
 
     def __init__(self, h: Harness, node: str = C) -> None:
-        self.status: list[tuple[float, dict[str, Any]]] = []
+        super().__init__(h, f"{node}/status")
         self.diag: list[tuple[float, int, str]] = []
         self.node = node
-        h.node.create_subscription(String, f"{node}/status", self._on_status, qos(LATCHED))
         h.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, qos(RELIABLE))
-
-    def _on_status(self, m: String) -> None:
-        self.status.append((time.monotonic(), json.loads(m.data)))
 
     def _on_diag(self, m: DiagnosticArray) -> None:
         for st in m.status:
             if st.hardware_id == self.node:
                 self.diag.append((time.monotonic(), st.level[0], st.message))
-
-    @property
-    def last(self) -> dict[str, Any]:
-        return self.status[-1][1] if self.status else {}
 
     def connected(self, h: Harness) -> bool:
         """The controller's status and /diagnostics publishers are on the harness's graph
@@ -70,14 +61,14 @@ class Watch:
         )
 
     def first_finding(self, name: str) -> tuple[float, dict[str, Any]] | None:
-        for t, s in self.status:
+        for t, s in self.timed():
             for f in s.get("health", []):
                 if f["name"] == name:
                     return t, f
         return None
 
     def findings(self) -> set[str]:
-        return {f["name"] for _, s in self.status for f in s.get("health", [])}
+        return {f["name"] for s in self.history for f in s.get("health", [])}
 
     def first_diag(self, level: int, needle: str) -> float | None:
         return next((t for t, lv, msg in self.diag if lv == level and needle in msg), None)
@@ -85,12 +76,6 @@ class Watch:
 
 def _start(tmp: Path, params: list[str], name: str = "controller", ros_args=()) -> Any:
     return start_node(name, params, tmp / f"{name}.log", ros_args)
-
-
-def _stop_all(h: Harness, *procs: Any) -> None:
-    h.close()
-    for p in procs:
-        stop_node(p)
 
 
 def _log(tmp: Path, name: str = "controller") -> str:
@@ -110,7 +95,7 @@ def _assert_reported(
     (the first report that names everything in ``needles``)."""
 
     def named() -> tuple[float, dict[str, Any]] | None:
-        for t, s in w.status:
+        for t, s in w.timed():
             for f in s.get("health", []):
                 if f["name"] == name and all(n in f["reason"] for n in needles):
                     return t, f
@@ -167,7 +152,7 @@ def test_type_mismatch_is_an_error_within_2_s_and_then_no_motion_fails_the_missi
         assert "no motion" in w.last["reason"]
         assert {"type_mismatch", "no_motion"} <= {x["name"] for x in w.last["health"]}
     finally:
-        _stop_all(h, ctl, robot)
+        close_and_stop(h, ctl, robot)
     log = _log(tmp_path)
     assert "[ERROR]" in log and "[type_mismatch]" in log and f["reason"][:60] in log
     assert "[no_motion]" in log
@@ -203,7 +188,7 @@ def test_no_subscriber_while_running_is_a_warning_within_2_s_and_clears(tmp_path
             REPORT_WITHIN + 1.0,
         ), w.last
     finally:
-        _stop_all(h, ctl)
+        close_and_stop(h, ctl)
     assert "[WARN]" in _log(tmp_path) and "[no_subscriber] cleared" in _log(tmp_path)
 
 
@@ -235,7 +220,7 @@ def test_no_odometry_at_start_names_the_topic_waited_on_and_the_one_that_exists(
         )
         assert w.findings() <= {"no_odometry", "no_subscriber"}  # /cmd_vel has none either
     finally:
-        _stop_all(h, ctl, robot)
+        close_and_stop(h, ctl, robot)
     assert "[WARN]" in _log(tmp_path) and "[no_odometry]" in _log(tmp_path)
 
 
@@ -268,7 +253,7 @@ def test_odometry_that_goes_away_is_reported_within_2_s(tmp_path):
             ("on /odom, the topic this controller waits on", "/robot1/odom"),
         )
     finally:
-        _stop_all(h, ctl, robot)
+        close_and_stop(h, ctl, robot)
 
 
 # -- no motion ------------------------------------------------------------------------------------
@@ -290,7 +275,7 @@ def test_no_motion_stops_and_fails_the_mission_within_2_s_of_stall_timeout(tmp_p
             h, w, tmp_path, "no_motion", 2, t_first + 2.0, ("no motion", "stall_timeout 2 s")
         )
         h.spin_for(0.5)
-        t_fail = next(t for t, s in w.status if s.get("state") == "failed")
+        t_fail = next(t for t, s in w.timed() if s.get("state") == "failed")
         assert t_fail >= t_first + 2.0 - 0.2  # not before stall_timeout
         assert "no motion" in w.last["reason"]
         after = cmd.since(t_fail + 0.2)
@@ -298,7 +283,7 @@ def test_no_motion_stops_and_fails_the_mission_within_2_s_of_stall_timeout(tmp_p
             v == 0.0 and r == 0.0 for _, v, r in after
         )
     finally:
-        _stop_all(h, ctl)
+        close_and_stop(h, ctl)
 
 
 # -- the healthy case -----------------------------------------------------------------------------
@@ -324,7 +309,7 @@ def test_a_healthy_mission_reports_nothing(tmp_path):
         )
         h.spin_for(1.5)  # a few more graph checks and a /diagnostics
     finally:
-        _stop_all(h, ctl, robot)
+        close_and_stop(h, ctl, robot)
     assert w.findings() == set()
     assert all(lv == 0 for _, lv, _ in w.diag), w.diag
     log = _log(tmp_path)
@@ -379,7 +364,7 @@ def test_a_fenced_plan_is_rejected_while_the_running_mission_goes_on(tmp_path):
         pub.publish(_path([(1.0, 0.0), (2.0, 0.5)]))
         assert h.spin_until(lambda: w.last.get("total") == 2, 5.0), w.last
     finally:
-        _stop_all(h, ctl)
+        close_and_stop(h, ctl)
 
 
 def test_a_fenced_mission_file_is_rejected_at_start(tmp_path):
@@ -388,14 +373,14 @@ def test_a_fenced_mission_file_is_rejected_at_start(tmp_path):
     h = Harness("test_fence_file")
     try:
         w = Watch(h)
-        assert h.spin_until(lambda: bool(w.status), 20.0), _log(tmp_path)
+        assert h.spin_until(lambda: bool(w.history), 20.0), _log(tmp_path)
         assert w.last["mission"] is None and w.last["state"] == "idle"
         assert (
             "mission_file rejected" in w.last["reason"]
             and "waypoint 1 at (x=5, y=0)" in w.last["reason"]
         )
     finally:
-        _stop_all(h, ctl)
+        close_and_stop(h, ctl)
 
 
 def test_an_odometry_excursion_stops_the_robot_with_a_zero_command(tmp_path):
@@ -426,4 +411,4 @@ def test_an_odometry_excursion_stops_the_robot_with_a_zero_command(tmp_path):
             lambda: w.first_diag(2, "geofence excursion") is not None, 2.0
         )
     finally:
-        _stop_all(h, ctl)
+        close_and_stop(h, ctl)

@@ -14,18 +14,17 @@ from typing import Any
 
 import pytest
 from nav_msgs.msg import Odometry
-from std_msgs.msg import String
 
 from conftest import MISSIONS
 from rosutil import (
     BEST_EFFORT,
-    LATCHED,
     CmdWatch,
     Harness,
     OdomSource,
+    StatusWatch,
+    close_and_stop,
     qos,
     start_node,
-    stop_node,
     write_mission,
 )
 from ssmr_control.control.progress import Progress, load_progress, mission_hash, write_progress
@@ -35,26 +34,6 @@ from ssmr_control.io.mission import load_mission
 pytestmark = pytest.mark.dds
 
 C = "/controller"
-
-
-class Status:
-    """Every status (JSON) with the receipt time, per controller incarnation."""
-
-    def __init__(self, h: Harness) -> None:
-        self.history: list[tuple[float, dict[str, Any]]] = []
-        h.node.create_subscription(
-            String,
-            f"{C}/status",
-            lambda m: self.history.append((time.monotonic(), json.loads(m.data))),
-            qos(LATCHED),
-        )
-
-    @property
-    def last(self) -> dict[str, Any]:
-        return self.history[-1][1] if self.history else {}
-
-    def since(self, t: float) -> list[dict[str, Any]]:
-        return [s for tt, s in self.history if tt >= t]
 
 
 class OdomLog:
@@ -87,7 +66,7 @@ def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tm
     ctl2 = None
     h = Harness("test_resume")
     try:
-        st, odom = Status(h), OdomLog(h)
+        st, odom = StatusWatch(h), OdomLog(h)
         assert h.spin_until(lambda: st.last.get("index", 0) >= k, 90.0), (
             st.last,
             (tmp_path / "controller1.log").read_text(),
@@ -116,10 +95,7 @@ def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tm
         goal = m.waypoints[-1]
         assert math.hypot(final[1] - goal.x, final[2] - goal.y) < 0.02
     finally:
-        h.close()
-        for p in (ctl2, robot):
-            if p is not None:
-                stop_node(p)
+        close_and_stop(h, ctl2, robot)
     log2 = (tmp_path / "controller2.log").read_text()
     assert f"resuming mission paper_case2 at way-point {saved.index}" in log2
     assert json.loads(state.read_text())["state"] == "succeeded"
@@ -128,23 +104,19 @@ def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tm
 MISSION3 = [(1.0, 0.0, 0.0), (2.0, 0.0, 0.0), (3.0, 0.0, 0.0)]
 
 
-def _run_with_state_file(tmp_path: Path, content: bytes | None) -> tuple[dict[str, Any], str]:
-    """A controller with a 3-way-point mission and the given state file; the first status
-    after start and the log. The test's odometry stays put (stall check off)."""
+def _run_three(
+    tmp_path: Path, params: list[str], settle: float = 0.3
+) -> tuple[dict[str, Any], str]:
+    """A controller with a 3-way-point mission and ``params`` (stall check off: the test's
+    odometry stays put), until it runs and commands motion; its first status and its log
+    after ``settle`` [s] more and a clean stop."""
     mission = write_mission(tmp_path / "three.yaml", MISSION3, name="three")
-    state = tmp_path / "progress.json"
-    if content is not None:
-        state.write_bytes(content)
     log = tmp_path / "controller.log"
-    ctl = start_node(
-        "controller",
-        [f"mission_file:={mission}", f"state_file:={state}", "stall_timeout:=0.0"],
-        log,
-    )
+    params = [f"mission_file:={mission}", *params, "stall_timeout:=0.0"]
+    ctl = start_node("controller", params, log)
     h = Harness("test_state_file")
     try:
-        st = Status(h)
-        cmd = CmdWatch(h)
+        st, cmd = StatusWatch(h), CmdWatch(h)
         OdomSource(h, (0.0, 0.0, 0.0))
         assert h.spin_until(
             lambda: (
@@ -152,12 +124,19 @@ def _run_with_state_file(tmp_path: Path, content: bytes | None) -> tuple[dict[st
             ),
             20.0,
         ), log.read_text()
-        first = next(s for _, s in st.history if s.get("mission") == "three")
-        h.spin_for(0.3)
+        first = next(s for s in st.history if s.get("mission") == "three")
+        h.spin_for(settle)
     finally:
-        h.close()
-        assert stop_node(ctl) == 0, log.read_text()  # it never crashed on the file
+        assert close_and_stop(h, ctl) == [0], log.read_text()  # it never crashed on the file
     return first, log.read_text()
+
+
+def _run_with_state_file(tmp_path: Path, content: bytes | None) -> tuple[dict[str, Any], str]:
+    """:func:`_run_three` with the given state file (none if ``content`` is None)."""
+    state = tmp_path / "progress.json"
+    if content is not None:
+        state.write_bytes(content)
+    return _run_three(tmp_path, [f"state_file:={state}"])
 
 
 def _hash3() -> str:
@@ -203,53 +182,14 @@ def test_a_bad_state_file_gives_a_fresh_start(tmp_path, kind, needle, warn):
 def test_an_unwritable_state_file_is_an_error_and_the_mission_goes_on(tmp_path):
     blocker = tmp_path / "not_a_dir"
     blocker.write_text("x")
-    mission = write_mission(tmp_path / "three.yaml", MISSION3, name="three")
-    log = tmp_path / "controller.log"
-    ctl = start_node(
-        "controller",
-        [f"mission_file:={mission}", f"state_file:={blocker / 'p.json'}", "stall_timeout:=0.0"],
-        log,
-    )
-    h = Harness("test_state_unwritable")
-    try:
-        st, cmd = Status(h), CmdWatch(h)
-        OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(
-            lambda: (
-                st.last.get("state") == "running" and any(abs(v) > 0.01 for _, v, _ in cmd.samples)
-            ),
-            20.0,
-        ), log.read_text()
-    finally:
-        h.close()
-        assert stop_node(ctl) == 0
-    assert "[ERROR]" in log.read_text() and "cannot write the state file" in log.read_text()
+    _, log = _run_three(tmp_path, [f"state_file:={blocker / 'p.json'}"], settle=0.0)
+    assert "[ERROR]" in log and "cannot write the state file" in log
 
 
 def test_resume_false_neither_reads_nor_writes(tmp_path):
     state = tmp_path / "progress.json"
     write_progress(state, Progress(_hash3(), 2, 3, "running", "three"))
     before = state.read_bytes()
-    mission = write_mission(tmp_path / "three.yaml", MISSION3, name="three")
-    log = tmp_path / "controller.log"
-    ctl = start_node(
-        "controller",
-        [
-            f"mission_file:={mission}",
-            f"state_file:={state}",
-            "resume:=false",
-            "stall_timeout:=0.0",
-        ],
-        log,
-    )
-    h = Harness("test_resume_off")
-    try:
-        st = Status(h)
-        OdomSource(h, (0.0, 0.0, 0.0))
-        assert h.spin_until(lambda: st.last.get("state") == "running", 20.0), log.read_text()
-        assert st.last["index"] == 0
-        h.spin_for(0.5)
-    finally:
-        h.close()
-        assert stop_node(ctl) == 0
+    first, _ = _run_three(tmp_path, [f"state_file:={state}", "resume:=false"], settle=0.5)
+    assert first["index"] == 0
     assert state.read_bytes() == before
