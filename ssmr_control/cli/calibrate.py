@@ -260,6 +260,35 @@ def params_yaml(
     return "\n".join(lines) + "\n"
 
 
+def _points(ax: Any, x: np.ndarray, y: np.ndarray, used: np.ndarray,
+            unused_label: str | None = None, used_label: str | None = None) -> None:
+    """The samples a fit did not use in grey, the used ones in colour."""
+    ax.plot(x[~used], y[~used], ".", ms=2, color="0.7", label=unused_label)
+    ax.plot(x[used], y[used], ".", ms=3, label=used_label)
+
+
+def _fit_panel(ax: Any, x: np.ndarray, y: np.ndarray, used: np.ndarray, unused_label: str,
+               lines: list[tuple[float, str, str]], xlabel: str, ylabel: str) -> None:
+    """``y`` against its regressor ``x``, with the lines ``(slope, style, label)`` through 0."""
+    _points(ax, x, y, used, unused_label, "steady turns")
+    span = np.array([x.min(initial=0.0), x.max(initial=0.0)])
+    for slope, style, label in lines:
+        ax.plot(span, slope * span, style, lw=1, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+
+
+def _residual_panel(ax: Any, t: np.ndarray, res: np.ndarray, used: np.ndarray, ylabel: str,
+                    title: str) -> None:
+    """A fit's residual over time [s]."""
+    _points(ax, t, res, used)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+
+
 def plot_identification(path: Path, result: Identification, title: str = "") -> None:
     """The residual figure: each fit against its regressor, and its residual over time."""
     import matplotlib
@@ -271,63 +300,30 @@ def plot_identification(path: Path, result: Identification, title: str = "") -> 
     fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False)
     u = result.used
     k = 1.0 / result.chi
-    ax = axes[0][0]
-    ax.plot(
-        result.turn_rate[~u],
-        result.yaw_rate[~u],
-        ".",
-        ms=2,
-        color="0.7",
-        label="not used (transient, straight)",
+    _fit_panel(
+        axes[0][0], result.turn_rate, result.yaw_rate, u, "not used (transient, straight)",
+        [(k, "k-", f"w = (v_R - v_L) / ({result.chi:.3f} S)"),
+         (1.0, "k:", "chi = 1 (geometric track)")],
+        "(v_R - v_L) / S [rad/s]", "IMU yaw rate [rad/s]",
     )
-    ax.plot(result.turn_rate[u], result.yaw_rate[u], ".", ms=3, label="steady turns")
-    span = np.array([result.turn_rate.min(initial=0.0), result.turn_rate.max(initial=0.0)])
-    ax.plot(span, k * span, "k-", lw=1, label=f"w = (v_R - v_L) / ({result.chi:.3f} S)")
-    ax.plot(span, span, "k:", lw=1, label="chi = 1 (geometric track)")
-    ax.set_xlabel("(v_R - v_L) / S [rad/s]")
-    ax.set_ylabel("IMU yaw rate [rad/s]")
-    ax.legend(fontsize=8)
-    ax = axes[0][1]
-    res = result.yaw_rate - k * result.turn_rate
-    ax.plot(result.t[~u], res[~u], ".", ms=2, color="0.7")
-    ax.plot(result.t[u], res[u], ".", ms=3)
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("yaw-rate residual [rad/s]")
-    ax.set_title(
+    _residual_panel(
+        axes[0][1], result.t, result.yaw_rate - k * result.turn_rate, u,
+        "yaw-rate residual [rad/s]",
         f"chi fit: rms {result.residual_rms['yaw_rate']:.3g} rad/s on {result.samples['chi']} "
         "samples",
-        fontsize=9,
     )
     if rows == 2 and result.x_icr is not None:
         g = result.gt_used
-        ax = axes[1][0]
-        ax.plot(
-            result.gt_yaw_rate[~g], result.gt_v_y[~g], ".", ms=2, color="0.7", label="not used"
+        _fit_panel(
+            axes[1][0], result.gt_yaw_rate, result.gt_v_y, g, "not used",
+            [(-result.x_icr, "k-", f"v_y = -{result.x_icr * 1000:.2f} mm x w")],
+            "ground-truth yaw rate [rad/s]", "body lateral velocity v_y [m/s]",
         )
-        ax.plot(result.gt_yaw_rate[g], result.gt_v_y[g], ".", ms=3, label="steady turns")
-        span = np.array([result.gt_yaw_rate.min(initial=0.0), result.gt_yaw_rate.max(initial=0.0)])
-        ax.plot(
-            span,
-            -result.x_icr * span,
-            "k-",
-            lw=1,
-            label=f"v_y = -{result.x_icr * 1000:.2f} mm x w",
-        )
-        ax.set_xlabel("ground-truth yaw rate [rad/s]")
-        ax.set_ylabel("body lateral velocity v_y [m/s]")
-        ax.legend(fontsize=8)
-        ax = axes[1][1]
-        res = result.gt_v_y + result.x_icr * result.gt_yaw_rate
-        ax.plot(result.gt_t[~g], res[~g], ".", ms=2, color="0.7")
-        ax.plot(result.gt_t[g], res[g], ".", ms=3)
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("lateral-velocity residual [m/s]")
-        ax.set_title(
+        _residual_panel(
+            axes[1][1], result.gt_t, result.gt_v_y + result.x_icr * result.gt_yaw_rate, g,
+            "lateral-velocity residual [m/s]",
             f"x_icr fit: rms {result.residual_rms['lateral_velocity']:.3g} m/s "
             f"on {result.samples['x_icr']} samples",
-            fontsize=9,
         )
     if title:
         fig.suptitle(title, fontsize=10)
