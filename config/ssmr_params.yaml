@@ -134,6 +134,8 @@ fake_robot:
     lockstep_dt: 0.05
     # lock-step: wall time to wait for an answer before stepping anyway [s] (so time never runs slower than real time) [0.001, 10]
     lockstep_wait: 0.05
+    # lock-step: while the last answer commanded motion, wall time to wait for the next one before stepping anyway [s] (a slow controller is waited for) [0.001, 60]
+    lockstep_patience: 2.0
     # also broadcast odom -> base_footprint on /tf (needs tf2_msgs) (read-only at run time)
     publish_tf: false
     # odometry frame (read-only at run time)

@@ -135,3 +135,44 @@ def test_lockstep_publishes_clock_and_steps_only_when_answered(tmp_path):
     finally:
         h.close()
         assert stop_node(proc) == 0
+
+
+def test_lockstep_waits_for_a_slow_controller_while_the_robot_moves(tmp_path):
+    """While the last answer commanded motion, a late answer is waited for (up to
+    lockstep_patience, not lockstep_wait), so load cannot change the simulated course; after
+    a zero answer (an idle controller) the robot steps at the lockstep_wait pace."""
+    from rosgraph_msgs.msg import Clock
+
+    proc = start_node("fake_robot", ["lockstep:=true", "lockstep_dt:=0.05", "lockstep_wait:=0.05",
+                                     "lockstep_patience:=30.0"], tmp_path / "fr.log")
+    h = Harness("test_lockstep_patience")
+    try:
+        clock = []
+        h.node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+                                   qos(BEST_EFFORT))
+        pub = h.node.create_publisher(TwistStamped, "cmd_vel", qos(RELIABLE))
+        assert h.spin_until(lambda: clock and pub.get_subscription_count() > 0, 20.0), (tmp_path / "fr.log").read_text()
+
+        def answer(v):
+            m = TwistStamped()
+            sec = clock[-1]
+            m.header.stamp.sec, m.header.stamp.nanosec = int(sec), int(round((sec - int(sec)) * 1e9))
+            m.twist.linear.x = v
+            n = len(clock)
+            pub.publish(m)
+            assert h.spin_until(lambda: len(clock) > n, 5.0), "no step after the answer"
+
+        answer(0.1)
+        h.spin_for(0.2)                      # the step's /clock may still be on its way
+        n = len(clock)
+        h.spin_for(1.5)                      # 30 times lockstep_wait, far under the patience
+        assert len(clock) == n, f"stepped {len(clock) - n} times without the moving robot's answer"
+        answer(0.1)
+        assert len(clock) == n + 1
+        answer(0.0)                          # idle: the short wait again
+        n = len(clock)
+        h.spin_for(1.5)
+        assert len(clock) - n >= 5, "an idle controller must not hold simulated time"
+    finally:
+        h.close()
+        assert stop_node(proc) == 0

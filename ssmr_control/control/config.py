@@ -203,6 +203,10 @@ FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("lockstep_wait", 0.05,
               "lock-step: wall time to wait for an answer before stepping anyway [s] "
               "(so time never runs slower than real time)", 0.001, 10.0),
+    ParamSpec("lockstep_patience", 2.0,
+              "lock-step: while the last answer commanded motion, wall time to wait for the "
+              "next one before stepping anyway [s] (a slow controller is waited for)",
+              0.001, 60.0),
     ParamSpec("publish_tf", False, "also broadcast odom -> base_footprint on /tf (needs tf2_msgs)",
               read_only=True),
     ParamSpec("odom_frame", "odom", "odometry frame", read_only=True),
@@ -264,6 +268,7 @@ class FakeRobotConfig:
     lockstep: bool
     lockstep_dt: float
     lockstep_wait: float
+    lockstep_patience: float
     publish_tf: bool
     odom_frame: str
     base_frame: str
@@ -358,6 +363,7 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
         lockstep=bool(values["lockstep"]), lockstep_dt=float(values["lockstep_dt"]),
         lockstep_wait=float(values["lockstep_wait"]),
+        lockstep_patience=float(values["lockstep_patience"]),
         publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),
         base_frame=str(values["base_frame"]), imu_frame=str(values["imu_frame"]),
         plant=plant, mujoco=mujoco,

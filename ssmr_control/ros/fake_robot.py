@@ -21,8 +21,10 @@ state stamped ``t`` and then ``/clock = t``, waits until the controller (running
 ``use_sim_time:=true``) answers with a command for ``t`` (a TwistStamped stamped ``>= t``,
 or any Twist), integrates eq. 2 to ``t + lockstep_dt`` and repeats. Without an answer
 within ``lockstep_wait`` of wall time it steps anyway, so time never runs slower than real
-time (an idle controller sends nothing). A mission then runs as fast as the round trip
-allows.
+time (an idle controller sends nothing). While the last answer commanded motion it waits up
+to ``lockstep_patience`` instead (with a warning when that runs out): a controller slowed
+down by a loaded machine is waited for, so a mission's simulated course does not depend on
+the machine's load. A mission then runs as fast as the round trip allows.
 
 **Cost per tick**: a topic with no matched subscriber is not built or serialised (all of them
 are volatile, so nobody could have received it), and the messages are reused rather than
@@ -92,6 +94,7 @@ class FakeRobotNode(Node):
         self._t_ns = LOCKSTEP_T0_NS
         self._step_ns = int(round(cfg.lockstep_dt * 1e9))
         self._awaiting = time.monotonic()
+        self._moving = False  # the last lock-step answer commanded motion
         self.steps = 0
         self.plant, self.sensors = build_plant(cfg, self._now())
         self._pending: FakeRobotConfig | None = None
@@ -151,8 +154,17 @@ class FakeRobotNode(Node):
         self._lock_publish(self.plant.advance(self._t_ns * 1e-9))
 
     def _on_lock_wait(self) -> None:
-        if time.monotonic() - self._awaiting >= self._cfg.lockstep_wait:
-            self._lock_step()
+        cfg = self._cfg
+        waited = time.monotonic() - self._awaiting
+        if waited < (cfg.lockstep_patience if self._moving else cfg.lockstep_wait):
+            return
+        if self._moving:
+            self.get_logger().warning(
+                f"lock-step: no command for t = {self._t_ns * 1e-9:.3f} s within "
+                f"lockstep_patience ({cfg.lockstep_patience:g} s of wall time); stepping on "
+                "with the last one", throttle_duration_sec=5.0)
+            self._moving = False
+        self._lock_step()
 
     def _on_cmd(self, msg: Twist | TwistStamped) -> None:
         now = self._now()
@@ -160,6 +172,7 @@ class FakeRobotNode(Node):
             v, w = twist_values(msg)
             self.plant.command(v, w, now)
             if not isinstance(msg, TwistStamped) or stamp_to_sec(msg.header.stamp) >= now - 1e-6:
+                self._moving = v != 0.0 or w != 0.0
                 self._lock_step()       # the controller answered for t: go on
             return
         self.plant.advance(now)  # the previous command holds until now
