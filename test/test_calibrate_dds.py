@@ -5,7 +5,7 @@
 - stale odometry: zero commands while it is stale, the excitation resumes when it returns,
   the run is aborted when it stays away;
 - the MuJoCo robot (the identification-accuracy goal): one 60 s (simulated) run per
-  centre-of-mass offset, of opposite signs; chi within 2 % and x_ICR within 3 mm of the
+  centre-of-mass offset, of opposite signs (the two side by side, in two namespaces); chi within 2 % and x_ICR within 3 mm of the
   values MuJoCo shows in steady turns at the commands that were driven, and intervals that
   contain them.
 """
@@ -47,9 +47,9 @@ def _identify(
     return rc, (json.loads(out.out) if out.out.strip() else {}), out.err
 
 
-def _commands(bag: Path) -> tuple[np.ndarray, np.ndarray]:
+def _commands(bag: Path, ns: str = "") -> tuple[np.ndarray, np.ndarray]:
     with Bag(bag) as b:
-        s = b.series(b.resolve("/cmd_vel"))
+        s = b.series(b.resolve(f"{ns}/cmd_vel"))
     return np.asarray(s.vx), np.asarray(s.wz)
 
 
@@ -205,38 +205,59 @@ def _steady_reference(
     return den_k / num_k, -num_x / den_x, spread
 
 
-@pytest.fixture(scope="module", params=COM_OFFSETS, ids=lambda c: f"com{c:+.2f}")
-def mujoco_run(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> dict[str, Any]:
-    """One ``ssmr calibrate`` of 60 s (simulated, lock-step) on the MuJoCo robot, identified."""
+#: ``ssmr`` in a child interpreter.
+SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
+
+
+def _namespace(com: float) -> str:
+    return f"/mj{'p' if com > 0 else 'm'}{abs(com) * 100:.0f}"
+
+
+@pytest.fixture(scope="module")
+def mujoco_calibrations(tmp_path_factory: pytest.TempPathFactory) -> dict[float, Any]:
+    """One ``ssmr calibrate`` of 60 s (simulated, lock-step) on the MuJoCo robot per centre-of-
+    mass offset, side by side (each robot and its clock in its own namespace), so that their
+    start-ups overlap. ``{com: (run JSON, bag, namespace)}``.
+    """
     pytest.importorskip("mujoco")
+    import subprocess
+    import sys
+
+    from rosutil import REPO
+
+    procs = {}
+    for com in COM_OFFSETS:
+        tmp = tmp_path_factory.mktemp(f"mj{com:+.2f}")
+        bag, ns = tmp / "bag", _namespace(com)
+        cmd = [sys.executable, "-c", SSMR, "calibrate", "--json", "--spawn-fake-robot",
+               "--plant", "mujoco", "--lockstep", "--namespace", ns,
+               "--robot-param", f"mujoco.com_offset_x:={com!r}", "--out", str(bag),
+               "--log-dir", str(tmp)]
+        procs[com] = (subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                       text=True, cwd=REPO), bag, ns)
+    out: dict[float, Any] = {}
+    try:
+        for com, (proc, bag, ns) in procs.items():
+            stdout, stderr = proc.communicate(timeout=240)
+            assert proc.returncode == 0, stderr
+            out[com] = (json.loads(stdout), bag, ns)
+    finally:
+        for proc, _, _ in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    return out
+
+
+@pytest.fixture(scope="module", params=COM_OFFSETS, ids=lambda c: f"com{c:+.2f}")
+def mujoco_run(request: pytest.FixtureRequest, mujoco_calibrations: dict[float, Any]
+               ) -> dict[str, Any]:
+    """The calibration run at one centre-of-mass offset, identified."""
     com = float(request.param)
-    tmp = tmp_path_factory.mktemp(f"mj{com:+.2f}")
-    bag = tmp / "bag"
+    run, bag, ns = mujoco_calibrations[com]
     import contextlib
     import io
 
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(
-            [
-                "calibrate",
-                "--json",
-                "--spawn-fake-robot",
-                "--plant",
-                "mujoco",
-                "--lockstep",
-                "--robot-param",
-                f"mujoco.com_offset_x:={com!r}",
-                "--out",
-                str(bag),
-                "--log-dir",
-                str(tmp),
-            ]
-        )
-    assert rc == 0, err.getvalue()
-    run = json.loads(out.getvalue())
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = main(
@@ -245,15 +266,20 @@ def mujoco_run(
                 "--json",
                 str(bag),
                 "--ground-truth",
-                run["ground_truth"] or "/ground_truth/pose",
+                run["ground_truth"] or f"{ns}/ground_truth/pose",
+                "--joint-states",
+                f"{ns}/joint_states",
+                "--imu",
+                f"{ns}/imu",
             ]
         )
     assert rc == 0, err.getvalue()
     ident = json.loads(out.getvalue())
-    v, w = _commands(bag)
+    v, w = _commands(bag, ns)
     chi_ref, x_ref, spread = _steady_reference(com, v, w)
     return {
         "com": com,
+        "ns": ns,
         "run": run,
         "id": ident,
         "chi_ref": chi_ref,
@@ -276,7 +302,7 @@ def test_mujoco_identification_accuracy(mujoco_run: dict[str, Any]) -> None:
         f"(steady turns {x_ref * 1e3:.2f} mm); spread {mujoco_run['spread']}"
     )
     assert run["state"] == "completed" and run["sim_time"] <= 61.0
-    assert run["ground_truth"] == "/ground_truth/pose"
+    assert run["ground_truth"] == f"{mujoco_run['ns']}/ground_truth/pose"
     assert run["max_excursion"] <= 0.75
     v, w = mujoco_run["v"], mujoco_run["w"]
     assert np.all(np.abs(v) + C * np.abs(w) <= 0.2 + 1e-9)

@@ -8,6 +8,8 @@ through the OpenCR bridge's truncation. Nothing here is given the plant's chi.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
@@ -16,6 +18,7 @@ import numpy as np
 import pytest
 
 from rosutil import MISSIONS, REPO
+from ssmr_control.cli.main import main
 from ssmr_control.paper.robot import hunting
 
 SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
@@ -24,6 +27,26 @@ SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
 def ssmr(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", SSMR, *args], capture_output=True, text=True,
                           timeout=timeout, cwd=REPO)
+
+
+def ssmr_side_by_side(runs: list[list[str]], timeout: float = 240.0
+                      ) -> list[subprocess.CompletedProcess]:
+    """Several ``ssmr`` commands at once (each in its own namespace): their start-ups, which
+    mostly wait for discovery, overlap instead of adding up.
+    """
+    procs = [subprocess.Popen([sys.executable, "-c", SSMR, *args], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, cwd=REPO) for args in runs]
+    done = []
+    try:
+        for args, proc in zip(runs, procs):
+            out, err = proc.communicate(timeout=timeout)
+            done.append(subprocess.CompletedProcess(args, proc.returncode, out, err))
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    return done
 
 
 def test_hunting_counts_sign_changes_only_near_the_goal():
@@ -46,15 +69,21 @@ def test_calibrated_paper_missions_complete_on_the_physics_robot(tmp_path):
     p = ssmr("calibrate", "--spawn-fake-robot", "--plant", "mujoco", "--lockstep",
              "--out", str(bag), "--json")
     assert p.returncode == 0, p.stderr
-    p = ssmr("identify", str(bag), "--json")
-    assert p.returncode == 0, p.stderr
-    chi = json.loads(p.stdout)["chi"]
+    out, err = io.StringIO(), io.StringIO()          # no DDS: in this process
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["identify", str(bag), "--json"])
+    assert rc == 0, err.getvalue()
+    chi = json.loads(out.getvalue())["chi"]
     assert 1.2 < chi < 2.6        # a skid-steer robot needs more than the geometric track
-    for case in (1, 2, 3):
-        p = ssmr("bringup", "--mission", str(MISSIONS / f"paper_case{case}.yaml"),
-                 "--plant", "mujoco", "--lockstep", "--quantize", "--timeout", "150", "--json",
-                 "--controller-param", f"chi:={chi}", "--controller-param", "x_icr:=0.0")
-        assert p.returncode == 0, p.stderr[-2000:]
+    # the three missions side by side, one robot (and one lock-step clock) per namespace
+    cases = (1, 2, 3)
+    runs = ssmr_side_by_side([
+        ["bringup", "--mission", str(MISSIONS / f"paper_case{case}.yaml"), "--plant", "mujoco",
+         "--lockstep", "--quantize", "--timeout", "150", "--json", "--namespace", f"/pm{case}",
+         "--controller-param", f"chi:={chi}", "--controller-param", "x_icr:=0.0"]
+        for case in cases])
+    for case, p in zip(cases, runs):
+        assert p.returncode == 0, (case, p.stderr[-2000:])
         m = json.loads(p.stdout)
         assert m["completed"] and m["reached"] == m["total"], (case, m)
         assert m["max_wheel_speed"] <= 0.2 + 1e-9   # the rhombus at chi*c bounds |v| + c |chi w|
