@@ -164,10 +164,11 @@ class WaypointFollower:
     sideways arrival) only once that error is under half the goal tolerance; until then the
     polar law, whose Lyapunov convergence needs no latch, keeps working. If the alignment
     converges along the axis and in heading (or cycles about zero in the dead-band lift's
-    smallest step) with the lateral error still above the goal tolerance, the follower backs straight off along the goal axis to ``BACKOFF_DISTANCE``
-    radii behind the goal and lets the polar law approach again; each approach from there
-    needs little turning, so it shrinks the lateral error (by about 30x nominally, 3x under
-    a 30 % x_ICR error). At most ``MAX_RETRIES`` times.
+    smallest step) with the lateral error still above the goal tolerance, the follower backs
+    straight off along the goal axis to ``BACKOFF_DISTANCE`` radii behind the goal and lets
+    the polar law approach again; each approach from there needs little turning, so it
+    shrinks the lateral error (by about 30x nominally, 3x under a 30 % x_ICR error). At most
+    ``MAX_RETRIES`` times.
     """
 
     def __init__(
