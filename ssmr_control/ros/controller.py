@@ -20,6 +20,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
+import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -68,7 +69,7 @@ from ssmr_control.ros.conversions import (
 )
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CMD_QOS, LATCHED_QOS, PLAN_QOS, SENSOR_QOS
-from ssmr_control.ros.spin import spin_node
+from ssmr_control.ros.spin import make_executor, spin_nodes
 
 __all__ = ["ControllerNode", "main", "CMD_QOS", "LATCHED_QOS", "SENSOR_QOS"]
 
@@ -156,6 +157,13 @@ class ControllerNode(Node):
             f"law={cfg.law} rate={cfg.control_rate:g} Hz cmd_vel={self._cmd_type.__name__} "
             f"mission={self._runner.mission.name if self._runner.mission else '-'}"
         )
+
+    @property
+    def answers_on_odometry(self) -> bool:
+        """``control_on_odom``: each odometry sample is answered on arrival (the executor
+        choice on simulated time, :func:`executor_for`, depends on it).
+        """
+        return bool(self._cfg.control_on_odom)
 
     # -- time ----------------------------------------------------------------------------
     def _now(self) -> float:
@@ -571,15 +579,39 @@ class ControllerNode(Node):
         self._markers_pub.publish(MarkerArray(markers=markers))
 
 
+def executor_for(nodes: Sequence[Node]) -> Any:
+    """The controller's executor: :func:`~ssmr_control.ros.spin.make_executor`, except that on
+    simulated time with ``control_on_odom`` (the default) it is the EventsExecutor too.
+
+    The single-threaded executor's reason on simulated time is the tick that rclpy's
+    EventsExecutor may skip two or three ticks after the first ``/clock``. With
+    ``control_on_odom`` in simulated time the timer does not make the per-tick command: each
+    odometry sample of the coming tick is answered on arrival (the EventsExecutor runs the
+    callbacks in arrival order, so that sample is handled before the ``/clock`` behind it), and
+    the timer only steps for a late or missing sample. A lock-step mission then costs the
+    controller about half the CPU (``ssmr bench lockstep``, docs/physics.md).
+    """
+    node = nodes[0]
+    sim_time = bool(node.get_parameter("use_sim_time").value)
+    on_odom = isinstance(node, ControllerNode) and node.answers_on_odometry
+    return make_executor(sim_time and not on_odom)
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run ssmr_control controller``).
 
     rclpy's own signal handlers are not installed: ours only set a flag, so that after
     SIGINT/SIGTERM the spin loop ends, a zero command goes out and is acknowledged, and
-    only then is rclpy shut down.
+    only then is rclpy shut down. The executor: :func:`executor_for`.
     """
-    return spin_node("controller", ControllerNode, args,
-                     before_destroy=lambda n: n.publish_zero_and_wait())
+
+    def last(nodes: Sequence[Node]) -> None:
+        if nodes and rclpy.ok():
+            assert isinstance(nodes[0], ControllerNode)
+            nodes[0].publish_zero_and_wait()
+
+    return spin_nodes("controller", lambda: [ControllerNode()], args, executor_for,
+                      before_destroy=last)
 
 
 if __name__ == "__main__":

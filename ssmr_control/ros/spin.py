@@ -9,7 +9,9 @@ docs/benchmarks.md), ``SingleThreadedExecutor`` if it is not available, if
 ``SSMR_EXECUTOR=single`` is set, or if the node runs on simulated time (``use_sim_time``):
 rclpy 7.1's EventsExecutor skips a sim-time timer tick in about one run in ten (2-3 ticks
 after the first ``/clock``; measured 4 of 40 runs, 0 of 40 with the single-threaded one), and
-in simulated time that timer is the stale-odometry watchdog.
+in simulated time that timer is the stale-odometry watchdog. (The controller with
+``control_on_odom`` answers odometry on arrival, not on that tick, and keeps the EventsExecutor
+on simulated time too: ``ssmr_control.ros.controller.executor_for``.)
 """
 
 from __future__ import annotations
