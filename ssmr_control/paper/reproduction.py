@@ -9,10 +9,8 @@ them, so no number in the report is typed by hand. ``Results.as_dict()`` is the 
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, fields, replace
 import math
-import multiprocessing
 from pathlib import Path
 import time
 from typing import Any, Callable, Mapping, Sequence
@@ -40,6 +38,7 @@ from ssmr_control.paper.hypotheses import (
     polar_identity_residuals,
     run_variant,
 )
+from ssmr_control.sim.pool import map_jobs
 from ssmr_control.sim.runs import (
     ORIGIN,
     TABLE2_STARTS,
@@ -339,12 +338,13 @@ def _variant_mission(key: str, i: int, dt: float, t_max: float) -> VariantMissio
                           finite_or_none(max(g.pose)), finite_or_none(_max(gamma_switch(tr, m))))
 
 
+def _call(job: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
+    f, args = job
+    return f(*args)
+
+
 def _run_jobs(jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]], workers: int) -> list[Any]:
-    if workers <= 1 or len(jobs) < 2:
-        return [f(*a) for f, a in jobs]
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        return [f.result() for f in [pool.submit(f, *a) for f, a in jobs]]
+    return map_jobs(_call, jobs, workers if len(jobs) >= 2 else 1)
 
 
 def hypotheses(st: Settings, workers: int) -> dict[str, Hypothesis]:
