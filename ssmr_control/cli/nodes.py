@@ -16,6 +16,7 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
+from ssmr_control.cli.common import add_node_options
 from ssmr_control.core.laws import ALL_LAW_NAMES
 
 __all__ = ["register", "run_node", "NODES"]
@@ -70,10 +71,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--quantize", action="store_true",
                    help="fake robot emulates the OpenCR int32(x*100) dead band")
     b.add_argument("--goal-tolerance", type=float, help="override the mission's goal tolerance")
-    b.add_argument("--controller-param", action="append", default=[], metavar="NAME:=VALUE",
-                   help="extra controller parameter (repeatable)")
-    b.add_argument("--robot-param", action="append", default=[], metavar="NAME:=VALUE",
-                   help="extra fake_robot parameter (repeatable)")
     b.add_argument("--faults", default="", metavar="NAME[,NAME...]",
                    help="fault profiles for the fake robot, comma-separated: "
                         + ", ".join(_fault_names()) + " (docs/reliability.md)")
@@ -87,9 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "robots run side by side")
     b.add_argument("--log-dir", type=Path,
                    help="keep the nodes' logs here (default: a temporary directory)")
-    b.add_argument("--plant", default="kinematic", choices=("kinematic", "mujoco"),
-                   help="fake robot plant: kinematic (eq. 2, default) or mujoco (physics, slip "
-                        "emerges; docs/physics.md)")
+    add_node_options(b, "the fake robot", "the controller")
     b.set_defaults(func=bringup)
 
     from ssmr_control.orchestration.soak import add_arguments
