@@ -186,14 +186,7 @@ class WaypointFollower:
         self.law = law
         self.tolerance = float(tolerance)
         self.goal_tolerance = float(goal_tolerance)
-        self.index = 0
-        self.status = FollowerStatus.RUNNING
-        self.terminal = False
-        self.backing = False
-        self.retries = 0
-        self._outside = False
-        self._last = [0.0, 0.0]  # along-axis error [m], heading error [rad] at the last step
-        self._crossed = [False, False]
+        self._start()
 
     @property
     def total(self) -> int:
@@ -213,6 +206,10 @@ class WaypointFollower:
     def reset(self) -> None:
         """Start the mission again from the first way-point (and a stateful law afresh)."""
         self.law.reset()
+        self._start()
+
+    def _start(self) -> None:
+        """The state of a mission at its first way-point."""
         self.index = 0
         self.status = FollowerStatus.RUNNING
         self.terminal = False

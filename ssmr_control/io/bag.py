@@ -126,8 +126,22 @@ class _Series:
         return self.stamp_ns is not None and bool(np.any(self.stamp_ns != 0))
 
 
+class _Oriented:
+    """The heading of a series with an orientation quaternion (a mixin: no fields)."""
+
+    qx: np.ndarray
+    qy: np.ndarray
+    qz: np.ndarray
+    qw: np.ndarray
+
+    @property
+    def yaw(self) -> np.ndarray:
+        """Heading from the orientation quaternion [rad]."""
+        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw)
+
+
 @dataclass
-class OdomSeries(_Series):
+class OdomSeries(_Series, _Oriented):
     """``nav_msgs/Odometry`` samples: pose in ``frame_id``, twist in ``child_frame_id``."""
 
     child_frame_id: str
@@ -142,14 +156,9 @@ class OdomSeries(_Series):
     vy: np.ndarray
     wz: np.ndarray
 
-    @property
-    def yaw(self) -> np.ndarray:
-        """Heading from the orientation quaternion [rad]."""
-        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw)
-
 
 @dataclass
-class ImuSeries(_Series):
+class ImuSeries(_Series, _Oriented):
     """``sensor_msgs/Imu`` samples: orientation, yaw rate, planar acceleration."""
 
     qx: np.ndarray
@@ -159,11 +168,6 @@ class ImuSeries(_Series):
     wz: np.ndarray
     ax: np.ndarray
     ay: np.ndarray
-
-    @property
-    def yaw(self) -> np.ndarray:
-        """Heading from the orientation quaternion [rad]."""
-        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw)
 
 
 @dataclass
@@ -201,7 +205,7 @@ class JointStateSeries(_Series):
 
 
 @dataclass
-class PoseSeries(_Series):
+class PoseSeries(_Series, _Oriented):
     """``geometry_msgs/PoseStamped`` samples (a motion-capture or simulator ground truth)."""
 
     x: np.ndarray
@@ -211,11 +215,6 @@ class PoseSeries(_Series):
     qy: np.ndarray
     qz: np.ndarray
     qw: np.ndarray
-
-    @property
-    def yaw(self) -> np.ndarray:
-        """Heading from the orientation quaternion [rad]."""
-        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw)
 
 
 @lru_cache(maxsize=None)
