@@ -48,7 +48,7 @@ controller:
     control_on_odom: true
     # odometry older than this (receipt time) is stale: command zero [s] [0.01, 60]
     odom_timeout: 0.5
-    # a running mission fails after this long [s]; 0 = never [0, 1e+06]
+    # a running mission fails this long after its first control step with odometry [s]; 0 = never [0, 1e+06]
     mission_timeout: 0.0
     # YAML mission to load (validated; a bad file is rejected)
     mission_file: ""

@@ -234,7 +234,23 @@ def test_runner_time_jump_restarts_and_mission_timeout_fails():
     assert r.index == 1
     r.restart_after_time_jump(0.0)
     assert r.index == 0 and r.state is State.RUNNING and r.counters.time_backwards == 1
-    assert r.tick(2.0, Pose(0, 0, 0), 0.0) == (0.0, 0.0) and r.state is State.FAILED
+    assert r.tick(2.0, Pose(0, 0, 0), 0.0)[0] > 0.0       # the restarted mission's first step
+    assert r.tick(2.9, Pose(0, 0, 0), 0.0)[0] > 0.0 and r.state is State.RUNNING
+    assert r.tick(3.1, Pose(0, 0, 0), 0.0) == (0.0, 0.0) and r.state is State.FAILED
+
+
+def test_mission_timeout_counts_from_the_first_step_with_odometry():
+    """On simulated time a mission_file is loaded (and started) before the first /clock, when
+    the node's clock reads 0; the first odometry may come at t = 1.7e9 (a bag's time). The
+    timeout counts from that first step, not from the load."""
+    r = _runner(mission_timeout=10.0)
+    r.set_mission(parse_mission({"waypoints": [{"x": 1, "y": 0, "theta": 0}]}), autostart=True, now=0.0)
+    t0 = 1.7e9
+    assert r.tick(t0 - 5.0, None, math.inf) == (0.0, 0.0) and r.stale   # no odometry yet
+    assert r.tick(t0, Pose(0, 0, 0), 0.0)[0] > 0.0 and r.state is State.RUNNING
+    assert r.tick(t0 + 9.9, Pose(0, 0, 0), 0.0)[0] > 0.0
+    assert r.tick(t0 + 10.1, Pose(0, 0, 0), 0.0) == (0.0, 0.0) and r.state is State.FAILED
+    assert "mission_timeout" in r.reason
 
 
 # -- parameters ---------------------------------------------------------------------------------

@@ -112,8 +112,8 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "the timer at control_rate then only acts when odometry is older than 1.5 periods"),
     ParamSpec("odom_timeout", 0.5,
               "odometry older than this (receipt time) is stale: command zero [s]", 0.01, 60.0),
-    ParamSpec("mission_timeout", 0.0, "a running mission fails after this long [s]; 0 = never",
-              0.0, 1e6),
+    ParamSpec("mission_timeout", 0.0, "a running mission fails this long after its first "
+              "control step with odometry [s]; 0 = never", 0.0, 1e6),
     ParamSpec("mission_file", "", "YAML mission to load (validated; a bad file is rejected)"),
     ParamSpec("autostart", True, "start the mission as soon as it is loaded and odometry arrives"),
     ParamSpec("use_imu_yaw", True,

@@ -9,7 +9,8 @@ Safety, as the node needs it:
 
 - no pose, or a pose older than ``odom_timeout`` [s]: command zero and flag ``stale``; the
   mission resumes when a fresh pose arrives;
-- ``mission_timeout`` [s] > 0: a mission still running after that long fails;
+- ``mission_timeout`` [s] > 0: a mission still running that long after its first control
+  step with odometry fails;
 - the command comes from :func:`~ssmr_control.core.follower.posture_command`, which never
   returns a non-finite value; :meth:`tick` checks once more.
 """
@@ -79,7 +80,8 @@ class MissionRunner:
         tolerance: epsilon override; ``<= 0`` uses the mission's.
         goal_tolerance: goal override; ``<= 0`` uses the mission's.
         odom_timeout: pose age beyond which the command is zero [s].
-        mission_timeout: running time after which the mission fails [s]; ``<= 0`` never.
+        mission_timeout: time after the mission's first control step with odometry after
+            which it fails [s]; ``<= 0`` never.
     """
 
     law: Law
@@ -123,7 +125,7 @@ class MissionRunner:
         self.counters.missions_accepted += 1
         self.sigma = math.nan
         if self.state in (State.RUNNING, State.PAUSED):
-            self._t_start = now
+            self._t_start = None
             self.reason = f"new mission {mission.name!r}"
         elif autostart:
             self.start(now)
@@ -139,7 +141,7 @@ class MissionRunner:
             return False, "already running (call ~/stop first to restart)"
         self._follower.reset()
         self.state, self.reason = State.RUNNING, "started"
-        self._t_start = now
+        self._t_start = None
         return True, f"running mission {self.mission.name!r} ({self._follower.total} way-points)"
 
     def stop(self) -> tuple[bool, str]:
@@ -170,7 +172,7 @@ class MissionRunner:
         self._follower.reset()
         self._follower.index = index
         self.sigma = math.nan
-        self._t_start = now
+        self._t_start = None
         self.state = State.RUNNING if running else State.PAUSED
         self.reason = reason
 
@@ -184,7 +186,7 @@ class MissionRunner:
         self.counters.time_backwards += 1
         if self._follower is not None:
             self._follower.reset()
-        self._t_start = now
+        self._t_start = None
         if self.state in (State.SUCCEEDED, State.FAILED):
             self.state = State.RUNNING
         self.reason = "time went backwards: follower reset"
@@ -219,11 +221,12 @@ class MissionRunner:
         if self.stale:
             self.stale = False
             self.reason = "odometry fresh again: resumed"
-        timed_out = (
-            self.mission_timeout > 0.0
-            and self._t_start is not None
-            and now - self._t_start > self.mission_timeout
-        )
+        if self._t_start is None:
+            # The clock runs from the mission's first control step with odometry, not from
+            # when it was loaded or started: on simulated time the load may come before the
+            # first /clock (the node then reads 0), and a robot may wait for odometry.
+            self._t_start = now
+        timed_out = self.mission_timeout > 0.0 and now - self._t_start > self.mission_timeout
         if timed_out:
             self.state = State.FAILED
             self.reason = f"mission_timeout {self.mission_timeout:g} s exceeded"
