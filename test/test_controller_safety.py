@@ -213,7 +213,9 @@ def test_mission_timeout_fails_with_a_zero_and_an_error_on_diagnostics(node_fact
     t_start = started["t"]
     assert t_start == pytest.approx(n.sim.now_ns * 1e-9, abs=1e-6)  # the clock had reached it
     # Old stamps: every command is the timer's at its tick, so "now" is exactly the tick.
-    expected_fail = math.floor(timeout / (DT_NS * 1e-9)) + 1  # first tick beyond it
+    # The timeout runs from the first control step (the first tick after the start); the
+    # mission fails at the first tick beyond it.
+    expected_fail = math.floor(timeout / (DT_NS * 1e-9)) + 2
     cmds = [n.sim.tick((0.0, 0.0, 0.0), stamp_offset_ns=OLD) for _ in range(expected_fail)]
     assert all(_ahead(*c) for c in cmds[:-1]), cmds
     assert _zero(*cmds[-1]), cmds[-1]
