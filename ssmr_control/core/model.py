@@ -42,21 +42,20 @@ def rk4_step(
     position, only the heading stages differ: ``theta + dt/2 w`` and ``theta + dt w``.
     """
     # Stage 3 equals stage 2 here: the heading stage only depends on w, which is held. The stage
-    # headings are theta, theta + a and theta + 2a with a = w dt / 2, so their cos and sin
-    # follow from those of theta and a by angle addition: four trig calls instead of six.
+    # headings are theta, theta + a and theta + 2a with a = w dt / 2. With c_k, s_k the cosine
+    # and sine of stage k, the weighted sums of the derivative are
+    # c0 + 4 c1 + c2 = 2 (2 + cos a) c1 and s0 + 4 s1 + s2 = 2 (2 + cos a) s1 (angle addition
+    # about the middle heading), so one stage's trig gives all three: four trig calls.
     a = 0.5 * dt * w
     c0, s0 = ops.cos(theta), ops.sin(theta)
     ca, sa = ops.cos(a), ops.sin(a)
     c1, s1 = c0 * ca - s0 * sa, s0 * ca + c0 * sa          # theta + a
-    c2, s2 = c1 * ca - s1 * sa, s1 * ca + c1 * sa          # theta + 2a
+    k = (dt / 3.0) * (2.0 + ca)                            # dt/6 * 2 (2 + cos a)
     xw = x_icr * w
-    sixth = dt / 6.0
-    # derivative() at each stage heading: (v c + xw s, v s - xw c)
-    cs = c0 + 4.0 * c1 + c2
-    ss = s0 + 4.0 * s1 + s2
+    # derivative() at the middle heading: (v c1 + xw s1, v s1 - xw c1)
     return (
-        x + sixth * (v * cs + xw * ss),
-        y + sixth * (v * ss - xw * cs),
+        x + k * (v * c1 + xw * s1),
+        y + k * (v * s1 - xw * c1),
         theta + dt * w,
     )
 
