@@ -72,16 +72,23 @@ def test_verdict_fails_on_a_failed_mission_and_on_growth_after_warmup():
 
 
 def test_rss_is_read_from_proc():
-    """It follows a 50 MB allocation and never exceeds the kernel's peak (getrusage)."""
+    """It follows 50 MB of fresh pages up and down and never exceeds the kernel's peak
+    (getrusage). The pages are an anonymous mapping, not the heap: freed heap pages that are
+    still resident would be reused and hide part of the growth."""
+    import mmap
     import resource
 
+    size = 50 * 1024 * 1024
     before = read_rss_mb(os.getpid())
-    block = bytearray(50 * 1024 * 1024)
-    block[:: 4096] = b"x" * len(block[:: 4096])      # touch every page
+    block = mmap.mmap(-1, size)
+    for k in range(0, size, mmap.PAGESIZE):   # touch every page
+        block[k] = 1
     after = read_rss_mb(os.getpid())
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    assert after - before >= 45.0 and after <= peak_mb + 1.0
-    del block
+    block.close()                             # munmap: the pages leave at once
+    released = read_rss_mb(os.getpid())
+    assert after - before >= 45.0 and after <= peak_mb + 1.0, (before, after, peak_mb)
+    assert after - released >= 45.0, (after, released)
 
 
 @pytest.mark.dds
