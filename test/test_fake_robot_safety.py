@@ -13,6 +13,7 @@ refuses a negative value, the plant treats it as "never".
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 import signal
 from typing import Any
@@ -192,8 +193,9 @@ def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_l
 ) -> None:
     """No zero on the way out (SIGKILL): the robot's own command timeout stops it, at the
     last command's time plus cmd_timeout, by the stamps of lock-step. While the controller
-    runs the robot waits for every answer (lockstep_wait 10 s), so each command is taken at
-    the step it answers; once the controller is frozen, the robot steps on its own.
+    runs the robot waits for every answer (lockstep_patience while it drives), so each
+    command is taken at the step it answers; once the controller is frozen, the robot steps
+    on its own after that wait, and says at which step.
     """
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -235,10 +237,18 @@ def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_l
         last_cmd = max(s for s, _ in cmds)
         assert [v for s, v in cmds if s == last_cmd][0] > 0.0  # it was driving: no zero came
         r.run_until(last_cmd + 1_500_000_000)
-        moving = [o for o in r.odom if o[0] > last_cmd and o[2] != 0.0]
-        stopped = [o for o in r.odom if o[0] > last_cmd + int(timeout * 1e9)]
+        # The robot names the first step it took unanswered (after lockstep_patience, since
+        # the last answer drove). Its last command is the answer before: this observer's last
+        # one, or the one before that when the controller froze between its writes to the
+        # two readers (the robot's copy then died with the process).
+        found = re.search(r"no command for t = (\d+\.\d+) s", r.log.read_text())
+        assert found, r.log.read_text()
+        robot_last = round(float(found.group(1)) * 1e3) * 1_000_000 - DT_NS
+        assert robot_last in (last_cmd, last_cmd - DT_NS), (robot_last, last_cmd)
+        moving = [o for o in r.odom if o[0] > robot_last and o[2] != 0.0]
+        stopped = [o for o in r.odom if o[0] > robot_last + int(timeout * 1e9)]
         # moving up to last command + timeout (the command of the last step holds), then not
-        assert moving and moving[-1][0] == last_cmd + int(timeout * 1e9)
+        assert moving and moving[-1][0] == robot_last + int(timeout * 1e9)
         assert len(stopped) >= 15 and all(o[2] == 0.0 for o in stopped)
         assert all(o[1] == stopped[0][1] for o in stopped)
     finally:
