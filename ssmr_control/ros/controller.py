@@ -20,7 +20,6 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -69,7 +68,7 @@ from ssmr_control.ros.conversions import (
 )
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CMD_QOS, LATCHED_QOS, PLAN_QOS, SENSOR_QOS
-from ssmr_control.ros.spin import make_executor, spin_nodes
+from ssmr_control.ros.spin import make_executor, spin_node
 
 __all__ = ["ControllerNode", "main", "CMD_QOS", "LATCHED_QOS", "SENSOR_QOS"]
 
@@ -604,14 +603,9 @@ def main(args: Sequence[str] | None = None) -> int:
     SIGINT/SIGTERM the spin loop ends, a zero command goes out and is acknowledged, and
     only then is rclpy shut down. The executor: :func:`executor_for`.
     """
-
-    def last(nodes: Sequence[Node]) -> None:
-        if nodes and rclpy.ok():
-            assert isinstance(nodes[0], ControllerNode)
-            nodes[0].publish_zero_and_wait()
-
-    return spin_nodes("controller", lambda: [ControllerNode()], args, executor_for,
-                      before_destroy=last)
+    return spin_node("controller", ControllerNode, args,
+                     before_destroy=lambda n: n.publish_zero_and_wait(),
+                     executor_for=executor_for)
 
 
 if __name__ == "__main__":

@@ -96,10 +96,11 @@ def spin_nodes(
 def spin_node(
     name: str, make_node: Callable[[], Node], args: Sequence[str] | None,
     before_destroy: Callable[[Node], None] | None = None,
+    executor_for: Callable[[Sequence[Node]], Any] | None = None,
 ) -> int:
     """Run one node until SIGINT/SIGTERM (:func:`spin_nodes`); exit status 2 on invalid
-    parameters. The executor is :func:`make_executor` for the node's ``use_sim_time``;
-    ``before_destroy`` runs only while rclpy is up.
+    parameters. The executor is ``executor_for([node])``, by default :func:`make_executor`
+    for the node's ``use_sim_time``; ``before_destroy`` runs only while rclpy is up.
     """
 
     def last(nodes: Sequence[Node]) -> None:
@@ -108,6 +109,7 @@ def spin_node(
 
     return spin_nodes(
         name, lambda: [make_node()], args,
-        lambda nodes: make_executor(bool(nodes[0].get_parameter("use_sim_time").value)),
+        executor_for or (
+            lambda nodes: make_executor(bool(nodes[0].get_parameter("use_sim_time").value))),
         before_destroy=last,
     )
