@@ -268,10 +268,11 @@ def test_simulation_clock_jumping_back_resets_and_the_loop_goes_on(tmp_path):
         cmd = CmdWatch(h, topic=f"{ns}/cmd_vel")
         diag = Diagnostics(h, f"{ns}/controller")
         clock_pub = h.node.create_publisher(Clock, f"{ns}/clock", qos(RELIABLE))
-        sim = {"t": 100.0}
+        sim = {"t": 100.0, "hold": False}
 
         def tick() -> None:
-            sim["t"] += 0.05
+            if not sim["hold"]:
+                sim["t"] += 0.05
             clock_pub.publish(Clock(clock=sec_to_stamp(sim["t"])))
 
         h.node.create_timer(0.05, tick)
@@ -281,13 +282,25 @@ def test_simulation_clock_jumping_back_resets_and_the_loop_goes_on(tmp_path):
         h.spin_for(0.5)
         n_st, n_diag = len(st.history), len(diag.history)
         before = dict(st.last["counters"])
+        # The clock stands still at the earlier time until the controller has reported it, so
+        # that what the status says does not depend on how fast this machine is. (Odometry
+        # stamped after the jump may reach the controller before the clock does: the guard
+        # then restarts first, at the old clock time, and the clock's own restart follows.)
         t_jump, t_before = time.monotonic(), sim["t"]
         sim["t"] -= 2.0
-        assert h.spin_until(lambda: any(s["counters"]["time_backwards"] > before["time_backwards"]
-                                        for s in st.history[n_st:]), 3.0), log.read_text()
-        reset = [s for s in st.history[n_st:] if s["reason"] == "time went backwards: follower reset"]
-        assert reset and reset[0]["index"] == 0
-        assert reset[0]["t"] < t_before - 1.0                  # the status reports the new, earlier time
+        sim["hold"] = True
+
+        def reset_at_new_time() -> list[dict[str, Any]]:
+            return [s for s in st.history[n_st:] if s["reason"] == "time went backwards: follower reset"
+                    and s["counters"]["time_backwards"] > before["time_backwards"]
+                    and s["t"] == pytest.approx(t_before - 2.0, abs=1e-6)]
+
+        # The status reports the restart at the new, earlier time (the clock's, to its
+        # nanosecond stamp), from way-point 0.
+        assert h.spin_until(reset_at_new_time, 3.0), \
+            ([(s["t"], s["reason"]) for s in st.history[n_st:]], log.read_text())
+        sim["hold"] = False
+        assert reset_at_new_time()[0]["index"] == 0
         # The control timer runs on after the jump: fresh, finite, non-zero commands.
         assert h.spin_until(lambda: len([s for s in cmd.since(t_jump + 0.5) if abs(s[1]) > 1e-3]) > 5, 5.0), \
             log.read_text()
