@@ -121,7 +121,9 @@ def test_quantisation_needs_the_deadband_lift_for_1e3():
 @pytest.mark.parametrize("fault,gtol", [("none", 1e-3), ("xicr+30", 1e-3), ("xicr-30", 1e-3)])
 def test_short_random_missions_finish_thanks_to_the_back_off(fault, gtol):
     """Short missions arrive sideways; the latch alone kept up to 5 mm of lateral error (soak
-    finding). The back-off and re-approach finish them, also under x_ICR off by 30 %."""
+    finding). The back-off and re-approach finish them, also under x_ICR off by 30 %.
+    (Plant step 10 ms, five per 20 Hz command: without the back-off 12, 19 and 28 of the
+    30 fail, as at 1 ms.)"""
     from ssmr_control.orchestration.soak import random_mission
 
     law = make_law("robust", ControlParams(terminal_radius=0.02))
@@ -129,7 +131,7 @@ def test_short_random_missions_finish_thanks_to_the_back_off(fault, gtol):
     failed = []
     for k in range(30):
         m = random_mission(rng)
-        r = run_mission(law, m, goal_tolerance=gtol, faults=parse_faults(fault), t_max=120.0)
+        r = run_mission(law, m, goal_tolerance=gtol, faults=parse_faults(fault), t_max=120.0, dt=1e-2)
         if not r.true.completed:
             failed.append((k, float(r.true.sigma[-1])))
     assert not failed
