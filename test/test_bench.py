@@ -108,12 +108,16 @@ def test_cpu_seconds_of_this_process_grows() -> None:
 # -- the commands, tiny --------------------------------------------------------------------------
 
 def test_bench_laws_json() -> None:
-    r = run_json("laws", "--calls", "50", "--repeats", "1")
+    r = run_json("laws", "--calls", "50", "--repeats", "1", "--mppi-steps", "8")
     from ssmr_control.core.laws import LAW_NAMES
 
     assert set(r["laws"]) == set(LAW_NAMES)
     for s in r["laws"].values():
         assert_positive(s, "law_us", "posture_us", "step_us")
+    m = r["stateful"]["mppi"]
+    assert m["steps_timed"] == 5 * 8      # five start poses, none reaches the goal in 0.4 s
+    assert_positive(m, "p50_us", "p99_us", "cpu_p50_us", "cpu_p99_us")
+    assert m["p50_us"] <= m["p99_us"] <= m["max_us"] and m["samples"] >= 1000
     assert r["profile"]["numpy_calls"] == 0, "the scalar path must not call numpy"
     assert r["profile"]["hotspots"]
 
