@@ -150,7 +150,7 @@ class Settings:
 
 FULL = Settings(False, 1e-3, 60.0, 300.0, RegionSettings(41, 8, 4.0, 1e-2, 60.0),
                 DtCheckSettings(11, 4, 1e-3, (1e-2, 2e-2, 5e-2), 60.0), 100_000)
-QUICK = Settings(True, 1e-2, 40.0, 120.0, RegionSettings(7, 2, 4.0, 2e-2, 40.0),
+QUICK = Settings(True, 2e-2, 40.0, 120.0, RegionSettings(7, 2, 4.0, 2e-2, 40.0),
                  DtCheckSettings(3, 2, 1e-2, (2e-2,), 20.0), 2000)
 REGION_CASES = (("paper", "paper", 0.045), ("paper_xicr_neg", "paper", -0.045),
                 ("robust", "robust", 0.045), ("robust_xicr_neg", "robust", -0.045))
