@@ -93,11 +93,15 @@ def _series_style(i: int) -> tuple[str, str, float]:
     return COLORS[i % len(COLORS)], styles[i % len(styles)], max(1.0, 2.6 - 0.35 * i)
 
 
-def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` (creating the folder), close it, return the path."""
+def save(fig: Figure, path: str | Path, *, laid_out: bool = False) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI` (creating the folder), close it, return the path.
+
+    ``laid_out``: the figure has had ``tight_layout`` already, so it is written as it is
+    instead of being cropped to its contents (which costs one more full draw).
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=DPI, bbox_inches="tight")
+    fig.savefig(p, dpi=DPI, bbox_inches=None if laid_out else "tight")
     plt.close(fig)
     return p
 
@@ -332,7 +336,7 @@ def figure_run(
     if title:
         fig.suptitle(title, fontsize=12)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def figure_compare(
@@ -378,7 +382,7 @@ def figure_compare(
     if title:
         fig.suptitle(title, fontsize=12)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def figure_region(
@@ -499,7 +503,7 @@ def figure_bars(
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def figure_cases(
@@ -535,7 +539,7 @@ def figure_cases(
     if title:
         fig.suptitle(title, fontsize=12)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def figure_heatmap(
@@ -577,7 +581,7 @@ def figure_heatmap(
     if title:
         ax.set_title(title, fontsize=11)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def _line_panel(ax: Axes, spec: Mapping[str, Any]) -> None:
@@ -617,7 +621,7 @@ def figure_panels(path: str | Path, panels: Sequence[Mapping[str, Any]], *,
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def figure_lines(
@@ -640,4 +644,4 @@ def figure_lines(
                          logy=logy, markers=markers, invert_x=invert_x, hlines=hlines,
                          ylim=ylim))
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)

@@ -34,9 +34,9 @@ def figs(monkeypatch):
     kept = []
     real = plotting.save
 
-    def keep(fig, path):
+    def keep(fig, path, **kw):
         kept.append(fig)
-        return real(fig, path)
+        return real(fig, path, **kw)
 
     monkeypatch.setattr(plotting, "save", keep)
     return kept
@@ -141,3 +141,24 @@ def test_figure_bars_marks_missing_values(tmp_path, figs):
     assert marks[0].get_position()[0] == pytest.approx(1 - 0.4 + 0.4 * 0.5)
     assert ax.get_yscale() == "log"
     assert any(np.allclose(ln.get_ydata(), 1e-3) for ln in ax.get_lines())        # the hline
+
+
+def test_fleet_scale_figure_draws_each_mode_and_leaves_out_missing_values(tmp_path, figs):
+    from ssmr_control.orchestration.fleet_figure import plot_scale
+
+    def row(n, mode, lat99):
+        return {"n": n, "mode": mode, "completed": n, "t_end_min": 33.0, "t_end_max": 33.3,
+                "t_end_ref": 33.0, "cpu_s_per_robot_mission": 0.5, "latency_p50_ms": 2.0,
+                "latency_p99_ms": lat99}
+
+    rows = [row(1, "real time", 3.0), row(10, "real time", None), row(1, "lock-step", 4.0)]
+    _shape(plot_scale(tmp_path / "scale.png", rows, title="scale"))
+    (fig,) = figs
+    completion, spread, _, latency = fig.axes[:4]
+    assert sorted(len(ln.get_xdata()) for ln in completion.get_lines()
+                  if not ln.get_label().startswith("_")) == [1, 2]
+    # t_end within 0.3 / 33 of the single robot: about 0.91 % at every point
+    drawn = [ln for ln in spread.get_lines() if ln.get_label() in ("real time", "lock-step")]
+    assert len(drawn) == 2 and all(np.allclose(ln.get_ydata(), 100 * 0.3 / 33.0) for ln in drawn)
+    p99 = [ln for ln in latency.get_lines() if ln.get_label() == "real time p99"]
+    assert len(p99) == 1 and list(p99[0].get_xdata()) == [1]     # N = 10 had no p99: left out

@@ -95,7 +95,7 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
         fontsize=11,
     )
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
 
 
 def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str = "") -> Path:
@@ -178,4 +178,4 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    return save(fig, path)
+    return save(fig, path, laid_out=True)
