@@ -213,12 +213,21 @@ def test_mission_timeout_fails_with_a_zero_and_an_error_on_diagnostics(node_fact
     t_start = started["t"]
     assert t_start == pytest.approx(n.sim.now_ns * 1e-9, abs=1e-6)  # the clock had reached it
     # Old stamps: every command is the timer's at its tick, so "now" is exactly the tick.
-    # The timeout runs from the first control step (the first tick after the start); the
-    # mission fails at the first tick beyond it.
-    expected_fail = math.floor(timeout / (DT_NS * 1e-9)) + 2
-    cmds = [n.sim.tick((0.0, 0.0, 0.0), stamp_offset_ns=OLD) for _ in range(expected_fail)]
-    assert all(_ahead(*c) for c in cmds[:-1]), cmds
-    assert _zero(*cmds[-1]), cmds[-1]
+    # The timeout runs from the first control step, and the mission fails at the first tick
+    # beyond it. That step is the timer's at the start's own tick when the clock's tick
+    # reached the controller with the start request and the timer ran after it, or else at
+    # the next tick: either way the first command stamped from the start on.
+    ticks = []
+    for _ in range(math.floor(timeout / (DT_NS * 1e-9)) + 3):
+        c = n.sim.tick((0.0, 0.0, 0.0), stamp_offset_ns=OLD)
+        ticks.append((n.sim.now_ns, c))
+        if _zero(*c):
+            break
+    first = min(st for st, _, _ in n.sim.cmds if st >= round(t_start * 1e9) - 1000)
+    assert first - round(t_start * 1e9) in (0, DT_NS), (first, t_start)
+    fail_at = next(t for t in (n.sim.t_ns(k) for k in range(n.sim.k + 2)) if t - first > timeout * 1e9)
+    assert [t for t, c in ticks if _zero(*c)] == [fail_at], (ticks, first)
+    assert all(_ahead(*c) for _, c in ticks[:-1]), ticks
     failed = n.status_where(lambda s: s["state"] == "failed")
     assert failed["reason"] == f"mission_timeout {timeout:g} s exceeded"
     t_fail = n.sim.now_ns
