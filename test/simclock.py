@@ -71,7 +71,7 @@ class SimDriver:
         keep_all = QoSProfile(
             history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
         )
-        h.node.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, keep_all)
+        self.cmd_sub = h.node.create_subscription(TwistStamped, "cmd_vel", self._on_cmd, keep_all)
 
     def _on_cmd(self, m: TwistStamped) -> None:
         self.cmds.append((stamp_ns(m.header.stamp), m.twist.linear.x, m.twist.angular.z))
@@ -85,13 +85,15 @@ class SimDriver:
         return self.t_ns(self.k)
 
     def wait_connected(self, timeout: float = 20.0) -> None:
-        """Until the controller subscribes /clock, odom and imu and publishes cmd_vel."""
+        """Until the controller subscribes /clock, odom and imu and its cmd_vel publisher is
+        matched to this driver's subscription (a command sent before that would be lost: the
+        inputs are sent again, a tick's answer is not)."""
         ok = self.h.spin_until(
             lambda: (
                 self.clock_pub.get_subscription_count() > 0
                 and self.odom_pub.get_subscription_count() > 0
                 and self.imu_pub.get_subscription_count() > 0
-                and self.h.node.count_publishers("cmd_vel") > 0
+                and self.cmd_sub.get_publisher_count() > 0
             ),
             timeout,
         )

@@ -480,7 +480,11 @@ def test_an_exception_in_a_callback_ends_the_node_with_a_zero_command(
     h = Harness("test_callback_exception")
     try:
         sim = SimDriver(h, log)
+        st = StatusWatch(h)
         sim.wait_connected()
+        # As Node does: the controller is up (its latched status came), so its end of the
+        # cmd_vel match, which this process cannot see, has had the time ours took.
+        assert h.spin_until(lambda: bool(st.history), 20.0), sim.tail()
         assert all(_ahead(*c) for c in sim.run(5))
         if where == "odometry callback":
             sim.tick((777.0, 0.0, 0.0), expect=False)
