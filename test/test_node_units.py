@@ -284,3 +284,26 @@ def test_invalid_controller_values_have_reasons(name, value, words):
 def test_invalid_fake_robot_pose():
     with pytest.raises(ConfigError, match="initial_pose"):
         fake_robot_config(_defaults(FAKE_ROBOT_PARAMS) | {"initial_pose": [1.0, 2.0]})
+
+
+@pytest.mark.parametrize("sim_time", [True, False])
+def test_a_sample_received_before_the_first_clock_is_not_stale_at_it(sim_time):
+    """In simulated time the clock reads 0 until the first /clock. Odometry that came before
+    it is as fresh as the first clock time, so the first step after the clock moves; on the
+    system clock a sample 1.05 s old is stale, and the step holds zero."""
+    from ssmr_control.control.closedloop import node_configs
+    from ssmr_control.control.step import ControllerCore
+    from ssmr_control.core.mission import Mission
+    from ssmr_control.core.transforms import Pose
+
+    ctl, _ = node_configs({"law": "robust", "odom_timeout": 0.52, "stall_timeout": 0.0}, {})
+    core = ControllerCore(ctl, sim_time=sim_time)
+    core.set_mission(Mission("far", (Pose(3.0, 0.0, 0.0),), tolerance=0.1, goal_tolerance=1e-3), 0.0)
+    first = core.on_odom(0.0, 1.0, Pose(0.0, 0.0, 0.0))   # stamped ahead: answered on arrival
+    assert first is not None and first.v > 0.1
+    out = core.step(1.05)                                  # the first step on the clock
+    assert out is not None
+    if sim_time:
+        assert out.v == pytest.approx(first.v) and not core.runner.stale
+    else:
+        assert (out.v, out.w) == (0.0, 0.0) and core.runner.stale

@@ -83,6 +83,7 @@ class ControllerCore:
         self.imu_yaw: float | None = None
         self.imu_rx: float | None = None
         self.t_latest = -math.inf            # latest clock time seen [s]
+        self._unclocked = True               # every clock reading so far was 0 (or none)
         self.last_cmd = (0.0, 0.0)
 
     # -- configuration -------------------------------------------------------------------
@@ -100,11 +101,23 @@ class ControllerCore:
 
     # -- time ----------------------------------------------------------------------------
     def check_clock(self, now: float) -> None:
-        """Time going backwards (a bag looping on /clock): restart, do not crash."""
+        """Time going backwards (a bag looping on /clock): restart, do not crash.
+
+        In simulated time the clock reads 0 until the first ``/clock``: a sample received
+        before it counts as received at the first clock time, not as that old (it would be
+        stale at once, and the first step after the clock a zero).
+        """
         if now < self.t_latest - 1e-6:
             self.log("warning", f"time went backwards by {self.t_latest - now:.3f} s: "
                                 "follower reset")
             self._restart_after_time_jump(now)
+        elif self._unclocked and now != 0.0:
+            if self.sim_time and self.t_latest == 0.0:   # events came while the clock read 0
+                if self.odom_rx is not None:
+                    self.odom_rx = now
+                if self.imu_rx is not None:
+                    self.imu_rx = now
+            self._unclocked = False
         self.t_latest = now
 
     def _restart_after_time_jump(self, now: float) -> None:
