@@ -93,15 +93,17 @@ def _series_style(i: int) -> tuple[str, str, float]:
     return COLORS[i % len(COLORS)], styles[i % len(styles)], max(1.0, 2.6 - 0.35 * i)
 
 
-def save(fig: Figure, path: str | Path, *, laid_out: bool = False) -> Path:
+def save(fig: Figure, path: str | Path, *, tight_layout: bool = False) -> Path:
     """Write ``fig`` as a PNG at :data:`DPI` (creating the folder), close it, return the path.
 
-    ``laid_out``: the figure has had ``tight_layout`` already, so it is written as it is
-    instead of being cropped to its contents (which costs one more full draw).
+    ``tight_layout``: lay the figure out with ``tight_layout`` and write it as it is; else it
+    is cropped to its contents (which costs one more full draw).
     """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=DPI, bbox_inches=None if laid_out else "tight")
+    if tight_layout:
+        fig.tight_layout()
+    fig.savefig(p, dpi=DPI, bbox_inches=None if tight_layout else "tight")
     plt.close(fig)
     return p
 
@@ -335,8 +337,7 @@ def figure_run(
             ax_c[0].set_title("commands")
     if title:
         fig.suptitle(title, fontsize=12)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def figure_compare(
@@ -381,8 +382,7 @@ def figure_compare(
         ax_th.set_xlabel("t [s]")
     if title:
         fig.suptitle(title, fontsize=12)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def figure_region(
@@ -502,8 +502,7 @@ def figure_bars(
     ax.legend(fontsize=8, ncol=min(n, 4))
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def figure_cases(
@@ -538,8 +537,7 @@ def figure_cases(
             ax.legend(fontsize=7, loc="best")
     if title:
         fig.suptitle(title, fontsize=12)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def figure_heatmap(
@@ -580,8 +578,7 @@ def figure_heatmap(
     cb.set_label(("log$_{10}$ " if log else "") + cbar_label)
     if title:
         ax.set_title(title, fontsize=11)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def _line_panel(ax: Axes, spec: Mapping[str, Any]) -> None:
@@ -620,8 +617,7 @@ def figure_panels(path: str | Path, panels: Sequence[Mapping[str, Any]], *,
         _line_panel(ax, spec)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def figure_lines(
@@ -643,5 +639,4 @@ def figure_lines(
     _line_panel(ax, dict(series=series, xlabel=xlabel, ylabel=ylabel, title=title, logx=logx,
                          logy=logy, markers=markers, invert_x=invert_x, hlines=hlines,
                          ylim=ylim))
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)

@@ -94,8 +94,7 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
         f"({'lock-step' if result.lockstep else 'real time'})",
         fontsize=11,
     )
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
 
 
 def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str = "") -> Path:
@@ -177,5 +176,4 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
         _line_panel(ax, spec)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    return save(fig, path, laid_out=True)
+    return save(fig, path, tight_layout=True)
