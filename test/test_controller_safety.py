@@ -485,8 +485,8 @@ def test_an_exception_in_a_callback_ends_the_node_with_a_zero_command(
         # As Node does: the controller is up (its latched status came), so its end of the
         # cmd_vel match, which this process cannot see, has had the time ours took.
         assert h.spin_until(lambda: bool(st.history), 20.0), sim.tail()
-        # Moving before the fault. (Tick 0 may be the timer's zero when its clock came before
-        # the first sample, and tick 1 a stale zero when that sample came before any clock.)
+        # Moving before the fault. (Tick 0 may be the timer's zero for missing odometry when
+        # its clock came before the first sample, and tick 1 as well if that sample was lost.)
         cmds = sim.run(5)
         assert _ahead(*cmds[-1]) and _ahead(*cmds[-2]), cmds
         if where == "odometry callback":
