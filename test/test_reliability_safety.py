@@ -131,9 +131,12 @@ def test_odometry_stamps_looping_back_reset_the_follower_and_are_reported(ctl):
         robot.bag_k = 0                       # the bag loops: the stamps go back by 1 s
         assert h.spin_until(lambda: any(s["counters"]["time_backwards"] > before["time_backwards"]
                                         for s in st.history[n_st:]), 3.0), "time going backwards not counted"
-        after = st.history[n_st:]
-        reset = [s for s in after if s["reason"] == "time went backwards: follower reset"]
-        assert reset and reset[0]["index"] == 0 and reset[0]["reached"] == 0, "follower not reset"
+        # The first status that counts this loop is the restart's. (The reason alone does not
+        # tell: the switch to bag stamps above was a loop too, and the 1 Hz refresh repeats its
+        # reason at way-point 1 until this loop is handled.)
+        reset = [s for s in st.history[n_st:] if s["counters"]["time_backwards"] > before["time_backwards"]]
+        assert reset[0]["reason"] == "time went backwards: follower reset", reset[0]
+        assert (reset[0]["index"], reset[0]["reached"]) == (0, 0), "follower not reset"
         assert h.spin_until(lambda: st.last.get("index") == 1, 3.0), "mission did not go on"
         assert st.last["state"] == "running"
 
