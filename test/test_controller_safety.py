@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from ssmr_control.io.mission import load_mission, mission_from_text
 
-from rosutil import LATCHED, Harness, StatusWatch, qos, start_node, stop_node, write_mission
+from rosutil import LATCHED, Harness, StatusWatch, close_and_stop, qos, start_node, stop_node, write_mission
 
 pytestmark = pytest.mark.dds
 
@@ -127,6 +127,15 @@ def _ahead(v: float, w: float) -> bool:
 
 def _zero(v: float, w: float) -> bool:
     return v == 0.0 and w == 0.0
+
+
+def _ahead_after_first(sim: SimDriver) -> bool:
+    """The command of the second tick at the origin is ``(v_max, 0)``. The first tick's is not
+    checked: its odometry sample may reach the controller before the controller has matched
+    this driver's publisher (discovery is not symmetric), and is then lost; the tick is a zero.
+    """
+    sim.tick((0.0, 0.0, 0.0))
+    return _ahead(*sim.tick((0.0, 0.0, 0.0)))
 
 
 def _one_command_per_tick(sim: SimDriver) -> None:
@@ -255,29 +264,35 @@ def test_control_on_odom_false_completes_a_mission_in_lock_step(tmp_path: Path) 
         Path(__file__).resolve().parents[1] / "config" / "missions" / "table2_case3.yaml"
     )
     start = mission.start_pose()
-    robot = start_node(
-        "fake_robot",
-        [
-            "lockstep:=true",
-            "lockstep_wait:=10.0",
-            f"initial_pose:=[{start.x},{start.y},{start.theta}]",
-        ],
-        tmp_path / "robot.log",
+    # In lock-step the robot waits for the controller only, and a mission can be over within
+    # a second: the observer matches the controller's cmd_vel before the mission starts, and
+    # the robot (and with it the clock) comes last.
+    h = Harness("test_timer_only")
+    st = StatusWatch(h)
+    stamps: list[int] = []
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+    sub = h.node.create_subscription(
+        TwistStamped, "cmd_vel", lambda m: stamps.append(stamp_ns(m.header.stamp)), keep_all
     )
     ctl = start_node(
         "controller",
-        [f"mission_file:={mission.source}", "use_sim_time:=true", "control_on_odom:=false"],
+        [f"mission_file:={mission.source}", "use_sim_time:=true", "control_on_odom:=false",
+         "autostart:=false"],
         tmp_path / "controller.log",
     )
-    h = Harness("test_timer_only")
+    robot = None
     try:
-        st = StatusWatch(h)
-        stamps: list[int] = []
-        keep_all = QoSProfile(
-            history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
-        )
-        h.node.create_subscription(
-            TwistStamped, "cmd_vel", lambda m: stamps.append(stamp_ns(m.header.stamp)), keep_all
+        assert h.spin_until(lambda: sub.get_publisher_count() > 0 and st.last.get("state") == "idle", 20.0), \
+            (st.last, (tmp_path / "controller.log").read_text())
+        assert h.trigger(f"{C}/start").success
+        robot = start_node(
+            "fake_robot",
+            [
+                "lockstep:=true",
+                "lockstep_wait:=1.0",  # the first command may be lost to discovery: step on
+                f"initial_pose:=[{start.x},{start.y},{start.theta}]",
+            ],
+            tmp_path / "robot.log",
         )
         done = h.spin_until(lambda: st.last.get("state") in ("succeeded", "failed"), 120.0)
         assert done, (st.last, (tmp_path / "controller.log").read_text()[-2000:])
@@ -286,9 +301,7 @@ def test_control_on_odom_false_completes_a_mission_in_lock_step(tmp_path: Path) 
         assert len(stamps) > 100 and len(stamps) == len(set(stamps))
         assert all((s - 1_000_000_000) % DT_NS == 0 for s in stamps)
     finally:
-        h.close()
-        assert stop_node(ctl) == 0
-        assert stop_node(robot) == 0
+        assert close_and_stop(h, ctl, robot) == [0] * (2 if robot is not None else 1)
 
 
 def test_a_control_rate_change_at_run_time_changes_the_timer_period(node_factory) -> None:
@@ -327,12 +340,12 @@ def test_read_only_parameters_are_refused_and_nothing_changes(node_factory, name
     assert not res.successful and "read-only" in res.reason.lower(), res.reason
     assert n.h.get_params(C, name) == [before]
     # still the same node: TwistStamped commands toward the same way-point
-    assert _ahead(*n.sim.tick((0.0, 0.0, 0.0)))
+    assert _ahead_after_first(n.sim)
 
 
 def test_a_valid_mission_file_replaces_the_running_mission(node_factory, tmp_path: Path) -> None:
     n = node_factory()
-    assert _ahead(*n.sim.tick((0.0, 0.0, 0.0)))
+    assert _ahead_after_first(n.sim)
     left = write_mission(tmp_path / "left.yaml", [(3.0, 1.0, 0.0), (4.0, 1.0, 0.0)], name="left")
     (res,) = n.h.set_params(C, mission_file=str(left))
     assert res.successful, res.reason
@@ -384,7 +397,7 @@ def test_a_bad_mission_file_at_start_up_is_rejected_and_the_node_waits(
         good = write_mission(tmp_path / "good.yaml", [FAR], name="good")
         (res,) = h.set_params(C, mission_file=str(good))
         assert res.successful, res.reason
-        assert _ahead(*sim.tick((0.0, 0.0, 0.0)))
+        assert _ahead_after_first(sim)
     finally:
         h.close()
         assert stop_node(proc) == 0
