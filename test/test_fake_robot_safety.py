@@ -239,12 +239,13 @@ def test_a_sigkilled_controller_leaves_the_robot_stopped_one_timeout_after_its_l
         r.run_until(last_cmd + 1_500_000_000)
         # The robot names the first step it took unanswered (after lockstep_patience, since
         # the last answer drove). Its last command is the answer before: this observer's last
-        # one, or the one before that when the controller froze between its writes to the
-        # two readers (the robot's copy then died with the process).
+        # one, or one step either side when the controller froze between its writes to the
+        # two readers (the copy it had not yet written died with the process; either reader
+        # may be the one written first).
         found = re.search(r"no command for t = (\d+\.\d+) s", r.log.read_text())
         assert found, r.log.read_text()
         robot_last = round(float(found.group(1)) * 1e3) * 1_000_000 - DT_NS
-        assert robot_last in (last_cmd, last_cmd - DT_NS), (robot_last, last_cmd)
+        assert robot_last in (last_cmd - DT_NS, last_cmd, last_cmd + DT_NS), (robot_last, last_cmd)
         moving = [o for o in r.odom if o[0] > robot_last and o[2] != 0.0]
         stopped = [o for o in r.odom if o[0] > robot_last + int(timeout * 1e9)]
         # moving up to last command + timeout (the command of the last step holds), then not
