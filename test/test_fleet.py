@@ -66,9 +66,15 @@ def test_two_namespaced_robots_complete_their_own_missions_at_once(tmp_path, loc
             except Exception:   # NodeNameNonExistentError: its endpoints are known, the node not yet
                 return {}
 
+        def announced(ns: str) -> bool:
+            """A controller's endpoints are discovered one at a time: wait for the two that the
+            check below needs, not only for the first one."""
+            topics = controller_topics(ns)
+            return "/diagnostics" in topics and f"{ns}/controller/status" in topics
+
         def running_and_checked() -> bool:
             if (all(node.count_publishers(f"{ns}/cmd_vel") == 1 for ns in MISSIONS) and len(last) == 2
-                    and all(controller_topics(ns) for ns in MISSIONS)):
+                    and all(announced(ns) for ns in MISSIONS)):
                 for topic in ("/cmd_vel", "/odom", "/imu", "/clock", "/controller/status"):
                     assert node.count_publishers(topic) == 0, f"un-namespaced publisher on {topic}"
                 for ns in MISSIONS:
