@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 
-from ssmr_control.control.health import STARTUP_GRACE
+from ssmr_control.control.health import GRAPH_HOLD, GRAPH_PERIOD, STARTUP_GRACE
 from rosutil import (
     RELIABLE,
     CmdWatch,
@@ -74,6 +74,21 @@ class Watch(StatusWatch):
         return next((t for t, lv, msg in self.diag if lv == level and needle in msg), None)
 
 
+def _settled_healthy(h: Harness, w: Watch) -> None:
+    """Past the start-up grace, the controller reports nothing for a few graph checks.
+
+    Discovery can take longer than the grace (a lost endpoint announcement is repeated after
+    3 s), and the controller may then say "no odometry" for a moment at start-up; that is
+    the healthy full mission's test (``test_a_healthy_mission_reports_nothing``, which starts
+    the robot first). Here it only has to have cleared before the fault is made.
+    """
+    h.spin_for(STARTUP_GRACE + 0.5)
+    assert h.spin_until(lambda: w.last.get("health") == [], 10.0), w.last["health"]
+    n = len(w.history)
+    h.spin_for(GRAPH_HOLD + 2 * GRAPH_PERIOD)
+    assert {f["name"] for s in w.history[n:] for f in s.get("health", [])} == set(), w.history[n:]
+
+
 def _start(tmp: Path, params: list[str], name: str = "controller", ros_args=()) -> Any:
     return start_node(name, params, tmp / f"{name}.log", ros_args)
 
@@ -96,6 +111,8 @@ def _assert_reported(
 
     def named() -> tuple[float, dict[str, Any]] | None:
         for t, s in w.timed():
+            if t < t_detectable:     # a report from before the fault is not its report
+                continue
             for f in s.get("health", []):
                 if f["name"] == name and all(n in f["reason"] for n in needles):
                     return t, f
@@ -172,8 +189,7 @@ def test_no_subscriber_while_running_is_a_warning_within_2_s_and_clears(tmp_path
             lambda: w.last.get("state") == "running" and w.connected(h) and len(sub.samples) > 0,
             20.0,
         ), _log(tmp_path)
-        h.spin_for(STARTUP_GRACE + 0.5)  # settled, healthy
-        assert w.findings() == set(), w.last["health"]
+        _settled_healthy(h, w)
         for s in list(h.node.subscriptions):
             if s.topic_name == "/cmd_vel":
                 h.node.destroy_subscription(s)
@@ -238,8 +254,7 @@ def test_odometry_that_goes_away_is_reported_within_2_s(tmp_path):
         assert h.spin_until(lambda: w.last.get("state") == "running" and w.connected(h), 20.0), (
             _log(tmp_path)
         )
-        h.spin_for(STARTUP_GRACE + 0.5)  # settled, healthy
-        assert w.findings() == set(), w.last["health"]
+        _settled_healthy(h, w)
         src.enabled = False
         h.node.destroy_publisher(src.pub)
         t_detectable = time.monotonic()
