@@ -67,8 +67,9 @@ class Watch(StatusWatch):
                     return t, f
         return None
 
-    def findings(self) -> set[str]:
-        return {f["name"] for s in self.history for f in s.get("health", [])}
+    def findings(self, since: int = 0) -> set[str]:
+        """The names of the findings in the statuses from ``history[since]`` on."""
+        return {f["name"] for s in self.history[since:] for f in s.get("health", [])}
 
     def first_diag(self, level: int, needle: str) -> float | None:
         return next((t for t, lv, msg in self.diag if lv == level and needle in msg), None)
@@ -86,7 +87,7 @@ def _settled_healthy(h: Harness, w: Watch) -> None:
     assert h.spin_until(lambda: w.last.get("health") == [], 10.0), w.last["health"]
     n = len(w.history)
     h.spin_for(GRAPH_HOLD + 2 * GRAPH_PERIOD)
-    assert {f["name"] for s in w.history[n:] for f in s.get("health", [])} == set(), w.history[n:]
+    assert w.findings(n) == set(), w.history[n:]
 
 
 def _start(tmp: Path, params: list[str], name: str = "controller", ros_args=()) -> Any:
