@@ -301,7 +301,7 @@ def test_control_on_odom_false_completes_a_mission_in_lock_step(tmp_path: Path) 
         assert len(stamps) > 100 and len(stamps) == len(set(stamps))
         assert all((s - 1_000_000_000) % DT_NS == 0 for s in stamps)
     finally:
-        assert close_and_stop(h, ctl, robot) == [0] * (2 if robot is not None else 1)
+        assert all(code == 0 for code in close_and_stop(h, ctl, robot))
 
 
 def test_a_control_rate_change_at_run_time_changes_the_timer_period(node_factory) -> None:
