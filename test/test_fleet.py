@@ -48,7 +48,6 @@ def test_two_namespaced_robots_complete_their_own_missions_at_once(tmp_path, loc
     procs: dict[str, subprocess.Popen[str]] = {}
     try:
         last: dict[str, Odometry] = {}
-        diag_nodes: set[str] = set()
         for ns in MISSIONS:
             h.node.create_subscription(Odometry, f"{ns}/odom", lambda m, ns=ns: last.__setitem__(ns, m), qos(RELIABLE))
         for ns in MISSIONS:
@@ -67,8 +66,9 @@ def test_two_namespaced_robots_complete_their_own_missions_at_once(tmp_path, loc
                 return {}
 
         def announced(ns: str) -> bool:
-            """A controller's endpoints are discovered one at a time: wait for the two that the
-            check below needs, not only for the first one."""
+            """Its status and the one /diagnostics topic that both controllers publish (their
+            status names carry the namespace: test_reliability_safety.py checks "ssmr_control:
+            simclock/controller"). Endpoints are discovered one at a time: both must be seen."""
             topics = controller_topics(ns)
             return "/diagnostics" in topics and f"{ns}/controller/status" in topics
 
@@ -80,9 +80,6 @@ def test_two_namespaced_robots_complete_their_own_missions_at_once(tmp_path, loc
                 for ns in MISSIONS:
                     assert node.count_publishers(f"{ns}/clock") == (1 if lockstep else 0)
                     assert node.count_subscribers(f"{ns}/cmd_vel") >= 1
-                    topics = controller_topics(ns)
-                    if "/diagnostics" in topics and f"{ns}/controller/status" in topics:
-                        diag_nodes.add(ns)
                 graph_ok["seen"] = True
             return graph_ok["seen"] or any(p.poll() is not None for p in procs.values())
 
@@ -113,6 +110,3 @@ def test_two_namespaced_robots_complete_their_own_missions_at_once(tmp_path, loc
             assert math.hypot(o.position.x - other[0], o.position.y - other[1]) > 1.0, ns
     if graph_ok["seen"]:
         assert set(last) == set(MISSIONS)
-        # Both controllers publish the one /diagnostics topic (their status names carry the
-        # namespace: test_reliability_safety.py checks "ssmr_control: simclock/controller").
-        assert diag_nodes == set(MISSIONS)
