@@ -289,7 +289,8 @@ class Bag:
         try:
             import yaml
 
-            meta = yaml.safe_load((p / "metadata.yaml").read_text(encoding="utf-8"))
+            loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when it is there
+            meta = yaml.load((p / "metadata.yaml").read_text(encoding="utf-8"), Loader=loader)  # noqa: S506
             return str(meta["rosbag2_bagfile_information"]["storage_identifier"])
         except Exception:
             return "unknown"
