@@ -35,14 +35,15 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check --select F test
 	$(VENV)/bin/mypy
 
-# Lint, then every test once: no reruns (a flaky test is a bug to fix, not to retry).
+# Lint, then every test once: no reruns (a flaky test is a bug to fix, not to retry). pytest runs
+# on every core (test/conftest.py): the DDS-free tests spread over the workers, the DDS tests run
+# one after another on one of them. `pytest -n 0` runs everything in one process.
 test: lint
 	$(VPY) -m pytest -q
 
-# The tests that start no DDS process, on two cores (pytest-xdist; under a minute). The full
-# suite runs serially: its DDS tests share the loopback participants and the CPU.
+# The tests that start no DDS process (under a minute on two cores).
 test-fast: $(STAMP)
-	$(VPY) -m pytest -q -m "not dds" -n 2
+	$(VPY) -m pytest -q -m "not dds"
 
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png

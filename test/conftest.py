@@ -124,3 +124,43 @@ def _own_domain_and_no_leftovers() -> Iterator[None]:
         left = _children() - before
         if left:
             _stop(left)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Run on every core by default, the DDS tests one after another on a single worker.
+
+    With pytest-xdist installed and no ``-n`` given, the suite runs as ``-n auto --dist
+    loadgroup``: the tests that start no DDS process spread over the workers, and every test
+    marked ``dds`` joins the group ``dds``, which one worker runs in order (they share the
+    loopback participants and time their discovery; two at once would test the machine, not
+    the nodes). ``-n 0`` (or ``-p no:xdist``) runs everything in this process.
+    """
+    opt = config.option
+    if hasattr(config, "workerinput"):
+        # A worker parses the command line again, without the default set below: the group
+        # names reach the test ids (which is how loadgroup keeps a group on one worker) only
+        # if the worker knows the distribution is loadgroup.
+        if config.workerinput.get("ssmr_loadgroup"):
+            opt.loadgroup = True
+        return
+    if (not config.pluginmanager.hasplugin("xdist") or opt.numprocesses is not None
+            or opt.collectonly or opt.usepdb):
+        return
+    n = int(config.hook.pytest_xdist_auto_num_workers(config=config))
+    if n < 2:
+        return
+    opt.numprocesses, opt.dist, opt.tx = n, "loadgroup", ["popen"] * n
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node) -> None:  # type: ignore[no-untyped-def]
+    """Tell each xdist worker whether the run distributes by group (see pytest_configure)."""
+    node.workerinput["ssmr_loadgroup"] = node.config.getvalue("dist") == "loadgroup"
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Every ``dds`` test joins the xdist group ``dds`` (one worker runs them in order)."""
+    for item in items:
+        if item.get_closest_marker("dds") is not None:
+            item.add_marker(pytest.mark.xdist_group("dds"))
