@@ -118,6 +118,40 @@ def test_lockstep_stop_is_at_the_last_command_plus_the_timeout_by_stamps(tmp_pat
 
 
 @pytest.mark.dds
+def test_a_late_answer_that_commands_motion_makes_the_lockstep_robot_wait(tmp_path: Path) -> None:
+    """A command stamped for a step already taken without it (a controller slower than
+    ``lockstep_wait``) still shows a running controller: the robot then waits up to
+    ``lockstep_patience`` (2 s) for the answer to its current step instead of stepping on
+    every ``lockstep_wait`` (20 ms here), so a loaded machine cannot keep every answer one
+    step late."""
+    import time
+
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    r = LockstepRobot(tmp_path, 10.0)
+    arrivals: list[tuple[float, float]] = []  # (wall time of arrival [s], v [m/s])
+    r.h.node.create_subscription(
+        Odometry, "odom", lambda m: arrivals.append((time.monotonic(), m.twist.twist.linear.x)),
+        QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
+    try:
+        assert r.h.spin_until(lambda: len(arrivals) >= 10, 10.0), r.log.read_text()
+        late = r._msg()
+        t_late = r.odom[-1][0] - DT_NS  # one step behind the robot's plant time
+        late.header.stamp.sec, late.header.stamp.nanosec = divmod(t_late, 1_000_000_000)
+        late.twist.linear.x = V
+        r.pub.publish(late)
+        assert r.h.spin_until(lambda: any(v != 0.0 for _, v in arrivals), 10.0), r.log.read_text()
+        k = next(i for i, (_, v) in enumerate(arrivals) if v != 0.0)
+        # it waited for an answer (about 2 s), not 20 ms as for an idle controller
+        assert arrivals[k][0] - arrivals[k - 1][0] > 1.0, arrivals[k - 3:k + 1]
+        # and it stepped on with the late command once the patience ran out
+        assert _moving(r.odom)[0][2] == pytest.approx(V)
+    finally:
+        assert r.close() == 0
+
+
+@pytest.mark.dds
 def test_lockstep_cmd_timeout_zero_never_stops(tmp_path: Path) -> None:
     r = LockstepRobot(tmp_path, 0.0)
     try:

@@ -21,10 +21,11 @@ state stamped ``t`` and then ``/clock = t``, waits until the controller (running
 ``use_sim_time:=true``) answers with a command for ``t`` (a TwistStamped stamped ``>= t``,
 or any Twist), integrates eq. 2 to ``t + lockstep_dt`` and repeats. Without an answer
 within ``lockstep_wait`` of wall time it steps anyway, so time never runs slower than real
-time (an idle controller sends nothing). While the last answer commanded motion it waits up
-to ``lockstep_patience`` instead (with a warning when that runs out): a controller slowed
-down by a loaded machine is waited for, so a mission's simulated course does not depend on
-the machine's load. A mission then runs as fast as the round trip allows.
+time (an idle controller sends nothing). While the last answer commanded motion (or a late
+answer did, one for a step already taken without it) it waits up to ``lockstep_patience``
+instead (with a warning when that runs out): a controller slowed down by a loaded machine is
+waited for, so a mission's simulated course does not depend on the machine's load. A mission
+then runs as fast as the round trip allows.
 
 **Cost per tick**: a topic with no matched subscriber is not built or serialised (all of them
 are volatile, so nobody could have received it), and the messages are reused rather than
@@ -174,6 +175,12 @@ class FakeRobotNode(Node):
             if not isinstance(msg, TwistStamped) or stamp_to_sec(msg.header.stamp) >= now - 1e-6:
                 self._moving = v != 0.0 or w != 0.0
                 self._lock_step()       # the controller answered for t: go on
+            elif v != 0.0 or w != 0.0:
+                # A late answer (for a step already taken without it) that commands motion:
+                # the controller is running, only slower than lockstep_wait. Wait for it from
+                # now on (lockstep_patience), or a loaded machine would keep every answer one
+                # step late and the course would depend on the load.
+                self._moving = True
             return
         self.plant.advance(now)  # the previous command holds until now
         v, w = twist_values(msg)
