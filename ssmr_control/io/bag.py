@@ -289,8 +289,9 @@ class Bag:
         try:
             import yaml
 
-            loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when it is there
-            meta = yaml.load((p / "metadata.yaml").read_text(encoding="utf-8"), Loader=loader)  # noqa: S506
+            from ssmr_control.io.mission import SAFE_LOADER
+
+            meta = yaml.load((p / "metadata.yaml").read_text(encoding="utf-8"), Loader=SAFE_LOADER)  # noqa: S506
             return str(meta["rosbag2_bagfile_information"]["storage_identifier"])
         except Exception:
             return "unknown"

@@ -30,19 +30,19 @@ from ssmr_control.core.mission import (
 
 __all__ = [
     "Mission", "MissionError", "load_mission", "parse_mission", "mission_from_text",
-    "dump_mission", "MAX_COORD", "MAX_WAYPOINTS", "ORIGIN",
+    "dump_mission", "MAX_COORD", "MAX_WAYPOINTS", "ORIGIN", "SAFE_LOADER",
 ]
 
 
 #: libyaml's safe loader when PyYAML has it (a 10 000-way-point file: 1 s instead of 6 s here);
 #: like ``yaml.SafeLoader`` it builds plain data only (no Python objects).
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def mission_from_text(text: str, source: str = "<memory>") -> Mission:
     """Parse and validate mission YAML text (the safe loader: plain data only)."""
     try:
-        data = yaml.load(text, Loader=_LOADER)  # noqa: S506  (a safe loader)
+        data = yaml.load(text, Loader=SAFE_LOADER)  # noqa: S506  (a safe loader)
     except yaml.YAMLError as exc:
         raise MissionError(f"{source}: not valid YAML: {exc}") from None
     return parse_mission(data, source)
