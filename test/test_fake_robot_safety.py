@@ -16,6 +16,7 @@ import math
 import re
 from pathlib import Path
 import signal
+import time
 from typing import Any
 
 import pytest
@@ -53,17 +54,11 @@ class LockstepRobot:
         )
         self.h = Harness("test_fake_robot_timeout")
         self.odom: list[tuple[int, float, float]] = []  # (stamp [ns], x [m], v [m/s])
+        self.arrived: list[float] = []  # wall time each of them arrived [s]
         keep_all = QoSProfile(
             history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE
         )
-        self.h.node.create_subscription(
-            Odometry,
-            "odom",
-            lambda m: self.odom.append(
-                (_stamp_ns(m.header.stamp), m.pose.pose.position.x, m.twist.twist.linear.x)
-            ),
-            keep_all,
-        )
+        self.h.node.create_subscription(Odometry, "odom", self._on_odom, keep_all)
         self.pub = self.h.node.create_publisher(TwistStamped, "cmd_vel", qos(RELIABLE))
         self._msg = TwistStamped
         ok = self.h.spin_until(
@@ -71,9 +66,15 @@ class LockstepRobot:
         )
         assert ok, self.log.read_text()
 
-    def command(self, v: float) -> None:
+    def _on_odom(self, m: Any) -> None:
+        self.odom.append((_stamp_ns(m.header.stamp), m.pose.pose.position.x, m.twist.twist.linear.x))
+        self.arrived.append(time.monotonic())
+
+    def command(self, v: float, steps_behind: int = 0) -> None:
+        """Answer the last sample (or one ``steps_behind`` steps before it) with speed ``v``."""
         m = self._msg()
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(self.odom[-1][0], 1_000_000_000)
+        stamp = self.odom[-1][0] - steps_behind * DT_NS
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         m.twist.linear.x = v
         self.pub.publish(m)
 
@@ -124,29 +125,16 @@ def test_a_late_answer_that_commands_motion_makes_the_lockstep_robot_wait(tmp_pa
     ``lockstep_patience`` (2 s) for the answer to its current step instead of stepping on
     every ``lockstep_wait`` (20 ms here), so a loaded machine cannot keep every answer one
     step late."""
-    import time
-
-    from nav_msgs.msg import Odometry
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
     r = LockstepRobot(tmp_path, 10.0)
-    arrivals: list[tuple[float, float]] = []  # (wall time of arrival [s], v [m/s])
-    r.h.node.create_subscription(
-        Odometry, "odom", lambda m: arrivals.append((time.monotonic(), m.twist.twist.linear.x)),
-        QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
     try:
-        assert r.h.spin_until(lambda: len(arrivals) >= 10, 10.0), r.log.read_text()
-        late = r._msg()
-        t_late = r.odom[-1][0] - DT_NS  # one step behind the robot's plant time
-        late.header.stamp.sec, late.header.stamp.nanosec = divmod(t_late, 1_000_000_000)
-        late.twist.linear.x = V
-        r.pub.publish(late)
-        assert r.h.spin_until(lambda: any(v != 0.0 for _, v in arrivals), 10.0), r.log.read_text()
-        k = next(i for i, (_, v) in enumerate(arrivals) if v != 0.0)
+        assert r.h.spin_until(lambda: len(r.odom) >= 10, 10.0), r.log.read_text()
+        r.command(V, steps_behind=1)  # one step behind the robot's plant time
+        assert r.h.spin_until(lambda: bool(_moving(r.odom)), 10.0), r.log.read_text()
+        k = next(i for i, o in enumerate(r.odom) if o[2] != 0.0)
         # it waited for an answer (about 2 s), not 20 ms as for an idle controller
-        assert arrivals[k][0] - arrivals[k - 1][0] > 1.0, arrivals[k - 3:k + 1]
+        assert r.arrived[k] - r.arrived[k - 1] > 1.0, r.arrived[k - 3:k + 1]
         # and it stepped on with the late command once the patience ran out
-        assert _moving(r.odom)[0][2] == pytest.approx(V)
+        assert r.odom[k][2] == pytest.approx(V)
     finally:
         assert r.close() == 0
 
