@@ -158,7 +158,6 @@ def pytest_configure_node(node) -> None:  # type: ignore[no-untyped-def]
     node.workerinput["ssmr_loadgroup"] = node.config.getvalue("dist") == "loadgroup"
 
 
-@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Every ``dds`` test joins the xdist group ``dds`` (one worker runs them in order)."""
     for item in items:

@@ -44,9 +44,8 @@ def test_plain(k):
 def test_dds_tests_run_on_one_worker_one_at_a_time_and_the_rest_spread(tmp_path: Path) -> None:
     pytest.importorskip("xdist")
     shutil.copy(HERE / "conftest.py", tmp_path / "conftest.py")
-    shutil.copy(HERE.parent / "pytest.ini", tmp_path / "pytest.ini")
     (tmp_path / "pytest.ini").write_text(
-        (tmp_path / "pytest.ini").read_text().replace("testpaths = test", "testpaths = ."))
+        (HERE.parent / "pytest.ini").read_text().replace("testpaths = test", "testpaths = ."))
     (tmp_path / "test_mixed.py").write_text(_TESTS)
     log = tmp_path / "log.jsonl"
     env = {k: v for k, v in os.environ.items() if k not in ("PYTEST_ADDOPTS", "PYTEST_XDIST_WORKER")}
