@@ -24,7 +24,7 @@ import pytest
 
 def _log(kind, k):
     t0 = time.monotonic()
-    time.sleep(0.3)
+    time.sleep(0.1)
     with open(os.environ["LOG"], "a") as f:
         f.write(json.dumps({"kind": kind, "k": k, "worker": os.environ.get("PYTEST_XDIST_WORKER", "-"),
                             "t0": t0, "t1": time.monotonic()}) + "\\n")
