@@ -158,18 +158,18 @@ def _lyapunov_polar(
     ``V' = -k_e e^2 cos^2(alpha) - k_a alpha^2 <= 0``.
 
     ``cos(alpha)`` and ``sin(alpha)`` come from the direction to the goal and ``(c, s)`` by
-    angle subtraction, and ``alpha = atan2(sin, cos)`` is already wrapped: two inverse
-    trig calls and no forward ones. At ``e = 0`` the direction is taken as ``beta = 0``.
+    angle subtraction, and ``alpha = wrap(beta - th)``: one inverse trig call and no forward
+    ones. At ``e = 0`` the direction is taken as ``beta = 0``.
     """
     e = ops.hypot(px, py)
     at_goal = e <= 0.0
     e_safe = ops.where(at_goal, 1.0, e)
     cb = ops.where(at_goal, 1.0, -px / e_safe)     # cos(beta)
-    sb = ops.where(at_goal, 0.0, -py / e_safe)     # sin(beta)
+    sb = -py / e_safe                              # sin(beta); (-)0 at the goal
     beta = ops.atan2(sb, cb)
     ca = cb * c + sb * s                           # cos(beta - th)
     sa = sb * c - cb * s                           # sin(beta - th)
-    alpha = ops.atan2(sa, ca)
+    alpha = wrap_angle(beta - th, ops)  # = atan2(sa, ca), without a second atan2
     small = ops.fabs(alpha) < 1e-12
     sinc = ops.where(small, 1.0, sa / ops.where(small, 1.0, alpha))
     u = k_e * e * ca
@@ -204,7 +204,7 @@ def robust_law(
     c = ops.cos(eth)
     s = ops.sin(eth)
     px, py = icr_error(ex, ey, c, s, p.x_icr)
-    sgn = ops.where(-px * c - py * s >= 0.0, 1.0, -1.0)
+    sgn = ops.where(px * c + py * s <= 0.0, 1.0, -1.0)  # -px c - py s >= 0, exactly
     u, w = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
     return sgn * u, w
 
