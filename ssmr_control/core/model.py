@@ -45,11 +45,12 @@ def rk4_step(
     # headings are theta, theta + a and theta + 2a with a = w dt / 2. With c_k, s_k the cosine
     # and sine of stage k, the weighted sums of the derivative are
     # c0 + 4 c1 + c2 = 2 (2 + cos a) c1 and s0 + 4 s1 + s2 = 2 (2 + cos a) s1 (angle addition
-    # about the middle heading), so one stage's trig gives all three: four trig calls.
+    # about the middle heading), so the middle heading's cosine and sine and cos a give all
+    # three stages: three trig calls.
     a = 0.5 * dt * w
-    c0, s0 = ops.cos(theta), ops.sin(theta)
-    ca, sa = ops.cos(a), ops.sin(a)
-    c1, s1 = c0 * ca - s0 * sa, s0 * ca + c0 * sa          # theta + a
+    ca = ops.cos(a)
+    th1 = theta + a
+    c1, s1 = ops.cos(th1), ops.sin(th1)                    # theta + a
     k = (dt / 3.0) * (2.0 + ca)                            # dt/6 * 2 (2 + cos a)
     xw = x_icr * w
     # derivative() at the middle heading: (v c1 + xw s1, v s1 - xw c1)
