@@ -43,10 +43,14 @@ def target_frame_error(
     Returns ``(X~, Y~, theta~)`` with ``theta~ = theta - theta_d`` wrapped to (-pi, pi]
     (the paper does not say; Table 4 case 1 needs it: -3.14 -> 2.35).
     """
-    c = ops.cos(thetad)
-    s = ops.sin(thetad)
     dx = x - xd
     dy = y - yd
+    if isinstance(thetad, float) and thetad == 0.0:
+        # the target frame is parallel to the world frame (every Table 2 run): the rotation
+        # is the identity, and c dx + s dy = 1.0 dx + 0.0 dy is dx for every finite dy
+        return dx, dy, wrap_angle(theta - thetad, ops)
+    c = ops.cos(thetad)
+    s = ops.sin(thetad)
     return c * dx + s * dy, -s * dx + c * dy, wrap_angle(theta - thetad, ops)
 
 
