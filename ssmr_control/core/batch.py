@@ -290,9 +290,13 @@ def _run_chunk(
         if lift:
             v, w = _lift_deadband(v, w, p.deadband_v, p.deadband_w)
         done = s < tol
-        # a stopped robot commands zero; a non-finite pose or command is zero as well
-        ok = np.isfinite(s) & np.isfinite(v) & np.isfinite(w) & ~done
-        if not ok.all():  # the common case needs no masking
+        # a stopped robot commands zero; a non-finite pose or command is zero as well. The sum
+        # is finite exactly when all three are (|v|, |w| are bounded by the rhombus, so it
+        # cannot overflow), and the common case (all finite, none done) needs no masking.
+        fin = np.isfinite(s + v + w)
+        any_done = bool(done.any())
+        if any_done or not fin.all():
+            ok = fin & ~done
             v = np.where(ok, v, 0.0)
             w = np.where(ok, w, 0.0)
         if k == 0:
@@ -323,8 +327,8 @@ def _run_chunk(
                 rec["theta"][j, cols] = th[m]
                 rec["sigma"][j, cols] = s[m]
         last = k == n_max - 1
-        stop = done | last
-        if stop.any():
+        if any_done or last:
+            stop = np.ones_like(done) if last else done
             ids = idx[stop]
             out["converged"][ids] = done[stop]
             out["t_end"][ids] = k * h
