@@ -37,53 +37,66 @@ def start_poses(n: int, extent: float = 2.0, seed: int = 1) -> np.ndarray:
 
 def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str = "robust",
               dt: float = 1e-3, tol: float = 1e-3, extent: float = 2.0,
-              workers: int = 1) -> dict[str, Any]:
-    """Scalar vs batch robot-steps per second (see the module docstring)."""
+              workers: int = 1, rounds: int = 3) -> dict[str, Any]:
+    """Scalar vs batch robot-steps per second (see the module docstring).
+
+    ``rounds`` alternating rounds (scalar, then batch); each side's rate is its best round.
+    Another process on the machine can only slow a round down, so the best round is the least
+    disturbed measure of each side, and alternating exposes both to the same conditions. Every
+    round's own ratio is reported too (``ratio_rounds``).
+    """
     from ssmr_control.core.batch import simulate_batch
     from ssmr_control.core.laws import make_law
     from ssmr_control.core.sim import simulate_posture
     from ssmr_control.core.transforms import Pose
 
-    if n < 1 or n_scalar < 1 or not t_sim > 0 or not dt > 0:
-        raise ValueError("n, n_scalar, t_sim and dt must be positive")
+    if n < 1 or n_scalar < 1 or not t_sim > 0 or not dt > 0 or rounds < 1:
+        raise ValueError("n, n_scalar, t_sim, dt and rounds must be positive")
     n_scalar = min(n_scalar, n)
     lw = make_law(law)
     starts = start_poses(n, extent)
 
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    scalar_steps = 0
-    finals = []
-    for p in starts[:n_scalar]:
-        traj = simulate_posture(lw, Pose(*map(float, p)), tol=tol, dt=dt, t_max=t_sim)
-        scalar_steps += int(traj.t.size)
-        finals.append((traj.x[-1], traj.y[-1], traj.theta[-1], traj.t_end))
-    scalar_s = time.perf_counter() - t0
-    scalar_cpu = time.process_time() - c0
+    scalar_wall, scalar_cpu, batch_wall, batch_cpu = [], [], [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        scalar_steps = 0
+        finals = []
+        for p in starts[:n_scalar]:
+            traj = simulate_posture(lw, Pose(*map(float, p)), tol=tol, dt=dt, t_max=t_sim)
+            scalar_steps += int(traj.t.size)
+            finals.append((traj.x[-1], traj.y[-1], traj.theta[-1], traj.t_end))
+        scalar_wall.append(time.perf_counter() - t0)
+        scalar_cpu.append(time.process_time() - c0)
 
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    res = simulate_batch(lw, starts, tol=tol, dt=dt, t_max=t_sim, workers=workers)
-    batch_s = time.perf_counter() - t0
-    batch_cpu = time.process_time() - c0
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        res = simulate_batch(lw, starts, tol=tol, dt=dt, t_max=t_sim, workers=workers)
+        batch_wall.append(time.perf_counter() - t0)
+        batch_cpu.append(time.process_time() - c0)
     batch_steps = int(np.sum(np.rint(res.t_end / res.control_dt) + 1))
 
     f = np.asarray(finals)
     b = np.column_stack([res.x, res.y, res.theta, res.t_end])[:n_scalar]
+    scalar_s, batch_s = min(scalar_wall), min(batch_wall)
     scalar_rate = scalar_steps / scalar_s
     batch_rate = batch_steps / batch_s
+    cpu_ok = workers == 1 and min(batch_cpu) > 0 and min(scalar_cpu) > 0
     return {
         "law": law, "n": n, "n_scalar": n_scalar, "t_sim_s": t_sim, "dt_s": dt, "workers": workers,
+        "rounds": rounds,
         "scalar_steps": scalar_steps, "scalar_wall_s": scalar_s,
         "batch_steps": batch_steps, "batch_wall_s": batch_s,
         "scalar_steps_per_s": scalar_rate,
         "batch_steps_per_s": batch_rate,
         "ratio": batch_rate / scalar_rate,
+        "ratio_rounds": [(batch_steps / bw) / (scalar_steps / sw)
+                         for sw, bw in zip(scalar_wall, batch_wall)],
         # the same in CPU time of this process (less disturbed by other work on a shared
         # machine; with workers > 1 the batch's CPU is in the children and this is not comparable)
-        "scalar_cpu_s": scalar_cpu, "batch_cpu_s": batch_cpu,
-        "ratio_cpu": (batch_steps / batch_cpu) / (scalar_steps / scalar_cpu)
-        if workers == 1 and batch_cpu > 0 and scalar_cpu > 0 else None,
+        "scalar_cpu_s": min(scalar_cpu), "batch_cpu_s": min(batch_cpu),
+        "ratio_cpu": (batch_steps / min(batch_cpu)) / (scalar_steps / min(scalar_cpu))
+        if cpu_ok else None,
         "max_abs_diff_vs_scalar": float(np.max(np.abs(f - b))),
     }
 

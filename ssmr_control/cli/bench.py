@@ -4,7 +4,7 @@ Sub-commands::
 
     ssmr bench latency --rate R [--duration S] [--executor E] [--plot F] [--json]
     ssmr bench cpu [--rate R] [--duration S] [--executor E] [--json]
-    ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--json]
+    ssmr bench sim [--n N] [--t-sim S] [--n-scalar M] [--rounds R] [--json]
     ssmr bench region [--grid N] [--thetas M] [--dts A,B] [--ref-dt D|none] [--json]
     ssmr bench laws [--calls N] [--repeats R] [--json]
     ssmr bench controllers [--size smoke|full] [--workers N] [--doc FILE.md] [--json]
@@ -130,7 +130,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
     r = bench_sim(args.n, args.t_sim, n_scalar=args.n_scalar, law=args.law, dt=args.dt,
-                  workers=args.workers)
+                  workers=args.workers, rounds=args.rounds)
     return _emit(args, r, lambda r: (
         f"simulator, law {r['law']}, dt {r['dt_s']:g} s, t_sim {r['t_sim_s']:g} s "
         "(robot-control-steps per second)\n"
@@ -139,8 +139,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
         f"  batch        {r['batch_steps_per_s']:>12.4g}   "
         f"({r['n']} robots, {r['workers']} worker(s), {r['batch_wall_s']:.2f} s)\n"
         f"  ratio        {r['ratio']:>12.1f} x   "
-        "(goal >= 50; batch vs scalar on the shared poses: "
-        f"max |diff| {r['max_abs_diff_vs_scalar']:.1e})"
+        f"(best of {r['rounds']} rounds each; rounds: "
+        f"{', '.join(f'{x:.1f}' for x in r['ratio_rounds'])}; goal >= 50; batch vs scalar on "
+        f"the shared poses: max |diff| {r['max_abs_diff_vs_scalar']:.1e})"
         + (f"\n  ratio (CPU)  {r['ratio_cpu']:>12.1f} x   (process CPU time of each side)"
            if r.get("ratio_cpu") else "")))
 
@@ -396,6 +397,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--law", default="robust", help="law (default robust)")
     p.add_argument("--workers", type=positive("--workers", int, high=256), default=1,
                    help="batch processes (default 1: the same single core as the scalar loop)")
+    p.add_argument("--rounds", type=positive("--rounds", int, high=100), default=3,
+                   help="alternating rounds of both sides; each side's best counts (default 3)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_sim))
 
