@@ -58,7 +58,7 @@ def test_batch_equals_scalar_rk4(name):
     assert b.t_end[5] == 0.0 and b.tau[5] == 0.0
 
 
-@pytest.mark.parametrize("name", ["paper", "robust", "pure_pursuit"])
+@pytest.mark.parametrize("name", ["paper", "robust", "pure_pursuit", "rotation_shim"])
 def test_batch_equals_scalar_euler_and_held_command(name):
     law = make_law(name, ControlParams(x_icr=-0.045))
     _check(law, STARTS[::2], t_max=12.0, dt=1e-2, integrator="euler")

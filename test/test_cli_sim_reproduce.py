@@ -95,7 +95,8 @@ def test_reproduce_quick_writes_report_figures_and_json(tmp_path, capsys):
     assert set(res["missions"]["robust"][0]) >= {"gamma_pos", "gamma_pose_max", "gamma_switch_max"}
     assert set(res["hypotheses"]["literal"]["match"]) == {
         "sigma_ss_cases", "tau_cases", "tau_rel_err", "missions_completed"}
-    assert set(res["table2"]) == {"paper", "robust", "astolfi", "graceful", "pure_pursuit"}
+    assert set(res["table2"]) == {"paper", "robust", "astolfi", "graceful", "pure_pursuit",
+                                   "rotation_shim"}
     assert set(res["hypotheses"]) == set(V)
     # values, not only keys: Sigma_i of each Table 2 start is sqrt(X^2 + Y^2 + theta^2) (the
     # goal is the origin), the same for every law; the robust law converges on all five

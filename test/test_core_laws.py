@@ -247,3 +247,81 @@ def test_deadband_lift_leaves_a_command_past_a_band_and_zero_alone(v, w):
         v = math.copysign(0.02, v)
     assert lift_deadband(v, w, 0.01, 0.01) == (v, w)
     assert lift_deadband(0.0, 0.0, 0.01, 0.01) == (0.0, 0.0)
+
+
+# -- rotation_shim: turn, straight line, turn -------------------------------------------
+
+FAST = {"k_rho": 17.0, "k_alpha": 17.0}
+
+
+def _p_bearing(law, x, y, th):
+    """The ICR point P, and the bearing of P_d from its direction of motion [rad]."""
+    x_icr = law.params.x_icr
+    px, py = x + x_icr * math.cos(th) - x_icr, y + x_icr * math.sin(th)
+    fwd = (-px) * math.cos(th) + (-py) * math.sin(th) >= 0.0
+    head = th if fwd else th + math.pi
+    a = math.atan2(-py, -px) - head
+    return px, py, math.atan2(math.sin(a), math.cos(a))
+
+
+@pytest.mark.parametrize("start", [(3, 2, 1), (-2.5, 1.5, -1), (1, 0.5, 2.0), (2, -1, -0.3)])
+def test_rotation_shim_turns_in_place_then_keeps_p_on_the_straight_line(start):
+    """Unsaturated, on eq. 2 itself: v = 0 while the bearing is above SHIM_ALIGNED (P does
+    not move), then the bearing decays as exp(-k_alpha t) and P stays on the straight line
+    to P_d up to the angle that decay allows."""
+    from ssmr_control.core.laws import SHIM_ALIGNED
+
+    law = make_law("rotation_shim")
+    p = law.params
+    x, y, th = start
+    p0x, p0y, a0 = _p_bearing(law, x, y, th)
+    assert abs(a0) > SHIM_ALIGNED
+    dt, turned, t_aligned = 1e-3, False, None
+    for k in range(15000):
+        v, w = law(x, y, th)
+        px, py, a = _p_bearing(law, x, y, th)
+        if abs(a) > SHIM_ALIGNED:
+            assert t_aligned is None and v == 0.0  # turning only, and only before moving
+            assert (px, py) == pytest.approx((p0x, p0y), abs=1e-9)
+        else:
+            if t_aligned is None:
+                t_aligned, a_aligned, turned = k * dt, a, True
+            # the line of sight turns at beta' = u sin(alpha) / e = k_rho cos(alpha) sin(alpha),
+            # and alpha decays at k_alpha: in all by at most (k_rho / k_alpha) |alpha| from
+            # P's start, so P stays on the straight line to P_d to that angle
+            los = math.atan2(px * p0y - py * p0x, px * p0x + py * p0y)
+            assert abs(los) <= (p.k_rho / p.k_alpha) * abs(a_aligned) * 1.001 + 1e-12
+            if abs(a) > 1e-9:
+                # alpha' = -k_alpha alpha under a command held over each step of dt
+                expect = a_aligned * (1.0 - p.k_alpha * dt) ** round((k * dt - t_aligned) / dt)
+                assert a == pytest.approx(expect, rel=5e-3, abs=1e-10)
+        if math.hypot(px, py) < 1e-3:
+            break
+        x, y, th = rk4_step(x, y, th, v, w, p.x_icr, dt)
+    assert turned and math.hypot(px, py) < 1e-3
+
+
+def test_rotation_shim_converges_from_200_random_poses():
+    """Sigma < 1e-3 within 120 s from the same 200 poses as robust, at the Table 1 gains and
+    at fast ones, and at 20 Hz control with the fast ones."""
+    starts = _random_starts(200, seed=2024)
+    assert not _batch_failures(make_law("rotation_shim"), starts)
+    fast = make_law("rotation_shim", ControlParams(**FAST))
+    assert not _batch_failures(fast, starts)
+    for start in [Pose(*c) for c in TABLE2]:
+        assert simulate_posture(fast, start, t_max=60.0, control_dt=0.05).completed, start
+
+
+def test_rotation_shim_reaches_the_time_bound_on_a_straight_reverse():
+    """From (2, 0, 0) the goal is 2 m straight behind: the shortest motion is a 2 m reverse,
+    t* = 2 / v_max = 10 s. Saturated at v_max for most of the way, the shim takes at most
+    ln(e0 k_rho / v_max) / k_rho longer (the exponential tail below the saturated speed)."""
+    law = make_law("rotation_shim", ControlParams(**FAST))
+    p = law.params
+    traj = simulate_posture(law, Pose(2.0, 0.0, 0.0), t_max=30.0, dt=1e-3)
+    assert traj.completed
+    t_star = 2.0 / p.v_max
+    # tail from v_max down to the Sigma tolerance: e goes from v_max/k_rho to ~1e-3
+    tail = math.log((p.v_max / p.k_rho) / 1e-3) / p.k_rho
+    assert t_star <= traj.t_end <= t_star + tail + 0.05
+    assert (traj.v[:-1] <= 0.0).all() and np.abs(traj.w).max() < 1e-9

@@ -56,7 +56,8 @@ __all__ = [
 ]
 
 #: The laws of the matrix, in table order.
-BENCH_LAWS: tuple[str, ...] = ("paper", "robust", "astolfi", "graceful", "pure_pursuit", "mppi")
+BENCH_LAWS: tuple[str, ...] = (
+    "paper", "robust", "astolfi", "graceful", "pure_pursuit", "rotation_shim", "mppi")
 #: Plant name -> the fake robot's parameters that make it.
 PLANTS: dict[str, dict[str, Any]] = {
     "kinematic": {},

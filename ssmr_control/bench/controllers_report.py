@@ -24,6 +24,7 @@ _COLOURS = {
     "astolfi": "tab:green",
     "graceful": "tab:purple",
     "pure_pursuit": "tab:orange",
+    "rotation_shim": "tab:brown",
     "mppi": "tab:red",
 }
 _MARKERS = {"kinematic": "o", "experiment": "s", "mujoco": "^"}

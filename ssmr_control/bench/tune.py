@@ -46,6 +46,7 @@ TUNABLE: dict[str, dict[str, tuple[float, float]]] = {
     "astolfi": {"k_rho": (0.5, 20.0), "k_alpha": (1.0, 30.0), "k_beta": (0.2, 10.0)},
     "paper": {"k1": (0.3, 20.0), "k2": (0.3, 20.0)},
     "pure_pursuit": {"k_rho": (0.5, 20.0), "k_alpha": (1.0, 30.0)},
+    "rotation_shim": {"k_rho": (0.5, 20.0), "k_alpha": (1.0, 30.0)},
 }
 #: The MPPI grid: temperatures and noise multipliers (of the default noise_v, noise_w).
 MPPI_TEMPERATURES = (0.01, 0.03, 0.1)

@@ -441,7 +441,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="seeded missions: smoke 1+1, full 4+4 (plus the 5 Table 2 poses and 3 "
                         "paper missions)")
     p.add_argument("--laws", metavar="A,B",
-                   help="laws (default paper,robust,astolfi,graceful,pure_pursuit,mppi)")
+                   help="laws (default paper,robust,astolfi,graceful,pure_pursuit,"
+                        "rotation_shim,mppi)")
     p.add_argument("--plants", metavar="A,B",
                    help="plants: kinematic, experiment, mujoco (default all that run here)")
     p.add_argument("--seed", type=int, default=0,

@@ -110,7 +110,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--laws",
         default="robust",
         metavar="A,B",
-        help="laws to tune: robust, astolfi, paper, pure_pursuit (default robust)",
+        help="laws to tune: robust, astolfi, paper, pure_pursuit, rotation_shim (default robust)",
     )
     p.add_argument(
         "--mppi",

@@ -79,7 +79,8 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("k1", _T.k1, "distance gain of eq. 14, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k2", _T.k2, "angle gain of eq. 15, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k_rho", _T.k_rho,
-              "distance gain of the polar laws (robust, astolfi, pure_pursuit) [1/s]", 0.0, 100.0),
+              "distance gain of the polar laws (robust, astolfi, pure_pursuit, rotation_shim) "
+              "[1/s]", 0.0, 100.0),
     ParamSpec("k_alpha", _T.k_alpha, "bearing gain of the polar laws [1/s]", 0.0, 100.0),
     ParamSpec("k_beta", _T.k_beta, "approach-angle weight of the polar laws [-]", 0.0, 100.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.0, 2.0),

@@ -23,6 +23,11 @@ Laws:
 ``pure_pursuit``
     Baseline: pure pursuit of the goal point P, rotate-in-place when the goal is behind,
     and a final rotation to the goal heading.
+``rotation_shim``
+    Baseline: rotate in place to face P_d (either way), drive straight, then turn to the goal
+    heading, as Nav2's rotation shim does in front of a path tracker. Rotate, translate,
+    rotate is the shortest motion under Algorithm 2's rhombus, so with high gains this law
+    sits close to the time bound ``t* = (d + c |dtheta|) / v_max``.
 ``mppi``
     Peer: a sampling-based MPPI law after Nav2's (:mod:`ssmr_control.core.mppi`). It is
     stateful (warm start, seeded noise), so it runs on the scalar path only: it is in
@@ -53,6 +58,7 @@ __all__ = [
     "astolfi_law",
     "graceful_law",
     "pure_pursuit_law",
+    "rotation_shim_law",
 ]
 
 
@@ -101,6 +107,8 @@ GRACEFUL_K_DELTA = 1.0
 GRACEFUL_BETA = 0.4
 GRACEFUL_LAMBDA = 2.0
 GRACEFUL_SLOWDOWN = 0.2
+#: ``rotation_shim`` translates only once the bearing of P_d is within this [rad].
+SHIM_ALIGNED = 0.02
 #: Nav2's ``initial_rotation_threshold`` [rad]: turn in place first if the goal bearing is larger.
 GRACEFUL_ROTATE_FIRST = math.pi / 2.0
 
@@ -280,12 +288,47 @@ def pure_pursuit_law(
     return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
 
 
+def rotation_shim_law(
+    ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
+    """Baseline: rotate to face P_d, drive straight, rotate to the goal heading.
+
+    The direction of motion is chosen as in :func:`robust_law` (forward when P_d lies ahead,
+    else reversing), and the command is the polar law of :func:`_lyapunov_polar` with no
+    approach-angle term (``h = 0``). Then ``alpha' = -w + u sin(alpha)/e = -k_alpha alpha``
+    exactly: the bearing decays on its own and the path of P is the straight line to P_d.
+    While the bearing is above :data:`SHIM_ALIGNED` the robot only turns
+    (``v = 0``, ``w = k_alpha alpha``, so again ``alpha' = -k_alpha alpha``); inside
+    :data:`FINAL_ROTATION_RADIUS` it turns to the goal heading with ``w = -k_alpha theta~``.
+    Nav2's RotationShimController does the first turn in front of a path tracker.
+
+    A turn, a straight line and a turn is the shortest motion from pose to pose under the
+    rhombus ``|v| + c |w| <= v_max`` when the two turns go the same way, so with high gains
+    (they saturate) the time approaches ``t* = (d + c |dtheta|) / v_max``. The price is
+    a stop-and-turn motion and a heading that is not driven until the end.
+    """
+    c = ops.cos(eth)
+    s = ops.sin(eth)
+    px, py = icr_error(ex, ey, c, s, p.x_icr)
+    sgn = ops.where(px * c + py * s <= 0.0, 1.0, -1.0)
+    qx = sgn * px
+    qy = sgn * py
+    u, w = _lyapunov_polar(qx, qy, eth, c, s, p.k_rho, p.k_alpha, 0.0, ops)
+    alpha = wrap_angle(ops.atan2(-qy, -qx) - eth, ops)
+    turn = ops.fabs(alpha) > SHIM_ALIGNED
+    v = ops.where(turn, 0.0, sgn * u)
+    w = ops.where(turn, p.k_alpha * alpha, w)
+    final = ops.hypot(px, py) < FINAL_ROTATION_RADIUS
+    return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
+
+
 LAWS: dict[str, LawFn] = {
     "paper": paper_law,
     "robust": robust_law,
     "astolfi": astolfi_law,
     "graceful": graceful_law,
     "pure_pursuit": pure_pursuit_law,
+    "rotation_shim": rotation_shim_law,
 }
 #: The pure laws: functions of the error alone, on the scalar and the batch path.
 LAW_NAMES: tuple[str, ...] = tuple(LAWS)
@@ -365,6 +408,6 @@ class Law:
 
 def make_law(name: str, params: ControlParams | None = None) -> Law:
     """Build a law by name (``paper``, ``robust``, ``astolfi``, ``graceful``, ``pure_pursuit``,
-    ``mppi``). A stateful law gets a fresh state.
+    ``rotation_shim``, ``mppi``). A stateful law gets a fresh state.
     """
     return Law(name, params or ControlParams())
