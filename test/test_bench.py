@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from ssmr_control.bench.simbench import bench_sim
 from ssmr_control.bench.stats import finite_positive, percentile
 from ssmr_control.cli.main import main
 
@@ -123,9 +124,15 @@ def test_bench_laws_json() -> None:
 
 
 def test_bench_sim_json() -> None:
-    r = run_json("sim", "--n", "16", "--t-sim", "0.2", "--n-scalar", "2")
+    r = run_json("sim", "--n", "16", "--t-sim", "0.2", "--n-scalar", "2", "--rounds", "2")
     assert_positive(r, "scalar_steps_per_s", "batch_steps_per_s", "ratio")
     assert r["max_abs_diff_vs_scalar"] < 1e-9, "batch and scalar did the same work"
+    # each side's best round counts: the ratio is that of the two best rates
+    assert r["rounds"] == 2 and len(r["ratio_rounds"]) == 2 and min(r["ratio_rounds"]) > 0
+    assert r["ratio"] == pytest.approx(
+        (r["batch_steps"] / r["batch_wall_s"]) / (r["scalar_steps"] / r["scalar_wall_s"]))
+    with pytest.raises(ValueError, match="rounds"):
+        bench_sim(n=4, t_sim=0.1, rounds=0)
 
 
 def test_bench_region_json() -> None:
