@@ -311,6 +311,13 @@ def render_markdown(
         "latency, noise, slip, "
         "lag, dead band, x_ICR error), `mujoco` (the physics plant; slip and x_ICR emerge from "
         "contact).",
+        f"- **One sample per cell**: each cell is one run (noise seed {result.get('seed', 0)}). "
+        "On the `experiment` plant the dead band and the bridge's truncation to 0.01 turn the "
+        "smallest difference into a different command, and `mppi` picks among sampled rollouts, "
+        "so those cells can change by tens of percent with the last bit of the arithmetic "
+        "(another CPU's math library or numpy kernels): compare them by a plant's means over "
+        "many cells, not cell by cell. The closed-form laws on `kinematic` and `mujoco` "
+        "repeat to rounding.",
         "",
     ]
     if result.get("skipped_plants"):
