@@ -157,3 +157,27 @@ def test_smoke_matrix_writes_json_and_the_page(tmp_path):
     assert (tmp_path / "figures" / "controllers_pareto.png").stat().st_size > 1000
     data = json.loads(write_json(r, tmp_path / "r.json").read_text())
     assert "path" not in data["cells"][0] and data["summary"]["kinematic"]["robust"]["cells"] == 3
+
+
+def test_a_noisy_plant_runs_each_cell_with_every_noise_seed():
+    """On the experiment plant each law and scenario is a sample per noise seed, in seed order;
+    the noise-free plant runs once. The seeds are really different runs (the noise differs),
+    and the page lists every seed's cell."""
+    from ssmr_control.bench.controllers import run_matrix, summarise
+    from ssmr_control.bench.controllers_report import render_markdown
+
+    r = run_matrix(("robust",), ("kinematic", "experiment"), "smoke", seed=5, workers=1,
+                   only=("table2_case3",), fault_seeds=2)
+    assert r["fault_seeds"] == 2 and r["noisy_plants"] == ["experiment"]
+    noisy = [c for c in r["cells"] if c["plant"] == "experiment"]
+    assert [c["seed"] for c in noisy] == [5, 6]
+    assert [c["plant"] for c in r["cells"]].count("kinematic") == 1
+    assert noisy[0]["path"] != noisy[1]["path"]
+    s = summarise(r)
+    assert s["experiment"]["robust"]["cells"] == 2 and s["kinematic"]["robust"]["cells"] == 1
+    text = render_markdown(r, {})
+    row = next(ln for ln in text.splitlines() if ln.startswith("| table2_case3 |")
+               and " / " in ln)
+    assert row.count(" / ") == 1 and "2 noise seed(s) (5-6)" in text
+    with pytest.raises(ValueError, match="fault_seeds"):
+        run_matrix(("robust",), ("kinematic",), "smoke", only=("table2_case3",), fault_seeds=0)

@@ -17,7 +17,10 @@ Scenarios (all seeded):
 
 Plants: ``kinematic`` (eq. 2, the fake robot's default), ``experiment`` (the same under the
 ``experiment`` fault profile: latency, noise, slip, lag, dead band, x_ICR error) and
-``mujoco`` (the physics plant, when ``mujoco`` imports).
+``mujoco`` (the physics plant, when ``mujoco`` imports). A plant with noise
+(:data:`NOISY_PLANTS`) runs every law and scenario with ``fault_seeds`` noise seeds, each seed
+a cell of its own: with a dead band and the bridge's truncation, one noisy run is one sample
+of a distribution, not a measurement.
 
 The metrics are :func:`ssmr_control.evaluation.controllers.cell_metrics`. The compute
 time of a control step is measured around the controller's part of each lock-step tick
@@ -74,6 +77,10 @@ PLANT_CONTROLLER: dict[str, dict[str, Any]] = {
     "mujoco": {"chi": 1.610, "x_icr": 0.0},
 }
 PAPER_X_ICR_MUJOCO = 0.0256
+#: Plants with seeded noise: each (law, scenario) runs with several noise seeds.
+NOISY_PLANTS: frozenset[str] = frozenset({"experiment"})
+#: Noise seeds per (law, scenario) on a noisy plant, by default.
+FAULT_SEEDS = 3
 #: Sizes: ``(random missions, reverse/U-turn missions)``.
 SIZES: dict[str, tuple[int, int]] = {"smoke": (1, 1), "full": (4, 4)}
 #: Control rate of the runs [Hz] (the node's default).
@@ -304,10 +311,14 @@ def run_matrix(
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
     only: Sequence[str] | None = None,
+    fault_seeds: int = FAULT_SEEDS,
 ) -> dict[str, Any]:
     """Run every cell; ``workers`` processes (spawned) share them. Returns the JSON object.
 
     Args:
+        seed: seed of the random missions, and the first noise seed.
+        fault_seeds: on a plant of :data:`NOISY_PLANTS`, each law and scenario runs with the
+            noise seeds ``seed, seed + 1, ...``, one cell each; the other plants run once.
         plants: default every plant of :data:`PLANTS` that runs here; the others are
             listed under ``skipped_plants`` with the reason.
         progress: called with 1 after each finished cell.
@@ -329,20 +340,25 @@ def run_matrix(
                 f"{', '.join(s.name for s in scs)}"
             )
         scs = [s for s in scs if s.name in set(only)]
-    jobs = [(law, sc, plant, seed) for plant in run_plants for sc in scs for law in laws]
-    jobs.sort(key=lambda j: -_cost_guess(j[0], j[2]))  # long cells first: better balance
+    if fault_seeds < 1:
+        raise ValueError("fault_seeds must be >= 1")
+    table = [
+        (law, sc, plant, s)
+        for plant in run_plants
+        for sc in scs
+        for law in laws
+        for s in range(seed, seed + (fault_seeds if plant in NOISY_PLANTS else 1))
+    ]
+    order = {(law, sc.name, plant, s): i for i, (law, sc, plant, s) in enumerate(table)}
+    jobs = sorted(table, key=lambda j: -_cost_guess(j[0], j[2]))  # long cells first
     t0 = time.perf_counter()
     cells = map_jobs(_run_one, jobs, workers, progress)
-    order = {
-        (law, sc.name, plant): i
-        for i, (law, sc, plant, _) in enumerate(
-            (law, sc, plant, seed) for plant in run_plants for sc in scs for law in laws
-        )
-    }
-    cells.sort(key=lambda c: order[(c["law"], c["scenario"], c["plant"])])
+    cells.sort(key=lambda c: order[(c["law"], c["scenario"], c["plant"], c["seed"])])
     return {
         "size": size,
         "seed": seed,
+        "fault_seeds": fault_seeds,
+        "noisy_plants": sorted(NOISY_PLANTS & set(run_plants)),
         "workers": workers,
         "control_rate_hz": CONTROL_RATE,
         "laws": list(laws),

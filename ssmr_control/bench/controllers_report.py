@@ -148,8 +148,11 @@ def write_figures(
             ax.axis("off")
         handles, labels = axes.flat[0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="lower center", ncol=len(result["laws"]), fontsize=8)
+        seed = f", noise seed {result.get('seed', 0)}" if plant in result.get(
+            "noisy_plants", ()) else ""
         fig.suptitle(
-            f"XY paths of the COG per law, plant {plant} (dashed: did not complete)", fontsize=10
+            f"XY paths of the COG per law, plant {plant}{seed} (dashed: did not complete)",
+            fontsize=10,
         )
         fig.tight_layout(rect=(0, 0.04, 1, 0.97))
         name = f"{prefix}_xy_{plant}.png"
@@ -253,6 +256,35 @@ def _verdict(result: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _seeds_line(result: dict[str, Any]) -> str:
+    """What one cell is worth on each kind of plant, and how many noise seeds ran."""
+    noisy = result.get("noisy_plants", [])
+    k = int(result.get("fault_seeds", 1))
+    seeds = f"{result.get('seed', 0)}-{result.get('seed', 0) + k - 1}" if k > 1 else str(
+        result.get("seed", 0))
+    where = ", ".join(f"`{p}`" for p in noisy) or "no plant run here"
+    return (
+        f"- **Noise seeds**: on {where} every law and scenario runs with {k} noise seed(s) "
+        f"({seeds}), one cell each, and the plant's means are over all of them. There the dead "
+        "band and the bridge's truncation to 0.01 turn the smallest difference into a different "
+        "command, so one run is one sample: a cell can change by tens of percent with the seed "
+        "or with the last bit of the arithmetic (another CPU's math library or numpy kernels). "
+        "`mppi` picks among sampled rollouts and moves the same way on every plant. The "
+        "closed-form laws on the noise-free plants repeat to rounding."
+    )
+
+
+def _cell_text(c: dict[str, Any]) -> str:
+    if "error" in c:
+        return "error"
+    txt = f"{_f(c['t_ratio'])}"
+    if not c["completed"]:
+        txt += f" ✗ {c['reached']}/{c['waypoints']}, Σ {_f(c['final_sigma'], '.2g')}"
+    elif c["hunting"] > 1:
+        txt += f" (h {c['hunting']})"
+    return txt
+
+
 def render_markdown(
     result: dict[str, Any],
     figures: dict[str, str],
@@ -311,13 +343,7 @@ def render_markdown(
         "latency, noise, slip, "
         "lag, dead band, x_ICR error), `mujoco` (the physics plant; slip and x_ICR emerge from "
         "contact).",
-        f"- **One sample per cell**: each cell is one run (noise seed {result.get('seed', 0)}). "
-        "On the `experiment` plant the dead band and the bridge's truncation to 0.01 turn the "
-        "smallest difference into a different command, and `mppi` picks among sampled rollouts, "
-        "so those cells can change by tens of percent with the last bit of the arithmetic "
-        "(another CPU's math library or numpy kernels): compare them by a plant's means over "
-        "many cells, not cell by cell. The closed-form laws on `kinematic` and `mujoco` "
-        "repeat to rounding.",
+        _seeds_line(result),
         "",
     ]
     if result.get("skipped_plants"):
@@ -368,7 +394,8 @@ def render_markdown(
         "",
         "t_end/t* of each cell; ✗ marks a cell that did not complete (its t_end/t* is the time "
         "limit's), "
-        "with the way-points reached and the final Σ.",
+        "with the way-points reached and the final Σ. On a noisy plant the noise seeds' cells "
+        "are separated by /.",
         "",
     ]
     for plant in result["plants"]:
@@ -386,20 +413,8 @@ def render_markdown(
                     for c in result["cells"]
                     if c["plant"] == plant and c["law"] == law and c["scenario"] == sc["name"]
                 ]
-                if not cs:
-                    row.append("-")
-                elif "error" in cs[0]:
-                    row.append("error")
-                else:
-                    c = cs[0]
-                    txt = f"{_f(c['t_ratio'])}"
-                    if not c["completed"]:
-                        txt += (
-                            f" ✗ {c['reached']}/{c['waypoints']}, Σ {_f(c['final_sigma'], '.2g')}"
-                        )
-                    elif c["hunting"] > 1:
-                        txt += f" (h {c['hunting']})"
-                    row.append(txt)
+                # one cell per noise seed on a noisy plant, in seed order
+                row.append(" / ".join(_cell_text(c) for c in cs) if cs else "-")
             L.append(f"| {sc['name']} | " + " | ".join(row) + " |")
         L.append("")
     errs = [c for c in result["cells"] if "error" in c]

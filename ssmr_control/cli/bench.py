@@ -281,13 +281,22 @@ def cmd_controllers(args: argparse.Namespace) -> int:
             raise CliError(f"--plants: unknown plant {p!r}; choose from {', '.join(PLANTS)}")
     from tqdm import tqdm
 
-    from ssmr_control.bench.controllers import scenarios
+    from ssmr_control.bench.controllers import (
+        FAULT_SEEDS,
+        NOISY_PLANTS,
+        available_plants,
+        scenarios,
+    )
 
-    n_cells = len(laws) * len(scenarios(args.size, args.seed)) * len(plants or PLANTS)
+    seeds = FAULT_SEEDS if args.fault_seeds is None else args.fault_seeds
+    avail = available_plants()
+    runs = [p for p in (plants or PLANTS) if avail.get(p) is None]
+    per_law_scenario = sum(seeds if p in NOISY_PLANTS else 1 for p in runs)
+    n_cells = len(laws) * len(scenarios(args.size, args.seed)) * per_law_scenario
     with tqdm(total=n_cells, desc="controller cells", unit="cell", file=sys.stderr,
               disable=args.no_progress) as bar:
         r = run_matrix(laws, plants, args.size, seed=args.seed, workers=args.workers,
-                       progress=bar.update)
+                       progress=bar.update, fault_seeds=seeds)
     r["machine"] = args.machine_at_start
     if args.out is not None:
         write_json(r, args.out)
@@ -446,7 +455,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plants", metavar="A,B",
                    help="plants: kinematic, experiment, mujoco (default all that run here)")
     p.add_argument("--seed", type=int, default=0,
-                   help="seed of the random missions and the faults (default 0)")
+                   help="seed of the random missions and the first noise seed (default 0)")
+    p.add_argument("--fault-seeds", type=positive("--fault-seeds", int, high=100),
+                   metavar="K",
+                   help="noise seeds per law and scenario on the experiment plant, a cell each "
+                        "(default 3)")
     p.add_argument("--workers", type=positive("--workers", int, high=256), default=1,
                    help="processes (default 1)")
     p.add_argument("--out", type=Path, metavar="FILE.json",
