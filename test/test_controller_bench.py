@@ -163,11 +163,13 @@ def test_a_noisy_plant_runs_each_cell_with_every_noise_seed():
     """On the experiment plant each law and scenario is a sample per noise seed, in seed order;
     the noise-free plant runs once. The seeds are really different runs (the noise differs),
     and the page lists every seed's cell."""
-    from ssmr_control.bench.controllers import run_matrix, summarise
+    from ssmr_control.bench.controllers import count_cells, run_matrix, summarise
     from ssmr_control.bench.controllers_report import render_markdown
 
     r = run_matrix(("robust",), ("kinematic", "experiment"), "smoke", seed=5, workers=1,
                    only=("table2_case3",), fault_seeds=2)
+    assert count_cells(("robust",), ("kinematic", "experiment"), "smoke", seed=5,
+                       only=("table2_case3",), fault_seeds=2) == len(r["cells"]) == 3
     assert r["fault_seeds"] == 2 and r["noisy_plants"] == ["experiment"]
     noisy = [c for c in r["cells"] if c["plant"] == "experiment"]
     assert [c["seed"] for c in noisy] == [5, 6]

@@ -53,6 +53,7 @@ __all__ = [
     "available_plants",
     "run_cell",
     "run_matrix",
+    "count_cells",
     "summarise",
     "json_object",
     "write_json",
@@ -302,6 +303,58 @@ def _cost_guess(law: str, plant: str) -> float:
     return (20.0 if law == "mppi" else 1.0) * (3.0 if plant == "mujoco" else 1.0)
 
 
+def _plan(
+    laws: Sequence[str],
+    plants: Sequence[str] | None,
+    size: str,
+    seed: int,
+    only: Sequence[str] | None,
+    fault_seeds: int,
+) -> tuple[dict[str, str], list[str], list[Scenario], list[tuple[str, Scenario, str, int]]]:
+    """The matrix to run: the skipped plants (with why), the plants that run, the scenarios
+    and the cells ``(law, scenario, plant, noise seed)`` in table order.
+    """
+    avail = available_plants()
+    wanted = list(plants) if plants is not None else list(PLANTS)
+    for p in wanted:
+        if p not in PLANTS:
+            raise ValueError(f"unknown plant {p!r}; choose from {', '.join(PLANTS)}")
+    skipped = {p: str(avail[p]) for p in wanted if avail.get(p) is not None}
+    run_plants = [p for p in wanted if avail.get(p) is None]
+    scs = scenarios(size, seed)
+    if only is not None:
+        unknown = set(only) - {s.name for s in scs}
+        if unknown:
+            raise ValueError(
+                f"unknown scenarios {sorted(unknown)}; choose from "
+                f"{', '.join(s.name for s in scs)}"
+            )
+        scs = [s for s in scs if s.name in set(only)]
+    if fault_seeds < 1:
+        raise ValueError("fault_seeds must be >= 1")
+    table = [
+        (law, sc, plant, s)
+        for plant in run_plants
+        for sc in scs
+        for law in laws
+        for s in range(seed, seed + (fault_seeds if plant in NOISY_PLANTS else 1))
+    ]
+    return skipped, run_plants, scs, table
+
+
+def count_cells(
+    laws: Sequence[str] = BENCH_LAWS,
+    plants: Sequence[str] | None = None,
+    size: str = "full",
+    *,
+    seed: int = 0,
+    only: Sequence[str] | None = None,
+    fault_seeds: int = FAULT_SEEDS,
+) -> int:
+    """How many cells :func:`run_matrix` runs with these arguments (for a progress bar)."""
+    return len(_plan(laws, plants, size, seed, only, fault_seeds)[3])
+
+
 def run_matrix(
     laws: Sequence[str] = BENCH_LAWS,
     plants: Sequence[str] | None = None,
@@ -324,31 +377,7 @@ def run_matrix(
         progress: called with 1 after each finished cell.
         only: run only the scenarios with these names.
     """
-    avail = available_plants()
-    wanted = list(plants) if plants is not None else list(PLANTS)
-    for p in wanted:
-        if p not in PLANTS:
-            raise ValueError(f"unknown plant {p!r}; choose from {', '.join(PLANTS)}")
-    skipped = {p: avail[p] for p in wanted if avail.get(p) is not None}
-    run_plants = [p for p in wanted if avail.get(p) is None]
-    scs = scenarios(size, seed)
-    if only is not None:
-        unknown = set(only) - {s.name for s in scs}
-        if unknown:
-            raise ValueError(
-                f"unknown scenarios {sorted(unknown)}; choose from "
-                f"{', '.join(s.name for s in scs)}"
-            )
-        scs = [s for s in scs if s.name in set(only)]
-    if fault_seeds < 1:
-        raise ValueError("fault_seeds must be >= 1")
-    table = [
-        (law, sc, plant, s)
-        for plant in run_plants
-        for sc in scs
-        for law in laws
-        for s in range(seed, seed + (fault_seeds if plant in NOISY_PLANTS else 1))
-    ]
+    skipped, run_plants, scs, table = _plan(laws, plants, size, seed, only, fault_seeds)
     order = {(law, sc.name, plant, s): i for i, (law, sc, plant, s) in enumerate(table)}
     jobs = sorted(table, key=lambda j: -_cost_guess(j[0], j[2]))  # long cells first
     t0 = time.perf_counter()

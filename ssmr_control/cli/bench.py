@@ -281,18 +281,10 @@ def cmd_controllers(args: argparse.Namespace) -> int:
             raise CliError(f"--plants: unknown plant {p!r}; choose from {', '.join(PLANTS)}")
     from tqdm import tqdm
 
-    from ssmr_control.bench.controllers import (
-        FAULT_SEEDS,
-        NOISY_PLANTS,
-        available_plants,
-        scenarios,
-    )
+    from ssmr_control.bench.controllers import FAULT_SEEDS, count_cells
 
     seeds = FAULT_SEEDS if args.fault_seeds is None else args.fault_seeds
-    avail = available_plants()
-    runs = [p for p in (plants or PLANTS) if avail.get(p) is None]
-    per_law_scenario = sum(seeds if p in NOISY_PLANTS else 1 for p in runs)
-    n_cells = len(laws) * len(scenarios(args.size, args.seed)) * per_law_scenario
+    n_cells = count_cells(laws, plants, args.size, seed=args.seed, fault_seeds=seeds)
     with tqdm(total=n_cells, desc="controller cells", unit="cell", file=sys.stderr,
               disable=args.no_progress) as bar:
         r = run_matrix(laws, plants, args.size, seed=args.seed, workers=args.workers,
