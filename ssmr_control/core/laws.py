@@ -151,10 +151,11 @@ def icr_error(ex: Real, ey: Real, c: Real, s: Real, x_icr: float) -> tuple[Real,
 def _lyapunov_polar(
     px: Real, py: Real, th: Real, c: Real, s: Real, k_e: Real | float, k_a: Real | float,
     h: Real | float, ops: Ops[Real],
-) -> tuple[Real, Real]:
+) -> tuple[Real, Real, Real, Real]:
     """Forward Lyapunov polar law for a unicycle at ``(px, py, th)`` going to the origin.
 
-    ``c, s`` are ``cos(th), sin(th)``, which the caller already has.
+    ``c, s`` are ``cos(th), sin(th)``, which the caller already has. Returns the command
+    ``(u, w)`` and the coordinates it was computed from, ``e`` [m] and ``alpha`` [rad].
 
     Coordinates (Aicardi et al. 1995): ``e = |p|``, ``beta = atan2(-py, -px)`` the
     direction to the goal in the goal frame, ``alpha = wrap(beta - th)`` the bearing of the
@@ -182,7 +183,23 @@ def _lyapunov_polar(
     sinc = ops.where(small, 1.0, sa / ops.where(small, 1.0, alpha))
     u = k_e * e * ca
     w = k_a * alpha + k_e * ca * sinc * (alpha + h * beta)
-    return u, w
+    return u, w, e, alpha
+
+
+def _bidirectional_at_p(
+    ex: Real, ey: Real, eth: Real, x_icr: float, ops: Ops[Real]
+) -> tuple[Real, Real, Real, Real, Real]:
+    """The ICR point's error and the direction of motion of the bidirectional laws.
+
+    Returns ``(c, s, px, py, sgn)``: the cosine and sine of the heading error, P relative to
+    P_d (:func:`icr_error`), and ``sgn = +1`` (forward) when P_d lies ahead of the robot
+    (``-p . (cos, sin) >= 0``), else ``-1`` (the reversed vehicle).
+    """
+    c = ops.cos(eth)
+    s = ops.sin(eth)
+    px, py = icr_error(ex, ey, c, s, x_icr)
+    sgn = ops.where(px * c + py * s <= 0.0, 1.0, -1.0)  # -px c - py s >= 0, exactly
+    return c, s, px, py, sgn
 
 
 def robust_law(
@@ -209,11 +226,8 @@ def robust_law(
     4. Algorithm 2 multiplies ``(v, w)`` by ``zeta in (0, 1]``: a time rescaling that keeps
        the path and the sign of ``V'``, so saturation keeps convergence.
     """
-    c = ops.cos(eth)
-    s = ops.sin(eth)
-    px, py = icr_error(ex, ey, c, s, p.x_icr)
-    sgn = ops.where(px * c + py * s <= 0.0, 1.0, -1.0)  # -px c - py s >= 0, exactly
-    u, w = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
+    c, s, px, py, sgn = _bidirectional_at_p(ex, ey, eth, p.x_icr, ops)
+    u, w, _, _ = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
     return sgn * u, w
 
 
@@ -228,7 +242,8 @@ def astolfi_law(
     c = ops.cos(eth)
     s = ops.sin(eth)
     px, py = icr_error(ex, ey, c, s, p.x_icr)
-    return _lyapunov_polar(px, py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
+    u, w, _, _ = _lyapunov_polar(px, py, eth, c, s, p.k_rho, p.k_alpha, p.k_beta, ops)
+    return u, w
 
 
 def graceful_law(
@@ -307,18 +322,12 @@ def rotation_shim_law(
     (they saturate) the time approaches ``t* = (d + c |dtheta|) / v_max``. The price is
     a stop-and-turn motion and a heading that is not driven until the end.
     """
-    c = ops.cos(eth)
-    s = ops.sin(eth)
-    px, py = icr_error(ex, ey, c, s, p.x_icr)
-    sgn = ops.where(px * c + py * s <= 0.0, 1.0, -1.0)
-    qx = sgn * px
-    qy = sgn * py
-    u, w = _lyapunov_polar(qx, qy, eth, c, s, p.k_rho, p.k_alpha, 0.0, ops)
-    alpha = wrap_angle(ops.atan2(-qy, -qx) - eth, ops)
+    c, s, px, py, sgn = _bidirectional_at_p(ex, ey, eth, p.x_icr, ops)
+    u, w, e, alpha = _lyapunov_polar(sgn * px, sgn * py, eth, c, s, p.k_rho, p.k_alpha, 0.0, ops)
     turn = ops.fabs(alpha) > SHIM_ALIGNED
     v = ops.where(turn, 0.0, sgn * u)
     w = ops.where(turn, p.k_alpha * alpha, w)
-    final = ops.hypot(px, py) < FINAL_ROTATION_RADIUS
+    final = e < FINAL_ROTATION_RADIUS
     return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
 
 
