@@ -32,9 +32,9 @@ def bringup(*args: str, timeout: float = 150.0) -> tuple[int, dict | None, str]:
     return p.returncode, out, p.stderr
 
 
-def _reference(mission):
+def _reference(mission, law: str = "robust"):
     """The nodes' own loop without DDS (control/closedloop), with the nodes' default parameters."""
-    ctl, robot = node_configs({"law": "robust"}, {"initial_pose": list(mission.start_pose())})
+    ctl, robot = node_configs({"law": law}, {"initial_pose": list(mission.start_pose())})
     return run_configs(ctl, robot, mission).summary()
 
 
@@ -55,6 +55,27 @@ def test_paper_case2_completes_over_dds_in_lockstep_like_the_simulation():
     assert m["path_length"] == pytest.approx(ref.path_length, rel=0.005)
     assert m["gamma_pos_max"] == pytest.approx(ref.gamma_pos_max, abs=1e-3)
     assert m["t_end"] == pytest.approx(ref.t_end, abs=2.0)
+
+
+@pytest.mark.parametrize("case", [1, 2, 3])
+def test_mppi_completes_each_paper_mission_in_the_node_over_dds(case):
+    """``law:=mppi`` in the shipped controller node, against the fake robot over real DDS in
+    lock-step: every way-point of the paper's missions, inside the rhombus, and about as fast as
+    the same law in the nodes' DDS-free loop. MPPI draws its samples from a seeded generator;
+    a step whose answer is late over DDS shifts the draws, so the runs agree in outcome and
+    duration, not sample for sample."""
+    path = MISSIONS / f"paper_case{case}.yaml"
+    mission = load_mission(path)
+    rc, m, err = bringup("--mission", str(path), "--law", "mppi", "--lockstep", "--timeout", "150",
+                         timeout=240.0)
+    assert rc == 0, err
+    assert m["law"] == "mppi"
+    assert m["completed"] and m["reached"] == m["total"] == len(mission.waypoints)
+    assert m["max_wheel_speed"] <= 0.2 + 1e-9
+    ref = _reference(mission, "mppi")
+    assert ref.completed
+    assert m["t_end"] == pytest.approx(ref.t_end, rel=0.15)
+    assert m["gamma_pos_max"] < 2.0 * ref.gamma_pos_max
 
 
 def test_twist_end_to_end_in_real_time_with_plot_and_record(tmp_path):
