@@ -21,6 +21,12 @@ from typing import Iterator
 from hypothesis import settings
 import pytest
 
+# pytest caches the assertion-rewritten test modules in test/__pycache__ (gitignored) only while
+# bytecode writing is on. Where the environment turns it off (PYTHONDONTWRITEBYTECODE=1, as the
+# development machine does), every worker rewrote all test modules again on every run: about 3 s
+# of each worker's collection. This process's own cache only; child processes keep the setting.
+sys.dont_write_bytecode = False
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 # The suite picks its own domain (61-101, a range kept free of manual runs; 101 is the top safe
 # id on Linux), whatever the caller exported, unless SSMR_TEST_DOMAIN_ID says otherwise.
