@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -456,8 +456,3 @@ def write_doc(
     )
     write_json(result, doc.with_suffix(".json"))
     return doc
-
-
-def group_names(result: dict[str, Any]) -> Sequence[str]:
-    """The scenario groups present in a result."""
-    return sorted({s["group"] for s in result["scenarios"]})

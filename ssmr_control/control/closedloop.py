@@ -45,9 +45,6 @@ from ssmr_control.sim.plant import Measurement, SkidSteerPlant, WheelSpeedLimit
 
 __all__ = ["LoopResult", "run_mission", "run_configs", "node_configs", "build_plant"]
 
-#: A plant factory: the fake robot's configuration and the start time -> a plant.
-PlantFactory = Callable[[FakeRobotConfig, float], Any]
-
 
 def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
     """The plant with its command stages (fault stages, then the motor limits) and the sensors.

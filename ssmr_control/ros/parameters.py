@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
@@ -45,8 +45,3 @@ def merged_values(node: Node, specs: Iterable[ParamSpec],
     for p in changes:
         values[p.name] = p.value
     return values
-
-
-def changed(old: Mapping[str, Any], new: Mapping[str, Any]) -> set[str]:
-    """Names whose value differs."""
-    return {k for k in new if old.get(k) != new[k]}
