@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from ssmr_control.bench.controllers_report import pareto_points
 from ssmr_control.core.transforms import Pose
 from ssmr_control.evaluation.controllers import (
     cell_metrics,
@@ -139,7 +140,7 @@ def test_a_cell_runs_the_nodes_loop_and_reports_every_metric():
 
 def test_smoke_matrix_writes_json_and_the_page(tmp_path):
     from ssmr_control.bench.controllers import run_matrix, summarise, write_json
-    from ssmr_control.bench.controllers_report import write_doc
+    from ssmr_control.bench.controllers_report import pareto_figure, write_doc
 
     only = ("table2_case2", "table2_case3", "reverse1")
     r = run_matrix(("paper", "robust"), ("kinematic",), "smoke", workers=1, only=only)
@@ -157,6 +158,21 @@ def test_smoke_matrix_writes_json_and_the_page(tmp_path):
     assert (tmp_path / "figures" / "controllers_pareto.png").stat().st_size > 1000
     data = json.loads(write_json(r, tmp_path / "r.json").read_text())
     assert "path" not in data["cells"][0] and data["summary"]["kinematic"]["robust"]["cells"] == 3
+    # the Pareto figure is drawn again from the JSON alone
+    assert pareto_figure(data["summary"], tmp_path / "again.png").stat().st_size > 1000
+
+
+def test_pareto_points_leave_out_a_law_without_a_completed_cell_and_keep_ratio_order():
+    """JSON writes a non-finite mean as null: that law has no point; the rest come in t/t* order
+    with their completion counts."""
+    def law(ratio, dw_dt, done, cells):
+        return {"t_ratio_mean": ratio, "dw_dt_mean": dw_dt, "completed": done, "cells": cells}
+
+    summary = {"kinematic": {"paper": law(None, 0.3, 0, 5), "robust": law(1.4, 0.2, 5, 5),
+                             "mppi": law(1.2, 1.1, 4, 5)},
+               "mujoco": {"robust": law(float("nan"), 0.1, 0, 5)}}
+    assert pareto_points(summary) == {
+        "kinematic": [(1.2, 1.1, "mppi", "4/5"), (1.4, 0.2, "robust", "5/5")], "mujoco": []}
 
 
 def test_a_noisy_plant_runs_each_cell_with_every_noise_seed():

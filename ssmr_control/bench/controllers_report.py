@@ -16,7 +16,7 @@ import numpy as np
 
 from ssmr_control.bench.controllers import summarise
 
-__all__ = ["render_markdown", "write_figures", "write_doc"]
+__all__ = ["render_markdown", "write_figures", "pareto_points", "pareto_figure", "write_doc"]
 
 _COLOURS = {
     "paper": "tab:gray",
@@ -58,6 +58,74 @@ def _group_mean(
     return (float(np.mean(r)) if r else math.nan), sum(c["completed"] for c in cs), len(cs)
 
 
+def pareto_points(
+    summary: dict[str, dict[str, dict[str, Any]]]
+) -> dict[str, list[tuple[float, float, str, str]]]:
+    """Per plant, ``(mean t_end/t*, mean |dω/dt|, law, "completed/cells")`` of every law with a
+    finite mean ratio (one that completed a cell), in ratio order. ``None`` (non-finite in the
+    JSON) counts as missing.
+    """
+    def num(x: Any) -> float:
+        return math.nan if x is None else float(x)
+
+    out: dict[str, list[tuple[float, float, str, str]]] = {}
+    for plant, per_law in summary.items():
+        rows = [(num(s["t_ratio_mean"]), num(s["dw_dt_mean"]), law,
+                 f"{s['completed']}/{s['cells']}") for law, s in per_law.items()]
+        out[plant] = sorted(r for r in rows if math.isfinite(r[0]) and math.isfinite(r[1]))
+    return out
+
+
+def pareto_figure(summary: dict[str, dict[str, dict[str, Any]]], path: str | Path) -> Path:
+    """Mean t_end/t* against mean |dω/dt| per law, one panel per plant (a law's colour is the
+    same in every panel; beside each point, how many of its cells completed).
+
+    ``summary`` is :func:`~ssmr_control.bench.controllers.summarise`'s result, which the JSON
+    keeps as ``summary``: the figure can be drawn again from the JSON alone.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.lines import Line2D
+    import matplotlib.pyplot as plt
+
+    points = pareto_points(summary)
+    plants = list(points)
+    laws = list(dict.fromkeys(law for per_law in summary.values() for law in per_law))
+    fig, axes = plt.subplots(1, len(plants), figsize=(3.8 * len(plants), 4.2),
+                             sharey=True, squeeze=False)
+    for ax, plant in zip(axes.flat, plants):
+        # labels of points in t/t* order alternate above right and below left, so that neighbours
+        # do not cover each other's
+        for k, (ratio, dw_dt, law, label) in enumerate(points[plant]):
+            colour = _COLOURS.get(law, "k")
+            ax.scatter(dw_dt, ratio, c=colour, marker=_MARKERS.get(plant, "o"), s=60,
+                       edgecolors="k", linewidths=0.5, zorder=3)
+            ax.annotate(label, (dw_dt, ratio), fontsize=7,
+                        xytext=(5, 4) if k % 2 else (-5, -10), textcoords="offset points",
+                        ha="left" if k % 2 else "right", color=colour)
+        ax.margins(x=0.12, y=0.08)
+        ax.set_xscale("symlog", linthresh=0.01)
+        ax.axhline(1.0, color="k", lw=0.8, ls=":")
+        ax.grid(True, which="major", lw=0.3, alpha=0.5)
+        ax.set_title(f"plant {plant}", fontsize=9)
+        ax.set_xlabel("mean |dω/dt| [rad/s²] (smoother: left)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes.flat[0].set_ylabel("mean t_end / t* over completed cells\n(1 = the physical limit)",
+                            fontsize=8)
+    handles = [Line2D([], [], ls="", marker="o", mfc=_COLOURS.get(law, "k"), mec="k", ms=7,
+                      label=law) for law in laws]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
+               frameon=False)
+    fig.suptitle("Time against the physical limit vs smoothness (lower left is better; "
+                 "n/N: cells completed)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def write_figures(
     result: dict[str, Any], out_dir: str | Path, prefix: str = "controllers"
 ) -> dict[str, str]:
@@ -70,42 +138,7 @@ def write_figures(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, str] = {}
-    summ = summarise(result)
-    fig, ax = plt.subplots(figsize=(7.0, 4.8))
-    for plant, per_law in summ.items():
-        for law, s in per_law.items():
-            if not math.isfinite(s["t_ratio_mean"]):
-                continue
-            ax.scatter(
-                s["dw_dt_mean"],
-                s["t_ratio_mean"],
-                c=_COLOURS.get(law, "k"),
-                marker=_MARKERS.get(plant, "o"),
-                s=60,
-                edgecolors="k",
-                linewidths=0.5,
-            )
-            ax.annotate(
-                f"{law} ({s['completed']}/{s['cells']})",
-                (s["dw_dt_mean"], s["t_ratio_mean"]),
-                fontsize=7,
-                xytext=(4, 3),
-                textcoords="offset points",
-            )
-    ax.set_xscale("symlog", linthresh=0.01)
-    ax.set_xlabel("mean |dω/dt| over the run [rad/s²] (smoothness; lower is smoother)")
-    ax.set_ylabel("mean t_end / t* over completed cells [-]")
-    ax.axhline(1.0, color="k", lw=0.8, ls=":")
-    for plant, mk in _MARKERS.items():
-        if plant in summ:
-            ax.scatter([], [], marker=mk, c="w", edgecolors="k", label=plant)
-    ax.legend(title="plant", fontsize=8)
-    ax.set_title("Time against the physical limit vs smoothness (lower left is better)")
-    fig.tight_layout()
-    name = f"{prefix}_pareto.png"
-    fig.savefig(out / name, dpi=110)
-    plt.close(fig)
-    files["pareto"] = name
+    files["pareto"] = pareto_figure(summarise(result), out / f"{prefix}_pareto.png").name
 
     scen = result["scenarios"]
     for plant in result["plants"]:
