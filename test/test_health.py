@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import pytest
 
 from conftest import MISSIONS
@@ -126,6 +127,36 @@ def test_each_graph_finding_is_reported_within_2_s(name: str, cond: dict) -> Non
     delay = _first_report(cond, name)
     assert delay is not None and delay <= REPORT_WITHIN
     assert GRAPH_HOLD + GRAPH_PERIOD <= REPORT_WITHIN
+
+
+def _jittered(k: int, jitter: float) -> float:
+    """Look k of a timer: two looks late by ``jitter``, two early, and so on (so a first
+    sighting taken late meets, two looks on, a look taken early)."""
+    return k * GRAPH_PERIOD + (jitter if (k // 2) % 2 == 0 else -jitter)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.01, 0.1, 0.12])
+def test_timer_jitter_does_not_push_a_report_a_period_later(jitter: float) -> None:
+    """For every onset phase, a condition is still reported at most GRAPH_HOLD + GRAPH_PERIOD
+    (plus the jitter) after it became true, and a gap of two looks still is not reported."""
+    worst = 0.0
+    for phase in np.linspace(0.0, GRAPH_PERIOD, 11)[:-1]:
+        g = GraphHealth(grace=0.0)
+        onset, first, k = 2.0 + phase, None, 0
+        while first is None and k < 40:
+            t = _jittered(k, jitter)
+            if any(f.name == "no_odometry" for f in _graph(g, t, pubs=[] if t >= onset
+                                                             else [("/r", ODOMETRY)])):
+                first = t
+            k += 1
+        assert first is not None
+        worst = max(worst, first - onset)
+    assert worst <= GRAPH_HOLD + GRAPH_PERIOD + jitter + 1e-9, worst
+    for gap in ((4, 5), (5, 6), (6, 7), (7, 8)):      # every alignment with the jitter
+        g = GraphHealth(grace=0.0)
+        for k in range(20):
+            pubs = [] if k in gap else [("/r", ODOMETRY)]
+            assert _graph(g, _jittered(k, jitter), pubs=pubs) == [], (gap, k)
 
 
 def test_a_short_discovery_gap_is_not_reported() -> None:

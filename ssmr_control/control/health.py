@@ -21,8 +21,10 @@ name               level    condition
 Timing. Graph facts settle only after discovery, so a graph condition is reported once it has
 held for :data:`GRAPH_HOLD` [s] (a type mismatch at once: no discovery order produces one);
 the node looks at the graph every :data:`GRAPH_PERIOD` [s], so each is reported at most
-``GRAPH_HOLD + GRAPH_PERIOD`` = 1.5 s after it became true, within 2 s. ``no_motion`` is
-judged at each control step and reported in the step in which ``stall_timeout`` elapses.
+``GRAPH_HOLD + GRAPH_PERIOD`` = 1.5 s after it became true, within 2 s (plus the lateness of
+the look; a look up to half a period early or late still counts as the one on time).
+``no_motion`` is judged at each control step and reported in the step in which
+``stall_timeout`` elapses.
 
 Start-up. That something is *absent* from the graph (``no_subscriber``, ``no_odometry``) is
 not detectable before discovery has run: Fast DDS exchanges endpoints over its built-in
@@ -182,11 +184,15 @@ class GraphHealth:
 
     hold: float = GRAPH_HOLD
     grace: float = STARTUP_GRACE
+    period: float = GRAPH_PERIOD
     _holds: dict[str, _Hold] = field(default_factory=dict)
     _t0: float | None = None
 
     def _held(self, name: str, now: float, finding: Finding | None, hold: float) -> Finding | None:
-        h = self._holds.setdefault(name, _Hold(hold))
+        # The looks come every ``period`` with the timer's jitter: a look up to half a period
+        # early counts as on time. Else a first sighting taken late and a look taken early
+        # would put the report one period later (up to 2 s after the onset instead of 1.5 s).
+        h = self._holds.setdefault(name, _Hold(max(0.0, hold - 0.5 * self.period)))
         return finding if h.update(now, finding is not None) else None
 
     def update(self, now: float, *, cmd_topic: str, cmd_type: str,
