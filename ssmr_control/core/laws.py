@@ -202,6 +202,17 @@ def _bidirectional_at_p(
     return c, s, px, py, sgn
 
 
+def _final_rotation(
+    dist: Real, v: Real, w: Real, eth: Real, k_alpha: Real | float, ops: Ops[Real]
+) -> tuple[Real, Real]:
+    """The baselines' last phase: within :data:`FINAL_ROTATION_RADIUS` [m] of the goal
+    (``dist``), stop and turn in place to the goal heading, ``(0, -k_alpha theta~)``; else
+    ``(v, w)``.
+    """
+    final = dist < FINAL_ROTATION_RADIUS
+    return ops.where(final, 0.0, v), ops.where(final, -k_alpha * eth, w)
+
+
 def robust_law(
     ex: Real, ey: Real, eth: Real, p: LawGains[Real], ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real]:
@@ -278,8 +289,7 @@ def graceful_law(
     turn = ops.fabs(delta) > GRACEFUL_ROTATE_FIRST
     v = ops.where(turn, 0.0, v)
     w = ops.where(turn, -p.k_alpha * delta, w)
-    final = r < FINAL_ROTATION_RADIUS
-    return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
+    return _final_rotation(r, v, w, eth, p.k_alpha, ops)
 
 
 def pure_pursuit_law(
@@ -299,8 +309,7 @@ def pure_pursuit_law(
     behind = ops.cos(alpha) < 0.0
     v = ops.where(behind, 0.0, v)
     w = ops.where(behind, p.k_alpha * alpha, w)
-    final = e < FINAL_ROTATION_RADIUS
-    return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
+    return _final_rotation(e, v, w, eth, p.k_alpha, ops)
 
 
 def rotation_shim_law(
@@ -327,8 +336,7 @@ def rotation_shim_law(
     turn = ops.fabs(alpha) > SHIM_ALIGNED
     v = ops.where(turn, 0.0, sgn * u)
     w = ops.where(turn, p.k_alpha * alpha, w)
-    final = e < FINAL_ROTATION_RADIUS
-    return ops.where(final, 0.0, v), ops.where(final, -p.k_alpha * eth, w)
+    return _final_rotation(e, v, w, eth, p.k_alpha, ops)
 
 
 LAWS: dict[str, LawFn] = {
