@@ -8,6 +8,7 @@ before anything imports rclpy, and child processes inherit them.
 from __future__ import annotations
 
 import atexit
+from collections import Counter
 import itertools
 import os
 from pathlib import Path
@@ -63,6 +64,22 @@ _BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
 _MODULE_COUNT = itertools.count()
 
 
+def _domains() -> range:
+    """The domains this process's modules take in turn.
+
+    Two xdist workers may run DDS modules at the same time, so each worker has a slice of
+    61-101 of its own (gw0 the first, gw1 the next, ...): two modules that run at once are never
+    on the same domain. Outside xdist the whole range, from the pid-chosen base.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if worker.startswith("gw") and count > 1:
+        size = 41 // count
+        first = 61 + int(worker[2:]) % count * size
+        return range(first, first + size)
+    return range(61, 102)
+
+
 def _children() -> set[int]:
     """Live direct children of this pytest process (the nodes that tests started)."""
     me, out = os.getpid(), set()
@@ -112,14 +129,16 @@ def _stop(pids: set[int]) -> None:
 
 @pytest.fixture(scope="module", autouse=True)
 def _own_domain_and_no_leftovers() -> Iterator[None]:
-    """Each test module runs on a ROS domain of its own (61-101 in turn), and any node it
-    started that is still running afterwards (a test that failed before its cleanup) is
-    stopped: a node left behind can never talk to the next module's nodes."""
+    """Each test module runs on a ROS domain of its own (this worker's slice of 61-101 in turn,
+    see ``_domains``), and any node it started that is still running afterwards (a test that
+    failed before its cleanup) is stopped: a node left behind can never talk to the next
+    module's nodes."""
     k = next(_MODULE_COUNT)
     if "SSMR_TEST_DOMAIN_ID" in os.environ:
         domain = _BASE_DOMAIN
     else:
-        domain = 61 + (_BASE_DOMAIN - 61 + k) % 41
+        domains = _domains()
+        domain = domains[(_BASE_DOMAIN + k) % len(domains)]
     old = os.environ["ROS_DOMAIN_ID"]
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     before = _children()
@@ -133,13 +152,14 @@ def _own_domain_and_no_leftovers() -> Iterator[None]:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Run on every core by default, the DDS tests one after another on a single worker.
+    """Run on every core by default, each module's DDS tests one after another on one worker.
 
     With pytest-xdist installed and no ``-n`` given, the suite runs as ``-n auto --dist
-    loadgroup``: the tests that start no DDS process spread over the workers, and every test
-    marked ``dds`` joins the group ``dds``, which one worker runs in order (they share the
-    loopback participants and time their discovery; two at once would test the machine, not
-    the nodes). ``-n 0`` (or ``-p no:xdist``) runs everything in this process.
+    loadgroup``. The tests that start no DDS process spread over the workers one by one. The
+    tests marked ``dds`` of one module form one group, which one worker runs in order: they
+    share the module's domain and some of its fixtures. Two modules' DDS tests may run at once
+    on two workers, each on a domain of its worker's own (``_domains``), so they never see each
+    other's participants. ``-n 0`` (or ``-p no:xdist``) runs everything in this process.
     """
     opt = config.option
     if hasattr(config, "workerinput"):
@@ -156,6 +176,8 @@ def pytest_configure(config: pytest.Config) -> None:
     if n < 2:
         return
     opt.numprocesses, opt.dist, opt.tx = n, "loadgroup", ["popen"] * n
+    # The work goes out in the collection's order (pytest_collection_modifyitems), not by size.
+    opt.loadscopereorder = False
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -165,7 +187,17 @@ def pytest_configure_node(node) -> None:  # type: ignore[no-untyped-def]
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Every ``dds`` test joins the xdist group ``dds`` (one worker runs them in order)."""
+    """Every ``dds`` test joins its module's xdist group ``dds-<module>`` (one worker runs a
+    group in order).
+
+    When the run is distributed, the DDS groups come first, the larger ones first, and the
+    other tests after them: a DDS module takes seconds of wall time per test and cannot be
+    split, so starting it late would leave the other workers idle at the end.
+    """
+    size: Counter[str] = Counter()
     for item in items:
         if item.get_closest_marker("dds") is not None:
-            item.add_marker(pytest.mark.xdist_group("dds"))
+            item.add_marker(pytest.mark.xdist_group(f"dds-{item.path.stem}"))
+            size[item.path.stem] += 1
+    if getattr(config.option, "loadgroup", False) or config.getvalue("dist") == "loadgroup":
+        items.sort(key=lambda it: -size[it.path.stem] if it.get_closest_marker("dds") else 1)
