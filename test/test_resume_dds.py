@@ -58,14 +58,10 @@ def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tm
     k = 5  # kill once way-point k is the target
     state = tmp_path / "progress.json"
     s = m.start
-    # In lock-step (the robot owns /clock and steps as fast as the controller answers): the
-    # mission takes a few seconds of wall time instead of its 33 s. With the controller dead,
-    # the robot steps on its own in about real time, and its cmd_timeout stops it.
     robot = start_node(
-        "fake_robot", [f"initial_pose:=[{s.x!r},{s.y!r},{s.theta!r}]", "lockstep:=true"],
-        tmp_path / "fake_robot.log",
+        "fake_robot", [f"initial_pose:=[{s.x!r},{s.y!r},{s.theta!r}]"], tmp_path / "fake_robot.log"
     )
-    params = [f"mission_file:={mission_file}", f"state_file:={state}", "use_sim_time:=true"]
+    params = [f"mission_file:={mission_file}", f"state_file:={state}"]
     ctl = start_node("controller", params, tmp_path / "controller1.log")
     ctl2 = None
     h = Harness("test_resume")
