@@ -134,6 +134,13 @@ def test_params_yaml_lists_exactly_the_declared_parameters_with_their_defaults()
             assert values[s.name] == s.default and type(values[s.name]) is type(s.default), (node, s.name)
 
 
+def test_params_yaml_is_what_the_parameter_specs_render():
+    """Descriptions, ranges and read-only flags too: the file is regenerated, not hand-kept."""
+    from ssmr_control.control.config import render_params_yaml
+
+    assert (REPO / "config" / "ssmr_params.yaml").read_text() == render_params_yaml()
+
+
 @pytest.mark.dds
 def test_nodes_start_with_the_params_file(tmp_path):
     """Both nodes accept config/ssmr_params.yaml as it is (types, ranges, read-only flags)."""

@@ -126,15 +126,6 @@ class RunData:
     reported_completed: bool | None = None
 
     @classmethod
-    def from_trajectory(cls, traj: Any, source: str = "simulation") -> "RunData":
-        """A simulated run (:class:`~ssmr_control.core.sim.Trajectory`): every sample, and
-        the follower's own count of way-points reached.
-        """
-        return cls(t=traj.t, x=traj.x, y=traj.y, theta=traj.theta, t_cmd=traj.t,
-                   v_cmd=traj.v, w_cmd=traj.w, reported_reached=int(traj.reached),
-                   reported_completed=bool(traj.completed), source=source)
-
-    @classmethod
     def from_record(cls, rec: Any, total: int) -> "RunData":
         """What a monitor received over DDS (:class:`~ssmr_control.evaluation.report.RunRecord`):
         odometry and commands by stamp, the window from the controller's ``running`` to its
