@@ -151,15 +151,23 @@ def _own_domain_and_no_leftovers() -> Iterator[None]:
             _stop(left)
 
 
+# Workers per core, beyond one each. Most of a DDS test's wall time is spent waiting (discovery,
+# timers, missions in real time): with one worker per core, make test kept the two cores of the
+# development machine 53 % busy (357 CPU-s in 335 s); one worker more took it from 334 s to 281 s.
+_EXTRA_WORKERS = 1
+_MAX_WORKERS = 8
+
+
 def pytest_configure(config: pytest.Config) -> None:
     """Run on every core by default, each module's DDS tests one after another on one worker.
 
-    With pytest-xdist installed and no ``-n`` given, the suite runs as ``-n auto --dist
-    loadgroup``. The tests that start no DDS process spread over the workers one by one. The
-    tests marked ``dds`` of one module form one group, which one worker runs in order: they
-    share the module's domain and some of its fixtures. Two modules' DDS tests may run at once
-    on two workers, each on a domain of its worker's own (``_domains``), so they never see each
-    other's participants. ``-n 0`` (or ``-p no:xdist``) runs everything in this process.
+    With pytest-xdist installed and no ``-n`` given, the suite runs as ``-n N --dist
+    loadgroup``, N one more than the cores (at most ``_MAX_WORKERS``). The tests that start no
+    DDS process spread over the workers one by one. The tests marked ``dds`` of one module form
+    one group, which one worker runs in order: they share the module's domain and some of its
+    fixtures. Several modules' DDS tests may run at once on several workers, each on a domain of
+    its worker's own (``_domains``), so they never see each other's participants. ``-n 0`` (or
+    ``-p no:xdist``) runs everything in this process.
     """
     opt = config.option
     if hasattr(config, "workerinput"):
@@ -175,6 +183,7 @@ def pytest_configure(config: pytest.Config) -> None:
     n = int(config.hook.pytest_xdist_auto_num_workers(config=config))
     if n < 2:
         return
+    n = min(n + _EXTRA_WORKERS, _MAX_WORKERS)
     opt.numprocesses, opt.dist, opt.tx = n, "loadgroup", ["popen"] * n
     # The work goes out in the collection's order (pytest_collection_modifyitems), not by size.
     opt.loadscopereorder = False

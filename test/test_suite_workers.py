@@ -74,8 +74,8 @@ def test_each_modules_dds_tests_run_in_turn_on_one_worker_and_modules_at_once_on
     # the two modules ran at once (each worker took one), on two domains
     assert a[0]["worker"] != b[0]["worker"], rows
     assert a[0]["domain"] != b[0]["domain"], rows
-    # the DDS groups went out first: each worker began with one, the plain tests after them
-    for w in {r["worker"] for r in rows}:
+    # the DDS groups went out first: each worker that ran one began with it
+    for w in {r["worker"] for r in rows if r["kind"] != "plain"}:
         first = min((r for r in rows if r["worker"] == w), key=lambda r: r["t0"])
         assert first["kind"].startswith("dds"), rows
     # the plain tests spread over the workers
