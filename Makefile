@@ -37,9 +37,8 @@ lint: $(STAMP)
 
 # Lint, then every test once: no reruns (a flaky test is a bug to fix, not to retry). pytest runs
 # on every core, one worker more than the cores (test/conftest.py): each module's DDS tests run
-# in turn on one worker, on a ROS
-# domain of that worker's own, and the DDS-free tests fill in. `pytest -n 0` runs everything in
-# one process.
+# in turn on one worker, on a ROS domain of that worker's own, and the DDS-free tests fill in.
+# `pytest -n 0` runs everything in one process.
 test: lint
 	$(VPY) -m pytest -q
 
