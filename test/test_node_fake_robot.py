@@ -52,6 +52,10 @@ def _cmd(robot, v, w):
     return m
 
 
+def _stamp(m):
+    return m.header.stamp.sec, m.header.stamp.nanosec
+
+
 def _pose(o):
     q = o.pose.pose.orientation
     return o.pose.pose.position.x, o.pose.pose.position.y, 2.0 * math.atan2(q.z, q.w)
@@ -76,7 +80,11 @@ def test_motion_follows_eq2_with_lateral_speed_and_wheel_speeds(robot):
     h.trigger("/fake_robot/reset")
     v, w = 0.1, 0.5
     _send(robot, v, w, 1.5)
-    o = rec["odom"][-1]
+    # The IMU of the same tick as the odometry compared (the last of each may be a tick apart:
+    # the robot publishes both at one stamp, and the spin can stop between their arrivals).
+    imus = {_stamp(m): m for m in rec["imu"]}
+    o = next(m for m in reversed(rec["odom"]) if _stamp(m) in imus)
+    imu = imus[_stamp(o)]
     tw = o.twist.twist
     assert (tw.linear.x, tw.linear.y, tw.angular.z) == pytest.approx((v, -X_ICR * w, w), abs=1e-12)
     # Eq. 2 with constant (v, w) has the closed form: the ICR point moves on a circle.
@@ -89,7 +97,6 @@ def test_motion_follows_eq2_with_lateral_speed_and_wheel_speeds(robot):
     px = px0 + r * (math.sin(th) - math.sin(th0))
     py = py0 - r * (math.cos(th) - math.cos(th0))
     assert (x, y) == pytest.approx((px - X_ICR * math.cos(th), py - X_ICR * math.sin(th)), abs=1e-6)
-    imu = rec["imu"][-1]
     assert imu.angular_velocity.z == pytest.approx(w)
     assert 2.0 * math.atan2(imu.orientation.z, imu.orientation.w) == pytest.approx(th)
     js = rec["js"][-1]
