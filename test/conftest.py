@@ -67,7 +67,7 @@ _MODULE_COUNT = itertools.count()
 def _domains() -> range:
     """The domains this process's modules take in turn.
 
-    Two xdist workers may run DDS modules at the same time, so each worker has a slice of
+    Several xdist workers may run DDS modules at the same time, so each worker has a slice of
     61-101 of its own (gw0 the first, gw1 the next, ...): two modules that run at once are never
     on the same domain. Outside xdist the whole range, from the pid-chosen base.
     """
