@@ -10,6 +10,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
 from rosutil import BEST_EFFORT, RELIABLE, Harness, qos, start_node, stop_node
+from simclock import stamp_ns
 from ssmr_control.sim.plant import WHEEL_RADIUS
 
 pytestmark = pytest.mark.dds
@@ -52,10 +53,6 @@ def _cmd(robot, v, w):
     return m
 
 
-def _stamp(m):
-    return m.header.stamp.sec, m.header.stamp.nanosec
-
-
 def _pose(o):
     q = o.pose.pose.orientation
     return o.pose.pose.position.x, o.pose.pose.position.y, 2.0 * math.atan2(q.z, q.w)
@@ -82,9 +79,9 @@ def test_motion_follows_eq2_with_lateral_speed_and_wheel_speeds(robot):
     _send(robot, v, w, 1.5)
     # The IMU of the same tick as the odometry compared (the last of each may be a tick apart:
     # the robot publishes both at one stamp, and the spin can stop between their arrivals).
-    imus = {_stamp(m): m for m in rec["imu"]}
-    o = next(m for m in reversed(rec["odom"]) if _stamp(m) in imus)
-    imu = imus[_stamp(o)]
+    imus = {stamp_ns(m.header.stamp): m for m in rec["imu"]}
+    o = next(m for m in reversed(rec["odom"]) if stamp_ns(m.header.stamp) in imus)
+    imu = imus[stamp_ns(o.header.stamp)]
     tw = o.twist.twist
     assert (tw.linear.x, tw.linear.y, tw.angular.z) == pytest.approx((v, -X_ICR * w, w), abs=1e-12)
     # Eq. 2 with constant (v, w) has the closed form: the ICR point moves on a circle.
