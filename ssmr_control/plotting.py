@@ -38,6 +38,8 @@ from matplotlib.figure import Figure  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ssmr_control.evaluation.identify import Identification  # noqa: E402
+
 __all__ = [
     "DPI",
     "plot_xy",
@@ -53,7 +55,10 @@ __all__ = [
     "figure_heatmap",
     "figure_lines",
     "figure_panels",
+    "figure_identification",
+    "figure_slip",
     "save",
+    "plt",
 ]
 
 #: Resolution of the written PNGs [dots per inch].
@@ -93,8 +98,8 @@ def _series_style(i: int) -> tuple[str, str, float]:
     return COLORS[i % len(COLORS)], styles[i % len(styles)], max(1.0, 2.6 - 0.35 * i)
 
 
-def save(fig: Figure, path: str | Path, *, tight_layout: bool = False) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` (creating the folder), close it, return the path.
+def save(fig: Figure, path: str | Path, *, tight_layout: bool = False, dpi: int = DPI) -> Path:
+    """Write ``fig`` as a PNG at ``dpi`` (creating the folder), close it, return the path.
 
     ``tight_layout``: lay the figure out with ``tight_layout`` and write it as it is; else it
     is cropped to its contents (which costs one more full draw).
@@ -107,7 +112,7 @@ def save(fig: Figure, path: str | Path, *, tight_layout: bool = False) -> Path:
         # whole figure once more (without rendering) before it writes it: drop it, the
         # layout is done (the same pixels, about a quarter less time per figure).
         fig.set_layout_engine(None)
-    fig.savefig(p, dpi=DPI, bbox_inches=None if tight_layout else "tight")
+    fig.savefig(p, dpi=dpi, bbox_inches=None if tight_layout else "tight")
     plt.close(fig)
     return p
 
@@ -644,3 +649,124 @@ def figure_lines(
                          logy=logy, markers=markers, invert_x=invert_x, hlines=hlines,
                          ylim=ylim))
     return save(fig, path, tight_layout=True)
+
+
+# -- the calibration and slip figures ----------------------------------------------------------
+
+def _points(ax: Axes, x: np.ndarray, y: np.ndarray, used: np.ndarray,
+            unused_label: str | None = None, used_label: str | None = None) -> None:
+    """The samples a fit did not use in grey, the used ones in colour."""
+    ax.plot(x[~used], y[~used], ".", ms=2, color="0.7", label=unused_label)
+    ax.plot(x[used], y[used], ".", ms=3, label=used_label)
+
+
+def _fit_panel(ax: Axes, x: np.ndarray, y: np.ndarray, used: np.ndarray, unused_label: str,
+               lines: list[tuple[float, str, str]], xlabel: str, ylabel: str) -> None:
+    """``y`` against its regressor ``x``, with the lines ``(slope, style, label)`` through 0."""
+    _points(ax, x, y, used, unused_label, "steady turns")
+    span = np.array([x.min(initial=0.0), x.max(initial=0.0)])
+    for slope, style, label in lines:
+        ax.plot(span, slope * span, style, lw=1, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+
+
+def _residual_panel(ax: Axes, t: np.ndarray, res: np.ndarray, used: np.ndarray, ylabel: str,
+                    title: str) -> None:
+    """A fit's residual over time [s]."""
+    _points(ax, t, res, used)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+
+
+def figure_identification(path: str | Path, result: Identification, title: str = "") -> Path:
+    """``ssmr identify``'s residual figure: each fit (chi, and x_ICR with a ground truth)
+    against its regressor, and its residual over time.
+    """
+    rows = 2 if result.x_icr is not None else 1
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False)
+    u = result.used
+    k = 1.0 / result.chi
+    _fit_panel(
+        axes[0][0], result.turn_rate, result.yaw_rate, u, "not used (transient, straight)",
+        [(k, "k-", f"w = (v_R - v_L) / ({result.chi:.3f} S)"),
+         (1.0, "k:", "chi = 1 (geometric track)")],
+        "(v_R - v_L) / S [rad/s]", "IMU yaw rate [rad/s]",
+    )
+    _residual_panel(
+        axes[0][1], result.t, result.yaw_rate - k * result.turn_rate, u,
+        "yaw-rate residual [rad/s]",
+        f"chi fit: rms {result.residual_rms['yaw_rate']:.3g} rad/s on {result.samples['chi']} "
+        "samples",
+    )
+    if rows == 2 and result.x_icr is not None:
+        g = result.gt_used
+        _fit_panel(
+            axes[1][0], result.gt_yaw_rate, result.gt_v_y, g, "not used",
+            [(-result.x_icr, "k-", f"v_y = -{result.x_icr * 1000:.2f} mm x w")],
+            "ground-truth yaw rate [rad/s]", "body lateral velocity v_y [m/s]",
+        )
+        _residual_panel(
+            axes[1][1], result.gt_t, result.gt_v_y + result.x_icr * result.gt_yaw_rate, g,
+            "lateral-velocity residual [m/s]",
+            f"x_icr fit: rms {result.residual_rms['lateral_velocity']:.3g} m/s "
+            f"on {result.samples['x_icr']} samples",
+        )
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save(fig, path, tight_layout=True, dpi=110)
+
+
+def figure_slip(path: str | Path, report: Mapping[str, Any]) -> Path:
+    """``ssmr sim slip``: chi and x_ICR against the commanded curvature, one line per speed,
+    for both centre-of-mass offsets (``report`` is that command's JSON).
+    """
+    fig, (ax_chi, ax_x) = plt.subplots(1, 2, figsize=(10.5, 4.0))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for si, sweep in enumerate(report["sweeps"]):
+        com = sweep["com_offset_x"]
+        style = "-" if si == 0 else "--"
+        turns = sweep["turns"]
+        speeds = sorted({t["v_cmd"] for t in turns if t["v_cmd"] > 0})
+        for ci, v in enumerate(speeds):
+            rows = sorted((t["w_cmd"] / t["v_cmd"], t["chi"], t["x_icr"]) for t in turns
+                          if t["v_cmd"] == v and t["chi"] is not None)
+            k = [r[0] for r in rows]
+            label = f"v = {v:g} m/s" if si == 0 else None
+            if si == 0:
+                ax_chi.plot(k, [r[1] for r in rows], style, marker="o", color=colors[ci],
+                            label=label)
+            ax_x.plot(k, [1e3 * r[2] for r in rows], style, marker="o", color=colors[ci],
+                      label=label)
+        spins = [t for t in turns if t["v_cmd"] == 0 and t["chi"] is not None]
+        for t in spins:
+            if si == 0:
+                ax_chi.axhline(t["chi"], color="grey", lw=0.8, ls=":")
+                ax_chi.annotate(f"on the spot, w = {t['w_cmd']:g} rad/s", (0.98, t["chi"]),
+                                xycoords=("axes fraction", "data"), fontsize=7, color="grey",
+                                va="bottom", ha="right")
+        ax_x.annotate(f"COM {1e3 * com:+.0f} mm" + (" (dashed)" if si else " (solid)"),
+                      (0.98, 0.56 if si == 0 else 0.40), xycoords="axes fraction", fontsize=8,
+                      ha="right", va="center")
+    ks = sorted({t["w_cmd"] / t["v_cmd"] for s in report["sweeps"] for t in s["turns"]
+                 if t["v_cmd"] > 0})
+    for ax in (ax_chi, ax_x):
+        ax.set_xscale("log")
+        ax.set_xticks(ks, [f"{k:g}" for k in ks])
+        ax.minorticks_off()
+        ax.set_xlabel("commanded curvature w/v [1/m]")
+        ax.grid(True, which="both", alpha=0.3)
+    ax_chi.set_ylabel("chi = (v_R - v_L) / (w S) [-]")
+    ax_chi.set_title("effective track factor (emergent)")
+    ax_x.set_ylabel("x_ICR = -v_y / w [mm]")
+    ax_x.set_title("ICR offset from base_footprint (emergent)")
+    ax_x.axhline(0.0, color="k", lw=0.6)
+    ax_chi.legend(fontsize=8, loc="lower left")
+    p = report["params"]
+    fig.suptitle(f"MuJoCo TurtleBot3-SSMR: mu_lat {p['mu_lateral']:g}, mu_long "
+                 f"{p['mu_longitudinal']:g}, torsional {p['torsional']:g} m, "
+                 f"L/S = {p['wheelbase']:g}/{p['track']:g}", fontsize=10)
+    return save(fig, path, tight_layout=True, dpi=110)

@@ -21,316 +21,19 @@ import sys
 import tempfile
 from typing import Any
 
-import numpy as np
-
 from ssmr_control.cli.common import add_node_options
+from ssmr_control.control.config import POSE_SOURCES
 from ssmr_control.evaluation.identify import (
     DEFAULT_WHEEL_RADIUS,
     DEFAULT_WHEEL_SEPARATION,
     Identification,
     IdentifyError,
-    IdentifyOptions,
-    identify,
-    wheel_speeds_from_joints,
 )
 
-__all__ = [
-    "register",
-    "identify_bag",
-    "params_yaml",
-    "plot_identification",
-    "BagData",
-    "load_bag_data",
-]
+__all__ = ["register"]
 
 
 # -- identify -----------------------------------------------------------------------------
-
-
-class BagData:
-    """The time series ``identify`` needs, read from a bag (times [s] from a common origin)."""
-
-    def __init__(self) -> None:
-        self.t_wheels = np.zeros(0)
-        self.v_left = np.zeros(0)
-        self.v_right = np.zeros(0)
-        self.t_imu = np.zeros(0)
-        self.yaw_rate = np.zeros(0)
-        self.poses: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.notes: list[str] = []
-        self.topics: dict[str, str] = {}
-
-
-def _velocity_from_positions(t: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """Joint velocities [rad/s] by central differences of the positions (``n x joints``)."""
-    return np.gradient(pos, t, axis=0) if t.size >= 2 else np.full_like(pos, np.nan)
-
-
-def load_bag_data(
-    bag_path: Path,
-    *,
-    joint_states: str = "/joint_states",
-    imu: str = "/imu",
-    ground_truth: str | None = None,
-    wheel_radius: float = DEFAULT_WHEEL_RADIUS,
-) -> BagData:
-    """Read wheel speeds, the IMU yaw rate and the ground-truth poses from a bag.
-
-    Raises:
-        IdentifyError: a topic is missing (all missing ones named at once), has no messages,
-            or its joints are not recognisable.
-        BagError: the bag cannot be read.
-    """
-    from ssmr_control.io.bag import (
-        IMU,
-        JOINT_STATE,
-        ODOMETRY,
-        POSE_STAMPED,
-        Bag,
-        BagError,
-        ImuSeries,
-        JointStateSeries,
-        OdomSeries,
-        PoseSeries,
-    )
-
-    out = BagData()
-    with Bag(bag_path) as bag:
-        bag.require_messages()
-        missing: list[str] = []
-        names: dict[str, str] = {}
-        wanted: list[tuple[str, str, tuple[str, ...], str, str]] = [
-            ("joint_states", joint_states, (JOINT_STATE,), "--joint-states", "wheel speeds"),
-            ("imu", imu, (IMU,), "--imu", "the yaw rate"),
-        ]
-        if ground_truth:
-            wanted.append(
-                (
-                    "ground_truth",
-                    ground_truth,
-                    (POSE_STAMPED, ODOMETRY),
-                    "--ground-truth",
-                    "the ground-truth poses for x_icr",
-                )
-            )
-        for key, name, types, flag, why in wanted:
-            try:
-                names[key] = bag.resolve(name, types, what=f"{key} topic")
-            except BagError as exc:
-                text = str(exc).split(": ", 1)[1]
-                text = text.split("; it has:")[0]
-                missing.append(f"{text} ({' or '.join(types)}, for {why}; set {flag})")
-        if missing:
-            raise IdentifyError(
-                f"{bag_path}: " + "; ".join(missing) + f"; the bag has: {bag.topics_text()}"
-            )
-        for key, name in names.items():
-            if bag.topics[name].count == 0:
-                raise IdentifyError(f"{bag_path}: {key} topic {name} has no messages")
-        raw = bag.read_raw(names.values())
-        series = {key: bag.decode(name, *raw[name]) for key, name in names.items()}
-        out.topics = {key: f"{name} [{bag.topics[name].msgtype}]" for key, name in names.items()}
-        if not ground_truth:
-            hint = [
-                n
-                for n, i in bag.topics.items()
-                if i.msgtype == POSE_STAMPED or "ground_truth" in n
-            ]
-            if hint:
-                out.notes.append(
-                    f"the bag has {', '.join(hint)}: pass --ground-truth {hint[0]} to identify "
-                    "x_icr"
-                )
-    source = "header" if all(s.has_stamps for s in series.values()) else "receive"
-    if source == "receive":
-        out.notes.append("some topics carry no header stamps: receive times used for all")
-    times = {k: s.times_ns(source) for k, s in series.items()}
-    t0 = min(int(v[0]) for v in times.values() if v.size)
-    sec = {k: (v - t0).astype(float) * 1e-9 for k, v in times.items()}
-    js, imu_s, gt_s = series["joint_states"], series["imu"], series.get("ground_truth")
-    assert isinstance(js, JointStateSeries) and isinstance(imu_s, ImuSeries)
-    vel = js.velocity
-    if vel.size == 0 or not np.isfinite(vel).any():
-        vel = _velocity_from_positions(sec["joint_states"], js.position)
-        out.notes.append(
-            "joint_states carries no velocities: wheel speeds from differentiated positions"
-        )
-    vl, vr = wheel_speeds_from_joints(js.names, vel, wheel_radius)
-    ok = np.isfinite(vl) & np.isfinite(vr)
-    out.t_wheels, out.v_left, out.v_right = sec["joint_states"][ok], vl[ok], vr[ok]
-    out.t_imu, out.yaw_rate = sec["imu"], np.asarray(imu_s.wz, float)
-    if gt_s is not None:
-        assert isinstance(gt_s, (PoseSeries, OdomSeries))
-        x, y, yaw = (np.asarray(a, float) for a in (gt_s.x, gt_s.y, gt_s.yaw))
-        out.poses = (sec["ground_truth"], x, y, yaw)
-    return out
-
-
-def identify_bag(
-    data: BagData,
-    bag_path: Path,
-    *,
-    wheel_separation: float = DEFAULT_WHEEL_SEPARATION,
-    options: IdentifyOptions | None = None,
-) -> Identification:
-    """:func:`~ssmr_control.evaluation.identify.identify` on the data :func:`load_bag_data`
-    read from ``bag_path`` (named in the errors); the loader's notes are prepended to the
-    result's.
-    """
-    try:
-        result = identify(
-            data.t_wheels,
-            data.v_left,
-            data.v_right,
-            data.t_imu,
-            data.yaw_rate,
-            data.poses,
-            wheel_separation=wheel_separation,
-            options=options,
-        )
-    except IdentifyError as exc:
-        raise IdentifyError(f"{bag_path}: {exc}") from None
-    result.notes[:0] = data.notes
-    return result
-
-
-#: ``--pose-source`` choices: the pose the controller will run on.
-POSE_SOURCES = ("odom", "ground-truth")
-
-
-def params_yaml(
-    result: Identification,
-    *,
-    wheel_separation: float,
-    source: str = "",
-    pose_source: str = "odom",
-) -> str:
-    """The controller parameters the estimates imply, in the ``ros__parameters`` convention of
-    ``config/ssmr_params.yaml`` (doubles with a decimal point).
-
-    ``x_icr`` depends on the controller's pose source: turtlebot3_node-style ``odom``
-    integrates the wheel travel along the IMU heading, so the point it reports is the ICR
-    point itself and moves like a unicycle (``x_icr`` 0.0); a ``ground-truth`` pose tracks the
-    reference point, whose offset is the identified ``x_icr``.
-
-    Raises:
-        IdentifyError: ``pose_source`` is ``ground-truth`` but x_ICR was not identified.
-    """
-    if pose_source not in POSE_SOURCES:
-        raise IdentifyError(f"pose source {pose_source!r}: use one of {', '.join(POSE_SOURCES)}")
-    if pose_source == "ground-truth" and result.x_icr is None:
-        raise IdentifyError(
-            "the parameters for a ground-truth pose source need x_icr, which is unobservable "
-            "without --ground-truth"
-        )
-    lines = [
-        "# Controller parameters identified by `ssmr identify`"
-        + (f" from {source}" if source else "")
-        + f", for the controller on the {pose_source} pose.",
-        "#   ssmr node controller --ros-args --params-file THIS_FILE",
-        (
-            f"# chi {result.chi:.4f}, 95 % [{result.chi_ci95[0]:.4f}, {result.chi_ci95[1]:.4f}]"
-            f" ({result.samples['chi']} samples); c is half the wheel separation "
-            f"{wheel_separation:g} m."
-        ),
-    ]
-    if result.x_icr is not None and result.x_icr_ci95 is not None:
-        lines.append(
-            f"# identified x_icr of the ground-truth point {result.x_icr:.5f} m, 95 % "
-            f"[{result.x_icr_ci95[0]:.5f}, {result.x_icr_ci95[1]:.5f}] m (eq. 2's sign)."
-        )
-    else:
-        lines.append("# x_icr of the reference point: unobservable without a ground-truth pose.")
-    if pose_source == "odom":
-        lines.append(
-            "# On wheel odometry integrated along the IMU heading (turtlebot3_node) the tracked"
-        )
-        lines.append("# point is the ICR point: x_icr 0.0.")
-    x_icr = result.x_icr if pose_source == "ground-truth" and result.x_icr is not None else 0.0
-    lines += [
-        "controller:",
-        "  ros__parameters:",
-        "    # effective-track multiplier: w = (v_R - v_L) / (chi * 2c) [-]",
-        f"    chi: {result.chi:.6f}",
-        "    # half the track width, eq. 20 [m]",
-        f"    c: {0.5 * wheel_separation:.6f}",
-        "    # ICR offset from the pose's tracked point along the body x axis, eq. 2 [m]",
-        f"    x_icr: {x_icr:.6f}",
-    ]
-    return "\n".join(lines) + "\n"
-
-
-def _points(ax: Any, x: np.ndarray, y: np.ndarray, used: np.ndarray,
-            unused_label: str | None = None, used_label: str | None = None) -> None:
-    """The samples a fit did not use in grey, the used ones in colour."""
-    ax.plot(x[~used], y[~used], ".", ms=2, color="0.7", label=unused_label)
-    ax.plot(x[used], y[used], ".", ms=3, label=used_label)
-
-
-def _fit_panel(ax: Any, x: np.ndarray, y: np.ndarray, used: np.ndarray, unused_label: str,
-               lines: list[tuple[float, str, str]], xlabel: str, ylabel: str) -> None:
-    """``y`` against its regressor ``x``, with the lines ``(slope, style, label)`` through 0."""
-    _points(ax, x, y, used, unused_label, "steady turns")
-    span = np.array([x.min(initial=0.0), x.max(initial=0.0)])
-    for slope, style, label in lines:
-        ax.plot(span, slope * span, style, lw=1, label=label)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.legend(fontsize=8)
-
-
-def _residual_panel(ax: Any, t: np.ndarray, res: np.ndarray, used: np.ndarray, ylabel: str,
-                    title: str) -> None:
-    """A fit's residual over time [s]."""
-    _points(ax, t, res, used)
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
-
-
-def plot_identification(path: Path, result: Identification, title: str = "") -> None:
-    """The residual figure: each fit against its regressor, and its residual over time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = 2 if result.x_icr is not None else 1
-    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False)
-    u = result.used
-    k = 1.0 / result.chi
-    _fit_panel(
-        axes[0][0], result.turn_rate, result.yaw_rate, u, "not used (transient, straight)",
-        [(k, "k-", f"w = (v_R - v_L) / ({result.chi:.3f} S)"),
-         (1.0, "k:", "chi = 1 (geometric track)")],
-        "(v_R - v_L) / S [rad/s]", "IMU yaw rate [rad/s]",
-    )
-    _residual_panel(
-        axes[0][1], result.t, result.yaw_rate - k * result.turn_rate, u,
-        "yaw-rate residual [rad/s]",
-        f"chi fit: rms {result.residual_rms['yaw_rate']:.3g} rad/s on {result.samples['chi']} "
-        "samples",
-    )
-    if rows == 2 and result.x_icr is not None:
-        g = result.gt_used
-        _fit_panel(
-            axes[1][0], result.gt_yaw_rate, result.gt_v_y, g, "not used",
-            [(-result.x_icr, "k-", f"v_y = -{result.x_icr * 1000:.2f} mm x w")],
-            "ground-truth yaw rate [rad/s]", "body lateral velocity v_y [m/s]",
-        )
-        _residual_panel(
-            axes[1][1], result.gt_t, result.gt_v_y + result.x_icr * result.gt_yaw_rate, g,
-            "lateral-velocity residual [m/s]",
-            f"x_icr fit: rms {result.residual_rms['lateral_velocity']:.3g} m/s "
-            f"on {result.samples['x_icr']} samples",
-        )
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _summary(result: Identification, bag: Path) -> str:
@@ -379,7 +82,10 @@ def _positive(name: str, value: float) -> float:
 def identify_cmd(args: argparse.Namespace) -> int:
     """``ssmr identify``: see the module docstring."""
     from ssmr_control.cli.main import CliError
+    from ssmr_control.control.config import identified_params_yaml
     from ssmr_control.io.bag import BagError
+    from ssmr_control.io.bag_identify import identify_bag, load_bag_data
+    from ssmr_control.plotting import figure_identification
     from ssmr_control.sim.runs import to_json
 
     _positive("--wheel-radius", args.wheel_radius)
@@ -389,28 +95,19 @@ def identify_cmd(args: argparse.Namespace) -> int:
             "--pose-source ground-truth writes the identified x_icr, which needs --ground-truth"
         )
     try:
-        data = load_bag_data(
-            args.bag,
-            joint_states=args.joint_states,
-            imu=args.imu,
-            ground_truth=args.ground_truth or None,
-            wheel_radius=args.wheel_radius,
-        )
+        data = load_bag_data(args.bag, joint_states=args.joint_states, imu=args.imu,
+                             ground_truth=args.ground_truth or None,
+                             wheel_radius=args.wheel_radius)
         result = identify_bag(data, args.bag, wheel_separation=args.wheel_separation)
     except (IdentifyError, BagError) as exc:
         raise CliError(str(exc)) from None
     if args.params_out is not None:
         args.params_out.parent.mkdir(parents=True, exist_ok=True)
-        args.params_out.write_text(
-            params_yaml(
-                result,
-                wheel_separation=args.wheel_separation,
-                source=str(args.bag),
-                pose_source=args.pose_source,
-            )
-        )
+        args.params_out.write_text(identified_params_yaml(
+            result, wheel_separation=args.wheel_separation, source=str(args.bag),
+            pose_source=args.pose_source))
     if args.plot is not None:
-        plot_identification(args.plot, result, title=str(args.bag))
+        figure_identification(args.plot, result, title=str(args.bag))
     for note in result.notes:
         print(f"ssmr identify: note: {note}", file=sys.stderr)
     if args.json:

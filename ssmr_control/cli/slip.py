@@ -17,9 +17,9 @@ import argparse
 import json
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-__all__ = ["register", "slip_figure", "slip_report"]
+__all__ = ["register"]
 
 
 def _sim_group(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
@@ -66,93 +66,6 @@ def _defaults() -> Any:
     return MujocoParams()
 
 
-def slip_report(com_offset_x: float, *, mu_lateral: float, mu_longitudinal: float,
-                torsional: float, timestep: float, speeds: Sequence[float],
-                curvatures: Sequence[float], progress: bool = False) -> dict[str, Any]:
-    """Both sweeps (``com_offset_x`` and its mirror) as the JSON of ``ssmr sim slip``."""
-    from ssmr_control.sim.mujoco_plant import MujocoParams
-    from ssmr_control.sim.slip import slip_sweep
-
-    sweeps = {}
-    for com in (com_offset_x, -com_offset_x) if com_offset_x else (0.0,):
-        params = MujocoParams(com_offset_x=com, mu_lateral=mu_lateral,
-                              mu_longitudinal=mu_longitudinal, torsional=torsional,
-                              timestep=timestep)
-        sweeps[com] = [t.as_dict() for t in slip_sweep(params, speeds=speeds,
-                                                       curvatures=curvatures, progress=progress)]
-    out: dict[str, Any] = {
-        "params": {"mu_lateral": mu_lateral, "mu_longitudinal": mu_longitudinal,
-                   "torsional": torsional, "timestep": timestep,
-                   "wheelbase": 0.11, "track": 0.287, "wheel_radius": 0.033},
-        "sweeps": [{"com_offset_x": com, "turns": turns} for com, turns in sweeps.items()],
-    }
-    for s in out["sweeps"]:
-        chis = [t["chi"] for t in s["turns"] if t["chi"] is not None]
-        xs = [t["x_icr"] for t in s["turns"] if t["x_icr"] is not None]
-        s["chi_range"] = [min(chis), max(chis)] if chis else None
-        s["x_icr_range"] = [min(xs), max(xs)] if xs else None
-    return out
-
-
-def slip_figure(report: dict[str, Any], path: Path) -> Path:
-    """Chi and x_ICR against commanded curvature, one line per speed, both COM offsets."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_chi, ax_x) = plt.subplots(1, 2, figsize=(10.5, 4.0))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for si, sweep in enumerate(report["sweeps"]):
-        com = sweep["com_offset_x"]
-        style = "-" if si == 0 else "--"
-        turns = sweep["turns"]
-        speeds = sorted({t["v_cmd"] for t in turns if t["v_cmd"] > 0})
-        for ci, v in enumerate(speeds):
-            rows = sorted((t["w_cmd"] / t["v_cmd"], t["chi"], t["x_icr"]) for t in turns
-                          if t["v_cmd"] == v and t["chi"] is not None)
-            k = [r[0] for r in rows]
-            label = f"v = {v:g} m/s" if si == 0 else None
-            if si == 0:
-                ax_chi.plot(k, [r[1] for r in rows], style, marker="o", color=colors[ci],
-                            label=label)
-            ax_x.plot(k, [1e3 * r[2] for r in rows], style, marker="o", color=colors[ci],
-                      label=label)
-        spins = [t for t in turns if t["v_cmd"] == 0 and t["chi"] is not None]
-        for t in spins:
-            if si == 0:
-                ax_chi.axhline(t["chi"], color="grey", lw=0.8, ls=":")
-                ax_chi.annotate(f"on the spot, w = {t['w_cmd']:g} rad/s", (0.98, t["chi"]),
-                                xycoords=("axes fraction", "data"), fontsize=7, color="grey",
-                                va="bottom", ha="right")
-        ax_x.annotate(f"COM {1e3 * com:+.0f} mm" + (" (dashed)" if si else " (solid)"),
-                      (0.98, 0.56 if si == 0 else 0.40), xycoords="axes fraction", fontsize=8,
-                      ha="right", va="center")
-    ks = sorted({t["w_cmd"] / t["v_cmd"] for s in report["sweeps"] for t in s["turns"]
-                 if t["v_cmd"] > 0})
-    for ax in (ax_chi, ax_x):
-        ax.set_xscale("log")
-        ax.set_xticks(ks, [f"{k:g}" for k in ks])
-        ax.minorticks_off()
-        ax.set_xlabel("commanded curvature w/v [1/m]")
-        ax.grid(True, which="both", alpha=0.3)
-    ax_chi.set_ylabel("chi = (v_R - v_L) / (w S) [-]")
-    ax_chi.set_title("effective track factor (emergent)")
-    ax_x.set_ylabel("x_ICR = -v_y / w [mm]")
-    ax_x.set_title("ICR offset from base_footprint (emergent)")
-    ax_x.axhline(0.0, color="k", lw=0.6)
-    ax_chi.legend(fontsize=8, loc="lower left")
-    p = report["params"]
-    fig.suptitle(f"MuJoCo TurtleBot3-SSMR: mu_lat {p['mu_lateral']:g}, mu_long "
-                 f"{p['mu_longitudinal']:g}, torsional {p['torsional']:g} m, "
-                 f"L/S = {p['wheelbase']:g}/{p['track']:g}", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
 def cmd_slip(args: argparse.Namespace) -> int:
     from ssmr_control.cli.main import CliError
 
@@ -161,6 +74,7 @@ def cmd_slip(args: argparse.Namespace) -> int:
     except ImportError:
         raise CliError("ssmr sim slip needs MuJoCo: pip install mujoco") from None
     from ssmr_control.sim.mujoco_plant import MujocoPlantError
+    from ssmr_control.sim.slip import slip_report
 
     try:
         report = slip_report(args.com_offset_x, mu_lateral=args.mu_lateral,
@@ -170,7 +84,9 @@ def cmd_slip(args: argparse.Namespace) -> int:
     except MujocoPlantError as exc:
         raise CliError(str(exc)) from None
     if args.plot is not None:
-        report["plot"] = str(slip_figure(report, args.plot))
+        from ssmr_control.plotting import figure_slip
+
+        report["plot"] = str(figure_slip(args.plot, report))
     if args.json:
         print(json.dumps(report, allow_nan=False))
         return 0

@@ -20,7 +20,8 @@ from typing import Any, Iterable, Sequence
 
 from ssmr_control.sim.mujoco_plant import TRACK, MujocoParams, MujocoPlant
 
-__all__ = ["SteadyTurn", "steady_turn", "slip_sweep", "SWEEP_SPEEDS", "SWEEP_CURVATURES"]
+__all__ = ["SteadyTurn", "steady_turn", "slip_sweep", "slip_report", "SWEEP_SPEEDS",
+           "SWEEP_CURVATURES"]
 
 #: Default sweep: body speeds [m/s] and path curvatures w / v [1/m].
 SWEEP_SPEEDS = (0.03, 0.06, 0.1)
@@ -127,3 +128,30 @@ def slip_sweep(
 
         it = tqdm(cmds, desc="steady turns", unit="turn", leave=False)
     return [steady_turn(v, w, settle=settle, window=window, plant=plant) for v, w in it]
+
+
+def slip_report(com_offset_x: float, *, mu_lateral: float, mu_longitudinal: float,
+                torsional: float, timestep: float, speeds: Sequence[float],
+                curvatures: Sequence[float], progress: bool = False) -> dict[str, Any]:
+    """Both sweeps (``com_offset_x`` and its mirror) as the JSON of ``ssmr sim slip``, with
+    the ranges of chi and x_ICR over each sweep's turns.
+    """
+    sweeps = {}
+    for com in (com_offset_x, -com_offset_x) if com_offset_x else (0.0,):
+        params = MujocoParams(com_offset_x=com, mu_lateral=mu_lateral,
+                              mu_longitudinal=mu_longitudinal, torsional=torsional,
+                              timestep=timestep)
+        sweeps[com] = [t.as_dict() for t in slip_sweep(params, speeds=speeds,
+                                                       curvatures=curvatures, progress=progress)]
+    out: dict[str, Any] = {
+        "params": {"mu_lateral": mu_lateral, "mu_longitudinal": mu_longitudinal,
+                   "torsional": torsional, "timestep": timestep,
+                   "wheelbase": 0.11, "track": TRACK, "wheel_radius": 0.033},
+        "sweeps": [{"com_offset_x": com, "turns": turns} for com, turns in sweeps.items()],
+    }
+    for s in out["sweeps"]:
+        chis = [t["chi"] for t in s["turns"] if t["chi"] is not None]
+        xs = [t["x_icr"] for t in s["turns"] if t["x_icr"] is not None]
+        s["chi_range"] = [min(chis), max(chis)] if chis else None
+        s["x_icr_range"] = [min(xs), max(xs)] if xs else None
+    return out
