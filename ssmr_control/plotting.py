@@ -98,21 +98,23 @@ def _series_style(i: int) -> tuple[str, str, float]:
     return COLORS[i % len(COLORS)], styles[i % len(styles)], max(1.0, 2.6 - 0.35 * i)
 
 
-def save(fig: Figure, path: str | Path, *, tight_layout: bool = False, dpi: int = DPI) -> Path:
+def save(fig: Figure, path: str | Path, *,
+         tight_layout: bool | tuple[float, float, float, float] = False, dpi: int = DPI) -> Path:
     """Write ``fig`` as a PNG at ``dpi`` (creating the folder), close it, return the path.
 
-    ``tight_layout``: lay the figure out with ``tight_layout`` and write it as it is; else it
-    is cropped to its contents (which costs one more full draw).
+    ``tight_layout``: lay the figure out with ``tight_layout`` (inside this ``(left, bottom,
+    right, top)`` rectangle of the figure, if one is given) and write it as it is; else it is
+    cropped to its contents (which costs one more full draw).
     """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    if tight_layout:
-        fig.tight_layout()
+    if tight_layout is not False:
+        fig.tight_layout(rect=None if tight_layout is True else tight_layout)
         # tight_layout leaves a placeholder layout engine behind, and savefig then draws the
         # whole figure once more (without rendering) before it writes it: drop it, the
         # layout is done (the same pixels, about a quarter less time per figure).
         fig.set_layout_engine(None)
-    fig.savefig(p, dpi=dpi, bbox_inches=None if tight_layout else "tight")
+    fig.savefig(p, dpi=dpi, bbox_inches="tight" if tight_layout is False else None)
     plt.close(fig)
     return p
 

@@ -83,11 +83,9 @@ def pareto_figure(summary: dict[str, dict[str, dict[str, Any]]], path: str | Pat
     ``summary`` is :func:`~ssmr_control.bench.controllers.summarise`'s result, which the JSON
     keeps as ``summary``: the figure can be drawn again from the JSON alone.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     from matplotlib.lines import Line2D
-    import matplotlib.pyplot as plt
+
+    from ssmr_control.plotting import plt, save
 
     points = pareto_points(summary)
     plants = list(points)
@@ -119,21 +117,14 @@ def pareto_figure(summary: dict[str, dict[str, dict[str, Any]]], path: str | Pat
                frameon=False)
     fig.suptitle("Time against the physical limit vs smoothness (lower left is better; "
                  "n/N: cells completed)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save(fig, path, tight_layout=(0, 0.07, 1, 0.95), dpi=110)
 
 
 def write_figures(
     result: dict[str, Any], out_dir: str | Path, prefix: str = "controllers"
 ) -> dict[str, str]:
     """The Pareto figure and one XY-overlay figure per plant; returns ``{name: file name}``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ssmr_control.plotting import plt, save
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -152,26 +143,13 @@ def write_figures(
                 if not cs or "path" not in cs[0]:
                     continue
                 c = cs[0]
-                ax.plot(
-                    c["path"]["x"],
-                    c["path"]["y"],
-                    color=_COLOURS.get(law, "k"),
-                    lw=1.0,
-                    ls="-" if c["completed"] else "--",
-                    label=law,
-                )
+                ax.plot(c["path"]["x"], c["path"]["y"], color=_COLOURS.get(law, "k"), lw=1.0,
+                        ls="-" if c["completed"] else "--", label=law)
             wp = np.asarray(sc["waypoints"], float)
             ax.plot(wp[:, 0], wp[:, 1], "k.", ms=5)
             for x, y, th in wp:
-                ax.arrow(
-                    x,
-                    y,
-                    0.12 * math.cos(th),
-                    0.12 * math.sin(th),
-                    head_width=0.04,
-                    color="k",
-                    lw=0.6,
-                )
+                ax.arrow(x, y, 0.12 * math.cos(th), 0.12 * math.sin(th), head_width=0.04,
+                         color="k", lw=0.6)
             s0 = sc["start"]
             ax.plot([s0[0]], [s0[1]], "kx", ms=6)
             ax.set_title(sc["name"], fontsize=8)
@@ -183,14 +161,10 @@ def write_figures(
         fig.legend(handles, labels, loc="lower center", ncol=len(result["laws"]), fontsize=8)
         seed = f", noise seed {result.get('seed', 0)}" if plant in result.get(
             "noisy_plants", ()) else ""
-        fig.suptitle(
-            f"XY paths of the COG per law, plant {plant}{seed} (dashed: did not complete)",
-            fontsize=10,
-        )
-        fig.tight_layout(rect=(0, 0.04, 1, 0.97))
+        fig.suptitle(f"XY paths of the COG per law, plant {plant}{seed} (dashed: did not "
+                     "complete)", fontsize=10)
         name = f"{prefix}_xy_{plant}.png"
-        fig.savefig(out / name, dpi=90)
-        plt.close(fig)
+        save(fig, out / name, tight_layout=(0, 0.04, 1, 0.97), dpi=90)
         files[f"xy_{plant}"] = name
     return files
 

@@ -10,13 +10,11 @@ __all__ = ["plot_latency_cdf"]
 
 def plot_latency_cdf(path: Path, series: Mapping[str, Sequence[float]], title: str) -> None:
     """Empirical CDF of each latency series (given in seconds), in ms, log x axis."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.6), constrained_layout=True)
+    from ssmr_control.plotting import plt, save
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for label, lat in series.items():
         if not lat:
             continue
@@ -30,6 +28,4 @@ def plot_latency_cdf(path: Path, series: Mapping[str, Sequence[float]], title: s
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(title, fontsize=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, tight_layout=True, dpi=120)

@@ -505,10 +505,7 @@ def write_outputs(
     """The parameter YAML of each tuned law, the JSON, and the report with its figures."""
     import json
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ssmr_control.plotting import plt, save
 
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -546,20 +543,16 @@ def write_outputs(
         ax[0].set_xlabel("t_end/t*, Table 1 gains")
         ax[0].set_ylabel("t_end/t*, tuned gains")
         ax[0].set_title(f"{law}: held-out poses (below the diagonal: tuned faster)", fontsize=9)
-        sc = ax[1].scatter(
-            test[:, 0], test[:, 1], c=t / d, cmap="coolwarm", vmin=0.5, vmax=1.5, s=18
-        )
-        ax[1].quiver(
-            test[:, 0], test[:, 1], np.cos(test[:, 2]), np.sin(test[:, 2]), scale=25, width=0.003
-        )
+        sc = ax[1].scatter(test[:, 0], test[:, 1], c=t / d, cmap="coolwarm", vmin=0.5, vmax=1.5,
+                           s=18)
+        ax[1].quiver(test[:, 0], test[:, 1], np.cos(test[:, 2]), np.sin(test[:, 2]), scale=25,
+                     width=0.003)
         ax[1].plot(0, 0, "k+", ms=10)
         ax[1].set_aspect("equal")
         ax[1].set_title("held-out start poses, coloured by tuned / Table 1 time", fontsize=9)
         fig.colorbar(sc, ax=ax[1])
-        fig.tight_layout()
         name = f"tuning_{law}_held_out.png"
-        fig.savefig(out / "figures" / name, dpi=100)
-        plt.close(fig)
+        save(fig, out / "figures" / name, tight_layout=True, dpi=100)
         figs.append((law, name))
     md = _report(result, figs, command, machine)
     (out / "tuning.md").write_text(md)
