@@ -9,6 +9,7 @@ from ssmr_control.core import Pose
 from ssmr_control.core.metrics import (
     delay,
     drift_max,
+    fmt,
     gamma,
     max_wheel_speed,
     path_length,
@@ -65,3 +66,18 @@ def test_path_length_wheel_speed_and_saturation():
     assert max_wheel_speed(np.array([0.1, 0.0]), np.array([0.0, 1.0]), 0.1435) == pytest.approx(0.1435)
     v = np.array([0.2, 0.1, 0.0])
     assert saturated_fraction(v, np.zeros(3), 0.1435, 0.2) == pytest.approx(1 / 3)
+
+
+@pytest.mark.parametrize("missing", [None, math.nan, math.inf, -math.inf, np.float64("nan")])
+def test_fmt_writes_a_missing_or_non_finite_metric_as_the_placeholder(missing):
+    assert fmt(missing) == "-"
+    assert fmt(missing, ".2f", unit=" s", missing="never") == "never"
+
+
+def test_fmt_formats_numbers_with_the_spec_and_unit_and_other_values_with_str():
+    assert fmt(0.123456) == "0.1235"
+    assert fmt(np.float64(2.0) / 3.0, ".3f", unit=" m") == "0.667 m"
+    assert fmt(7, "d") == "7"
+    assert fmt(np.int64(12), ".1f") == "12.0"
+    assert fmt(True) == "True"          # a bool is not formatted as the number 1
+    assert fmt("ok", unit="!") == "ok!"

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ssmr_control.bench.controllers import summarise
+from ssmr_control.core.metrics import fmt
 
 __all__ = ["render_markdown", "write_figures", "pareto_points", "pareto_figure", "write_doc"]
 
@@ -34,12 +35,6 @@ _GROUP_TITLE = {
     "random": "seeded random missions",
     "reverse": "reversing legs and U-turns",
 }
-
-
-def _f(x: Any, fmt: str = ".2f") -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return format(x, fmt)
 
 
 def _cells(result: dict[str, Any], **match: Any) -> list[dict[str, Any]]:
@@ -210,22 +205,22 @@ def _verdict(result: dict[str, Any]) -> list[str]:
         hunt = [k for k, v in s.items() if v["hunting_max"] > 1]
         txt = (
             f"- **{plant}**: mppi completed {m['completed']}/{m['cells']} cells "
-            f"(mean t_end/t* {_f(m['t_ratio_mean'])}); "
+            f"(mean t_end/t* {fmt(m['t_ratio_mean'], '.2f')}); "
         )
         if "robust" in s:
             r = s["robust"]
             txt += (
-                f"robust {r['completed']}/{r['cells']} ({_f(r['t_ratio_mean'])}), "
+                f"robust {r['completed']}/{r['cells']} ({fmt(r['t_ratio_mean'], '.2f')}), "
                 f"paper {s['paper']['completed']}/{s['paper']['cells']} "
-                f"({_f(s['paper']['t_ratio_mean'])}). "
+                f"({fmt(s['paper']['t_ratio_mean'], '.2f')}). "
                 if "paper" in s
                 else ". "
             )
         if smooth is not None:
             txt += (
-                f"Smoothness: mppi's mean |dω/dt| is {_f(m['dw_dt_mean'])} rad/s², "
+                f"Smoothness: mppi's mean |dω/dt| is {fmt(m['dw_dt_mean'], '.2f')} rad/s², "
                 f"{m['dw_dt_mean'] / max(others[smooth]['dw_dt_mean'], 1e-9):.0f}x that of the "
-                f"smoothest law ({smooth}, {_f(others[smooth]['dw_dt_mean'], '.3f')}). "
+                f"smoothest law ({smooth}, {fmt(others[smooth]['dw_dt_mean'], '.3f')}). "
             )
         txt += (
             "Laws with more than one ω sign change within 0.1 m of a goal in some cell: "
@@ -251,11 +246,11 @@ def _verdict(result: dict[str, Any]) -> list[str]:
         budget = "within" if mp["step_p99_us"] <= 10_000.0 else "over"
         rate = result["control_rate_hz"]  # [Hz]
         lines.append(
-            f"- **Compute**: an mppi control step takes {_f(mp['step_p50_us'], '.0f')} µs "
-            f"of CPU at the median and {_f(mp['step_p99_us'], '.0f')} µs at the worst cell's "
+            f"- **Compute**: an mppi control step takes {fmt(mp['step_p50_us'], '.0f')} µs "
+            f"of CPU at the median and {fmt(mp['step_p99_us'], '.0f')} µs at the worst cell's "
             f"p99 ({result['plants'][0]} plant; wall-time p99 on this shared machine "
-            f"{_f(mp.get('step_wall_p99_us'), '.0f')} µs), "
-            f"against {_f(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the "
+            f"{fmt(mp.get('step_wall_p99_us'), '.0f')} µs), "
+            f"against {fmt(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the "
             f"closed-form laws: about {mp['step_p50_us'] / max(cheap_us, 1e-9):.0f}x; "
             f"the CPU p99 is {budget} the 10 ms budget "
             f"(the period at {rate:g} Hz is {1e3 / rate:g} ms)."
@@ -284,9 +279,9 @@ def _seeds_line(result: dict[str, Any]) -> str:
 def _cell_text(c: dict[str, Any]) -> str:
     if "error" in c:
         return "error"
-    txt = f"{_f(c['t_ratio'])}"
+    txt = f"{fmt(c['t_ratio'], '.2f')}"
     if not c["completed"]:
-        txt += f" ✗ {c['reached']}/{c['waypoints']}, Σ {_f(c['final_sigma'], '.2g')}"
+        txt += f" ✗ {c['reached']}/{c['waypoints']}, Σ {fmt(c['final_sigma'], '.2g')}"
     elif c["hunting"] > 1:
         txt += f" (h {c['hunting']})"
     return txt
@@ -373,16 +368,16 @@ def render_markdown(
             g = []
             for grp in ("table2", "paper", "random", "reverse"):
                 m, done, n = _group_mean(result, plant, law, grp)
-                g.append(f"{_f(m)} ({done}/{n})" if n else "-")
+                g.append(f"{fmt(m, '.2f')} ({done}/{n})" if n else "-")
             L.append(
-                f"| {law} | {s['completed']}/{s['cells']} | {_f(s['t_ratio_mean'])} | "
-                f"{_f(s['t_ratio_median'])} | {_f(s['t_ratio_max'])} | "
+                f"| {law} | {s['completed']}/{s['cells']} | {fmt(s['t_ratio_mean'], '.2f')} | "
+                f"{fmt(s['t_ratio_median'], '.2f')} | {fmt(s['t_ratio_max'], '.2f')} | "
                 + " | ".join(g)
-                + f" | {s['hunting_max']} | {_f(s['saturated_mean'])} | "
-                  f"{_f(s['dw_dt_mean'], '.3f')} | "
-                f"{_f(s['gamma_max'], '.3f')} | {_f(s['step_p50_us'], '.0f')} / "
-                f"{_f(s['step_p99_us'], '.0f')} | "
-                f"{_f(s.get('step_wall_p99_us'), '.0f')} |"
+                + f" | {s['hunting_max']} | {fmt(s['saturated_mean'], '.2f')} | "
+                  f"{fmt(s['dw_dt_mean'], '.3f')} | "
+                f"{fmt(s['gamma_max'], '.3f')} | {fmt(s['step_p50_us'], '.0f')} / "
+                f"{fmt(s['step_p99_us'], '.0f')} | "
+                f"{fmt(s.get('step_wall_p99_us'), '.0f')} |"
             )
         L.append("")
     if "pareto" in figures:

@@ -34,6 +34,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ssmr_control.core.metrics import fmt
 from ssmr_control.core.params import ControlParams
 from ssmr_control.sim.pool import map_jobs
 from ssmr_control.sim.runs import to_json
@@ -560,20 +561,14 @@ def write_outputs(
     return files
 
 
-def _f(x: Any, fmt: str = ".3f") -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return format(x, fmt)
-
-
 def _node_row(who: str, which: str, node: Sequence[dict[str, Any]]) -> tuple[str, list[float]]:
     """The Table 2 row of the node's cells (t/t*, ✗ where not completed) and its ratios."""
     nr = [c["t_ratio"] for c in node]
     cells = [
-        (_f(c["t_ratio"], ".2f") if c["completed"] else f"{_f(c['t_ratio'], '.2f')} ✗")
+        (fmt(c["t_ratio"], ".2f") if c["completed"] else f"{fmt(c['t_ratio'], '.2f')} ✗")
         for c in node
     ]
-    return f"| {who} | {which} | node | " + " | ".join(cells) + f" | {_f(max(nr), '.2f')} |", nr
+    return f"| {who} | {which} | node | " + " | ".join(cells) + f" | {fmt(max(nr), '.2f')} |", nr
 
 
 def _report(
@@ -629,8 +624,8 @@ def _report(
         ):
             d, t = r[key]["default"], r[key]["tuned"]
             L.append(
-                f"| {law} | {g} ({g0}) | {regime} | {_f(d['mean_ratio'])} | "
-                f"{_f(t['mean_ratio'])} | "
+                f"| {law} | {g} ({g0}) | {regime} | {fmt(d['mean_ratio'], '.3f')} | "
+                f"{fmt(t['mean_ratio'], '.3f')} | "
                 f"{100 * r[imp]:.1f} % | {100 * d['converged']:.0f} %, {d['max_hunting']} | "
                 f"{100 * t['converged']:.0f} %, {t['max_hunting']}, {t['violations']} | "
                 f"{t['feasible']} |"
@@ -658,10 +653,9 @@ def _report(
         for which in ("default", "tuned"):
             rat = r["table2"][which]["ratios"]
             conv = r["table2"][which]["conv"]
-            cells = [(_f(x, ".2f") if c else f"{_f(x, '.2f')} ✗") for x, c in zip(rat, conv)]
-            L.append(
-                f"| {law} | {which} | batch | " + " | ".join(cells) + f" | {_f(max(rat), '.2f')} |"
-            )
+            cells = [(fmt(x, ".2f") if c else f"{fmt(x, '.2f')} ✗") for x, c in zip(rat, conv)]
+            L.append(f"| {law} | {which} | batch | " + " | ".join(cells)
+                     + f" | {fmt(max(rat), '.2f')} |")
             node = r["table2_node"][which]
             row, nr = _node_row(law, which, node)
             L.append(row)
@@ -683,7 +677,7 @@ def _report(
     L += [
         "",
         "Best per case: "
-        + "; ".join(f"case {i + 1}: {_f(best_case[i], '.2f')} ({best_who[i]})" for i in range(5))
+        + "; ".join(f"case {i + 1}: {fmt(best_case[i], '.2f')} ({best_who[i]})" for i in range(5))
         + f". Target t_end/t* <= 1.2 in every case: "
           f"{'met' if max(best_case) <= 1.2 else 'not met'}.",
         "",
@@ -704,7 +698,7 @@ def _report(
         for row in m["grid"]:
             L.append(
                 f"| {row['temperature']:g} | {row['noise_scale']:g} | {row['k_rho']:g} | "
-                f"{_f(row['mean_ratio'])} | "
+                f"{fmt(row['mean_ratio'], '.3f')} | "
                 f"{100 * row['converged']:.0f} % | {row['max_hunting']} | {row['feasible']} |"
             )
         L += [
@@ -724,7 +718,7 @@ def _report(
             f"- {law}: "
             + "; ".join(
                 f"round {h['round']}: {h['feasible']}/{h['candidates']} feasible, "
-                f"best {_f(h['best_score'])}"
+                f"best {fmt(h['best_score'], '.3f')}"
                 for h in r["search"]["history"]
             )
         )

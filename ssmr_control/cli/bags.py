@@ -32,6 +32,7 @@ import numpy as np
 
 from ssmr_control.cli.main import CliError
 from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.core.metrics import fmt
 from ssmr_control.core.params import ControlParams
 
 __all__ = ["register"]
@@ -259,14 +260,6 @@ def _load_reference(args: argparse.Namespace) -> Any:
     return load_run(args.reference, use_imu_yaw=use_imu, time_source=args.time_source)
 
 
-def _fmt(x: Any, unit: str = "", digits: int = 4) -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, float):
-        return f"{x:.{digits}g}{unit}"
-    return f"{x}{unit}"
-
-
 # -- record ---------------------------------------------------------------------------------
 
 def _stop_event() -> threading.Event:
@@ -391,20 +384,20 @@ def _eval_text(path: Path, loaded: Any, ev: Any, mission: Any, params: ControlPa
     if mission is not None:
         lines += [
             f"  mission {mission.name}: reached {d['reached']}/{d['total']}",
-            f"  Sigma_i = {_fmt(d['sigma_i'])}, Sigma_ss = {_fmt(d['sigma_ss'])}, tau = "
-            f"{_fmt(d['tau'], ' s')}",
-            f"  gamma_pos_max = {_fmt(d['gamma_pos_max'], ' m')}; gamma_pos [m] = "
-            + ", ".join(_fmt(g, digits=3) for g in d["gamma_pos"]),
-            "  gamma_pose [-] = " + ", ".join(_fmt(g, digits=3) for g in d["gamma_pose"]),
+            f"  Sigma_i = {fmt(d['sigma_i'])}, Sigma_ss = {fmt(d['sigma_ss'])}, tau = "
+            f"{fmt(d['tau'], unit=' s')}",
+            f"  gamma_pos_max = {fmt(d['gamma_pos_max'], unit=' m')}; gamma_pos [m] = "
+            + ", ".join(fmt(g, '.3g') for g in d["gamma_pos"]),
+            "  gamma_pose [-] = " + ", ".join(fmt(g, '.3g') for g in d["gamma_pose"]),
         ]
     lines.append(
-        f"  commands: max wheel speed {_fmt(d['max_wheel_speed'], ' m/s')} (v_max "
+        f"  commands: max wheel speed {fmt(d['max_wheel_speed'], unit=' m/s')} (v_max "
         f"{params.v_max:g}), "
-        f"saturated {_fmt(d['saturated_fraction'])}, rate {_fmt(d['cmd_rate'], ' Hz')}"
+        f"saturated {fmt(d['saturated_fraction'])}, rate {fmt(d['cmd_rate'], unit=' Hz')}"
     )
     if "drift_max" in d:
-        lines.append(f"  against the reference: Drift_max = {_fmt(d['drift_max'], ' m')}, delay = "
-                     f"{_fmt(d['delay'], ' s')}")
+        lines.append(f"  against the reference: Drift_max = {fmt(d['drift_max'], unit=' m')}, "
+                     f"delay = {fmt(d['delay'], unit=' s')}")
     return "\n".join(lines)
 
 
@@ -511,8 +504,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"{args.bag}: replayed {d['compared']} of {d['commands']} commands through law "
               f"{law} "
               f"(mission {mission.name}, heading from {'IMU' if res.use_imu_yaw else 'odometry'})")
-        print(f"  largest difference: |dv| = {_fmt(d['max_dv'], ' m/s', 3)}, |dw| = "
-              f"{_fmt(d['max_dw'], ' rad/s', 3)}"
+        print(f"  largest difference: |dv| = {fmt(d['max_dv'], '.3g', unit=' m/s')}, |dw| = "
+              f"{fmt(d['max_dw'], '.3g', unit=' rad/s')}"
               f" (tolerance {max_diff:g}): {verdict}")
         if d["held_zero"]:
             print(f"  {d['held_zero']} zero command(s) while the controller reported "

@@ -29,6 +29,7 @@ from typing import Any, Callable
 
 from ssmr_control.cli.common import ROBOT_PLANTS, machine_line, positive
 from ssmr_control.cli.main import CliError
+from ssmr_control.core.metrics import fmt
 
 __all__ = ["register"]
 
@@ -57,10 +58,6 @@ def _emit(args: argparse.Namespace, obj: dict[str, Any],
         if m:
             print(machine_line(m))
     return 0
-
-
-def _g(x: Any, fmt: str = ".3g") -> str:
-    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
 
 
 # -- latency -----------------------------------------------------------------------------------
@@ -95,10 +92,10 @@ def cmd_latency(args: argparse.Namespace) -> int:
                  f"{'answered':>10}{'CPU %':>8}"]
         for name in ("controller", "echo"):
             s = r[name]
-            lines.append(f"  {name:<17}{_g(s['p50_ms'], '.3f'):>9}{_g(s['p99_ms'], '.3f'):>9}"
-                         f"{_g(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%"
-                         f"{_g(s['cpu_percent'], '.1f'):>8}")
-        lines.append(f"  ratio p50 {_g(r['ratio_p50'], '.2f')}  p99 {_g(r['ratio_p99'], '.2f')}"
+            lines.append(f"  {name:<17}{fmt(s['p50_ms'], '.3f'):>9}{fmt(s['p99_ms'], '.3f'):>9}"
+                         f"{fmt(s['max_ms'], '.3f'):>9}{100 * s['answered_fraction']:>9.1f}%"
+                         f"{fmt(s['cpu_percent'], '.1f'):>8}")
+        lines.append(f"  ratio p50 {fmt(r['ratio_p50'], '.2f')}  p99 {fmt(r['ratio_p99'], '.2f')}"
                      "  (goal p50 <= 1.25)")
         return "\n".join(lines)
     return _emit(args, r, text)
@@ -116,8 +113,8 @@ def cmd_cpu(args: argparse.Namespace) -> int:
     return _emit(args, r, lambda r: (
         f"CPU over {r['duration_s']:g} s at {r['rate']:g} Hz (executor {r['executor']}), "
         "% of one core:\n"
-        f"  controller  {_g(r['controller_cpu_percent'], '.2f')} %\n"
-        f"  fake_robot  {_g(r['fake_robot_cpu_percent'], '.2f')} %\n"
+        f"  controller  {fmt(r['controller_cpu_percent'], '.2f')} %\n"
+        f"  fake_robot  {fmt(r['fake_robot_cpu_percent'], '.2f')} %\n"
         f"  (controller state at the end: {r['state']})"))
 
 
@@ -162,9 +159,9 @@ def cmd_region(args: argparse.Namespace) -> int:
         for row in r["runs"]:
             lines.append(f"  {row['dt_s']:>8g}{row['wall_s']:>9.1f}"
                          f"{100 * row['converged_fraction']:>8.2f}"
-                         f"{_g(row.get('converged_differ'), 'd'):>14}"
-                         f"{_g(row.get('tau_abs_diff_p99_s')):>14}"
-                         f"{_g(row.get('tau_abs_diff_max_s')):>8}")
+                         f"{fmt(row.get('converged_differ'), 'd'):>14}"
+                         f"{fmt(row.get('tau_abs_diff_p99_s'), '.3g'):>14}"
+                         f"{fmt(row.get('tau_abs_diff_max_s'), '.3g'):>8}")
         return "\n".join(lines)
     return _emit(args, r, text)
 
@@ -220,7 +217,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         f"  ssmr eval (in process)        {r['eval_msgs_per_s']:>10.4g} msg/s  "
         f"({r['eval_s']:.2f} s)\n"
         f"  ratio {r['ratio']:.2f} (goal >= 0.5); ssmr eval as a command: "
-        f"{_g(r['cli_wall_s'], '.2f')} s"))
+        f"{fmt(r['cli_wall_s'], '.2f')} s"))
 
 
 # -- lockstep --------------------------------------------------------------------------------
@@ -244,14 +241,14 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
 
     def text(r: dict[str, Any]) -> str:
-        lines = [f"mission {r['mission']} ({r['mode']}): sim time {_g(r['sim_time_s'], '.2f')} s, "
-                 f"wall {_g(r['wall_s'], '.2f')} s, RTF {_g(r['rtf'], '.2f')}, "
-                 f"completed {r['completed']}"]
+        lines = [f"mission {r['mission']} ({r['mode']}): sim time "
+                 f"{fmt(r['sim_time_s'], '.2f')} s, wall {fmt(r['wall_s'], '.2f')} s, "
+                 f"RTF {fmt(r['rtf'], '.2f')}, completed {r['completed']}"]
         if "realtime" in r:
             rt = r["realtime"]
-            lines.append(f"  real time: sim {_g(rt['sim_time_s'], '.2f')} s, "
-                         f"wall {_g(rt['wall_s'], '.2f')} s")
-            diffs = ", ".join(f"{k} {_g(v)}" for k, v in r["metric_diff"].items())
+            lines.append(f"  real time: sim {fmt(rt['sim_time_s'], '.2f')} s, "
+                         f"wall {fmt(rt['wall_s'], '.2f')} s")
+            diffs = ", ".join(f"{k} {fmt(v, '.3g')}" for k, v in r["metric_diff"].items())
             lines.append("  |lockstep - realtime|: " + diffs)
         return "\n".join(lines)
     return _emit(args, r, text)
@@ -310,9 +307,9 @@ def cmd_controllers(args: argparse.Namespace) -> int:
                      f"{'|dw/dt|':>9}{'p50 us':>9}{'p99 us':>9}")
         for law, s in per.items():
             lines.append(f"  {'':<{len(plant) + 3}}{law:<13}{s['completed']:>3}/{s['cells']:<3}"
-                         f"{_g(s['t_ratio_mean'], '.2f'):>11}{_g(s['t_ratio_max'], '.2f'):>7}"
-                         f"{s['hunting_max']:>6}{_g(s['dw_dt_mean'], '.3f'):>9}"
-                         f"{_g(s['step_p50_us'], '.0f'):>9}{_g(s['step_p99_us'], '.0f'):>9}")
+                         f"{fmt(s['t_ratio_mean'], '.2f'):>11}{fmt(s['t_ratio_max'], '.2f'):>7}"
+                         f"{s['hunting_max']:>6}{fmt(s['dw_dt_mean'], '.3f'):>9}"
+                         f"{fmt(s['step_p50_us'], '.0f'):>9}{fmt(s['step_p99_us'], '.0f'):>9}")
     for p, why in r["skipped_plants"].items():
         lines.append(f"  plant {p} skipped: {why}")
     print("\n".join(lines))

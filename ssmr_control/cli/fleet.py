@@ -25,12 +25,9 @@ from typing import Any
 
 from ssmr_control.cli.common import add_node_options
 from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.core.metrics import fmt
 
 __all__ = ["register"]
-
-
-def _fmt(x: Any, spec: str = ".4g") -> str:
-    return "-" if x is None else format(x, spec)
 
 
 def _text(summary: dict[str, Any], result: Any) -> str:
@@ -46,21 +43,21 @@ def _text(summary: dict[str, Any], result: Any) -> str:
         p99 = float(np.percentile(r.latency, 99)) * 1e3 if r.latency.size else None
         lines.append(
             f"{r.namespace:<12} {r.state:<10} {m['reached']:>4}/{m['total']:<3} "
-            f"{m['t_end']:>10.2f} {_fmt(m['gamma_pos_max']):>18} {_fmt(p99, '.1f'):>17}"
+            f"{m['t_end']:>10.2f} {fmt(m['gamma_pos_max']):>18} {fmt(p99, '.1f'):>17}"
         )
     t = summary["t_end"]
     mode = "lock-step" if summary["lockstep"] else "real time"
     k = summary["hosts"]
     gmax = max((g for g in summary["gamma_pos_max"] if g is not None), default=None)
-    spread = _fmt(summary["t_end_spread"], ".3f")
-    rtf = _fmt(summary["real_time_factor"], ".2f")
+    spread = fmt(summary["t_end_spread"], ".3f")
+    rtf = fmt(summary["real_time_factor"], ".2f")
     lines += [
         f"fleet of {summary['robots']} over DDS ({mode}, {k} + {k} hosts on "
         f"{summary['executor']} executors): {summary['completed']}/{summary['robots']} completed",
         f"  t_end               {min(t):.2f} .. {max(t):.2f} s (spread {spread} s)",
-        f"  gamma_pos_max       <= {_fmt(gmax)} m",
-        f"  command latency     p50 {_fmt(lat['p50'], '.2f')} ms, p99 {_fmt(lat['p99'], '.2f')} "
-        f"ms, max {_fmt(lat['max'], '.1f')} ms ({lat['samples']} commands)",
+        f"  gamma_pos_max       <= {fmt(gmax)} m",
+        f"  command latency     p50 {fmt(lat['p50'], '.2f')} ms, p99 {fmt(lat['p99'], '.2f')} "
+        f"ms, max {fmt(lat['max'], '.1f')} ms ({lat['samples']} commands)",
         f"  CPU per robot       {summary['cpu_s_per_robot']:.2f} s in all, "
         f"{summary['cpu_s_per_robot_mission']:.2f} s during the missions (all hosts)",
         f"  wall time           {summary['mission_wall_s']:.1f} s for the missions (real-time "

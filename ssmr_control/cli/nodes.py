@@ -18,6 +18,7 @@ from typing import Any, Sequence
 
 from ssmr_control.cli.common import add_node_options
 from ssmr_control.core.laws import ALL_LAW_NAMES
+from ssmr_control.core.metrics import fmt
 
 __all__ = ["register", "run_node", "NODES"]
 
@@ -123,19 +124,15 @@ def _check_param(spec: str) -> str:
     return spec
 
 
-def _fmt(x: Any) -> str:
-    return "-" if x is None else (f"{x:.4g}" if isinstance(x, float) else str(x))
-
-
 def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any],
              mission_wall_s: float) -> str:
     completed = "  (completed)" if m["completed"] else ""
     lines = [
         f"mission {m['mission']} with law {m['law']} over DDS: {state}",
-        f"  final Sigma         {_fmt(status.get('sigma'))}   (to way-point "
+        f"  final Sigma         {fmt(status.get('sigma'))}   (to way-point "
         f"{status.get('index', 0) + 1}; controller: {status.get('reason', '-')})",
         f"  way-points reached  {m['reached']}/{m['total']}" + completed,
-        f"  gamma_pos_max       {_fmt(m['gamma_pos_max'])} m   (nearest path sample to each "
+        f"  gamma_pos_max       {fmt(m['gamma_pos_max'])} m   (nearest path sample to each "
         "way-point)",
         f"  t_end               {m['t_end']:.2f} s   (controller time, start to end)",
         f"  wall time           {mission_wall_s:.2f} s for the mission (real-time factor "
@@ -143,7 +140,7 @@ def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any
         f"{wall_s:.1f} s in all",
         f"  path length         {m['path_length']:.3f} m",
         f"  max wheel speed     {m['max_wheel_speed']:.4f} m/s",
-        "  gamma_pos per way-point [m]: " + " ".join(_fmt(g) for g in m["gamma_pos"]),
+        "  gamma_pos per way-point [m]: " + " ".join(fmt(g) for g in m["gamma_pos"]),
     ]
     return "\n".join(lines)
 

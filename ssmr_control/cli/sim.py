@@ -28,6 +28,7 @@ from typing import Any, Sequence
 from ssmr_control.cli.main import CliError
 from ssmr_control.core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
 from ssmr_control.core.batch import n_samples
+from ssmr_control.core.metrics import fmt
 from ssmr_control.io.mission import MissionError, load_mission
 
 __all__ = ["register"]
@@ -153,10 +154,6 @@ def _emit(obj: Any) -> None:
     from ssmr_control.sim.runs import to_json
 
     print(json.dumps(to_json(obj), allow_nan=False, indent=None, separators=(", ", ": ")))
-
-
-def _fmt(x: float | None, spec: str = ".4g") -> str:
-    return "never" if x is None else format(x, spec)
 
 
 # --------------------------------------------------------------------------- parser
@@ -327,9 +324,9 @@ def cmd_posture(args: argparse.Namespace) -> int:
     print(f"  converged (Sigma < {tol:g}): {status}")
     tau = (f"{rec.tau:.3f} s" if rec.tau is not None
            else "never (Sigma stayed above 3 % of Sigma_i)")
-    print(f"  Sigma_i = {_fmt(rec.sigma_i)}, Sigma_ss = {_fmt(rec.sigma_ss, '.3e')}, tau = {tau}")
-    print(f"  final pose: X = {_fmt(f.x, '.3e')} m, Y = {_fmt(f.y, '.3e')} m, "
-          f"theta = {_fmt(f.theta, '.4f')} rad")
+    print(f"  Sigma_i = {fmt(rec.sigma_i)}, Sigma_ss = {fmt(rec.sigma_ss, '.3e')}, tau = {tau}")
+    print(f"  final pose: X = {fmt(f.x, '.3e')} m, Y = {fmt(f.y, '.3e')} m, "
+          f"theta = {fmt(f.theta, '.4f')} rad")
     print(f"  path length {rec.path_length:.3f} m, "
           f"max wheel speed {rec.max_wheel_speed:.4f} m/s")
     if plot is not None:
@@ -374,10 +371,11 @@ def cmd_mission(args: argparse.Namespace) -> int:
     state = "completed" if rec.completed else "NOT completed"
     print(f"  {state}: {rec.reached}/{rec.total} way-points reached, t_end = {rec.t_end:.3f} s")
     print("  gamma_pos_max (XY distance to the nearest path sample) = "
-          f"{_fmt(rec.gamma_pos_max, '.3e')} m")
+          f"{fmt(rec.gamma_pos_max, '.3e', missing='never')} m")
     print("  gamma per way-point, position [m] / full pose [-]:")
     for i, (gp, gq) in enumerate(zip(rec.gamma_pos, rec.gamma_pose), start=1):
-        print(f"    {i:3d}: {_fmt(gp, '.3e')} / {_fmt(gq, '.3e')}")
+        print(f"    {i:3d}: {fmt(gp, '.3e', missing='never')} / "
+              f"{fmt(gq, '.3e', missing='never')}")
     print(f"  path length {rec.path_length:.3f} m, "
           f"max wheel speed {rec.max_wheel_speed:.4f} m/s")
     if plot is not None:
@@ -456,11 +454,12 @@ def cmd_region(args: argparse.Namespace) -> int:
     print(f"  reached 3 % of Sigma_i: {100 * rec.reached_3pct_fraction:.2f} %, "
           f"ended facing backwards: {100 * rec.heading_flipped_fraction:.2f} %")
     t = rec.tau
-    print(f"  tau over converged starts: median {_fmt(t.median, '.2f')} s, "
-          f"p95 {_fmt(t.p95, '.2f')} s, max {_fmt(t.max, '.2f')} s")
+    never = {"missing": "never"}
+    print(f"  tau over converged starts: median {fmt(t.median, '.2f', **never)} s, "
+          f"p95 {fmt(t.p95, '.2f', **never)} s, max {fmt(t.max, '.2f', **never)} s")
     for ph in rec.per_heading:
         print(f"    theta0 = {ph.theta:+.3f} rad: {100 * ph.converged_fraction:6.2f} % converged, "
-              f"median tau {_fmt(ph.tau_median, '.2f')} s")
+              f"median tau {fmt(ph.tau_median, '.2f', missing='never')} s")
     if plot is not None:
         print(f"  figure: {plot}")
     return 0
@@ -513,7 +512,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
               f"(Sigma < {tol:g} within {kw['t_max']:g} s):")
         print("  " + "law".ljust(13) + "".join(f"case {i + 1}".ljust(27) for i in range(5)))
         for name in names:
-            cells = [f"{r.sigma_ss:.2e} / {_fmt(r.tau, '.2f')} / {'yes' if r.converged else 'no'}"
+            cells = [f"{r.sigma_ss:.2e} / {fmt(r.tau, '.2f', missing='never')} / "
+                     f"{'yes' if r.converged else 'no'}"
                      for r in (p.summary for p in per_law[name])]
             print("  " + name.ljust(13) + "".join(c.ljust(27) for c in cells))
         if plot is not None:
@@ -541,7 +541,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         r = m.summary
         print("  " + name.ljust(13) + f"{r.reached:>3}/{r.total:<3}   "
               f"{'yes' if r.completed else 'no ':<9}  {r.t_end:9.2f}  "
-              f"{_fmt(r.gamma_pos_max, '.3e'):>17}  {r.path_length:8.3f}")
+              f"{fmt(r.gamma_pos_max, '.3e', missing='never'):>17}  {r.path_length:8.3f}")
     if plot is not None:
         print(f"  figure: {plot}")
     return 0

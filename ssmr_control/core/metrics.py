@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import numbers
 from typing import Sequence, SupportsFloat
 
 import numpy as np
@@ -17,6 +18,7 @@ from ssmr_control.core.model import wheel_speeds
 from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = [
+    "fmt",
     "TAU_FRACTION",
     "sigma_series",
     "tau",
@@ -177,3 +179,13 @@ def finite_or_none(x: SupportsFloat | None) -> float | None:
         return None
     f = float(x)
     return f if math.isfinite(f) else None
+
+
+def fmt(x: object, spec: str = ".4g", *, unit: str = "", missing: str = "-") -> str:
+    """A metric as text for a table or a summary line: ``missing`` when it is None or not
+    finite (never converged, no sample), a number in the format ``spec`` followed by ``unit``,
+    anything else as ``str`` with ``unit``.
+    """
+    if isinstance(x, numbers.Real) and not isinstance(x, bool):
+        return format(x, spec) + unit if math.isfinite(x) else missing
+    return missing if x is None else f"{x}{unit}"

@@ -13,14 +13,13 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, replace
 import json
-import math
 import sys
-from typing import Any, Sequence
+from typing import Sequence
 
 from ssmr_control.control.closedloop import run_mission
 from ssmr_control.control.config import NODE_DEADBAND, NODE_TERMINAL_RADIUS
 from ssmr_control.core.laws import make_law
-from ssmr_control.core.metrics import sigma_series, tau
+from ssmr_control.core.metrics import fmt, sigma_series, tau
 from ssmr_control.core.params import ControlParams
 from ssmr_control.io.mission import load_mission
 from ssmr_control.io.resources import missions_dir
@@ -110,12 +109,6 @@ def calibration(profile: FaultProfile | None = None, seed: int = 1) -> list[Cali
     return rows
 
 
-def _f(x: Any, spec: str = ".4g") -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    return format(x, spec) if isinstance(x, float) else str(x)
-
-
 def _markdown(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
                      + ["| " + " | ".join(r) + " |" for r in rows])
@@ -126,16 +119,16 @@ def _markdown_faults(rows: Sequence[FaultRow]) -> str:
         ["fault", "mission", "goal tol.", "completed", "reached", "gamma_pos_max [m]",
          "t_end [s]", "final Sigma (true)"],
         [[f"`{r.fault}`", r.mission, f"{r.goal_tolerance:g}", "yes" if r.completed else "**no**",
-          f"{r.reached}/{r.total}", _f(r.gamma_pos_max), _f(r.t_end, ".1f"),
-          _f(r.sigma_final_true)] for r in rows])
+          f"{r.reached}/{r.total}", fmt(r.gamma_pos_max), fmt(r.t_end, ".1f"),
+          fmt(r.sigma_final_true)] for r in rows])
 
 
 def _markdown_calibration(rows: Sequence[CalibrationRow]) -> str:
     return _markdown(
         ["law", "case", "tau sim [s]", "tau exp [s]", "lag [s]", "paper lag [s]",
          "Sigma_ss sim", "Sigma_ss exp"],
-        [[r.law, str(r.case), _f(r.tau_sim, ".2f"), _f(r.tau_exp, ".2f"), _f(r.lag, ".2f"),
-          f"{r.paper_lag:.3f}", _f(r.sigma_ss_sim), _f(r.sigma_ss_exp)] for r in rows])
+        [[r.law, str(r.case), fmt(r.tau_sim, ".2f"), fmt(r.tau_exp, ".2f"), fmt(r.lag, ".2f"),
+          f"{r.paper_lag:.3f}", fmt(r.sigma_ss_sim), fmt(r.sigma_ss_exp)] for r in rows])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
