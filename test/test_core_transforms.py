@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from ssmr_control.core import Pose, pose_distance, signed_polar, target_frame_error, wrap_angle
 from ssmr_control.core._ops import ARRAY
+from ssmr_control.core.transforms import yaw_from_quaternion
 
 coords = st.floats(-50.0, 50.0)
 angles = st.floats(-50.0, 50.0)
@@ -75,3 +76,17 @@ def test_array_path_matches_scalar():
     a = signed_polar(x, y, th, ARRAY)
     for i in range(100):
         assert np.allclose([b[i] for b in a], signed_polar(x[i], y[i], th[i]), atol=1e-14, rtol=0)
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(0.1, 10.0))
+def test_yaw_from_quaternion_inverts_a_rotation_about_z_at_any_scale_and_per_element(yaw, scale):
+    z, w = math.sin(yaw / 2), math.cos(yaw / 2)
+    got = yaw_from_quaternion(0.0, 0.0, z, w)
+    assert abs(wrap_angle(got - yaw)) < 1e-12
+    # a batch: the same element by element (numpy's arctan2 may differ from libm's by an ulp)
+    qz = np.array([z, -z, 0.0]) * scale
+    qw = np.array([w, w, 1.0]) * scale
+    zero = np.zeros(3)
+    batch = yaw_from_quaternion(zero, zero, qz, qw, ARRAY)
+    assert batch[0] == pytest.approx(yaw_from_quaternion(0.0, 0.0, z * scale, w * scale), abs=1e-15)
+    assert batch[1] == pytest.approx(-batch[0], abs=1e-12) and batch[2] == 0.0

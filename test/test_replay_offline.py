@@ -49,12 +49,14 @@ def _exact_quaternion(yaw: float) -> tuple[float, float]:
 
     The controller in the loop saw the heading as a float, a bag holds a quaternion, and the
     replay matches a command fastest when it is bit-identical: a few ulp of z do it."""
-    from ssmr_control.io.bag import yaw_from_quaternion
+    from ssmr_control.core._ops import ARRAY
+    from ssmr_control.core.transforms import yaw_from_quaternion
 
     z0, w0 = math.sin(yaw / 2), math.cos(yaw / 2)
+    zero = np.zeros(1)
     for k in range(41):
         z = z0 + (k + 1) // 2 * (1 if k % 2 else -1) * float(np.spacing(z0))
-        if float(yaw_from_quaternion(0.0, 0.0, z, w0)) == yaw:
+        if float(yaw_from_quaternion(zero, zero, np.array([z]), np.array([w0]), ARRAY)[0]) == yaw:
             return z, w0
     return z0, w0
 

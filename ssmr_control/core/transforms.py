@@ -18,6 +18,7 @@ __all__ = [
     "signed_polar",
     "sigma",
     "pose_distance",
+    "yaw_from_quaternion",
 ]
 
 
@@ -27,6 +28,13 @@ class Pose(NamedTuple):
     x: float
     y: float
     theta: float
+
+
+def yaw_from_quaternion(qx: Real, qy: Real, qz: Real, qw: Real, ops: Ops[Real] = SCALAR) -> Real:
+    """Heading [rad] of an orientation quaternion ``(x, y, z, w)``: its rotation about z (the
+    ZYX yaw), in (-pi, pi]. A message's pose (scalar) and a bag's series (``ARRAY``).
+    """
+    return ops.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def wrap_angle(a: Real, ops: Ops[Real] = SCALAR) -> Real:

@@ -34,6 +34,8 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ssmr_control.core._ops import ARRAY
+from ssmr_control.core.transforms import yaw_from_quaternion
 from ssmr_control.io import bag_cdr
 
 __all__ = [
@@ -53,7 +55,6 @@ __all__ = [
     "STRING",
     "JOINT_STATE",
     "POSE_STAMPED",
-    "yaw_from_quaternion",
     "check_monotonic",
 ]
 
@@ -78,11 +79,6 @@ class TopicInfo:
     name: str
     msgtype: str
     count: int
-
-
-def yaw_from_quaternion(qx: Any, qy: Any, qz: Any, qw: Any) -> Any:
-    """Heading [rad] of quaternions: the rotation about z (ZYX yaw), in (-pi, pi]."""
-    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def check_monotonic(t_ns: np.ndarray, what: str) -> None:
@@ -137,7 +133,7 @@ class _Oriented:
     @property
     def yaw(self) -> np.ndarray:
         """Heading from the orientation quaternion [rad]."""
-        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw)
+        return yaw_from_quaternion(self.qx, self.qy, self.qz, self.qw, ARRAY)
 
 
 @dataclass

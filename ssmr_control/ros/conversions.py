@@ -15,7 +15,7 @@ from geometry_msgs.msg import PoseStamped, Quaternion, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 
 from ssmr_control.core.mission import MAX_WAYPOINTS
-from ssmr_control.core.transforms import Pose
+from ssmr_control.core.transforms import Pose, yaw_from_quaternion
 from ssmr_control.io.mission import Mission, MissionError, parse_mission
 
 __all__ = [
@@ -39,11 +39,6 @@ __all__ = [
 #: A quaternion whose norm is further than this from 1 is refused as corrupt [-].
 QUAT_NORM_TOL = 1e-3
 #: A ``~/waypoints`` Path with more poses than this is refused (a planner's dense path belongs
-
-
-def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Heading [rad] of a quaternion: rotation about z (ZYX yaw), in (-pi, pi]."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def quaternion_from_yaw(theta: float) -> Quaternion:
