@@ -88,5 +88,6 @@ def test_yaw_from_quaternion_inverts_a_rotation_about_z_at_any_scale_and_per_ele
     qw = np.array([w, w, 1.0]) * scale
     zero = np.zeros(3)
     batch = yaw_from_quaternion(zero, zero, qz, qw, ARRAY)
-    assert batch[0] == pytest.approx(yaw_from_quaternion(0.0, 0.0, z * scale, w * scale), abs=1e-15)
+    scalar = yaw_from_quaternion(0.0, 0.0, z * scale, w * scale)
+    assert batch[0] == pytest.approx(scalar, abs=1e-15)
     assert batch[1] == pytest.approx(-batch[0], abs=1e-12) and batch[2] == 0.0
