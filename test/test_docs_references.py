@@ -1,0 +1,76 @@
+"""What the documentation names exists: files of the package and its tests, and Python names.
+
+The README, ``docs/``, ``bags/README.md`` and the package's own docstrings point at modules
+(``ssmr_control/sim/faults.py``, ``sim/plant.py`` inside a layer), at tests
+(``test/test_soak.py``) and at objects (``ssmr_control.control.config.render_params_yaml``).
+A module that moves must take its references along; this test names every reference left
+behind.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+import re
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PKG = REPO / "ssmr_control"
+DOCS = [REPO / "README.md", REPO / "bags" / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+SOURCES = sorted(PKG.rglob("*.py"))
+
+#: ``ssmr_control/sim/faults.py`` (not a share/ or src/ install path: those hold config/).
+PATH = re.compile(r"(?<![\w/.-])ssmr_control/[\w/]+\.(?:py|xml)\b")
+#: ``sim/plant.py``: a module named inside its layer (or a file of the repository).
+SHORT = re.compile(r"(?<![\w/.-])(?!test/)[a-z_]+/\w+\.py\b")
+TEST = re.compile(r"(?<![\w/.-])test/\w+\.py\b")
+#: ``ssmr_control.io.bag.Bag``; not inside quotes (a format tag such as
+#: "ssmr_control.progress" is a string, not a name), not the placeholder of ``ros.NAME``.
+DOTTED = re.compile(r"(?<![\w/.\"'-])ssmr_control(?:\.(?!NAME\b)[A-Za-z_]\w*)+")
+
+
+def _resolves(name: str) -> bool:
+    parts = name.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+        except ImportError:
+            continue
+        for attr in parts[k:]:
+            if not hasattr(obj, attr):
+                return False
+            obj = getattr(obj, attr)
+        return True
+    return False
+
+
+def _missing(files: list[Path]) -> list[str]:
+    bad = []
+    for f in files:
+        text = f.read_text()
+        where = f.relative_to(REPO) if f.is_relative_to(REPO) else f
+        bad += [f"{where}: {m}" for m in PATH.findall(text) if not (REPO / m).exists()]
+        bad += [f"{where}: {m}" for m in SHORT.findall(text)
+                if not (PKG / m).exists() and not (REPO / m).exists()]
+        bad += [f"{where}: {m}" for m in TEST.findall(text) if not (REPO / m).exists()]
+        bad += [f"{where}: {m}" for m in DOTTED.findall(text)
+                if not m.endswith((".py", ".xml", ".yaml")) and not _resolves(m)]
+    return sorted(set(bad))
+
+
+@pytest.mark.parametrize("files", [DOCS, SOURCES], ids=["docs", "docstrings"])
+def test_every_file_and_name_the_text_refers_to_exists(files):
+    assert not _missing(files), "references to what does not exist:\n" + "\n".join(
+        _missing(files))
+
+
+def test_the_reference_check_sees_a_moved_module(tmp_path):
+    doc = tmp_path / "x.md"
+    doc.write_text("The stages (`ssmr_control/faults.py`, `nodes/plant.py`, `test/test_gone.py`)"
+                   " and `ssmr_control.io.bag.NoSuchReader`, but not \"ssmr_control.progress\"."
+                   " Present: `ssmr_control/sim/faults.py`, `sim/plant.py`, `test/test_soak.py`,"
+                   " `ssmr_control.io.bag.Bag`.")
+    assert [m.split(": ", 1)[1] for m in _missing([doc])] == [
+        "nodes/plant.py", "ssmr_control.io.bag.NoSuchReader", "ssmr_control/faults.py",
+        "test/test_gone.py"]
