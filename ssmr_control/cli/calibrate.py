@@ -21,7 +21,7 @@ import sys
 import tempfile
 from typing import Any
 
-from ssmr_control.cli.common import add_node_options
+from ssmr_control.cli.common import add_node_options, node_params
 from ssmr_control.control.config import POSE_SOURCES
 from ssmr_control.evaluation.identify import (
     DEFAULT_WHEEL_RADIUS,
@@ -145,9 +145,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
         raise CliError(
             "--plant chooses the plant of the fake robot that --spawn-fake-robot starts"
         )
-    for p in args.robot_param:
-        if ":=" not in p or not p.split(":=", 1)[0].strip():
-            raise CliError(f"--robot-param {p!r}: expected NAME:=VALUE")
+    _, robot_params = node_params(args)
     if args.duration < 20.0:
         print(
             f"ssmr calibrate: warning: --duration {args.duration:g} s makes turns of "
@@ -177,7 +175,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
             params.append("lockstep:=true")
         if args.plant != "kinematic":
             params.append(f"plant:={args.plant}")
-        params += args.robot_param
+        params += robot_params
         log = log_dir / "fake_robot.log"
         child = start_node("fake_robot", params, log, ros_remaps(namespace, args.lockstep))
         if say:

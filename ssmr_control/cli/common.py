@@ -9,7 +9,8 @@ import argparse
 import math
 from typing import Any, Callable
 
-__all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "machine_line"]
+__all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "check_faults",
+           "machine_line"]
 
 #: The fake robot's ``plant`` values.
 ROBOT_PLANTS = ("kinematic", "mujoco")
@@ -59,6 +60,34 @@ def add_node_options(
             metavar="NAME:=VALUE",
             help=f"extra parameter of {who} (repeatable)",
         )
+
+
+def node_params(args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """The ``--controller-param`` and ``--robot-param`` values of :func:`add_node_options`,
+    checked (a :class:`~ssmr_control.cli.main.CliError` names the first malformed one).
+    """
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.orchestration.procs import check_node_params
+
+    try:
+        return (check_node_params("--controller-param", getattr(args, "controller_param", [])),
+                check_node_params("--robot-param", args.robot_param))
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def check_faults(faults: str, fault_file: Any) -> None:
+    """Raise a :class:`~ssmr_control.cli.main.CliError` unless ``--faults`` (with
+    ``--fault-file``) names known profiles with valid settings.
+    """
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.sim.fault_config import FaultConfigError, fault_profile
+
+    try:
+        fault_profile(faults, fault_file=str(fault_file) if fault_file else "")
+    except FaultConfigError as exc:
+        msg = str(exc)
+        raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
 
 
 def machine_line(m: dict[str, Any]) -> str:

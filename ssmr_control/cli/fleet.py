@@ -23,7 +23,7 @@ from pathlib import Path
 import sys
 from typing import Any
 
-from ssmr_control.cli.common import add_node_options
+from ssmr_control.cli.common import add_node_options, check_faults, node_params
 from ssmr_control.core.laws import LAW_NAMES
 from ssmr_control.core.metrics import fmt
 
@@ -100,16 +100,8 @@ def fleet(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and not (v > 0 and math.isfinite(v)):
             raise CliError(f"--{name.replace('_', '-')} must be > 0, got {v}")
-    from ssmr_control.cli.nodes import _check_param
-    from ssmr_control.sim.fault_config import FaultConfigError, fault_profile
-
-    cparams = [_check_param(p) for p in args.controller_param]
-    rparams = [_check_param(p) for p in args.robot_param]
-    try:
-        fault_profile(args.faults, fault_file=str(args.fault_file) if args.fault_file else "")
-    except FaultConfigError as exc:
-        msg = str(exc)
-        raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
+    cparams, rparams = node_params(args)
+    check_faults(args.faults, args.fault_file)
     if not 0 <= args.fault_seed < 2**31 - len(fl.robots):
         raise CliError(f"--fault-seed must be in [0, 2^31 - N), got {args.fault_seed}")
 

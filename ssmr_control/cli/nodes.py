@@ -16,7 +16,7 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-from ssmr_control.cli.common import add_node_options
+from ssmr_control.cli.common import add_node_options, check_faults, node_params
 from ssmr_control.core.laws import ALL_LAW_NAMES
 from ssmr_control.core.metrics import fmt
 
@@ -116,14 +116,6 @@ def _fault_names() -> list[str]:
     return [n for n in PROFILES if n != "none"]
 
 
-def _check_param(spec: str) -> str:
-    from ssmr_control.cli.main import CliError
-
-    if ":=" not in spec or not spec.split(":=", 1)[0].strip():
-        raise CliError(f"parameter {spec!r}: expected NAME:=VALUE")
-    return spec
-
-
 def _summary(m: dict[str, Any], state: str, wall_s: float, status: dict[str, Any],
              mission_wall_s: float) -> str:
     completed = "  (completed)" if m["completed"] else ""
@@ -162,8 +154,7 @@ def bringup(args: argparse.Namespace) -> int:
     start = mission.start_pose(Pose(*args.start) if args.start is not None else None)
     if args.record is not None and args.record.exists() and any(args.record.iterdir()):
         raise CliError(f"--record {args.record}: already exists; a bag is never overwritten")
-    cparams = [_check_param(p) for p in args.controller_param]
-    rparams = [_check_param(p) for p in args.robot_param]
+    cparams, rparams = node_params(args)
     if args.goal_tolerance is not None:
         if not args.goal_tolerance > 0:
             raise CliError(f"--goal-tolerance must be > 0, got {args.goal_tolerance}")
@@ -172,13 +163,7 @@ def bringup(args: argparse.Namespace) -> int:
         rparams.append("quantize:=true")
     if args.plant != "kinematic":
         rparams.append(f"plant:={args.plant}")
-    from ssmr_control.sim.fault_config import FaultConfigError, fault_profile
-
-    try:
-        fault_profile(args.faults, fault_file=str(args.fault_file) if args.fault_file else "")
-    except FaultConfigError as exc:
-        msg = str(exc)
-        raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
+    check_faults(args.faults, args.fault_file)
     if not 0 <= args.fault_seed < 2 ** 31:
         raise CliError(f"--fault-seed must be in [0, 2^31), got {args.fault_seed}")
     from ssmr_control.orchestration.bringup import check_namespace

@@ -26,7 +26,8 @@ import sys
 import time
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-__all__ = ["EXIT_GRACE", "Child", "ChildExited", "start_child", "start_node", "node_argv", "stop",
+__all__ = ["EXIT_GRACE", "Child", "ChildExited", "start_child", "start_node", "node_argv",
+           "check_node_params", "stop",
            "stop_all", "spin_until", "Session", "cpu_seconds", "CpuMeter"]
 
 #: Seconds a child gets after SIGINT before SIGTERM, and after SIGTERM before SIGKILL.
@@ -95,6 +96,19 @@ def start_child(name: str, argv: Sequence[str], log: Path,
                                 env=dict(env) if env is not None else None,
                                 preexec_fn=_parent_death_signal if linux else None)
     return Child(name, proc, log)
+
+
+def check_node_params(option: str, specs: Iterable[str]) -> list[str]:
+    """``specs`` as given, each checked to be a node parameter ``NAME:=VALUE``.
+
+    Raises:
+        ValueError: names ``option`` (``--robot-param``) and the first spec that is not one.
+    """
+    out = list(specs)
+    for spec in out:
+        if ":=" not in spec or not spec.split(":=", 1)[0].strip():
+            raise ValueError(f"{option} {spec!r}: expected NAME:=VALUE")
+    return out
 
 
 def node_argv(name: str, params: Sequence[str] = (), ros_args: Sequence[str] = (), *,

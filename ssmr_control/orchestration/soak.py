@@ -37,7 +37,7 @@ from ssmr_control.core.transforms import Pose
 from ssmr_control.evaluation.report import TERMINAL
 from ssmr_control.io.mission import Mission, load_mission
 from ssmr_control.io.resources import missions_dir
-from ssmr_control.orchestration.procs import ChildExited
+from ssmr_control.orchestration.procs import ChildExited, check_node_params
 
 if TYPE_CHECKING:   # rclpy is loaded when a soak runs, not when its options are parsed
     from ssmr_control.orchestration.bringup import Bringup
@@ -340,9 +340,10 @@ def run_from_args(a: argparse.Namespace, error: Callable[[str], Exception]) -> i
         parse_faults(a.faults)
     except FaultError as exc:
         raise error(f"--faults: {exc}") from None
-    for spec in a.controller_param:
-        if ":=" not in spec or not spec.split(":=", 1)[0].strip():
-            raise error(f"--controller-param {spec!r}: expected NAME:=VALUE")
+    try:
+        check_node_params("--controller-param", a.controller_param)
+    except ValueError as exc:
+        raise error(str(exc)) from None
     warmup = a.warmup if a.warmup is not None else max(1, a.missions // 10)
     if not 0 <= warmup < a.missions:
         raise error(f"--warmup must be in [0, {a.missions}), got {warmup}")
