@@ -45,6 +45,24 @@ def test_record_then_eval_gives_the_live_metrics(tmp_path: Path, twist: bool) ->
     assert got["sigma_ss"] < 2e-3 and got["tau"] is not None
     assert got["topics"]["mission"] == "/controller/mission" and got["topics"]["status"] == "/controller/status"
 
+    # the fake robot's ground truth is recorded too; without faults it is the odometry's pose
+    truth = _run("eval", str(bag), "--json", "--odom-topic", "/ground_truth/pose")
+    assert truth.returncode == 0, truth.stderr
+    t = json.loads(truth.stdout)
+    assert t["topics"]["odom"] == "/ground_truth/pose" and (t["reached"], t["total"]) == (1, 1)
+    from ssmr_control.io.bag import Bag
+
+    with Bag(bag) as b:
+        raw = b.read_raw(["/odom", "/ground_truth/pose"])
+        od, gt = (b.decode(n, *raw[n]) for n in ("/odom", "/ground_truth/pose"))
+    assert len(gt) > 100
+    at = {int(s): k for k, s in enumerate(gt.stamp_ns)}
+    pairs = [(k, at[int(s)]) for k, s in enumerate(od.stamp_ns) if int(s) in at]
+    assert len(pairs) > 0.9 * len(od)
+    for a, g in pairs:
+        assert (od.x[a], od.y[a], od.yaw[a]) == pytest.approx((gt.x[g], gt.y[g], gt.yaw[g]),
+                                                              abs=1e-12)
+
     rep = _run("replay", str(bag), "--json")
     assert rep.returncode == 0, rep.stdout + rep.stderr
     r = json.loads(rep.stdout)

@@ -42,6 +42,8 @@ from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS
 from ssmr_control.io.bag_write import write_run_bag
 from ssmr_control.io.export import read_tum
 from ssmr_control.io.mission import load_mission
+from ssmr_control.orchestration.bag_samples import WIFI
+from ssmr_control.sim.fault_config import fault_profile
 from ssmr_control.sim.faults import FaultProfile, parse_faults
 
 REPO = Path(__file__).resolve().parents[1]
@@ -70,9 +72,10 @@ SAMPLE_RUNS = {
         0.01,
         NOISY,
     ),
-    "paper_case2_noisy": (
+    "paper_case2_noisy": (  # the sample's own fault settings, seed 4 as in the bag
         SAMPLE_MISSIONS / "paper_case2_experiment.yaml",
-        parse_faults("quantize"),
+        fault_profile("", {p.split(":=")[0].removeprefix("fault."): float(p.split(":=")[1])
+                           for p in WIFI}, quantize=True),
         0.0,
         NOISY,
     ),
@@ -328,3 +331,19 @@ def test_bag_info(capsys: pytest.CaptureFixture[str]) -> None:
     names = {t["name"]: t for t in info["topics"]}
     assert info["storage"] == "mcap" and names["/odom"]["type"] == "nav_msgs/msg/Odometry"
     assert names["/controller/mission"]["count"] >= 1
+
+
+def test_a_named_ground_truth_is_evaluated_as_the_path_and_never_chosen_unnamed(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    seen = _json(capsys, BAGS / "paper_case2_noisy")
+    true = _json(capsys, BAGS / "paper_case2_noisy", "--odom-topic", "/ground_truth/pose")
+    assert seen["topics"]["odom"] == "/odom" and true["topics"]["odom"] == "/ground_truth/pose"
+    assert (true["reached"], true["total"]) == (seen["reached"], seen["total"]) == (10, 10)
+    # the same run, without the sensor faults: close to what the controller saw, not equal
+    for a, b in zip(true["gamma_pos"][1:], seen["gamma_pos"][1:], strict=True):
+        assert a == pytest.approx(b, abs=0.01)
+    assert true["gamma_pos"] != seen["gamma_pos"]
+    assert main(["eval", str(BAGS / "paper_case2_noisy"), "--odom-topic", "/controller/status"]) == 2
+    err = capsys.readouterr().err
+    assert "expected nav_msgs/msg/Odometry or geometry_msgs/msg/PoseStamped" in err

@@ -157,7 +157,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _topic_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--odom-topic", metavar="T",
-                   help="odometry topic (default /odom, or the only Odometry topic)")
+                   help="odometry topic (default /odom, or the only Odometry topic); a named one "
+                        "may be a PoseStamped ground truth (/ground_truth/pose)")
     p.add_argument("--imu-topic", metavar="T",
                    help="IMU topic (default /imu, or the only Imu topic)")
     p.add_argument("--cmd-topic", metavar="T",

@@ -63,7 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--json", action="store_true",
                    help="print one JSON object (keys of `ssmr sim mission --json`)")
     b.add_argument("--record", type=Path, metavar="DIR",
-                   help="record the run into a rosbag2 (mcap) bag")
+                   help="record the run into a rosbag2 (mcap) bag, with the fake robot's "
+                        "ground_truth/pose")
     b.add_argument("--twist", action="store_true",
                    help="cmd_vel as geometry_msgs/Twist (default TwistStamped)")
     b.add_argument("--lockstep", action="store_true",

@@ -37,11 +37,13 @@ from ssmr_control.io.bag import (
     COMMAND_TYPES,
     IMU,
     ODOMETRY,
+    POSE_STAMPED,
     STRING,
     Bag,
     BagError,
     ImuSeries,
     OdomSeries,
+    PoseSeries,
     TextSeries,
     TwistSeries,
     check_monotonic,
@@ -80,7 +82,7 @@ class LoadedRun:
 
     path: Path
     run: RunData
-    odom: OdomSeries
+    odom: OdomSeries | PoseSeries
     imu: ImuSeries | None
     cmd: TwistSeries | None
     mission: Mission | None
@@ -99,12 +101,18 @@ def select_topics(bag: Bag, given: dict[str, str | None],
                   use_imu_yaw: bool = False) -> dict[str, str | None]:
     """The topic for each role: the given name (must exist, with the right type), else the
     default name, else the only topic of the role's type, else None (odometry is required).
+
+    A named odometry topic may be a ``geometry_msgs/PoseStamped`` ground truth (motion
+    capture, the fake robot's ``ground_truth/pose``): the run is then that path, without the
+    odometry's velocities. Unnamed, the pose source is always ``nav_msgs/Odometry``.
     """
     out: dict[str, str | None] = {}
     for role, types in _ROLE_TYPES.items():
         name = given.get(role)
         if name:
-            out[role] = bag.resolve(name, types, what=f"{role} topic")
+            # a named pose source may also be a ground truth (motion capture, a simulator)
+            named = (*types, POSE_STAMPED) if role == "odom" else types
+            out[role] = bag.resolve(name, named, what=f"{role} topic")
             continue
         default = DEFAULT_NAMES[role]
         if default in bag.topics and bag.topics[default].msgtype in types:
@@ -205,7 +213,7 @@ def load_run(
         storage, topics = bag.storage, bag.topics
     p = Path(path)
     odom = series["odom"]
-    assert isinstance(odom, OdomSeries)
+    assert isinstance(odom, (OdomSeries, PoseSeries))
     if len(odom) == 0:
         raise BagError(f"{p}: odometry topic {roles['odom']} has no messages")
     check_monotonic(odom.t_ns, f"{p}: {roles['odom']} receive times")
@@ -289,7 +297,8 @@ def load_run(
     run = RunData(
         t=t[finite], x=odom.x[finite], y=odom.y[finite], theta=theta[finite],
         t_cmd=t_cmd, v_cmd=v_cmd, w_cmd=w_cmd, t_start=t_start, t_stop=t_stop,
-        v_odom=odom.vx[finite], w_odom=odom.wz[finite], topics=dict(roles),
+        v_odom=odom.vx[finite] if isinstance(odom, OdomSeries) else None,
+        w_odom=odom.wz[finite] if isinstance(odom, OdomSeries) else None, topics=dict(roles),
         t_origin_ns=origin, source=str(p),
     )
     return LoadedRun(

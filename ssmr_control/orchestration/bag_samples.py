@@ -5,15 +5,15 @@ nodes, recorded by :class:`~ssmr_control.ros.recorder.BagRecorder`:
 
 - the clean runs are exactly ``ssmr bringup --mission FILE --law robust --record DIR --json``
   (the live metrics it printed are kept next to the bag as ``DIR.live.json``);
-- ``paper_case2_noisy`` adds what a TurtleBot3 over Wi-Fi does to the controller's inputs:
-  a relay node between the fake robot and the controller delays odometry and IMU by
-  40 ms +- 15 ms (uniform jitter, order kept), adds Gaussian noise (2 mm on X and Y,
-  0.004 rad on the odometry yaw, 0.003 rad on the IMU yaw), and the fake robot emulates
-  the OpenCR bridge's ``int32(x*100)`` dead band. Its mission,
-  ``bags/missions/paper_case2_experiment.yaml``, is ``paper_case2`` with
+- ``paper_case2_noisy`` adds what a TurtleBot3 over Wi-Fi does to the controller's inputs,
+  with the fake robot's own fault stages (``fault.*`` parameters): odometry and IMU 25 ms
+  plus up to 30 ms late (40 +- 15 ms, order kept), Gaussian noise of 2 mm on X and Y and
+  0.004 rad on the heading (of odometry and IMU alike: one sample feeds both), and the OpenCR
+  bridge's ``int32(x*100)`` dead band. Its
+  mission, ``bags/missions/paper_case2_experiment.yaml``, is ``paper_case2`` with
   ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller
-  sends plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. The bag
-  holds the noisy topics the controller saw and the fake robot's ground truth on ``/truth/odom``.
+  sends plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. Like
+  every bringup bag it holds the fake robot's ground truth, ``/ground_truth/pose``.
 - ``paper_case2_experiment`` is a plain ``ssmr bringup --faults experiment`` run: the fake
   robot's own fault injection, calibrated against the paper's experiments (``faults.py``);
 - ``paper_case2_sim`` is the core simulation of the noisy run's mission (``ssmr bag simulate``),
@@ -28,7 +28,6 @@ but DDS timing differs from run to run: regenerated bags are equivalent, not ide
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 import json
 import os
@@ -37,39 +36,20 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from typing import Any, Callable
 
 from ssmr_control.io.bag import BagError
 from ssmr_control.io.resources import missions_dir
 
-__all__ = ["Sample", "SAMPLES", "generate", "bringup_command", "NoiseProfile"]
+__all__ = ["Sample", "SAMPLES", "WIFI", "generate", "bringup_command"]
 
 REPO = Path(__file__).resolve().parents[2]
 MISSIONS = missions_dir()
 #: Missions that exist only for the samples.
 SAMPLE_MISSIONS = REPO / "bags" / "missions"
-
-
-@dataclass(frozen=True)
-class NoiseProfile:
-    """What the relay does to odometry and IMU on their way to the controller.
-
-    Attributes:
-        delay: mean transport delay [s].
-        jitter: half-width of the uniform jitter on the delay [s].
-        sigma_xy: Gaussian noise on odometry X and Y [m].
-        sigma_yaw: Gaussian noise on the odometry heading [rad].
-        sigma_imu_yaw: Gaussian noise on the IMU heading [rad].
-        seed: random seed.
-    """
-
-    delay: float = 0.040
-    jitter: float = 0.015
-    sigma_xy: float = 0.002
-    sigma_yaw: float = 0.004
-    sigma_imu_yaw: float = 0.003
-    seed: int = 4
+#: The fake robot's faults of ``paper_case2_noisy``: a TurtleBot3's odometry over Wi-Fi.
+WIFI = ("fault.odom_delay:=0.025", "fault.odom_jitter:=0.03", "fault.pose_noise:=0.002",
+        "fault.yaw_noise:=0.004")
 
 
 @dataclass(frozen=True)
@@ -79,10 +59,6 @@ class Sample:
     name: str
     mission: str
     law: str = "robust"
-    noise: NoiseProfile | None = None
-    stamped: bool = True
-    quantize: bool = False
-    goal_tolerance: float | None = None
     convert_from: str | None = None
     simulate: bool = False
     bringup_args: tuple[str, ...] = ()
@@ -98,9 +74,11 @@ SAMPLES: dict[str, Sample] = {s.name: s for s in (
            description="Table 4 case 1: the circle, 10 way-points"),
     Sample("paper_case2", "paper_case2.yaml", description="Table 4 case 2"),
     Sample("paper_case3", "paper_case3.yaml", description="Table 4 case 3"),
-    Sample("paper_case2_noisy", "paper_case2_experiment.yaml", noise=NoiseProfile(), stamped=False,
-           quantize=True, description="Table 4 case 2 with odometry/IMU noise, 40+-15 ms latency, "
-           "the OpenCR dead band, Twist"),
+    Sample("paper_case2_noisy", "paper_case2_experiment.yaml",
+           bringup_args=("--twist", "--quantize", "--fault-seed", "4",
+                         *(a for p in WIFI for a in ("--robot-param", p))),
+           description="Table 4 case 2 with odometry noise, 40+-15 ms latency on odometry and "
+           "IMU, the OpenCR dead band, Twist"),
     Sample("paper_case2_experiment", "paper_case2.yaml",
            bringup_args=("--faults", "experiment", "--fault-seed", "4",
                          "--goal-tolerance", "0.01"),
@@ -125,7 +103,7 @@ def mission_path(name: str) -> Path:
 
 
 def bringup_command(s: Sample, bag_dir: Path) -> list[str]:
-    """The ``ssmr bringup`` command line of a clean sample."""
+    """The ``ssmr bringup`` command line of a sample recorded from a live run."""
     return [sys.executable, "-c", _SSMR, "bringup", "--mission", str(mission_path(s.mission)),
             "--law", s.law, "--record", str(bag_dir), "--timeout", f"{s.timeout:g}", "--json",
             *s.bringup_args]
@@ -165,13 +143,10 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
         elif s.simulate:
             _run(f"{s.name}: ssmr bag simulate", [sys.executable, "-c", _SSMR, "bag", "simulate",
                  str(mission_path(s.mission)), str(bag), "--law", s.law], 600.0, say)
-        elif s.noise is None:
+        else:
             printed = _run(f"{s.name}: ssmr bringup", bringup_command(s, bag),
                            s.timeout + 120, say)
             live = json.loads(printed.strip().splitlines()[-1])
-        else:
-            say(f"{s.name}: fake_robot -> noise/latency relay -> controller, recorded")
-            live = _run_noisy(s, bag, say)
         if target.exists():
             shutil.rmtree(target)
         os.replace(bag, target)
@@ -181,80 +156,3 @@ def generate(name: str, out_dir: str | Path, *, force: bool = False,
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return target
-
-
-# -- the noisy run: the runner with an in-process relay ----------------------------------------
-
-def _relay(node: Any, noise: NoiseProfile) -> None:
-    """On ``node``: ``/truth/odom`` and ``/truth/imu`` in, delayed and noisy ``/odom`` and
-    ``/imu`` out (see the module docstring).
-    """
-    from nav_msgs.msg import Odometry
-    import numpy as np
-    from sensor_msgs.msg import Imu
-
-    from ssmr_control.ros.conversions import quaternion_from_yaw, yaw_from_quaternion
-    from ssmr_control.ros.qos import SENSOR_PUB_QOS, SENSOR_QOS
-
-    rng = np.random.default_rng(noise.seed)
-    odom_pub = node.create_publisher(Odometry, "/odom", SENSOR_PUB_QOS)
-    imu_pub = node.create_publisher(Imu, "/imu", SENSOR_PUB_QOS)
-    queue: deque[tuple[float, Any, Any]] = deque()
-    last_release = [0.0]
-
-    def push(pub: Any, msg: Any) -> None:
-        release = time.monotonic() + noise.delay + rng.uniform(-noise.jitter, noise.jitter)
-        release = max(release, last_release[0])          # a link keeps the order
-        last_release[0] = release
-        queue.append((release, pub, msg))
-
-    def set_yaw(q: Any, sigma: float) -> None:
-        yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w) + float(rng.normal(0.0, sigma))
-        n = quaternion_from_yaw(yaw)
-        q.x, q.y, q.z, q.w = n.x, n.y, n.z, n.w
-
-    def on_odom(msg: Odometry) -> None:
-        msg.pose.pose.position.x += float(rng.normal(0.0, noise.sigma_xy))
-        msg.pose.pose.position.y += float(rng.normal(0.0, noise.sigma_xy))
-        set_yaw(msg.pose.pose.orientation, noise.sigma_yaw)
-        push(odom_pub, msg)
-
-    def on_imu(msg: Imu) -> None:
-        set_yaw(msg.orientation, noise.sigma_imu_yaw)
-        push(imu_pub, msg)
-
-    def release() -> None:
-        t = time.monotonic()
-        while queue and queue[0][0] <= t:
-            _, pub, msg = queue.popleft()
-            pub.publish(msg)
-
-    node.create_subscription(Odometry, "/truth/odom", on_odom, SENSOR_QOS)
-    node.create_subscription(Imu, "/truth/imu", on_imu, SENSOR_QOS)
-    node.create_timer(0.002, release)
-
-
-def _run_noisy(s: Sample, bag: Path, say: Callable[[str], None]) -> dict[str, Any]:
-    from ssmr_control.io.mission import load_mission
-    from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
-
-    assert s.noise is not None
-    mission = load_mission(mission_path(s.mission))
-    controller = [f"goal_tolerance:={s.goal_tolerance!r}"] if s.goal_tolerance is not None else []
-    opts = BringupOptions(
-        mission_path(s.mission), mission, law=s.law, timeout=s.timeout, stamped=s.stamped,
-        controller_params=controller, robot_params=[f"quantize:={str(s.quantize).lower()}"],
-        robot_ros_args=["-r", "odom:=/truth/odom", "-r", "imu:=/truth/imu"], record=bag,
-        record_topics=[("/truth/odom", "nav_msgs/msg/Odometry")])
-    noise = s.noise
-    try:
-        res = run_bringup(opts, say, setup=lambda node: _relay(node, noise))
-    except BringupError as exc:
-        raise BagError(f"{s.name}: {exc}") from None
-    last = res.record.last_status or {}
-    if res.state != "succeeded":
-        raise BagError(f"{s.name}: the mission did not succeed ({res.state}): {last}; "
-                       f"logs in {res.log_dir}")
-    return {"law": s.law, "mission": mission.name, "reached": last.get("reached"),
-            "total": last.get("total"), "completed": True, "noise": noise.__dict__,
-            "quantize": s.quantize, "goal_tolerance": s.goal_tolerance}

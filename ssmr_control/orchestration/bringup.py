@@ -76,9 +76,8 @@ class BringupOptions:
         stamped: TwistStamped (True) or Twist on cmd_vel, for both nodes.
         controller_params: extra ``NAME:=VALUE`` for the controller.
         robot_params: extra ``NAME:=VALUE`` for the fake robot.
-        robot_ros_args: extra ROS arguments for the fake robot (``-r odom:=/truth/odom``).
-        record: a bag directory to record into, or None.
-        record_topics: more ``(topic, type)`` pairs to record.
+        record: a bag directory to record into, or None: the controller's inputs, commands,
+            status and mission, and the fake robot's ``ground_truth/pose``.
         lockstep: the fake robot owns /clock and steps as fast as the controller answers;
             the controller and the monitor use simulated time.
         log_dir: where the children's output goes (default: a temporary directory).
@@ -101,9 +100,7 @@ class BringupOptions:
     stamped: bool = True
     controller_params: Sequence[str] = ()
     robot_params: Sequence[str] = ()
-    robot_ros_args: Sequence[str] = ()
     record: Path | None = None
-    record_topics: Sequence[tuple[str, str]] = ()
     lockstep: bool = False
     log_dir: Path | None = None
     namespace: str = ""
@@ -157,23 +154,22 @@ def _commands(opts: BringupOptions, start: Pose | None) -> dict[str, list[str]]:
         robot.append(f"fault_file:={opts.fault_file.resolve()}")
     remaps = ros_remaps(opts.namespace, opts.lockstep)
     out = {}
-    for name, params, extra in (("controller", [*controller, *opts.controller_params], ()),
-                                ("fake_robot", [*robot, *opts.robot_params], opts.robot_ros_args)):
+    for name, params in (("controller", [*controller, *opts.controller_params]),
+                         ("fake_robot", [*robot, *opts.robot_params])):
         module, args = (opts.host[0], [name, *opts.host[1:]]) if opts.host else (None, [])
-        out[name] = node_argv(name, params, [*remaps, *extra], module=module, args=args)
+        out[name] = node_argv(name, params, remaps, module=module, args=args)
     return out
 
 
 class Bringup:
     """The fake robot and the controller as children, a :class:`Monitor` in a :class:`Session`.
 
-    ``setup(monitor)`` runs before the children start (the sample relay adds its
-    subscriptions there). A context manager: leaving it stops the children (the controller
-    first), closes the recorder and the session.
+    A context manager: leaving it stops the children (the controller first), closes the
+    recorder and the session.
     """
 
-    def __init__(self, opts: BringupOptions, progress: Callable[[str], None] | None = None,
-                 setup: Callable[[Any], None] | None = None) -> None:
+    def __init__(self, opts: BringupOptions,
+                 progress: Callable[[str], None] | None = None) -> None:
         from rclpy.parameter import Parameter
 
         self.opts = opts
@@ -191,8 +187,6 @@ class Bringup:
             controller=f"{ns}/controller", cli_args=cli_args))
         self.monitor: Monitor = self.session.node
         try:
-            if setup is not None:
-                setup(self.monitor)
             if opts.record is not None:
                 self._record(opts.record)
             for name, argv in _commands(opts, self.start).items():
@@ -212,7 +206,8 @@ class Bringup:
         self.recorder = BagRecorder(self.monitor, path, topics=[
             (f"{ns}/odom", "nav_msgs/msg/Odometry"), (f"{ns}/imu", "sensor_msgs/msg/Imu"),
             (f"{ns}/cmd_vel", twist), (f"{ns}/controller/status", "std_msgs/msg/String"),
-            (f"{ns}/controller/mission", "std_msgs/msg/String"), *self.opts.record_topics,
+            (f"{ns}/controller/mission", "std_msgs/msg/String"),
+            (f"{ns}/ground_truth/pose", "geometry_msgs/msg/PoseStamped"),
         ], wait=0.0, on_event=self.say)
 
     @property
@@ -300,11 +295,11 @@ class Bringup:
         self.close()
 
 
-def run_bringup(opts: BringupOptions, progress: Callable[[str], None] | None = None,
-                setup: Callable[[Any], None] | None = None) -> BringupResult:
+def run_bringup(opts: BringupOptions,
+                progress: Callable[[str], None] | None = None) -> BringupResult:
     """Run the mission over DDS and return what the monitor saw (see the module docstring)."""
     t0 = time.monotonic()
-    with Bringup(opts, progress, setup) as b:
+    with Bringup(opts, progress) as b:
         b.wait_ready()
         b.say(b.start_mission())
         t_run = time.monotonic()

@@ -4,7 +4,10 @@ It subscribes ``cmd_vel`` (Twist or TwistStamped), integrates eq. 2 with its own
 at ``integration_dt`` (:class:`~.plant.SkidSteerPlant`) and publishes, at ``publish_rate``,
 what ``turtlebot3_node`` publishes: ``odom`` (``odom`` -> ``base_footprint``, twist in the
 child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
-``joint_states`` (four wheels from the eq. 20 track speeds). Optionally ``/tf``.
+``joint_states`` (four wheels from the eq. 20 track speeds). Optionally ``/tf``. As a
+motion-capture system would, it also publishes the true pose, before any sensor fault
+(``faults``), as ``ground_truth/pose`` (PoseStamped in ``world``, which is ``odom`` at start
+and after a reset).
 
 Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-args ...``.
 
@@ -12,9 +15,8 @@ Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-a
 (:class:`~ssmr_control.sim.mujoco_plant.MujocoPlant`, parameters ``mujoco.*``): slip emerges
 from contact. It then publishes what ``turtlebot3_node`` publishes: ``odom`` (wheel travel
 along the IMU heading, ``v_y = 0``), ``imu`` and ``joint_states`` with ``wheel_left_joint``
-and ``wheel_right_joint``; and the ground truth of ``base_footprint`` as
-``ground_truth/pose`` (PoseStamped in ``world``, which is ``odom`` at start and after a
-reset), as a motion-capture system would. ``mujoco`` is imported only then.
+and ``wheel_right_joint``; ``ground_truth/pose`` is then the true pose of ``base_footprint``.
+``mujoco`` is imported only then.
 
 **Lock-step** (``lockstep:=true``): the fake robot owns simulated time. It publishes its
 state stamped ``t`` and then ``/clock = t``, waits until the controller (running with
@@ -104,8 +106,7 @@ class FakeRobotNode(Node):
         self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
         self._imu_pub = self.create_publisher(Imu, "imu", SENSOR_PUB_QOS)
         self._joint_pub = self.create_publisher(JointState, "joint_states", SENSOR_PUB_QOS)
-        self._truth_pub = (self.create_publisher(PoseStamped, "ground_truth/pose", SENSOR_PUB_QOS)
-                           if cfg.plant == "mujoco" else None)
+        self._truth_pub = self.create_publisher(PoseStamped, "ground_truth/pose", SENSOR_PUB_QOS)
         self._tf_pub = None
         if cfg.publish_tf:
             try:
@@ -265,8 +266,7 @@ class FakeRobotNode(Node):
         its own (older) stamp; the IMU heading with the IMU's bias and drift. A topic with no
         matched subscriber is skipped (the sensor stages run all the same).
         """
-        if (self._truth_pub is not None and m.ground_truth is not None
-                and self._truth_pub.get_subscription_count()):
+        if self._truth_pub.get_subscription_count():
             self._publish_truth(m)     # motion capture: a separate system, no sensor faults
         sensed = self.sensors(m)
         if sensed is None:
@@ -321,9 +321,10 @@ class FakeRobotNode(Node):
             self._tf_pub.publish(self._tf_msg)
 
     def _publish_truth(self, m: Measurement) -> None:
-        """``ground_truth/pose``: the true pose of base_footprint (plant:=mujoco)."""
-        assert self._truth_pub is not None and m.ground_truth is not None
-        gt, truth = self._truth_msg, m.ground_truth
+        """``ground_truth/pose``: the true pose of base_footprint (MuJoCo) or of the tracked
+        point (the kinematic plant's state), before any sensor fault.
+        """
+        gt, truth = self._truth_msg, m.ground_truth if m.ground_truth is not None else m.pose
         _set_stamp(gt.header.stamp, m.t)
         gt.pose.position.x, gt.pose.position.y = float(truth.x), float(truth.y)
         gt.pose.orientation.z = math.sin(0.5 * truth.theta)
