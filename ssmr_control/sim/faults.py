@@ -118,7 +118,8 @@ class FaultProfile:
 #: ``python -m ssmr_control.paper.reliability --calibrate``): Wi-Fi latency on odometry
 #: (20 ms plus up to 20 ms jitter) and on commands (20 ms), a 0.1 s first-order motor lag, the
 #: OpenCR dead band and 2 mm / 2 mrad odometry noise. With the paper's law it lags the
-#: simulation by 0.3-0.85 s in tau and stops at Sigma_ss of 0.007-0.02 (paper: 0.31-0.67 s, 0.0075-0.0098).
+#: simulation by 0.3-0.85 s in tau and stops at Sigma_ss of 0.007-0.02 (paper: 0.31-0.67 s,
+#: 0.0075-0.0098).
 EXPERIMENT = FaultProfile(
     odom_delay=0.02, odom_jitter=0.02, cmd_delay=0.02, pose_noise=0.002, yaw_noise=0.002,
     lag=0.1, quantize=True,
