@@ -89,6 +89,16 @@ def test_kinematic_robot_in_lockstep(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert rc == 0 and d["x_icr"] is None
 
 
+def test_a_spawned_robot_that_dies_is_named_with_its_code_and_log(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc, run, err = _calibrate(capsys, "--spawn-fake-robot", "--robot-param", "publish_rate:=-1.0",
+                              "--duration", "20", "--out", tmp_path / "bag", "--log-dir", tmp_path)
+    assert rc == 2 and run == {}
+    assert f"fake_robot exited with code 1 (log {tmp_path / 'fake_robot.log'})" in err
+    assert "publish_rate out of range" in err and "Traceback" not in err.splitlines()[0]
+
+
 def test_stale_odometry_stops_and_aborts(tmp_path: Path) -> None:
     """Odometry for 1 s, gone for 1 s, back for 1 s, then gone for good: zero while it is
     gone (after odom_timeout), moving again when it returns, aborted after stale_abort."""

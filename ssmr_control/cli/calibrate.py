@@ -166,7 +166,6 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
     )
     say = (lambda s: print(s, file=sys.stderr)) if not args.json else None
     child: Child | None = None
-    alive = None
     if args.spawn_fake_robot:
         log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_calibrate_"))
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -181,18 +180,13 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
         if say:
             say(f"started fake_robot ({args.plant}; log {log})")
 
-        def alive() -> str | None:
-            assert child is not None
-            if child.alive():
-                return None
-            return f"fake_robot exited with code {child.proc.returncode}:\n{child.tail()}"
-
     def on_term(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt  # the driver's cleanup sends the zero command and closes the bag
 
     previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        result = run_calibration(opts, progress=say, alive=alive, show_bar=not args.json)
+        result = run_calibration(opts, progress=say, alive=child.exited if child else None,
+                                 show_bar=not args.json)
     except CalibrationError as exc:
         raise CliError(str(exc)) from None
     except Exception as exc:  # a BagError from the recorder: no traceback
@@ -203,22 +197,8 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
         if child is not None:
             child.stop()
-    summary = {
-        "bag": str(result.bag),
-        "state": result.state,
-        "reason": result.reason,
-        "excitation_time": result.excitation_time,
-        "sim_time": result.sim_time,
-        "wall_time": result.wall_time,
-        "max_excursion": result.max_excursion,
-        "max_rhombus": result.max_rhombus,
-        "reversals": result.reversals,
-        "stale_ticks": result.stale_ticks,
-        "ground_truth": result.ground_truth,
-        "counts": result.counts,
-    }
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(result.as_dict()))
     else:
         print(f"calibrate: {result.state}" + (f" ({result.reason})" if result.reason else ""))
         print(

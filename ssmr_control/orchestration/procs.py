@@ -61,12 +61,19 @@ class Child:
         except OSError:
             return ""
 
+    def exited(self, what: str = "") -> str | None:
+        """None while the child runs; once it has ended, how (its code and its log's end)."""
+        if self.proc.poll() is None:
+            return None
+        during = f" while {what}" if what else ""
+        return (f"{self.name} exited with code {self.proc.returncode}{during} (log {self.log}):"
+                f"\n{self.tail()}")
+
     def check(self, what: str = "") -> None:
         """Raise :class:`ChildExited` if the child has ended."""
-        if self.proc.poll() is not None:
-            during = f" while {what}" if what else ""
-            raise ChildExited(f"{self.name} exited with code {self.proc.returncode}{during} "
-                              f"(log {self.log}):\n{self.tail()}")
+        why = self.exited(what)
+        if why is not None:
+            raise ChildExited(why)
 
     def stop(self, sig: int = signal.SIGINT, grace: float = EXIT_GRACE) -> int:
         """:func:`stop` this child; its exit code."""

@@ -24,7 +24,7 @@ plant, or a real robot.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 import math
 from pathlib import Path
 import sys
@@ -134,6 +134,10 @@ class CalibrateResult:
     stale_ticks: int = 0
     counts: dict[str, int] = field(default_factory=dict)
     ground_truth: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON of ``ssmr calibrate --json`` (the bag as a string)."""
+        return {**asdict(self), "bag": str(self.bag)}
 
 
 def recorded_topics(opts: CalibrateOptions) -> list[str | tuple[str, str]]:
