@@ -136,6 +136,18 @@ def test_mission_without_start_begins_at_the_origin(tmp_path, capsys):
     assert at_wp1["gamma_pos"][0] == 0.0 and r["path_length"] > at_wp1["path_length"] + 1.0
 
 
+def test_bag_simulate_of_a_mission_without_start_begins_at_the_origin_too(tmp_path, capsys):
+    from ssmr_control.io.bag_run import load_run
+
+    f = tmp_path / "m.yaml"
+    f.write_text("name: one\ntolerance: 0.1\nwaypoints:\n  - {x: 0.5, y: 0.2, theta: 0.3}\n")
+    assert main(["bag", "simulate", str(f), str(tmp_path / "bag")]) == 0
+    capsys.readouterr()
+    run = load_run(tmp_path / "bag").run
+    assert (run.x[0], run.y[0], run.theta[0]) == (0.0, 0.0, 0.0)
+    assert math.hypot(run.x[-1] - 0.5, run.y[-1] - 0.2) < 0.01
+
+
 def test_malformed_mission_names_the_field(tmp_path, capsys):
     f = tmp_path / "bad.yaml"
     f.write_text("name: bad\nwaypoints:\n  - {x: 1.0, y: 0.0, theta: 0.0}\n  - {x: 2.0, theta: 0.0}\n")

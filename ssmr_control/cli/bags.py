@@ -142,7 +142,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bm.add_argument("--t-max", type=float, default=120.0, metavar="S",
                     help="time limit [s] (default 120)")
     bm.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
-                    help="start pose (default the mission's)")
+                    help="start pose (default: the mission's start, else 0 0 0)")
     bm.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     bm.add_argument("--twist", action="store_true", help="cmd_vel as Twist (default TwistStamped)")
     _param_args(bm)
@@ -570,36 +570,22 @@ def cmd_bag_simulate(args: argparse.Namespace) -> int:
     from ssmr_control.core.sim import simulate
     from ssmr_control.core.transforms import Pose
     from ssmr_control.io.bag_run import control_params
-    from ssmr_control.io.bag_write import write_run_bag
-    from ssmr_control.io.mission import dump_mission, load_mission
+    from ssmr_control.io.bag_write import write_simulation_bag
+    from ssmr_control.io.mission import load_mission
 
     mission = load_mission(args.mission)
     cli = _parse_params(args.param)
     params = control_params(cli, "--param")
     if not args.rate > 0:
         raise CliError(f"--rate must be > 0, got {args.rate}")
-    start = Pose(*args.start) if args.start else mission.start
-    if start is None:
-        raise CliError(f"{args.mission}: no start pose; give --start X Y THETA")
+    start = mission.start_pose(Pose(*args.start) if args.start else None)
     tol = cli.get("tolerance", mission.tolerance)
     gtol = cli.get("goal_tolerance", mission.goal_tolerance)
     traj = simulate(make_law(args.law, params), start, mission.waypoints, tolerance=tol,
                     goal_tolerance=gtol,
                     dt=1e-3, control_dt=1.0 / args.rate, t_max=args.t_max)
-    settings = {f.name: getattr(params, f.name) for f in fields(ControlParams)}
-    settings.update(tolerance=tol, goal_tolerance=gtol, use_imu_yaw=False)
-    base = {"law": args.law, "mission": mission.name, "total": len(mission.waypoints),
-            "params": settings}
-    status = [(0.0, {**base, "state": "running", "index": 0, "reached": 0, "t": 0.0})]
-    if traj.completed:
-        status.append((float(traj.t[-1]) + 1e-4, {**base, "state": "succeeded",
-                                                  "index": len(mission.waypoints) - 1,
-                                                  "reached": traj.reached,
-                                                  "t": float(traj.t[-1])}))
-    write_run_bag(args.dir, traj.t, traj.x, traj.y, traj.theta, v=traj.v, w=traj.w,
-                  x_icr=params.x_icr,
-                  mission_yaml=dump_mission(mission), status=status, storage=args.storage,
-                  stamped=not args.twist)
+    write_simulation_bag(args.dir, traj, mission, law=args.law, params=params, tolerance=tol,
+                         goal_tolerance=gtol, storage=args.storage, stamped=not args.twist)
     print(f"{args.dir}: {args.law} on {mission.name}, {traj.t.size} samples, {traj.t_end:.2f} s, "
           f"{'completed' if traj.completed else 'not completed'} "
           f"({traj.reached}/{len(mission.waypoints)})")

@@ -21,6 +21,7 @@ its sample time (plus ``t0_ns``).
 
 from __future__ import annotations
 
+from dataclasses import fields
 import json
 import math
 from pathlib import Path
@@ -28,9 +29,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ssmr_control.core.params import ControlParams
+from ssmr_control.core.sim import Trajectory
 from ssmr_control.io.bag import BagError
+from ssmr_control.io.mission import Mission, dump_mission
 
-__all__ = ["write_run_bag"]
+__all__ = ["write_run_bag", "write_simulation_bag"]
 
 
 def _stamp(ts: Any, ns: int) -> Any:
@@ -149,3 +153,26 @@ def write_run_bag(
         for ns, _, conn, data in events:
             writer.write(conn, ns, data)
     return p
+
+
+def write_simulation_bag(
+    path: str | Path, traj: Trajectory, mission: Mission, *, law: str, params: ControlParams,
+    tolerance: float, goal_tolerance: float, storage: str = "mcap", stamped: bool = True,
+) -> Path:
+    """``ssmr bag simulate``: a simulation of ``mission`` as a robot bag that evaluates on its
+    own, with the mission and the controller status a node would have published (``running``
+    with the settings at the start, ``succeeded`` at the end when it completed).
+    """
+    settings: dict[str, Any] = {f.name: getattr(params, f.name) for f in fields(ControlParams)}
+    settings.update(tolerance=tolerance, goal_tolerance=goal_tolerance, use_imu_yaw=False)
+    base = {"law": law, "mission": mission.name, "total": len(mission.waypoints),
+            "params": settings}
+    status = [(0.0, {**base, "state": "running", "index": 0, "reached": 0, "t": 0.0})]
+    if traj.completed:
+        status.append((float(traj.t[-1]) + 1e-4, {**base, "state": "succeeded",
+                                                  "index": len(mission.waypoints) - 1,
+                                                  "reached": traj.reached,
+                                                  "t": float(traj.t[-1])}))
+    return write_run_bag(path, traj.t, traj.x, traj.y, traj.theta, v=traj.v, w=traj.w,
+                         x_icr=params.x_icr, mission_yaml=dump_mission(mission), status=status,
+                         storage=storage, stamped=stamped)
