@@ -496,8 +496,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
                               goal_tolerance=gtol, use_imu_yaw=m, odom_timeout=args.odom_timeout,
                               max_diff=max_diff, mission_name=mission.name) for m in modes]
     res = min(results, key=lambda r: (r.mismatches, r.max_diff))
-    d = res.as_dict()
-    d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+    from ssmr_control.sim.runs import to_json
+
+    d = to_json(res)
     if args.json:
         print(json.dumps(d))
     else:

@@ -17,6 +17,7 @@ import string
 from typing import Any, Iterable, Sequence
 
 from ssmr_control.core import LAW_NAMES
+from ssmr_control.core.metrics import fmt
 from ssmr_control.paper.reproduction import PAPER, SIGMA_MATCH, TAU_MATCH, Results, closest
 
 __all__ = ["render", "write", "summary_lines"]
@@ -29,18 +30,19 @@ class _Formatter(string.Formatter):
     """``str.format`` with None or non-finite as a dash and ``{x:.1%}`` as ``12.3 %``."""
 
     def format_field(self, value: Any, spec: str) -> str:
-        if value is None or (isinstance(value, float) and not math.isfinite(value)):
-            return "—"
+        if isinstance(value, str):
+            return format(value, spec)
         if spec.endswith("%"):
-            return format(100 * value, spec[:-1] + "f") + " %"
-        return format(value, spec)
+            pct = None if value is None else 100 * value
+            return fmt(pct, spec[:-1] + "f", unit=" %", missing="—")
+        return fmt(value, spec, missing="—")
 
 
 _e = _Formatter().format_field
 
 
 def _t(x: float | None, spec: str = ".2f") -> str:
-    return "never" if x is None else format(x, spec)
+    return fmt(x, spec, missing="never")
 
 
 def _count(xs: Iterable[bool]) -> int:

@@ -49,10 +49,11 @@ ORIGIN = Pose(0.0, 0.0, 0.0)
 
 def to_json(obj: Any) -> Any:
     """A JSON-ready copy: ``as_dict()`` where defined, dataclasses and named tuples (poses) as
-    objects in field order, tuples as lists, numpy scalars as numbers, nan/inf as None.
+    objects in field order, tuples as lists, numpy scalars as numbers, nan/inf as None (inside
+    what ``as_dict()`` gives too).
     """
     if hasattr(obj, "as_dict"):
-        return obj.as_dict()
+        return to_json(obj.as_dict())
     if is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: to_json(getattr(obj, f.name)) for f in fields(obj)}
     if hasattr(obj, "_asdict"):

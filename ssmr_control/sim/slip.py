@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 import math
 from typing import Any, Iterable, Sequence
 
+from ssmr_control.core.metrics import finite_or_none
 from ssmr_control.sim.mujoco_plant import TRACK, MujocoParams, MujocoPlant
 
 __all__ = ["SteadyTurn", "steady_turn", "slip_sweep", "slip_report", "SWEEP_SPEEDS",
@@ -58,7 +59,7 @@ class SteadyTurn:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly (NaN and inf become ``None``)."""
-        return {k: (None if isinstance(x, float) and not math.isfinite(x) else x)
+        return {k: finite_or_none(x) if isinstance(x, float) else x
                 for k, x in asdict(self).items()}
 
 
