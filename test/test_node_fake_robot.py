@@ -130,10 +130,10 @@ def test_lockstep_publishes_clock_and_steps_only_when_answered(tmp_path):
         assert clock[-1] - t0 == pytest.approx(20 * 0.05, abs=1e-6)
         # The state of the last step is published before its /clock, but two topics may be
         # delivered in either order: wait (bounded) for the odometry of that step.
-        def stamp_of(o):
-            return o.header.stamp.sec + 1e-9 * o.header.stamp.nanosec
+        def last_odom_s():
+            return 1e-9 * stamp_ns(od[-1].header.stamp)
 
-        assert h.spin_until(lambda: abs(stamp_of(od[-1]) - clock[-1]) < 1e-6, 2.0), (stamp_of(od[-1]), clock[-1])
+        assert h.spin_until(lambda: abs(last_odom_s() - clock[-1]) < 1e-6, 2.0), (last_odom_s(), clock[-1])
         # 0.1 m/s for 20 steps of 0.05 s of simulated time (the first command is applied from step 1).
         assert od[-1].pose.pose.position.x == pytest.approx(0.1 * 19 * 0.05, abs=0.1 * 0.05 + 1e-9)
     finally:
