@@ -1,7 +1,9 @@
 """Paper-style figures (Figures 8-25 of Ibrahim et al.): XY path, states, Sigma, commands.
 
-matplotlib with the non-interactive Agg backend: nothing here opens a window, every
-function writes a PNG (or draws into axes you pass) and returns.
+matplotlib's Agg renderer, without pyplot: nothing here opens a window or changes the
+backend (importing this module in a notebook leaves the notebook's own), every function
+writes a PNG (or draws into axes you pass) and returns, and a figure is freed with its last
+reference (:func:`figure`, :func:`subplots`).
 
 Building blocks draw into given axes:
 
@@ -29,16 +31,13 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import matplotlib
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+import numpy as np
 
-matplotlib.use("Agg")
-
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ssmr_control.evaluation.identify import Identification  # noqa: E402
+from ssmr_control.evaluation.identify import Identification
 
 __all__ = [
     "DPI",
@@ -57,8 +56,9 @@ __all__ = [
     "figure_panels",
     "figure_identification",
     "figure_slip",
+    "figure",
+    "subplots",
     "save",
-    "plt",
 ]
 
 #: Resolution of the written PNGs [dots per inch].
@@ -98,9 +98,25 @@ def _series_style(i: int) -> tuple[str, str, float]:
     return COLORS[i % len(COLORS)], styles[i % len(styles)], max(1.0, 2.6 - 0.35 * i)
 
 
+def figure(**kw: Any) -> Figure:
+    """A new figure (``Figure`` keyword arguments) drawn by Agg and not registered with pyplot:
+    no global state, nothing to close.
+    """
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] | None = None,
+             **kw: Any) -> tuple[Figure, Any]:
+    """:func:`figure` with a grid of axes: ``pyplot.subplots`` without pyplot."""
+    fig = figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kw)
+
+
 def save(fig: Figure, path: str | Path, *,
          tight_layout: bool | tuple[float, float, float, float] = False, dpi: int = DPI) -> Path:
-    """Write ``fig`` as a PNG at ``dpi`` (creating the folder), close it, return the path.
+    """Write ``fig`` as a PNG at ``dpi`` (creating the folder), return the path.
 
     ``tight_layout``: lay the figure out with ``tight_layout`` (inside this ``(left, bottom,
     right, top)`` rectangle of the figure, if one is given) and write it as it is; else it is
@@ -115,7 +131,6 @@ def save(fig: Figure, path: str | Path, *,
         # layout is done (the same pixels, about a quarter less time per figure).
         fig.set_layout_engine(None)
     fig.savefig(p, dpi=dpi, bbox_inches="tight" if tight_layout is False else None)
-    plt.close(fig)
     return p
 
 
@@ -298,7 +313,7 @@ def figure_run(
     has_cmd = v is not None and w is not None
     has_sigma = sigma is not None
     second_row = has_cmd or has_sigma
-    fig = plt.figure(figsize=(12.0, 8.0 if second_row else 5.2))
+    fig = figure(figsize=(12.0, 8.0 if second_row else 5.2))
     outer = fig.add_gridspec(2 if second_row else 1, 2,
                              height_ratios=[1.6, 1.0] if second_row else None,
                              width_ratios=[1.1, 1.0])
@@ -365,7 +380,7 @@ def figure_compare(
     """
     wps = [_pose_tuple(p) for p in waypoints]
     has_sigma = all(_get(r, "sigma") is not None for r in runs.values()) and bool(runs)
-    fig = plt.figure(figsize=(12.0, 5.6))
+    fig = figure(figsize=(12.0, 5.6))
     gs = fig.add_gridspec(1, 2, width_ratios=[1.15, 1.0])
     ax_xy = fig.add_subplot(gs[0, 0])
     right = gs[0, 1].subgridspec(2 if has_sigma else 1, 1, hspace=0.1)
@@ -430,7 +445,7 @@ def figure_region(
     m = th.size
     ncol = min(4, m)
     nrow = int(math.ceil(m / ncol))
-    fig, axs = plt.subplots(nrow, ncol, figsize=(3.3 * ncol + 1.2, 3.2 * nrow + 0.6),
+    fig, axs = subplots(nrow, ncol, figsize=(3.3 * ncol + 1.2, 3.2 * nrow + 0.6),
                             squeeze=False,
                             sharex=True, sharey=True)
     finite = tu[np.isfinite(tu) & conv]
@@ -494,7 +509,7 @@ def figure_bars(
     n = len(series)
     width = 0.8 / max(n, 1)
     xs = np.arange(len(groups))
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(groups) + 2), 4.0))
+    fig, ax = subplots(figsize=(max(6.0, 1.3 * len(groups) + 2), 4.0))
     for i, (name, vals) in enumerate(series.items()):
         vals_a = np.asarray(vals, float)
         pos = xs - 0.4 + width * (i + 0.5)
@@ -531,7 +546,7 @@ def figure_cases(
     m = len(cases)
     ncol = max(1, min(ncol, m))
     nrow = int(math.ceil(m / ncol)) if m else 1
-    fig, axs = plt.subplots(nrow, ncol, figsize=(4.3 * ncol, 3.9 * nrow), squeeze=False)
+    fig, axs = subplots(nrow, ncol, figsize=(4.3 * ncol, 3.9 * nrow), squeeze=False)
     for k in range(nrow * ncol):
         ax = axs[k // ncol][k % ncol]
         if k >= m:
@@ -570,7 +585,7 @@ def figure_heatmap(
     """
     v = np.asarray(values, float).reshape(len(rows), len(cols))
     shown = np.log10(np.where(v > 0, v, np.nan)) if log else v
-    fig, ax = plt.subplots(figsize=(1.45 * len(cols) + 3.6, 0.42 * len(rows) + 1.6))
+    fig, ax = subplots(figsize=(1.45 * len(cols) + 3.6, 0.42 * len(rows) + 1.6))
     img = ax.imshow(shown, cmap="magma_r", aspect="auto")
     for i in range(len(rows)):
         for j in range(len(cols)):
@@ -623,7 +638,7 @@ def figure_panels(path: str | Path, panels: Sequence[Mapping[str, Any]], *,
     (``[(value, label)]``).
     """
     n = max(1, len(panels))
-    fig, axs = plt.subplots(1, n, figsize=(6.2 * n, 4.4), squeeze=False)
+    fig, axs = subplots(1, n, figsize=(6.2 * n, 4.4), squeeze=False)
     for ax, spec in zip(axs[0], panels):
         _line_panel(ax, spec)
     if title:
@@ -646,7 +661,7 @@ def figure_lines(
     ylim: tuple[float, float] | None = None,
 ) -> Path:
     """Several ``label: (x, y)`` curves on one axis, optional log scales and reference lines."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    fig, ax = subplots(figsize=(7.5, 4.4))
     _line_panel(ax, dict(series=series, xlabel=xlabel, ylabel=ylabel, title=title, logx=logx,
                          logy=logy, markers=markers, invert_x=invert_x, hlines=hlines,
                          ylim=ylim))
@@ -689,7 +704,7 @@ def figure_identification(path: str | Path, result: Identification, title: str =
     against its regressor, and its residual over time.
     """
     rows = 2 if result.x_icr is not None else 1
-    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False)
+    fig, axes = subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False)
     u = result.used
     k = 1.0 / result.chi
     _fit_panel(
@@ -726,8 +741,8 @@ def figure_slip(path: str | Path, report: Mapping[str, Any]) -> Path:
     """``ssmr sim slip``: chi and x_ICR against the commanded curvature, one line per speed,
     for both centre-of-mass offsets (``report`` is that command's JSON).
     """
-    fig, (ax_chi, ax_x) = plt.subplots(1, 2, figsize=(10.5, 4.0))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig, (ax_chi, ax_x) = subplots(1, 2, figsize=(10.5, 4.0))
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for si, sweep in enumerate(report["sweeps"]):
         com = sweep["com_offset_x"]
         style = "-" if si == 0 else "--"

@@ -7,6 +7,10 @@ the drawn lines are the run's, a missing value is marked, a panel exists when as
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
+import subprocess
+import sys
 
 import matplotlib.image as mpimg
 import numpy as np
@@ -54,10 +58,21 @@ def _lines_with(fig, x, y):
     return out
 
 
-def test_agg_backend_is_used():
-    import matplotlib
-
-    assert matplotlib.get_backend().lower() == "agg"
+def test_figures_leave_the_backend_and_pyplot_alone(tmp_path):
+    """A notebook's backend stays (svg here), pyplot is never imported, the PNG is Agg's."""
+    code = (
+        "import sys, matplotlib; matplotlib.use('svg')\n"
+        "from ssmr_control import plotting\n"
+        "from ssmr_control.core import Pose, make_law, simulate_posture\n"
+        "r = simulate_posture(make_law('robust'), Pose(1.0, 0.5, 0.3), t_max=2.0, dt=1e-2)\n"
+        f"p = plotting.figure_run({str(tmp_path / 'run.png')!r}, r.t, r.x, r.y, r.theta)\n"
+        "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules, p)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=120, check=True).stdout.split()
+    assert out[:2] == ["svg", "False"]
+    assert _shape(Path(out[2]))[2] in (3, 4)
 
 
 def test_figure_run_optional_panels_make_the_figure_taller(tmp_path, run, figs):

@@ -80,12 +80,12 @@ def pareto_figure(summary: dict[str, dict[str, dict[str, Any]]], path: str | Pat
     """
     from matplotlib.lines import Line2D
 
-    from ssmr_control.plotting import plt, save
+    from ssmr_control.plotting import save, subplots
 
     points = pareto_points(summary)
     plants = list(points)
     laws = list(dict.fromkeys(law for per_law in summary.values() for law in per_law))
-    fig, axes = plt.subplots(1, len(plants), figsize=(3.8 * len(plants), 4.2),
+    fig, axes = subplots(1, len(plants), figsize=(3.8 * len(plants), 4.2),
                              sharey=True, squeeze=False)
     for ax, plant in zip(axes.flat, plants):
         # labels of points in t/t* order alternate above right and below left, so that neighbours
@@ -119,7 +119,7 @@ def write_figures(
     result: dict[str, Any], out_dir: str | Path, prefix: str = "controllers"
 ) -> dict[str, str]:
     """The Pareto figure and one XY-overlay figure per plant; returns ``{name: file name}``."""
-    from ssmr_control.plotting import plt, save
+    from ssmr_control.plotting import save, subplots
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -131,7 +131,7 @@ def write_figures(
         n = len(scen)
         cols = 5
         rows = int(math.ceil(n / cols))
-        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.0 * rows), squeeze=False)
+        fig, axes = subplots(rows, cols, figsize=(3.2 * cols, 3.0 * rows), squeeze=False)
         for ax, sc in zip(axes.flat, scen):
             for law in result["laws"]:
                 cs = _cells(result, plant=plant, law=law, scenario=sc["name"])

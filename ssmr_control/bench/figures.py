@@ -12,9 +12,9 @@ def plot_latency_cdf(path: Path, series: Mapping[str, Sequence[float]], title: s
     """Empirical CDF of each latency series (given in seconds), in ms, log x axis."""
     import numpy as np
 
-    from ssmr_control.plotting import plt, save
+    from ssmr_control.plotting import save, subplots
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    fig, ax = subplots(figsize=(6.4, 3.6))
     for label, lat in series.items():
         if not lat:
             continue

@@ -506,7 +506,7 @@ def write_outputs(
     """The parameter YAML of each tuned law, the JSON, and the report with its figures."""
     import json
 
-    from ssmr_control.plotting import plt, save
+    from ssmr_control.plotting import save, subplots
 
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -537,7 +537,7 @@ def write_outputs(
     for law, r in result["laws"].items():
         d = np.asarray(r["held_out"]["default"]["ratios"], float)
         t = np.asarray(r["held_out"]["tuned"]["ratios"], float)
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        fig, ax = subplots(1, 2, figsize=(10, 4))
         ax[0].scatter(d, t, s=14)
         lim = [1.0, max(np.nanmax(d), np.nanmax(t)) * 1.05]
         ax[0].plot(lim, lim, "k:", lw=0.8)

@@ -22,9 +22,7 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
     start of its mission and its end), its way-points, start (circle) and end (cross);
     robots that did not complete are drawn red and named.
     """
-    import matplotlib.pyplot as plt
-
-    from ssmr_control.plotting import COLORS, plot_waypoints, save
+    from ssmr_control.plotting import COLORS, plot_waypoints, save, subplots
 
     by_ns = {r.namespace: r for r in fleet.robots}
     xs = [r.start.x for r in fleet.robots] + [
@@ -35,7 +33,7 @@ def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> 
     ]
     span_x, span_y = max(np.ptp(xs), 1.0), max(np.ptp(ys), 1.0)
     width = 11.0
-    fig, ax = plt.subplots(figsize=(width, min(max(3.0, width * span_y / span_x + 1.0), 16.0)))
+    fig, ax = subplots(figsize=(width, min(max(3.0, width * span_y / span_x + 1.0), 16.0)))
     many = len(result.robots) > 12
     for i, rr in enumerate(result.robots):
         robot = by_ns[rr.namespace]
@@ -167,11 +165,9 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
             hlines=[(20.0, "20 ms")],
         ),
     ]
-    import matplotlib.pyplot as plt
+    from ssmr_control.plotting import _line_panel, save, subplots
 
-    from ssmr_control.plotting import _line_panel, save
-
-    fig, axs = plt.subplots(2, 2, figsize=(11.0, 8.0))
+    fig, axs = subplots(2, 2, figsize=(11.0, 8.0))
     for ax, spec in zip(axs.ravel(), panels):
         _line_panel(ax, spec)
     if title:
