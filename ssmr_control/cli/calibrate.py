@@ -127,6 +127,7 @@ def identify_cmd(args: argparse.Namespace) -> int:
 def calibrate_cmd(args: argparse.Namespace) -> int:
     """``ssmr calibrate``: see the module docstring. Exit 0 when the excitation completed."""
     from ssmr_control.cli.main import CliError
+    from ssmr_control.io.bag import BagError
     from ssmr_control.orchestration.bringup import check_namespace, ros_remaps
     from ssmr_control.orchestration.procs import Child, start_node
     from ssmr_control.ros.calibrator import CalibrateOptions, CalibrationError, run_calibration
@@ -187,12 +188,8 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
     try:
         result = run_calibration(opts, progress=say, alive=child.exited if child else None,
                                  show_bar=not args.json)
-    except CalibrationError as exc:
+    except (CalibrationError, BagError) as exc:  # a BagError from the recorder: no traceback
         raise CliError(str(exc)) from None
-    except Exception as exc:  # a BagError from the recorder: no traceback
-        if type(exc).__name__ == "BagError":
-            raise CliError(str(exc)) from None
-        raise
     finally:
         signal.signal(signal.SIGTERM, previous)
         if child is not None:
