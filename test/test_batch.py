@@ -107,9 +107,13 @@ def test_progress_counts_every_robot_step():
 def test_workers_give_identical_results():
     law = make_law("paper")
     one = simulate_batch(law, STARTS, t_max=4.0, dt=1e-2, chunk=4)
-    two = simulate_batch(law, STARTS, t_max=4.0, dt=1e-2, chunk=4, workers=2)
+    seen = []
+    two = simulate_batch(law, STARTS, t_max=4.0, dt=1e-2, chunk=4, workers=2, progress=seen.append)
     for f in ("converged", "t_end", "tau", "x", "y", "theta", "sigma_ss", "max_wheel_speed"):
         np.testing.assert_array_equal(getattr(one, f), getattr(two, f), err_msg=f)
+    # one report per block, weighted by its robot-steps: the bar ends at the total
+    n_max, _ = n_samples(4.0, 1e-2)
+    assert len(seen) > 1 and sum(seen) == len(STARTS) * n_max
 
 
 @pytest.mark.parametrize(

@@ -36,7 +36,7 @@ import numpy as np
 
 from ssmr_control.core.metrics import fmt
 from ssmr_control.core.params import ControlParams
-from ssmr_control.sim.pool import map_jobs
+from ssmr_control.core.pool import map_jobs
 from ssmr_control.sim.runs import to_json
 
 __all__ = ["TUNABLE", "start_poses", "t_star_poses", "evaluate", "search", "tune", "write_outputs"]

@@ -28,6 +28,7 @@ from ssmr_control.core.laws import LAWS, Law
 from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.params import ControlParams
+from ssmr_control.core.pool import map_jobs
 from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
@@ -444,36 +445,26 @@ def _check_gains(
     return out
 
 
+def _block(job: tuple[Law, np.ndarray, Pose, dict[str, Any], dict[str, np.ndarray] | None]
+           ) -> BatchResult:
+    """One block of robots of :func:`_parallel` (module level: it runs in a worker)."""
+    law, st, goal, kw, gains = job
+    return simulate_batch(law, st, goal, **kw, gains=gains)
+
+
 def _parallel(
     law: Law, st: np.ndarray, goal: Pose, workers: int, progress: ProgressFn | None, n_max: int,
     kw: dict[str, Any], gain_arrays: dict[str, np.ndarray] | None = None,
 ) -> BatchResult:
     """Split the robots into blocks, simulate them in ``workers`` processes, concatenate."""
-    from concurrent.futures import ProcessPoolExecutor
-    import multiprocessing
-
     n = st.shape[0]
     n_blocks = min(int(math.ceil(n / kw["chunk"])), 4 * workers)
     bounds = np.linspace(0, n, n_blocks + 1).astype(int)
-    parts: list[BatchResult | None] = [None] * n_blocks
-    ctx = multiprocessing.get_context("spawn")
-
-    def block_gains(a: int, b: int) -> dict[str, np.ndarray] | None:
-        return None if gain_arrays is None else {k: g[a:b] for k, g in gain_arrays.items()}
-
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futs = {
-            pool.submit(simulate_batch, law, st[a:b], goal, **kw, gains=block_gains(a, b)): i
-            for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))
-        }
-        from concurrent.futures import as_completed
-
-        for fut in as_completed(futs):
-            i = futs[fut]
-            parts[i] = fut.result()
-            if progress is not None:
-                progress(int(bounds[i + 1] - bounds[i]) * n_max)
-    done = [p for p in parts if p is not None]
+    spans = list(zip(bounds[:-1], bounds[1:]))
+    jobs = [(law, st[a:b], goal, kw,
+             None if gain_arrays is None else {k: g[a:b] for k, g in gain_arrays.items()})
+            for a, b in spans]
+    done = map_jobs(_block, jobs, workers, progress, weights=[(b - a) * n_max for a, b in spans])
     first = done[0]
     cat = {name: np.concatenate([getattr(p, name) for p in done]) for name in _ARRAY_FIELDS}
     if first.hunting is not None:

@@ -30,6 +30,7 @@ from ssmr_control.core._ops import ARRAY
 from ssmr_control.core.metrics import finite_or_none
 from ssmr_control.core.metrics import gamma as gamma_of
 from ssmr_control.core.metrics import tau as tau_of
+from ssmr_control.core.pool import map_jobs
 from ssmr_control.io.mission import Mission, load_mission
 from ssmr_control.io.resources import missions_dir
 from ssmr_control.paper.hypotheses import (
@@ -38,7 +39,6 @@ from ssmr_control.paper.hypotheses import (
     polar_identity_residuals,
     run_variant,
 )
-from ssmr_control.sim.pool import map_jobs
 from ssmr_control.sim.runs import (
     ORIGIN,
     TABLE2_STARTS,
