@@ -9,9 +9,9 @@ nodes, recorded by :class:`~ssmr_control.ros.recorder.BagRecorder`:
   with the fake robot's own fault stages (``fault.*`` parameters): odometry and IMU 25 ms
   plus up to 30 ms late (40 +- 15 ms, order kept), Gaussian noise of 2 mm on X and Y and
   0.004 rad on the heading (of odometry and IMU alike: one sample feeds both), and the OpenCR
-  bridge's ``int32(x*100)`` dead band. Its
-  mission, ``bags/missions/paper_case2_experiment.yaml``, is ``paper_case2`` with
-  ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is 0.0075-0.0098); the controller
+  bridge's ``int32(x*100)`` dead band. Its mission, ``bags/missions/paper_case2_experiment.yaml``,
+  is ``paper_case2`` with ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is
+  0.0075-0.0098); the controller
   sends plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. Like
   every bringup bag it holds the fake robot's ground truth, ``/ground_truth/pose``.
 - ``paper_case2_experiment`` is a plain ``ssmr bringup --faults experiment`` run: the fake
