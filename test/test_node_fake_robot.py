@@ -11,7 +11,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from rosutil import BEST_EFFORT, RELIABLE, Harness, qos, start_node, stop_node
 from simclock import stamp_ns
-from ssmr_control.sim.plant import WHEEL_RADIUS
+from ssmr_control.core.model import WHEEL_RADIUS
 
 pytestmark = pytest.mark.dds
 

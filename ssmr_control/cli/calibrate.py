@@ -23,6 +23,7 @@ from typing import Any
 
 from ssmr_control.cli.common import add_node_options, node_params
 from ssmr_control.control.config import POSE_SOURCES
+from ssmr_control.core.model import HALF_TRACK
 from ssmr_control.evaluation.identify import (
     DEFAULT_WHEEL_RADIUS,
     DEFAULT_WHEEL_SEPARATION,
@@ -290,9 +291,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=0.2,
         help="wheel speed bound |v| + c|w| <= v_max [m/s] (default 0.2)",
     )
-    c.add_argument(
-        "--c", type=float, default=0.1435, help="half the geometric track [m] (default 0.1435)"
-    )
+    c.add_argument("--c", type=float, default=HALF_TRACK,
+                   help=f"half the geometric track [m] (default {HALF_TRACK:g})")
     c.add_argument("--namespace", default="", metavar="NS", help="the robot's namespace (/tb3_0)")
     g = c.add_mutually_exclusive_group()
     g.add_argument("--stamped", action="store_true", help="cmd_vel as TwistStamped (the default)")

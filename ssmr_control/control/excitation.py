@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import math
 from typing import Sequence
 
+from ssmr_control.core.model import HALF_TRACK
 from ssmr_control.core.transforms import Pose
 
 __all__ = ["Segment", "NOMINAL_PATTERN", "default_schedule", "clip_to_rhombus", "Excitation"]
@@ -70,7 +71,7 @@ NOMINAL_PATTERN: tuple[tuple[str, float, float, float], ...] = (
 
 
 def default_schedule(
-    duration: float = 60.0, v_max: float = 0.2, c: float = 0.1435, scale: float = 0.95
+    duration: float = 60.0, v_max: float = 0.2, c: float = HALF_TRACK, scale: float = 0.95
 ) -> tuple[Segment, ...]:
     """:data:`NOMINAL_PATTERN` stretched to ``duration`` [s] on the rhombus of ``v_max`` [m/s]
     and ``c`` [m], at ``scale`` of its bound (room for the bridge's rounding).

@@ -4,7 +4,16 @@ from __future__ import annotations
 
 from ssmr_control.core._ops import SCALAR, Ops, Real
 
-__all__ = ["derivative", "rk4_step", "euler_step", "wheel_speeds", "icr_point", "INTEGRATORS"]
+__all__ = ["derivative", "rk4_step", "euler_step", "wheel_speeds", "icr_point", "INTEGRATORS",
+           "HALF_TRACK", "WHEEL_RADIUS", "WHEELBASE"]
+
+#: The TurtleBot3-SSMR (paper Section 4): half the geometric track width, c of eq. 20 [m]; the
+#: wheel separation S is 2c.
+HALF_TRACK = 0.1435
+#: Its tyre radius [m].
+WHEEL_RADIUS = 0.033
+#: Its wheelbase, front to rear axle [m].
+WHEELBASE = 0.11
 
 
 def derivative(

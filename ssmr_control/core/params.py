@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 import math
 
+from ssmr_control.core.model import HALF_TRACK
+
 __all__ = ["ControlParams", "ParamError"]
 
 
@@ -53,7 +55,7 @@ class ControlParams:
     k_rho: float = 1.2
     k_alpha: float = 3.0
     k_beta: float = 2.0
-    c: float = 0.1435
+    c: float = HALF_TRACK
     v_max: float = 0.2
     deadband_v: float = 0.0
     deadband_w: float = 0.0

@@ -15,7 +15,7 @@ import numpy as np
 from ssmr_control.core.follower import FollowerStatus, FollowerStep, WaypointFollower
 from ssmr_control.core.laws import Law
 from ssmr_control.core.metrics import Gamma, gamma, max_wheel_speed, path_length, tau
-from ssmr_control.core.model import INTEGRATORS
+from ssmr_control.core.model import HALF_TRACK, INTEGRATORS
 from ssmr_control.core.transforms import Pose
 
 __all__ = [
@@ -44,7 +44,7 @@ class Trajectory:
     completed: bool
     reached: int
     law: str
-    c: float = field(default=0.1435)
+    c: float = field(default=HALF_TRACK)
 
     @classmethod
     def from_rows(

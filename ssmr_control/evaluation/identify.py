@@ -44,6 +44,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ssmr_control.core.model import HALF_TRACK, WHEEL_RADIUS
+
 __all__ = [
     "DEFAULT_WHEEL_RADIUS",
     "DEFAULT_WHEEL_SEPARATION",
@@ -61,9 +63,9 @@ __all__ = [
 ]
 
 #: TurtleBot3 tyre radius [m].
-DEFAULT_WHEEL_RADIUS = 0.033
+DEFAULT_WHEEL_RADIUS = WHEEL_RADIUS
 #: TurtleBot3-SSMR wheel separation, the geometric track S = 2c [m].
-DEFAULT_WHEEL_SEPARATION = 0.287
+DEFAULT_WHEEL_SEPARATION = 2.0 * HALF_TRACK
 #: The keys of :meth:`Identification.as_dict`, in order.
 RESULT_KEYS = ("chi", "chi_ci95", "x_icr", "x_icr_ci95", "samples", "duration", "residual_rms")
 

@@ -42,6 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from ssmr_control.control.excitation import Excitation, default_schedule
+from ssmr_control.core.model import HALF_TRACK
 from ssmr_control.core.transforms import Pose
 from ssmr_control.ros.conversions import sec_to_stamp, stamp_to_sec, yaw_from_quaternion
 from ssmr_control.ros.qos import CLOCK_QOS, CMD_QOS
@@ -87,7 +88,7 @@ class CalibrateOptions:
     out: Path
     duration: float = 60.0
     v_max: float = 0.2
-    c: float = 0.1435
+    c: float = HALF_TRACK
     half_width: float = 0.75
     stamped: bool = True
     lockstep: bool = False

@@ -58,6 +58,7 @@ from ssmr_control.control.config import (
     FakeRobotConfig,
     fake_robot_config,
 )
+from ssmr_control.core.model import WHEEL_RADIUS
 from ssmr_control.ros.conversions import (
     stamp_to_sec,
     twist_values,
@@ -67,7 +68,7 @@ from ssmr_control.ros.qos import CLOCK_QOS, CMD_QOS, SENSOR_PUB_QOS
 from ssmr_control.ros.spin import spin_node
 from ssmr_control.sim.fault_config import Sensors, describe
 from ssmr_control.sim.faults import build_stages
-from ssmr_control.sim.plant import WHEEL_RADIUS, Measurement
+from ssmr_control.sim.plant import Measurement
 
 __all__ = ["FakeRobotNode", "main", "WHEEL_JOINTS", "TB3_JOINTS"]
 

@@ -28,8 +28,9 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from ssmr_control.core.transforms import Pose, wrap_angle
-from ssmr_control.sim.plant import WHEEL_RADIUS, CommandStage, Measurement
+from ssmr_control.core.model import HALF_TRACK, WHEEL_RADIUS
+from ssmr_control.core.transforms import Pose, wrap_angle, yaw_from_quaternion
+from ssmr_control.sim.plant import CommandStage, Measurement
 
 __all__ = [
     "MODEL_FILE",
@@ -38,13 +39,12 @@ __all__ = [
     "MujocoPlant",
     "MujocoPlantError",
     "build_model",
-    "yaw_of_quat",
 ]
 
 #: The packaged MJCF model (``ssmr_control.io.resources.package_file(*MODEL_FILE)``).
 MODEL_FILE = ("models", "tb3_ssmr.xml")
 #: Geometric wheel separation S = 2 c of the model [m].
-TRACK = 0.287
+TRACK = 2.0 * HALF_TRACK
 #: Actuators in the model: left wheels, then right wheels.
 _LEFT_JOINTS = ("wheel_front_left_joint", "wheel_rear_left_joint")
 _RIGHT_JOINTS = ("wheel_front_right_joint", "wheel_rear_right_joint")
@@ -156,11 +156,6 @@ def build_model(params: MujocoParams = MujocoParams()) -> Any:
         raise MujocoPlantError(f"MuJoCo model {path}: {exc}") from None
 
 
-def yaw_of_quat(w: float, x: float, y: float, z: float) -> float:
-    """Heading of a unit quaternion (w, x, y, z) [rad]."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 @dataclass
 class _Odometry:
     """turtlebot3_node's odometry state: pose, last wheel angles, last IMU yaw."""
@@ -190,7 +185,7 @@ class MujocoPlant:
         self,
         params: MujocoParams = MujocoParams(),
         *,
-        c: float = 0.1435,
+        c: float = HALF_TRACK,
         cmd_timeout: float = 1.0,
         initial_pose: Pose = Pose(0.0, 0.0, 0.0),
         stages: Sequence[CommandStage] = (),
@@ -254,7 +249,8 @@ class MujocoPlant:
         """The true pose of the reference point (base_footprint) [m, m, rad]."""
         q = self.data.qpos
         a = self._free_q
-        return Pose(float(q[a]), float(q[a + 1]), yaw_of_quat(*map(float, q[a + 3:a + 7])))
+        w, x, y, z = map(float, q[a + 3:a + 7])   # MuJoCo orders a quaternion w, x, y, z
+        return Pose(float(q[a]), float(q[a + 1]), yaw_from_quaternion(x, y, z, w))
 
     def command(self, v: float, w: float, t: float) -> None:
         """Take a new command ``(v [m/s], w [rad/s])`` received at time ``t`` [s].
@@ -396,7 +392,8 @@ class MujocoPlant:
         self._wheel_left += dl
         self._wheel_right += dr
         q, a = self.data.qpos, self._free_q
-        yaw = yaw_of_quat(float(q[a + 3]), float(q[a + 4]), float(q[a + 5]), float(q[a + 6]))
+        qw, qx, qy, qz = map(float, q[a + 3:a + 7])
+        yaw = yaw_from_quaternion(qx, qy, qz, qw)
         dth = wrap_angle(yaw - o.imu_yaw)
         o.imu_yaw = yaw
         ds = 0.5 * WHEEL_RADIUS * (dl + dr)

@@ -20,11 +20,10 @@ from dataclasses import dataclass, replace
 import math
 from typing import Iterable, Protocol, Sequence
 
-from ssmr_control.core.model import rk4_step, wheel_speeds
+from ssmr_control.core.model import HALF_TRACK, WHEEL_RADIUS, rk4_step, wheel_speeds
 from ssmr_control.core.transforms import Pose, wrap_angle
 
 __all__ = [
-    "WHEEL_RADIUS",
     "CommandStage",
     "MeasurementStage",
     "Quantize",
@@ -34,8 +33,6 @@ __all__ = [
     "quantize_centi",
 ]
 
-#: TurtleBot3 tyre radius [m] (paper Section 4).
-WHEEL_RADIUS = 0.033
 
 
 class CommandStage(Protocol):
@@ -139,7 +136,7 @@ class SkidSteerPlant:
         self,
         *,
         x_icr: float = 0.045,
-        c: float = 0.1435,
+        c: float = HALF_TRACK,
         dt: float = 1e-3,
         cmd_timeout: float = 1.0,
         initial_pose: Pose = Pose(0.0, 0.0, 0.0),

@@ -19,6 +19,7 @@ import math
 from typing import Any, Iterable, Sequence
 
 from ssmr_control.core.metrics import finite_or_none
+from ssmr_control.core.model import WHEEL_RADIUS, WHEELBASE
 from ssmr_control.sim.mujoco_plant import TRACK, MujocoParams, MujocoPlant
 
 __all__ = ["SteadyTurn", "steady_turn", "slip_sweep", "slip_report", "SWEEP_SPEEDS",
@@ -147,7 +148,8 @@ def slip_report(com_offset_x: float, *, mu_lateral: float, mu_longitudinal: floa
     out: dict[str, Any] = {
         "params": {"mu_lateral": mu_lateral, "mu_longitudinal": mu_longitudinal,
                    "torsional": torsional, "timestep": timestep,
-                   "wheelbase": 0.11, "track": TRACK, "wheel_radius": 0.033},
+                   "wheelbase": WHEELBASE, "track": TRACK,
+                   "wheel_radius": WHEEL_RADIUS},
         "sweeps": [{"com_offset_x": com, "turns": turns} for com, turns in sweeps.items()],
     }
     for s in out["sweeps"]:
