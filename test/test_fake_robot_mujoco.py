@@ -12,6 +12,8 @@ from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
+from ssmr_control.core.transforms import yaw_from_quaternion  # noqa: E402
+
 from rosutil import BEST_EFFORT, RELIABLE, Harness, qos, start_node, stop_node  # noqa: E402
 
 pytestmark = pytest.mark.dds
@@ -22,7 +24,7 @@ def _sec(stamp) -> float:
 
 
 def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
 
 def test_mujoco_robot_in_lockstep(tmp_path):
