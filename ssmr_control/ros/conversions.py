@@ -26,6 +26,7 @@ __all__ = [
     "quaternion_norm",
     "stamp_to_sec",
     "sec_to_stamp",
+    "set_stamp",
     "OdomSample",
     "odom_sample",
     "imu_yaw",
@@ -64,10 +65,19 @@ def stamp_to_sec(stamp: Any) -> float:
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
-def sec_to_stamp(t: float) -> TimeMsg:
-    """Seconds [s] -> builtin_interfaces/Time (non-negative)."""
+def set_stamp(stamp: Any, t: float) -> None:
+    """Write ``t`` [s] into a builtin_interfaces/Time in place (non-negative, to the ns): a
+    reused message's stamp.
+    """
     ns = max(0, int(round(t * 1e9)))
-    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def sec_to_stamp(t: float) -> TimeMsg:
+    """Seconds [s] -> a new builtin_interfaces/Time (non-negative)."""
+    msg = TimeMsg()
+    set_stamp(msg, t)
+    return msg
 
 
 class OdomSample(NamedTuple):

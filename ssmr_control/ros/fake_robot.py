@@ -59,10 +59,7 @@ from ssmr_control.control.config import (
     fake_robot_config,
 )
 from ssmr_control.core.model import WHEEL_RADIUS
-from ssmr_control.ros.conversions import (
-    stamp_to_sec,
-    twist_values,
-)
+from ssmr_control.ros.conversions import set_stamp, stamp_to_sec, twist_values
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CLOCK_QOS, CMD_QOS, SENSOR_PUB_QOS
 from ssmr_control.ros.spin import spin_node
@@ -147,7 +144,7 @@ class FakeRobotNode(Node):
         """State at t first, then /clock = t: the controller's step at t sees this state."""
         self._publish(m)
         clock = self._clock_msg
-        _set_stamp(clock.clock, self._t_ns * 1e-9)
+        set_stamp(clock.clock, self._t_ns * 1e-9)
         self._clock_pub.publish(clock)
         self._awaiting = time.monotonic()
 
@@ -279,7 +276,7 @@ class FakeRobotNode(Node):
         # heading from the IMU then has the IMU sample of the same instant.
         if self._imu_pub.get_subscription_count():
             imu = self._imu_msg
-            _set_stamp(imu.header.stamp, m.t)
+            set_stamp(imu.header.stamp, m.t)
             imu.header.frame_id = cfg.imu_frame
             imu.orientation.z = math.sin(0.5 * imu_theta)
             imu.orientation.w = math.cos(0.5 * imu_theta)
@@ -289,7 +286,7 @@ class FakeRobotNode(Node):
 
         if self._odom_pub.get_subscription_count():
             odom = self._odom_msg
-            _set_stamp(odom.header.stamp, m.t)
+            set_stamp(odom.header.stamp, m.t)
             odom.header.frame_id = cfg.odom_frame
             odom.child_frame_id = cfg.base_frame
             pose, twist = odom.pose.pose, odom.twist.twist
@@ -301,7 +298,7 @@ class FakeRobotNode(Node):
 
         if self._joint_pub.get_subscription_count():
             js = self._joint_msg
-            _set_stamp(js.header.stamp, m.t)
+            set_stamp(js.header.stamp, m.t)
             wl, wr = m.v_left / WHEEL_RADIUS, m.v_right / WHEEL_RADIUS
             if cfg.plant == "mujoco":
                 js.position = [m.wheel_angle_left, m.wheel_angle_right]
@@ -314,7 +311,7 @@ class FakeRobotNode(Node):
 
         if self._tf_pub is not None and self._tf_pub.get_subscription_count():
             tf = self._tf_msg.transforms[0]
-            _set_stamp(tf.header.stamp, m.t)
+            set_stamp(tf.header.stamp, m.t)
             tf.header.frame_id, tf.child_frame_id = cfg.odom_frame, cfg.base_frame
             tf.transform.translation.x = float(m.pose.x)
             tf.transform.translation.y = float(m.pose.y)
@@ -326,17 +323,11 @@ class FakeRobotNode(Node):
         point (the kinematic plant's state), before any sensor fault.
         """
         gt, truth = self._truth_msg, m.ground_truth if m.ground_truth is not None else m.pose
-        _set_stamp(gt.header.stamp, m.t)
+        set_stamp(gt.header.stamp, m.t)
         gt.pose.position.x, gt.pose.position.y = float(truth.x), float(truth.y)
         gt.pose.orientation.z = math.sin(0.5 * truth.theta)
         gt.pose.orientation.w = math.cos(0.5 * truth.theta)
         self._truth_pub.publish(gt)
-
-
-def _set_stamp(stamp: Any, t: float) -> None:
-    """Write ``t`` [s] into a builtin_interfaces/Time in place (as ``sec_to_stamp``)."""
-    ns = max(0, int(round(t * 1e9)))
-    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
 
 
 def main(args: Sequence[str] | None = None) -> int:
