@@ -21,7 +21,7 @@ import sys
 import tempfile
 from typing import Any
 
-from ssmr_control.cli.common import add_node_options, node_params
+from ssmr_control.cli.common import add_node_options, namespace, node_params
 from ssmr_control.control.config import POSE_SOURCES
 from ssmr_control.core.model import HALF_TRACK
 from ssmr_control.evaluation.identify import (
@@ -129,7 +129,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
     """``ssmr calibrate``: see the module docstring. Exit 0 when the excitation completed."""
     from ssmr_control.cli.main import CliError
     from ssmr_control.io.bag import BagError
-    from ssmr_control.orchestration.bringup import check_namespace, ros_remaps
+    from ssmr_control.orchestration.bringup import ros_remaps
     from ssmr_control.orchestration.procs import Child, start_node
     from ssmr_control.ros.calibrator import CalibrateOptions, CalibrationError, run_calibration
 
@@ -139,10 +139,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
     _positive("--odom-timeout", args.odom_timeout)
     if args.out.exists() and (not args.out.is_dir() or any(args.out.iterdir())):
         raise CliError(f"--out {args.out}: already exists; a bag is never overwritten")
-    try:
-        namespace = check_namespace(args.namespace)
-    except ValueError as exc:
-        raise CliError(f"--namespace: {exc}") from None
+    ns = namespace(args)
     if args.plant != "kinematic" and not args.spawn_fake_robot:
         raise CliError(
             "--plant chooses the plant of the fake robot that --spawn-fake-robot starts"
@@ -162,7 +159,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
         c=args.c,
         stamped=not args.twist,
         lockstep=args.lockstep,
-        namespace=namespace,
+        namespace=ns,
         ground_truth=args.ground_truth,
         odom_timeout=args.odom_timeout,
     )
@@ -178,7 +175,7 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
             params.append(f"plant:={args.plant}")
         params += robot_params
         log = log_dir / "fake_robot.log"
-        child = start_node("fake_robot", params, log, ros_remaps(namespace, args.lockstep))
+        child = start_node("fake_robot", params, log, ros_remaps(ns, args.lockstep))
         if say:
             say(f"started fake_robot ({args.plant}; log {log})")
 

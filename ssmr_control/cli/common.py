@@ -9,7 +9,8 @@ import argparse
 import math
 from typing import Any, Callable
 
-__all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "check_faults",
+__all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "namespace",
+           "check_faults",
            "machine_line"]
 
 #: The fake robot's ``plant`` values.
@@ -74,6 +75,19 @@ def node_params(args: argparse.Namespace) -> tuple[list[str], list[str]]:
                 check_node_params("--robot-param", args.robot_param))
     except ValueError as exc:
         raise CliError(str(exc)) from None
+
+
+def namespace(args: argparse.Namespace) -> str:
+    """``--namespace``, normalised (``tb3_0`` -> ``/tb3_0``); a CliError says why it is not a
+    ROS namespace.
+    """
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.orchestration.bringup import check_namespace
+
+    try:
+        return check_namespace(args.namespace)
+    except ValueError as exc:
+        raise CliError(f"--namespace: {exc}") from None
 
 
 def check_faults(faults: str, fault_file: Any) -> None:

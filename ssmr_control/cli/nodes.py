@@ -16,7 +16,7 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-from ssmr_control.cli.common import add_node_options, check_faults, node_params
+from ssmr_control.cli.common import add_node_options, check_faults, namespace, node_params
 from ssmr_control.core.laws import ALL_LAW_NAMES
 from ssmr_control.core.metrics import fmt
 
@@ -167,12 +167,7 @@ def bringup(args: argparse.Namespace) -> int:
     check_faults(args.faults, args.fault_file)
     if not 0 <= args.fault_seed < 2 ** 31:
         raise CliError(f"--fault-seed must be in [0, 2^31), got {args.fault_seed}")
-    from ssmr_control.orchestration.bringup import check_namespace
-
-    try:
-        namespace = check_namespace(args.namespace)
-    except ValueError as exc:
-        raise CliError(f"--namespace: {exc}") from None
+    ns = namespace(args)
 
     from ssmr_control.core.params import ControlParams
     from ssmr_control.evaluation.report import run_metrics
@@ -183,7 +178,7 @@ def bringup(args: argparse.Namespace) -> int:
         timeout=args.timeout,
         stamped=not args.twist, controller_params=cparams, robot_params=rparams,
         record=args.record,
-        lockstep=args.lockstep, log_dir=args.log_dir, namespace=namespace,
+        lockstep=args.lockstep, log_dir=args.log_dir, namespace=ns,
         faults=args.faults.strip(),
         fault_seed=args.fault_seed, fault_file=args.fault_file,
     )
