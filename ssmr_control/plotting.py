@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import matplotlib
 from matplotlib.axes import Axes
@@ -37,7 +37,8 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 import numpy as np
 
-from ssmr_control.evaluation.identify import Identification
+if TYPE_CHECKING:  # a type only: plotting does not load the identification
+    from ssmr_control.evaluation.identify import Identification
 
 __all__ = [
     "DPI",

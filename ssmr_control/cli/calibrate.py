@@ -22,13 +22,14 @@ import tempfile
 from typing import Any
 
 from ssmr_control.cli.common import add_node_options, namespace, node_params
-from ssmr_control.control.config import POSE_SOURCES
 from ssmr_control.core.model import HALF_TRACK
 from ssmr_control.evaluation.identify import (
     DEFAULT_WHEEL_RADIUS,
     DEFAULT_WHEEL_SEPARATION,
+    POSE_SOURCES,
     Identification,
     IdentifyError,
+    identified_params_yaml,
 )
 
 __all__ = ["register"]
@@ -83,7 +84,6 @@ def _positive(name: str, value: float) -> float:
 def identify_cmd(args: argparse.Namespace) -> int:
     """``ssmr identify``: see the module docstring."""
     from ssmr_control.cli.main import CliError
-    from ssmr_control.control.config import identified_params_yaml
     from ssmr_control.io.bag import BagError
     from ssmr_control.io.bag_identify import identify_bag, load_bag_data
     from ssmr_control.plotting import figure_identification

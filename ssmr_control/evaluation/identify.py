@@ -47,6 +47,8 @@ import numpy as np
 from ssmr_control.core.model import HALF_TRACK, WHEEL_RADIUS
 
 __all__ = [
+    "POSE_SOURCES",
+    "identified_params_yaml",
     "DEFAULT_WHEEL_RADIUS",
     "DEFAULT_WHEEL_SEPARATION",
     "IdentifyError",
@@ -528,3 +530,60 @@ def identify(
     result.residual_rms["lateral_velocity"] = gfit.residual_rms
     result.gt_t, result.gt_yaw_rate, result.gt_v_y, result.gt_used = tm, wg, vy, g_used
     return result
+
+
+#: ``--pose-source`` choices: the pose the controller will run on.
+POSE_SOURCES = ("odom", "ground-truth")
+
+
+def identified_params_yaml(
+    result: Identification, *, wheel_separation: float, source: str = "",
+    pose_source: str = "odom",
+) -> str:
+    """The controller parameters the estimates imply, in the ``ros__parameters`` convention of
+    ``config/ssmr_params.yaml`` (doubles with a decimal point).
+
+    ``x_icr`` depends on the controller's pose source: turtlebot3_node-style ``odom``
+    integrates the wheel travel along the IMU heading, so the point it reports is the ICR
+    point itself and moves like a unicycle (``x_icr`` 0.0); a ``ground-truth`` pose tracks the
+    reference point, whose offset is the identified ``x_icr``.
+
+    Raises:
+        IdentifyError: ``pose_source`` is ``ground-truth`` but x_ICR was not identified.
+    """
+    if pose_source not in POSE_SOURCES:
+        raise IdentifyError(f"pose source {pose_source!r}: use one of {', '.join(POSE_SOURCES)}")
+    if pose_source == "ground-truth" and result.x_icr is None:
+        raise IdentifyError("the parameters for a ground-truth pose source need x_icr, which is "
+                            "unobservable without --ground-truth")
+    lines = [
+        "# Controller parameters identified by `ssmr identify`"
+        + (f" from {source}" if source else "")
+        + f", for the controller on the {pose_source} pose.",
+        "#   ssmr node controller --ros-args --params-file THIS_FILE",
+        f"# chi {result.chi:.4f}, 95 % [{result.chi_ci95[0]:.4f}, {result.chi_ci95[1]:.4f}]"
+        f" ({result.samples['chi']} samples); c is half the wheel separation "
+        f"{wheel_separation:g} m.",
+    ]
+    if result.x_icr is not None and result.x_icr_ci95 is not None:
+        lines.append(
+            f"# identified x_icr of the ground-truth point {result.x_icr:.5f} m, 95 % "
+            f"[{result.x_icr_ci95[0]:.5f}, {result.x_icr_ci95[1]:.5f}] m (eq. 2's sign)."
+        )
+    else:
+        lines.append("# x_icr of the reference point: unobservable without a ground-truth pose.")
+    if pose_source == "odom":
+        lines += ["# On wheel odometry integrated along the IMU heading (turtlebot3_node) the "
+                  "tracked", "# point is the ICR point: x_icr 0.0."]
+    x_icr = result.x_icr if pose_source == "ground-truth" and result.x_icr is not None else 0.0
+    lines += [
+        "controller:",
+        "  ros__parameters:",
+        "    # effective-track multiplier: w = (v_R - v_L) / (chi * 2c) [-]",
+        f"    chi: {result.chi:.6f}",
+        "    # half the track width, eq. 20 [m]",
+        f"    c: {0.5 * wheel_separation:.6f}",
+        "    # ICR offset from the pose's tracked point along the body x axis, eq. 2 [m]",
+        f"    x_icr: {x_icr:.6f}",
+    ]
+    return "\n".join(lines) + "\n"
