@@ -391,9 +391,7 @@ class MujocoPlant:
         o.wheel_left, o.wheel_right = wl, wr
         self._wheel_left += dl
         self._wheel_right += dr
-        q, a = self.data.qpos, self._free_q
-        qw, qx, qy, qz = map(float, q[a + 3:a + 7])
-        yaw = yaw_from_quaternion(qx, qy, qz, qw)
+        yaw = self.ground_truth.theta
         dth = wrap_angle(yaw - o.imu_yaw)
         o.imu_yaw = yaw
         ds = 0.5 * WHEEL_RADIUS * (dl + dr)
