@@ -74,8 +74,7 @@ SAMPLE_RUNS = {
     ),
     "paper_case2_noisy": (  # the sample's own fault settings, seed 4 as in the bag
         SAMPLE_MISSIONS / "paper_case2_experiment.yaml",
-        fault_profile("", {p.split(":=")[0].removeprefix("fault."): float(p.split(":=")[1])
-                           for p in WIFI}, quantize=True),
+        fault_profile("", WIFI, quantize=True),
         0.0,
         NOISY,
     ),

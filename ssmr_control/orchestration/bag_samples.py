@@ -11,9 +11,9 @@ nodes, recorded by :class:`~ssmr_control.ros.recorder.BagRecorder`:
   0.004 rad on the heading (of odometry and IMU alike: one sample feeds both), and the OpenCR
   bridge's ``int32(x*100)`` dead band. Its mission, ``bags/missions/paper_case2_experiment.yaml``,
   is ``paper_case2`` with ``goal_tolerance 0.01`` (the paper's experimental Sigma_ss is
-  0.0075-0.0098); the controller
-  sends plain Twist, like ``turtlebot3_node`` with ``enable_stamped_cmd_vel`` false. Like
-  every bringup bag it holds the fake robot's ground truth, ``/ground_truth/pose``.
+  0.0075-0.0098); the controller sends plain Twist, like ``turtlebot3_node`` with
+  ``enable_stamped_cmd_vel`` false. Like every bringup bag it holds the fake robot's ground
+  truth, ``/ground_truth/pose``.
 - ``paper_case2_experiment`` is a plain ``ssmr bringup --faults experiment`` run: the fake
   robot's own fault injection, calibrated against the paper's experiments (``faults.py``);
 - ``paper_case2_sim`` is the core simulation of the noisy run's mission (``ssmr bag simulate``),
@@ -47,9 +47,9 @@ REPO = Path(__file__).resolve().parents[2]
 MISSIONS = missions_dir()
 #: Missions that exist only for the samples.
 SAMPLE_MISSIONS = REPO / "bags" / "missions"
-#: The fake robot's faults of ``paper_case2_noisy``: a TurtleBot3's odometry over Wi-Fi.
-WIFI = ("fault.odom_delay:=0.025", "fault.odom_jitter:=0.03", "fault.pose_noise:=0.002",
-        "fault.yaw_noise:=0.004")
+#: The fake robot's fault settings of ``paper_case2_noisy`` (its ``fault.*`` parameters): a
+#: TurtleBot3's odometry over Wi-Fi.
+WIFI = {"odom_delay": 0.025, "odom_jitter": 0.03, "pose_noise": 0.002, "yaw_noise": 0.004}
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,8 @@ SAMPLES: dict[str, Sample] = {s.name: s for s in (
     Sample("paper_case3", "paper_case3.yaml", description="Table 4 case 3"),
     Sample("paper_case2_noisy", "paper_case2_experiment.yaml",
            bringup_args=("--twist", "--quantize", "--fault-seed", "4",
-                         *(a for p in WIFI for a in ("--robot-param", p))),
+                         *(a for k, v in WIFI.items() for a in ("--robot-param",
+                                                                 f"fault.{k}:={v!r}"))),
            description="Table 4 case 2 with odometry noise, 40+-15 ms latency on odometry and "
            "IMU, the OpenCR dead band, Twist"),
     Sample("paper_case2_experiment", "paper_case2.yaml",
