@@ -10,8 +10,7 @@ import math
 from typing import Any, Callable
 
 __all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "namespace",
-           "check_faults",
-           "machine_line"]
+           "check_faults", "machine_line"]
 
 #: The fake robot's ``plant`` values.
 ROBOT_PLANTS = ("kinematic", "mujoco")

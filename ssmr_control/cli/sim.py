@@ -454,9 +454,9 @@ def cmd_region(args: argparse.Namespace) -> int:
     print(f"  reached 3 % of Sigma_i: {100 * rec.reached_3pct_fraction:.2f} %, "
           f"ended facing backwards: {100 * rec.heading_flipped_fraction:.2f} %")
     t = rec.tau
-    never = {"missing": "never"}
-    print(f"  tau over converged starts: median {fmt(t.median, '.2f', **never)} s, "
-          f"p95 {fmt(t.p95, '.2f', **never)} s, max {fmt(t.max, '.2f', **never)} s")
+    print(f"  tau over converged starts: median {fmt(t.median, '.2f', missing='never')} s, "
+          f"p95 {fmt(t.p95, '.2f', missing='never')} s, "
+          f"max {fmt(t.max, '.2f', missing='never')} s")
     for ph in rec.per_heading:
         print(f"    theta0 = {ph.theta:+.3f} rad: {100 * ph.converged_fraction:6.2f} % converged, "
               f"median tau {fmt(ph.tau_median, '.2f', missing='never')} s")
