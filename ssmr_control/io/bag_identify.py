@@ -47,7 +47,6 @@ class BagData:
         t_imu, yaw_rate: the IMU yaw rate [rad/s] at its times [s].
         poses: the ground truth ``(t [s], x [m], y [m], yaw [rad])``, or None.
         notes: what the loader chose or noticed, for the user.
-        topics: the topic read for each role, with its type.
     """
 
     t_wheels: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -57,7 +56,6 @@ class BagData:
     yaw_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
     poses: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
     notes: list[str] = field(default_factory=list)
-    topics: dict[str, str] = field(default_factory=dict)
 
 
 def _velocity_from_positions(t: np.ndarray, pos: np.ndarray) -> np.ndarray:
@@ -106,7 +104,6 @@ def load_bag_data(
                 raise IdentifyError(f"{bag_path}: {key} topic {name} has no messages")
         raw = bag.read_raw(names.values())
         series = {key: bag.decode(name, *raw[name]) for key, name in names.items()}
-        out.topics = {key: f"{name} [{bag.topics[name].msgtype}]" for key, name in names.items()}
         if not ground_truth:
             hint = [n for n, i in bag.topics.items()
                     if i.msgtype == POSE_STAMPED or "ground_truth" in n]
