@@ -31,8 +31,12 @@ def test_mujoco_robot_in_lockstep(tmp_path):
     from rosgraph_msgs.msg import Clock
 
     log = tmp_path / "fr.log"
+    floor = tmp_path / "floor.yaml"     # a patch far away: the node reads the file
+    floor.write_text("patches:\n  - {x: [5, 6], y: [5, 6], mu_lateral: 1.0, "
+                     "mu_longitudinal: 1.0}\n")
     proc = start_node("fake_robot", ["plant:=mujoco", "lockstep:=true", "lockstep_dt:=0.05",
-                                     "lockstep_wait:=2.5", "quantize:=true"], log)
+                                     "lockstep_wait:=2.5", "quantize:=true",
+                                     f"mujoco.friction_file:={floor}"], log)
     h = Harness("test_fake_robot_mujoco")
     try:
         clock: list[float] = []
@@ -71,6 +75,10 @@ def test_mujoco_robot_in_lockstep(tmp_path):
         assert j.velocity[0] == pytest.approx((0.1 - 0.1435 * 0.5) / 0.033, rel=0.1)
         assert j.velocity[1] == pytest.approx((0.1 + 0.1435 * 0.5) / 0.033, rel=0.1)
         assert j.position[1] > j.position[0] > 0.0
+        # the XL430's encoders: whole ticks of 2 pi / 4096 (a side's mean: half ticks)
+        for angle in j.position:
+            assert 2.0 * angle * 4096 / (2.0 * math.pi) == pytest.approx(
+                round(2.0 * angle * 4096 / (2.0 * math.pi)), abs=1e-6)
         assert g.header.frame_id == "world"
         # it drove about 0.1 m/s for ~3 s, turning left; odometry is a unicycle (v_y = 0)
         assert o.twist.twist.linear.y == 0.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 import pytest
@@ -37,7 +38,7 @@ SEGMENTS = [
 
 
 def synthetic_run(
-    chi: float = 1.8,
+    chi: float | Callable[[float], float] = 1.8,
     x_icr: float = 0.02,
     *,
     seed: int = 0,
@@ -52,7 +53,8 @@ def synthetic_run(
     """A skid-steer robot with track multiplier ``chi`` and ICR offset ``x_icr``.
 
     The wheels follow the commanded track speeds with a 30 ms lag, the body yaw rate follows
-    ``(v_R - v_L) / (chi S)`` with 120 ms (transients that the estimator must leave out);
+    ``(v_R - v_L) / (chi S)`` with 120 ms (transients that the estimator must leave out;
+    ``chi`` may be a function of the yaw rate's magnitude);
     the reference point moves by eq. 2. The gyro has AR(1) noise (autocorrelated samples),
     the ground truth white position noise.
     """
@@ -67,7 +69,8 @@ def synthetic_run(
             for _ in range(sub):
                 vl += (tl - vl) * h / 0.03
                 vr += (tr - vr) * h / 0.03
-                w += ((vr - vl) / (chi * S) - w) * h / 0.12
+                k = chi(abs(w)) if callable(chi) else chi
+                w += ((vr - vl) / (k * S) - w) * h / 0.12
                 vb = 0.5 * (vl + vr)
                 x += h * (vb * math.cos(th) + x_icr * w * math.sin(th))
                 y += h * (vb * math.sin(th) - x_icr * w * math.cos(th))
@@ -108,6 +111,31 @@ def test_recovers_chi_and_x_icr(chi: float, x_icr: float) -> None:
     assert isinstance(d["chi_ci95"], list) and len(d["chi_ci95"]) == 2
     assert d["samples"]["chi"] > 100 and d["samples"]["x_icr"] > 100
     assert d["duration"] == pytest.approx(59.95, abs=0.01)
+
+
+def test_chi_curve_follows_a_chi_that_falls_with_the_yaw_rate() -> None:
+    """chi 2.1 in gentle turns falling to 1.6 in fast ones: each band's chi is the robot's at
+    the band's yaw rate, within its interval; the single chi lies between the ends."""
+    def robot(w: float) -> float:
+        return float(np.interp(w, [0.0, 0.1, 0.8], [2.1, 2.1, 1.6]))
+
+    segs = [(0.0, 1.32), (0.0, -1.32), (0.05, 0.66), (0.05, -0.66), (0.12, 0.33),
+            (0.12, -0.33), (0.15, 0.12), (0.15, -0.12), (0.15, 0.0)]
+    r = run_identify(synthetic_run(robot, 0.02, segments=segs, repeat=2, gyro_sd=0.005))
+    curve = r.chi_curve
+    assert len(curve) >= 4
+    assert [p.yaw_rate for p in curve] == sorted(p.yaw_rate for p in curve)
+    for p in curve:
+        assert p.chi == pytest.approx(robot(p.yaw_rate), rel=0.02), p
+        assert p.chi_ci95[0] < p.chi < p.chi_ci95[1] and p.samples >= 20
+    assert curve[0].chi > 2.0 and curve[-1].chi < 1.7 and curve[-1].chi < r.chi < curve[0].chi
+    d = r.as_dict()["chi_curve"]
+    assert set(d[0]) == {"yaw_rate", "chi", "chi_ci95", "samples"}
+    # a constant chi gives a flat curve: every band's interval covers it
+    flat = run_identify(synthetic_run(1.8, 0.02, segments=segs, repeat=2)).chi_curve
+    assert len(flat) == len(curve)
+    assert all(p.chi_ci95[0] < 1.8 < p.chi_ci95[1] and p.chi == pytest.approx(1.8, rel=0.03)
+               for p in flat)
 
 
 def test_transients_are_left_out() -> None:

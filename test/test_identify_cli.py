@@ -194,7 +194,15 @@ def test_params_out_and_plot(
         -0.025, abs=0.001
     )
     assert p["c"] == pytest.approx(0.1435)
+    curve = p.pop("chi_curve_yaw_rate"), p.pop("chi_curve_chi")
     assert all(isinstance(v, float) for v in p.values())
+    # the curve as two double arrays of one length, each chi near the run's 1.7
+    assert len(curve[0]) == len(curve[1]) >= 3 and all(isinstance(v, float) for v in curve[0])
+    assert curve[0] == sorted(curve[0]) and curve[1] == pytest.approx([1.7] * len(curve[1]),
+                                                                      rel=0.05)
+    from ssmr_control.control.closedloop import node_configs
+    ctl, _ = node_configs({**p, "chi_curve_yaw_rate": curve[0], "chi_curve_chi": curve[1]})
+    assert ctl.control.chi_curve == tuple(zip(*curve))    # the controller takes the file
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # on turtlebot3_node-style odometry the tracked point is the ICR point: x_icr 0
     for extra in (gt, ()):

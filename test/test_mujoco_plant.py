@@ -23,7 +23,7 @@ from ssmr_control.sim.mujoco_plant import (  # noqa: E402
     MujocoPlantError,
 )
 from ssmr_control.sim.plant import Quantize  # noqa: E402
-from ssmr_control.sim.slip import steady_turn  # noqa: E402
+from ssmr_control.sim.slip import servo_step, steady_turn  # noqa: E402
 
 
 def _dist(a: Pose, b: Pose) -> float:
@@ -70,10 +70,10 @@ def test_odometry_agrees_straight_and_drifts_in_a_turn() -> None:
     m = plant.advance(3.0)
     assert m.ground_truth is not None
     assert m.pose.x == pytest.approx(0.45, abs=0.02)
-    # the wheels sink a little into the soft contact: under 1.5 % of the distance
+    # the tyres deflect a little (a smaller rolling radius): under 1.5 % of the distance
     straight = _dist(m.pose, m.ground_truth)
     assert straight < 0.015 * 0.45
-    assert m.v_y == 0.0 and m.pose.theta == pytest.approx(m.ground_truth.theta, abs=1e-9)
+    assert m.v_y == 0.0 and m.pose.theta == pytest.approx(m.ground_truth.theta, abs=1e-3)
 
     plant.reset()
     plant.command(0.1, 0.5, plant.t)
@@ -81,8 +81,8 @@ def test_odometry_agrees_straight_and_drifts_in_a_turn() -> None:
     assert m.ground_truth is not None
     # 0.5 m of a turn with the default COM offset: several times the straight-line error
     assert _dist(m.pose, m.ground_truth) > max(0.015, 4.0 * straight)
-    # the heading is the IMU's, which is true
-    assert m.pose.theta == pytest.approx(m.ground_truth.theta, abs=1e-9)
+    # the heading is the IMU's: the true one, but for the gyro bias's slow walk
+    assert m.pose.theta == pytest.approx(m.ground_truth.theta, abs=1e-3)
 
 
 def test_stops_on_command_timeout() -> None:
@@ -97,7 +97,7 @@ def test_stops_on_command_timeout() -> None:
 
 
 def test_quantize_stage_applies_before_the_wheels() -> None:
-    plant = MujocoPlant(cmd_timeout=0.0, stages=[Quantize()])
+    plant = MujocoPlant(MujocoParams(wheel_rate_noise=0.0), cmd_timeout=0.0, stages=[Quantize()])
     plant.command(0.0099, 0.0099, 0.0)
     m = plant.advance(1.0)
     assert plant.applied == (0.0, 0.0)
@@ -186,3 +186,225 @@ def test_mujoco_is_not_imported_by_the_node_or_the_cli() -> None:
             "print('mujoco' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# -- the drive, the sensors, the contact, the ground ---------------------------------------------
+
+#: Turns that load the tyres most: on the spot at the rhombus edge, tight, an arc (v, w).
+HARD_TURNS = ((0.0, 1.32), (0.0475, 0.99), (0.1, 0.4))
+
+
+@pytest.fixture(scope="module")
+def report() -> dict:
+    """``ssmr sim plant``'s checks, once for the tests that read them (as --json prints them)."""
+    import json
+
+    from ssmr_control.sim.slip import plant_report
+
+    return json.loads(json.dumps(plant_report(), allow_nan=False))
+
+
+@pytest.mark.xdist_group("plant_report")   # one worker computes the report
+def test_wheels_stay_on_the_floor_in_steady_turns(report) -> None:
+    """Every physics step of a second of each hard turn: each tyre carries load (< 1 % of the
+    steps with a wheel off the floor), and the yaw rate is steady (no contact chatter)."""
+    turns = {(row["v"], row["w"]) for row in report["contact"]}
+    assert set(HARD_TURNS) <= turns
+    for row in report["contact"]:
+        assert row["off_floor"] < 0.01, row
+        assert row["yaw_rate_cv"] < 0.01, row
+
+
+@pytest.mark.xdist_group("plant_report")   # one worker computes the report
+def test_chi_and_x_icr_converge_when_the_time_step_is_halved(report) -> None:
+    """4, 2 and 1 ms: chi and x_ICR of each turn change by under 3 % at each halving."""
+    for row in report["timestep"]:
+        assert row["timesteps"] == [0.004, 0.002, 0.001]
+        assert max(map(abs, row["chi_change"] + row["x_icr_change"])) < 0.03, row
+
+
+def test_servo_torque_stays_under_the_torque_speed_line() -> None:
+    """At full command the wheels turn at the datasheet's no-load speed at the battery's
+    voltage (less what the load takes), never beyond; the torque stays under the line."""
+    from ssmr_control.sim.drive import motor_at, torque_limit
+
+    for volts in (9.0, 12.0):
+        p = MujocoParams(battery_voltage=volts, battery_resistance=0.0)
+        plant = MujocoPlant(p, cmd_timeout=0.0)
+        motor = motor_at(volts, p.gear_friction)
+        plant.command(0.3, 0.0, 0.0)           # 9.1 rad/s asked: beyond any no-load speed
+        for k in range(1, 41):
+            plant.advance(0.025 * k)
+            for rate, tau in zip(plant.wheel_rates(), plant.wheel_torques()):
+                assert abs(tau) <= motor.stall_torque + 1e-9
+                # what reaches the wheel (torque less back-EMF less friction) is on the line
+                assert tau - motor.back_emf * rate - p.gear_friction <= \
+                    torque_limit(motor, rate, p.gear_friction) + 1e-6
+        # 9 V: 47 rev/min, 0.16 m/s at most; 12 V: 61 rev/min (the servo's 6.38 rad/s limit)
+        rates = plant.wheel_rates()
+        assert all(0.99 * motor.no_load_speed < r < 1.001 * motor.no_load_speed
+                   for r in rates), rates
+        assert plant.body_velocity()[0] < motor.no_load_speed * 0.033
+
+
+def test_servo_responds_in_tens_of_milliseconds() -> None:
+    """A step of the goal velocity: the wheel reaches 63 % of it in 15-60 ms, as a PI loop of
+    that bandwidth does (not in the 6 ms of an ideal servo), and settles without droop."""
+    from ssmr_control.sim.drive import VELOCITY_UNIT, quantize_goal_velocity
+
+    step = servo_step(MujocoParams(servo_time_constant=0.03), v=0.1)
+    assert 0.015 <= step["wheel_t63"] <= 0.06 and step["wheel_t95"] < 0.2, step
+    # the PI loop holds the goal register's value (truncated to 0.229 rev/min): no droop
+    assert step["settled_rate"] == pytest.approx(quantize_goal_velocity(0.1 / 0.033),
+                                                 abs=0.1 * VELOCITY_UNIT)
+    slow = servo_step(MujocoParams(servo_time_constant=0.1), v=0.1)
+    assert slow["wheel_t63"] > 2.0 * step["wheel_t63"]
+
+
+def test_battery_sags_under_load() -> None:
+    """Reversing a fast spin, the servos draw more than the electronics' idle current; the
+    supply sags by the battery's resistance times it, and the stall torque follows."""
+    def reverse(resistance: float) -> list[tuple[float, float, float]]:
+        plant = MujocoPlant(MujocoParams(battery_resistance=resistance), cmd_timeout=0.0)
+        plant.command(0.0, 1.3, 0.0)
+        plant.advance(1.0)
+        plant.command(0.0, -1.3, plant.t)
+        out = []
+        for k in range(1, 11):
+            plant.advance(1.0 + 0.01 * k)
+            out.append((plant.voltage, plant.supply_current, plant.motor.stall_torque))
+        return out
+
+    sagging = reverse(0.5)
+    for volts, amps, _ in sagging:
+        assert volts == pytest.approx(11.1 - 0.5 * amps)
+    volts, amps, stall = min(sagging)
+    assert amps > 1.2 and volts < 10.5 and stall < 1.4 - 0.05
+    assert {v for v, _, _ in reverse(0.0)} == {11.1}     # an ideal supply does not sag
+
+
+def test_joint_states_are_encoder_ticks_and_velocity_units() -> None:
+    """Positions in whole ticks (4096 per revolution; the mean of a side's two wheels: half
+    ticks), rates in 0.229 rev/min (half units), with noise that is seeded."""
+    from ssmr_control.sim.drive import TICK, VELOCITY_UNIT
+
+    plant = MujocoPlant(cmd_timeout=0.0)
+    plant.command(0.07, 0.3, 0.0)
+    seen = []
+    for k in range(1, 21):
+        m = plant.advance(0.05 * k)
+        for angle in (m.wheel_angle_left, m.wheel_angle_right):
+            assert (2.0 * angle / TICK) == pytest.approx(round(2.0 * angle / TICK), abs=1e-6)
+        for rate in (m.wheel_rate_left, m.wheel_rate_right):
+            assert rate is not None
+            assert 2.0 * rate / VELOCITY_UNIT == pytest.approx(round(2.0 * rate / VELOCITY_UNIT),
+                                                               abs=1e-6)
+        seen.append((m.wheel_rate_left, m.wheel_rate_right))
+    # the noise moves the readings around the true rate, the same way for the same seed
+    again = MujocoPlant(cmd_timeout=0.0)
+    again.command(0.07, 0.3, 0.0)
+    assert [(m.wheel_rate_left, m.wheel_rate_right)
+            for m in (again.advance(0.05 * k) for k in range(1, 21))] == seen
+    assert len(set(seen[10:])) > 1
+
+
+def test_gyro_bias_bends_the_odometry() -> None:
+    """turtlebot3_node integrates the wheel travel along the IMU heading: a gyro bias turns the
+    odometry's heading and so its path, while the robot drives straight."""
+    bias = 0.02
+    plant = MujocoPlant(MujocoParams(gyro_bias=bias, gyro_bias_walk=0.0), cmd_timeout=0.0)
+    plant.command(0.15, 0.0, 0.0)
+    m = plant.advance(5.0)
+    assert m.ground_truth is not None and abs(m.ground_truth.theta) < 1e-3
+    assert m.pose.theta == pytest.approx(bias * 5.0, rel=0.02)
+    assert m.gyro_z == pytest.approx(bias, abs=1e-3)
+    # the odometry's path curves left: y of about v bias t^2 / 2
+    assert m.pose.y == pytest.approx(0.5 * 0.15 * bias * 25.0, rel=0.1)
+    assert abs(m.ground_truth.y) < 2e-3
+
+
+def test_same_seed_same_run_with_every_noise_on() -> None:
+    p = MujocoParams(imu_yaw_noise=0.01, imu_gyro_noise=0.02, gyro_bias_walk=1e-3,
+                     terrain_height=0.005, seed=11)
+
+    def run() -> list:
+        plant = MujocoPlant(p, cmd_timeout=0.0)
+        plant.command(0.1, 0.4, 0.0)
+        return [plant.advance(0.05 * k) for k in range(1, 31)]
+
+    assert run() == run()
+
+
+def test_friction_patch_changes_the_turn(tmp_path) -> None:
+    """Inside a patch of lower longitudinal friction the robot skids more (a larger chi); the
+    wheels carry the patch's coefficients there and the floor's elsewhere."""
+    from ssmr_control.sim.surface import load_friction_patches
+
+    f = tmp_path / "floor.yaml"
+    f.write_text("patches:\n  - {x: [-1, 1], y: [-1, 1], mu_lateral: 1.0, mu_longitudinal: 0.3}\n")
+    patches = load_friction_patches(f)
+    inside = MujocoPlant(MujocoParams(friction_patches=patches), cmd_timeout=0.0)
+    outside = MujocoPlant(MujocoParams(friction_patches=patches), cmd_timeout=0.0,
+                          initial_pose=Pose(3.0, 0.0, 0.0))
+    a = steady_turn(0.0, 1.0, plant=inside, settle=1.0, window=0.5)
+    b = steady_turn(0.0, 1.0, plant=outside, settle=1.0, window=0.5)
+    assert inside.friction == ((1.0, 0.3),) * 4 and outside.friction == ((1.0, 0.4),) * 4
+    assert a.chi > 1.2 * b.chi
+
+
+@pytest.mark.parametrize("text, match", [
+    ("patches:\n  - {x: [1, 0], y: [0, 1], mu_lateral: 1, mu_longitudinal: 1}\n",
+     r"patch 0: field 'x' must be \[min, max\] with min < max"),
+    ("patches:\n  - {x: [0, 1], y: [0, 1], mu_lateral: 1}\n", "patch 0: missing field "
+     "'mu_longitudinal'"),
+    ("- {x: [0, 1], y: [0, 1], mu_lateral: 1, mu_longitudinal: 1}\n"
+     "- {x: [0, 1], y: [0, 1], mu_lateral: 1, mu_longitudinal: 1, mu: 2}\n",
+     "patch 1: unknown field 'mu'"),
+    ("patches:\n  - {x: [0, 1], y: [0, 1], mu_lateral: -1, mu_longitudinal: 1}\n",
+     r"patch 0: field 'mu_lateral' must be in \(0, 5\]"),
+    ("patches: [\n", "not valid YAML"),
+])
+def test_bad_friction_files_name_the_file_and_the_field(tmp_path, text, match) -> None:
+    from ssmr_control.control.closedloop import node_configs
+    from ssmr_control.control.config import ConfigError
+
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=match) as err:
+        node_configs(robot={"plant": "mujoco", "mujoco.friction_file": str(f)})
+    assert str(f) in str(err.value) and "mujoco.friction_file" in str(err.value)
+
+
+def test_rough_ground_lifts_and_tilts_the_robot() -> None:
+    """Bumps of 10 mm: the robot rides up and down (the tyres follow the ground), it keeps
+    going where it is steered, and without them the ground is flat."""
+    plant = MujocoPlant(MujocoParams(terrain_height=0.01), cmd_timeout=0.0)
+    plant.command(0.15, 0.0, 0.0)
+    z = []
+    for k in range(1, 61):
+        plant.advance(0.05 * k)
+        z.append(float(plant.data.qpos[2]))
+    assert max(z) - min(z) > 0.002
+    gt = plant.ground_truth
+    assert 0.35 < gt.x < 0.5 and abs(gt.y) < 0.03
+    flat = MujocoPlant(cmd_timeout=0.0)
+    assert flat.terrain.height_and_slope(0.3, 0.2) == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.xdist_group("plant_report")   # one worker computes the report
+def test_cli_plant_report(report, capsys) -> None:
+    """``ssmr sim plant``: the checks docs/physics.md quotes, as tables and as JSON."""
+    from ssmr_control.cli.slip import print_plant_report
+
+    print_plant_report(report)
+    text = capsys.readouterr().out
+    assert "servo step to 3.030 rad/s: wheel 63 % at" in text
+    assert "COM +20 mm, on the spot: chi" in text and "low traction patch" in text
+    r = report
+    assert set(r) == {"servo_step", "top_speed", "contact", "timestep", "surfaces",
+                      "chi_by_yaw_rate"}
+    iso = next(row for row in r["surfaces"] if row["mu_lateral"] == row["mu_longitudinal"])
+    assert iso["chi_spin"] < 1.2 < r["surfaces"][0]["chi_spin"]
+    # the top speed follows the battery: 47, 57, 61 rev/min at 9, 11.1, 12 V
+    speeds = [row["wheel_rate"] for row in r["top_speed"]]
+    assert speeds == sorted(speeds) and speeds[0] < 0.9 * speeds[2]

@@ -1,8 +1,8 @@
 """The real-robot workflow on the MuJoCo robot, end to end over DDS in lock-step.
 
-``ssmr calibrate`` drives the physics robot, ``ssmr identify`` estimates chi from the bag,
-and the three paper missions then complete with the identified parameters at each file's
-goal tolerance (in the odometry frame: the follower succeeds only when Sigma is below it),
+``ssmr calibrate`` drives the physics robot, ``ssmr identify`` estimates chi (and its
+``chi_curve``) from the bag, and the three paper missions then complete with the identified
+parameters (paper_case2 with the curve) at each file's goal tolerance (in the odometry frame: the follower succeeds only when Sigma is below it),
 through the OpenCR bridge's truncation. Nothing here is given the plant's chi.
 """
 
@@ -73,14 +73,21 @@ def test_calibrated_paper_missions_complete_on_the_physics_robot(tmp_path):
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = main(["identify", str(bag), "--json"])
     assert rc == 0, err.getvalue()
-    chi = json.loads(out.getvalue())["chi"]
+    ident = json.loads(out.getvalue())
+    chi, curve = ident["chi"], ident["chi_curve"]
     assert 1.2 < chi < 2.6        # a skid-steer robot needs more than the geometric track
-    # the three missions side by side, one robot (and one lock-step clock) per namespace
+    assert len(curve) >= 4
+    rates = "[" + ", ".join(repr(p["yaw_rate"]) for p in curve) + "]"
+    chis = "[" + ", ".join(repr(p["chi"]) for p in curve) + "]"
+    # the three missions side by side, one robot (and one lock-step clock) per namespace;
+    # paper_case2 with the identified chi_curve in place of the single chi
     cases = (1, 2, 3)
     runs = ssmr_side_by_side([
         ["bringup", "--mission", str(MISSIONS / f"paper_case{case}.yaml"), "--plant", "mujoco",
          "--lockstep", "--quantize", "--timeout", "150", "--json", "--namespace", f"/pm{case}",
          "--controller-param", f"chi:={chi}", "--controller-param", "x_icr:=0.0"]
+        + (["--controller-param", f"chi_curve_yaw_rate:={rates}",
+            "--controller-param", f"chi_curve_chi:={chis}"] if case == 2 else [])
         for case in cases])
     for case, p in zip(cases, runs):
         assert p.returncode == 0, (case, p.stderr[-2000:])

@@ -57,6 +57,11 @@ def _summary(result: Identification, bag: Path) -> str:
         )
     else:
         lines.append("  x_icr  unobservable (no --ground-truth)")
+    if result.chi_curve:
+        lines.append("  chi by yaw rate (chi_curve):   |w| [rad/s]    chi    95 %")
+        for pt in result.chi_curve:
+            lines.append(f"    {pt.yaw_rate:27.3f}  {pt.chi:7.4f}  [{pt.chi_ci95[0]:.4f}, "
+                         f"{pt.chi_ci95[1]:.4f}]  ({pt.samples} samples)")
     turns = result.turns()
     if turns:
         lines.append(
@@ -250,7 +255,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--params-out",
         type=Path,
         metavar="FILE.yaml",
-        help="write the controller parameters implied (chi, c, x_icr for --pose-source)",
+        help="write the controller parameters implied (chi, chi_curve_yaw_rate, chi_curve_chi, "
+        "c, x_icr for --pose-source)",
     )
     i.add_argument(
         "--pose-source",
@@ -265,7 +271,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--json",
         action="store_true",
         help="print one JSON object: chi, chi_ci95, x_icr, x_icr_ci95, samples, duration, "
-        "residual_rms",
+        "residual_rms, chi_curve (a list of yaw_rate, chi, chi_ci95, samples)",
     )
     i.set_defaults(func=identify_cmd)
 

@@ -27,6 +27,16 @@ unobservable and reported as ``None``, never guessed.
 variable does not bias the slope) and both wheel speeds have been steady over the trailing
 ``settle_time`` (the body lags the wheels: transients are not the steady-turn law).
 
+**chi as a function of the yaw rate** (``chi_curve``). The same fit on the samples of each
+band of turn rates: the selected samples are sorted by ``|d|`` and cut into bands that each
+span at most a factor ``curve_band_ratio`` of it and hold at least ``curve_min_samples``
+(a short band joins its neighbour); each band gives a chi with its interval, at the band's
+mean ``|w|`` (the yaw rate the robot turned at, the one the controller asks for). The bands
+are chosen on the regressor, as the samples are. Left and right turns share a band: the
+controller applies chi at ``|w|``. The yaw rate is the variable rather than the curvature
+because the controller's law outputs it, it exists on the spot (where curvature does not),
+and the slip speeds of the wheels, which set the friction forces, scale with it.
+
 **Confidence intervals** (95 %). The residuals of a run are autocorrelated: slowly varying
 model error within one manoeuvre, coloured sensor noise. The standard error of each slope
 is a heteroscedasticity-and-autocorrelation-consistent one: the long-run variance of
@@ -54,6 +64,8 @@ __all__ = [
     "IdentifyError",
     "IdentifyOptions",
     "SlopeFit",
+    "ChiPoint",
+    "chi_curve",
     "Identification",
     "RESULT_KEYS",
     "fit_through_origin",
@@ -69,7 +81,8 @@ DEFAULT_WHEEL_RADIUS = WHEEL_RADIUS
 #: TurtleBot3-SSMR wheel separation, the geometric track S = 2c [m].
 DEFAULT_WHEEL_SEPARATION = 2.0 * HALF_TRACK
 #: The keys of :meth:`Identification.as_dict`, in order.
-RESULT_KEYS = ("chi", "chi_ci95", "x_icr", "x_icr_ci95", "samples", "duration", "residual_rms")
+RESULT_KEYS = ("chi", "chi_ci95", "x_icr", "x_icr_ci95", "samples", "duration", "residual_rms",
+               "chi_curve")
 
 
 class IdentifyError(ValueError):
@@ -87,13 +100,17 @@ class IdentifyOptions:
             ``settle_time`` (max - min) [m/s].
         diff_half_window: half width of the central difference of the poses [s].
         min_samples: fewer selected samples than this is not enough turning [-].
+        curve_band_ratio: a band of ``chi_curve`` spans at most this factor of ``|d|`` [-].
+        curve_min_samples: a band of ``chi_curve`` holds at least this many samples [-].
     """
 
-    min_turn_rate: float = 0.1
+    min_turn_rate: float = 0.05
     settle_time: float = 0.5
     steady_tolerance: float = 0.01
     diff_half_window: float = 0.05
     min_samples: int = 20
+    curve_band_ratio: float = 1.3
+    curve_min_samples: int = 20
 
     def __post_init__(self) -> None:
         for name in ("min_turn_rate", "settle_time", "steady_tolerance", "diff_half_window"):
@@ -102,6 +119,12 @@ class IdentifyOptions:
                 raise IdentifyError(f"option {name} must be > 0, got {value}")
         if self.min_samples < 3:
             raise IdentifyError(f"option min_samples must be >= 3, got {self.min_samples}")
+        if not (math.isfinite(self.curve_band_ratio) and self.curve_band_ratio > 1.0):
+            raise IdentifyError(f"option curve_band_ratio must be > 1, got "
+                                f"{self.curve_band_ratio}")
+        if self.curve_min_samples < 3:
+            raise IdentifyError(f"option curve_min_samples must be >= 3, got "
+                                f"{self.curve_min_samples}")
 
 
 # -- statistics ---------------------------------------------------------------------------
@@ -198,6 +221,76 @@ def fit_through_origin(x: np.ndarray, y: np.ndarray, used: np.ndarray) -> SlopeF
     half = t_quantile_975(n_eff - 1.0) * se
     rms = math.sqrt(float(e[used] @ e[used]) / n)
     return SlopeFit(b, se, (b - half, b + half), n, n_eff, rms)
+
+
+@dataclass(frozen=True)
+class ChiPoint:
+    """One point of ``chi_curve``: chi fitted on a band of turn rates.
+
+    Attributes:
+        yaw_rate: the band's mean ``|w|`` (IMU) [rad/s].
+        chi: the band's track multiplier [-].
+        chi_ci95: its 95 % interval ``(low, high)``.
+        samples: samples in the band [-].
+    """
+
+    yaw_rate: float
+    chi: float
+    chi_ci95: tuple[float, float]
+    samples: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"yaw_rate": self.yaw_rate, "chi": self.chi,
+                "chi_ci95": [self.chi_ci95[0], self.chi_ci95[1]], "samples": self.samples}
+
+
+def _chi_of(fit: SlopeFit) -> tuple[float, tuple[float, float]]:
+    """The multiplier 1 / slope and its interval (inf where the slope's reaches 0)."""
+    lo, hi = fit.ci95
+    return 1.0 / fit.slope, (1.0 / hi if hi > 0 else math.inf, 1.0 / lo if lo > 0 else math.inf)
+
+
+def chi_curve(d: np.ndarray, w: np.ndarray, used: np.ndarray,
+              options: IdentifyOptions | None = None) -> list[ChiPoint]:
+    """The multiplier on bands of the turn rate ``|d|`` (module docstring), by yaw rate.
+
+    ``d`` is the geometric yaw rate ``(v_R - v_L) / S`` and ``w`` the IMU's [rad/s], on one
+    sample grid, ``used`` the selected samples. Bands whose slope is not positive are left out.
+    """
+    opt = options or IdentifyOptions()
+    d, w = np.asarray(d, float), np.asarray(w, float)
+    used = np.asarray(used, bool) & np.isfinite(d) & np.isfinite(w)
+    idx = np.flatnonzero(used)
+    if idx.size < opt.curve_min_samples:
+        return []
+    order = idx[np.argsort(np.abs(d[idx]), kind="stable")]
+    a = np.abs(d[order])
+    bands: list[list[int]] = []
+    start = 0
+    while start < a.size:
+        stop = int(np.searchsorted(a, a[start] * opt.curve_band_ratio, side="right"))
+        bands.append([start, stop])
+        start = stop
+    merged: list[list[int]] = []
+    for band in bands:             # a short band joins the one below it, or the next one
+        if merged and merged[-1][1] - merged[-1][0] < opt.curve_min_samples:
+            merged[-1][1] = band[1]
+        else:
+            merged.append(band)
+    if len(merged) > 1 and merged[-1][1] - merged[-1][0] < opt.curve_min_samples:
+        merged[-2][1] = merged.pop()[1]
+    out: list[ChiPoint] = []
+    for lo, hi in merged:
+        mask = np.zeros(d.size, bool)
+        mask[order[lo:hi]] = True
+        fit = fit_through_origin(d, w, mask)
+        if not fit.slope > 0.0:
+            continue
+        chi, ci = _chi_of(fit)
+        out.append(ChiPoint(float(np.mean(np.abs(w[mask]))), chi, ci, int(mask.sum())))
+    out.sort(key=lambda p: p.yaw_rate)
+    # yaw rates of a curve increase strictly (bands next to each other could tie)
+    return [p for k, p in enumerate(out) if k == 0 or p.yaw_rate > out[k - 1].yaw_rate]
 
 
 # -- signals ------------------------------------------------------------------------------
@@ -318,6 +411,7 @@ class Identification:
         residual_rms: ``{"yaw_rate": [rad/s], "lateral_velocity": [m/s] or None}``.
         chi_fit, x_icr_fit: the two regressions.
         notes: remarks for the user (what was not used and why).
+        chi_curve: chi on bands of the yaw rate (:func:`chi_curve`).
     """
 
     chi: float
@@ -330,6 +424,7 @@ class Identification:
     chi_fit: SlopeFit
     x_icr_fit: SlopeFit | None = None
     notes: list[str] = field(default_factory=list)
+    chi_curve: list[ChiPoint] = field(default_factory=list)
     # series for the figure
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     turn_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -389,6 +484,7 @@ class Identification:
             "samples": dict(self.samples),
             "duration": self.duration,
             "residual_rms": dict(self.residual_rms),
+            "chi_curve": [p.as_dict() for p in self.chi_curve],
         }
 
 
@@ -469,9 +565,7 @@ def identify(
             f"the yaw rate does not follow the wheel-speed difference (slope {fit.slope:.3g}): "
             "left and right joints swapped, or the imu's z axis points down?"
         )
-    k_lo, k_hi = fit.ci95
-    chi = 1.0 / fit.slope
-    chi_ci = (1.0 / k_hi if k_hi > 0 else math.inf, 1.0 / k_lo if k_lo > 0 else math.inf)
+    chi, chi_ci = _chi_of(fit)
     result = Identification(
         chi=chi,
         chi_ci95=chi_ci,
@@ -482,6 +576,7 @@ def identify(
         residual_rms={"yaw_rate": fit.residual_rms, "lateral_velocity": None},
         chi_fit=fit,
         notes=notes,
+        chi_curve=chi_curve(d, wz, used, opt),
         t=ti,
         turn_rate=d,
         yaw_rate=wz,
@@ -576,11 +671,20 @@ def identified_params_yaml(
         lines += ["# On wheel odometry integrated along the IMU heading (turtlebot3_node) the "
                   "tracked", "# point is the ICR point: x_icr 0.0."]
     x_icr = result.x_icr if pose_source == "ground-truth" and result.x_icr is not None else 0.0
+    curve = result.chi_curve
+    if curve:
+        lines.append(f"# chi_curve: chi on {len(curve)} bands of the yaw rate, "
+                     + ", ".join(f"{p.chi:.3f} [{p.chi_ci95[0]:.3f}, {p.chi_ci95[1]:.3f}] at "
+                                 f"{p.yaw_rate:.3f} rad/s" for p in curve) + ".")
     lines += [
         "controller:",
         "  ros__parameters:",
         "    # effective-track multiplier: w = (v_R - v_L) / (chi * 2c) [-]",
         f"    chi: {result.chi:.6f}",
+        "    # chi as a function of the yaw rate [rad/s] (replaces chi where it applies; "
+        "[] = off)",
+        "    chi_curve_yaw_rate: [" + ", ".join(f"{p.yaw_rate:.6f}" for p in curve) + "]",
+        "    chi_curve_chi: [" + ", ".join(f"{p.chi:.6f}" for p in curve) + "]",
         "    # half the track width, eq. 20 [m]",
         f"    c: {0.5 * wheel_separation:.6f}",
         "    # ICR offset from the pose's tracked point along the body x axis, eq. 2 [m]",

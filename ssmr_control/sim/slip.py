@@ -1,4 +1,5 @@
-"""Steady-turn characterisation of the MuJoCo robot: the emergent chi and x_ICR.
+"""Steady-turn characterisation of the MuJoCo robot: the emergent chi and x_ICR, and the
+plant's own checks (drive, contact, time step, surfaces) that ``ssmr sim plant`` prints.
 
 A constant command ``(v, w)`` is held until the robot turns steadily; then, from the wheel
 joints and the true body velocity:
@@ -23,7 +24,8 @@ from ssmr_control.core.model import WHEEL_RADIUS, WHEELBASE
 from ssmr_control.sim.mujoco_plant import TRACK, MujocoParams, MujocoPlant
 
 __all__ = ["SteadyTurn", "steady_turn", "slip_sweep", "slip_report", "SWEEP_SPEEDS",
-           "SWEEP_CURVATURES"]
+           "SWEEP_CURVATURES", "SURFACES", "CHECK_TURNS", "servo_step", "top_speed",
+           "contact_check", "timestep_check", "surface_table", "chi_by_yaw_rate", "plant_report"]
 
 #: Default sweep: body speeds [m/s] and path curvatures w / v [1/m].
 SWEEP_SPEEDS = (0.03, 0.06, 0.1)
@@ -158,3 +160,163 @@ def slip_report(com_offset_x: float, *, mu_lateral: float, mu_longitudinal: floa
         s["chi_range"] = [min(chis), max(chis)] if chis else None
         s["x_icr_range"] = [min(xs), max(xs)] if xs else None
     return out
+
+
+# -- the plant's own checks: drive, contact, time step, surfaces (``ssmr sim plant``) -----------
+
+#: Example surfaces ``(name, mu_lateral, mu_longitudinal)``: choices that span the anisotropy
+#: (chi depends on the ratio, not on the level), not measured tyres.
+SURFACES: tuple[tuple[str, float, float], ...] = (
+    ("default floor (package default)", 1.0, 0.4),
+    ("isotropic rubber, hard floor", 0.8, 0.8),
+    ("isotropic, slippery", 0.3, 0.3),
+    ("anisotropic 2:1", 1.0, 0.5),
+    ("low traction patch", 1.0, 0.3),
+    ("lateral grip only", 0.6, 0.2),
+)
+#: The turns of the checks: on the spot at the rhombus edge, tight, an arc, a gentle arc.
+CHECK_TURNS: tuple[tuple[float, float], ...] = ((0.0, 1.32), (0.0475, 0.99), (0.1, 0.4),
+                                               (0.1, 0.1))
+
+
+def servo_step(params: MujocoParams = MujocoParams(), v: float = 0.1) -> dict[str, float]:
+    """A step of the command from rest to ``(v, 0)``: when the wheel and the body reach 63 %
+    and 95 % of the goal [s], and where the wheel settles [rad/s] (1 ms resolution).
+    """
+    plant = MujocoPlant(params, cmd_timeout=0.0)
+    goal = v / WHEEL_RADIUS
+    out: dict[str, float] = {"goal_rate": goal}
+    plant.command(v, 0.0, 0.0)
+    for k in range(1, 401):
+        t = 0.001 * k
+        plant.advance(t)
+        rate = plant.wheel_rates()[0]
+        speed = plant.body_velocity()[0]
+        for name, x, ref in (("wheel", rate, goal), ("body", speed, v)):
+            for frac in (0.63, 0.95):
+                key = f"{name}_t{int(frac * 100)}"
+                if key not in out and x >= frac * ref:
+                    out[key] = t
+    plant.advance(1.0)
+    out["settled_rate"] = plant.wheel_rates()[0]
+    return out
+
+
+def top_speed(volts: float, params: MujocoParams = MujocoParams()) -> dict[str, float]:
+    """Full command straight ahead at a battery voltage: the wheels' and the body's speed and
+    the datasheet's no-load speed there.
+    """
+    from dataclasses import replace
+
+    from ssmr_control.sim.drive import motor_at
+
+    p = replace(params, battery_voltage=volts)
+    plant = MujocoPlant(p, cmd_timeout=0.0)
+    plant.command(0.3, 0.0, 0.0)
+    plant.advance(2.0)
+    motor = motor_at(volts, p.gear_friction)
+    return {"battery_voltage": volts, "supply_voltage": plant.voltage,
+            "no_load_speed": motor.no_load_speed, "stall_torque": motor.stall_torque,
+            "wheel_rate": plant.wheel_rates()[0], "speed": plant.body_velocity()[0]}
+
+
+def contact_check(params: MujocoParams = MujocoParams(), *, seconds: float = 1.0,
+                  turns: Sequence[tuple[float, float]] = CHECK_TURNS) -> list[dict[str, Any]]:
+    """Each turn held for 1.5 s, then every physics step for ``seconds``: the fraction of steps
+    with any wheel off the floor (no normal force), each wheel's, and the yaw rate's
+    coefficient of variation.
+    """
+    plant = MujocoPlant(params, cmd_timeout=0.0)
+    out = []
+    for v, w in turns:
+        plant.reset()
+        plant.command(v, w, plant.t)
+        plant.advance(plant.t + 1.5)
+        steps = int(round(seconds / plant.dt))
+        off = [0, 0, 0, 0]
+        any_off = 0
+        rates = []
+        for _ in range(steps):
+            plant.advance(plant.t + plant.dt)
+            loads = plant.wheel_loads()
+            flags = [x <= 0.0 for x in loads]
+            any_off += any(flags)
+            off = [a + b for a, b in zip(off, flags)]
+            rates.append(plant.body_velocity()[2])
+        mean = sum(rates) / steps
+        sd = math.sqrt(sum((r - mean) ** 2 for r in rates) / steps)
+        out.append({"v": v, "w": w, "off_floor": any_off / steps,
+                    "off_floor_per_wheel": [x / steps for x in off],
+                    "yaw_rate": mean, "yaw_rate_cv": sd / abs(mean) if mean else math.nan})
+    return out
+
+
+def timestep_check(params: MujocoParams = MujocoParams(),
+                   timesteps: Sequence[float] = (0.004, 0.002, 0.001),
+                   turns: Sequence[tuple[float, float]] = CHECK_TURNS) -> list[dict[str, Any]]:
+    """The chi and x_ICR of each turn at each time step, and their change from one to the next."""
+    from dataclasses import replace
+
+    rows: list[dict[str, Any]] = []
+    plants = [MujocoPlant(replace(params, timestep=h), cmd_timeout=0.0) for h in timesteps]
+    for v, w in turns:
+        got = [steady_turn(v, w, plant=p) for p in plants]
+        rows.append({"v": v, "w": w, "timesteps": list(timesteps),
+                     "chi": [g.chi for g in got], "x_icr": [g.x_icr for g in got],
+                     "chi_change": [b.chi / a.chi - 1.0 for a, b in zip(got, got[1:])],
+                     "x_icr_change": [b.x_icr / a.x_icr - 1.0 for a, b in zip(got, got[1:])]})
+    return rows
+
+
+def surface_table(params: MujocoParams = MujocoParams(),
+                  surfaces: Sequence[tuple[str, float, float]] = SURFACES
+                  ) -> list[dict[str, Any]]:
+    """The chi and x_ICR of each surface, on the spot (w = 1) and in an arc (0.1, 0.4)."""
+    from dataclasses import replace
+
+    rows = []
+    for name, lat, lon in surfaces:
+        p = replace(params, mu_lateral=lat, mu_longitudinal=lon)
+        plant = MujocoPlant(p, cmd_timeout=0.0)
+        spin = steady_turn(0.0, 1.0, plant=plant)
+        arc = steady_turn(0.1, 0.4, plant=plant)
+        rows.append({"surface": name, "mu_lateral": lat, "mu_longitudinal": lon,
+                     "coulomb_chi": 1.0 + (lat / lon) ** 2 * (WHEELBASE / TRACK) ** 2,
+                     "chi_spin": spin.chi, "x_icr_spin": spin.x_icr, "w_spin": spin.w,
+                     "chi_arc": arc.chi, "x_icr_arc": arc.x_icr, "w_arc": arc.w})
+    return rows
+
+
+def chi_by_yaw_rate(com_offsets: Sequence[float] = (0.01, 0.02),
+                    commands: Sequence[float] = (0.05, 0.08, 0.12, 0.2, 0.4, 0.8, 1.32),
+                    params: MujocoParams = MujocoParams()) -> list[dict[str, Any]]:
+    """Turns on the spot at several commands, for each centre-of-mass offset: chi against the
+    true yaw rate.
+    """
+    from dataclasses import replace
+
+    rows = []
+    for com in com_offsets:
+        plant = MujocoPlant(replace(params, com_offset_x=com), cmd_timeout=0.0)
+        turns = [steady_turn(0.0, w, plant=plant) for w in commands]
+        rows.append({"com_offset_x": com, "w_cmd": list(commands), "w": [t.w for t in turns],
+                     "chi": [t.chi for t in turns], "x_icr": [t.x_icr for t in turns]})
+    return rows
+
+
+def plant_report(params: MujocoParams = MujocoParams(), progress: bool = False) -> dict[str, Any]:
+    """Everything ``ssmr sim plant`` prints (docs/physics.md quotes it)."""
+    steps: list[tuple[str, Any]] = [
+        ("servo_step", lambda: servo_step(params)),
+        ("top_speed", lambda: [top_speed(v, params) for v in (9.0, 11.1, 12.0, 12.6)]),
+        ("contact", lambda: contact_check(params)),
+        ("timestep", lambda: timestep_check(params)),
+        ("surfaces", lambda: surface_table(params)),
+        ("chi_by_yaw_rate", lambda: chi_by_yaw_rate(params=params)),
+    ]
+    it: Iterable[tuple[str, Any]] = steps
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(steps, desc="plant checks", unit="check", leave=False)
+    return {name: fn() for name, fn in it}
