@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import atexit
 from collections import Counter
+import fcntl
 import itertools
+import json
 import os
 from pathlib import Path
 import shutil
@@ -29,9 +31,13 @@ import pytest
 sys.dont_write_bytecode = False
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# The suite picks its own domain (61-101, a range kept free of manual runs; 101 is the top safe
-# id on Linux), whatever the caller exported, unless SSMR_TEST_DOMAIN_ID says otherwise.
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("SSMR_TEST_DOMAIN_ID", str(61 + os.getpid() % 41))
+#: The suite's domains: a range kept free of manual runs (101 is the top safe id on Linux).
+_DOMAINS = range(61, 102)
+# Each test module claims a domain of its own when it starts (``_claim_domain``), whatever the
+# caller exported, unless SSMR_TEST_DOMAIN_ID puts every module on that one. Until then (no
+# node runs outside a module) the process sits on a domain of the range chosen by its pid.
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("SSMR_TEST_DOMAIN_ID",
+                                             str(_DOMAINS[os.getpid() % len(_DOMAINS)]))
 os.environ.setdefault("MPLBACKEND", "Agg")
 # The controller keeps its mission progress under ROS_HOME: the suite never reads or leaves one
 # in the user's ~/.ros, and each test gets its own (the autouse fixture below), so a mission
@@ -62,22 +68,35 @@ def _own_ros_home(tmp_path_factory: pytest.TempPathFactory,
 
 _BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
 _MODULE_COUNT = itertools.count()
+#: One lock file per domain, shared by every run of the suite on this machine. A module holds
+#: its domain's lock while it runs, so no two modules that run at once share a domain: not two
+#: workers of one run, and not two runs started side by side (a pid-chosen domain could meet).
+#: (``SSMR_TEST_LOCK_DIR`` moves it: the suite's own tests of this rule use a private one.)
+_LOCK_DIR = Path(os.environ.get("SSMR_TEST_LOCK_DIR",
+                                Path(tempfile.gettempdir()) / "ssmr_test_domains"))
+#: How often a module that found every domain taken looks again [s].
+_CLAIM_POLL = 0.2
 
 
-def _domains() -> range:
-    """The domains this process's modules take in turn.
-
-    Several xdist workers may run DDS modules at the same time, so each worker has a slice of
-    61-101 of its own (gw0 the first, gw1 the next, ...): two modules that run at once are never
-    on the same domain. Outside xdist the whole range, from the pid-chosen base.
+def _claim_domain(start: int) -> tuple[int, int]:
+    """The first free domain of ``_DOMAINS`` from index ``start`` on, and the descriptor that
+    holds its lock (closing it frees the domain; so does this process's death). Waits while all
+    41 are taken.
     """
-    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
-    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
-    if worker.startswith("gw") and count > 1:
-        size = 41 // count
-        first = 61 + int(worker[2:]) % count * size
-        return range(first, first + size)
-    return range(61, 102)
+    _LOCK_DIR.mkdir(mode=0o777, exist_ok=True)
+    n = len(_DOMAINS)
+    while True:
+        for i in range(n):
+            domain = _DOMAINS[(start + i) % n]
+            # non-inheritable (PEP 446): a node a test starts never holds the lock
+            fd = os.open(_LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                continue
+            return domain, fd
+        time.sleep(_CLAIM_POLL)
 
 
 def _children() -> set[int]:
@@ -129,16 +148,16 @@ def _stop(pids: set[int]) -> None:
 
 @pytest.fixture(scope="module", autouse=True)
 def _own_domain_and_no_leftovers() -> Iterator[None]:
-    """Each test module runs on a ROS domain of its own (this worker's slice of 61-101 in turn,
-    see ``_domains``), and any node it started that is still running afterwards (a test that
-    failed before its cleanup) is stopped: a node left behind can never talk to the next
-    module's nodes."""
+    """Each test module runs on a ROS domain of its own, locked for it (``_claim_domain``), and
+    any node it started that is still running afterwards (a test that failed before its cleanup)
+    is stopped: a node left behind can never talk to the next module's nodes."""
     k = next(_MODULE_COUNT)
+    lock = -1
     if "SSMR_TEST_DOMAIN_ID" in os.environ:
         domain = _BASE_DOMAIN
     else:
-        domains = _domains()
-        domain = domains[(_BASE_DOMAIN + k) % len(domains)]
+        # spread the first choices (pid and module count) so that claims rarely contend
+        domain, lock = _claim_domain(_BASE_DOMAIN - _DOMAINS[0] + 7 * k)
     old = os.environ["ROS_DOMAIN_ID"]
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     before = _children()
@@ -149,6 +168,8 @@ def _own_domain_and_no_leftovers() -> Iterator[None]:
         left = _children() - before
         if left:
             _stop(left)
+        if lock >= 0:
+            os.close(lock)
 
 
 # Workers per core, beyond one each. Most of a DDS test's wall time is spent waiting (discovery,
@@ -166,7 +187,7 @@ def pytest_configure(config: pytest.Config) -> None:
     DDS process spread over the workers one by one. The tests marked ``dds`` of one module form
     one group, which one worker runs in order: they share the module's domain and some of its
     fixtures. Several modules' DDS tests may run at once on several workers, each on a domain of
-    its worker's own (``_domains``), so they never see each other's participants. ``-n 0`` (or
+    its own (``_claim_domain``), so they never see each other's participants. ``-n 0`` (or
     ``-p no:xdist``) runs everything in this process.
     """
     opt = config.option
@@ -192,7 +213,28 @@ def pytest_configure(config: pytest.Config) -> None:
 @pytest.hookimpl(optionalhook=True)
 def pytest_configure_node(node) -> None:  # type: ignore[no-untyped-def]
     """Tell each xdist worker whether the run distributes by group (see pytest_configure)."""
-    node.workerinput["ssmr_loadgroup"] = node.config.getvalue("dist") == "loadgroup"
+    node.workerinput["ssmr_loadgroup"] = getattr(node.config.option, "dist", None) == "loadgroup"
+
+
+#: A mutant's tests (make mutation, docs/testing.md): the quickest that reach it, up to this
+#: much of their time in mutmut's timing run [s] (``SSMR_MUTANT_BUDGET`` changes it).
+MUTANT_BUDGET = float(os.environ.get("SSMR_MUTANT_BUDGET", "3.0"))
+
+
+def _mutant_selection(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """A mutant's run stops at its first failure: the quickest tests go first, as timed by
+    mutmut, and only as many as fit in ``MUTANT_BUDGET`` (at least one)."""
+    stats = json.loads((REPO / "mutmut-stats.json").read_text())["duration_by_test"]
+    items.sort(key=lambda it: stats.get(it.nodeid, 0.0))
+    total, keep = 0.0, 0
+    for keep, it in enumerate(items):
+        total += stats.get(it.nodeid, 0.0)
+        if keep and total > MUTANT_BUDGET:
+            break
+    else:
+        return
+    config.hook.pytest_deselected(items=items[keep:])
+    del items[keep:]
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -203,10 +245,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     other tests after them: a DDS module takes seconds of wall time per test and cannot be
     split, so starting it late would leave the other workers idle at the end.
     """
+    if os.environ.get("MUTANT_UNDER_TEST", "").partition("__mutmut_")[2]:
+        _mutant_selection(config, items)
     size: Counter[str] = Counter()
     for item in items:
         if item.get_closest_marker("dds") is not None:
             item.add_marker(pytest.mark.xdist_group(f"dds-{item.path.stem}"))
             size[item.path.stem] += 1
-    if getattr(config.option, "loadgroup", False) or config.getvalue("dist") == "loadgroup":
+    # (without xdist, ``-p no:xdist``, there is no ``dist`` option at all)
+    if getattr(config.option, "loadgroup", False) or getattr(config.option, "dist",
+                                                             None) == "loadgroup":
         items.sort(key=lambda it: -size[it.path.stem] if it.get_closest_marker("dds") else 1)
