@@ -2,9 +2,10 @@
 
 Arguments (``name:=value``; ``ros2 launch ssmr_control sim.launch.py --show-args`` lists them):
 ``mission_file``, ``law``, ``params_file``, ``use_stamped_cmd_vel``, ``x_icr_plant`` (the fake
-robot's x_ICR [m], to study mismatch), ``start_x``, ``start_y``, ``start_theta`` (the fake
-robot's start [m, m, rad]), ``quantize``, ``faults`` (comma-separated profiles, ``none``; see
-``docs/reliability.md``) and ``fault_seed``.
+robot's x_ICR [m], to study mismatch), ``odom_point`` (the point the fake robot's odometry
+reports), ``start_x``, ``start_y``, ``start_theta`` (the fake robot's start [m, m, rad]),
+``quantize``, ``faults`` (comma-separated profiles, ``none``; see ``docs/reliability.md``) and
+``fault_seed``.
 
 Which value a node gets: a launch argument the user gave > the ``params_file`` > (the fake
 robot's start only) the mission's ``start:``, else the origin > the node default. Every
@@ -14,10 +15,14 @@ file. The mission is ``mission_file``, else the params file's, else the installe
 :func:`ssmr_control.control.launch_args.launch_plan`; it is tested without ``launch``.
 
 The controller starts the mission on its own (``autostart``, unless the params file turns it
-off). If it dies, launch starts it again (``respawn``) with the same parameters, and it resumes
-the mission at the way-point it had reached: its progress file (``state_file``) is one per
-launch, in a temporary directory, so a new ``ros2 launch`` (whose fake robot starts over at the
-mission's start) starts the mission fresh. A ``state_file`` in ``params_file`` wins.
+off). If it dies (a crash, a signal), the launch starts it again with the same parameters, at
+most ``RESPAWN_MAX`` (3) times, one second later, and it resumes the mission at the way-point it
+had reached; then it stops the launch with a message. A parameter error (exit status 2) is
+never retried: the launch stops with a message. A clean exit (status 0: the controller alone
+was stopped) is not restarted. The rule is :class:`ssmr_control.control.launch_args.Respawn`.
+The progress file (``state_file``) is one per launch, in a temporary directory, so a new ``ros2
+launch`` (whose fake robot starts over at the mission's start) starts the mission fresh. A
+``state_file`` in ``params_file`` wins.
 Follow it with ``ros2 topic echo /controller/status`` or RViz (``/controller/path``,
 ``/controller/markers``).
 
@@ -49,6 +54,27 @@ def _write_overrides(node: str, text: str) -> str:
     return path
 
 
+def _restarting(make_node, policy):  # noqa: ANN001, ANN202
+    """The controller's ``on_exit`` (launch's ExecuteProcess ``on_exit``: called with the
+    ProcessExited event and the launch context): restart it through ``make_node`` after
+    ``RESPAWN_DELAY`` while ``policy`` (a :class:`Respawn`) allows, else log and stop the launch.
+    """
+    from launch.actions import LogInfo, Shutdown, TimerAction
+
+    from ssmr_control.control.launch_args import RESPAWN_DELAY
+
+    def on_exit(event, context):  # noqa: ANN001, ANN202
+        restart, stop, message = policy.after_exit(event.returncode, context.is_shutdown)
+        actions = [LogInfo(msg=message)] if message else []
+        if restart:
+            actions.append(TimerAction(period=RESPAWN_DELAY, actions=[make_node()]))
+        elif stop:
+            actions.append(Shutdown(reason=message))
+        return actions
+
+    return on_exit
+
+
 def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved arguments -> nodes)
     from ament_index_python.packages import get_package_share_directory
     from launch.actions import LogInfo
@@ -58,6 +84,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
     from ssmr_control.control.launch_args import (
         LAUNCH_ARGUMENTS,
         NODES,
+        Respawn,
         given_arguments,
         launch_plan,
         read_params_file,
@@ -81,12 +108,23 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         text = plan.override_yaml(node)
         if text:
             parameters.append(_write_overrides(node, text))   # after the params file: it wins
-        respawn = node == "controller"
-        if respawn:   # first, so that a state_file in the params file wins
-            state_file = os.path.join(state_dir, "controller.progress.json")
-            parameters.insert(0, {"state_file": state_file})
-        actions.append(Node(package="ssmr_control", executable=node, name=node, output="screen",
-                            parameters=parameters, respawn=respawn, respawn_delay=1.0))
+        if node != "controller":
+            actions.append(Node(package="ssmr_control", executable=node, name=node,
+                                output="screen", parameters=parameters))
+            continue
+        # first, so that a state_file in the params file wins
+        parameters.insert(0, {"state_file": os.path.join(state_dir, "controller.progress.json")})
+
+        def make_controller(parameters=parameters):  # noqa: ANN001, ANN202
+            # A fresh action per start (an action runs once). launch's own respawn (with
+            # respawn_max_retries in Jazzy) restarts whatever the exit status; this one also
+            # leaves a parameter error (exit status 2) and a clean end alone.
+            return Node(package="ssmr_control", executable="controller", name="controller",
+                        output="screen", parameters=parameters,
+                        on_exit=_restarting(make_controller, policy))
+
+        policy = Respawn()
+        actions.append(make_controller())
     return actions
 
 

@@ -24,6 +24,7 @@ from ssmr_control.control.health import (
     HealthBoard,
     Level,
     MotionWatch,
+    ProgressWatch,
     no_odometry,
     no_subscriber,
     type_mismatch,
@@ -309,3 +310,96 @@ def test_board_reports_onset_change_and_clear_once() -> None:
     a2 = Finding("no_odometry", Level.WARN, "no odometry on /odom; /r1/odom exists")
     assert b.set([a2, e]) == ([a2], [])
     assert b.set([]) == ([], [a2, e]) and b.level is Level.OK and b.reason() == ""
+
+
+# -- no progress ------------------------------------------------------------------------------
+
+DT = 0.05
+V_MAX = 0.2
+
+
+def _watch(timeout: float = 25.0) -> ProgressWatch:
+    return ProgressWatch(timeout=timeout, fraction=0.1, v_max=V_MAX)
+
+
+def _feed(w: ProgressWatch, seconds: float, errors, drive=V_MAX, t0: float = 0.0,
+          key=(0, 0), active=lambda t: True) -> float | None:
+    """Steps of ``errors(t) -> (position, heading)`` with the command's ``drive`` [m/s] (a
+    number, or a function of the errors); the time of the finding, or None."""
+    for k in range(int(round(seconds / DT))):
+        t = t0 + k * DT
+        p, h = errors(t)
+        d = drive(p, h) if callable(drive) else drive
+        if w.update(t, key, p, h, d, Pose(0.0, 0.0, 0.0), active=active(t)) is not None:
+            return t
+    return None
+
+
+@pytest.mark.parametrize("k", [0.05, 0.3, 1.0, 3.0])
+def test_exponential_convergence_is_always_progress(k):
+    """The final convergence e ~ e^(-k t) counts as progress down to any size: the commands,
+    which shrink with the error as the laws' do, never drive the wheels long without it."""
+    w = _watch()
+    law = lambda p, h: min(V_MAX, 1.2 * p + 0.1435 * 3.0 * h)   # noqa: E731
+    assert _feed(w, 200.0, lambda t: (0.5 * math.exp(-k * t), 1.0 * math.exp(-k * t)),
+                 drive=law) is None
+    assert w.longest < 1.0      # never near the drive that would make a wait count
+
+
+def test_spinning_on_the_spot_fails_at_the_timeout_and_names_both_errors():
+    """1 m away, turning at 1 rad/s: the distance never improves; the heading passes the
+    target's once a turn, but far from the way-point that is no progress."""
+    w = _watch()
+    t = _feed(w, 40.0, lambda t: (1.0, abs(wrap(t))))
+    assert t == pytest.approx(25.0, abs=DT + 1e-9)
+    f = w.stalled
+    assert f is not None and f.name == "no_progress" and f.level is Level.ERROR
+    assert "position error" in f.reason and "heading error" in f.reason
+    assert "best 1 m" in f.reason and "progress_timeout 25 s" in f.reason
+
+
+def test_circling_around_the_way_point_fails_within_a_period_and_the_timeout():
+    """Orbiting at 0.3 m with the heading error cycling: records stop after the first cycle."""
+    w = _watch()
+    t = _feed(w, 60.0, lambda t: (0.3 + 0.05 * math.sin(0.5 * t), abs(wrap(0.5 * t))))
+    assert t is not None and t <= 25.0 + 2 * math.pi / 0.5
+
+
+def test_turning_on_the_spot_at_the_way_point_is_progress_until_it_repeats():
+    """At the goal (5 mm) the heading alone counts, but only while it holds a better value:
+    a robot that keeps spinning there fails too."""
+    w = _watch()
+    assert _feed(w, 3.0, lambda t: (0.005, 2.0 * math.exp(-3.0 * t))) is None   # alignment
+    w = _watch()
+    assert _feed(w, 40.0, lambda t: (0.005, abs(wrap(1.5 * t)))) is not None     # spinning
+
+
+def test_a_robot_that_barely_moves_takes_a_quarter_of_the_full_drive_to_fail():
+    """Settling at the goal under noise (errors at the noise floor, no record for long) with
+    commands of 2 cm/s: the wheels must be driven v_max x timeout / 4 = 1.25 m without
+    progress, here 62.5 s, before the mission fails; at full speed it is the timeout."""
+    rng = np.random.default_rng(0)
+    w = _watch()
+    t = _feed(w, 300.0, lambda t: (abs(rng.normal(0.004, 0.002)), abs(rng.normal(0, 0.01))),
+              drive=0.02)
+    assert t is not None and t >= w.min_drive / 0.02 - DT
+    assert w.min_drive == pytest.approx(0.25 * V_MAX * 25.0)
+
+
+def test_time_with_stale_odometry_does_not_count():
+    w = _watch()
+    stale = lambda t: not 5.0 <= t < 35.0   # noqa: E731
+    t = _feed(w, 60.0, lambda t: (1.0, 0.5), active=stale)
+    assert t == pytest.approx(55.0, abs=DT + 1e-9)
+
+
+def test_a_new_phase_restarts_the_records_and_zero_turns_it_off():
+    w = _watch()
+    assert _feed(w, 20.0, lambda t: (1.0, 0.5), key=(0, 0)) is None
+    assert _feed(w, 20.0, lambda t: (1.0, 0.5), key=(1, 0), t0=20.0) is None   # a new way-point
+    off = _watch(timeout=0.0)
+    assert _feed(off, 100.0, lambda t: (1.0, 0.5)) is None
+
+
+def wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))

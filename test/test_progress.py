@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -74,17 +75,19 @@ def test_hash_treats_negative_zero_as_zero() -> None:
 
 # -- paths ------------------------------------------------------------------------------------
 def test_default_path_under_ros_home(tmp_path: Path) -> None:
-    p = default_state_path("/robot1/controller", {"ROS_HOME": str(tmp_path)})
-    assert p == tmp_path / "ssmr_control" / "robot1.controller.progress.json"
+    p = default_state_path("/robot1/controller", {"ROS_HOME": str(tmp_path)}, domain_id=30)
+    assert p == tmp_path / "ssmr_control" / "domain30" / "robot1.controller.progress.json"
     home = default_state_path("/controller", {"HOME": os.environ.get("HOME", "/root")})
-    assert home == Path("~/.ros").expanduser() / "ssmr_control" / "controller.progress.json"
+    assert home == (Path("~/.ros").expanduser() / "ssmr_control" / "domain0"
+                    / "controller.progress.json")
 
 
 def test_default_paths_of_distinct_nodes_differ() -> None:
     names = ["/controller", "/robot1/controller", "/robot1_controller", "/robot1/controller_",
              "/a/b/c", "/a_b/c", "/a/b_c"]
-    paths = {default_state_path(n, {"ROS_HOME": "/x"}) for n in names}
-    assert len(paths) == len(names)
+    paths = {default_state_path(n, {"ROS_HOME": "/x"}, domain_id=d) for n in names
+             for d in (0, 1, 30)}
+    assert len(paths) == 3 * len(names)
 
 
 # -- round trip and verdicts ---------------------------------------------------------------------
@@ -104,12 +107,37 @@ def test_missing_file_is_fresh_without_warning(tmp_path: Path) -> None:
     assert (r.outcome, r.index, r.warn) == (Outcome.MISSING, 0, False)
 
 
-@pytest.mark.parametrize("state", ["succeeded", "failed"])
-def test_an_ended_mission_starts_fresh(tmp_path: Path, state: str) -> None:
+@pytest.mark.parametrize("state", ["succeeded", "failed", "stopped"])
+def test_an_ended_mission_waits_for_start(tmp_path: Path, state: str) -> None:
     f = tmp_path / "p.json"
-    write_progress(f, _record(2, state))
+    write_progress(f, replace(_record(2, state), end="stop" if state == "stopped" else ""))
     r = load_progress(f, H, 3)
-    assert (r.outcome, r.index, r.warn) == (Outcome.ENDED, 0, False) and state in r.reason
+    assert (r.outcome, r.index, r.warn) == (Outcome.ENDED, 0, False)
+    assert ("~/stop" if state == "stopped" else state) in r.reason and "~/start" in r.reason
+
+
+@pytest.mark.parametrize("end", ["SIGINT", "SIGTERM", "shutdown"])
+@pytest.mark.parametrize("state", ["running", "paused"])
+def test_a_clean_end_of_a_running_mission_is_halted_not_resumed(tmp_path: Path, end: str,
+                                                                  state: str) -> None:
+    f = tmp_path / "p.json"
+    write_progress(f, replace(_record(2, state), end=end))
+    assert json.loads(f.read_text())["end"] == end
+    r = load_progress(f, H, 3)
+    assert (r.outcome, r.index, r.warn) == (Outcome.HALTED, 2, False)
+    assert end in r.reason and "waiting" in r.reason
+
+
+def test_a_record_without_end_is_a_crash_and_resumes(tmp_path: Path) -> None:
+    """The running controller writes ``end: null``; an older file has no ``end`` at all."""
+    f = tmp_path / "p.json"
+    write_progress(f, _record(2))
+    assert json.loads(f.read_text())["end"] is None
+    doc = json.loads(f.read_text())
+    del doc["end"]
+    f.write_text(json.dumps(doc))
+    r = load_progress(f, H, 3)
+    assert (r.outcome, r.index) == (Outcome.RESUME, 2)
 
 
 def test_foreign_mission_is_fresh_with_warning(tmp_path: Path) -> None:
@@ -146,6 +174,7 @@ CORRUPT = {
     "wrong_format": json.dumps(_valid_doc() | {"format": "something_else"}).encode(),
     "future_version": json.dumps(_valid_doc() | {"version": 99}).encode(),
     "bad_state": json.dumps(_valid_doc() | {"state": "flying"}).encode(),
+    "bad_end": json.dumps(_valid_doc() | {"end": "SIGKILL"}).encode(),
     "missing_index": json.dumps({k: v for k, v in _valid_doc().items() if k != "index"}).encode(),
 }
 

@@ -1,7 +1,8 @@
 """Loud failures: detectors for the ways a robot silently does not move. No ROS here.
 
 The node feeds these state machines with times [s] and facts it reads from the ROS graph and
-its own loop; they say what is wrong, how badly and why. Four findings:
+its own loop (the loop's own checks run in :class:`~ssmr_control.control.step.ControllerCore`);
+they say what is wrong, how badly and why. The findings:
 
 =================  =======  ===========================================================
 name               level    condition
@@ -13,10 +14,17 @@ name               level    condition
 ``no_motion``      ERROR    motion is commanded but odometry shows none for
                             ``stall_timeout`` [s] (motors off, emergency stop, blocked);
                             the caller stops and fails the mission with the reason
+``no_progress``    ERROR    the robot is driven but neither the position nor the heading
+                            error to the active way-point has improved by
+                            ``progress_fraction`` for ``progress_timeout`` [s] (spinning,
+                            circling, a wrong heading); the caller stops and fails the
+                            mission with the reason
 ``no_odometry``    WARN     nothing publishes ``nav_msgs/msg/Odometry`` on the resolved
                             odometry topic; the reason names it and the odometry topics
                             that do exist (the same topic under another namespace)
 =================  =======  ===========================================================
+
+The heading check, ``heading_mismatch`` (WARN), is made in :mod:`ssmr_control.control.heading`.
 
 Timing. Graph facts settle only after discovery, so a graph condition is reported once it has
 held for :data:`GRAPH_HOLD` [s] (a type mismatch at once: no discovery order produces one);
@@ -36,6 +44,7 @@ is reported during the grace too, and any absence that appears later within 1.5 
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from enum import IntEnum
 import math
@@ -46,8 +55,10 @@ from ssmr_control.core.transforms import Pose
 __all__ = [
     "Level", "Finding", "Endpoint", "TWIST", "TWIST_STAMPED", "ODOMETRY", "GRAPH_PERIOD",
     "GRAPH_HOLD", "STARTUP_GRACE", "V_MOVING", "W_MOVING", "MOVED_DISTANCE", "MOVED_ANGLE",
-    "DEFAULT_STALL_TIMEOUT",
-    "type_mismatch", "no_subscriber", "no_odometry", "GraphHealth", "MotionWatch", "HealthBoard",
+    "DEFAULT_STALL_TIMEOUT", "DEFAULT_PROGRESS_TIMEOUT", "DEFAULT_PROGRESS_FRACTION",
+    "PROGRESS_FLOOR", "HEADING_STEP", "HEADING_NEAR", "HOLD", "DRIVE_FRACTION",
+    "type_mismatch", "no_subscriber", "no_odometry", "GraphHealth", "MotionWatch",
+    "ProgressWatch", "HealthBoard",
 ]
 
 TWIST = "geometry_msgs/msg/Twist"
@@ -71,6 +82,22 @@ MOVED_DISTANCE = 0.005
 MOVED_ANGLE = 0.01
 #: Default ``stall_timeout`` [s].
 DEFAULT_STALL_TIMEOUT = 3.0
+#: Default ``progress_timeout`` [s] and ``progress_fraction`` [-] (:class:`ProgressWatch`).
+DEFAULT_PROGRESS_TIMEOUT = 25.0
+DEFAULT_PROGRESS_FRACTION = 0.1
+#: A position error that improves by less than this is no progress [m] (numerical jitter).
+PROGRESS_FLOOR = 1e-5
+#: A heading error that improves by less than this is no progress [rad] (:class:`ProgressWatch`).
+HEADING_STEP = 0.05
+#: The heading error alone is progress only this close to the way-point [m] (the final
+#: alignment, a turn on the spot at the goal); farther away the position has to improve.
+HEADING_NEAR = 0.1
+#: An error counts as reached once it has been held this long [s] (the largest of the last
+#: HOLD seconds): a robot spinning or circling passes through small errors without holding them.
+HOLD = 1.0
+#: A wait without progress fails only if the commands drove the wheels (``|v| + c |w|``)
+#: at least this fraction of ``v_max`` on average over ``progress_timeout`` [-].
+DRIVE_FRACTION = 0.25
 #: At most this many odometry topics are named in a ``no_odometry`` reason.
 _MAX_LISTED = 6
 
@@ -274,6 +301,175 @@ class MotionWatch:
             f"for {now - t0:.1f} s (stall_timeout {self.stall_timeout:g} s) but odometry moved "
             f"{dist:.4f} m and turned {turn:.4f} rad (motors off, emergency stop, blocked, or the "
             "commands do not reach the robot): robot stopped, mission failed"))
+        return self.stalled
+
+
+@dataclass
+class ProgressWatch:
+    """``no_progress``: the robot is driven, but the active way-point's error does not shrink.
+
+    Each control step of a running mission hands over the two parts of the error to the
+    active way-point, the position error [m] and the heading error [rad] (eq. 10), the
+    command's wheel-speed measure ``|v| + c |w|`` [m/s] and a *phase* key (the way-point and
+    the follower's approach: a new key restarts the records). The watch keeps the best of each
+    error reached in the phase, an error counting as reached once it has been held for
+    :data:`HOLD` (the largest of the last second). A step is *progress* when one of them beats
+    its best by ``fraction`` of it (the position by at least :data:`PROGRESS_FLOOR`; the
+    heading by at least :data:`HEADING_STEP`, and only within :data:`HEADING_NEAR` of the
+    way-point). It fails the mission when, for ``timeout`` [s], there was no
+    progress *and* the commands drove the wheels at least :data:`DRIVE_FRACTION` of
+    ``v_max * timeout`` (the robot is being moved). The finding latches until :meth:`reset`.
+
+    Why these rules:
+
+    - **Records, not rates.** Spinning on the spot, orbiting and limit cycles repeat the errors
+      they have already had: they stop making records within one turn or one cycle, however
+      much the robot moves. **Held**, because a robot that turns or circles *passes* close to
+      the target heading or position on each turn, and may pass a little closer the next time
+      by chance; one that converges stays there.
+    - **A relative step.** The final convergence is exponential (e ~ e^(-k t)): a step of 10 %
+      is crossed every ln(1/0.9)/k, a fraction of a second for the laws' gains, however small
+      the error has become, so it always counts. An absolute step alone would stop counting it
+      near the goal; no step would let noise count as progress.
+    - **Two errors.** A law may have to turn away (a larger heading error) while it closes the
+      distance: the position record is progress. At the way-point it may only turn (the
+      final alignment, a start at the goal with the wrong heading): there the heading record
+      is progress too. Farther away a heading record is not: a robot spinning on the spot
+      passes the target heading once a turn, and only the distance tells it is not getting
+      anywhere. The heading needs an absolute step as well: the headings a spinning robot
+      samples come ever closer to the target heading by chance, in steps far below 0.05 rad.
+    - **Driven.** A robot that barely moves (settling at its goal under sensor noise, where Σ
+      only dips under the tolerance by chance; the dead band holding it still) is not "moving
+      without getting closer"; a robot turning in place or circling drives its wheels at a
+      good fraction of ``v_max``.
+
+    Time that the caller marks as not ``active`` (stale odometry: the command is zero) does
+    not count. ``timeout <= 0`` turns the check off.
+
+    Attributes:
+        longest: the longest time without progress while driven enough to fail, since
+            :meth:`reset` [s] (how close the check came to firing: it fires at ``timeout``).
+        longest_wait: the longest time without progress, driven or not [s].
+    """
+
+    timeout: float = DEFAULT_PROGRESS_TIMEOUT
+    fraction: float = DEFAULT_PROGRESS_FRACTION
+    v_max: float = 0.2
+    stalled: Finding | None = None
+    longest: float = 0.0
+    longest_wait: float = 0.0
+    _key: object = None
+    _best: tuple[float, float] = (math.inf, math.inf)
+    _window: deque[tuple[float, float, float]] = field(default_factory=deque)
+    _since: float | None = None
+    _last_t: float | None = None
+    _idle_from: float | None = None
+    _last_pose: Pose | None = None
+    _moved: float = 0.0
+    _turned: float = 0.0
+    _driven: float = 0.0
+
+    @property
+    def min_drive(self) -> float:
+        """The wheel travel that makes a wait without progress a failure [m]."""
+        return DRIVE_FRACTION * self.v_max * self.timeout
+
+    def reset(self) -> None:
+        """A new mission: no finding, no records."""
+        self.stalled = None
+        self.longest = self.longest_wait = 0.0
+        self.restart()
+
+    def restart(self) -> None:
+        """A new phase (way-point, resume): the records start over at the next step."""
+        self._key = None
+        self._best = (math.inf, math.inf)
+        self._window.clear()
+        self._since = self._last_t = self._idle_from = None
+        self._last_pose = None
+        self._moved = self._turned = self._driven = 0.0
+
+    def _record(self, now: float, position: float, heading: float) -> bool:
+        """Progress at ``now``: the errors held over the last :data:`HOLD` beat the best."""
+        w = self._window
+        w.append((now, position, heading))
+        while w and w[0][0] < now - HOLD - 1e-9:
+            w.popleft()
+        position, heading = max(e[1] for e in w), max(e[2] for e in w)
+        bp, bh = self._best
+        if not (math.isfinite(bp) and math.isfinite(bh)):
+            self._best = (position, heading)
+            return True
+        better_p = position <= bp - max(self.fraction * bp, PROGRESS_FLOOR)
+        better_h = (heading <= bh - max(self.fraction * bh, HEADING_STEP)
+                    and position <= HEADING_NEAR)
+        if better_h:
+            bh = heading
+        if better_p:
+            bp = position
+        self._best = (bp, bh)
+        return better_p or better_h
+
+    def update(self, now: float, key: object, position: float, heading: float, drive: float,
+               pose: Pose | None, active: bool = True, where: str = "") -> Finding | None:
+        """The finding, once (and as long as) progress has stalled; else ``None``.
+
+        Args:
+            now: controller time [s].
+            key: the phase (way-point index and approach); a change restarts the records.
+            position: the position error to the active way-point [m]; ``heading``: the
+                heading error [rad].
+            drive: ``|v| + c |w|`` of the command that goes out [m/s].
+            pose: the control pose (the distance driven and the angle turned, for the reason).
+            active: ``False`` while the robot is held (stale odometry): that time is not
+                counted.
+            where: the way-point, for the reason (``"way-point 4 of 10 (2.5, 0.9, 0.08)"``).
+        """
+        if self.stalled is not None:
+            return self.stalled
+        if self.timeout <= 0.0 or not (math.isfinite(position) and math.isfinite(heading)):
+            return None
+        if key != self._key or self._since is None or now < self._since:
+            self.restart()
+            self._key = key
+            self._since = now
+        if not active:
+            if self._idle_from is None:
+                self._idle_from = now
+            self._last_t = None
+            return None
+        if self._idle_from is not None:         # held: shift the clock by the time held
+            self._since += now - self._idle_from
+            self._idle_from = None
+            self._last_pose = None
+        if self._last_t is not None and now > self._last_t:
+            self._driven += abs(drive) * (now - self._last_t)
+        self._last_t = now
+        if pose is not None:
+            if self._last_pose is not None:
+                self._moved += math.hypot(pose.x - self._last_pose.x, pose.y - self._last_pose.y)
+                self._turned += abs(_angle_diff(pose.theta, self._last_pose.theta))
+            self._last_pose = pose
+        waited = now - self._since
+        if self._record(now, position, heading):
+            self._since = now
+            self._moved = self._turned = self._driven = 0.0
+            return None
+        self.longest_wait = max(self.longest_wait, waited)
+        if self._driven < self.min_drive:
+            return None
+        self.longest = max(self.longest, waited)
+        if waited < self.timeout:
+            return None
+        bp, bh = self._best
+        self.stalled = Finding("no_progress", Level.ERROR, (
+            f"no progress: neither the position error nor the heading error to "
+            f"{where or 'the active way-point'} improved by {100 * self.fraction:g} % for "
+            f"{waited:.1f} s (progress_timeout {self.timeout:g} s): best {bp:.4g} m and "
+            f"{bh:.4g} rad, now {position:.4g} m and {heading:.4g} rad, while the commands "
+            f"drove the wheels {self._driven:.2f} m and the robot moved {self._moved:.2f} m "
+            f"and turned {self._turned:.2f} rad (spinning, circling or a wrong heading?): "
+            "robot stopped, mission failed"))
         return self.stalled
 
 

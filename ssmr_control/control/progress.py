@@ -1,10 +1,16 @@
 """Mission progress on disk, so that a restarted controller resumes instead of driving back.
 
 No ROS here. The controller keeps one small JSON file per node: the active way-point of
-Algorithm 1 (the follower's index) and a content hash of the mission it belongs to::
+Algorithm 1 (the follower's index), a content hash of the mission it belongs to, and how the
+last run ended::
 
     {"format": "ssmr_control.progress", "version": 1, "mission_hash": "<sha256 hex>",
-     "mission": "paper_case2", "index": 3, "total": 6, "state": "running"}
+     "mission": "paper_case2", "index": 3, "total": 6, "state": "running", "end": null}
+
+``end`` is ``null`` while the controller runs: a run that is killed (SIGKILL, a crash, a power
+loss) leaves it so. A clean end writes it: ``"SIGINT"``, ``"SIGTERM"`` or ``"shutdown"`` (the
+process was stopped), ``"stop"`` (``~/stop``, with the state ``stopped``); the mission's own end
+is its state (``succeeded``, ``failed``). A file without ``end`` (older) counts as unclean.
 
 Writes are atomic: the record goes to a temporary file in the same directory, is fsynced,
 renamed over the old file (``os.replace``, atomic on POSIX) and the directory is fsynced, so a
@@ -12,8 +18,13 @@ crash at any instant leaves either the old record or the new one, never a torn f
 
 Reading never raises: :func:`load_progress` returns a :class:`Resume` verdict, one of
 
-- ``resume``: same mission, running or paused at way-point ``index``: continue from there;
-- ``ended``: same mission, already ended (succeeded or failed): start it fresh;
+- ``resume``: same mission, running or paused at way-point ``index`` and the run did not end
+  cleanly (a crash): continue from there;
+- ``halted``: same mission, running or paused at way-point ``index`` when the process was
+  stopped cleanly (SIGINT, SIGTERM): an operator's stop; the controller waits at ``index``
+  (paused: ``~/resume`` continues there, ``~/start`` starts over);
+- ``ended``: same mission, already ended (succeeded, failed, or ``~/stop``): the controller
+  waits for ``~/start``, which starts it fresh;
 - ``different``: the file belongs to another mission (warn, start fresh);
 - ``corrupt``: unreadable, not JSON, wrong fields or an index out of range (warn, start fresh);
 - ``missing``: no file (start fresh).
@@ -39,7 +50,8 @@ from typing import Any, Mapping, Sequence
 from ssmr_control.core.transforms import Pose
 
 __all__ = [
-    "FORMAT", "VERSION", "MAX_BYTES", "Outcome", "Progress", "Resume", "mission_hash",
+    "FORMAT", "VERSION", "MAX_BYTES", "CLEAN_ENDS", "Outcome", "Progress", "Resume",
+    "mission_hash",
     "default_state_path", "ros_home", "write_progress", "load_progress", "clear_progress",
     "ProgressKeeper",
 ]
@@ -51,7 +63,9 @@ VERSION = 1
 MAX_BYTES = 65536
 #: States in which the saved index is where to continue.
 _ACTIVE_STATES = ("running", "paused")
-_STATES = (*_ACTIVE_STATES, "succeeded", "failed")
+_STATES = (*_ACTIVE_STATES, "succeeded", "failed", "stopped")
+#: The values of ``end``: how a run ended cleanly (``""`` in :class:`Progress`: it did not).
+CLEAN_ENDS = ("SIGINT", "SIGTERM", "shutdown", "stop")
 
 
 def _canonical_float(v: float) -> float:
@@ -79,14 +93,18 @@ def ros_home(env: Mapping[str, str] | None = None) -> Path:
     return Path(home).expanduser() if home else Path("~/.ros").expanduser()
 
 
-def default_state_path(node_fqn: str, env: Mapping[str, str] | None = None) -> Path:
-    """``<ROS_HOME>/ssmr_control/<node>.progress.json`` for a node's fully qualified name.
+def default_state_path(node_fqn: str, env: Mapping[str, str] | None = None,
+                       domain_id: int = 0) -> Path:
+    """``<ROS_HOME>/ssmr_control/domain<id>/<node>.progress.json`` for a node's fully qualified
+    name and its ROS domain: one file per node, so that two controllers never share one.
 
     ``/robot1/controller`` becomes ``robot1.controller``: ROS names hold only letters, digits,
     ``_`` and ``/``, so mapping ``/`` to ``.`` keeps two nodes apart; anything else becomes ``_``.
+    The domain keeps apart two robots whose controllers have the same name, each on its own
+    ``ROS_DOMAIN_ID`` (one remote PC for several TurtleBots).
     """
     stem = re.sub(r"[^A-Za-z0-9_.]", "_", node_fqn.strip("/").replace("/", ".")) or "node"
-    return ros_home(env) / "ssmr_control" / f"{stem}.progress.json"
+    return ros_home(env) / "ssmr_control" / f"domain{int(domain_id)}" / f"{stem}.progress.json"
 
 
 @dataclass(frozen=True)
@@ -97,8 +115,11 @@ class Progress:
         mission_hash: :func:`mission_hash` of the mission the index belongs to.
         index: the active way-point, from 0 (the follower's index, Algorithm 1).
         total: the mission's number of way-points.
-        state: ``running``, ``paused`` (active) or ``succeeded``, ``failed`` (ended).
+        state: ``running``, ``paused`` (active) or ``succeeded``, ``failed``, ``stopped``
+            (ended).
         mission: the mission's name, for people reading the file.
+        end: how the run ended cleanly (:data:`CLEAN_ENDS`), ``""`` while it runs (and after a
+            crash).
     """
 
     mission_hash: str
@@ -106,11 +127,13 @@ class Progress:
     total: int
     state: str = "running"
     mission: str = ""
+    end: str = ""
 
     def to_json(self) -> str:
         return json.dumps({
             "format": FORMAT, "version": VERSION, "mission_hash": self.mission_hash,
             "mission": self.mission, "index": self.index, "total": self.total, "state": self.state,
+            "end": self.end or None,
         }, sort_keys=True) + "\n"
 
 
@@ -118,6 +141,7 @@ class Outcome(str, Enum):
     """What :func:`load_progress` found."""
 
     RESUME = "resume"
+    HALTED = "halted"
     ENDED = "ended"
     DIFFERENT = "different"
     CORRUPT = "corrupt"
@@ -228,7 +252,10 @@ def _parse(text: str) -> Progress | str:
     name = doc.get("mission", "")
     if not isinstance(name, str):
         return "field 'mission' must be a string"
-    return Progress(h, index, total, state, name)
+    end = doc.get("end")
+    if end is not None and end not in CLEAN_ENDS:
+        return f"field 'end' must be null or one of {', '.join(CLEAN_ENDS)}, got {end!r}"
+    return Progress(h, index, total, state, name, end or "")
 
 
 def load_progress(path: str | Path, expected_hash: str, total: int) -> Resume:
@@ -259,11 +286,17 @@ def load_progress(path: str | Path, expected_hash: str, total: int) -> Resume:
         return Resume(Outcome.DIFFERENT, 0, f"state file {p} belongs to another mission "
                       f"({rec.mission or 'unnamed'}, {rec.total} way-points, hash "
                       f"{rec.mission_hash[:12]}): starting fresh", rec)
+    name = rec.mission or "unnamed"
     if rec.state not in _ACTIVE_STATES:
-        return Resume(Outcome.ENDED, 0, f"state file {p}: mission {rec.mission or 'unnamed'} "
-                      f"had ended ({rec.state}): starting it fresh", rec)
+        how = "~/stop" if rec.state == "stopped" else rec.state
+        return Resume(Outcome.ENDED, 0, f"state file {p}: mission {name} had ended ({how}): "
+                      "waiting for ~/start", rec)
+    if rec.end:
+        return Resume(Outcome.HALTED, rec.index, f"state file {p}: mission {name} was "
+                      f"stopped cleanly ({rec.end}) at way-point {rec.index} of {rec.total}: "
+                      "waiting", rec)
     return Resume(Outcome.RESUME, rec.index, f"state file {p}: resuming mission "
-                  f"{rec.mission or 'unnamed'} at way-point {rec.index} of {rec.total}", rec)
+                  f"{name} at way-point {rec.index} of {rec.total}", rec)
 
 
 class ProgressKeeper:

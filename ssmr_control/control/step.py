@@ -14,6 +14,13 @@ time (lock-step) the rule is per clock tick: a sample stamped ahead of the clock
 state of the coming tick and is answered at once, with the command stamped at that tick;
 the tick's timer steps only if no command for the tick went out (a dropped or delayed
 sample). Without ``control_on_odom`` the timer steps at every period.
+
+Supervision (:meth:`ControllerCore.supervise`, on every command of a running mission): the
+geofence excursion, no motion (:class:`~ssmr_control.control.health.MotionWatch`) and no
+progress (:class:`~ssmr_control.control.health.ProgressWatch`); any of them replaces the
+command by a zero and fails the mission with its reason (:attr:`ControllerCore.findings`).
+The heading: with ``use_imu_yaw`` the IMU heading aligned to the odometry's
+(:class:`~ssmr_control.control.heading.HeadingAlign`), else the odometry's.
 """
 
 from __future__ import annotations
@@ -24,11 +31,13 @@ from typing import Callable
 
 from ssmr_control.control.config import ControllerConfig
 from ssmr_control.control.guard import OdomGuard, Verdict
+from ssmr_control.control.heading import HeadingAlign
+from ssmr_control.control.health import Finding, Level, MotionWatch, ProgressWatch
 from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.mission import Mission
 from ssmr_control.core.saturation import saturate
-from ssmr_control.core.transforms import Pose
+from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = ["ControllerCore", "Output", "Log"]
 
@@ -82,9 +91,21 @@ class ControllerCore:
         self.cmd_stamp = -math.inf           # stamp of the last command that went out [s]
         self.imu_yaw: float | None = None
         self.imu_rx: float | None = None
+        self.imu_stamp = math.nan            # header stamp of the last IMU sample [s]
+        self.imu_rate = 0.0                  # its yaw rate [rad/s]
         self.t_latest = -math.inf            # latest clock time seen [s]
         self._unclocked = True               # every clock reading so far was 0 (or none)
         self.last_cmd = (0.0, 0.0)
+        # Supervision: safety stops on the command about to go out, and the heading check.
+        self.motion = MotionWatch(cfg.stall_timeout)
+        self.progress = ProgressWatch(cfg.progress_timeout, cfg.progress_fraction,
+                                      cfg.control.v_max)
+        self.heading = HeadingAlign(cfg.imu_yaw_tolerance, cfg.imu_yaw_time_constant)
+        self.excursion: Finding | None = None
+        self._was_running = False
+        self._findings: tuple[Finding, ...] = ()
+        #: Incremented whenever :attr:`findings` changes (the node then logs and publishes).
+        self.health_version = 0
 
     # -- configuration -------------------------------------------------------------------
     def configure(self, cfg: ControllerConfig) -> None:
@@ -94,10 +115,24 @@ class ControllerCore:
                               cfg.odom_timeout, cfg.mission_timeout)
         self.guard.max_speed = OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr,
                                                      cfg.control.c)
+        self.motion.stall_timeout = cfg.stall_timeout
+        self.progress.timeout, self.progress.fraction = cfg.progress_timeout, cfg.progress_fraction
+        self.progress.v_max = cfg.control.v_max
+        self.heading.tolerance = cfg.imu_yaw_tolerance
+        self.heading.time_constant = cfg.imu_yaw_time_constant
 
     def set_mission(self, mission: Mission, now: float) -> None:
-        """Replace the mission (validated already); see :meth:`MissionRunner.set_mission`."""
+        """Replace the mission (validated already); see :meth:`MissionRunner.set_mission`.
+        The safety findings of the old mission are cleared.
+        """
         self.runner.set_mission(mission, self.cfg.autostart, now)
+        self._reset_supervision()
+        self._refresh_findings()
+
+    def _reset_supervision(self) -> None:
+        self.motion.reset()
+        self.progress.reset()
+        self.excursion = None
 
     # -- time ----------------------------------------------------------------------------
     def check_clock(self, now: float) -> None:
@@ -105,7 +140,9 @@ class ControllerCore:
 
         In simulated time the clock reads 0 until the first ``/clock``: a sample received
         before it counts as received at the first clock time, not as that old (it would be
-        stale at once, and the first step after the clock a zero).
+        stale at once, and the first step after the clock a zero); and the safety watches
+        start their clocks again (a step answered at 0, before the first ``/clock``, would
+        otherwise make the jump to the simulated time look like seconds without motion).
         """
         if now < self.t_latest - 1e-6:
             self.log("warning", f"time went backwards by {self.t_latest - now:.3f} s: "
@@ -117,12 +154,16 @@ class ControllerCore:
                     self.odom_rx = now
                 if self.imu_rx is not None:
                     self.imu_rx = now
+                self.motion.update(now, None, None)      # no anchor from before the clock
+                self.progress.restart()
             self._unclocked = False
         self.t_latest = now
 
     def _restart_after_time_jump(self, now: float) -> None:
         self.runner.restart_after_time_jump(now)
         self.guard.reset()
+        self.heading.reset()
+        self.progress.restart()
         self.odom_rx = self.imu_rx = None
         self.odom_stamp = self.cmd_stamp = -math.inf  # stamps from before the jump mean nothing
         if self.on_restart is not None:
@@ -156,18 +197,23 @@ class ControllerCore:
         if verdict is Verdict.RELOCATED:
             c.odom_relocated += 1
             self.log("warning", f"odometry relocated to ({pose.x:.3f}, {pose.y:.3f})")
+            self.heading.reset()        # a new odometry origin: align the IMU to it again
         elif verdict is Verdict.TIME_BACKWARDS:
             self.log("warning", "odometry stamps went backwards: follower reset")
             self._restart_after_time_jump(now)
         self.odom_pose, self.odom_rx, self.odom_stamp = pose, now, stamp
+        self._pair_headings(now, stamp, pose.theta)
         if self.cfg.control_on_odom and (not self.sim_time or stamp > now):
             # In simulated time only the state of the coming tick (ahead of the clock) is
             # answered on arrival; a late (delayed) sample is answered by that tick's timer.
             return self.step(now)
         return None
 
-    def on_imu(self, now: float, yaw: float, problem: str = "") -> None:
-        """An IMU heading [rad] received at ``now`` [s]."""
+    def on_imu(self, now: float, yaw: float, problem: str = "", stamp: float | None = None,
+               rate: float = 0.0) -> None:
+        """An IMU heading [rad] received at ``now`` [s], stamped ``stamp`` [s] (default: its
+        receipt time), turning at ``rate`` [rad/s] (for the pairing with odometry).
+        """
         self.check_clock(now)
         if problem == "nonfinite":
             self.runner.counters.imu_nonfinite += 1
@@ -175,6 +221,28 @@ class ControllerCore:
             self.runner.counters.imu_bad_quaternion += 1
         else:
             self.imu_yaw, self.imu_rx = yaw, now
+            self.imu_stamp = now if stamp is None else stamp
+            self.imu_rate = rate if math.isfinite(rate) else 0.0
+
+    def _imu_fresh(self, now: float) -> bool:
+        return (self.imu_yaw is not None and self.imu_rx is not None
+                and now - self.imu_rx <= self.cfg.odom_timeout)
+
+    def _pair_headings(self, now: float, stamp: float, odom_yaw: float) -> None:
+        """Align the IMU heading to this odometry heading (:class:`HeadingAlign`)."""
+        if not (self.cfg.use_imu_yaw and self._imu_fresh(now)):
+            return
+        assert self.imu_yaw is not None
+        renewals = self.heading.renewals
+        finding = self.heading.finding
+        line = self.heading.pair(stamp, odom_yaw, self.imu_yaw, self.imu_stamp, self.imu_rate)
+        if line is not None:
+            renewed = self.heading.renewals != renewals
+            if renewed:
+                self.runner.counters.heading_renewed += 1
+            self.log("warning" if renewed else "info", line)
+        if self.heading.finding is not finding:
+            self._refresh_findings()
 
     def on_timer(self, now: float) -> Output | None:
         """The control timer; see the module docstring for when it steps."""
@@ -188,13 +256,18 @@ class ControllerCore:
 
     # -- the step ------------------------------------------------------------------------
     def control_pose(self, now: float) -> Pose | None:
-        """Position from odometry; heading from the IMU when ``use_imu_yaw`` and it is fresh."""
+        """Position from odometry; heading from the IMU, aligned to the odometry's
+        (:class:`HeadingAlign`), when ``use_imu_yaw`` and it is fresh and aligned; else the
+        odometry's heading.
+        """
         pose = self.odom_pose
         if pose is None:
             return None
-        if (self.cfg.use_imu_yaw and self.imu_yaw is not None and self.imu_rx is not None
-                and now - self.imu_rx <= self.cfg.odom_timeout):
-            return Pose(pose.x, pose.y, self.imu_yaw)
+        if self.cfg.use_imu_yaw and self._imu_fresh(now):
+            assert self.imu_yaw is not None
+            yaw = self.heading.heading(self.imu_yaw)
+            if yaw is not None:
+                return Pose(pose.x, pose.y, yaw)
         return pose
 
     def step(self, now: float) -> Output | None:
@@ -209,7 +282,66 @@ class ControllerCore:
             if pose is not None and self.runner.reason == "waiting for odometry":
                 self.runner.reason = "odometry received: running"
             out = self.runner.tick(now, pose, age)
-        return None if out is None else self.output(*out, now=now)
+        return self.supervise(now, None if out is None else self.output(*out, now=now), pose)
+
+    # -- supervision -----------------------------------------------------------------------
+    @property
+    def findings(self) -> tuple[Finding, ...]:
+        """The loop's findings in force: no motion, no progress, the geofence excursion (all
+        ERROR, each failed the mission) and the heading mismatch (WARN).
+        """
+        return self._findings
+
+    def _refresh_findings(self) -> None:
+        found = tuple(f for f in (self.motion.stalled, self.progress.stalled, self.excursion,
+                                  self.heading.finding) if f is not None)
+        if found != self._findings:
+            self._findings = found
+            self.health_version += 1
+
+    def _where(self) -> str:
+        r, t = self.runner, self.runner.target
+        if t is None:
+            return "the active way-point"
+        return f"way-point {r.index} of {r.total} ({t.x:.3f}, {t.y:.3f}, {t.theta:.3f})"
+
+    def supervise(self, now: float, out: Output | None, pose: Pose | None) -> Output | None:
+        """The safety checks on the command about to go out (see the module docstring): a
+        zero instead of ``out`` and a failed mission when one of them finds a fault.
+
+        Args:
+            out: the step's command (``None``: not running, nothing to send).
+            pose: the control pose the step used.
+        """
+        r = self.runner
+        running = r.state is State.RUNNING
+        if running and not self._was_running:
+            self._reset_supervision()
+            self._refresh_findings()
+        self._was_running = running
+        if not running or out is None:
+            self.motion.update(now, None, None)
+            return out
+        fresh = self.odom_rx is not None and 0.0 <= now - self.odom_rx <= self.cfg.odom_timeout
+        odom = self.odom_pose
+        found: Finding | None = None
+        why = self.cfg.geofence.excursion(odom.x, odom.y) if odom is not None else None
+        if why is not None:
+            found = self.excursion = Finding("geofence_excursion", Level.ERROR, why)
+        else:
+            found = self.motion.update(now, (out.v, out.w), odom if fresh else None)
+        target = r.target
+        if found is None and pose is not None and target is not None:
+            ex, ey, eth = target_frame_error(pose.x, pose.y, pose.theta, *target)
+            drive = abs(out.v) + self.cfg.control.c * abs(out.w)
+            found = self.progress.update(now, r.phase, math.hypot(ex, ey), abs(eth), drive,
+                                         pose, active=not r.stale, where=self._where())
+        if found is None:
+            return out
+        r.fail(found.reason)
+        self._was_running = False
+        self._refresh_findings()         # the node logs it and publishes the status
+        return self.zero(now)
 
     def output(self, v: float, w: float, now: float) -> Output:
         """The only output path: finite, inside the rhombus (Algorithm 2), stamped.

@@ -44,7 +44,6 @@ from ssmr_control.control.health import (
     GraphHealth,
     HealthBoard,
     Level,
-    MotionWatch,
 )
 from ssmr_control.control.progress import (
     Outcome,
@@ -65,6 +64,7 @@ from ssmr_control.ros.conversions import (
     path_msg,
     pose_msg,
     sec_to_stamp,
+    stamp_to_sec,
 )
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CMD_QOS, LATCHED_QOS, PLAN_QOS, SENSOR_QOS
@@ -90,9 +90,12 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
-        declare_all(self, CONTROLLER_PARAMS)
-        # ConfigError: bad start-up values
-        cfg = controller_config(values_of(self, CONTROLLER_PARAMS))
+        try:
+            declare_all(self, CONTROLLER_PARAMS)
+            cfg = controller_config(values_of(self, CONTROLLER_PARAMS))
+        except ConfigError:      # bad start-up values: one line, exit status 2 (ros/spin.py)
+            self.destroy_node()
+            raise
         self._cfg = cfg
         self._core = ControllerCore(cfg, sim_time=bool(self.get_parameter("use_sim_time").value),
                                     log=self._log, on_restart=self._on_restart)
@@ -127,14 +130,14 @@ class ControllerNode(Node):
         self._graph_health = GraphHealth()
         self._graph_findings: list[Finding] = []
         self._graph_tick = 0
-        self._motion = MotionWatch(cfg.stall_timeout)
-        self._excursion: Finding | None = None
         self._board = HealthBoard()
-        self._was_running = False
+        self._health_version = self._core.health_version
         self.create_timer(GRAPH_PERIOD, self._on_graph, clock=self._steady)
         # Mission progress (control/progress.py): resume after a crash, same mission only.
         self._progress = ProgressKeeper(
-            cfg.state_file or default_state_path(self.get_fully_qualified_name()), cfg.resume)
+            cfg.state_file or default_state_path(self.get_fully_qualified_name(),
+                                                 domain_id=self.context.get_domain_id()),
+            cfg.resume)
         self._resume_pending = cfg.resume
         self._mission_hash = ""
 
@@ -213,7 +216,9 @@ class ControllerNode(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         yaw, problem = imu_yaw(msg)
-        self._core.on_imu(self._now(), yaw, problem)
+        self._core.on_imu(self._now(), yaw, problem, stamp=stamp_to_sec(msg.header.stamp),
+                          rate=float(msg.angular_velocity.z))
+        self._check_health()
 
     def _record_path(self, pose: Pose) -> None:
         if self._runner.state is not State.RUNNING:
@@ -262,8 +267,6 @@ class ControllerNode(Node):
         self._mission_hash = mission_hash(mission.waypoints, mission.tolerance,
                                           mission.goal_tolerance)
         self._apply_resume(mission)
-        self._motion.reset()
-        self._excursion = None
         if self._runner.state is State.RUNNING and not was_running:
             self._achieved.clear()
         self._save_progress()
@@ -281,45 +284,21 @@ class ControllerNode(Node):
         self._after_step(out, index)
 
     def _after_step(self, out: Output | None, index: int) -> None:
-        out = self._supervise(out)
+        """Send the core's command (already supervised: a safety stop is a zero)."""
         if out is not None:
             self._send(out)
+        self._check_health()
         self._save_progress()            # before the status: what is announced is on disk
         if self._runner.index != index:
             self._publish_markers()
         self._publish_status()
 
-    # -- safety stops, loud failures, progress ---------------------------------------------
-    def _supervise(self, out: Output | None) -> Output | None:
-        """The geofence excursion and no-motion checks on the command about to go out: either
-        one stops the robot (a zero instead of ``out``) and fails the mission with the reason.
-        """
-        r, core = self._runner, self._core
-        now = self._now()
-        running = r.state is State.RUNNING
-        if running and not self._was_running:
-            self._motion.reset()
-            self._excursion = None
-        self._was_running = running
-        if not running:
-            self._motion.update(now, None, None)
-            return out
-        if out is None:          # a timer tick with no step (odometry drives): nothing new
-            return out
-        pose = core.odom_pose
-        fresh = core.odom_rx is not None and 0.0 <= now - core.odom_rx <= self._cfg.odom_timeout
-        found: Finding | None = None
-        why = self._cfg.geofence.excursion(pose.x, pose.y) if pose is not None else None
-        if why is not None:
-            found = self._excursion = Finding("geofence_excursion", Level.ERROR, why)
-        else:
-            found = self._motion.update(now, (out.v, out.w), pose if fresh else None)
-        if found is None:
-            return out
-        r.fail(found.reason)
-        self._was_running = False
-        self._refresh_health()
-        return core.zero(now)
+    # -- loud failures, progress -------------------------------------------------------------
+    def _check_health(self) -> None:
+        """The core's findings changed (a safety stop, the heading check): report them."""
+        if self._core.health_version != self._health_version:
+            self._health_version = self._core.health_version
+            self._refresh_health()
 
     def _on_graph(self) -> None:
         """Every GRAPH_PERIOD of wall time: type mismatch, no subscriber, no odometry."""
@@ -357,7 +336,7 @@ class ControllerNode(Node):
         """Log each finding when it appears and when it clears; publish status and
         /diagnostics at once on a change.
         """
-        found = self._graph_findings + [f for f in (self._motion.stalled, self._excursion) if f]
+        found = self._graph_findings + list(self._core.findings)
         new, cleared = self._board.set(found)
         log = self.get_logger()
         for f in new:     # one call site per severity: rclpy refuses to mix them at one
@@ -373,7 +352,9 @@ class ControllerNode(Node):
 
     def _apply_resume(self, mission: Mission) -> None:
         """The first mission after start-up continues where the state file says, if it is
-        the same mission; else it starts fresh (with a warning for a foreign or corrupt file).
+        the same mission and the last run crashed; it waits after a clean end (an operator's
+        SIGINT or SIGTERM: paused at the saved way-point; the mission's end or ``~/stop``:
+        idle); else it starts fresh (with a warning for a foreign or corrupt file).
         """
         if not self._resume_pending:
             return
@@ -382,13 +363,23 @@ class ControllerNode(Node):
         if verdict is None:
             return
         log = self.get_logger()
+        k, n = verdict.index, len(mission.waypoints)
+        if verdict.outcome is Outcome.ENDED:
+            self._runner.wait("the last run of this mission had ended; waiting for ~/start")
+            log.info(verdict.reason)
+            return
+        if verdict.outcome is Outcome.HALTED:
+            how = "paused: ~/resume continues, ~/start starts over"
+            self._runner.resume_at(k, False, self._now(), f"the last run was stopped cleanly "
+                                   f"at way-point {k} of {n}; waiting ({how})")
+            log.info(f"{verdict.reason} ({how})")
+            return
         if verdict.outcome is not Outcome.RESUME or verdict.saved is None:
             if verdict.warn:
                 log.warning(verdict.reason)
             else:
                 log.info(verdict.reason)
             return
-        k, n = verdict.index, len(mission.waypoints)
         running = verdict.saved.state == "running" and self._cfg.autostart
         how = "running" if running else "paused: ~/resume continues, ~/start starts over"
         reason = f"resumed at way-point {k} of {n} from the state file ({how})"
@@ -406,12 +397,37 @@ class ControllerNode(Node):
             self.get_logger().error(err)
 
     def _stop(self) -> tuple[bool, str]:
-        """~/stop: the mission is abandoned, so its progress is forgotten."""
+        """~/stop: the mission is abandoned; the file says so (a restart waits for ~/start)."""
         result = self._runner.stop()
-        err = self._progress.clear()
-        if err:
-            self.get_logger().error(err)
+        r = self._runner
+        if r.mission is not None and self._mission_hash:
+            err = self._progress.save(Progress(self._mission_hash, 0, r.total, "stopped",
+                                               r.mission.name, end="stop"))
+            if err:
+                self.get_logger().error(err)
         return result
+
+    def record_clean_end(self, end: str) -> None:
+        """The process ends cleanly (``end``: SIGINT, SIGTERM, shutdown): a running or paused
+        mission is recorded as stopped by the operator, so that the next start waits instead
+        of driving off. An ended mission is recorded already; a crash never gets here.
+        """
+        r = self._runner
+        if r.mission is None or not self._mission_hash:
+            return
+        if r.state in (State.RUNNING, State.PAUSED):
+            err = self._progress.save(Progress(self._mission_hash, r.index, r.total,
+                                               r.state.value, r.mission.name, end=end))
+            if err:
+                self.get_logger().error(err)
+
+    def shutdown(self, end: str) -> None:
+        """Before the node is destroyed: the last zero command (acknowledged), and a clean end
+        recorded in the state file (``end`` non-empty: see :meth:`record_clean_end`).
+        """
+        self.publish_zero_and_wait()
+        if end:
+            self.record_clean_end(end)
 
     def _on_slow(self) -> None:
         """1 Hz: diagnostics, achieved path, status refresh (Sigma changes continuously)."""
@@ -469,7 +485,6 @@ class ControllerNode(Node):
         old = self._cfg
         self._cfg = cfg
         self._core.configure(cfg)
-        self._motion.stall_timeout = cfg.stall_timeout
         if cfg.control_rate != old.control_rate:
             self.destroy_timer(self._control_timer)
             self._control_timer = self.create_timer(cfg.period, self._on_control)
@@ -500,7 +515,9 @@ class ControllerNode(Node):
         """The settings a replay needs (``ssmr replay`` reads them from a bag's status)."""
         c, m = self._cfg, self._runner.mission
         d: dict[str, Any] = dataclasses.asdict(c.control)
-        d.update(law=c.law, use_imu_yaw=c.use_imu_yaw, control_rate=c.control_rate)
+        d.update(law=c.law, use_imu_yaw=c.use_imu_yaw, control_rate=c.control_rate,
+                 imu_yaw_tolerance=c.imu_yaw_tolerance,
+                 imu_yaw_time_constant=c.imu_yaw_time_constant)
         # The tolerances in effect: the parameter, else the mission's (none without a mission).
         for name in ("tolerance", "goal_tolerance"):
             value = getattr(c, name) or (getattr(m, name) if m is not None else 0.0)
@@ -604,7 +621,7 @@ def main(args: Sequence[str] | None = None) -> int:
     only then is rclpy shut down. The executor: :func:`executor_for`.
     """
     return spin_node("controller", ControllerNode, args,
-                     before_destroy=lambda n: n.publish_zero_and_wait(),
+                     before_destroy=lambda n, end: n.shutdown(end),
                      executor_for=executor_for)
 
 
