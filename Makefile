@@ -13,7 +13,7 @@ export ROS_DOMAIN_ID ?= 23
 # (the test suite picks its own domain in test/conftest.py)
 export MPLBACKEND ?= Agg
 
-.PHONY: all venv lint test test-fast demo soak bags clean
+.PHONY: all venv lint test test-fast mutation demo soak bags clean
 
 all: test
 
@@ -46,6 +46,11 @@ test: lint
 test-fast: $(STAMP)
 	$(VPY) -m pytest -q -m "not dds"
 
+# Mutation testing of core/ and control/ against the DDS-free tests (docs/testing.md; over an
+# hour on two shared cores). Not part of `make test`. Prints one JSON line last.
+mutation: $(STAMP)
+	nice -n 15 $(VPY) test/mutation/run.py
+
 demo: $(STAMP)
 	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
 
@@ -58,4 +63,4 @@ bags: $(STAMP)
 	$(VENV)/bin/ssmr bag samples bags --force
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache .hypothesis
+	rm -rf $(VENV) build install log .pytest_cache .hypothesis mutants

@@ -27,6 +27,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
   <!-- rosbags and mcap are not in rosdep; pip install rosbags mcap (see README). -->
   <!-- MuJoCo (PyPI mujoco 4.x) for the physics plant only (fake_robot plant:=mujoco);
        imported only then. A pip rosdep key; without it: pip install mujoco. -->

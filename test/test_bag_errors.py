@@ -248,6 +248,24 @@ def test_a_flipped_byte_inside_a_compressed_chunk_is_refused_naming_the_bag(
     )
 
 
+def test_a_zeroed_record_byte_that_ends_a_chunk_early_is_refused_not_read_short(
+    tmp_path: Path,
+) -> None:
+    """A byte of an uncompressed chunk's record set to 0 (found by the fuzzing below): the
+    reader then stopped reading that chunk without an error, and 8 odometry and 16 IMU samples
+    were silently missing. The bag's own message counts tell, and the bag is refused."""
+    bag = _copy(SAMPLE, tmp_path / "short")
+    f = _storage_file(bag)
+    data = bytearray(f.read_bytes())
+    data[int(0.390625 * len(data))] = 0
+    f.write_bytes(bytes(data))
+    with pytest.raises(BagError) as err:
+        load_run(bag)
+    msg = str(err.value)
+    assert msg.startswith(f"{bag}: cannot read messages: topic /")
+    assert "the bag lists 22" in msg and "could be read (a damaged record)" in msg
+
+
 @settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )

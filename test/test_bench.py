@@ -20,6 +20,7 @@ import pytest
 from ssmr_control.bench.simbench import bench_sim
 from ssmr_control.bench.stats import finite_positive, percentile
 from ssmr_control.cli.main import main
+from ssmr_control.core import ControlParams
 
 
 def run_json(*argv: str) -> dict[str, Any]:
@@ -141,7 +142,18 @@ def test_bench_region_json() -> None:
     assert r["n"] == 18 and len(r["runs"]) == 2
     for row in r["runs"]:
         assert_positive(row, "wall_s", "robot_steps_per_s")
-    assert 0.0 <= r["runs"][0]["converged_equal_fraction"] <= 1.0
+    # Geometry gives the answer. The starts are 4 m from the goal, or on it with heading 0 or
+    # pi. In 1 s the COG moves at most v_max (1 + |x_ICR| / c), about 0.26 m, and turns at most
+    # w_max = v_max / c, about 1.4 rad: only the start on the goal with heading 0 converges (at
+    # t = 0), at both time steps, so the two agree on every start.
+    p = ControlParams()
+    assert p.v_max * (1 + abs(p.x_icr) / p.c) * 1.0 < 4.0 and p.w_max * 1.0 < math.pi
+    for row in r["runs"]:
+        assert row["converged_fraction"] == pytest.approx(1 / 18)
+    agree = r["runs"][0]
+    assert agree["dt_s"] == 2e-2
+    assert agree["converged_equal_fraction"] == 1.0 and agree["converged_differ"] == 0
+    assert agree["tau_abs_diff_max_s"] == 0.0 and agree["t_end_abs_diff_max_s"] == 0.0
 
 
 def test_bench_eval_json() -> None:

@@ -66,6 +66,8 @@ def test_kinematic_robot_in_lockstep(tmp_path: Path, capsys: pytest.CaptureFixtu
         "",
         "--robot-param",
         "x_icr:=-0.03",
+        "--robot-param",        # eq. 2's reference point: its odometry shows the lateral slide
+        "odom_point:=cog",
         "--out",
         bag,
         "--log-dir",
@@ -95,8 +97,9 @@ def test_a_spawned_robot_that_dies_is_named_with_its_code_and_log(
     rc, run, err = _calibrate(capsys, "--spawn-fake-robot", "--robot-param", "publish_rate:=-1.0",
                               "--duration", "20", "--out", tmp_path / "bag", "--log-dir", tmp_path)
     assert rc == 2 and run == {}
-    assert f"fake_robot exited with code 1 (log {tmp_path / 'fake_robot.log'})" in err
-    assert "publish_rate out of range" in err and "Traceback" not in err.splitlines()[0]
+    # a bad start-up parameter: the robot's one line, exit status 2 (ros/parameters.py)
+    assert f"fake_robot exited with code 2 (log {tmp_path / 'fake_robot.log'})" in err
+    assert "publish_rate := -1.0 is out of range" in err and "Traceback" not in err
 
 
 def test_stale_odometry_stops_and_aborts(tmp_path: Path) -> None:
@@ -323,3 +326,37 @@ def test_mujoco_identification_accuracy(mujoco_run: dict[str, Any]) -> None:
     # skid steering emerged: a wider effective track, and the ICR on the side of the COM
     assert d["chi"] > 1.1
     assert math.copysign(1.0, d["x_icr"]) == math.copysign(1.0, mujoco_run["com"])
+
+
+@pytest.mark.slow
+def test_mujoco_chi_curve_matches_steady_turns(mujoco_run: dict[str, Any]) -> None:
+    """Each band of ``chi_curve`` has the plant's chi in a steady turn at the band's yaw rate
+    (on the spot, commanded to turn at it) within 3 %, and the bands span the excitation: from
+    its gentle arcs to its spins at the rhombus edge."""
+    from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlant
+    from ssmr_control.sim.slip import steady_turn
+
+    curve = mujoco_run["id"]["chi_curve"]
+    print(f"com {mujoco_run['com']:+.3f} m: chi_curve "
+          + ", ".join(f"{p['chi']:.4f} at {p['yaw_rate']:.3f}" for p in curve))
+    assert len(curve) >= 4
+    plant = MujocoPlant(MujocoParams(com_offset_x=mujoco_run["com"]), cmd_timeout=0.0)
+    # the plant's chi against its yaw rate: turns on the spot on a fine grid of commands
+    # spanning the bands (chi is steep where the wheels near the ICR creep)
+    lo_cmd = 0.8 * curve[0]["yaw_rate"] * curve[0]["chi"]
+    hi_cmd = 1.2 * curve[-1]["yaw_rate"] * curve[-1]["chi"]
+    turns = [steady_turn(0.0, float(w), plant=plant)
+             for w in np.geomspace(lo_cmd, hi_cmd, 12)]
+    rate = np.array([t.w for t in turns])
+    chi = np.array([t.chi for t in turns])
+    assert np.all(np.diff(rate) > 0)
+    for point in curve:
+        ref = float(np.interp(point["yaw_rate"], rate, chi))
+        assert point["chi"] == pytest.approx(ref, rel=0.03), (point, ref)
+        lo, hi = point["chi_ci95"]
+        assert lo < point["chi"] < hi
+    rates = [p["yaw_rate"] for p in curve]
+    fastest = float(np.max(np.abs(mujoco_run["w"]))) / mujoco_run["id"]["chi"]
+    slowest = float(np.min(np.abs(mujoco_run["w"][np.abs(mujoco_run["w"]) > 0.05]))) / \
+        mujoco_run["id"]["chi"]
+    assert rates[0] < 1.5 * slowest and rates[-1] > 0.8 * fastest, (rates, slowest, fastest)

@@ -406,27 +406,31 @@ def test_a_bad_mission_file_at_start_up_is_rejected_and_the_node_waits(
 # -- heading source -----------------------------------------------------------------------
 
 
-def test_imu_heading_steers_and_odometry_heading_takes_over_when_the_imu_goes_stale(
+def test_the_imu_heading_is_aligned_to_the_odometry_heading_and_steers_its_changes(
     node_factory,
 ) -> None:
-    """Old-stamped odometry: every step is the timer's at its tick (see the old-stamps test),
-    so the IMU's age is taken at the tick. A tick's command may use the sample of that tick
-    or of the one before: the first command after each change of input is not checked.
+    """An IMU 0.5 rad off the odometry is aligned to it: the commands are the odometry
+    heading's. With the offset held (``imu_yaw_time_constant:=0``), a change of the IMU heading
+    that the odometry does not show steers: the heading is the IMU's; and when the IMU goes
+    stale the odometry heading takes over. Old-stamped odometry (and IMU, stamped alike): every
+    step is the timer's at its tick. A tick's command may use the sample of that tick or of
+    the one before: the first command after each change of input is not checked.
     """
-    n = node_factory()
-    psi = 0.5
+    n = node_factory(["imu_yaw_time_constant:=0.0"])
     kw = dict(stamp_offset_ns=OLD)
-    # the command of the odometry heading psi (no IMU yet): the reference for the IMU heading
-    ref = n.sim.run(3, pose=(0.0, 0.0, psi), **kw)[-1]
-    assert ref[1] < -0.05, ref  # turn right, toward the target
-    n.sim.run(3, pose=(0.0, 0.0, 0.0), **kw)
-    with_imu = n.sim.run(10, pose=(0.0, 0.0, 0.0), imu_yaw=psi, **kw)[1:]
-    assert all(c == pytest.approx(ref, abs=1e-12) for c in with_imu), (with_imu, ref)
+    # the reference: the command of the odometry heading 0.05, before any IMU sample
+    ref = n.sim.run(3, pose=(0.0, 0.0, 0.05), **kw)[-1]
+    assert ref[1] < -0.01, ref  # turn right, toward the target
+    aligned = n.sim.run(6, pose=(0.0, 0.0, 0.0), imu_yaw=0.5, **kw)[1:]
+    assert all(_ahead(*c) for c in aligned), aligned   # heading 0, as the odometry's
+    # the IMU turns by 0.05 rad (below imu_yaw_tolerance: no jump), the odometry does not
+    with_imu = n.sim.run(8, pose=(0.0, 0.0, 0.0), imu_yaw=0.55, **kw)[1:]
+    assert all(c == pytest.approx(ref, abs=1e-9) for c in with_imu), (with_imu, ref)
     after = n.sim.run(15, pose=(0.0, 0.0, 0.0), **kw)  # the IMU stops
     first = next(i for i, c in enumerate(after) if _ahead(*c)) + 1
     # the last IMU sample is taken at its own tick or the one before; stale after 10.4 ticks
     assert first in (10, 11), (first, after)
-    assert all(c == pytest.approx(ref, abs=1e-12) for c in after[: first - 1])
+    assert all(c == pytest.approx(ref, abs=1e-9) for c in after[: first - 1])
     assert all(_ahead(*c) for c in after[first - 1 :])
 
 

@@ -20,7 +20,7 @@ from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
 PKG = "ssmr_control"
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"
 IGNORE = shutil.ignore_patterns(".git", ".venv", "build", "install", "log", "__pycache__", "*.egg-info",
-                                ".pytest_cache", ".hypothesis", "bags", "docs", "out")
+                                ".pytest_cache", ".hypothesis", "bags", "docs", "out", "mutants")
 
 
 def _source_copy(tmp: Path) -> Path:
@@ -35,7 +35,8 @@ def _check_layout(prefix: Path) -> None:
         assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), f"missing {lib / exe}"
     share = prefix / "share" / PKG
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PKG).is_file()
-    for rel in ("package.xml", "launch/sim.launch.py", "config/ssmr_params.yaml", "config/missions/paper_case2.yaml"):
+    for rel in ("package.xml", "launch/sim.launch.py", "config/ssmr_params.yaml", "config/missions/paper_case2.yaml",
+                "config/fields/sample_field.yaml"):
         assert (share / rel).is_file(), f"missing {share / rel}"
 
 
@@ -121,8 +122,7 @@ def test_launch_file_compiles_and_imports_without_launch(tmp_path):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert callable(mod.generate_launch_description)
-    if importlib.util.find_spec("launch") is not None and importlib.util.find_spec("launch_ros") is not None:
-        assert mod.generate_launch_description().entities   # on a ROS install
+    # (what it builds, with stand-ins for launch: test_launch_respawn.py)
 
 
 def test_params_yaml_lists_exactly_the_declared_parameters_with_their_defaults():

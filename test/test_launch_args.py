@@ -158,9 +158,10 @@ def test_a_params_file_holds_without_launch_arguments():
 
 
 def test_an_edited_copy_of_the_shipped_params_file_holds(tmp_path):
-    """The full config/ssmr_params.yaml with three values changed: all three hold."""
+    """The full config/ssmr_params.yaml with four values changed: all four hold."""
     text = (REPO / "config" / "ssmr_params.yaml").read_text()
     text = re.sub(r'(?m)^(    law: ).*$', r'\1"paper"', text)
+    text = re.sub(r'(?m)^(    x_icr: ).*$', r'\g<1>0.045', text, count=1)   # the controller's
     text = re.sub(r'(?m)^(    quantize: ).*$', r'\1true', text)
     head, robot_part = text.split("fake_robot:", 1)
     robot_part = re.sub(r'(?m)^(    x_icr: ).*$', r'\g<1>0.06', robot_part, count=1)

@@ -4,7 +4,7 @@ Read from the source with :mod:`ast` (function-level imports included), so a laz
 cannot hide a dependency. The layer of a module is its first package under
 ``ssmr_control``; ``plotting`` is a module of its own. The order (README, Layout)::
 
-    core <- evaluation <- io (+ plotting) <- sim <- control <- ros <- orchestration <- cli
+    core <- coverage <- evaluation <- io (+ plotting) <- sim <- control <- ros <- orchestration <- cli
 
 ``paper`` and ``bench`` may import every layer below ``cli``; only ``cli`` imports them.
 """
@@ -18,15 +18,16 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "ssmr_control"
 
-PURE = {"core", "sim", "control", "evaluation", "io", "plotting"}
+PURE = {"core", "coverage", "sim", "control", "evaluation", "io", "plotting"}
 #: layer -> the layers it may import (itself always).
 ALLOWED: dict[str, set[str]] = {
     "core": set(),
-    "evaluation": {"core"},
-    "io": {"core", "evaluation"},
-    "plotting": {"core", "evaluation", "io"},
-    "sim": {"core", "evaluation", "io"},
-    "control": {"core", "evaluation", "io", "sim"},
+    "coverage": {"core"},
+    "evaluation": {"core", "coverage"},
+    "io": {"core", "coverage", "evaluation"},
+    "plotting": {"core", "coverage", "evaluation", "io"},
+    "sim": {"core", "coverage", "evaluation", "io"},
+    "control": {"core", "coverage", "evaluation", "io", "sim"},
 }
 ALLOWED["ros"] = PURE - {"ros"}
 ALLOWED["orchestration"] = ALLOWED["ros"] | {"ros"}
@@ -98,3 +99,6 @@ def test_the_checker_reports_a_forbidden_import():
     assert len(violations("core", [(1, "ssmr_control.ros.controller"), (2, "rclpy.node")])) == 2
     assert len(violations("sim", [(1, "ssmr_control.control.step")])) == 1
     assert violations("control", [(1, "ssmr_control.sim.plant"), (2, "numpy")]) == []
+    # the coverage geometry sits between core and evaluation: one way only
+    assert len(violations("coverage", [(1, "ssmr_control.evaluation.run")])) == 1
+    assert violations("evaluation", [(1, "ssmr_control.coverage.sweep")]) == []

@@ -60,13 +60,17 @@ def test_commands_are_finite_saturated_and_nonzero_while_running(ctl):
 
 def test_best_effort_and_reliable_odometry_both_connect(ctl):
     h, rel, be = ctl["h"], ctl["rel"], ctl["be"]
-    rel.enabled, be.enabled = False, True
+    st = ctl["st"]
+    assert moving(ctl)
     try:
-        h.spin_for(ODOM_TIMEOUT + 0.3)          # whatever the reliable source left is stale now
-        assert moving(ctl), "no command from best-effort odometry"
-        be.enabled, rel.enabled = False, True
-        h.spin_for(ODOM_TIMEOUT + 0.3)
-        assert moving(ctl), "no command from reliable odometry"
+        for now, other in ((be, rel), (rel, be)):
+            # Off with one source: the controller says its odometry is stale (so nothing the
+            # source sent still counts); then the other alone must get it moving again.
+            other.enabled = False
+            assert h.spin_until(lambda: st.last.get("stale") is True, 3.0)
+            now.enabled = True
+            assert moving(ctl), f"no command from {'best-effort' if now is be else 'reliable'} odometry"
+            assert h.spin_until(lambda: st.last.get("stale") is False, 2.0)
     finally:
         rel.enabled, be.enabled = True, False
 
@@ -165,7 +169,9 @@ def test_malformed_mission_file_is_rejected_and_the_mission_goes_on(ctl):
     assert "waypoint 0" in res.reason and "theta" in res.reason
     (res,) = h.set_params(C, mission_file=str(d / "missing.yaml"))
     assert not res.successful and "cannot read" in res.reason
-    h.spin_for(0.3)
+    # the next status (the node refreshes it every second) is from after both refusals
+    t = time.monotonic()
+    assert h.spin_until(lambda: bool(st.since(t)), 3.0)
     assert st.last["mission"] == "far" and st.last["state"] == "running" and st.last["total"] == 1
     assert moving(ctl)
 
@@ -207,25 +213,32 @@ def test_bad_waypoints_path_is_rejected_and_a_good_one_replaces_the_mission(ctl)
     assert moving(ctl)
 
 
-def test_services_pause_resume_stop_start(ctl):
+def held_zero(ctl, t0: float) -> None:
+    """After a transition out of running at ``t0``: a zero command comes, and every command
+    after it is zero up to the node's next status refresh (once a second, 20 control periods
+    later), while the test's odometry goes on arriving."""
     h, st, cmd = ctl["h"], ctl["st"], ctl["cmd"]
+    assert h.spin_until(lambda: any((v, w) == (0.0, 0.0) for _, v, w in cmd.since(t0)), 2.0)
+    t_zero = next(t for t, v, w in cmd.since(t0) if (v, w) == (0.0, 0.0))
+    assert h.spin_until(lambda: bool(st.since(t_zero + 1e-6)), 3.0)
+    assert all((v, w) == (0.0, 0.0) for _, v, w in cmd.since(t_zero))
+
+
+def test_services_pause_resume_stop_start(ctl):
+    h, st = ctl["h"], ctl["st"]
     assert moving(ctl)
     t0 = time.monotonic()
     r = h.trigger(f"{C}/pause")
     assert r.success, r.message
     assert h.spin_until(lambda: st.last.get("state") == "paused", 2.0)
-    h.spin_for(0.4)
-    after = cmd.since(t0)
-    assert after and after[-1][1:] == (0.0, 0.0)
+    held_zero(ctl, t0)
     assert not h.trigger(f"{C}/pause").success          # not running
     assert h.trigger(f"{C}/resume").success
     assert moving(ctl)
     t1 = time.monotonic()
     assert h.trigger(f"{C}/stop").success
     assert h.spin_until(lambda: st.last.get("state") == "idle", 2.0)
-    h.spin_for(0.4)
-    after = cmd.since(t1)
-    assert after and after[-1][1:] == (0.0, 0.0)
+    held_zero(ctl, t1)
     assert h.trigger(f"{C}/start").success
     assert not h.trigger(f"{C}/start").success          # already running
     assert moving(ctl)
@@ -234,7 +247,7 @@ def test_services_pause_resume_stop_start(ctl):
 def test_diagnostics_path_and_markers_are_published(ctl):
     from visualization_msgs.msg import MarkerArray
 
-    h = ctl["h"]
+    h, status = ctl["h"], ctl["st"]
     diags, paths, markers = [], [], []
     h.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
     h.node.create_subscription(PathMsg, f"{C}/path", paths.append, 10)
@@ -242,7 +255,20 @@ def test_diagnostics_path_and_markers_are_published(ctl):
     assert h.spin_until(lambda: diags and paths and markers, 4.0)
     st = diags[-1].status[0]
     assert st.name == "ssmr_control: controller"
-    keys = {kv.key for kv in st.values}
-    assert {"state", "index", "sigma", "law", "odom_nonfinite"} <= keys
+    values = {kv.key: kv.value for kv in st.values}
+    assert values["state"] == "running" and values["law"] == "robust"
+    assert values["stale"] == "False" and values["mission"] == status.last["mission"]
+    assert int(values["index"]) == status.last["index"]
+    assert int(values["total"]) == status.last["total"] >= 1
+    # Sigma of eq. 10 from the fixed odometry pose (the origin, heading 0) to the active target
+    # (the marker): rotating the offset into the target's frame keeps its length, so it is
+    # sqrt(x^2 + y^2 + theta^2) of the target.
+    target = next(m for m in markers[-1].markers if m.ns == "target").pose
+    yaw = 2.0 * math.atan2(target.orientation.z, target.orientation.w)
+    assert float(values["sigma"]) == pytest.approx(
+        math.sqrt(target.position.x ** 2 + target.position.y ** 2 + yaw ** 2), rel=1e-9)
+    # the counters, as the status that the same once-a-second refresh published
+    counters = {k: int(values[k]) for k in status.last["counters"]}
+    assert any(s["counters"] == counters for s in status.history)
     assert paths[-1].header.frame_id == "odom"
     assert any(m.ns == "target" for m in markers[-1].markers)

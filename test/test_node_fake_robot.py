@@ -24,7 +24,8 @@ START = (1.0, -0.5, 0.3)
 def robot(request, tmp_path_factory):
     stamped = request.param
     d = tmp_path_factory.mktemp("fake_robot")
-    proc = start_node("fake_robot", [f"x_icr:={X_ICR}", "cmd_timeout:=0.5", f"use_stamped_cmd_vel:={str(stamped).lower()}",
+    # odom_point cog: the odometry of eq. 2's reference point, whose closed form is checked
+    proc = start_node("fake_robot", ["odom_point:=cog", f"x_icr:={X_ICR}", "cmd_timeout:=0.5", f"use_stamped_cmd_vel:={str(stamped).lower()}",
                                      f"initial_pose:=[{START[0]},{START[1]},{START[2]}]"], d / "fake_robot.log")
     h = Harness("test_fake_robot")
     rec = {"odom": [], "imu": [], "js": []}

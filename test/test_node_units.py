@@ -307,3 +307,22 @@ def test_a_sample_received_before_the_first_clock_is_not_stale_at_it(sim_time):
         assert out.v == pytest.approx(first.v) and not core.runner.stale
     else:
         assert (out.v, out.w) == (0.0, 0.0) and core.runner.stale
+
+
+def test_steps_before_the_first_clock_do_not_count_as_time_without_motion():
+    """Simulated time: a sample answered while the clock still reads 0 (its /clock came late,
+    a loaded machine), then the clock at 3.5 s: that is not 3.5 s of motion commanded and none
+    seen (no_motion fired so on a busy machine), nor of no progress."""
+    from ssmr_control.control.closedloop import node_configs
+    from ssmr_control.control.step import ControllerCore
+    from ssmr_control.core.mission import Mission
+    from ssmr_control.core.transforms import Pose
+
+    ctl, _ = node_configs({"law": "robust", "stall_timeout": 3.0}, {})
+    core = ControllerCore(ctl, sim_time=True)
+    core.set_mission(Mission("far", (Pose(3.0, 0.0, 0.0),), tolerance=0.1, goal_tolerance=1e-3), 0.0)
+    first = core.on_odom(0.0, 3.45, Pose(0.0, 0.0, 0.0))   # answered while the clock reads 0
+    assert first is not None and first.v > 0.1
+    out = core.on_odom(3.45, 3.5, Pose(0.0, 0.0, 0.0))      # the clock arrived: 3.45 s
+    assert out is not None and out.v > 0.1, core.runner.reason
+    assert core.runner.state.value == "running" and not core.findings

@@ -43,7 +43,9 @@ X_ICR = 0.045
 def robot(tmp_path_factory):
     d = tmp_path_factory.mktemp("faulty_robot")
     log = d / "fake_robot.log"
-    proc = start_node("fake_robot", ["fault_seed:=7", "cmd_timeout:=0.0"], log, ros_args=["-r", f"__ns:={NS}"])
+    # odom_point cog: the x_ICR mismatch shows in v_y only for eq. 2's reference point
+    proc = start_node("fake_robot", ["fault_seed:=7", "cmd_timeout:=0.0", "odom_point:=cog"], log,
+                      ros_args=["-r", f"__ns:={NS}"])
     h = Harness("test_faults")
     rx: dict[str, list] = {"odom": [], "imu": []}
     h.node.create_subscription(Odometry, f"{NS}/odom", lambda m: rx["odom"].append((time.time(), m)), qos(RELIABLE))
@@ -58,14 +60,23 @@ def robot(tmp_path_factory):
 def _set_faults(robot, faults: str) -> None:
     (res,) = robot["h"].set_params(FR, faults=faults)
     assert res.successful, res.reason
-    robot["h"].spin_for(0.3)   # samples published before the change are still in flight
+    # The robot answered after it applied the change: every sample stamped from now on (its
+    # clock is this machine's) was made with the new faults. Older ones may still be in flight.
+    robot["since"] = time.time()
+
+
+def _new(robot, samples: list) -> list:
+    """The samples made after the last fault change (by their stamps)."""
+    return [s for s in samples if stamp_to_sec(s[1].header.stamp) >= robot["since"]]
 
 
 def _collect(robot, topic: str, seconds: float) -> list:
+    """What arrives in the next ``seconds`` (a measuring window) of the samples made after
+    the last fault change."""
     rx = robot["rx"][topic]
     n = len(rx)
     robot["h"].spin_for(seconds)
-    return rx[n:]
+    return _new(robot, rx[n:])
 
 
 def _stamps(samples) -> list[float]:
@@ -142,11 +153,10 @@ def test_xicr_mismatch_scales_the_plants_lateral_speed(robot, faults, scale):
 def test_imu_bias_and_drift_show_on_the_imu_heading_only(robot):
     _set_faults(robot, faults="imu")
     h, rx = robot["h"], robot["rx"]
-    h.spin_for(1.0)
 
-    def pair():   # the latest odometry sample with the IMU sample of the same stamp
-        imu = {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in rx["imu"]}
-        both = [(o, imu[k]) for _, o in rx["odom"]
+    def pair():   # the latest odometry sample with the IMU sample of the same stamp, both new
+        imu = {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in _new(robot, rx["imu"])}
+        both = [(o, imu[k]) for _, o in _new(robot, rx["odom"])
                 if (k := (o.header.stamp.sec, o.header.stamp.nanosec)) in imu]
         return both[-1] if both else None
 
@@ -194,8 +204,10 @@ def _bringup(*args: str) -> tuple[int, dict | None, str]:
 def test_paper_case2_completes_under_faults_over_dds_like_the_closed_loop(faults, goal, lift):
     mission = load_mission(MISSIONS / "paper_case2.yaml")
     extra = ["--controller-param", "deadband_v:=0.01", "--controller-param", "deadband_w:=0.01"] if lift else []
+    # eq. 2's reference point as odometry, as the closed loop's run_mission: x_ICR faults show
+    cog = ["--robot-param", "odom_point:=cog", "--controller-param", "x_icr:=0.045"]
     rc, m, err = _bringup("--mission", str(MISSIONS / "paper_case2.yaml"), "--faults", faults,
-                          "--goal-tolerance", str(goal), "--timeout", "120", *extra)
+                          "--goal-tolerance", str(goal), "--timeout", "120", *cog, *extra)
     assert rc == 0, err
     assert tuple(m) == METRIC_KEYS
     assert m["completed"] and m["reached"] == m["total"] == 10

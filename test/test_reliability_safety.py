@@ -120,12 +120,29 @@ def _alive(ctl) -> None:
     assert ctl["proc"].poll() is None, ctl["log"].read_text()
 
 
+def _play_bag(ctl) -> None:
+    """Switch the robot to the 'bag' stamps 1000.00, 1000.05, ...: for the controller, whose
+    odometry carried the system clock's stamps, time went back. Wait until it has counted
+    that and the mission is at way-point 1 again (the robot sits on way-point 0), and the bag
+    has played half a second (so that a loop to its start goes back by that much at least),
+    and /diagnostics has reported it (so that what it reports next is new)."""
+    h, st, robot, diag = ctl["h"], ctl["st"], ctl["robot"], ctl["diag"]
+    before, n, n_diag = _counters(ctl)["time_backwards"], len(st.history), len(diag.history)
+
+    def done() -> bool:
+        return (any(s["counters"]["time_backwards"] > before for s in st.history[n:])
+                and st.last.get("index") == 1 and robot.bag_k >= 10
+                and any(Diagnostics.values(s).get("time_backwards") == str(before + 1)
+                        for s in diag.since(n_diag)))
+
+    robot.bag_k = 0
+    assert h.spin_until(done, 5.0), st.last
+
+
 def test_odometry_stamps_looping_back_reset_the_follower_and_are_reported(ctl):
     h, st, cmd, robot, diag = ctl["h"], ctl["st"], ctl["cmd"], ctl["robot"], ctl["diag"]
-    robot.bag_k = 0                           # play the 'bag': stamps 1000.00, 1000.05, ...
     try:
-        h.spin_for(1.0)
-        assert st.last["index"] == 1
+        _play_bag(ctl)
         before, n_st, n_diag = _counters(ctl), len(st.history), len(diag.history)
         t_loop = time.monotonic()
         robot.bag_k = 0                       # the bag loops: the stamps go back by 1 s
@@ -146,9 +163,9 @@ def test_odometry_stamps_looping_back_reset_the_follower_and_are_reported(ctl):
                        for s in diag.since(n_diag))
 
         assert h.spin_until(reported, 3.0), [(s.level, s.message) for s in diag.since(n_diag)]
-        h.spin_for(0.3)
+        assert h.spin_until(lambda: len(cmd.since(t_loop)) > 5 and abs(cmd.since(t_loop)[-1][1]) > 1e-3, 3.0)
         samples = cmd.since(t_loop)
-        assert len(samples) > 5 and all(math.isfinite(v) and math.isfinite(w) for _, v, w in samples)
+        assert all(math.isfinite(v) and math.isfinite(w) for _, v, w in samples)
         assert abs(samples[-1][1]) > 1e-3, "no command after the loop"
         assert _counters(ctl)["odom_jump"] == before["odom_jump"]
         _alive(ctl)
@@ -158,9 +175,8 @@ def test_odometry_stamps_looping_back_reset_the_follower_and_are_reported(ctl):
 
 def test_a_loop_that_also_jumps_the_pose_back_is_accepted_at_once_not_as_a_jump(ctl):
     h, st, robot = ctl["h"], ctl["st"], ctl["robot"]
-    robot.bag_k = 0
     try:
-        h.spin_for(0.5)
+        _play_bag(ctl)
         c_wp0 = _nominal(ctl)
         before = _counters(ctl)
         robot.bag_k, robot.pose = 0, (-0.5, 0.3, 0.2)     # back to the bag's start, 1 m away

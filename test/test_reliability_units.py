@@ -137,9 +137,13 @@ def test_imu_bias_and_drift_go_to_the_imu_heading_only():
 
 
 def test_build_plant_applies_the_mismatch_and_the_stages():
-    cfg = fake_robot_config({**DEFAULTS, "faults": "xicr-30,quantize,lag", "x_icr": 0.05})
+    cfg = fake_robot_config({**DEFAULTS, "faults": "xicr-30,quantize,lag", "x_icr": 0.05,
+                             "odom_point": "cog"})
     plant, sensors = build_plant(cfg, 0.0)
     assert plant.x_icr == pytest.approx(0.035)
+    # the default odometry reports the ICR point, which moves like a unicycle: x_icr 0 for it
+    icr, _ = build_plant(fake_robot_config({**DEFAULTS, "faults": "xicr-30", "x_icr": 0.05}), 0.0)
+    assert icr.x_icr == 0.0 and icr.measure().v_y == 0.0
     assert any(isinstance(s, Quantize) for s in plant.stages)
     assert sensors.odom_stages == [] and sensors.imu_stages == []
     plant.command(0.005, 0.005, 0.0)      # inside the dead band: no motion

@@ -74,12 +74,12 @@ def _loop_bag(
 ) -> Path:
     """Run ``mission`` in the nodes' closed loop and write what the controller saw and sent.
 
-    The IMU heading is the odometry heading plus ``faults.imu_bias`` (with no heading noise
-    or delay, that is what the loop's IMU reported)."""
+    The IMU heading is the odometry heading plus ``faults.imu_bias`` and ``faults.imu_drift``
+    times the time (with no heading noise or delay, that is what the loop's IMU reported)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    assert faults.yaw_noise == faults.odom_delay == faults.imu_drift == 0.0
+    assert faults.yaw_noise == faults.odom_delay == 0.0
     loop = run_mission(
         make_law(law, params),
         mission,
@@ -140,7 +140,7 @@ def _loop_bag(
             x, y, th = float(loop.seen_x[k]), float(loop.seen_y[k]), float(loop.seen_theta[k])
             imu = T["sensor_msgs/msg/Imu"](
                 header=T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id="imu_link"),
-                orientation=quat(wrap_angle(th + faults.imu_bias + 0.0)),
+                orientation=quat(wrap_angle(th + faults.imu_bias + faults.imu_drift * t)),
                 orientation_covariance=z9,
                 angular_velocity=vec(),
                 angular_velocity_covariance=z9,
@@ -198,11 +198,14 @@ def _loop_bag(
 @pytest.fixture(scope="module")
 def case2(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Table 2 case 3 in the closed loop, the controller steering on an IMU heading 0.02 rad
-    off the odometry's (the replay must take the heading from the IMU to match)."""
+    off the odometry's and drifting away from it at 0.01 rad/s. The controller aligns the IMU
+    to the odometry (the offset is gone) and follows the drift with a lag (its heading is off
+    the odometry's by about drift x time constant): the replay must align the IMU heading as
+    the controller does to match."""
     return _loop_bag(
         tmp_path_factory.mktemp("case2") / "case2",
         load_mission(MISSIONS / "table2_case3.yaml"),
-        faults=FaultProfile(imu_bias=0.02),
+        faults=FaultProfile(imu_bias=0.02, imu_drift=0.01),
     )
 
 
@@ -258,7 +261,8 @@ def test_every_sample_bag_replays(capsys: pytest.CaptureFixture[str], name: str)
 def test_the_imu_heading_is_needed_when_the_controller_steered_on_it(
     capsys: pytest.CaptureFixture[str], case2: Path
 ) -> None:
-    """The controller steered on the IMU yaw, 0.02 rad off the odometry yaw."""
+    """The controller steered on the aligned IMU yaw, which lags the odometry yaw under the
+    drift: the odometry heading alone does not reproduce its commands."""
     rc, d = _replay(capsys, case2, "--use-imu-yaw", "on")
     assert rc == 0 and d["use_imu_yaw"] is True and d["max_diff"] < 1e-9
     rc, d = _replay(capsys, case2, "--use-imu-yaw", "off")

@@ -64,20 +64,23 @@ BENCH_LAWS: tuple[str, ...] = (
     "paper", "robust", "astolfi", "graceful", "pure_pursuit", "rotation_shim", "mppi")
 #: Plant name -> the fake robot's parameters that make it.
 PLANTS: dict[str, dict[str, Any]] = {
-    "kinematic": {},
-    "experiment": {"faults": "experiment"},
+    "kinematic": {"odom_point": "cog"},
+    "experiment": {"faults": "experiment", "odom_point": "cog"},
     "mujoco": {"plant": "mujoco"},
 }
-#: Plant name -> the controller's parameters for it. The MuJoCo robot runs with its
-#: calibration (``ssmr calibrate`` + ``ssmr identify`` on the default model, docs/physics.md):
-#: chi 1.610 and, on its turtlebot3-style odometry, x_icr 0 (the law ``paper`` cannot take 0:
-#: it gets the identified offset of the ground-truth point, 0.0256 m).
+#: Plant name -> the controller's parameters for it. The kinematic plants are eq. 2 with the
+#: paper's x_ICR, their odometry the reference point (``odom_point`` cog), so the controller
+#: gets that x_ICR. The MuJoCo robot runs with its calibration (``ssmr calibrate`` + ``ssmr
+#: identify`` on the default model, docs/physics.md): chi 1.788 and, on its turtlebot3-style
+#: odometry, x_icr 0 (the law ``paper`` cannot take 0: it gets the identified offset of the
+#: ground-truth point, 0.0219 m). The node's progress check is off: a cell measures the law
+#: up to its time limit.
 PLANT_CONTROLLER: dict[str, dict[str, Any]] = {
-    "kinematic": {},
-    "experiment": {},
-    "mujoco": {"chi": 1.610, "x_icr": 0.0},
+    "kinematic": {"x_icr": 0.045, "progress_timeout": 0.0},
+    "experiment": {"x_icr": 0.045, "progress_timeout": 0.0},
+    "mujoco": {"chi": 1.788, "x_icr": 0.0, "progress_timeout": 0.0},
 }
-PAPER_X_ICR_MUJOCO = 0.0256
+PAPER_X_ICR_MUJOCO = 0.0219
 #: Plants with seeded noise: each (law, scenario) runs with several noise seeds.
 NOISY_PLANTS: frozenset[str] = frozenset({"experiment"})
 #: Noise seeds per (law, scenario) on a noisy plant, by default.

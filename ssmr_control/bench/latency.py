@@ -131,10 +131,15 @@ def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
     args = [target, "--executor", ex]
     if target == "controller" and opts.executor == "default":
         module, args = None, []          # the node's own main
+    # The controller computes with the driver's law (the core's parameters, x_icr included); the
+    # odometry is the driver's script, not a robot's response: no progress check.
+    from ssmr_control.core.params import ControlParams
+
     params = [] if target == "echo" else [
         f"mission_file:={_mission_file(log_dir)}", f"law:={opts.law}",
         f"control_rate:={float(opts.control_rate or opts.rate)!r}", "autostart:=true",
-        "use_imu_yaw:=false", "use_stamped_cmd_vel:=true"]
+        "use_imu_yaw:=false", "use_stamped_cmd_vel:=true",
+        f"x_icr:={ControlParams().x_icr!r}", "progress_timeout:=0.0"]
     return start_node(target, params, log_dir / f"{target}.log", module=module, args=args)
 
 

@@ -3,7 +3,8 @@
 - ``ssmr record DIR [--topics T ...] [--storage mcap|sqlite3] [--duration S]``: record a live
   system until SIGINT/SIGTERM or the duration (:class:`~ssmr_control.ros.recorder.BagRecorder`).
 - ``ssmr eval BAG [--mission FILE] [--reference BAG2] [--plot-dir DIR] [--json] ...``: the
-  paper's metrics of a recorded run (:mod:`ssmr_control.evaluation.run`), figures, TUM/CSV export.
+  paper's metrics of a recorded run (:mod:`ssmr_control.evaluation.run`), figures, TUM/CSV export;
+  with ``--coverage FIELD.yaml --swath W`` also the sweep of a field (coverage, overlap, ...).
 - ``ssmr replay BAG``: recompute the commands offline from the recorded odometry and
   compare (a regression check); ``--publish [--rate R] [--loop]`` republishes the bag on DDS.
 - ``ssmr bag info BAG`` lists a bag's topics (no ROS needed); ``ssmr bag samples DIR``
@@ -78,6 +79,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write the run's trajectory as TUM text (evo)")
     e.add_argument("--export-csv", type=Path, metavar="FILE",
                    help="write the run's samples as CSV")
+    e.add_argument("--coverage", type=Path, metavar="FIELD.yaml",
+                   help="measure the sweep of this field (config/fields/): coverage, overlap, "
+                        "missed_area_m2, keep_out_path_m; needs --swath")
+    e.add_argument("--swath", type=float, metavar="W",
+                   help="with --coverage: the sensor's width across the robot [m]")
     _param_args(e)
     e.set_defaults(func=cmd_eval)
 
@@ -179,12 +185,13 @@ def _param_args(p: argparse.ArgumentParser) -> None:
 # -- helpers --------------------------------------------------------------------------------
 
 def _errors() -> tuple[type[BaseException], ...]:
+    from ssmr_control.coverage.field import FieldError
     from ssmr_control.evaluation.run import EvaluationError
     from ssmr_control.io.bag import BagError
     from ssmr_control.io.export import ExportError
     from ssmr_control.io.mission import MissionError
 
-    return (BagError, MissionError, EvaluationError, ExportError)
+    return (BagError, MissionError, EvaluationError, ExportError, FieldError)
 
 
 def _user_errors(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
@@ -199,7 +206,8 @@ def _user_errors(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.
     return wrapped
 
 
-_NUMERIC = {f.name for f in fields(ControlParams)} | {"tolerance", "goal_tolerance"}
+_NUMERIC = ({f.name for f in fields(ControlParams)} - {"chi_curve"}) | {"tolerance",
+                                                                         "goal_tolerance"}
 
 
 def _parse_params(specs: Sequence[str]) -> dict[str, float]:
@@ -228,6 +236,18 @@ def _settings(loaded: Any, cli: dict[str, float]) -> dict[str, Any]:
         found.update(params_from_status(st))
     found.update(cli)
     return found
+
+
+def _imu_alignment(settings: dict[str, Any]) -> dict[str, float]:
+    """The recorded IMU alignment settings (``imu_yaw_tolerance``, ``imu_yaw_time_constant``);
+    a bag without them was made with the defaults.
+    """
+    out = {}
+    for name in ("imu_yaw_tolerance", "imu_yaw_time_constant"):
+        v = settings.get(name)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+            out[name] = float(v)
+    return out
 
 
 def _mission(args: argparse.Namespace, loaded: Any) -> Any:
@@ -309,6 +329,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from ssmr_control.io.bag_run import control_params
 
     cli = _parse_params(args.param)
+    sweep = _sweep_spec(args)   # a bad field fails before the bag is read
     loaded = _load(args, args.bag, use_imu_yaw=args.use_imu_yaw, time_source=args.time_source)
     mission = _mission(args, loaded)
     settings = _settings(loaded, cli)
@@ -320,7 +341,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     gtol = float(settings.get("goal_tolerance", mission.goal_tolerance if mission else 1e-3))
     ev = evaluate(loaded.run, mission.waypoints if mission else None, tolerance=tol,
                   goal_tolerance=gtol,
-                  params=params, reference=reference)
+                  params=params, reference=reference, sweep=sweep)
     out = ev.as_dict()
 
     from ssmr_control.io.export import csv_text, tum_text, write_atomic
@@ -354,6 +375,22 @@ def cmd_eval(args: argparse.Namespace) -> int:
         print("note: no mission (none recorded, no --mission): mission metrics are null",
               file=sys.stderr)
     return 0
+
+
+def _sweep_spec(args: argparse.Namespace) -> Any:
+    """``--coverage FIELD --swath W`` as a :class:`~ssmr_control.coverage.sweep.SweepSpec`."""
+    if args.coverage is None:
+        if args.swath is not None:
+            raise CliError("--swath needs --coverage FIELD.yaml")
+        return None
+    if args.swath is None:
+        raise CliError("--coverage needs --swath W (the sensor's width [m])")
+    if not (math.isfinite(args.swath) and args.swath > 0):
+        raise CliError(f"--swath must be a finite number > 0 [m], got {args.swath}")
+    from ssmr_control.coverage.sweep import SweepSpec
+    from ssmr_control.io.field import load_field
+
+    return SweepSpec(load_field(args.coverage), float(args.swath))
 
 
 def _csv_columns(ev: Any) -> dict[str, np.ndarray]:
@@ -399,6 +436,12 @@ def _eval_text(path: Path, loaded: Any, ev: Any, mission: Any, params: ControlPa
     if "drift_max" in d:
         lines.append(f"  against the reference: Drift_max = {fmt(d['drift_max'], unit=' m')}, "
                      f"delay = {fmt(d['delay'], unit=' s')}")
+    if ev.sweep is not None:
+        sw = ev.sweep
+        lines.append(f"  sweep at swath {sw.swath:g} m: coverage {fmt(d['coverage'], '.4f')}, "
+                     f"overlap {fmt(d['overlap'], '.4f')}, missed "
+                     f"{fmt(d['missed_area_m2'], '.3f', unit=' m²')} of {sw.area_m2:.2f} m², "
+                     f"path in keep-outs {fmt(d['keep_out_path_m'], '.3f', unit=' m')}")
     return "\n".join(lines)
 
 
@@ -421,12 +464,19 @@ def _figures(args: argparse.Namespace, ev: Any, mission: Any,
     stem = args.bag.name.removesuffix(".mcap").removesuffix(".db3") or "run"
     title = f"{stem}" + (f": mission {mission.name}" if mission else "")
     labels = ("run", f"reference ({args.reference.name})" if args.reference else "reference")
-    return {
+    figures: dict[str, Callable[[Path], Any]] = {
         f"bag_{stem}_run.png": lambda p: plotting.figure_run(
             p, w.t, w.x, w.y, w.theta, waypoints=wps, v=v, w=om, sigma=ev.sigma, reference=ref,
             title=title, labels=labels, tolerance=mission.goal_tolerance if mission else None,
             v_max=params.v_max, w_max=params.w_max),
     }
+    if ev.sweep is not None:
+        fld = _sweep_spec(args).field
+        figures[f"bag_{stem}_coverage.png"] = lambda p: plotting.figure_coverage(
+            p, ev.sweep, fld, w.x, w.y, title=f"{title}: sweep of {fld.name} at swath "
+            f"{ev.sweep.swath:g} m ({w.topics.get('odom')}); path in keep-outs "
+            f"{ev.sweep.keep_out_path_m:.3f} m")
+    return figures
 
 
 def _commit_figures(figures: dict[str, Callable[[Path], Any]], out_dir: Path) -> list[Path]:
@@ -494,6 +544,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
                        + ", ".join(loaded.bag_topics))
     results = [replay_offline(loaded, mission.waypoints, law=law, params=params, tolerance=tol,
                               goal_tolerance=gtol, use_imu_yaw=m, odom_timeout=args.odom_timeout,
+                              **_imu_alignment(settings),
                               max_diff=max_diff, mission_name=mission.name) for m in modes]
     res = min(results, key=lambda r: (r.mismatches, r.max_diff))
     from ssmr_control.sim.runs import to_json

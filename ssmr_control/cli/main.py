@@ -7,6 +7,7 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 - ``sim robot`` (:mod:`.robot`): the paper missions on the MuJoCo robot, calibrated or not;
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
 - ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
+- ``mission coverage`` (:mod:`.mission`): the sweep of a field as a mission;
 - ``bench`` (:mod:`.bench`): benchmarks;
 - ``discovery-server`` (:mod:`.discovery`): the Fast DDS discovery server;
 - ``fleet`` (:mod:`.fleet`): N namespaced robots over DDS in a bounded number of processes;
@@ -22,8 +23,8 @@ import sys
 from typing import Sequence
 
 # slip and robot add `ssmr sim slip` and `ssmr sim robot` to the sim group.
-_MODULES = ("sim", "slip", "robot", "nodes", "bags", "bench", "calibrate", "discovery",
-            "fleet", "tune")
+_MODULES = ("sim", "slip", "robot", "nodes", "bags", "mission", "bench", "calibrate",
+            "discovery", "fleet", "tune")
 
 
 class CliError(Exception):

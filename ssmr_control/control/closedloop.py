@@ -50,7 +50,8 @@ def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
     """The plant with its command stages (fault stages, then the motor limits) and the sensors.
 
     The fake robot node and this closed loop build their plant here: the x_ICR mismatch multiplies
-    the plant's ``x_icr``. With
+    the plant's ``x_icr``, which is 0 when the odometry reports the ICR point (``odom_point``
+    icr, the default: :attr:`FakeRobotConfig.plant_x_icr`). With
     ``plant:=mujoco`` the servos limit the wheels (no ``WheelSpeedLimit``) and there is no
     ``x_icr`` to scale: it emerges.
     """
@@ -62,7 +63,7 @@ def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
                              initial_pose=cfg.initial_pose, stages=list(cmd_stages), t0=t0)
         return mplant, Sensors(meas_stages, t0)
     stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
-    plant = SkidSteerPlant(x_icr=cfg.x_icr * cfg.faults.x_icr_scale, c=cfg.c,
+    plant = SkidSteerPlant(x_icr=cfg.plant_x_icr, c=cfg.c,
                            dt=cfg.integration_dt,
                            cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose,
                            stages=stages, t0=t0)
@@ -128,7 +129,7 @@ def run_configs(
         sensed = sensors(m)
         if sensed is not None:
             ms, imu_theta = sensed
-            core.on_imu(clock, imu_theta)
+            core.on_imu(clock, imu_theta, stamp=ms.t, rate=ms.w)
             out = core.on_odom(clock, ms.t, ms.pose)
             seen = ms.pose
         clock = t
@@ -172,8 +173,9 @@ def run_mission(
     """Run ``mission`` with ``law`` (its name and parameters) through the nodes' loop.
 
     The other settings are the nodes' defaults unless given here or in ``controller`` /
-    ``robot`` (``name: value`` of their parameters). The robot's x_icr and c are the law's
-    (no model mismatch unless ``faults`` has one).
+    ``robot`` (``name: value`` of their parameters). The robot's x_icr and c are the law's,
+    and its odometry reports the reference point of eq. 2 (``odom_point`` cog), the model the
+    law's x_icr describes (no model mismatch unless ``faults`` has one).
 
     Args:
         faults: the fake robot's fault profile (the ``faults`` parameters).
@@ -195,6 +197,7 @@ def run_mission(
     robot_values: dict[str, Any] = {
         "x_icr": p.x_icr, "c": p.c, "integration_dt": dt, "cmd_timeout": cmd_timeout,
         "initial_pose": list(pose0), "lockstep_dt": 1.0 / control_rate, "fault_seed": seed,
+        "odom_point": "cog",
     }
     robot_values.update(robot or {})
     ctl, rcfg = node_configs(ctl_values, robot_values)

@@ -12,13 +12,22 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ssmr_control.control.geofence import DEFAULT_MARGIN, OFF, Geofence, GeofenceError
-from ssmr_control.control.health import DEFAULT_STALL_TIMEOUT
+from ssmr_control.control.health import (
+    DEFAULT_PROGRESS_FRACTION,
+    DEFAULT_PROGRESS_TIMEOUT,
+    DEFAULT_STALL_TIMEOUT,
+)
+from ssmr_control.core.heading import (
+    DEFAULT_IMU_YAW_TIME_CONSTANT,
+    DEFAULT_IMU_YAW_TOLERANCE,
+)
 from ssmr_control.core.laws import ALL_LAW_NAMES, make_law
-from ssmr_control.core.params import ControlParams, ParamError
+from ssmr_control.core.params import NODE_X_ICR, ControlParams, ParamError
 from ssmr_control.core.transforms import Pose
 from ssmr_control.sim.fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
 from ssmr_control.sim.faults import PROFILES, FaultProfile
 from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlantError
+from ssmr_control.sim.surface import SurfaceError, load_friction_patches
 
 __all__ = [
     "ParamSpec",
@@ -27,9 +36,12 @@ __all__ = [
     "FakeRobotConfig",
     "CONTROLLER_PARAMS",
     "NODE_TERMINAL_RADIUS",
+    "NODE_X_ICR",
+    "ODOM_POINTS",
     "FAKE_ROBOT_PARAMS",
     "controller_config",
     "fake_robot_config",
+    "law_defaults",
 ]
 
 _T = ControlParams()
@@ -44,6 +56,8 @@ _CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_ma
 #: int32(v * 100), so without the lift a mission stops about 1 cm short (the core's default
 #: is 0: the paper's law as printed).
 NODE_DEADBAND = 0.01
+#: The points the kinematic fake robot's odometry can report (``odom_point``).
+ODOM_POINTS = ("icr", "cog")
 
 
 @dataclass(frozen=True)
@@ -56,6 +70,8 @@ class ParamSpec:
         description: one line for ``ros2 param describe``.
         low, high: inclusive range for numbers (``None``: no range).
         read_only: may only be set at start-up (``--ros-args -p``, a params file).
+        choices: the values a string may take (empty: any string), for the error message;
+            the validators (:func:`controller_config`, :func:`fake_robot_config`) enforce them.
     """
 
     name: str
@@ -64,6 +80,75 @@ class ParamSpec:
     low: float | None = None
     high: float | None = None
     read_only: bool = False
+    choices: tuple[str, ...] = ()
+
+    def allowed(self) -> str:
+        """What a value of this parameter may be, in words (``a floating-point number in
+        [0, 10] (an integer is taken as one)``).
+        """
+        d = self.default
+        rng = (f" in [{_num(self.low)}, {_num(self.high)}]"
+               if self.low is not None and self.high is not None else "")
+        if isinstance(d, bool):
+            return "true or false"
+        if isinstance(d, int):
+            return f"an integer{rng}"
+        if isinstance(d, float):
+            return f"a floating-point number{rng} (an integer is taken as one)"
+        if isinstance(d, str):
+            return f"one of {', '.join(self.choices)}" if self.choices else "a string"
+        if isinstance(d, list):
+            return f"a list of {len(d)} numbers" if d else "a list of numbers"
+        return f"a value of type {type(d).__name__}"
+
+    def check(self, value: Any) -> Any:
+        """``value`` as this parameter takes it (an integer for a floating-point parameter
+        becomes a float, in a list too), or :class:`ConfigError` with one line: the parameter,
+        the value and what is allowed. Checks the type and the declared range only; the
+        validators check the rest.
+        """
+        d = self.default
+        bad_type = ConfigError(f"{self.name} := {value!r} has the wrong type ({_kind(value)}); "
+                               f"allowed: {self.allowed()}")
+        if isinstance(d, bool) or isinstance(d, str):
+            if type(value) is not type(d):
+                raise bad_type
+            return value
+        if isinstance(d, list):
+            # an empty default: a list of any length (chi_curve_*); else of the default's
+            if not isinstance(value, (list, tuple)) or (d and len(value) != len(d)) or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                raise bad_type
+            return [float(v) for v in value]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad_type
+        if isinstance(d, int) and not isinstance(value, int):
+            raise bad_type
+        out = float(value) if isinstance(d, float) else value
+        if self.low is not None and self.high is not None and not self.low <= out <= self.high:
+            raise ConfigError(f"{self.name} := {value!r} is out of range; allowed: "
+                              f"{self.allowed()}")
+        return out
+
+
+def _num(x: float) -> str:
+    """A range bound for people: ``2147483647`` rather than ``2.14748e+09``."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else f"{x:g}"
+
+
+def _kind(value: Any) -> str:
+    """``a string``, ``an integer``, ... for an error message."""
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a floating-point number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}"
+    return type(value).__name__
 
 
 class ConfigError(ValueError):
@@ -71,11 +156,13 @@ class ConfigError(ValueError):
 
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("law", "robust", f"posture law: {', '.join(ALL_LAW_NAMES)}"),
-    ParamSpec("x_icr", _T.x_icr,
-              "ICR offset from the pose's reference point along the body x axis, eq. 2 [m]; "
-              "0 with turtlebot3_node odometry (docs/method.md); law 'paper' needs it non-zero",
-              -1.0, 1.0),
+    ParamSpec("law", "robust", f"posture law: {', '.join(ALL_LAW_NAMES)}",
+              choices=tuple(ALL_LAW_NAMES)),
+    ParamSpec("x_icr", NODE_X_ICR,
+              "ICR offset from the point the pose reports, along the body x axis, eq. 2 [m]: "
+              "0 for turtlebot3_node odometry (and the fake robot's default odom_point icr), "
+              "the identified value for a pose of the reference point (motion capture; the fake "
+              "robot's odom_point cog: 0.045); law 'paper' needs it non-zero", -1.0, 1.0),
     ParamSpec("k1", _T.k1, "distance gain of eq. 14, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k2", _T.k2, "angle gain of eq. 15, law 'paper' [1/s]", 0.0, 100.0),
     ParamSpec("k_rho", _T.k_rho,
@@ -93,6 +180,13 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "effective-track multiplier of the robot (ssmr identify): the command's "
               "yaw rate is chi times the law's, the rhombus bounds the real wheel speeds [-]",
               0.2, 10.0),
+    ParamSpec("chi_curve_yaw_rate", [],
+              "chi as a function of the yaw rate (ssmr identify's chi_curve): the yaw rates "
+              "[rad/s], increasing; with chi_curve_chi, same length (set both in one call); "
+              "[] = off (the constant chi)"),
+    ParamSpec("chi_curve_chi", [],
+              "chi at each of chi_curve_yaw_rate [-], interpolated linearly between them and "
+              "held beyond; [] = off"),
     ParamSpec("terminal_radius", NODE_TERMINAL_RADIUS,
               "final alignment near the last way-point, robust to an "
               "x_icr error and latency [m]; 0 = off (the paper's Algorithm 1)", 0.0, 1.0),
@@ -129,6 +223,18 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "<ROS_HOME or ~/.ros>/ssmr_control/<node name>.progress.json", read_only=True),
     ParamSpec("stall_timeout", DEFAULT_STALL_TIMEOUT, "motion commanded but odometry shows "
               "none for this long: stop and fail the mission [s]; 0 = off", 0.0, 600.0),
+    ParamSpec("progress_timeout", DEFAULT_PROGRESS_TIMEOUT, "the error to the active way-point "
+              "(Sigma) has not improved by progress_fraction for this long (spinning, circling): "
+              "stop and fail the mission [s]; 0 = off", 0.0, 3600.0),
+    ParamSpec("progress_fraction", DEFAULT_PROGRESS_FRACTION, "the relative improvement of the "
+              "best Sigma reached for the active way-point that counts as progress [-]",
+              0.001, 0.9),
+    ParamSpec("imu_yaw_tolerance", DEFAULT_IMU_YAW_TOLERANCE, "use_imu_yaw: the IMU heading is "
+              "aligned to the odometry's; a drift of their difference beyond this warns, a jump "
+              "beyond it between two samples renews the alignment [rad]", 0.001, 3.2),
+    ParamSpec("imu_yaw_time_constant", DEFAULT_IMU_YAW_TIME_CONSTANT, "use_imu_yaw: time "
+              "constant with which the IMU-to-odometry heading offset follows a drift [s]; 0 = "
+              "keep the offset of the alignment (renewed on a jump only)", 0.0, 3600.0),
     ParamSpec("geofence_enabled", False, "reject missions with a way-point outside the box "
               "geofence_{x,y}_{min,max}, and stop on odometry beyond it by geofence_margin"),
     ParamSpec("geofence_x_min", -10.0, "geofence box, odometry frame [m]", -1e4, 1e4),
@@ -168,7 +274,22 @@ _MUJOCO_SPECS: tuple[tuple[str, str, float, float], ...] = (
     ("timestep", "physics step [s]", 1e-4, 0.005),
     ("imu_yaw_noise", "standard deviation of the IMU (and odometry) heading [rad]", 0.0, 1.0),
     ("imu_gyro_noise", "standard deviation of the IMU yaw rate [rad/s]", 0.0, 10.0),
-    ("seed", "seed of the IMU noise [-]", 0.0, 2.0 ** 31 - 1),
+    ("seed", "seed of the sensor noise, the gyro bias walk and the terrain [-]", 0.0,
+     2.0 ** 31 - 1),
+    ("battery_voltage", "open-circuit voltage of the 3S LiPo [V]: the servos' torque-speed "
+     "line (XL430-W250 datasheet) follows it", 6.5, 12.6),
+    ("battery_resistance", "internal resistance of the battery [ohm]: the supply sags by it "
+     "times the current", 0.0, 2.0),
+    ("servo_time_constant", "closed-loop time constant of each servo's PI velocity loop [s]",
+     0.005, 0.5),
+    ("gear_friction", "Coulomb friction of each servo's gearbox [N m]", 0.0, 0.5),
+    ("wheel_rate_noise", "standard deviation of the joint_states wheel-rate noise, before the "
+     "0.229 rev/min quantisation [rad/s]", 0.0, 1.0),
+    ("gyro_bias", "gyro bias at start [rad/s]; the IMU heading and so the odometry turn by it",
+     -0.1, 0.1),
+    ("gyro_bias_walk", "random walk of the gyro bias [rad/s/sqrt(s)]", 0.0, 0.01),
+    ("terrain_height", "largest bump of the rough ground [m]; 0 = flat", 0.0, 0.03),
+    ("terrain_scale", "spacing of the terrain's bumps [m]", 0.05, 2.0),
 )
 FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("x_icr", _T.x_icr,
@@ -215,9 +336,18 @@ FAKE_ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("imu_frame", "imu_link", "IMU frame", read_only=True),
     ParamSpec("plant", "kinematic", "kinematic (eq. 2 with x_icr) or mujoco (physics: slip "
               "emerges from contact; publishes ground_truth/pose; needs pip mujoco)",
-              read_only=True),
+              read_only=True, choices=("kinematic", "mujoco")),
+    ParamSpec("odom_point", "icr", "the point the kinematic robot's odometry reports: icr (as "
+              "turtlebot3_node: the wheel travel along the heading, which is the ICR point's "
+              "motion, a unicycle, v_y = 0; x_icr then changes nothing) or cog (the reference "
+              "point of eq. 2, x_icr behind it, v_y = -x_icr w); mujoco: icr only",
+              read_only=True, choices=ODOM_POINTS),
     *(ParamSpec(f"mujoco.{name}", getattr(_MJ, name), desc, lo, hi, read_only=True)
       for name, desc, lo, hi in _MUJOCO_SPECS),
+    ParamSpec("mujoco.friction_file", "",
+              "YAML file of friction patches in the odometry frame at start ('patches: [{x: "
+              "[min, max], y: [min, max], mu_lateral: .., mu_longitudinal: ..}]'); '' = none",
+              read_only=True),
 )
 
 
@@ -243,6 +373,10 @@ class ControllerConfig:
     state_file: str = ""
     stall_timeout: float = DEFAULT_STALL_TIMEOUT
     geofence: Geofence = OFF
+    progress_timeout: float = DEFAULT_PROGRESS_TIMEOUT
+    progress_fraction: float = DEFAULT_PROGRESS_FRACTION
+    imu_yaw_tolerance: float = DEFAULT_IMU_YAW_TOLERANCE
+    imu_yaw_time_constant: float = DEFAULT_IMU_YAW_TIME_CONSTANT
 
     @property
     def period(self) -> float:
@@ -276,6 +410,15 @@ class FakeRobotConfig:
     imu_frame: str
     plant: str = "kinematic"
     mujoco: MujocoParams = MujocoParams()
+    odom_point: str = "icr"
+
+    @property
+    def plant_x_icr(self) -> float:
+        """The kinematic plant's x_ICR [m] relative to the point its odometry reports: 0 for
+        ``odom_point`` icr (that point moves like a unicycle), else ``x_icr`` times the
+        fault's x_ICR scale.
+        """
+        return self.x_icr * self.faults.x_icr_scale if self.odom_point == "cog" else 0.0
 
 
 def _check_ranges(specs: tuple[ParamSpec, ...], values: Mapping[str, Any]) -> None:
@@ -295,12 +438,23 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     law = str(values["law"])
     if law not in ALL_LAW_NAMES:
         raise ConfigError(f"law {law!r} is unknown; choose one of {', '.join(ALL_LAW_NAMES)}")
+    rates = [float(x) for x in values.get("chi_curve_yaw_rate", [])]
+    chis = [float(x) for x in values.get("chi_curve_chi", [])]
+    if len(rates) != len(chis):
+        raise ConfigError(f"chi_curve_yaw_rate and chi_curve_chi must have the same length, got "
+                          f"{len(rates)} and {len(chis)}")
     try:
-        control = ControlParams(**{k: float(values[k]) for k in
-                                   _CONTROL_FIELDS})
+        kwargs: dict[str, Any] = {k: float(values[k]) for k in _CONTROL_FIELDS}
+        control = ControlParams(**kwargs, chi_curve=tuple(zip(rates, chis)))
         make_law(law, control)
     except ParamError as exc:
-        raise ConfigError(str(exc)) from None
+        hint = ""
+        if law == "paper" and float(values["x_icr"]) == 0.0:
+            hint = (f" (x_icr is 0 by default, for turtlebot3_node odometry; the paper's value "
+                    f"is {_T.x_icr:g} m, for a pose of the reference point: the fake robot's "
+                    "odom_point cog)")
+        message = str(exc).replace("chi_curve point", "chi_curve_yaw_rate/chi_curve_chi point")
+        raise ConfigError(f"{message}{hint}") from None
     for name in ("odom_frame", "base_frame"):
         if not str(values[name]).strip():
             raise ConfigError(f"{name} must not be empty")
@@ -324,6 +478,10 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
         odom_frame=str(values["odom_frame"]), base_frame=str(values["base_frame"]),
         resume=bool(values["resume"]), state_file=str(values["state_file"]),
         stall_timeout=float(values["stall_timeout"]), geofence=fence,
+        progress_timeout=float(values["progress_timeout"]),
+        progress_fraction=float(values["progress_fraction"]),
+        imu_yaw_tolerance=float(values["imu_yaw_tolerance"]),
+        imu_yaw_time_constant=float(values["imu_yaw_time_constant"]),
     )
 
 
@@ -338,15 +496,26 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
     plant = str(values.get("plant", "kinematic"))
     if plant not in ("kinematic", "mujoco"):
         raise ConfigError(f"plant must be 'kinematic' or 'mujoco', got {plant!r}")
+    odom_point = str(values.get("odom_point", "icr"))
+    if odom_point not in ODOM_POINTS:
+        raise ConfigError(f"odom_point must be one of {', '.join(ODOM_POINTS)}, "
+                          f"got {odom_point!r}")
+    if plant == "mujoco" and odom_point != "icr":
+        raise ConfigError("odom_point: plant mujoco reports turtlebot3_node's odometry "
+                          "(odom_point icr); cog is for the kinematic plant")
     try:
         # Keyword arguments of several types (an int seed, float settings).
         settings: dict[str, Any] = {
             n: int(values[f"mujoco.{n}"]) if n == "seed" else float(values[f"mujoco.{n}"])
             for n, *_ in _MUJOCO_SPECS if f"mujoco.{n}" in values
         }
+        friction_file = str(values.get("mujoco.friction_file", ""))
+        if friction_file:
+            settings["friction_patches"] = load_friction_patches(friction_file)
         mujoco = MujocoParams(**settings)
-    except MujocoPlantError as exc:
-        raise ConfigError(str(exc)) from None
+    except (MujocoPlantError, SurfaceError) as exc:
+        raise ConfigError(f"mujoco.friction_file: {exc}" if isinstance(exc, SurfaceError)
+                          else str(exc)) from None
     try:
         faults = fault_profile(str(values["faults"]),
                                {k: values[f"fault.{k}"] for k in FAULT_SETTINGS},
@@ -367,8 +536,19 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         lockstep_patience=float(values["lockstep_patience"]),
         publish_tf=bool(values["publish_tf"]), odom_frame=str(values["odom_frame"]),
         base_frame=str(values["base_frame"]), imu_frame=str(values["imu_frame"]),
-        plant=plant, mujoco=mujoco,
+        plant=plant, mujoco=mujoco, odom_point=odom_point,
     )
+
+
+def law_defaults(law: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Controller and fake robot parameters that ``law`` needs beyond the node defaults
+    (``ssmr bringup --law``): ``paper`` regulates the reference point of eq. 2 and divides by
+    x_ICR (eq. 17), so it gets the paper's x_ICR (Table 1) and a fake robot whose odometry
+    reports that point (``odom_point`` cog). Given parameters override these.
+    """
+    if law == "paper":
+        return {"x_icr": _T.x_icr}, {"odom_point": "cog"}
+    return {}, {}
 
 
 def _yaml_value(v: Any) -> str:
@@ -378,7 +558,11 @@ def _yaml_value(v: Any) -> str:
         return '"' + v.replace('"', '\\"') + '"'
     if isinstance(v, list):
         return "[" + ", ".join(_yaml_value(x) for x in v) + "]"
-    return repr(v)
+    text = repr(v)
+    if isinstance(v, float) and "e" in text and "." not in text:
+        mantissa, exponent = text.split("e")     # YAML reads 2e-05 as a string: 2.0e-05
+        text = f"{mantissa}.0e{exponent}"
+    return text
 
 
 def render_params_yaml() -> str:
@@ -391,8 +575,9 @@ def render_params_yaml() -> str:
         "# Every parameter of the ssmr_control nodes, in the ros__parameters convention.",
         "#   ros2 run ssmr_control controller --ros-args --params-file config/ssmr_params.yaml",
         "#   ssmr node fake_robot --ros-args --params-file config/ssmr_params.yaml",
-        "# Defaults are the paper's Table 1 and the TurtleBot3 bridge's. Doubles must be written",
-        "# with a decimal point (2.0, not 2): rclpy refuses an integer for a double parameter.",
+        "# Defaults are the paper's Table 1 gains and what turtlebot3_node and its bridge need",
+        "# (x_icr 0 for its odometry). An integer is taken for a floating-point parameter",
+        "# (k1: 2 is 2.0).",
         "# Generated by ssmr_control.control.config.render_params_yaml; "
         "test_install.py checks it.",
     ]

@@ -6,10 +6,12 @@ control tick with the time since the start and the odometry pose.
 **What it drives.** Segments of constant ``(v, w)`` on the wheel rhombus
 ``|v| + c|w| <= scale * v_max`` (the bound of Algorithm 2, eq. 20: each wheel at most
 ``v_max``): turns on the spot, tight turns (inner wheel backwards), pivots (inner wheel at
-rest), wide arcs, each to the left and to the right, at full and at half speed, and straight
-segments forwards and backwards. Turns last long enough for the body to settle into the
-steady turn that ``ssmr identify`` fits. :func:`default_schedule` scales the pattern to the
-duration asked for.
+rest), wide arcs, each to the left and to the right, at full and at half speed, gentle arcs,
+and straight segments forwards and backwards. The turn rates ``c|w|`` run from 6 % to 100 %
+of the bound, a factor 17 (about 0.05 to 0.75 rad/s of true yaw rate on the MuJoCo robot), so
+that ``ssmr identify``'s ``chi_curve`` spans the yaw rates a mission asks for. Turns last
+long enough for the body to settle into the steady turn that ``ssmr identify`` fits.
+:func:`default_schedule` scales the pattern to the duration asked for.
 
 **Where it stays.** A square of side ``2 * half_width`` around the start pose, axis-aligned
 with the start heading, measured with odometry:
@@ -64,6 +66,8 @@ NOMINAL_PATTERN: tuple[tuple[str, float, float, float], ...] = (
     ("slow pivot right", 0.25, -0.25, 3.6),
     ("slow wide left", 0.375, 0.125, 3.6),
     ("slow wide right", 0.375, -0.125, 3.6),
+    ("gentle left", 0.5, 0.06, 3.6),
+    ("gentle right", 0.5, -0.06, 3.6),
     ("straight forwards", 1.0, 0.0, 2.0),
     ("straight backwards", -1.0, 0.0, 2.0),
     ("rest", 0.0, 0.0, 0.6),

@@ -38,7 +38,12 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS, ParamSpec
+from ssmr_control.control.config import (
+    CONTROLLER_PARAMS,
+    FAKE_ROBOT_PARAMS,
+    ODOM_POINTS,
+    ParamSpec,
+)
 from ssmr_control.core.laws import LAW_NAMES
 from ssmr_control.core.mission import Mission
 from ssmr_control.core.transforms import Pose
@@ -60,6 +65,10 @@ __all__ = [
     "read_params_file",
     "launch_plan",
     "effective_parameters",
+    "RESPAWN_MAX",
+    "RESPAWN_DELAY",
+    "EXIT_BAD_PARAMETERS",
+    "Respawn",
 ]
 
 #: The default of every launch argument: the user did not give it.
@@ -87,7 +96,8 @@ class LaunchArgument:
 
     Attributes:
         name: ``name:=value`` on the ``ros2 launch`` command line.
-        kind: how the text is read: ``path``, ``law``, ``bool``, ``float``, ``int``, ``faults``.
+        kind: how the text is read: ``path``, ``law``, ``bool``, ``float``, ``int``, ``faults``,
+            ``odom_point``.
         targets: the ``(node, parameter)`` pairs it sets (``initial_pose`` for ``start_*``: one
             component of it).
         description: for ``ros2 launch ... --show-args`` and the README.
@@ -114,8 +124,13 @@ LAUNCH_ARGUMENTS: tuple[LaunchArgument, ...] = (
                    "cmd_vel as TwistStamped (true) or Twist (false), both nodes; not given: the "
                    "params file's, else true"),
     LaunchArgument("x_icr_plant", "float", (("fake_robot", "x_icr"),),
-                   "the fake robot's ICR offset [m], to study mismatch; not given: the params "
-                   "file's fake_robot x_icr, else 0.045"),
+                   "the fake robot's ICR offset [m], to study mismatch (with odom_point:=cog; "
+                   "the default odometry of the ICR point does not depend on it); not given: the "
+                   "params file's fake_robot x_icr, else 0.045"),
+    LaunchArgument("odom_point", "odom_point", (("fake_robot", "odom_point"),),
+                   "the point the fake robot's odometry reports: icr (as turtlebot3_node) or cog "
+                   "(eq. 2's reference point; the controller then needs x_icr:=0.045 in the "
+                   "params file); not given: the params file's, else icr"),
     LaunchArgument("start_x", "float", (("fake_robot", "initial_pose"),),
                    "the fake robot's start x [m]; not given: the params file's initial_pose, "
                    "else the mission's start, else 0"),
@@ -179,6 +194,10 @@ def _convert(name: str, text: str) -> Any:
         return t
     if kind == "faults":
         return "" if t.lower() == "none" else t
+    if kind == "odom_point":
+        if t not in ODOM_POINTS:
+            raise LaunchArgError(f"{name}:={text}: choose one of {', '.join(ODOM_POINTS)}")
+        return t
     return t  # path
 
 
@@ -498,3 +517,56 @@ def effective_parameters(node: str, plan: LaunchPlan,
     out: dict[str, Any] = {s.name: s.default for s in _SPECS[node]}
     out.update(merged.for_node(node_fqn(node, plan.namespace)))
     return out
+
+
+# --- the controller's restarts ---------------------------------------------------------------
+
+#: How often ``sim.launch.py`` restarts a controller that died, before it gives up.
+RESPAWN_MAX = 3
+#: Wait before a restart [s].
+RESPAWN_DELAY = 1.0
+#: The exit status of a node that refused its start-up parameters (``ssmr_control.ros.spin``):
+#: a restart would fail the same way, so it is never restarted.
+EXIT_BAD_PARAMETERS = 2
+
+
+@dataclass
+class Respawn:
+    """When ``sim.launch.py`` restarts the controller: after a crash, at most ``max_restarts``
+    times. Not after a parameter error (exit status 2: it would fail again, every second), not
+    after a clean end (status 0: somebody stopped it), and not while the launch shuts down.
+
+    Attributes:
+        max_restarts: restarts allowed in all.
+        restarts: restarts made so far.
+    """
+
+    max_restarts: int = RESPAWN_MAX
+    restarts: int = 0
+
+    def after_exit(self, returncode: int | None, shutting_down: bool) -> tuple[bool, bool, str]:
+        """The controller exited with ``returncode`` (negative: killed by that signal).
+
+        Returns:
+            ``(restart, stop_launch, message)``: start it again (after :data:`RESPAWN_DELAY`),
+            shut the whole launch down, and a line for the launch log (``""``: none).
+        """
+        if shutting_down:
+            return False, False, ""
+        if returncode == EXIT_BAD_PARAMETERS:
+            return False, True, ("sim.launch.py: the controller refused its parameters (exit "
+                                 "status 2, the line above says which): not restarted; fix "
+                                 "the parameter and launch again")
+        if returncode == 0:
+            return False, False, ("sim.launch.py: the controller ended cleanly (exit status 0):"
+                                  " not restarted")
+        how = (f"killed by signal {-returncode}" if returncode is not None and returncode < 0
+               else f"exit status {returncode}")
+        if self.restarts >= self.max_restarts:
+            return False, True, (f"sim.launch.py: the controller died ({how}) after "
+                                 f"{self.restarts} restart(s): not restarted again (at most "
+                                 f"{self.max_restarts}); stopping the launch")
+        self.restarts += 1
+        return True, False, (f"sim.launch.py: the controller died ({how}): restarting it in "
+                             f"{RESPAWN_DELAY:g} s (restart {self.restarts} of at most "
+                             f"{self.max_restarts}); it resumes its mission from its state file")

@@ -55,6 +55,7 @@ class Counters:
     missions_rejected: int = 0
     params_rejected: int = 0
     nonfinite_cmd: int = 0
+    heading_renewed: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -68,7 +69,8 @@ class Counters:
 #: Counters of rejected input and time jumps: an increase makes /diagnostics WARN for a period.
 INPUT_EVENTS = ("odom_nonfinite", "odom_bad_quaternion", "odom_jump", "odom_relocated",
                 "imu_nonfinite",
-                "imu_bad_quaternion", "time_backwards", "nonfinite_cmd", "missions_rejected")
+                "imu_bad_quaternion", "time_backwards", "nonfinite_cmd", "missions_rejected",
+                "heading_renewed")
 
 
 @dataclass
@@ -151,6 +153,14 @@ class MissionRunner:
         self.state, self.reason = State.IDLE, "stopped"
         return True, "stopped"
 
+    def wait(self, reason: str) -> None:
+        """Idle with the mission loaded, follower at its first way-point (``~/start`` runs it):
+        a restart after the mission had ended, which must not drive off on its own.
+        """
+        if self._follower is not None:
+            self._follower.reset()
+        self.state, self.reason = State.IDLE, reason
+
     def pause(self) -> tuple[bool, str]:
         if self.state is not State.RUNNING:
             return False, f"cannot pause: state is {self.state.value}"
@@ -207,6 +217,14 @@ class MissionRunner:
     @property
     def target(self) -> Pose | None:
         return self._follower.target if self._follower is not None else None
+
+    @property
+    def phase(self) -> tuple[int, int]:
+        """The approach under way: the active way-point and the follower's back-off retries
+        (each retry approaches the goal afresh). The progress check restarts on a change.
+        """
+        f = self._follower
+        return (f.index, f.retries) if f is not None else (0, 0)
 
     def tick(self, now: float, pose: Pose | None, pose_age: float) -> tuple[float, float] | None:
         """One control period: the command ``(v [m/s], w [rad/s])`` or ``None`` (silence)."""

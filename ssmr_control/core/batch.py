@@ -29,7 +29,7 @@ from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.pool import map_jobs
-from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate
+from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate_chi, turn_rate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples", "GAIN_NAMES"]
@@ -256,6 +256,7 @@ def _run_chunk(
     h_count = np.zeros(hi - lo, int)
     h_last = np.zeros(hi - lo)
     c, chi = p.c, p.chi
+    curve = p if p.chi_curve else None
     lift = p.deadband_v > 0.0 or p.deadband_w > 0.0
     idx = np.arange(lo, hi)
     x = st[lo:hi, 0].copy()
@@ -286,8 +287,7 @@ def _run_chunk(
         else:
             assert fn is not None  # set together with gw
             v, w = fn(ex, ey, eth, _Gains(p, gw), ARRAY)
-        v, w, _ = saturate(v, w, c * chi, p.v_max, ARRAY)
-        w = w * chi  # the bridge's command (see follower._finish)
+        v, w, _, _ = saturate_chi(v, w, p, ARRAY)  # the bridge's command (follower._finish)
         if lift:
             v, w = _lift_deadband(v, w, p.deadband_v, p.deadband_w)
         done = s < tol
@@ -361,8 +361,10 @@ def _run_chunk(
             if idx.size == 0:
                 break
         px, py = x, y
+        # the robot turns at w / chi (with a chi_curve: at the chi of the rate it turns at)
+        w_plant = w / chi if curve is None else turn_rate(curve, w)
         for _ in range(n_sub):
-            x, y, th = step_fn(x, y, th, v, w / chi, x_icr, dt, ARRAY)
+            x, y, th = step_fn(x, y, th, v, w_plant, x_icr, dt, ARRAY)
         if progress is not None:
             reported += idx.size
             if reported >= 1 << 18:

@@ -8,7 +8,7 @@ import math
 from typing import Sequence
 
 from ssmr_control.core.laws import Law, icr_error
-from ssmr_control.core.saturation import lift_deadband, saturate
+from ssmr_control.core.saturation import lift_deadband, saturate_chi
 from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = [
@@ -38,13 +38,12 @@ ZERO = Command(0.0, 0.0, 1.0, 0.0)
 
 
 def _finish(v: float, w: float, law: Law, sigma: float) -> Command:
-    """Algorithm 2, the slip compensation ``chi``, the optional dead-band lift, and a last
-    finiteness check. ``w`` in the result is what the bridge is sent: ``chi`` times the law's
-    yaw rate (:class:`~ssmr_control.core.params.ControlParams`).
+    """Algorithm 2, the slip compensation ``chi`` (or ``chi_curve``), the optional dead-band
+    lift, and a last finiteness check. ``w`` in the result is what the bridge is sent: ``chi``
+    times the law's yaw rate (:func:`~ssmr_control.core.saturation.saturate_chi`).
     """
     p = law.params
-    v, w, zeta = saturate(v, w, p.c * p.chi, p.v_max)
-    w = w * p.chi
+    v, w, zeta, _ = saturate_chi(v, w, p)
     if p.deadband_v > 0.0 or p.deadband_w > 0.0:
         v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w)
     if not (math.isfinite(v) and math.isfinite(w)):

@@ -20,7 +20,10 @@ from typing import Any, Mapping
 
 from ssmr_control.core.transforms import Pose
 
-__all__ = ["Mission", "MissionError", "parse_mission", "MAX_COORD", "MAX_WAYPOINTS", "ORIGIN"]
+__all__ = [
+    "Mission", "MissionError", "parse_mission", "parse_pose", "parse_number", "MAX_COORD",
+    "MAX_WAYPOINTS", "ORIGIN",
+]
 
 #: The start of a mission that gives none: the odometry origin.
 ORIGIN = Pose(0.0, 0.0, 0.0)
@@ -66,7 +69,8 @@ class Mission:
         return d
 
 
-def _number(value: Any, where: str) -> float:
+def parse_number(value: Any, where: str) -> float:
+    """``value`` as a finite float; a :class:`MissionError` names ``where`` otherwise."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MissionError(f"{where}: expected a number, got {value!r}")
     f = float(value)
@@ -75,7 +79,10 @@ def _number(value: Any, where: str) -> float:
     return f
 
 
-def _pose(obj: Any, where: str) -> Pose:
+def parse_pose(obj: Any, where: str) -> Pose:
+    """A pose mapping ``{x, y, theta}`` [m, m, rad], checked as a way-point is (finite, within
+    :data:`MAX_COORD`, a plausible heading); a :class:`MissionError` names ``where`` otherwise.
+    """
     if not isinstance(obj, Mapping):
         raise MissionError(f"{where}: expected a mapping with x, y, theta, got {obj!r}")
     unknown = sorted(set(map(str, obj)) - set(_POSE_KEYS))
@@ -85,7 +92,7 @@ def _pose(obj: Any, where: str) -> Pose:
     for k in _POSE_KEYS:
         if k not in obj:
             raise MissionError(f"{where}: missing field '{k}'")
-        v = _number(obj[k], f"{where}: field '{k}'")
+        v = parse_number(obj[k], f"{where}: field '{k}'")
         if k != "theta" and abs(v) > MAX_COORD:
             raise MissionError(f"{where}: field '{k}' = {v} is beyond {MAX_COORD:g} m")
         if k == "theta" and abs(v) > 100.0:
@@ -105,12 +112,13 @@ def parse_mission(data: Any, source: str = "<memory>") -> Mission:
     name = data.get("name", Path(source).stem if source != "<memory>" else "mission")
     if not isinstance(name, str) or not name.strip():
         raise MissionError(f"{source}: field 'name' must be a non-empty string")
-    tol = _number(data.get("tolerance", 0.1), f"{source}: field 'tolerance'")
-    gtol = _number(data.get("goal_tolerance", 1e-3), f"{source}: field 'goal_tolerance'")
+    tol = parse_number(data.get("tolerance", 0.1), f"{source}: field 'tolerance'")
+    gtol = parse_number(data.get("goal_tolerance", 1e-3), f"{source}: field 'goal_tolerance'")
     for key, v in (("tolerance", tol), ("goal_tolerance", gtol)):
         if v <= 0.0:
             raise MissionError(f"{source}: field '{key}' must be > 0, got {v}")
-    start = _pose(data["start"], f"{source}: start") if data.get("start") is not None else None
+    start = (parse_pose(data["start"], f"{source}: start") if data.get("start") is not None
+             else None)
     wps = data.get("waypoints")
     if wps is None:
         raise MissionError(f"{source}: missing field 'waypoints'")
@@ -121,7 +129,7 @@ def parse_mission(data: Any, source: str = "<memory>") -> Mission:
     if len(wps) > MAX_WAYPOINTS:
         raise MissionError(f"{source}: field 'waypoints' has {len(wps)} entries; "
                            f"at most {MAX_WAYPOINTS} are allowed")
-    waypoints = tuple(_pose(w, f"{source}: waypoint {i}") for i, w in enumerate(wps))
+    waypoints = tuple(parse_pose(w, f"{source}: waypoint {i}") for i, w in enumerate(wps))
     desc = data.get("description", "")
     if not isinstance(desc, str):
         raise MissionError(f"{source}: field 'description' must be a string")

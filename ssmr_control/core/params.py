@@ -7,14 +7,56 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 import math
+from typing import Sequence
 
 from ssmr_control.core.model import HALF_TRACK
 
-__all__ = ["ControlParams", "ParamError"]
+__all__ = ["ControlParams", "ParamError", "check_chi_curve", "NODE_X_ICR"]
+
+#: The controller node's default x_ICR [m]: the offset of the ICR from the point the pose
+#: reports. turtlebot3_node's odometry integrates the wheel travel along the IMU heading, so
+#: the point it reports moves like the ICR point, a unicycle (docs/method.md §1, §8): 0. The
+#: fake robot reports that point by default too (``odom_point``). :class:`ControlParams`'
+#: default is the paper's Table 1 value, 0.045, for a pose of the reference point (eq. 2).
+NODE_X_ICR = 0.0
 
 
 class ParamError(ValueError):
     """A parameter value is out of its allowed range."""
+
+
+def check_chi_curve(curve: Sequence[Sequence[float]]) -> tuple[tuple[float, float], ...]:
+    """``((yaw rate [rad/s], chi [-]), ...)`` validated: finite pairs, yaw rates >= 0 and
+    strictly increasing, each chi in [0.2, 10] (as ``chi``).
+
+    Raises:
+        ParamError: the first bad point, named by its index.
+    """
+    out: list[tuple[float, float]] = []
+    for k, point in enumerate(curve):
+        try:
+            w, chi = (float(x) for x in point)
+        except (TypeError, ValueError):
+            raise ParamError(f"chi_curve point {k} must be (yaw rate, chi), "
+                             f"got {point!r}") from None
+        if not (math.isfinite(w) and math.isfinite(chi)):
+            raise ParamError(f"chi_curve point {k} must be finite, got ({w}, {chi})")
+        if w < 0.0:
+            raise ParamError(f"chi_curve point {k}: yaw rate must be >= 0, got {w}")
+        if out and not w > out[-1][0]:
+            raise ParamError(f"chi_curve point {k}: yaw rates must increase, got {w} after "
+                             f"{out[-1][0]}")
+        if not 0.2 <= chi <= 10.0:
+            raise ParamError(f"chi_curve point {k}: chi must be in [0.2, 10], got {chi}")
+        if out:
+            # |w| chi(|w|), the command for the yaw rate |w|, must keep increasing: chi may
+            # not fall faster than 1/|w| (its slope at the segment's end)
+            (w0, chi0) = out[-1]
+            if not chi + w * (chi - chi0) / (w - w0) > 0.0:
+                raise ParamError(f"chi_curve point {k}: chi falls too fast from point {k - 1} "
+                                 "(the command |w| chi(|w|) must increase with |w|)")
+        out.append((w, chi))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -43,6 +85,11 @@ class ControlParams:
             ideal model). The controller sends ``chi * w`` for a yaw rate ``w`` and bounds the
             real wheel speeds with Algorithm 2's rhombus at ``chi * c``. Identify it with
             ``ssmr calibrate`` and ``ssmr identify``.
+        chi_curve: chi as a function of the yaw rate, ``((|w| [rad/s], chi [-]), ...)`` in
+            increasing yaw rate (``ssmr identify``'s ``chi_curve``); empty: the constant
+            ``chi``. Between its points chi is interpolated linearly, beyond them held at the
+            end values (:func:`~ssmr_control.core.saturation.chi_at`); it replaces ``chi``
+            where the controller scales its yaw rate and bounds the wheel speeds.
         mppi_temperature: softmin temperature of the ``mppi`` law, relative to the spread of
             its sample costs [-] (:mod:`ssmr_control.core.mppi`).
         mppi_noise_v: speed noise of the ``mppi`` law far from the goal [m/s].
@@ -64,9 +111,12 @@ class ControlParams:
     mppi_temperature: float = 0.03
     mppi_noise_v: float = 0.05
     mppi_noise_w: float = 0.35
+    chi_curve: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         for f in fields(self):
+            if f.name == "chi_curve":
+                continue
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ParamError(f"{f.name} must be a finite number, got {value!r}")
@@ -82,6 +132,12 @@ class ControlParams:
                 raise ParamError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.deadband_v + self.c * self.deadband_w >= self.v_max:
             raise ParamError("deadband_v + c * deadband_w must be below v_max")
+        object.__setattr__(self, "chi_curve", check_chi_curve(self.chi_curve))
+
+    @property
+    def chi_max(self) -> float:
+        """The largest chi the controller may apply: ``chi``, or the curve's largest [-]."""
+        return max(chi for _, chi in self.chi_curve) if self.chi_curve else self.chi
 
     @property
     def w_max(self) -> float:

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-from ssmr_control.core._ops import SCALAR, Ops, Real
+from typing import Any
 
-__all__ = ["saturate", "lift_deadband", "in_rhombus", "SHRINK", "DEADBAND_MARGIN"]
+import numpy as np
+
+from ssmr_control.core._ops import SCALAR, Ops, Real
+from ssmr_control.core.params import ControlParams
+
+__all__ = ["saturate", "saturate_chi", "chi_at", "turn_rate", "lift_deadband", "in_rhombus",
+           "SHRINK", "DEADBAND_MARGIN"]
 
 #: Algorithm 2 scales by ``zeta = v_max / v_req``. We scale by ``zeta * SHRINK`` so that
 #: floating-point rounding can never put the result a few ulps outside the rhombus.
@@ -12,7 +18,7 @@ SHRINK = 1.0 - 1e-12
 
 
 def saturate(
-    v: Real, w: Real, c: float, v_max: float, ops: Ops[Real] = SCALAR
+    v: Real, w: Real, c: Real | float, v_max: float, ops: Ops[Real] = SCALAR
 ) -> tuple[Real, Real, Real]:
     """Algorithm 2: scale ``(v, w)`` so that both track speeds of eq. 20 are within ``v_max``.
 
@@ -31,6 +37,70 @@ def saturate(
     over = v_req > v_max
     zeta = ops.where(over, v_max / ops.where(over, v_req, 1.0) * SHRINK, 1.0)
     return v * zeta, w * zeta, zeta
+
+
+def chi_at(p: ControlParams, w: Real) -> Real:
+    """The effective-track multiplier for the yaw rate ``w`` [rad/s]: ``p.chi``, or with a
+    ``p.chi_curve`` the curve at ``|w|``, linear between its points and held beyond its ends
+    (``numpy.interp``, for a float as for an array).
+    """
+    if not p.chi_curve:
+        return p.chi  # type: ignore[return-value]  # a float broadcasts against an array
+    xs, ys = zip(*p.chi_curve)
+    out: Any = np.interp(np.abs(w), xs, ys)
+    return out if isinstance(w, np.ndarray) else float(out)
+
+
+def saturate_chi(
+    v: Real, w: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real, Real, Real]:
+    """Algorithm 2 on the robot's real wheel speeds and the slip compensation chi.
+
+    The bridge turns a command ``(v, w_cmd)`` into wheel speeds with the geometric track, and
+    the robot turns at ``w_cmd / chi``; so the law's ``(v, w)`` is saturated into the rhombus
+    ``|v| + chi c |w| <= v_max`` and sent as ``w_cmd = chi w``. With a ``chi_curve``, chi is
+    the curve's at the yaw rate the robot will turn at: at the law's ``w`` first, then at the
+    saturated one (once more from the law's command, so the rhombus holds for the chi sent).
+
+    Returns ``(v, w_cmd, zeta, chi)``: the saturated speed [m/s], the yaw rate to send
+    [rad/s], the Algorithm 2 factor and the chi applied.
+    """
+    if not p.chi_curve:
+        v1, w1, zeta = saturate(v, w, p.c * p.chi, p.v_max, ops)
+        return v1, w1 * p.chi, zeta, p.chi  # type: ignore[return-value]
+    chi = chi_at(p, w)
+    _, w1, _ = saturate(v, w, p.c * chi, p.v_max, ops)
+    chi = chi_at(p, w1)
+    v1, w1, zeta = saturate(v, w, p.c * chi, p.v_max, ops)
+    return v1, w1 * chi, zeta, chi
+
+
+def turn_rate(p: ControlParams, w_cmd: Real) -> Real:
+    """The yaw rate [rad/s] of a robot whose chi is the controller's, for the command
+    ``w_cmd`` [rad/s]: ``w_cmd / chi``; with a curve the ``w`` with ``w chi(|w|) = w_cmd``,
+    solved on the curve's segment (chi linear in ``|w|`` there: a quadratic). The simulators'
+    plant.
+    """
+    if not p.chi_curve:
+        return w_cmd / p.chi
+    xs = np.array([x for x, _ in p.chi_curve])
+    ys = np.array([y for _, y in p.chi_curve])
+    target = np.abs(np.asarray(w_cmd, float))
+    g = xs * ys                                   # |w| chi(|w|) at the points: increasing
+    k = np.clip(np.searchsorted(g, target) - 1, 0, max(0, xs.size - 2))
+    if xs.size == 1:
+        s = target / ys[0]
+    else:
+        slope = (ys[k + 1] - ys[k]) / (xs[k + 1] - xs[k])
+        a = ys[k] - slope * xs[k]
+        disc = np.sqrt(np.maximum(a * a + 4.0 * slope * target, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            quad = np.where(slope != 0.0, (disc - a) / np.where(slope != 0.0, 2.0 * slope, 1.0),
+                            target / a)
+        s = np.where(target <= g[0], target / ys[0],
+                     np.where(target >= g[-1], target / ys[-1], quad))
+    out: Any = np.copysign(s, w_cmd)
+    return out if isinstance(w_cmd, np.ndarray) else float(out)
 
 
 def in_rhombus(v: float, w: float, c: float, v_max: float) -> bool:

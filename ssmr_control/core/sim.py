@@ -16,6 +16,7 @@ from ssmr_control.core.follower import FollowerStatus, FollowerStep, WaypointFol
 from ssmr_control.core.laws import Law
 from ssmr_control.core.metrics import Gamma, gamma, max_wheel_speed, path_length, tau
 from ssmr_control.core.model import HALF_TRACK, INTEGRATORS
+from ssmr_control.core.saturation import turn_rate
 from ssmr_control.core.transforms import Pose
 
 __all__ = [
@@ -121,7 +122,8 @@ def simulate(
         integrator: ``rk4`` or ``euler``.
         x_icr_plant: the plant's x_ICR [m], to study mismatch; default the law's.
         chi_plant: the plant's effective-track multiplier (it turns at ``w / chi_plant``
-            for a command ``w``) [-]; default the law's ``chi``.
+            for a command ``w``) [-]; default the law's ``chi`` (or its ``chi_curve``:
+            :func:`~ssmr_control.core.saturation.turn_rate`).
         follower: builds Algorithm 1 from ``(waypoints, law, tolerance, goal_tolerance)``;
             a different error, stopping rule or command is a different follower.
         plant: the plant step, instead of ``integrator`` on eq. 2 (it may keep its own state).
@@ -130,6 +132,7 @@ def simulate(
     n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
     x_icr = law.params.x_icr if x_icr_plant is None else x_icr_plant
     chi = law.params.chi if chi_plant is None else chi_plant
+    curve = chi_plant is None and bool(law.params.chi_curve)
     alg1 = follower(waypoints, law, tolerance, goal_tolerance)
     n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
     rows = np.empty((n_max, 8))
@@ -143,8 +146,10 @@ def simulate(
         k += 1
         if out.status is FollowerStatus.SUCCEEDED or k >= n_max:
             break
+        # the robot turns at w / chi (a controller's chi_curve: at the chi of the rate it turns at)
+        w_plant = turn_rate(law.params, c.w) if curve else c.w / chi
         for _ in range(n_sub):
-            x, y, th = step_fn(x, y, th, c.v, c.w / chi, x_icr, dt)
+            x, y, th = step_fn(x, y, th, c.v, w_plant, x_icr, dt)
     done = out.status is FollowerStatus.SUCCEEDED
     return Trajectory.from_rows(
         rows[:k], alg1.waypoints, completed=done,

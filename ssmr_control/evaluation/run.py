@@ -22,13 +22,16 @@ measured alike:
   (the paper's tau_exp - tau_sim);
 - commands: the largest wheel speed ``max |v +- c w|`` (eq. 20) [m/s], the fraction of
   command samples on the rhombus edge ``|v| + c|w| = v_max`` (Algorithm 2; commands come at
-  a fixed rate, so this is the fraction of time), and the command rate [Hz].
+  a fixed rate, so this is the fraction of time), and the command rate [Hz];
+- against a field (:class:`~ssmr_control.coverage.sweep.SweepSpec`): ``coverage``,
+  ``overlap``, ``missed_area_m2`` and ``keep_out_path_m`` of the path in the window, a sensor
+  of the swath's width centred on the robot (:mod:`ssmr_control.coverage.sweep` defines them).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -45,6 +48,10 @@ from ssmr_control.core.metrics import (
 )
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.transforms import Pose
+from ssmr_control.coverage import SWEEP_KEYS
+
+if TYPE_CHECKING:  # types only: shapely is imported when a sweep is measured
+    from ssmr_control.coverage.sweep import Sweep, SweepSpec
 
 __all__ = [
     "EvaluationError",
@@ -52,6 +59,7 @@ __all__ = [
     "Evaluation",
     "JSON_KEYS",
     "REFERENCE_KEYS",
+    "COVERAGE_KEYS",
     "MISSION_KEYS",
     "finite_or_none",
     "active_indices",
@@ -68,6 +76,8 @@ JSON_KEYS = (
     "gamma_pose", "gamma_pos_max", "max_wheel_speed", "saturated_fraction", "cmd_rate",
 )
 REFERENCE_KEYS = ("drift_max", "delay")
+#: Added to the ``--json`` object with a field to sweep (``ssmr eval --coverage``).
+COVERAGE_KEYS = SWEEP_KEYS
 #: ``ssmr sim mission --json`` and ``ssmr bringup --json`` keys, in order (one run of Table 5).
 MISSION_KEYS = ("law", "mission", "reached", "total", "completed", "gamma_pos", "gamma_pose",
                 "gamma_pos_max", "t_end", "path_length", "max_wheel_speed")
@@ -267,16 +277,24 @@ class Evaluation:
     delay: float | None = None
     path_length: float | None = None
     completed: bool | None = None
+    coverage: float | None = None
+    overlap: float | None = None
+    missed_area_m2: float | None = None
+    keep_out_path_m: float | None = None
+    sweep: Sweep | None = field(default=None, repr=False, compare=False)
     run: RunData | None = field(default=None, repr=False, compare=False)
     sigma: np.ndarray | None = field(default=None, repr=False, compare=False)
     index: np.ndarray | None = field(default=None, repr=False, compare=False)
     reference: "Evaluation | None" = field(default=None, repr=False, compare=False)
 
     def as_dict(self, with_reference: bool | None = None) -> dict[str, Any]:
-        """The ``--json`` object: :data:`JSON_KEYS` (+ :data:`REFERENCE_KEYS` with a reference)."""
+        """The ``--json`` object: :data:`JSON_KEYS` (+ :data:`REFERENCE_KEYS` with a reference,
+        + :data:`COVERAGE_KEYS` with a field).
+        """
         if with_reference is None:
             with_reference = self.reference is not None
-        keys = JSON_KEYS + (REFERENCE_KEYS if with_reference else ())
+        keys = (JSON_KEYS + (REFERENCE_KEYS if with_reference else ())
+                + (COVERAGE_KEYS if self.sweep is not None else ()))
         out: dict[str, Any] = {}
         for k in keys:
             v = getattr(self, k)
@@ -309,11 +327,15 @@ def evaluate(
     params: ControlParams = ControlParams(),
     reference: RunData | None = None,
     settle: float = SETTLE,
+    sweep: SweepSpec | None = None,
 ) -> Evaluation:
-    """Evaluate ``run`` (its window) against a mission and, optionally, a reference run.
+    """Evaluate ``run`` (its window) against a mission and, optionally, a reference run and a
+    field to sweep.
 
     Without ``waypoints`` the mission metrics are None; the command statistics and, with a
-    reference, Drift_max are still computed. ``settle``: see :meth:`RunData.window`.
+    reference, Drift_max are still computed. ``settle``: see :meth:`RunData.window`. With
+    ``sweep`` the path in the window is measured against its field (coverage, overlap,
+    missed area, path in keep-outs).
     """
     w = run.window(settle)
     t, x, y, th = w.t, w.x, w.y, w.theta
@@ -343,6 +365,11 @@ def evaluate(
         )
         span = float(w.t_cmd[-1] - w.t_cmd[0])
         fields_["cmd_rate"] = (len(w.t_cmd) - 1) / span if span > 0 else None
+    if sweep is not None:
+        from ssmr_control.coverage.sweep import sweep_metrics
+
+        sw = sweep_metrics(x, y, th, sweep.field, sweep.swath, resolution=sweep.resolution)
+        fields_.update(sw.as_dict(), sweep=sw)
     ev = Evaluation(**fields_)
     if reference is None:
         return ev

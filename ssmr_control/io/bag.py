@@ -381,6 +381,13 @@ class Bag:
             if "order" in msg.lower():
                 raise BagError(f"{self.path}: timestamps out of order: {msg}") from None
             raise BagError(f"{self.path}: cannot read messages: {msg}{_hint(msg)}") from None
+        for n in names:
+            # A damaged record (a length or an opcode) can end a chunk early without an error:
+            # the messages after it would be lost silently. The bag's own count tells.
+            listed = sum(int(c.msgcount) for c in self._conns[n])
+            if len(stamps[n]) < listed:
+                raise BagError(f"{self.path}: cannot read messages: topic {n}: the bag lists "
+                               f"{listed}, {len(stamps[n])} could be read (a damaged record)")
         return {n: (np.asarray(stamps[n], dtype=np.int64), datas[n]) for n in names}
 
     def connection(self, topic: str) -> Any:

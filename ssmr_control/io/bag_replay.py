@@ -31,9 +31,14 @@ from typing import Any, Sequence
 import numpy as np
 
 from ssmr_control.core.follower import WaypointFollower
+from ssmr_control.core.heading import (
+    DEFAULT_IMU_YAW_TIME_CONSTANT,
+    DEFAULT_IMU_YAW_TOLERANCE,
+    aligned_headings,
+)
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
-from ssmr_control.core.transforms import Pose
+from ssmr_control.core.transforms import Pose, wrap_angle
 from ssmr_control.io.bag_run import LoadedRun
 
 __all__ = ["DEFAULT_TOLERANCE", "ReplayResult", "replay_offline"]
@@ -169,23 +174,38 @@ def replay_offline(
     odom_timeout: float = 0.5,
     max_diff: float = DEFAULT_TOLERANCE,
     mission_name: str = "",
+    imu_yaw_tolerance: float = DEFAULT_IMU_YAW_TOLERANCE,
+    imu_yaw_time_constant: float = DEFAULT_IMU_YAW_TIME_CONSTANT,
 ) -> ReplayResult:
     """Recompute every command of the run window and compare (see the module docstring).
 
     Times are the recorder's receive times (``loaded`` must come from
-    :func:`~.bag_run.load_run` with ``time_source="receive"``).
+    :func:`~.bag_run.load_run` with ``time_source="receive"``). With ``use_imu_yaw`` the IMU
+    heading is aligned to the odometry's as the controller aligns it
+    (:func:`~ssmr_control.core.heading.aligned_headings`, with the recorded
+    ``imu_yaw_tolerance`` and ``imu_yaw_time_constant``).
     """
     run = loaded.run
     odom = loaded.odom
     t0_ns = run.t_origin_ns
     t_od = (odom.t_ns - t0_ns) * 1e-9
     ox, oy, oyaw = odom.x, odom.y, odom.yaw
-    if use_imu_yaw and loaded.imu is not None and len(loaded.imu):
-        t_imu = (loaded.imu.t_ns - t0_ns) * 1e-9
-        yaw_imu = loaded.imu.yaw
+    imu = loaded.imu
+    if use_imu_yaw and imu is not None and len(imu):
+        t_imu = (imu.t_ns - t0_ns) * 1e-9
+        yaw_imu = imu.yaw
     else:
         t_imu = np.zeros(0)
         yaw_imu = np.zeros(0)
+    # The controller's IMU-to-odometry offset after each odometry sample (NaN before the first):
+    # paired by header stamps, with the IMU's yaw rate, as the controller pairs them.
+    stamps = (imu is not None and t_imu.size > 0 and odom.has_stamps and imu.has_stamps)
+    offsets = aligned_headings(
+        t_od, oyaw, t_imu, yaw_imu, tolerance=imu_yaw_tolerance,
+        time_constant=imu_yaw_time_constant,
+        stamp_odom=(odom.stamp_ns - t0_ns) * 1e-9 if stamps else None,
+        stamp_imu=(imu.stamp_ns - t0_ns) * 1e-9 if stamps and imu is not None else None,
+        rate_imu=imu.wz if imu is not None and t_imu.size else None)
     t_start = run.t_start if run.t_start is not None else float(t_od[0])
     keep = run.t_cmd >= t_start - 1e-9
     t_cmd, v_rec, w_rec = run.t_cmd[keep], run.v_cmd[keep], run.w_cmd[keep]
@@ -221,7 +241,8 @@ def replay_offline(
             if not 0 <= i < n_od or not (math.isfinite(ox[i]) and math.isfinite(oy[i])):
                 continue
             for yaw in imu_candidates(max(tc, float(t_od[i]))):
-                th = float(oyaw[i]) if yaw is None else yaw
+                aligned = yaw is not None and math.isfinite(offsets[i])
+                th = wrap_angle(yaw + float(offsets[i])) if aligned else float(oyaw[i])
                 trial = copy.copy(follower)
                 out = trial.step(Pose(float(ox[i]), float(oy[i]), th))
                 err = max(abs(out.command.v - v_rec[k]), abs(out.command.w - w_rec[k]))

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ssmr_control.core.heading import aligned_headings
 from ssmr_control.core.params import ControlParams, ParamError
 from ssmr_control.evaluation.run import RunData, hold
 from ssmr_control.io.bag import (
@@ -135,12 +136,14 @@ def params_from_status(status: dict[str, Any] | None) -> dict[str, Any]:
 
     Reads ``status["params"]`` (a mapping) and falls back to top-level keys; only the names
     of :class:`~ssmr_control.core.params.ControlParams` fields plus ``law``, ``tolerance``,
-    ``goal_tolerance``, ``use_imu_yaw`` and ``control_rate`` are kept.
+    ``goal_tolerance``, ``use_imu_yaw``, ``control_rate`` and the IMU alignment's
+    ``imu_yaw_tolerance`` and ``imu_yaw_time_constant`` are kept.
     """
     if not isinstance(status, dict):
         return {}
-    names = {f.name for f in fields(ControlParams)} | {"law", "tolerance", "goal_tolerance",
-                                                       "use_imu_yaw", "control_rate"}
+    names = {f.name for f in fields(ControlParams)} | {
+        "law", "tolerance", "goal_tolerance", "use_imu_yaw", "control_rate",
+        "imu_yaw_tolerance", "imu_yaw_time_constant"}
     src: dict[str, Any] = {}
     src.update({k: v for k, v in status.items() if k in names})
     inner = status.get("params")
@@ -152,11 +155,14 @@ def params_from_status(status: dict[str, Any] | None) -> dict[str, Any]:
 def control_params(overrides: dict[str, Any], source: str = "") -> ControlParams:
     """:class:`ControlParams` from Table 1 defaults updated with ``overrides`` (numbers only)."""
     names = {f.name for f in fields(ControlParams)}
-    kw = {
+    kw: dict[str, Any] = {
         k: float(v)
         for k, v in overrides.items()
         if k in names and isinstance(v, (int, float)) and not isinstance(v, bool)
     }
+    curve = overrides.get("chi_curve")
+    if isinstance(curve, (list, tuple)) and curve:   # the status JSON's [[w, chi], ...]
+        kw["chi_curve"] = tuple(tuple(point) for point in curve)
     try:
         return ControlParams(**kw)
     except ParamError as exc:
@@ -246,7 +252,10 @@ def load_run(
             check_monotonic(imu_ns, f"{p}: {roles['imu']} header stamps")
         yaw_imu = imu.yaw
         ok = np.isfinite(yaw_imu)
-        theta = hold(t, rel(imu_ns)[ok], yaw_imu[ok], before=math.nan)
+        held = hold(t, rel(imu_ns)[ok], yaw_imu[ok], before=math.nan)
+        # aligned to the odometry heading, as the controller aligns it (core.heading)
+        offsets = aligned_headings(t, odom.yaw, rel(imu_ns)[ok], yaw_imu[ok], rate_imu=imu.wz[ok])
+        theta = np.arctan2(np.sin(held + offsets), np.cos(held + offsets))
         theta = np.where(np.isfinite(theta), theta, odom.yaw)
     finite = np.isfinite(odom.x) & np.isfinite(odom.y) & np.isfinite(theta)
     dropped = int(np.size(finite) - np.count_nonzero(finite))

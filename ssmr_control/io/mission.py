@@ -16,6 +16,7 @@ rejected with a :class:`MissionError` naming the file, the way-point index and t
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -30,7 +31,8 @@ from ssmr_control.core.mission import (
 
 __all__ = [
     "Mission", "MissionError", "load_mission", "parse_mission", "mission_from_text",
-    "dump_mission", "MAX_COORD", "MAX_WAYPOINTS", "ORIGIN", "SAFE_LOADER",
+    "dump_mission", "MAX_COORD", "MAX_WAYPOINTS", "ORIGIN", "SAFE_LOADER", "yaml_data",
+    "read_text",
 ]
 
 
@@ -39,23 +41,31 @@ __all__ = [
 SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+def yaml_data(text: str, source: str, error: type[Exception]) -> Any:
+    """YAML text as plain data (the safe loader); bad YAML raises ``error`` naming ``source``."""
+    try:
+        return yaml.load(text, Loader=SAFE_LOADER)  # noqa: S506  (a safe loader)
+    except yaml.YAMLError as exc:
+        raise error(f"{source}: not valid YAML: {exc}") from None
+
+
+def read_text(path: str | Path, error: type[Exception]) -> str:
+    """A UTF-8 file's text; an unreadable file raises ``error`` naming it."""
+    p = Path(path)
+    try:
+        return p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{p}: cannot read: {exc}") from None
+
+
 def mission_from_text(text: str, source: str = "<memory>") -> Mission:
     """Parse and validate mission YAML text (the safe loader: plain data only)."""
-    try:
-        data = yaml.load(text, Loader=SAFE_LOADER)  # noqa: S506  (a safe loader)
-    except yaml.YAMLError as exc:
-        raise MissionError(f"{source}: not valid YAML: {exc}") from None
-    return parse_mission(data, source)
+    return parse_mission(yaml_data(text, source, MissionError), source)
 
 
 def load_mission(path: str | Path) -> Mission:
     """Load and validate a mission file."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MissionError(f"{p}: cannot read: {exc}") from None
-    return mission_from_text(text, str(p))
+    return mission_from_text(read_text(path, MissionError), str(Path(path)))
 
 
 def dump_mission(mission: Mission) -> str:

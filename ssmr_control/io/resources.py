@@ -1,4 +1,4 @@
-"""One lookup for the package's installed resources: ``config/`` and its missions.
+"""One lookup for the package's installed resources: ``config/``, its missions and fields.
 
 The same code finds them in every way the package is used:
 
@@ -18,7 +18,8 @@ from importlib import resources
 from pathlib import Path
 import sys
 
-__all__ = ["ResourceError", "share_dir", "config_dir", "missions_dir", "package_file"]
+__all__ = ["ResourceError", "share_dir", "config_dir", "missions_dir", "fields_dir",
+           "package_file"]
 
 PACKAGE = "ssmr_control"
 
@@ -59,6 +60,11 @@ def config_dir() -> Path:
 def missions_dir() -> Path:
     """``config/missions``: the paper's missions and the Table 2 cases."""
     return config_dir() / "missions"
+
+
+def fields_dir() -> Path:
+    """``config/fields``: fields to sweep (``ssmr mission coverage``)."""
+    return config_dir() / "fields"
 
 
 def package_file(*parts: str) -> Path:

@@ -27,6 +27,7 @@ import tempfile
 import time
 from typing import Any, Callable, Sequence
 
+from ssmr_control.control.config import law_defaults
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import Mission
 from ssmr_control.orchestration.discovery import likely_causes
@@ -136,11 +137,13 @@ def ros_remaps(namespace: str, lockstep: bool) -> list[str]:
 def _commands(opts: BringupOptions, start: Pose | None) -> dict[str, list[str]]:
     """The children's command lines, controller first (it is stopped first)."""
     stamped = f"use_stamped_cmd_vel:={'true' if opts.stamped else 'false'}"
-    robot = [stamped]
+    law_ctl, law_robot = law_defaults(opts.law)     # before the user's: those win
+    robot = [stamped, *(f"{k}:={v}" for k, v in law_robot.items())]
     if start is not None:
         robot.insert(0, "initial_pose:=[{!r},{!r},{!r}]".format(*map(float, start)))
     # A simulated run always starts fresh: no resume from a progress file of an earlier run.
-    controller = [f"law:={opts.law}", "autostart:=false", "resume:=false", stamped]
+    controller = [f"law:={opts.law}", "autostart:=false", "resume:=false", stamped,
+                  *(f"{k}:={v!r}" for k, v in law_ctl.items())]
     if opts.mission_file is not None:
         controller.insert(0, f"mission_file:={Path(opts.mission_file).resolve()}")
     if opts.lockstep:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ssmr_control.control.closedloop import node_configs, run_configs
+from ssmr_control.control.config import law_defaults
 from ssmr_control.core.transforms import Pose
 from ssmr_control.evaluation.report import RunRecord, run_series
 from ssmr_control.io.mission import Mission
@@ -17,14 +18,17 @@ def plot_run(path: str | Path, rec: RunRecord, mission: Mission, *, law: str, st
     """XY, X/Y/theta, Sigma and commands of the DDS run, with the simulation dashed.
 
     The reference is the nodes' own loop without DDS (:mod:`ssmr_control.control.closedloop`)
-    with the same law, start and way-points and the nodes' default parameters: what the run
-    would be without transport.
+    with the same law, start and way-points and the nodes' default parameters (and those the
+    law needs, :func:`~ssmr_control.control.config.law_defaults`, as ``ssmr bringup`` passes
+    them): what the run would be without transport.
     """
     from ssmr_control.plotting import figure_run
 
     s = run_series(rec, mission.waypoints)
-    ctl, robot = node_configs({"law": law, "control_rate": 1.0 / control_dt},
-                              {"initial_pose": list(start), "lockstep_dt": control_dt})
+    law_ctl, law_robot = law_defaults(law)
+    ctl, robot = node_configs({"law": law, "control_rate": 1.0 / control_dt, **law_ctl},
+                              {"initial_pose": list(start), "lockstep_dt": control_dt,
+                               **law_robot})
     params = ctl.control
     t_max = max(60.0, float(s.t[-1]) + 5.0) if s.t.size else 60.0
     ref = run_configs(ctl, robot, mission, t_max=t_max).true

@@ -53,6 +53,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ssmr_control.control.config import law_defaults
 from ssmr_control.core.params import ControlParams
 from ssmr_control.evaluation.report import TERMINAL, RunRecord, run_metrics
 from ssmr_control.io.fleet import Fleet
@@ -256,11 +257,13 @@ def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
         mfile = missions / f"{ns.strip('/').replace('/', '__')}.yaml"
         mfile.write_text(dump_mission(r.mission), encoding="utf-8")
         clock = ["-r", f"/clock:={ns}/clock"] if opts.lockstep else []
+        law_ctl, law_robot = law_defaults(opts.law)     # before the user's: those win
         c = [
             *_param("mission_file", str(mfile.resolve())),
             *_param("law", opts.law),
             *_param("autostart", False),
             *_param("resume", False),
+            *(a for k2, v in law_ctl.items() for a in _param(k2, v)),
             *clock,
         ]
         if opts.lockstep:
@@ -268,6 +271,7 @@ def host_commands(opts: FleetOptions, log_dir: Path) -> dict[str, list[str]]:
         f = [
             *_param("initial_pose", [float(r.start.x), float(r.start.y), float(r.start.theta)]),
             *_param("integration_dt", INTEGRATION_DT),
+            *(a for k2, v in law_robot.items() for a in _param(k2, v)),
             *clock,
         ]
         if opts.lockstep:

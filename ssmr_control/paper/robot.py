@@ -7,7 +7,9 @@ deterministic and faster than DDS in lock-step, which runs the same code (tested
 
 - **calibrated**: ``chi`` from ``ssmr identify`` and ``x_icr = 0`` (the odometry point moves
   like a unicycle, ``docs/method.md`` §8);
-- **uncalibrated**: the controller's defaults (``chi = 1``, ``x_icr = 0.045``, the paper's).
+- **uncalibrated**: ``chi = 1`` and the paper's ``x_icr = 0.045``.
+
+The node's progress check is off here: each run shows how far the law gets in ``t_max``.
 
 Per run: completion, ``t_end``, the final Σ in the odometry frame (what the controller
 sees, the mission's tolerance applies to it), the drift of odometry from the ground truth
@@ -66,7 +68,8 @@ def hunting(x: np.ndarray, y: np.ndarray, w: np.ndarray, goal: tuple[float, floa
 def run_on_mujoco(mission: Mission, *, chi: float, x_icr: float, setting: str,
                   t_max: float = 400.0, robot: dict[str, Any] | None = None) -> RobotRun:
     """Run ``mission`` with the robust law on the MuJoCo plant through the bridge's truncation."""
-    ctl, rcfg = node_configs({"law": "robust", "chi": chi, "x_icr": x_icr},
+    ctl, rcfg = node_configs({"law": "robust", "chi": chi, "x_icr": x_icr,
+                              "progress_timeout": 0.0},
                              {"plant": "mujoco", "quantize": True,
                               "initial_pose": list(mission.start_pose()), **(robot or {})})
     res: LoopResult = run_configs(ctl, rcfg, mission, t_max=t_max)

@@ -12,11 +12,12 @@ and after a reset).
 Run it as ``ros2 run ssmr_control fake_robot`` or ``ssmr node fake_robot --ros-args ...``.
 
 **Physics** (``plant:=mujoco``): the TurtleBot3-SSMR in MuJoCo
-(:class:`~ssmr_control.sim.mujoco_plant.MujocoPlant`, parameters ``mujoco.*``): slip emerges
-from contact. It then publishes what ``turtlebot3_node`` publishes: ``odom`` (wheel travel
-along the IMU heading, ``v_y = 0``), ``imu`` and ``joint_states`` with ``wheel_left_joint``
-and ``wheel_right_joint``; ``ground_truth/pose`` is then the true pose of ``base_footprint``.
-``mujoco`` is imported only then.
+(:class:`~ssmr_control.sim.mujoco_plant.MujocoPlant`, parameters ``mujoco.*``, friction patches
+from ``mujoco.friction_file``): slip emerges from contact, XL430 servos drive the wheels. It
+then publishes what ``turtlebot3_node`` publishes: ``odom`` (the encoders' wheel travel along
+the IMU heading, ``v_y = 0``), ``imu`` and ``joint_states`` with ``wheel_left_joint`` and
+``wheel_right_joint`` (encoder ticks, velocities in the servos' units); ``ground_truth/pose``
+is then the true pose of ``base_footprint``. ``mujoco`` is imported only then.
 
 **Lock-step** (``lockstep:=true``): the fake robot owns simulated time. It publishes its
 state stamped ``t`` and then ``/clock = t``, waits until the controller (running with
@@ -87,11 +88,15 @@ class FakeRobotNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("fake_robot", **kwargs)
-        declare_all(self, FAKE_ROBOT_PARAMS)
-        self._cfg = cfg = fake_robot_config(values_of(self, FAKE_ROBOT_PARAMS))
-        if cfg.lockstep and self.get_parameter("use_sim_time").value:
-            raise ConfigError("lockstep: the fake robot publishes /clock itself; do not set "
-                              "use_sim_time")
+        try:
+            declare_all(self, FAKE_ROBOT_PARAMS)
+            self._cfg = cfg = fake_robot_config(values_of(self, FAKE_ROBOT_PARAMS))
+            if cfg.lockstep and self.get_parameter("use_sim_time").value:
+                raise ConfigError("lockstep: the fake robot publishes /clock itself; do not set "
+                                  "use_sim_time")
+        except ConfigError:      # bad start-up values: one line, exit status 2 (ros/spin.py)
+            self.destroy_node()
+            raise
         self._t_ns = LOCKSTEP_T0_NS
         self._step_ns = int(round(cfg.lockstep_dt * 1e9))
         self._awaiting = time.monotonic()
@@ -126,7 +131,8 @@ class FakeRobotNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(
-            (f"x_icr={self.plant.x_icr:g} m" if cfg.plant == "kinematic" else
+            (f"odometry of the {cfg.odom_point.upper()} point (x_icr={cfg.x_icr:g} m, plant "
+             f"x_icr={self.plant.x_icr:g} m)" if cfg.plant == "kinematic" else
              f"plant=mujoco ({cfg.mujoco})")
             + f", cmd_vel={cmd_type.__name__}, faults: {describe(cfg.faults)}, "
             f"start=({cfg.initial_pose.x:g}, {cfg.initial_pose.y:g}, {cfg.initial_pose.theta:g})"

@@ -220,8 +220,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             flush=True,
         )
 
-    def send_zeros(nodes: Sequence[Any]) -> None:
+    def send_zeros(nodes: Sequence[Any], end: str) -> None:
         acked = _send_zeros(nodes, ZERO_BUDGET) if rclpy.ok() else 0
+        for n in nodes:
+            if end and hasattr(n, "record_clean_end"):
+                n.record_clean_end(end)
         if a.kind == "controller" and nodes:
             print(
                 f"fleet_host: final zero acknowledged by {acked}/{len(nodes)} robot(s)", flush=True

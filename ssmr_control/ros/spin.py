@@ -50,24 +50,33 @@ def spin_nodes(
     name: str, make_nodes: Callable[[], Sequence[Node]], args: Sequence[str] | None,
     executor_for: Callable[[Sequence[Node]], Any],
     started: Callable[[Sequence[Node], Any], None] | None = None,
-    before_destroy: Callable[[Sequence[Node]], None] | None = None,
+    before_destroy: Callable[[Sequence[Node], str], None] | None = None,
 ) -> int:
     """Run nodes on one executor until SIGINT/SIGTERM; exit status 2 on invalid parameters.
 
     ``make_nodes`` builds the nodes, ``executor_for`` makes their executor (given the nodes),
     ``started`` is called once they are all on it. Signals only set a flag, so the spin loop
-    ends first; ``before_destroy`` (the controllers' last zero command) is then called, also
-    when rclpy is already down (it checks ``rclpy.ok()``), and before the nodes are removed and
-    destroyed; only after that is rclpy shut down.
+    ends first; ``before_destroy(nodes, end)`` (the controllers' last zero command) is then
+    called, also when rclpy is already down (it checks ``rclpy.ok()``), and before the nodes
+    are removed and destroyed; only after that is rclpy shut down. ``end`` says how the loop
+    ended: ``"SIGINT"``, ``"SIGTERM"`` or ``"shutdown"`` (rclpy shut down from elsewhere) for a
+    clean end, ``""`` when an exception ends it (a crash: the controller then resumes).
     """
     rclpy.init(args=list(args) if args is not None else None,
                signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
+    signalled: list[str] = []
+
+    def on_signal(signum: int, frame: Any) -> None:
+        signalled.append(signal.Signals(signum).name)
+        stop.set()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop.set())
+        signal.signal(sig, on_signal)
     nodes: list[Node] = []
     executor: Any = None
     rc = 0
+    end = ""
     try:
         nodes = list(make_nodes())
         executor = executor_for(nodes)
@@ -77,14 +86,17 @@ def spin_nodes(
             started(nodes, executor)
         while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        end = signalled[0] if signalled else "shutdown"
+    except KeyboardInterrupt:
+        end = "SIGINT"
+    except ExternalShutdownException:
+        end = "shutdown"
     except ConfigError as exc:
         print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
         rc = 2
     finally:
         if before_destroy is not None:
-            before_destroy(nodes)
+            before_destroy(nodes, end)
         for node in nodes:
             if executor is not None:
                 executor.remove_node(node)
@@ -95,17 +107,17 @@ def spin_nodes(
 
 def spin_node(
     name: str, make_node: Callable[[], Node], args: Sequence[str] | None,
-    before_destroy: Callable[[Node], None] | None = None,
+    before_destroy: Callable[[Node, str], None] | None = None,
     executor_for: Callable[[Sequence[Node]], Any] | None = None,
 ) -> int:
     """Run one node until SIGINT/SIGTERM (:func:`spin_nodes`); exit status 2 on invalid
     parameters. The executor is ``executor_for([node])``, by default :func:`make_executor`
-    for the node's ``use_sim_time``; ``before_destroy`` runs only while rclpy is up.
+    for the node's ``use_sim_time``; ``before_destroy(node, end)`` runs only while rclpy is up.
     """
 
-    def last(nodes: Sequence[Node]) -> None:
+    def last(nodes: Sequence[Node], end: str) -> None:
         if before_destroy is not None and nodes and rclpy.ok():
-            before_destroy(nodes[0])
+            before_destroy(nodes[0], end)
 
     return spin_nodes(
         name, lambda: [make_node()], args,
