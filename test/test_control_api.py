@@ -389,14 +389,25 @@ def test_in_simulated_time_what_came_before_the_first_clock_is_retimed_once():
     assert core.step(0.6) == Output(0.0, 0.0, 0.6) and core.runner.stale
 
 
-def test_in_simulated_time_a_sample_stamped_at_the_clock_waits_for_the_timer():
+def test_in_simulated_time_a_sample_stamped_at_the_clock_is_answered_unless_the_tick_was():
+    """The tick's /clock came before its state: the state is answered at once, stamped at the
+    tick (ROS resets a sim-time timer when the first /clock arrives, so no timer would answer
+    tick 0 and lock-step would wait for ever); if the tick's timer answered first, the late
+    state waits for the next tick."""
     core, _, _ = _core(sim_time=True)
     core.check_clock(10.0)
-    assert core.on_odom(10.0, 10.0, HERE) is None             # the tick's own state: the timer
-    out = core.on_timer(10.0)
-    assert out is not None and out.stamp == 10.0
+    out = core.on_odom(10.0, 10.0, HERE)                      # no command for 10.0 yet
+    assert out is not None and out.stamp == 10.0 and out.v > 0.0
     assert core.on_timer(10.0) is None                         # the tick had its command
+    assert core.on_odom(10.0, 10.0, HERE) is None              # a resent copy: answered already
     assert core.status_time(10.0) == 10.0
+    timer_first, _, _ = _core(sim_time=True)
+    timer_first.check_clock(10.0)
+    timer_first.on_odom(10.0, 10.05, HERE)                     # tick 10.05 answered ahead
+    timer_first.check_clock(10.1)
+    first = timer_first.on_timer(10.1)                         # no sample for 10.1 yet
+    assert first is not None and first.stamp == 10.1
+    assert timer_first.on_odom(10.1, 10.1, HERE) is None       # its state came after
 
 
 def test_before_any_sample_the_status_refers_to_the_clock():

@@ -12,8 +12,9 @@ by a control step at once; the timer is a watchdog that steps only when no odome
 accepted for 1.5 periods (the runner then commands zero on stale odometry). In simulated
 time (lock-step) the rule is per clock tick: a sample stamped ahead of the clock is the
 state of the coming tick and is answered at once, with the command stamped at that tick;
-the tick's timer steps only if no command for the tick went out (a dropped or delayed
-sample). Without ``control_on_odom`` the timer steps at every period.
+a sample stamped at the clock's tick is answered at once too when no command for the
+tick went out yet (the tick's /clock arrived first); the tick's timer steps only if no
+command for the tick went out (a dropped or delayed sample). Without ``control_on_odom`` the timer steps at every period.
 
 Supervision (:meth:`ControllerCore.supervise`, on every command of a running mission): the
 geofence excursion, no motion (:class:`~ssmr_control.control.health.MotionWatch`) and no
@@ -169,6 +170,10 @@ class ControllerCore:
         if self.on_restart is not None:
             self.on_restart()
 
+    def _unanswered_tick(self, now: float, stamp: float) -> bool:
+        """In simulated time, ``stamp`` is the current tick's and no command answered it yet."""
+        return abs(stamp - now) <= 1e-6 and self.cmd_stamp < now - 1e-6
+
     def _ahead(self, now: float) -> bool:
         """In simulated time, the last sample is the state of the coming tick."""
         return self.cfg.control_on_odom and self.sim_time and self.odom_stamp > now
@@ -203,9 +208,12 @@ class ControllerCore:
             self._restart_after_time_jump(now)
         self.odom_pose, self.odom_rx, self.odom_stamp = pose, now, stamp
         self._pair_headings(now, stamp, pose.theta)
-        if self.cfg.control_on_odom and (not self.sim_time or stamp > now):
-            # In simulated time only the state of the coming tick (ahead of the clock) is
-            # answered on arrival; a late (delayed) sample is answered by that tick's timer.
+        if self.cfg.control_on_odom and (not self.sim_time or stamp > now
+                                         or self._unanswered_tick(now, stamp)):
+            # In simulated time the state of the coming tick (ahead of the clock) is answered
+            # on arrival, and so is the state of the current tick when no command for it went
+            # out yet (its /clock came first); a late (delayed) sample is answered by that
+            # tick's timer.
             return self.step(now)
         return None
 
