@@ -14,7 +14,8 @@ time (lock-step) the rule is per clock tick: a sample stamped ahead of the clock
 state of the coming tick and is answered at once, with the command stamped at that tick;
 a sample stamped at the clock's tick is answered at once too when no command for the
 tick went out yet (the tick's /clock arrived first); the tick's timer steps only if no
-command for the tick went out (a dropped or delayed sample). Without ``control_on_odom`` the timer steps at every period.
+command for the tick went out (a dropped or delayed sample). Without ``control_on_odom``
+the timer steps at every period.
 
 Supervision (:meth:`ControllerCore.supervise`, on every command of a running mission): the
 geofence excursion, no motion (:class:`~ssmr_control.control.health.MotionWatch`) and no
