@@ -168,13 +168,12 @@ def scenarios(size: str = "full", seed: int = 0) -> list[Scenario]:
 def available_plants() -> dict[str, str | None]:
     """Plant name -> None when it can run here, else why not."""
     out: dict[str, str | None] = {"kinematic": None, "experiment": None}
+    from ssmr_control.sim.mujoco_plant import MujocoMissingError, import_mujoco
+
     try:
-        import mujoco  # noqa: F401
-
-        from ssmr_control.sim import mujoco_plant  # noqa: F401
-
+        import_mujoco()
         out["mujoco"] = None
-    except ImportError as exc:
+    except MujocoMissingError as exc:
         out["mujoco"] = f"not available: {exc}"
     return out
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import sys
 from typing import Any, Callable
 
-from ssmr_control.cli.common import ROBOT_PLANTS, machine_line, positive
+from ssmr_control.cli.common import ROBOT_PLANTS, check_plant, machine_line, positive
 from ssmr_control.cli.main import CliError
 from ssmr_control.core.metrics import fmt
 
@@ -229,6 +229,7 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
 
     if args.law not in ALL_LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(ALL_LAW_NAMES)}")
+    check_plant(args.plant)
     try:
         load_mission(args.mission)
     except MissionError as exc:

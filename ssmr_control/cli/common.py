@@ -10,7 +10,7 @@ import math
 from typing import Any, Callable
 
 __all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "namespace",
-           "check_faults", "machine_line"]
+           "check_plant", "check_faults", "machine_line"]
 
 #: The fake robot's ``plant`` values.
 ROBOT_PLANTS = ("kinematic", "mujoco")
@@ -64,16 +64,33 @@ def add_node_options(
 
 def node_params(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """The ``--controller-param`` and ``--robot-param`` values of :func:`add_node_options`,
-    checked (a :class:`~ssmr_control.cli.main.CliError` names the first malformed one).
+    checked (a :class:`~ssmr_control.cli.main.CliError` names the first malformed one, or
+    says how to install MuJoCo when ``--plant mujoco`` needs it and it is missing).
     """
     from ssmr_control.cli.main import CliError
     from ssmr_control.orchestration.procs import check_node_params
 
+    check_plant(getattr(args, "plant", "kinematic"))
     try:
         return (check_node_params("--controller-param", getattr(args, "controller_param", [])),
                 check_node_params("--robot-param", args.robot_param))
     except ValueError as exc:
         raise CliError(str(exc)) from None
+
+
+def check_plant(plant: str, what: str = "--plant mujoco") -> None:
+    """Raise a :class:`~ssmr_control.cli.main.CliError` saying how to install MuJoCo when
+    ``plant`` is ``mujoco`` and the ``mujoco`` package does not import (it is optional).
+    """
+    if plant != "mujoco":
+        return
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.sim.mujoco_plant import MujocoMissingError, import_mujoco
+
+    try:
+        import_mujoco()
+    except MujocoMissingError as exc:
+        raise CliError(f"{what}: {exc}") from None
 
 
 def namespace(args: argparse.Namespace) -> str:

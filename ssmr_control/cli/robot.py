@@ -14,6 +14,7 @@ import argparse
 import json
 import sys
 
+from ssmr_control.cli.common import check_plant
 from ssmr_control.cli.slip import _sim_group
 
 __all__ = ["register"]
@@ -45,6 +46,7 @@ def _run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if not 0.2 <= args.chi <= 10.0:
         raise CliError(f"--chi {args.chi} is outside [0.2, 10]")
+    check_plant("mujoco", "ssmr sim robot")
     print(f"running {len(missions)} missions x 2 settings on the MuJoCo robot ...",
           file=sys.stderr)
     runs = study(missions, args.chi, t_max=args.t_max)

@@ -19,6 +19,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ssmr_control.cli.common import check_plant
+
 __all__ = ["register"]
 
 
@@ -75,12 +77,9 @@ def _defaults() -> Any:
 
 def cmd_slip(args: argparse.Namespace) -> int:
     from ssmr_control.cli.main import CliError
-
-    try:
-        import mujoco  # noqa: F401
-    except ImportError:
-        raise CliError("ssmr sim slip needs MuJoCo: pip install mujoco") from None
     from ssmr_control.sim.mujoco_plant import MujocoPlantError
+
+    check_plant("mujoco", "ssmr sim slip")
     from ssmr_control.sim.slip import slip_report
 
     try:
@@ -111,12 +110,7 @@ def cmd_slip(args: argparse.Namespace) -> int:
 
 def cmd_plant(args: argparse.Namespace) -> int:
     """``ssmr sim plant``: the checks of :func:`ssmr_control.sim.slip.plant_report`."""
-    from ssmr_control.cli.main import CliError
-
-    try:
-        import mujoco  # noqa: F401
-    except ImportError:
-        raise CliError("ssmr sim plant needs MuJoCo: pip install mujoco") from None
+    check_plant("mujoco", "ssmr sim plant")
     from ssmr_control.sim.slip import plant_report
 
     r = plant_report(progress=not args.json)

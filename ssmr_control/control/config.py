@@ -26,7 +26,12 @@ from ssmr_control.core.params import NODE_X_ICR, ControlParams, ParamError
 from ssmr_control.core.transforms import Pose
 from ssmr_control.sim.fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
 from ssmr_control.sim.faults import PROFILES, FaultProfile
-from ssmr_control.sim.mujoco_plant import MujocoParams, MujocoPlantError
+from ssmr_control.sim.mujoco_plant import (
+    MujocoMissingError,
+    MujocoParams,
+    MujocoPlantError,
+    import_mujoco,
+)
 from ssmr_control.sim.surface import SurfaceError, load_friction_patches
 
 __all__ = [
@@ -503,6 +508,11 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
     if plant == "mujoco" and odom_point != "icr":
         raise ConfigError("odom_point: plant mujoco reports turtlebot3_node's odometry "
                           "(odom_point icr); cog is for the kinematic plant")
+    if plant == "mujoco":   # MuJoCo is optional: say how to get it before anything starts
+        try:
+            import_mujoco()
+        except MujocoMissingError as exc:
+            raise ConfigError(f"plant mujoco: {exc}") from None
     try:
         # Keyword arguments of several types (an int seed, float settings).
         settings: dict[str, Any] = {

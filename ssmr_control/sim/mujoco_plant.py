@@ -29,7 +29,8 @@ What it reports is what ``turtlebot3_node`` reports, plus a motion-capture groun
 
 The body command ``(v, w)`` goes through the command stages (``Quantize`` etc.) and then becomes
 wheel speeds with the *geometric* track, eq. 20 (``v_L = v - c w``, ``v_R = v + c w``), as the
-OpenCR bridge does. ``mujoco`` is imported only when a :class:`MujocoPlant` is built.
+OpenCR bridge does. ``mujoco`` is imported only when a :class:`MujocoPlant` is built
+(:func:`import_mujoco`): the rest of the package runs without MuJoCo installed.
 """
 
 from __future__ import annotations
@@ -60,11 +61,14 @@ from ssmr_control.sim.surface import FrictionPatch, Terrain, friction_at
 
 __all__ = [
     "MODEL_FILE",
+    "MUJOCO_INSTALL",
     "TRACK",
     "MujocoParams",
     "MujocoPlant",
     "MujocoPlantError",
+    "MujocoMissingError",
     "build_model",
+    "import_mujoco",
 ]
 
 #: The packaged MJCF model (``ssmr_control.io.resources.package_file(*MODEL_FILE)``).
@@ -88,6 +92,29 @@ _VOLTAGE_STEP = 0.005
 
 class MujocoPlantError(ValueError):
     """Bad MuJoCo plant parameters, an unreadable model, or a diverged simulation."""
+
+
+class MujocoMissingError(MujocoPlantError):
+    """The ``mujoco`` Python package is not installed (an optional dependency)."""
+
+
+#: How to install MuJoCo, the optional dependency of the physics plant (README, Install).
+MUJOCO_INSTALL = "pip install mujoco==4.0.1 mujoco-core==4.0.1 (README: Install)"
+
+
+def import_mujoco() -> Any:
+    """The ``mujoco`` module, or :class:`MujocoMissingError` saying how to install it.
+
+    The one place the package imports MuJoCo: only the physics plant (``plant:=mujoco``,
+    ``ssmr sim slip``/``plant``/``robot``) needs it.
+    """
+    try:
+        import mujoco
+    except ImportError as exc:
+        raise MujocoMissingError(
+            f"the MuJoCo physics plant needs the Python package mujoco ({exc}); install it "
+            f"into the Python that runs ssmr_control: {MUJOCO_INSTALL}") from None
+    return mujoco
 
 
 @dataclass(frozen=True)
@@ -221,7 +248,7 @@ def build_model(params: MujocoParams = MujocoParams()) -> Any:
     of ``servo_time_constant``, and the torque-speed line and gear friction at the
     open-circuit voltage. Returns a ``mujoco.MjModel``.
     """
-    import mujoco  # lazy: only the physics plant needs it
+    mujoco = import_mujoco()  # lazy: only the physics plant needs it
 
     path = _model_path(params)
     try:
@@ -301,7 +328,7 @@ class MujocoPlant:
         stages: Sequence[CommandStage] = (),
         t0: float = 0.0,
     ) -> None:
-        import mujoco  # lazy: only the physics plant needs it
+        mujoco = import_mujoco()  # lazy: only the physics plant needs it
         import numpy as np
 
         if not c > 0.0:
