@@ -33,7 +33,6 @@ setup(
                  "law, a robust law, baselines and MPPI; a MuJoCo robot; slip calibration."),
     license="Apache-2.0",
     python_requires=">=3.10",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "ssmr = ssmr_control.cli.main:main",

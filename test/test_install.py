@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import importlib.util
+import json
+import math
 import os
 import py_compile
+import re
 import shutil
 import subprocess
 import sys
@@ -16,11 +19,30 @@ from nav_msgs.msg import Odometry
 
 from rosutil import REPO, Harness, StatusWatch, start_node, stop_node
 from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
+from ssmr_control.orchestration.procs import start_child
 
 PKG = "ssmr_control"
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"
 IGNORE = shutil.ignore_patterns(".git", ".venv", "build", "install", "log", "__pycache__", "*.egg-info",
                                 ".pytest_cache", ".hypothesis", "bags", "docs", "out", "mutants")
+
+
+#: What a clean build prints none of: setuptools' deprecations and unknown ``setup()`` options
+#: (``tests_require`` was one: "Unknown distribution option").
+BUILD_WARNING = re.compile(r".*(deprecat|unknown (distribution )?option).*", re.IGNORECASE)
+
+
+def _build_warnings(*texts: str) -> list[str]:
+    return [m.group(0).strip() for t in texts for m in BUILD_WARNING.finditer(t)]
+
+
+def test_the_build_warning_check_reports_what_setuptools_prints():
+    """The check is live: the lines setuptools prints for an unknown option and a deprecation."""
+    assert _build_warnings("dist.py:289: UserWarning: Unknown distribution option: 'tests_require'\n"
+                           "SetuptoolsDeprecationWarning: setup.py install is deprecated.\n"
+                           "running build\nwarning: build_py: byte-compiling is disabled, skipping.\n") \
+        == ["dist.py:289: UserWarning: Unknown distribution option: 'tests_require'",
+            "SetuptoolsDeprecationWarning: setup.py install is deprecated."]
 
 
 def _source_copy(tmp: Path) -> Path:
@@ -41,18 +63,20 @@ def _check_layout(prefix: Path) -> None:
 
 
 def test_setup_py_install_gives_the_ros2_run_layout(tmp_path):
-    """The install step colcon runs for ament_python (setup.py install with setup.cfg)."""
+    """The install step colcon runs for ament_python (setup.py install with setup.cfg; colcon
+    silences setuptools' deprecation of ``setup.py install`` the same way)."""
     src = _source_copy(tmp_path)
     prefix = tmp_path / "install"
     (tmp_path / "egg").mkdir()
     p = subprocess.run(
-        [sys.executable, "setup.py", "-q", "egg_info", "--egg-base", str(tmp_path / "egg"),
+        [sys.executable, "-W", "ignore:setup.py install is deprecated", "setup.py", "-q", "egg_info", "--egg-base", str(tmp_path / "egg"),
          "build", "--build-base", str(tmp_path / "build"),
          "install", "--prefix", str(prefix), "--record", str(tmp_path / "record.txt"),
          "--single-version-externally-managed"],
         cwd=src, capture_output=True, text=True, timeout=120,
     )
     assert p.returncode == 0, p.stderr[-2000:]
+    assert not _build_warnings(p.stdout, p.stderr)
     _check_layout(prefix)
     site = prefix / "lib" / PY / "site-packages"
     env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site))
@@ -73,6 +97,23 @@ def _colcon() -> list[str] | None:
     return [exe] if exe else None
 
 
+def _colcon_build(ws: Path, symlink: bool = False) -> Path:
+    """``colcon build`` of a copy of this package in the workspace ``ws``: the build succeeds
+    without a deprecation or unknown-option warning, and gives the ``ros2 run`` layout.
+    Returns the package's install prefix."""
+    _source_copy(ws)
+    args = ["build", "--base-paths", "src"] + (["--symlink-install"] if symlink else [])
+    p = subprocess.run([*_colcon(), *args], cwd=ws, capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+    # setup.py's output is in colcon's (colcon-core alone writes no per-package log files)
+    assert not _build_warnings(p.stdout, p.stderr)
+    prefix = ws / "install" / PKG
+    _check_layout(prefix)
+    assert os.access(prefix / "lib" / PKG / "ssmr", os.X_OK), "no ssmr for `ros2 run ssmr_control ssmr`"
+    return prefix
+
+
 _FIND = ("from ssmr_control.io.resources import missions_dir, package_file;"
          "print(missions_dir()); print(package_file('models', 'tb3_ssmr.xml'));"
          "print(package_file('paper', 'report_template.md'))")
@@ -84,13 +125,7 @@ def test_colcon_build_gives_the_ros2_run_layout_and_finds_its_resources(tmp_path
     """``colcon build`` with and without ``--symlink-install``: the ``ros2 run`` layout, and
     the package finds its missions and package data from the install tree, both with the
     workspace sourced (ament index) and without (the install prefix from its own location)."""
-    _source_copy(tmp_path)
-    args = ["build", "--base-paths", "src"] + (["--symlink-install"] if symlink else [])
-    p = subprocess.run([*_colcon(), *args], cwd=tmp_path, capture_output=True, text=True,
-                       timeout=300)
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
-    prefix = tmp_path / "install" / PKG
-    _check_layout(prefix)
+    prefix = _colcon_build(tmp_path, symlink)
     site = prefix / "lib" / PY / "site-packages"
     # ``python -S`` with the venv's site-packages on PYTHONPATH: the venv's libraries without
     # its .pth files, so this checkout's editable install cannot shadow the workspace's.
@@ -113,6 +148,85 @@ def test_colcon_build_gives_the_ros2_run_layout_and_finds_its_resources(tmp_path
         # the workspace's package (installed, or symlinked to its src/), never this checkout
         assert str(missions.resolve()).startswith(str(tmp_path)), (how, missions)
         assert str(model.resolve()).startswith(str(tmp_path)), (how, model)
+
+
+def _sourced_env(ws: Path, no_mujoco: Path) -> dict[str, str]:
+    """The environment of a shell that sourced ``ws/install/local_setup.sh`` (and nothing else
+    of ROS), with ``no_mujoco`` first on ``PYTHONPATH``: a ``mujoco`` package there that fails
+    to import, as on a machine without MuJoCo."""
+    (no_mujoco / "mujoco").mkdir(parents=True)
+    (no_mujoco / "mujoco" / "__init__.py").write_text('raise ImportError("No module named \'mujoco\'")\n')
+    base = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
+    q = subprocess.run(["bash", "-c", f". {ws / 'install' / 'local_setup.sh'} && env -0"], env=base,
+                       capture_output=True, text=True, timeout=60, check=True)
+    env = dict(line.split("=", 1) for line in q.stdout.split("\0") if "=" in line)
+    env["PYTHONPATH"] = os.pathsep.join([str(no_mujoco), env.get("PYTHONPATH", "")])
+    return env
+
+
+@pytest.mark.dds
+@pytest.mark.skipif(_colcon() is None, reason="colcon is not installed (pip install colcon-ros); set SSMR_COLCON")
+def test_colcon_workspace_runs_ssmr_and_both_nodes_without_mujoco(tmp_path):
+    """A workspace user's view, with MuJoCo absent: from the sourced install tree, what
+    ``ros2 run ssmr_control ssmr ...`` runs (``--help``, ``mission coverage``, ``sim mission``),
+    the fake robot and the controller closing the loop over DDS; ``plant:=mujoco`` and a
+    physics command stop with exit status 2 and one line saying how to install MuJoCo."""
+    ws = tmp_path / "ws"
+    ws.mkdir()
+    prefix = _colcon_build(ws)
+    env = _sourced_env(ws, tmp_path / "no_mujoco")
+    lib, share = prefix / "lib" / PKG, prefix / "share" / PKG
+    python = (lib / "ssmr").read_text().splitlines()[0].removeprefix("#!").strip()
+
+    def run(*argv: str | Path, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([str(a) for a in argv], env=env, cwd=tmp_path, capture_output=True,
+                              text=True, timeout=timeout)
+
+    # the scripts' interpreter imports the workspace's package, and no mujoco
+    q = run(python, "-c", "import ssmr_control; print(ssmr_control.__file__)")
+    assert q.returncode == 0 and q.stdout.strip().startswith(str(prefix)), q.stdout + q.stderr
+    q = run(python, "-c", "import mujoco")
+    assert q.returncode != 0 and "No module named 'mujoco'" in q.stderr, q.stderr
+    # ssmr: help, and real commands on the kinematic plant
+    q = run(lib / "ssmr", "--help")
+    assert q.returncode == 0 and "calibrate" in q.stdout and "identify" in q.stdout, q.stderr
+    sweep = tmp_path / "sweep.yaml"
+    q = run(lib / "ssmr", "mission", "coverage", share / "config" / "fields" / "sample_field.yaml",
+            "--swath", "0.3", "--out", sweep)
+    assert q.returncode == 0, q.stderr
+    assert len(yaml.safe_load(sweep.read_text())["waypoints"]) > 10
+    q = run(lib / "ssmr", "sim", "mission", share / "config" / "missions" / "paper_case1.yaml", "--json")
+    assert q.returncode == 0, q.stderr
+    summary = json.loads(q.stdout)
+    assert summary["completed"] and summary["reached"] == summary["total"] == 10
+    # the physics plant without MuJoCo: exit status 2, one line with the install command
+    for argv in ((lib / "fake_robot", "--ros-args", "-p", "plant:=mujoco"), (lib / "ssmr", "sim", "plant")):
+        q = run(*argv, timeout=60)
+        assert q.returncode == 2, (argv, q.stdout, q.stderr)
+        lines = q.stderr.strip().splitlines()
+        assert len(lines) == 1 and "pip install mujoco" in lines[0], q.stderr
+        assert "Traceback" not in q.stdout + q.stderr
+    # both nodes from the install tree, over DDS on this module's domain
+    mission = share / "config" / "missions" / "paper_case1.yaml"
+    ctl = start_child("controller", [str(lib / "controller"), "--ros-args", "-p", f"mission_file:={mission}"],
+                      tmp_path / "c.log", env)
+    robot = start_child("fake_robot", [str(lib / "fake_robot")], tmp_path / "r.log", env)
+    h = Harness("test_workspace_nodes")
+    try:
+        st = StatusWatch(h)
+        odom: list[Odometry] = []
+        h.node.create_subscription(Odometry, "odom", odom.append, 10)
+
+        def moved() -> bool:
+            return bool(odom) and math.hypot(odom[-1].pose.pose.position.x - odom[0].pose.pose.position.x,
+                                             odom[-1].pose.pose.position.y - odom[0].pose.pose.position.y) > 0.05
+
+        assert h.spin_until(lambda: st.last.get("mission") == "paper_case1" and st.last.get("state") == "running"
+                            and moved(), 30.0), (tmp_path / "c.log").read_text() + (tmp_path / "r.log").read_text()
+    finally:
+        h.close()
+        codes = ctl.stop(), robot.stop()
+    assert codes == (0, 0), (tmp_path / "c.log").read_text() + (tmp_path / "r.log").read_text()
 
 
 def test_launch_file_compiles_and_imports_without_launch(tmp_path):
