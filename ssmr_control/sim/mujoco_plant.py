@@ -98,8 +98,9 @@ class MujocoMissingError(MujocoPlantError):
     """The ``mujoco`` Python package is not installed (an optional dependency)."""
 
 
-#: How to install MuJoCo, the optional dependency of the physics plant (README, Install).
-MUJOCO_INSTALL = "pip install mujoco==4.0.1 mujoco-core==4.0.1 (README: Install)"
+#: How to install MuJoCo, the optional dependency of the physics plant.
+MUJOCO_INSTALL = ("pip install mujoco==4.0.1 mujoco-core==4.0.1 (in a ROS workspace: README, "
+                  "\"In a ROS 2 Jazzy workspace\")")
 
 
 def import_mujoco() -> Any:
