@@ -81,6 +81,10 @@ controller:
     imu_yaw_tolerance: 0.1
     # use_imu_yaw: time constant with which the IMU-to-odometry heading offset follows a drift [s]; 0 = keep the offset of the alignment (renewed on a jump only) [0, 3600]
     imu_yaw_time_constant: 2.0
+    # estimate chi on the move from joint_states and the IMU yaw rate, starting from chi, and use the estimate (~/status chi_estimate); not with chi_curve
+    chi_adapt: false
+    # chi_adapt: the weight of old data halves with each this many seconds of steady turning [s] [0.05, 60]
+    chi_adapt_half_life: 0.6
     # reject missions with a way-point outside the box geofence_{x,y}_{min,max}, and stop on odometry beyond it by geofence_margin
     geofence_enabled: false
     # geofence box, odometry frame [m] [-10000, 10000]

@@ -11,6 +11,7 @@ Sub-commands::
     ssmr bench eval [--messages N] [--repeats R] [--json]
     ssmr bench lockstep --mission FILE [--realtime | --compare] [--executor E]
                         [--plant kinematic|mujoco] [--json]
+    ssmr bench adapt [--mission FILE] [--friction-file FILE] [--plot F] [--json]
 
 Every ratio is measured against a baseline in the same run (machines differ); the method
 of each figure is in ``docs/benchmarks.md`` and in :mod:`ssmr_control.bench`. ``--json``
@@ -221,6 +222,34 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 # -- lockstep --------------------------------------------------------------------------------
+
+def cmd_adapt(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from ssmr_control.bench.chi_adapt import DEFAULT_PATCH, figure_adapt, markdown_table, run_all
+    from ssmr_control.io.mission import MissionError, load_mission
+    from ssmr_control.sim.surface import SurfaceError, load_friction_patches
+
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        raise CliError(str(exc)) from None
+    with tempfile.TemporaryDirectory() as tmp:
+        friction = args.friction_file
+        if friction is None:
+            friction = Path(tmp) / "patch.yaml"
+            friction.write_text(DEFAULT_PATCH)
+        try:
+            load_friction_patches(str(friction))
+        except SurfaceError as exc:
+            raise CliError(str(exc)) from None
+        runs, patch_chi = run_all(mission, str(friction), progress=not args.json)
+        if args.plot:
+            figure_adapt(runs, mission, str(friction), patch_chi, args.plot)
+    obj = {"mission": mission.name, "patch_chi": patch_chi, "runs": [r.row() for r in runs]}
+    return _emit(args, obj, lambda o: f"patch chi {o['patch_chi']:.3f}\n"
+                 + markdown_table(runs))
+
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
     from ssmr_control.bench.lockstep import bench_lockstep
@@ -491,3 +520,21 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="fake robot plant (default kinematic; mujoco: physics, docs/physics.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_lockstep))
+
+    p = bs.add_parser("adapt",
+                      help="a mission on the MuJoCo robot across a friction patch: chi = 1, "
+                           "identified, chi_curve, online (chi_adapt)",
+                      description="The nodes' loop without DDS, in lock-step time, on the "
+                                  "MuJoCo robot with a patch of another surface: completion, "
+                                  "t_end/t*, gamma_pos_max and the yaw-rate tracking error on "
+                                  "and off the patch for four ways to set chi "
+                                  "(docs/physics.md, 'Chi on the move').")
+    p.add_argument("--mission", type=Path, default=Path("config/missions/paper_case2.yaml"),
+                   help="mission YAML (default config/missions/paper_case2.yaml)")
+    p.add_argument("--friction-file", type=Path, default=None, metavar="FILE",
+                   help="friction patches (the fake robot's mujoco.friction_file format; "
+                        "default: mu_longitudinal 0.3 over x in [2.25, 8] m)")
+    p.add_argument("--plot", type=Path, default=None, metavar="F.png",
+                   help="write the figure (paths, chi, yaw-rate error)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run(cmd_adapt))

@@ -37,6 +37,7 @@ from ssmr_control.control.runner import State
 from ssmr_control.control.step import ControllerCore
 from ssmr_control.core.laws import Law
 from ssmr_control.core.mission import Mission
+from ssmr_control.core.model import WHEEL_RADIUS
 from ssmr_control.core.sim import MissionSummary, Trajectory
 from ssmr_control.core.transforms import Pose
 from ssmr_control.sim.fault_config import Sensors
@@ -72,7 +73,9 @@ def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
 
 @dataclass
 class LoopResult:
-    """A closed-loop run: the true path (``true``), what the controller saw (``seen_*``)."""
+    """A closed-loop run: the true path (``true``), what the controller saw (``seen_*``) and
+    the chi its law used at each tick (``chi``: the parameter, or the online estimate).
+    """
 
     true: Trajectory
     seen_x: np.ndarray
@@ -80,6 +83,7 @@ class LoopResult:
     seen_theta: np.ndarray
     state: State
     stale_events: int
+    chi: np.ndarray
 
     def summary(self) -> MissionSummary:
         """Table 5 numbers on the true path (what a motion-capture system would see)."""
@@ -131,6 +135,9 @@ def run_configs(
             ms, imu_theta = sensed
             core.on_imu(clock, imu_theta, stamp=ms.t, rate=ms.w)
             out = core.on_odom(clock, ms.t, ms.pose)
+            # joint_states after odometry, as the fake robot publishes them
+            core.on_joint_states(clock, ms.v_left / WHEEL_RADIUS, ms.v_right / WHEEL_RADIUS,
+                                 stamp=ms.t)
             seen = ms.pose
         clock = t
         while next_timer <= t + 1e-12:
@@ -141,7 +148,7 @@ def run_configs(
         v, w = core.last_cmd
         r = core.runner
         rows.append((t, truth.x, truth.y, truth.theta, v, w, r.sigma, r.index,
-                     seen.x, seen.y, seen.theta))
+                     seen.x, seen.y, seen.theta, core.chi_applied))
         k += 1
         if r.state is not State.RUNNING or t >= t_max:
             break
@@ -151,7 +158,7 @@ def run_configs(
                                 completed=core.runner.state is State.SUCCEEDED,
                                 reached=core.runner.reached, law=law.name, c=law.params.c)
     return LoopResult(traj, a[:, 8], a[:, 9], a[:, 10], core.runner.state,
-                      core.runner.counters.stale_events)
+                      core.runner.counters.stale_events, a[:, 11])
 
 
 def run_mission(

@@ -235,6 +235,12 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("imu_yaw_time_constant", DEFAULT_IMU_YAW_TIME_CONSTANT, "use_imu_yaw: time "
               "constant with which the IMU-to-odometry heading offset follows a drift [s]; 0 = "
               "keep the offset of the alignment (renewed on a jump only)", 0.0, 3600.0),
+    ParamSpec("chi_adapt", False,
+              "estimate chi on the move from joint_states and the IMU yaw rate, starting from "
+              "chi, and use the estimate (~/status chi_estimate); not with chi_curve"),
+    ParamSpec("chi_adapt_half_life", 0.6,
+              "chi_adapt: the weight of old data halves with each this many seconds of "
+              "steady turning [s]", 0.05, 60.0),
     ParamSpec("geofence_enabled", False, "reject missions with a way-point outside the box "
               "geofence_{x,y}_{min,max}, and stop on odometry beyond it by geofence_margin"),
     ParamSpec("geofence_x_min", -10.0, "geofence box, odometry frame [m]", -1e4, 1e4),
@@ -377,6 +383,8 @@ class ControllerConfig:
     progress_fraction: float = DEFAULT_PROGRESS_FRACTION
     imu_yaw_tolerance: float = DEFAULT_IMU_YAW_TOLERANCE
     imu_yaw_time_constant: float = DEFAULT_IMU_YAW_TIME_CONSTANT
+    chi_adapt: bool = False
+    chi_adapt_half_life: float = 0.6
 
     @property
     def period(self) -> float:
@@ -458,6 +466,10 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     for name in ("odom_frame", "base_frame"):
         if not str(values[name]).strip():
             raise ConfigError(f"{name} must not be empty")
+    chi_adapt = bool(values.get("chi_adapt", False))
+    if chi_adapt and control.chi_curve:
+        raise ConfigError("chi_adapt and chi_curve_yaw_rate/chi_curve_chi: choose one (the "
+                          "online estimate is one chi; set the curve to [] to adapt)")
     try:
         x_min, x_max, y_min, y_max = (
             float(values[f"geofence_{k}"]) for k in ("x_min", "x_max", "y_min", "y_max")
@@ -482,6 +494,8 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
         progress_fraction=float(values["progress_fraction"]),
         imu_yaw_tolerance=float(values["imu_yaw_tolerance"]),
         imu_yaw_time_constant=float(values["imu_yaw_time_constant"]),
+        chi_adapt=chi_adapt,
+        chi_adapt_half_life=float(values.get("chi_adapt_half_life", 0.6)),
     )
 
 

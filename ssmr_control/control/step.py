@@ -27,10 +27,11 @@ The heading: with ``use_imu_yaw`` the IMU heading aligned to the odometry's
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Callable
 
+from ssmr_control.control.chi_estimator import ChiEstimator, ChiEstimatorConfig
 from ssmr_control.control.config import ControllerConfig
 from ssmr_control.control.guard import OdomGuard, Verdict
 from ssmr_control.control.heading import HeadingAlign
@@ -64,6 +65,22 @@ class Output:
     v: float
     w: float
     stamp: float
+
+
+#: The online chi replaces the one in use when it has moved by more than this fraction [-].
+CHI_STEP = 0.005
+#: The online chi's upper bound [-] (real skid-steer robots: 1.5-2.6; a low-traction patch more).
+CHI_ADAPT_MAX = 4.0
+
+
+def _chi_estimator(cfg: ControllerConfig) -> ChiEstimator | None:
+    """The estimator of ``chi_adapt`` (``None`` when off): its prior is ``chi``."""
+    if not cfg.chi_adapt:
+        return None
+    chi = cfg.control.chi
+    return ChiEstimator(ChiEstimatorConfig(
+        chi0=chi, chi_min=min(1.0, chi), chi_max=max(CHI_ADAPT_MAX, chi),
+        half_life=cfg.chi_adapt_half_life, wheel_separation=2.0 * cfg.control.c))
 
 
 class ControllerCore:
@@ -108,13 +125,24 @@ class ControllerCore:
         self._findings: tuple[Finding, ...] = ()
         #: Incremented whenever :attr:`findings` changes (the node then logs and publishes).
         self.health_version = 0
+        # chi on the move (chi_adapt): the estimator and the chi the law uses now [-]
+        self.chi_estimator = _chi_estimator(cfg)
+        self.chi_applied = cfg.control.chi
 
     # -- configuration -------------------------------------------------------------------
     def configure(self, cfg: ControllerConfig) -> None:
-        """New parameters; the mission and its progress are kept."""
+        """New parameters; the mission and its progress are kept (and so is the online chi,
+        unless ``chi`` or the adaptation's settings changed).
+        """
+        old = self.cfg
         self.cfg = cfg
-        self.runner.configure(make_law(cfg.law, cfg.control), cfg.tolerance, cfg.goal_tolerance,
-                              cfg.odom_timeout, cfg.mission_timeout)
+        keep = (cfg.chi_adapt and old.chi_adapt and cfg.control.chi == old.control.chi
+                and cfg.chi_adapt_half_life == old.chi_adapt_half_life
+                and cfg.control.c == old.control.c)
+        if not keep:
+            self.chi_estimator = _chi_estimator(cfg)
+            self.chi_applied = cfg.control.chi
+        self._configure_law()
         self.guard.max_speed = OdomGuard.speed_bound(cfg.control.v_max, cfg.control.x_icr,
                                                      cfg.control.c)
         self.motion.stall_timeout = cfg.stall_timeout
@@ -122,6 +150,37 @@ class ControllerCore:
         self.progress.v_max = cfg.control.v_max
         self.heading.tolerance = cfg.imu_yaw_tolerance
         self.heading.time_constant = cfg.imu_yaw_time_constant
+
+    def _configure_law(self) -> None:
+        """The law with the parameters and the chi in use (:attr:`chi_applied`)."""
+        cfg = self.cfg
+        control = cfg.control
+        if self.chi_applied != control.chi:
+            control = replace(control, chi=self.chi_applied)
+        self.runner.configure(make_law(cfg.law, control), cfg.tolerance, cfg.goal_tolerance,
+                              cfg.odom_timeout, cfg.mission_timeout)
+
+    @property
+    def chi_estimate(self) -> float | None:
+        """The online chi [-] (``chi_adapt``), ``None`` when off; ``chi`` until confident."""
+        return None if self.chi_estimator is None else self.chi_estimator.estimate
+
+    def on_joint_states(self, now: float, rate_left: float, rate_right: float,
+                        stamp: float | None = None) -> None:
+        """The wheel joint rates [rad/s] (each side's mean), received at ``now`` [s], stamped
+        ``stamp`` (default: ``now``). With ``chi_adapt`` they and the IMU's yaw rate feed the
+        chi estimator (:mod:`~ssmr_control.control.chi_estimator`); once it is confident and
+        its estimate moves by more than :data:`CHI_STEP` of the chi in use, the law takes it.
+        Without a fresh IMU sample there is no yaw rate to compare: nothing is learnt.
+        """
+        self.check_clock(now)
+        est = self.chi_estimator
+        if est is None or not self._imu_fresh(now):
+            return
+        chi = est.update(now if stamp is None else stamp, rate_left, rate_right, self.imu_rate)
+        if est.confident and abs(chi - self.chi_applied) > CHI_STEP * self.chi_applied:
+            self.chi_applied = chi
+            self._configure_law()
 
     def set_mission(self, mission: Mission, now: float) -> None:
         """Replace the mission (validated already); see :meth:`MissionRunner.set_mission`.

@@ -24,7 +24,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
@@ -65,6 +65,7 @@ from ssmr_control.ros.conversions import (
     pose_msg,
     sec_to_stamp,
     stamp_to_sec,
+    wheel_rates,
 )
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
 from ssmr_control.ros.qos import CMD_QOS, LATCHED_QOS, PLAN_QOS, SENSOR_QOS
@@ -115,6 +116,7 @@ class ControllerNode(Node):
 
         self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
         self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states, SENSOR_QOS)
         self.create_subscription(PathMsg, "~/waypoints", self._on_waypoints, PLAN_QOS)
 
         self.create_service(Trigger, "~/start", self._srv(lambda: self._runner.start(self._now())))
@@ -219,6 +221,14 @@ class ControllerNode(Node):
         self._core.on_imu(self._now(), yaw, problem, stamp=stamp_to_sec(msg.header.stamp),
                           rate=float(msg.angular_velocity.z))
         self._check_health()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        """The wheels' rates, for chi on the move (``chi_adapt``; ignored without it)."""
+        if self._core.chi_estimator is None:
+            return
+        rates = wheel_rates(msg)
+        if rates is not None:
+            self._core.on_joint_states(self._now(), *rates, stamp=stamp_to_sec(msg.header.stamp))
 
     def _record_path(self, pose: Pose) -> None:
         if self._runner.state is not State.RUNNING:
@@ -502,7 +512,7 @@ class ControllerNode(Node):
             "sigma": sigma, "law": self._cfg.law, "reason": r.reason, "stale": r.stale,
             "mission": r.mission.name if r.mission else None, "t": self._status_time(),
             "counters": r.counters.as_dict(), "params": self.params_dict(),
-            "health": self._board.as_list(),
+            "health": self._board.as_list(), "chi_estimate": self._core.chi_estimate,
         }
 
     def _status_time(self) -> float:
@@ -527,7 +537,7 @@ class ControllerNode(Node):
 
     def _publish_status(self, force: bool = False) -> None:
         r = self._runner
-        key = (r.state, r.index, r.reason, r.stale, r.mission)
+        key = (r.state, r.index, r.reason, r.stale, r.mission, self._core.chi_applied)
         if not force and key == self._last_status_key:
             return
         self._last_status_key = key

@@ -27,6 +27,7 @@ __all__ = [
     "stamp_to_sec",
     "sec_to_stamp",
     "set_stamp",
+    "wheel_rates",
     "OdomSample",
     "odom_sample",
     "imu_yaw",
@@ -113,6 +114,23 @@ def imu_yaw(msg: Any) -> tuple[float, str]:
     if not _quat_ok(q):
         return math.nan, "quaternion"
     return yaw_from_quaternion(q.x, q.y, q.z, q.w), ""
+
+
+def wheel_rates(msg: Any) -> tuple[float, float] | None:
+    """Each side's mean wheel joint rate [rad/s] from a ``sensor_msgs/JointState``: the joints
+    whose name contains ``left`` (``right``), as ``wheel_left_joint`` (turtlebot3_node) or
+    four wheels; ``None`` when a side, its velocities or their finiteness is missing.
+    """
+    names, vel = list(msg.name), list(msg.velocity)
+    if len(vel) != len(names):
+        return None
+    sides = []
+    for side in ("left", "right"):
+        rates = [float(v) for n, v in zip(names, vel) if side in n.lower()]
+        if not rates or not all(math.isfinite(r) for r in rates):
+            return None
+        sides.append(sum(rates) / len(rates))
+    return sides[0], sides[1]
 
 
 def twist_values(msg: Twist | TwistStamped) -> tuple[float, float]:
