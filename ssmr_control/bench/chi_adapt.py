@@ -194,8 +194,9 @@ def figure_adapt(runs: Sequence[AdaptRun], mission: Mission, friction_file: str,
         ax.add_patch(Rectangle((p.x_min, p.y_min), p.x_max - p.x_min, p.y_max - p.y_min,
                                color="tab:orange", alpha=0.15, lw=0,
                                label=f"patch (μ_long {p.mu_longitudinal:g})"))
+    colors = {r.name: f"C{i}" for i, r in enumerate(runs)}   # one colour per setting
     for r in runs:
-        ax.plot(r.loop.true.x, r.loop.true.y, lw=1.4, label=r.name)
+        ax.plot(r.loop.true.x, r.loop.true.y, lw=1.4, label=r.name, color=colors[r.name])
     plot_waypoints(ax, mission.waypoints)
     xs = np.concatenate([r.loop.true.x for r in runs])
     ys = np.concatenate([r.loop.true.y for r in runs])
@@ -210,7 +211,7 @@ def figure_adapt(runs: Sequence[AdaptRun], mission: Mission, friction_file: str,
     ax = axes[1]
     for r in runs:
         if r.name != "chi_curve":       # its chi depends on the yaw rate of each command
-            ax.plot(r.loop.true.t, r.loop.chi, lw=1.4, label=r.name)
+            ax.plot(r.loop.true.t, r.loop.chi, lw=1.4, label=r.name, color=colors[r.name])
     ax.axhline(patch_chi, color="tab:orange", ls="--", lw=1, label=f"patch χ {patch_chi:.3f}")
     ax.axhline(FLOOR_CHI, color="0.4", ls=":", lw=1, label=f"floor χ {FLOOR_CHI:.3f}")
     ax.set_xlabel("t [s]")
@@ -222,7 +223,7 @@ def figure_adapt(runs: Sequence[AdaptRun], mission: Mission, friction_file: str,
     for r in runs:
         p = node_configs(CASES[r.name], {})[0].control if r.name in CASES else ControlParams()
         _, _, err, on = tracking_error(r.loop, p, patches)
-        ax.plot(r.loop.true.t[:-1], np.abs(err), lw=0.8, label=r.name)
+        ax.plot(r.loop.true.t[:-1], np.abs(err), lw=0.8, label=r.name, color=colors[r.name])
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|achieved − asked| yaw rate [rad/s]")
     ax.set_title("yaw-rate tracking error")

@@ -1,4 +1,5 @@
-"""The paper missions on the MuJoCo robot: calibrated against uncalibrated parameters.
+"""The paper missions on the MuJoCo robot: calibrated, with the node's defaults, and with the
+paper's x_ICR.
 
 Each mission runs through the nodes' own loop (:mod:`ssmr_control.control.closedloop`:
 the controller's :class:`~ssmr_control.control.step.ControllerCore` against the fake
@@ -7,7 +8,9 @@ deterministic and faster than DDS in lock-step, which runs the same code (tested
 
 - **calibrated**: ``chi`` from ``ssmr identify`` and ``x_icr = 0`` (the odometry point moves
   like a unicycle, ``docs/method.md`` §8);
-- **uncalibrated**: ``chi = 1`` and the paper's ``x_icr = 0.045``.
+- **defaults**: the controller's defaults, ``chi = 1`` and ``x_icr = 0``;
+- **paper x_icr**: ``chi = 1`` and the paper's ``x_icr = 0.045`` (a value for a pose of the
+  reference point, not for this odometry).
 
 The node's progress check is off here: each run shows how far the law gets in ``t_max``.
 
@@ -27,6 +30,10 @@ import numpy as np
 
 from ssmr_control.control.closedloop import LoopResult, node_configs, run_configs
 from ssmr_control.core.mission import Mission
+from ssmr_control.core.params import NODE_X_ICR, ControlParams
+
+#: The paper's x_ICR (Table 1) [m].
+PAPER_X_ICR = ControlParams().x_icr
 
 __all__ = ["RobotRun", "run_on_mujoco", "hunting", "study", "markdown"]
 
@@ -88,11 +95,15 @@ def run_on_mujoco(mission: Mission, *, chi: float, x_icr: float, setting: str,
 
 
 def study(missions: Sequence[Mission], chi: float, *, t_max: float = 400.0) -> list[RobotRun]:
-    """Every mission, calibrated (``chi``, ``x_icr = 0``) and with the defaults."""
+    """Every mission, calibrated (``chi``, ``x_icr = 0``), with the controller's defaults
+    (``chi`` 1, ``x_icr`` 0) and with the paper's ``x_icr``.
+    """
     out = []
     for m in missions:
         out.append(run_on_mujoco(m, chi=chi, x_icr=0.0, setting="calibrated", t_max=t_max))
-        out.append(run_on_mujoco(m, chi=1.0, x_icr=0.045, setting="uncalibrated", t_max=t_max))
+        out.append(run_on_mujoco(m, chi=1.0, x_icr=NODE_X_ICR, setting="defaults", t_max=t_max))
+        out.append(run_on_mujoco(m, chi=1.0, x_icr=PAPER_X_ICR, setting="paper x_icr",
+                                 t_max=t_max))
     return out
 
 
