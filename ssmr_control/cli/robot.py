@@ -45,7 +45,7 @@ def _run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if not 0.2 <= args.chi <= 10.0:
         raise CliError(f"--chi {args.chi} is outside [0.2, 10]")
-    print(f"running {len(missions)} missions x 2 settings on the MuJoCo robot ...",
+    print(f"running {len(missions)} missions x 3 settings on the MuJoCo robot ...",
           file=sys.stderr)
     runs = study(missions, args.chi, t_max=args.t_max)
     if args.json:
