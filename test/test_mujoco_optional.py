@@ -50,6 +50,7 @@ def test_plant_mujoco_without_mujoco_is_a_config_error_with_the_install_line(no_
     (["sim", "plant"], "ssmr sim plant:"),
     (["sim", "slip"], "ssmr sim slip:"),
     (["sim", "robot", "--chi", "1.5"], "ssmr sim robot:"),
+    (["bench", "adapt"], "ssmr bench adapt:"),
     (["bringup", "--plant", "mujoco", "--mission", str(MISSIONS / "paper_case1.yaml")], "--plant mujoco:"),
     (["bench", "lockstep", "--plant", "mujoco", "--mission", str(MISSIONS / "paper_case1.yaml")],
      "--plant mujoco:"),
