@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import os
 import sys
 from typing import Sequence
@@ -31,11 +32,35 @@ class CliError(Exception):
     """A user-facing error: printed as ``ssmr: error: ...`` with exit status 2, no traceback."""
 
 
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number (``nan`` and ``inf`` are refused)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def _finite_floats(parser: argparse.ArgumentParser) -> None:
+    """Every ``type=float`` option of ``parser`` and its sub-commands takes only finite numbers:
+    a ``nan`` or ``inf`` given by mistake is a usage error (exit status 2), not a traceback deep
+    in a simulation."""
+    for action in parser._actions:
+        if action.type is float:
+            action.type = finite_float
+        if isinstance(action, argparse._SubParsersAction):
+            for child in set(action.choices.values()):
+                _finite_floats(child)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ssmr", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in _MODULES:
         importlib.import_module(f"{__package__}.{name}").register(sub)
+    _finite_floats(parser)
     return parser
 
 
