@@ -59,6 +59,8 @@ controller:
     mission_file: ""
     # start the mission as soon as it is loaded and odometry arrives
     autostart: true
+    # lifecycle: configure and activate the node at start-up (as an unmanaged node); false: it waits unconfigured for ~/change_state (read-only at run time)
+    auto_activate: true
     # heading from the IMU orientation, position from odometry (as in the paper)
     use_imu_yaw: true
     # publish cmd_vel as TwistStamped (else Twist); match turtlebot3_node's enable_stamped_cmd_vel (read-only at run time)

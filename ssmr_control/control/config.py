@@ -211,6 +211,9 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
               "control step with odometry [s]; 0 = never", 0.0, 1e6),
     ParamSpec("mission_file", "", "YAML mission to load (validated; a bad file is rejected)"),
     ParamSpec("autostart", True, "start the mission as soon as it is loaded and odometry arrives"),
+    ParamSpec("auto_activate", True, "lifecycle: configure and activate the node at start-up "
+              "(as an unmanaged node); false: it waits unconfigured for ~/change_state",
+              read_only=True),
     ParamSpec("use_imu_yaw", True,
               "heading from the IMU orientation, position from odometry (as in the paper)"),
     ParamSpec("use_stamped_cmd_vel", True, "publish cmd_vel as TwistStamped (else Twist); match "
@@ -371,6 +374,7 @@ class ControllerConfig:
     base_frame: str
     resume: bool = True
     state_file: str = ""
+    auto_activate: bool = True
     stall_timeout: float = DEFAULT_STALL_TIMEOUT
     geofence: Geofence = OFF
     progress_timeout: float = DEFAULT_PROGRESS_TIMEOUT
@@ -477,6 +481,7 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
         use_stamped_cmd_vel=bool(values["use_stamped_cmd_vel"]),
         odom_frame=str(values["odom_frame"]), base_frame=str(values["base_frame"]),
         resume=bool(values["resume"]), state_file=str(values["state_file"]),
+        auto_activate=bool(values.get("auto_activate", True)),
         stall_timeout=float(values["stall_timeout"]), geofence=fence,
         progress_timeout=float(values["progress_timeout"]),
         progress_fraction=float(values["progress_fraction"]),

@@ -33,6 +33,7 @@ from ssmr_control.control.config import ControllerConfig
 from ssmr_control.control.guard import OdomGuard, Verdict
 from ssmr_control.control.heading import HeadingAlign
 from ssmr_control.control.health import Finding, Level, MotionWatch, ProgressWatch
+from ssmr_control.control.oplog import MissionLog
 from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.mission import Mission
@@ -104,6 +105,7 @@ class ControllerCore:
         self.excursion: Finding | None = None
         self._was_running = False
         self._findings: tuple[Finding, ...] = ()
+        self.mission_log = MissionLog()
         #: Incremented whenever :attr:`findings` changes (the node then logs and publishes).
         self.health_version = 0
 
@@ -128,11 +130,32 @@ class ControllerCore:
         self.runner.set_mission(mission, self.cfg.autostart, now)
         self._reset_supervision()
         self._refresh_findings()
+        self.report(now)
 
     def _reset_supervision(self) -> None:
         self.motion.reset()
         self.progress.reset()
         self.excursion = None
+
+    def reactivate(self) -> None:
+        """Control resumes after the node did not control for a while (lifecycle inactive):
+        the robot may have been moved meanwhile (teleoperation), so the odometry reference is
+        forgotten (the next sample is taken as it is) and the supervision starts over at the
+        next running step, as after a pause. Until odometry arrives the command is zero.
+        """
+        self.guard.reset()
+        self.heading.reset()
+        self.odom_pose = None
+        self.odom_rx = None
+        self._was_running = False
+
+    # -- the operator's log ------------------------------------------------------------------
+    def report(self, now: float, pose: Pose | None = None) -> None:
+        """Log at INFO what the mission did since the last report (:mod:`.oplog`): started,
+        a way-point reached, ended; called after every step and transition.
+        """
+        for line in self.mission_log.observe(self.runner, self.status_time(now), pose):
+            self.log("info", line)
 
     # -- time ----------------------------------------------------------------------------
     def check_clock(self, now: float) -> None:
@@ -282,7 +305,9 @@ class ControllerCore:
             if pose is not None and self.runner.reason == "waiting for odometry":
                 self.runner.reason = "odometry received: running"
             out = self.runner.tick(now, pose, age)
-        return self.supervise(now, None if out is None else self.output(*out, now=now), pose)
+        result = self.supervise(now, None if out is None else self.output(*out, now=now), pose)
+        self.report(now, pose)
+        return result
 
     # -- supervision -----------------------------------------------------------------------
     @property

@@ -13,15 +13,17 @@ import dataclasses
 import json
 import math
 import sys
+import traceback
 from typing import Any, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
@@ -85,8 +87,16 @@ GRAPH_FULL_EVERY = 4
 ZERO_ACK_TIMEOUT = 1.0
 
 
-class ControllerNode(Node):
-    """The path-following controller node (see the module docstring)."""
+class ControllerNode(LifecycleNode):
+    """The path-following controller node (see the module docstring).
+
+    A managed (lifecycle) node: unconfigured after construction; ``on_configure`` validates
+    the parameters, builds the controller, loads ``mission_file`` and subscribes to its
+    inputs; ``on_activate`` opens the gate of the one output path, so control runs;
+    ``on_deactivate`` sends one zero and closes it; ``on_cleanup`` and ``on_shutdown`` send
+    a zero and drop the inputs. With ``auto_activate`` (the default) the node configures
+    and activates itself here, so it runs as an unmanaged node did.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
@@ -97,10 +107,11 @@ class ControllerNode(Node):
             self.destroy_node()
             raise
         self._cfg = cfg
-        self._core = ControllerCore(cfg, sim_time=bool(self.get_parameter("use_sim_time").value),
-                                    log=self._log, on_restart=self._on_restart)
-        self._runner = self._core.runner
-        self._achieved: list[Pose] = []
+        #: The gate of the one output path: open only while the lifecycle state is active.
+        self._active = False
+        self._inputs: list[Any] = []       # the subscriptions, made by on_configure
+        self._odom_sub: Any = None
+        self._build(cfg)
         self._pending: tuple[ControllerConfig, Mission | None] | None = None
         self._last_status_key: tuple[Any, ...] | None = None
         self._diag_counters: dict[str, int] = {}
@@ -113,14 +124,11 @@ class ControllerNode(Node):
         self._path_pub = self.create_publisher(PathMsg, "~/path", 1)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
 
-        self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
-        self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
-        self.create_subscription(PathMsg, "~/waypoints", self._on_waypoints, PLAN_QOS)
-
         self.create_service(Trigger, "~/start", self._srv(lambda: self._runner.start(self._now())))
         self.create_service(Trigger, "~/stop", self._srv(lambda: self._stop(), zero=True))
-        self.create_service(Trigger, "~/pause", self._srv(self._runner.pause, zero=True))
-        self.create_service(Trigger, "~/resume", self._srv(self._runner.resume))
+        # (lambdas: configure and cleanup build a new runner)
+        self.create_service(Trigger, "~/pause", self._srv(lambda: self._runner.pause(), zero=True))
+        self.create_service(Trigger, "~/resume", self._srv(lambda: self._runner.resume()))
 
         self._control_timer = self.create_timer(cfg.period, self._on_control)
         self.create_timer(1.0, self._on_slow)
@@ -131,8 +139,35 @@ class ControllerNode(Node):
         self._graph_findings: list[Finding] = []
         self._graph_tick = 0
         self._board = HealthBoard()
-        self._health_version = self._core.health_version
         self.create_timer(GRAPH_PERIOD, self._on_graph, clock=self._steady)
+
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        if cfg.auto_activate:
+            self.trigger_configure()
+            if self._lifecycle_label() == "inactive":
+                self.trigger_activate()
+            if self._lifecycle_label() != "active":   # a crash at start-up, as before
+                self.destroy_node()
+                raise RuntimeError(f"auto_activate: the controller is "
+                                   f"{self._lifecycle_label()}, not active (see the log)")
+        else:
+            self._publish_status(force=True)
+            self.get_logger().info("unconfigured (auto_activate false): waiting for "
+                                   "~/change_state configure, then activate")
+        self.get_logger().info(
+            f"law={cfg.law} rate={cfg.control_rate:g} Hz cmd_vel={self._cmd_type.__name__} "
+            f"mission={self._runner.mission.name if self._runner.mission else '-'} "
+            f"lifecycle={self._lifecycle_label()}"
+        )
+
+    def _build(self, cfg: ControllerConfig) -> None:
+        """A fresh controller for ``cfg``: no mission, no progress read yet."""
+        self._core = ControllerCore(cfg, sim_time=bool(self.get_parameter("use_sim_time").value),
+                                    log=self._log, on_restart=self._on_restart)
+        self._runner = self._core.runner
+        self._achieved: list[Pose] = []
+        self._health_version = self._core.health_version
         # Mission progress (control/progress.py): resume after a crash, same mission only.
         self._progress = ProgressKeeper(
             cfg.state_file or default_state_path(self.get_fully_qualified_name(),
@@ -141,6 +176,38 @@ class ControllerNode(Node):
         self._resume_pending = cfg.resume
         self._mission_hash = ""
 
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _lifecycle_label(self) -> str:
+        """``unconfigured``, ``inactive``, ``active``, ``finalized`` (or a transition)."""
+        return str(self._state_machine.current_state[1])
+
+    def _zero_now(self) -> None:
+        """A zero through the one output path, also while the gate is closed (a transition)."""
+        self._send(self._core.zero(self._now()), force=True)
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Validate the parameters, build the controller, load ``mission_file``, subscribe."""
+        try:
+            return self._configure(state)
+        except Exception:    # rclpy turns it into ERROR without a word: say what it was
+            self.get_logger().error(f"configure raised:\n{traceback.format_exc()}")
+            raise
+
+    def _configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            cfg = controller_config(values_of(self, CONTROLLER_PARAMS))
+        except ConfigError as exc:
+            self.get_logger().error(f"configure failed: invalid parameters: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        self._cfg = cfg
+        self._build(cfg)
+        self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self._inputs = [
+            self._odom_sub,
+            self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS),
+            self.create_subscription(PathMsg, "~/waypoints", self._on_waypoints, PLAN_QOS),
+            self.create_subscription(PoseStamped, "goal_pose", self._on_goal_pose, PLAN_QOS),
+        ]
         if cfg.mission_file:
             try:
                 mission = load_mission(cfg.mission_file)
@@ -152,13 +219,57 @@ class ControllerNode(Node):
                 self._runner.counters.missions_rejected += 1
                 self._runner.reason = f"mission_file rejected: {exc}"
                 self.get_logger().error(self._runner.reason)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._on_parameters_set)
         self._publish_status(force=True)
-        self.get_logger().info(
-            f"law={cfg.law} rate={cfg.control_rate:g} Hz cmd_vel={self._cmd_type.__name__} "
-            f"mission={self._runner.mission.name if self._runner.mission else '-'}"
-        )
+        self.get_logger().info("configured (inactive: no command until activated)")
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the gate: control runs (from fresh odometry: :meth:`ControllerCore.reactivate`)."""
+        self._core.reactivate()
+        self._active = True
+        self._publish_status(force=True)
+        self.get_logger().info("activated: control runs")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Exactly one zero, then the gate closes: no command while inactive."""
+        self._zero_now()
+        self._active = False
+        self._publish_status(force=True)
+        self.get_logger().info("deactivated: one zero sent; no command until activated")
+        return super().on_deactivate(state)
+
+    def _drop_inputs(self) -> None:
+        for sub in self._inputs:
+            self.destroy_subscription(sub)
+        self._inputs, self._odom_sub = [], None
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A zero; the inputs and the mission are dropped (configure starts afresh)."""
+        self._zero_now()
+        self._active = False
+        self._drop_inputs()
+        self._build(self._cfg)
+        self._publish_status(force=True)
+        self.get_logger().info("cleaned up: unconfigured")
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A zero; the inputs are dropped (finalized: the process may end)."""
+        self._zero_now()
+        self._active = False
+        self._drop_inputs()
+        self._publish_status(force=True)
+        self.get_logger().info("shut down: finalized")
+        return super().on_shutdown(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition raised: a zero, the gate closed, back to unconfigured."""
+        self._zero_now()
+        self._active = False
+        self._drop_inputs()
+        self.get_logger().error(f"lifecycle transition from {state.label} failed: unconfigured")
+        return TransitionCallbackReturn.SUCCESS
 
     @property
     def answers_on_odometry(self) -> bool:
@@ -187,12 +298,18 @@ class ControllerNode(Node):
         self._publish_status(force=True)
 
     # -- the one output path ---------------------------------------------------------------
-    def publish_cmd(self, v: float, w: float) -> None:
+    def publish_cmd(self, v: float, w: float, force: bool = False) -> None:
         """A command from outside the loop (services, shutdown) through the one output path."""
-        self._send(self._core.output(v, w, self._now()))
+        self._send(self._core.output(v, w, self._now()), force=force)
 
-    def _send(self, out: Output) -> None:
-        """The only way a command leaves the node (finite, saturated, stamped by the core)."""
+    def _send(self, out: Output, force: bool = False) -> None:
+        """The only way a command leaves the node (finite, saturated, stamped by the core).
+
+        The lifecycle gate: nothing leaves unless the node is active, except a zero that
+        ``force`` sends (a lifecycle transition, the end of the process).
+        """
+        if not self._active and not force:
+            return
         msg = self._cmd_type()
         if isinstance(msg, TwistStamped):
             msg.header.stamp = sec_to_stamp(out.stamp)
@@ -201,12 +318,16 @@ class ControllerNode(Node):
         self._cmd_pub.publish(msg)
 
     def publish_zero_and_wait(self, timeout: float = ZERO_ACK_TIMEOUT) -> bool:
-        """Publish zero and wait until reliable subscribers have acknowledged it."""
-        self.publish_cmd(0.0, 0.0)
+        """Publish zero (in any lifecycle state) and wait until reliable subscribers have
+        acknowledged it.
+        """
+        self.publish_cmd(0.0, 0.0, force=True)
         return self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout))
 
     # -- inputs --------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
+        if not self._active:          # inactive: no control step, no command
+            return
         s = odom_sample(msg)
         index = self._runner.index
         out = self._core.on_odom(self._now(), s.stamp, s.pose, s.problem)
@@ -215,6 +336,8 @@ class ControllerNode(Node):
         self._after_step(out, index)
 
     def _on_imu(self, msg: Imu) -> None:
+        if not self._active:
+            return
         yaw, problem = imu_yaw(msg)
         self._core.on_imu(self._now(), yaw, problem, stamp=stamp_to_sec(msg.header.stamp),
                           rate=float(msg.angular_velocity.z))
@@ -233,26 +356,41 @@ class ControllerNode(Node):
             del self._achieved[: len(self._achieved) - PATH_MAX]
 
     def _on_waypoints(self, msg: PathMsg) -> None:
+        self._accept_live(msg, "~/waypoints", "waypoints_topic")
+
+    def _on_goal_pose(self, msg: PoseStamped) -> None:
+        """A goal (RViz's 2D Goal Pose): a mission of one way-point, through the same path as
+        ``~/waypoints`` (its frame is the pose's header.frame_id).
+        """
+        self._accept_live(PathMsg(header=msg.header, poses=[msg]), "goal_pose", "goal_pose")
+
+    def _accept_live(self, msg: PathMsg, source: str, name: str) -> None:
+        """The one way a mission arrives at run time (``~/waypoints``, ``goal_pose``): checked
+        whole (frames, quaternions, the geofence), then it replaces the mission in progress.
+        """
         m = self._runner.mission
         try:
             mission = mission_from_path(
                 msg, frame_id=self._cfg.odom_frame,
                 tolerance=self._cfg.tolerance or (m.tolerance if m else 0.1),
                 goal_tolerance=self._cfg.goal_tolerance or (m.goal_tolerance if m else 1e-3),
+                name=name, source=source,
             )
         except MissionError as exc:
-            self._reject_waypoints(str(exc))
+            self._reject_live(source, str(exc))
             return
         fenced = self._fence_rejects(mission, self._cfg)
         if fenced:
-            self._reject_waypoints(fenced)
+            self._reject_live(source, fenced)
             return
-        self._set_mission(mission)
+        self._set_mission(mission)      # the operator's log says what it replaced
 
-    def _reject_waypoints(self, why: str) -> None:
-        """A plan on ~/waypoints is refused whole; the mission in progress goes on."""
+    def _reject_live(self, source: str, why: str) -> None:
+        """A plan on ~/waypoints or goal_pose is refused whole; the mission in progress goes
+        on.
+        """
         self._runner.counters.missions_rejected += 1
-        self._runner.reason = f"~/waypoints rejected: {why}"
+        self._runner.reason = f"{source} rejected: {why}"
         self.get_logger().error(self._runner.reason)
         self._publish_status(force=True)
 
@@ -267,6 +405,7 @@ class ControllerNode(Node):
         self._mission_hash = mission_hash(mission.waypoints, mission.tolerance,
                                           mission.goal_tolerance)
         self._apply_resume(mission)
+        self._core.report(self._now())
         if self._runner.state is State.RUNNING and not was_running:
             self._achieved.clear()
         self._save_progress()
@@ -279,6 +418,8 @@ class ControllerNode(Node):
     # -- the loop ------------------------------------------------------------------------
     def _on_control(self) -> None:
         """The timer; a watchdog with ``control_on_odom`` (:mod:`ssmr_control.control.step`)."""
+        if not self._active:
+            return
         index = self._runner.index
         out = self._core.on_timer(self._now())
         self._after_step(out, index)
@@ -305,6 +446,10 @@ class ControllerNode(Node):
         def endpoints(infos: Any) -> list[tuple[str, str]]:
             return [(i.node_namespace.rstrip("/") + "/" + i.node_name, i.topic_type)
                     for i in infos]
+        if self._odom_sub is None:      # unconfigured: no inputs to judge
+            self._graph_findings = []
+            self._refresh_health()
+            return
         cmd_topic, odom_topic = self._cmd_pub.topic_name, self._odom_sub.topic_name
         core = self._core
         cmd_type = TWIST_STAMPED if self._cfg.use_stamped_cmd_vel else TWIST
@@ -326,7 +471,8 @@ class ControllerNode(Node):
             self._steady.now().nanoseconds * 1e-9, cmd_topic=cmd_topic, cmd_type=cmd_type,
             cmd_subscriptions=cmd_subscriptions,
             # "a mission runs" once odometry came: before, no_odometry says what is missing
-            mission_running=self._runner.state is State.RUNNING and core.odom_rx is not None,
+            mission_running=(self._active and self._runner.state is State.RUNNING
+                             and core.odom_rx is not None),
             odom_topic=odom_topic,
             odom_publishers=odom_publishers,
             topics=[] if has_odom else self.get_topic_names_and_types())
@@ -430,9 +576,12 @@ class ControllerNode(Node):
             self.record_clean_end(end)
 
     def _on_slow(self) -> None:
-        """1 Hz: diagnostics, achieved path, status refresh (Sigma changes continuously)."""
+        """1 Hz: diagnostics, achieved path, status refresh (Sigma changes continuously), and
+        the markers again (a viewer that subscribes volatile, as RViz does, gets them too).
+        """
         self._publish_status(force=True)
         self._publish_diagnostics()
+        self._publish_markers()
         if self._path_pub.get_subscription_count():  # built only for a viewer: O(path) each
             self._path_pub.publish(path_msg(self._achieved, self._cfg.odom_frame,
                                             self.get_clock().now().to_msg()))
@@ -446,6 +595,7 @@ class ControllerNode(Node):
             if ok and self._runner.state is State.RUNNING and self._runner.reason == "started":
                 self._achieved.clear()
             response.success, response.message = bool(ok), str(message)
+            self._core.report(self._now())
             self._publish_status(force=True)
             self._save_progress()
             return response
@@ -488,7 +638,7 @@ class ControllerNode(Node):
         if cfg.control_rate != old.control_rate:
             self.destroy_timer(self._control_timer)
             self._control_timer = self.create_timer(cfg.period, self._on_control)
-        if mission is not None:
+        if mission is not None and self._inputs:     # configured (else configure loads it)
             self._set_mission(mission)
         self._publish_status(force=True)
 
@@ -502,7 +652,7 @@ class ControllerNode(Node):
             "sigma": sigma, "law": self._cfg.law, "reason": r.reason, "stale": r.stale,
             "mission": r.mission.name if r.mission else None, "t": self._status_time(),
             "counters": r.counters.as_dict(), "params": self.params_dict(),
-            "health": self._board.as_list(),
+            "health": self._board.as_list(), "lifecycle": self._lifecycle_label(),
         }
 
     def _status_time(self) -> float:
@@ -527,7 +677,7 @@ class ControllerNode(Node):
 
     def _publish_status(self, force: bool = False) -> None:
         r = self._runner
-        key = (r.state, r.index, r.reason, r.stale, r.mission)
+        key = (r.state, r.index, r.reason, r.stale, r.mission, self._active)
         if not force and key == self._last_status_key:
             return
         self._last_status_key = key

@@ -152,17 +152,19 @@ def path_msg(poses: Sequence[Pose], frame_id: str, stamp: TimeMsg) -> Path:
 
 def mission_from_path(
     msg: Path, *, frame_id: str, tolerance: float, goal_tolerance: float,
-    name: str = "waypoints_topic"
+    name: str = "waypoints_topic", source: str = "~/waypoints"
 ) -> Mission:
     """Validate a nav_msgs/Path as a mission: all or nothing, as the mission loader.
 
     Each pose's heading comes from its quaternion, which must be finite and normalised.
     The path's frame must be empty or ``frame_id`` (no TF lookup here).
 
+    Args:
+        source: where it came from, for the messages (``~/waypoints``, ``goal_pose``).
+
     Raises:
         MissionError: naming the pose index and field.
     """
-    source = "~/waypoints"
     if len(msg.poses) > MAX_WAYPOINTS:
         raise MissionError(f"{source}: {len(msg.poses)} poses; at most {MAX_WAYPOINTS} way-points "
                            f"are accepted")
