@@ -26,7 +26,7 @@ def _run(mission: Mission, robot, controller=None, t_max: float = 120.0):
     lines and the number of control steps."""
     cfg, _ = node_configs({"use_imu_yaw": False, **(controller or {})})
     lines: list[tuple[str, str]] = []
-    core = ControllerCore(cfg, log=lambda level, msg: lines.append((level, msg)))
+    core = ControllerCore(cfg, mission_log=lambda level, msg: lines.append((level, msg)))
     core.set_mission(mission, 0.0)
     pose, v, w, steps = Pose(0.0, 0.0, 0.0), 0.0, 0.0, 0
     for k in range(int(t_max / DT)):
@@ -87,7 +87,7 @@ def test_a_mission_stopped_by_the_progress_check_logs_failed_with_the_reason():
 def test_replacing_pausing_and_stopping_are_logged():
     cfg, _ = node_configs({"use_imu_yaw": False})
     lines: list[str] = []
-    core = ControllerCore(cfg, log=lambda level, msg: lines.append(msg))
+    core = ControllerCore(cfg, mission_log=lambda level, msg: lines.append(msg))
     core.set_mission(_mission([(3.0, 0.0, 0.0)], name="a"), 0.0)
     core.on_odom(0.0, 0.0, Pose(0.0, 0.0, 0.0))
     core.set_mission(_mission([(1.0, 1.0, 0.0)], name="b"), 2.0)

@@ -72,15 +72,19 @@ class ControllerCore:
         cfg: the validated configuration.
         sim_time: the node runs on simulated time (``use_sim_time``).
         log: where warnings go (the node's logger).
+        mission_log: where the operator's mission lines go (:meth:`report`; the node's logger
+            at INFO); default nowhere.
         on_restart: called at once when the runner restarts after a time jump, before any
             step on the new time (the node clears its path and publishes its status).
     """
 
     def __init__(self, cfg: ControllerConfig, *, sim_time: bool = False, log: Log = _silent,
-                 on_restart: Callable[[], None] | None = None) -> None:
+                 on_restart: Callable[[], None] | None = None,
+                 mission_log: Log = _silent) -> None:
         self.cfg = cfg
         self.sim_time = sim_time
         self.log = log
+        self.mission_log_to = mission_log
         self.on_restart = on_restart
         self.runner = MissionRunner(make_law(cfg.law, cfg.control), cfg.tolerance,
                                     cfg.goal_tolerance, cfg.odom_timeout, cfg.mission_timeout)
@@ -155,7 +159,7 @@ class ControllerCore:
         a way-point reached, ended; called after every step and transition.
         """
         for line in self.mission_log.observe(self.runner, self.status_time(now), pose):
-            self.log("info", line)
+            self.mission_log_to("info", line)
 
     # -- time ----------------------------------------------------------------------------
     def check_clock(self, now: float) -> None:

@@ -164,7 +164,8 @@ class ControllerNode(LifecycleNode):
     def _build(self, cfg: ControllerConfig) -> None:
         """A fresh controller for ``cfg``: no mission, no progress read yet."""
         self._core = ControllerCore(cfg, sim_time=bool(self.get_parameter("use_sim_time").value),
-                                    log=self._log, on_restart=self._on_restart)
+                                    log=self._log, on_restart=self._on_restart,
+                                    mission_log=self._log)
         self._runner = self._core.runner
         self._achieved: list[Pose] = []
         self._health_version = self._core.health_version
