@@ -46,7 +46,8 @@ def finite_float(text: str) -> float:
 def _finite_floats(parser: argparse.ArgumentParser) -> None:
     """Every ``type=float`` option of ``parser`` and its sub-commands takes only finite numbers:
     a ``nan`` or ``inf`` given by mistake is a usage error (exit status 2), not a traceback deep
-    in a simulation."""
+    in a simulation.
+    """
     for action in parser._actions:
         if action.type is float:
             action.type = finite_float
