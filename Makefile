@@ -1,5 +1,6 @@
 # ssmr_control: two commands on a fresh clone.
-#   make demo   runs a paper mission over real DDS (fake robot + controller) and shows the result
+#   make demo   runs a paper mission over real DDS (fake robot + controller), shows its progress
+#               and the result, and writes its figure to out/ (git-ignored)
 #   make test   runs the test suite
 # Both create .venv in the repo root and install what they need (idempotent).
 
@@ -51,8 +52,12 @@ test-fast: $(STAMP)
 mutation: $(STAMP)
 	nice -n 15 $(VPY) test/mutation/run.py
 
+# One line per way-point reached while it runs (about 35 s); the figure goes to out/, which git
+# ignores, so the checkout stays clean.
+DEMO_FIGURE := out/demo_paper_case2.png
+
 demo: $(STAMP)
-	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot docs/figures/demo_paper_case2.png
+	$(VENV)/bin/ssmr bringup --mission config/missions/paper_case2.yaml --law robust --plot $(DEMO_FIGURE)
 
 # 200 missions back to back over DDS in lock-step; RSS of both nodes per mission (~7 min).
 soak: $(STAMP)

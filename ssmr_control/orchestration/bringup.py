@@ -35,7 +35,7 @@ from ssmr_control.orchestration.procs import ChildExited, Session, node_argv, st
 from ssmr_control.ros.monitor import TERMINAL, Monitor, RunRecord
 
 __all__ = ["BringupOptions", "BringupError", "BringupResult", "Bringup", "run_bringup",
-           "ros_remaps", "check_namespace", "READY_TIMEOUT"]
+           "ros_remaps", "check_namespace", "READY_TIMEOUT", "WaypointProgress"]
 
 #: How long the nodes get to come up [s] (wall time).
 READY_TIMEOUT = 30.0
@@ -56,6 +56,36 @@ def check_namespace(ns: str) -> str:
         raise ValueError(f"namespace {ns!r} is not a valid ROS name: tokens are letters, digits "
                          "and _, not starting with a digit, separated by single '/'")
     return "/" + "/".join(tokens)
+
+
+class WaypointProgress:
+    """One line per way-point reached, from the controller's ``~/status`` as it arrives.
+
+    ``reached`` in a status counts the way-points passed; a status that moves it on by more
+    than one (statuses arrive in bursts) gives a line for each. A count that falls (the
+    follower restarted: a new mission, time going back) starts the count over.
+    """
+
+    def __init__(self) -> None:
+        self.reached = 0
+        self._seen = 0
+
+    def lines(self, statuses: Sequence[dict[str, Any]]) -> list[str]:
+        """The lines for the statuses not seen yet (``statuses`` only grows)."""
+        out = []
+        for st in statuses[self._seen:]:
+            reached, total = int(st.get("reached") or 0), int(st.get("total") or 0)
+            if reached < self.reached:
+                self.reached = 0
+            t, sigma = st.get("t"), st.get("sigma")
+            when = f" at t = {float(t):.2f} s" if isinstance(t, (int, float)) else ""
+            for k in range(self.reached + 1, reached + 1):
+                out.append(f"way-point {k}/{total} reached{when}"
+                           + (f" (Sigma {float(sigma):.4f})" if k == reached
+                              and isinstance(sigma, (int, float)) else ""))
+            self.reached = max(self.reached, reached)
+        self._seen = len(statuses)
+        return out
 
 
 class BringupError(RuntimeError):
@@ -306,7 +336,14 @@ def run_bringup(opts: BringupOptions,
         b.wait_ready()
         b.say(b.start_mission())
         t_run = time.monotonic()
-        b.spin_until(lambda: b.state() in TERMINAL, opts.timeout, "running")
+        waypoints = WaypointProgress()
+
+        def done() -> bool:
+            for line in waypoints.lines(b.record.status):
+                b.say(line)
+            return b.state() in TERMINAL
+
+        b.spin_until(done, opts.timeout, "running")
         mission_wall = time.monotonic() - t_run
         # The samples still in flight: until odometry stamped at or after the end has arrived
         # (the monitor reads reliably, so nothing before it is lost), at most 2 s.
