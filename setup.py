@@ -23,6 +23,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/missions", glob("config/missions/*.yaml")),
         ("share/" + package_name + "/config/fields", glob("config/fields/*.yaml")),
+        ("share/" + package_name + "/rviz", glob("rviz/*.rviz")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "matplotlib", "tqdm", "rosbags", "mcap",
                       "shapely"],
