@@ -1,4 +1,5 @@
-"""Launch arguments of ``launch/sim.launch.py`` -> node parameters, without ``launch`` or rclpy.
+"""Launch arguments of ``launch/sim.launch.py`` -> node parameters, without ``launch`` or rclpy
+(and those of ``launch/robot.launch.py``, the controller alone: :func:`robot_launch_plan`).
 
 ``ros2 launch ssmr_control sim.launch.py name:=value ...`` passes each node, in this order,
 the user's ``params_file`` (if given) and then a small parameter file of *overrides* built
@@ -69,6 +70,9 @@ __all__ = [
     "RESPAWN_DELAY",
     "EXIT_BAD_PARAMETERS",
     "Respawn",
+    "ROBOT_LAUNCH_ARGUMENTS",
+    "RobotLaunchPlan",
+    "robot_launch_plan",
 ]
 
 #: The default of every launch argument: the user did not give it.
@@ -149,24 +153,54 @@ LAUNCH_ARGUMENTS: tuple[LaunchArgument, ...] = (
 )
 _BY_NAME = {a.name: a for a in LAUNCH_ARGUMENTS}
 
+#: The arguments of ``launch/robot.launch.py``: the controller alone, on the remote PC, against
+#: ``turtlebot3_node``. No default mission: without one the controller waits for a goal.
+ROBOT_LAUNCH_ARGUMENTS: tuple[LaunchArgument, ...] = (
+    LaunchArgument("params_file", "path", (),
+                   "parameter YAML for the controller (ros__parameters; the robot.yaml of ssmr "
+                   "identify); not given: none, the node defaults"),
+    LaunchArgument("mission_file", "path", (("controller", "mission_file"),),
+                   "mission YAML; not given: the params file's mission_file, else none (the "
+                   "controller waits for a goal on goal_pose or ~/waypoints)"),
+    LaunchArgument("law", "law", (("controller", "law"),),
+                   f"posture law ({', '.join(LAW_NAMES)}); not given: the params file's, "
+                   "else robust"),
+    LaunchArgument("use_stamped_cmd_vel", "bool", (("controller", "use_stamped_cmd_vel"),),
+                   "cmd_vel as TwistStamped (true) or Twist (false): turtlebot3_node's "
+                   "enable_stamped_cmd_vel (true in the Jazzy bringup YAML); not given: the "
+                   "params file's, else true"),
+    LaunchArgument("namespace", "namespace", (),
+                   "the robot's namespace (turtlebot3_node's, tb3_0): the controller then uses "
+                   "<namespace>/odom, /imu, /cmd_vel; not given: none"),
+)
+_ROBOT_BY_NAME = {a.name: a for a in ROBOT_LAUNCH_ARGUMENTS}
 
-def given_arguments(values: Mapping[str, str]) -> dict[str, str]:
+
+def given_arguments(values: Mapping[str, str],
+                    arguments: tuple[LaunchArgument, ...] = LAUNCH_ARGUMENTS) -> dict[str, str]:
     """The launch arguments the user gave: ``values`` without the :data:`NOT_GIVEN` sentinel.
 
     Raises:
-        LaunchArgError: a name that is not a launch argument of ``sim.launch.py``.
+        LaunchArgError: a name that is not one of ``arguments`` (``sim.launch.py``'s by default).
     """
-    unknown = sorted(set(values) - set(_BY_NAME))
+    known = [a.name for a in arguments]
+    unknown = sorted(set(values) - set(known))
     if unknown:
         raise LaunchArgError(f"unknown launch argument(s) {', '.join(unknown)} "
-                             f"(known: {', '.join(_BY_NAME)})")
+                             f"(known: {', '.join(known)})")
     return {k: str(v) for k, v in values.items() if str(v).strip() != NOT_GIVEN}
 
 
-def _convert(name: str, text: str) -> Any:
+def _convert(name: str, text: str, by_name: Mapping[str, LaunchArgument] = _BY_NAME) -> Any:
     """The parameter value of launch argument ``name:=text`` (typed as the node declares it)."""
-    kind = _BY_NAME[name].kind
+    kind = by_name[name].kind
     t = text.strip()
+    if kind == "namespace":
+        tokens = t.strip("/").split("/") if t.strip("/") else []
+        if not all(_TOKEN.fullmatch(x) for x in tokens) or t.endswith("//"):
+            raise LaunchArgError(f"{name}:={text}: not a valid namespace (tokens of letters, "
+                                 "digits and _, not starting with a digit, separated by '/')")
+        return "/" + "/".join(tokens)
     if kind == "bool":
         if t.lower() not in ("true", "false"):
             raise LaunchArgError(f"{name}:={text}: expected true or false")
@@ -539,10 +573,12 @@ class Respawn:
     Attributes:
         max_restarts: restarts allowed in all.
         restarts: restarts made so far.
+        launch_file: the launch file that names itself in the messages.
     """
 
     max_restarts: int = RESPAWN_MAX
     restarts: int = 0
+    launch_file: str = "sim.launch.py"
 
     def after_exit(self, returncode: int | None, shutting_down: bool) -> tuple[bool, bool, str]:
         """The controller exited with ``returncode`` (negative: killed by that signal).
@@ -554,19 +590,80 @@ class Respawn:
         if shutting_down:
             return False, False, ""
         if returncode == EXIT_BAD_PARAMETERS:
-            return False, True, ("sim.launch.py: the controller refused its parameters (exit "
-                                 "status 2, the line above says which): not restarted; fix "
-                                 "the parameter and launch again")
+            return False, True, (f"{self.launch_file}: the controller refused its parameters "
+                                 "(exit status 2, the line above says which): not restarted; "
+                                 "fix the parameter and launch again")
         if returncode == 0:
-            return False, False, ("sim.launch.py: the controller ended cleanly (exit status 0):"
-                                  " not restarted")
+            return False, False, (f"{self.launch_file}: the controller ended cleanly (exit "
+                                  "status 0): not restarted")
         how = (f"killed by signal {-returncode}" if returncode is not None and returncode < 0
                else f"exit status {returncode}")
         if self.restarts >= self.max_restarts:
-            return False, True, (f"sim.launch.py: the controller died ({how}) after "
+            return False, True, (f"{self.launch_file}: the controller died ({how}) after "
                                  f"{self.restarts} restart(s): not restarted again (at most "
                                  f"{self.max_restarts}); stopping the launch")
         self.restarts += 1
-        return True, False, (f"sim.launch.py: the controller died ({how}): restarting it in "
+        return True, False, (f"{self.launch_file}: the controller died ({how}): restarting it in "
                              f"{RESPAWN_DELAY:g} s (restart {self.restarts} of at most "
                              f"{self.max_restarts}); it resumes its mission from its state file")
+
+
+# --- robot.launch.py: the controller alone ----------------------------------------------------
+
+@dataclass(frozen=True)
+class RobotLaunchPlan:
+    """What ``robot.launch.py`` passes the controller after the params file.
+
+    Attributes:
+        overrides: the controller's parameters the launch arguments set.
+        override_key: the parameter file key to write them under.
+        namespace: the controller's namespace (``/`` for none).
+        mission_file: the mission, or ``""``: none (the controller waits for a goal).
+    """
+
+    overrides: Mapping[str, Any]
+    override_key: str
+    namespace: str
+    mission_file: str
+
+    def override_yaml(self) -> str:
+        """The overrides as a ROS parameter file ('' when there are none)."""
+        if not self.overrides:
+            return ""
+        return yaml.safe_dump({self.override_key: {_PARAMS_KEY: dict(self.overrides)}},
+                              default_flow_style=False, sort_keys=False)
+
+    def summary(self) -> str:
+        """One line for the launch log."""
+        return (f"controller in namespace {self.namespace}; mission "
+                f"{self.mission_file or '(none: waiting for a goal)'}; overrides after the "
+                f"params file: {', '.join(self.overrides) or '-'}")
+
+
+def robot_launch_plan(given: Mapping[str, str],
+                      params_file: ParamsFile | None) -> RobotLaunchPlan:
+    """The controller's overrides for ``robot.launch.py``: a launch argument the user gave >
+    the params file > the node default (no fake robot, no default mission).
+
+    Raises:
+        LaunchArgError: a bad argument value, an unknown argument, a params file whose
+            ``mission_file`` is not a string.
+    """
+    given = given_arguments(given, ROBOT_LAUNCH_ARGUMENTS)
+    values = {k: _convert(k, v, _ROBOT_BY_NAME) for k, v in given.items()}
+    namespace = values.get("namespace", "/")
+    fqn = node_fqn("controller", namespace)
+    over: dict[str, Any] = {}
+    for name, value in values.items():
+        for _, param in _ROBOT_BY_NAME[name].targets:
+            over[param] = value
+    mission_file = values.get("mission_file")
+    if mission_file is None:
+        from_file = params_file.for_node(fqn).get("mission_file") if params_file else None
+        if from_file is not None and not isinstance(from_file, str):
+            raise LaunchArgError(f"{params_file.source if params_file else ''}: controller "
+                                 f"mission_file must be a string, got {from_file!r}")
+        mission_file = from_file or ""
+    taken = params_file.keys if params_file else ()
+    return RobotLaunchPlan(over, _override_key("controller", fqn, taken), namespace,
+                           mission_file)

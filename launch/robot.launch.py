@@ -1,0 +1,109 @@
+"""The controller alone, on the remote PC, against ``turtlebot3_node``:
+``ros2 launch ssmr_control robot.launch.py``.
+
+Arguments (``name:=value``; ``--show-args`` lists them): ``params_file`` (the controller's
+parameters, e.g. the ``robot.yaml`` of ``ssmr identify``), ``mission_file``, ``law``,
+``use_stamped_cmd_vel`` (match ``turtlebot3_node``'s ``enable_stamped_cmd_vel``) and
+``namespace`` (the robot's: the controller then uses ``<namespace>/odom``, ``imu``,
+``cmd_vel``). No fake robot is started.
+
+Which value the controller gets: a launch argument the user gave > the ``params_file`` > the
+node default. Every argument defaults to ``''``, "not given". There is no default mission:
+without ``mission_file`` (here or in the params file) the controller starts idle and waits for
+a goal (RViz's 2D Goal Pose, ``rviz/ssmr_control.rviz``) or a plan on ``~/waypoints``. The
+mapping is :func:`ssmr_control.control.launch_args.robot_launch_plan`; it is tested without
+``launch``.
+
+If the controller dies (a crash, a signal) the launch starts it again, at most ``RESPAWN_MAX``
+(3) times, as ``sim.launch.py`` does (:class:`ssmr_control.control.launch_args.Respawn`), and it
+resumes at the way-point it had reached from its state file (the default one under
+``~/.ros``: the robot was not reset). A parameter error (exit status 2) and a clean exit are
+never restarted. See ``docs/real-robot.md``.
+
+The ``launch`` imports are inside the functions, so this file can be imported (and
+byte-compiled by the tests) where ``launch`` is not installed.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import tempfile
+
+
+def _remove(path: str) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+def _write_overrides(text: str) -> str:
+    """The overrides as a parameter file, removed when ``ros2 launch`` exits."""
+    fd, path = tempfile.mkstemp(prefix="ssmr_robot_launch_controller_", suffix=".yaml")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text)
+    atexit.register(_remove, path)
+    return path
+
+
+def _restarting(make_node, policy):  # noqa: ANN001, ANN202
+    """The controller's ``on_exit``: restart it through ``make_node`` after ``RESPAWN_DELAY``
+    while ``policy`` (a :class:`Respawn`) allows, else log and stop the launch.
+    """
+    from launch.actions import LogInfo, Shutdown, TimerAction
+
+    from ssmr_control.control.launch_args import RESPAWN_DELAY
+
+    def on_exit(event, context):  # noqa: ANN001, ANN202
+        restart, stop, message = policy.after_exit(event.returncode, context.is_shutdown)
+        actions = [LogInfo(msg=message)] if message else []
+        if restart:
+            actions.append(TimerAction(period=RESPAWN_DELAY, actions=[make_node()]))
+        elif stop:
+            actions.append(Shutdown(reason=message))
+        return actions
+
+    return on_exit
+
+
+def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved arguments -> nodes)
+    from launch.actions import LogInfo
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    from ssmr_control.control.launch_args import (
+        ROBOT_LAUNCH_ARGUMENTS,
+        Respawn,
+        given_arguments,
+        read_params_file,
+        robot_launch_plan,
+    )
+
+    given = given_arguments({a.name: LaunchConfiguration(a.name).perform(context)
+                             for a in ROBOT_LAUNCH_ARGUMENTS}, ROBOT_LAUNCH_ARGUMENTS)
+    params_file = given.get("params_file")
+    plan = robot_launch_plan(given, read_params_file(params_file) if params_file else None)
+    parameters: list = [params_file] if params_file else []
+    text = plan.override_yaml()
+    if text:
+        parameters.append(_write_overrides(text))     # after the params file: it wins
+    policy = Respawn(launch_file="robot.launch.py")
+
+    def make_controller():  # noqa: ANN202  (a fresh action per start: an action runs once)
+        return Node(package="ssmr_control", executable="controller", name="controller",
+                    namespace=plan.namespace, output="screen", parameters=parameters,
+                    on_exit=_restarting(make_controller, policy))
+
+    return [LogInfo(msg="ssmr_control robot.launch.py: " + plan.summary()), make_controller()]
+
+
+def generate_launch_description():  # noqa: D103  (the launch entry point)
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+
+    from launch import LaunchDescription
+    from ssmr_control.control.launch_args import NOT_GIVEN, ROBOT_LAUNCH_ARGUMENTS
+
+    args = [DeclareLaunchArgument(a.name, default_value=NOT_GIVEN, description=a.description)
+            for a in ROBOT_LAUNCH_ARGUMENTS]
+    return LaunchDescription([*args, OpaqueFunction(function=_nodes)])
