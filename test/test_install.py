@@ -35,8 +35,9 @@ def _check_layout(prefix: Path) -> None:
         assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), f"missing {lib / exe}"
     share = prefix / "share" / PKG
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PKG).is_file()
-    for rel in ("package.xml", "launch/sim.launch.py", "config/ssmr_params.yaml", "config/missions/paper_case2.yaml",
-                "config/fields/sample_field.yaml"):
+    for rel in ("package.xml", "launch/sim.launch.py", "launch/robot.launch.py",
+                "rviz/ssmr_control.rviz", "config/ssmr_params.yaml",
+                "config/missions/paper_case2.yaml", "config/fields/sample_field.yaml"):
         assert (share / rel).is_file(), f"missing {share / rel}"
 
 
@@ -115,14 +116,16 @@ def test_colcon_build_gives_the_ros2_run_layout_and_finds_its_resources(tmp_path
         assert str(model.resolve()).startswith(str(tmp_path)), (how, model)
 
 
-def test_launch_file_compiles_and_imports_without_launch(tmp_path):
-    path = REPO / "launch" / "sim.launch.py"
-    py_compile.compile(str(path), cfile=str(tmp_path / "sim.pyc"), doraise=True)
-    spec = importlib.util.spec_from_file_location("sim_launch", path)
+@pytest.mark.parametrize("name", ["sim", "robot"])
+def test_launch_file_compiles_and_imports_without_launch(tmp_path, name):
+    path = REPO / "launch" / f"{name}.launch.py"
+    py_compile.compile(str(path), cfile=str(tmp_path / f"{name}.pyc"), doraise=True)
+    spec = importlib.util.spec_from_file_location(f"{name}_launch", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert callable(mod.generate_launch_description)
-    # (what it builds, with stand-ins for launch: test_launch_respawn.py)
+    # (what they build, with stand-ins for launch: test_launch_respawn.py,
+    # test_robot_launch.py)
 
 
 def test_params_yaml_lists_exactly_the_declared_parameters_with_their_defaults():
