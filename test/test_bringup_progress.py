@@ -64,16 +64,17 @@ def test_make_demo_writes_its_figure_where_git_ignores_it(tmp_path):
     assert ignored == 0, f"{figure} is not git-ignored"
     # Writing it leaves `git status` as it was.
     path = REPO / figure
-    before = subprocess.run(["git", "status", "--porcelain"], cwd=REPO, capture_output=True,
-                            text=True, check=True).stdout
+    # (limited to the figure's directory: other tests running at once may write elsewhere)
+    status = ["git", "status", "--porcelain", "--untracked-files=all", "--", str(path.parent)]
+    before = subprocess.run(status, cwd=REPO, capture_output=True, text=True, check=True).stdout
     existed = path.exists()
     path.parent.mkdir(parents=True, exist_ok=True)
     old = path.read_bytes() if existed else None
     try:
         path.write_bytes(b"\x89PNG not really")
-        after = subprocess.run(["git", "status", "--porcelain"], cwd=REPO, capture_output=True,
-                               text=True, check=True).stdout
-        assert after == before
+        after = subprocess.run(status, cwd=REPO, capture_output=True, text=True,
+                               check=True).stdout
+        assert after == before == ""
     finally:
         if old is None:
             path.unlink()
