@@ -19,19 +19,21 @@ TWO = [(0.4, 0.1, 0.2), (0.8, 0.3, 0.4)]
 
 def test_waypoint_progress_names_each_waypoint_once_even_in_a_burst():
     p = WaypointProgress()
-    statuses = [{"state": "running", "reached": 0, "total": 3, "t": 1.0}]
+    statuses = [{"state": "idle", "reached": 0, "total": 3, "t": 100.0},
+                {"state": "running", "reached": 0, "total": 3, "t": 101.0}]
     assert p.lines(statuses) == []
-    statuses += [{"state": "running", "reached": 0, "total": 3, "t": 1.5},
-                 {"state": "running", "reached": 2, "total": 3, "t": 4.25, "sigma": 0.5}]
-    assert p.lines(statuses) == ["way-point 1/3 reached at t = 4.25 s",
-                                 "way-point 2/3 reached at t = 4.25 s (Sigma 0.5000)"]
+    statuses += [{"state": "running", "reached": 0, "total": 3, "t": 101.5},
+                 {"state": "running", "reached": 2, "total": 3, "t": 104.25}]
+    assert p.lines(statuses) == ["way-point 1/3 reached at t = 3.25 s",
+                                 "way-point 2/3 reached at t = 3.25 s"]
     assert p.lines(statuses) == []
-    statuses.append({"state": "succeeded", "reached": 3, "total": 3, "t": 6.0, "sigma": None})
-    assert p.lines(statuses) == ["way-point 3/3 reached at t = 6.00 s"]
-    # the follower restarted (a new mission): the count starts over
-    statuses += [{"state": "running", "reached": 0, "total": 2},
-                 {"state": "running", "reached": 1, "total": 2}]
-    assert p.lines(statuses) == ["way-point 1/2 reached"]
+    statuses.append({"state": "succeeded", "reached": 3, "total": 3, "t": 106.0})
+    assert p.lines(statuses) == ["way-point 3/3 reached at t = 5.00 s"]
+    # the follower restarted (a new mission): the count and the clock start over
+    statuses += [{"state": "running", "reached": 0, "total": 2, "t": 200.0},
+                 {"state": "running", "reached": 1, "total": 2, "t": 201.0},
+                 {"state": "running", "reached": 2, "total": 2}]
+    assert p.lines(statuses) == ["way-point 1/2 reached at t = 1.00 s", "way-point 2/2 reached"]
 
 
 @pytest.mark.dds

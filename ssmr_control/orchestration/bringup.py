@@ -62,27 +62,31 @@ class WaypointProgress:
     """One line per way-point reached, from the controller's ``~/status`` as it arrives.
 
     ``reached`` in a status counts the way-points passed; a status that moves it on by more
-    than one (statuses arrive in bursts) gives a line for each. A count that falls (the
-    follower restarted: a new mission, time going back) starts the count over.
+    than one (statuses arrive in bursts) gives a line for each. The time is the controller's
+    since the first ``running`` status. A count that falls (the follower restarted: a new
+    mission, time going back) starts the count over.
     """
 
     def __init__(self) -> None:
         self.reached = 0
         self._seen = 0
+        self._t0: float | None = None
 
     def lines(self, statuses: Sequence[dict[str, Any]]) -> list[str]:
         """The lines for the statuses not seen yet (``statuses`` only grows)."""
         out = []
         for st in statuses[self._seen:]:
             reached, total = int(st.get("reached") or 0), int(st.get("total") or 0)
+            t = st.get("t")
+            t = float(t) if isinstance(t, (int, float)) else None
             if reached < self.reached:
-                self.reached = 0
-            t, sigma = st.get("t"), st.get("sigma")
-            when = f" at t = {float(t):.2f} s" if isinstance(t, (int, float)) else ""
-            for k in range(self.reached + 1, reached + 1):
-                out.append(f"way-point {k}/{total} reached{when}"
-                           + (f" (Sigma {float(sigma):.4f})" if k == reached
-                              and isinstance(sigma, (int, float)) else ""))
+                self.reached, self._t0 = 0, None
+            if self._t0 is None and st.get("state") == "running":
+                self._t0 = t
+            when = (f" at t = {t - self._t0:.2f} s" if t is not None and self._t0 is not None
+                    else "")
+            out += [f"way-point {k}/{total} reached{when}"
+                    for k in range(self.reached + 1, reached + 1)]
             self.reached = max(self.reached, reached)
         self._seen = len(statuses)
         return out
