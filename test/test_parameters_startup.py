@@ -103,9 +103,13 @@ def test_a_bad_start_up_value_is_refused_in_one_line(context, node, name, value,
     ("controller", "k1", "fast"), ("controller", "control_rate", "5000.0"),
     ("fake_robot", "fault_seed", "1.5"), ("fake_robot", "lockstep", "maybe"),
 ])
-def test_the_entry_point_prints_one_line_and_exits_2(capfd, node, name, value):
-    rc = _main(node)(["--ros-args", "-p", f"{name}:={value}"])
-    out, err = capfd.readouterr()
+def test_the_entry_point_prints_one_line_and_exits_2(node, name, value):
+    # A process of its own, as `ros2 run` gives: in-process, another test's node of the same
+    # name would add rcl's "Publisher already registered" warning to stderr.
+    module = "controller" if node == "controller" else "fake_robot"
+    p = subprocess.run([sys.executable, "-m", f"ssmr_control.ros.{module}", "--ros-args", "-p",
+                        f"{name}:={value}"], capture_output=True, text=True, timeout=60)
+    rc, out, err = p.returncode, p.stdout, p.stderr
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert rc == 2, (out, err)
     assert len(lines) == 1 and "Traceback" not in err, err
