@@ -60,14 +60,6 @@ def _cases() -> list[Any]:
     return out
 
 
-def _main(node: str):  # noqa: ANN202
-    if node == "controller":
-        from ssmr_control.ros.controller import main
-    else:
-        from ssmr_control.ros.fake_robot import main
-    return main
-
-
 @pytest.fixture(scope="module")
 def context():  # noqa: ANN201
     import rclpy
