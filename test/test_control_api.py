@@ -457,7 +457,8 @@ def test_the_configuration_carries_every_value_and_names_what_is_wrong():
 
 
 def test_the_fake_robot_configuration_carries_every_value():
-    from ssmr_control.control.config import ConfigError, FAKE_ROBOT_PARAMS, fake_robot_config
+    from ssmr_control.control.config import ConfigError
+    from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
 
     base = {s.name: s.default for s in FAKE_ROBOT_PARAMS}
     over = {"quantize": True, "faults": "noise", "fault_seed": 7, "use_stamped_cmd_vel": False,
@@ -542,7 +543,7 @@ def test_in_simulated_time_the_timer_edge_is_a_nanosecond():
 
 
 def test_the_stamped_command_flag_defaults_to_true():
-    from ssmr_control.control.config import FAKE_ROBOT_PARAMS, fake_robot_config
+    from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
 
     r = fake_robot_config({s.name: s.default for s in FAKE_ROBOT_PARAMS})
     assert r.use_stamped_cmd_vel is True and r.lockstep is False

@@ -447,11 +447,8 @@ def test_the_rendered_params_file_is_every_spec_with_its_default_range_and_flag(
     description, its range and whether it is read-only."""
     import yaml
 
-    from ssmr_control.control.config import (
-        CONTROLLER_PARAMS,
-        FAKE_ROBOT_PARAMS,
-        render_params_yaml,
-    )
+    from ssmr_control.control.config import CONTROLLER_PARAMS, render_params_yaml
+    from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 
     text = render_params_yaml()
     data = yaml.safe_load(text)

@@ -18,7 +18,8 @@ import yaml
 from nav_msgs.msg import Odometry
 
 from rosutil import REPO, Harness, StatusWatch, start_node, stop_node
-from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
+from ssmr_control.control.config import CONTROLLER_PARAMS
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 from ssmr_control.orchestration.procs import start_child
 
 PKG = "ssmr_control"

@@ -15,7 +15,8 @@ import pytest
 import yaml
 
 from conftest import MISSIONS, REPO
-from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
+from ssmr_control.control.config import CONTROLLER_PARAMS
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 from ssmr_control.control.launch_args import (
     LAUNCH_ARGUMENTS,
     NODES,

@@ -102,3 +102,26 @@ def test_the_checker_reports_a_forbidden_import():
     # the coverage geometry sits between core and evaluation: one way only
     assert len(violations("coverage", [(1, "ssmr_control.evaluation.run")])) == 1
     assert violations("evaluation", [(1, "ssmr_control.coverage.sweep")]) == []
+
+
+def test_the_controller_node_imports_no_plant_fault_or_test_loop_module():
+    """In a fresh interpreter, ``import ssmr_control.ros.controller`` loads neither MuJoCo nor
+    a plant, fault or closed-loop module (the fake robot's parameters live apart from the
+    controller's: control/robot_config.py). Prints the closure's size."""
+    import subprocess
+    import sys
+
+    code = ("import sys, json; import ssmr_control.ros.controller; "
+            "print(json.dumps(sorted(m for m in sys.modules "
+            "if m == 'mujoco' or m.startswith(('ssmr_control', 'mujoco.')))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    import json
+
+    mods = json.loads(out.strip().splitlines()[-1])
+    print(f"import ssmr_control.ros.controller loads {len(mods)} modules of the package")
+    assert "mujoco" not in mods
+    bad = [m for m in mods if m.startswith("ssmr_control.sim") or "fault" in m
+           or "closedloop" in m or "robot_config" in m]
+    assert bad == [], bad
+    assert "ssmr_control.control.step" in mods       # the walk saw the controller's own

@@ -26,13 +26,8 @@ from ssmr_control.ros.conversions import (
     yaw_from_quaternion,
 )
 from ssmr_control.control.guard import CONFIRM, OdomGuard, Verdict
-from ssmr_control.control.config import (
-    CONTROLLER_PARAMS,
-    FAKE_ROBOT_PARAMS,
-    ConfigError,
-    controller_config,
-    fake_robot_config,
-)
+from ssmr_control.control.config import CONTROLLER_PARAMS, ConfigError, controller_config
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
 from ssmr_control.sim.plant import Quantize, SkidSteerPlant, WheelSpeedLimit, quantize_centi
 from ssmr_control.control.runner import MissionRunner, State
 

@@ -10,7 +10,8 @@ from typing import Any
 import pytest
 
 from conftest import REPO
-from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS
+from ssmr_control.control.config import CONTROLLER_PARAMS
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 
 DOC = (REPO / "docs" / "nodes.md").read_text()
 SPECS = {"controller": {s.name: s.default for s in CONTROLLER_PARAMS},

@@ -20,7 +20,8 @@ from typing import Any
 
 import pytest
 
-from ssmr_control.control.config import CONTROLLER_PARAMS, FAKE_ROBOT_PARAMS, ParamSpec
+from ssmr_control.control.config import CONTROLLER_PARAMS, ParamSpec
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 
 pytestmark = pytest.mark.dds
 

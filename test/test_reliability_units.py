@@ -19,7 +19,8 @@ from ssmr_control.sim.fault_config import (
     fault_profile,
     load_fault_file,
 )
-from ssmr_control.control.config import FAKE_ROBOT_PARAMS, ConfigError, fake_robot_config
+from ssmr_control.control.config import ConfigError
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
 from ssmr_control.sim.plant import Measurement, Quantize
 
 DEFAULTS = {s.name: s.default for s in FAKE_ROBOT_PARAMS}

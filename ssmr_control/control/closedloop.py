@@ -25,14 +25,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ssmr_control.control.config import (
-    CONTROLLER_PARAMS,
-    FAKE_ROBOT_PARAMS,
-    ControllerConfig,
-    FakeRobotConfig,
-    controller_config,
-    fake_robot_config,
-)
+from ssmr_control.control.config import CONTROLLER_PARAMS, ControllerConfig, controller_config
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, FakeRobotConfig, fake_robot_config
 from ssmr_control.control.runner import State
 from ssmr_control.control.step import ControllerCore
 from ssmr_control.core.laws import Law

@@ -15,7 +15,7 @@ here by :func:`launch_plan`. A parameter a launch argument maps to takes, per no
    as ``ssmr bringup`` does), and for the controller's ``mission_file`` only, the launch's
    default mission (the installed ``paper_case2.yaml``; a params file's ``""`` counts as unset);
 4. else the **node default** (:data:`~ssmr_control.control.config.CONTROLLER_PARAMS`,
-   :data:`~ssmr_control.control.config.FAKE_ROBOT_PARAMS`).
+   :data:`~ssmr_control.control.robot_config.FAKE_ROBOT_PARAMS`).
 
 So unset launch arguments never override the params file: only rules 1 and 3 produce
 overrides. ``start_x``, ``start_y`` and ``start_theta`` given alone replace one component of the
@@ -39,12 +39,8 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from ssmr_control.control.config import (
-    CONTROLLER_PARAMS,
-    FAKE_ROBOT_PARAMS,
-    ODOM_POINTS,
-    ParamSpec,
-)
+from ssmr_control.control.config import CONTROLLER_PARAMS, ODOM_POINTS, ParamSpec
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 from ssmr_control.core.laws import LAW_NAMES
 from ssmr_control.core.mission import Mission
 from ssmr_control.core.transforms import Pose
