@@ -125,3 +125,14 @@ def test_the_controller_node_imports_no_plant_fault_or_test_loop_module():
            or "closedloop" in m or "robot_config" in m]
     assert bad == [], bad
     assert "ssmr_control.control.step" in mods       # the walk saw the controller's own
+
+
+def test_the_fake_robot_builds_its_plant_from_the_sim_layer_not_the_test_loop():
+    import subprocess
+    import sys
+
+    code = ("import sys; import ssmr_control.ros.fake_robot; "
+            "print(sorted(m for m in sys.modules if m.startswith('ssmr_control')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert "ssmr_control.sim.build" in out and "closedloop" not in out, out

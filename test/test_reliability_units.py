@@ -9,7 +9,7 @@ import pytest
 from ssmr_control.core.transforms import Pose
 from ssmr_control.sim.faults import PROFILES, FaultProfile, build_stages, parse_faults
 from ssmr_control.orchestration.bringup import check_namespace, ros_remaps
-from ssmr_control.ros.fake_robot import build_plant
+from ssmr_control.control.robot_config import build_plant
 from ssmr_control.sim.fault_config import (
     FAULT_SETTINGS,
     NEUTRAL,

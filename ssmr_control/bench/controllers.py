@@ -220,7 +220,8 @@ def run_cell(
     controller: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One cell: run, measure, and return the metrics, the XY path and the run's settings."""
-    from ssmr_control.control.closedloop import build_plant, node_configs, run_configs
+    from ssmr_control.control.closedloop import node_configs, run_configs
+    from ssmr_control.control.robot_config import build_plant
     from ssmr_control.evaluation.controllers import cell_metrics, regulated_x_icr, t_star
 
     m = scenario.mission

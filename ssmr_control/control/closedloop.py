@@ -13,8 +13,9 @@ It replays, in simulated time, the events that the nodes exchange in lock-step
 
 The controller code is the node's own: guard, heading choice, timing rule, runner,
 saturation. The plant is built from the fake robot's parameters
-(:func:`build_plant`, kinematic or MuJoCo), so a run here and one over DDS
-in lock-step give the same trajectory (tested). It is deterministic for a seed.
+(:func:`~ssmr_control.control.robot_config.build_plant`, kinematic or MuJoCo), so a run here
+and one over DDS in lock-step give the same trajectory (tested). It is deterministic for a
+seed.
 """
 
 from __future__ import annotations
@@ -26,7 +27,12 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ssmr_control.control.config import CONTROLLER_PARAMS, ControllerConfig, controller_config
-from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, FakeRobotConfig, fake_robot_config
+from ssmr_control.control.robot_config import (
+    FAKE_ROBOT_PARAMS,
+    FakeRobotConfig,
+    build_plant,
+    fake_robot_config,
+)
 from ssmr_control.control.runner import State
 from ssmr_control.control.step import ControllerCore
 from ssmr_control.core.laws import Law
@@ -35,34 +41,10 @@ from ssmr_control.core.model import WHEEL_RADIUS
 from ssmr_control.core.sim import MissionSummary, Trajectory
 from ssmr_control.core.transforms import Pose
 from ssmr_control.sim.fault_config import Sensors
-from ssmr_control.sim.faults import FaultProfile, build_stages
-from ssmr_control.sim.plant import Measurement, SkidSteerPlant, WheelSpeedLimit
+from ssmr_control.sim.faults import FaultProfile
+from ssmr_control.sim.plant import Measurement
 
-__all__ = ["LoopResult", "run_mission", "run_configs", "node_configs", "build_plant"]
-
-
-def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
-    """The plant with its command stages (fault stages, then the motor limits) and the sensors.
-
-    The fake robot node and this closed loop build their plant here: the x_ICR mismatch multiplies
-    the plant's ``x_icr``, which is 0 when the odometry reports the ICR point (``odom_point``
-    icr, the default: :attr:`FakeRobotConfig.plant_x_icr`). With
-    ``plant:=mujoco`` the servos limit the wheels (no ``WheelSpeedLimit``) and there is no
-    ``x_icr`` to scale: it emerges.
-    """
-    cmd_stages, meas_stages = build_stages(cfg.faults, cfg.fault_seed)
-    if cfg.plant == "mujoco":
-        from ssmr_control.sim.mujoco_plant import MujocoPlant  # imports mujoco
-
-        mplant = MujocoPlant(cfg.mujoco, c=cfg.c, cmd_timeout=cfg.cmd_timeout,
-                             initial_pose=cfg.initial_pose, stages=list(cmd_stages), t0=t0)
-        return mplant, Sensors(meas_stages, t0)
-    stages: list[Any] = [*cmd_stages, WheelSpeedLimit(cfg.wheel_speed_limit, cfg.c)]
-    plant = SkidSteerPlant(x_icr=cfg.plant_x_icr, c=cfg.c,
-                           dt=cfg.integration_dt,
-                           cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose,
-                           stages=stages, t0=t0)
-    return plant, Sensors(meas_stages, t0)
+__all__ = ["LoopResult", "run_mission", "run_configs", "node_configs"]
 
 
 @dataclass

@@ -13,7 +13,14 @@ from typing import Any, Mapping
 from ssmr_control.control.config import ODOM_POINTS, ConfigError, ParamSpec, check_ranges
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.transforms import Pose
-from ssmr_control.sim.fault_config import FAULT_SETTINGS, NEUTRAL, FaultConfigError, fault_profile
+from ssmr_control.sim.build import make_plant
+from ssmr_control.sim.fault_config import (
+    FAULT_SETTINGS,
+    NEUTRAL,
+    FaultConfigError,
+    Sensors,
+    fault_profile,
+)
 from ssmr_control.sim.faults import PROFILES, FaultProfile
 from ssmr_control.sim.mujoco_plant import (
     MujocoMissingError,
@@ -23,7 +30,7 @@ from ssmr_control.sim.mujoco_plant import (
 )
 from ssmr_control.sim.surface import SurfaceError, load_friction_patches
 
-__all__ = ["FAKE_ROBOT_PARAMS", "FakeRobotConfig", "fake_robot_config"]
+__all__ = ["FAKE_ROBOT_PARAMS", "FakeRobotConfig", "fake_robot_config", "build_plant"]
 
 _T = ControlParams()
 
@@ -228,3 +235,15 @@ def fake_robot_config(values: Mapping[str, Any]) -> FakeRobotConfig:
         base_frame=str(values["base_frame"]), imu_frame=str(values["imu_frame"]),
         plant=plant, mujoco=mujoco, odom_point=odom_point,
     )
+
+
+def build_plant(cfg: FakeRobotConfig, t0: float = 0.0) -> tuple[Any, Sensors]:
+    """The fake robot's plant, command stages and sensors for these parameters
+    (:func:`~ssmr_control.sim.build.make_plant`): the x_ICR mismatch multiplies the plant's
+    ``x_icr``, which is 0 when the odometry reports the ICR point (``odom_point`` icr, the
+    default: :attr:`FakeRobotConfig.plant_x_icr`).
+    """
+    return make_plant(cfg.plant, faults=cfg.faults, fault_seed=cfg.fault_seed, c=cfg.c,
+                      cmd_timeout=cfg.cmd_timeout, initial_pose=cfg.initial_pose,
+                      x_icr=cfg.plant_x_icr, integration_dt=cfg.integration_dt,
+                      wheel_speed_limit=cfg.wheel_speed_limit, mujoco=cfg.mujoco, t0=t0)

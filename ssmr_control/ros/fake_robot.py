@@ -52,9 +52,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from ssmr_control.control.closedloop import build_plant
 from ssmr_control.control.config import ConfigError
-from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, FakeRobotConfig, fake_robot_config
+from ssmr_control.control.robot_config import (
+    FAKE_ROBOT_PARAMS,
+    FakeRobotConfig,
+    build_plant,
+    fake_robot_config,
+)
 from ssmr_control.core.model import WHEEL_RADIUS
 from ssmr_control.ros.conversions import set_stamp, stamp_to_sec, twist_values
 from ssmr_control.ros.parameters import declare_all, merged_values, values_of
