@@ -50,7 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     b = sub.add_parser("bringup",
                        help="run fake robot + controller over DDS and report the mission metrics",
-                       description=__doc__.splitlines()[0])
+                       description="Run the fake robot and the controller as child processes "
+                                   "over DDS (real time, or lock-step with --lockstep), print a "
+                                   "line per way-point reached, and report the metrics of "
+                                   "`ssmr sim mission` computed from what travelled over DDS.")
     b.add_argument("--mission", required=True, type=Path, help="mission YAML file")
     b.add_argument("--law", default="robust", choices=ALL_LAW_NAMES,
                    help="posture law (default: robust)")
