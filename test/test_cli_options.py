@@ -69,3 +69,17 @@ def test_a_bad_number_is_a_usage_error(path, option, nargs, required, capsys):
         err = capsys.readouterr().err
         assert exc.value.code == 2, (bad, err)
         assert "Traceback" not in err and "error:" in err and option.lstrip("-") in err, err
+
+
+def test_controller_parameters_are_name_colon_equals_value_on_every_command(tmp_path):
+    """``-p NAME:=VALUE``, as ROS writes it, for the bag commands as for bringup; the older
+    ``NAME=VALUE`` of the bag commands is still read."""
+    from ssmr_control.cli.bags import _parse_params
+    from ssmr_control.cli.main import CliError
+
+    assert _parse_params(["k1:=2.5", "v_max=0.15"]) == {"k1": 2.5, "v_max": 0.15}
+    with pytest.raises(CliError, match="expected NAME:=VALUE"):
+        _parse_params(["k1"])
+    bringup = build_parser().parse_args(["bringup", "--mission", "m.yaml", "-p", "k1:=2",
+                                         "--controller-param", "k2:=3"])
+    assert bringup.controller_param == ["k1:=2", "k2:=3"]

@@ -273,7 +273,7 @@ def test_the_imu_heading_is_needed_when_the_controller_steered_on_it(
     "change",
     [
         ("--law", "graceful"),
-        ("-p", "k_alpha=2.5"),
+        ("-p", "k_alpha:=2.5"),
         ("-p", "v_max=0.18"),
         ("--mission", str(MISSIONS / "paper_case3.yaml")),
     ],

@@ -176,10 +176,10 @@ def _topic_args(p: argparse.ArgumentParser) -> None:
 
 
 def _param_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="controller parameter (x_icr, k1, k2, k_rho, k_alpha, k_beta, c, v_max, "
-                        "deadband_v, deadband_w, tolerance, goal_tolerance); overrides the "
-                        "recorded status")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="controller parameter, as ROS writes it (x_icr, k1, k2, k_rho, k_alpha, "
+                        "k_beta, c, v_max, deadband_v, deadband_w, tolerance, goal_tolerance; "
+                        "NAME=VALUE is read too); overrides the recorded status")
 
 
 # -- helpers --------------------------------------------------------------------------------
@@ -213,10 +213,10 @@ _NUMERIC = ({f.name for f in fields(ControlParams)} - {"chi_curve"}) | {"toleran
 def _parse_params(specs: Sequence[str]) -> dict[str, float]:
     out: dict[str, float] = {}
     for spec in specs:
-        name, sep, value = spec.partition("=")
+        name, sep, value = spec.partition(":=") if ":=" in spec else spec.partition("=")
         name = name.strip().replace("-", "_")
         if not sep or name not in _NUMERIC:
-            raise CliError(f"--param {spec!r}: expected NAME=VALUE with NAME one of "
+            raise CliError(f"--param {spec!r}: expected NAME:=VALUE with NAME one of "
                            f"{', '.join(sorted(_NUMERIC))}")
         try:
             out[name] = float(value)

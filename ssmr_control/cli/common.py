@@ -54,6 +54,7 @@ def add_node_options(
     params = ([("controller", controllers)] if controllers else []) + [("robot", robots)]
     for node, who in params:
         p.add_argument(
+            *(["-p"] if node == "controller" else []),
             f"--{node}-param",
             action="append",
             default=[],
