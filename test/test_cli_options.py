@@ -83,3 +83,17 @@ def test_controller_parameters_are_name_colon_equals_value_on_every_command(tmp_
     bringup = build_parser().parse_args(["bringup", "--mission", "m.yaml", "-p", "k1:=2",
                                          "--controller-param", "k2:=3"])
     assert bringup.controller_param == ["k1:=2", "k2:=3"]
+
+
+def test_sim_takes_the_same_parameter_syntax(capsys):
+    import json
+    from pathlib import Path
+
+    mission = str(Path(__file__).resolve().parents[1] / "config" / "missions" / "paper_case1.yaml")
+    runs = []
+    for extra in (["-p", "k_rho:=1.5"], ["--k-rho", "1.5"], []):
+        assert main(["sim", "mission", mission, "--json", *extra]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    assert runs[0] == runs[1] and runs[0]["t_end"] != runs[2]["t_end"]
+    assert main(["sim", "mission", mission, "-p", "k_rho=1.5"]) == 2
+    assert "expected NAME:=VALUE" in capsys.readouterr().err

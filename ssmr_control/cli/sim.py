@@ -103,6 +103,14 @@ def _law_name(text: str) -> str:
 
 def _params(args: argparse.Namespace) -> ControlParams:
     overrides: dict[str, float] = {}
+    fields = {f: opt for opt, f, _ in _PARAMS}
+    for spec in getattr(args, "param", None) or []:
+        name, sep, text = spec.partition(":=")
+        name = name.strip().replace("-", "_")
+        if not sep or name not in fields:
+            raise CliError(f"-p {spec!r}: expected NAME:=VALUE with NAME one of "
+                           f"{', '.join(fields)}")
+        overrides[name] = _number(f"-p {name}", text)
     for opt, field, _ in _PARAMS:
         text = getattr(args, field, None)
         if text is not None:
@@ -161,6 +169,9 @@ def _emit(obj: Any) -> None:
 
 def _add_params(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("controller and robot parameters (defaults: paper Table 1)")
+    g.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="a parameter as ROS writes it, NAME one of "
+                        + ", ".join(f for _, f, _ in _PARAMS) + " (the same as --NAME V)")
     for opt, field, text in _PARAMS:
         g.add_argument(opt, dest=field, metavar="V", help=text)
 
