@@ -2,7 +2,9 @@
 #   make demo   runs a paper mission over real DDS (fake robot + controller), shows its progress
 #               and the result, and writes its figure to out/ (git-ignored)
 #   make test   runs the test suite
-# Both create .venv in the repo root and install what they need (idempotent).
+# Both create .venv in the repo root and install what they need (idempotent): the runtime
+# (ssmr_control) and, editable after it, the lab (lab/: benchmarks, tuner, paper reproduction,
+# fleet, soak, sample bags), whose commands join `ssmr`.
 
 PY      ?= python3
 VENV    := .venv
@@ -21,18 +23,19 @@ all: test
 $(VPY):
 	$(PY) -m venv $(VENV)
 
-$(STAMP): requirements.txt setup.py | $(VPY)
+$(STAMP): requirements.txt setup.py lab/setup.py | $(VPY)
 	$(VPY) -m pip install -q --disable-pip-version-check --upgrade pip
 	$(VPY) -m pip install -q --disable-pip-version-check -r requirements.txt
 	$(VPY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	$(VPY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e lab
 	touch $(STAMP)
 
 venv: $(STAMP)
 
-# The ament_flake8 / ament_pep257 equivalent (ruff.toml) on the package, pyflakes on the
-# tests, and mypy on the pure layers (setup.cfg [mypy]).
+# The ament_flake8 / ament_pep257 equivalent (ruff.toml) on the package and the lab, pyflakes
+# on the tests, and mypy on the pure layers (setup.cfg [mypy]).
 lint: $(STAMP)
-	$(VENV)/bin/ruff check ssmr_control launch setup.py
+	$(VENV)/bin/ruff check ssmr_control lab launch setup.py
 	$(VENV)/bin/ruff check --select F test
 	$(VENV)/bin/mypy
 

@@ -14,8 +14,9 @@ package_name = "ssmr_control"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=find_packages(exclude=["test", "test.*"]),
-    package_data={package_name: ["py.typed", "models/*.xml", "paper/*.md"]},
+    # The runtime only: the lab (lab/, package ssmr_lab) is a distribution of its own.
+    packages=find_packages(include=[package_name, package_name + ".*"]),
+    package_data={package_name: ["py.typed", "models/*.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 import signal
 import subprocess
 import time
-from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from geometry_msgs.msg import Twist, TwistStamped

@@ -9,9 +9,9 @@ pose), max_wheel_speed within 1e-9 m/s; the replay within 1e-6.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

@@ -1,7 +1,7 @@
 r"""The sample bags change only on purpose: ``bags/SHA256SUMS`` is their committed reference.
 
 The samples in ``bags/`` are recordings made by the code under test
-(``ssmr_control/orchestration/bag_samples.py``). No test takes its expected values from
+(``lab/ssmr_lab/bag_samples.py``). No test takes its expected values from
 them, but they are what users try first, so a sample must not change by accident: if the
 code that regenerates them regresses and the bags are regenerated with it, the
 regression would become the new sample.
@@ -37,7 +37,7 @@ MANIFEST = BAGS / "SHA256SUMS"
 NOT_SAMPLES = {"README.md", "SHA256SUMS"}
 #: The code that makes the samples: the generator and what decides their content.
 GENERATORS = (
-    "ssmr_control/orchestration/bag_samples.py",
+    "lab/ssmr_lab/bag_samples.py",
     "ssmr_control/core/",
     "ssmr_control/control/",
     "ssmr_control/sim/",
@@ -108,7 +108,7 @@ def test_the_rule_on_commits_catches_a_sample_changed_with_its_generator() -> No
     bad = [
         (
             "c" * 40,
-            ["bags/paper_case2/paper_case2.mcap", "ssmr_control/orchestration/bag_samples.py"],
+            ["bags/paper_case2/paper_case2.mcap", "lab/ssmr_lab/bag_samples.py"],
         ),
         ("d" * 40, ["bags/table2_case3.live.json"]),
     ]

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,9 +13,9 @@ import yaml
 from ssmr_control.core import ControlParams
 from ssmr_control.io.bag import Bag, check_monotonic
 from ssmr_control.io.mission import load_mission, mission_from_text
-from ssmr_control.orchestration.bag_samples import SAMPLES, WIFI, mission_path
 from ssmr_control.sim.fault_config import fault_profile
 from ssmr_control.sim.faults import parse_faults
+from ssmr_lab.bag_samples import SAMPLES, WIFI, mission_path
 
 REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / "bags"

@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ssmr_control.bench.simbench import bench_sim
-from ssmr_control.bench.stats import finite_positive, percentile
 from ssmr_control.cli.main import main
 from ssmr_control.core import ControlParams
+from ssmr_lab.bench.simbench import bench_sim
+from ssmr_lab.bench.stats import finite_positive, percentile
 
 
 def run_json(*argv: str) -> dict[str, Any]:
@@ -50,8 +50,8 @@ def test_percentile_matches_numpy() -> None:
 
 
 def test_pairing_by_value_counts_duplicates_and_skips() -> None:
-    from ssmr_control.bench.latency import TargetResult, _pair, expected_command
     from ssmr_control.core.laws import make_law
+    from ssmr_lab.bench.latency import TargetResult, _pair, expected_command
 
     law = make_law("robust")
     sent = [1_000_000_000 + 5_000_000 * k for k in range(6)]
@@ -68,8 +68,8 @@ def test_pairing_by_value_counts_duplicates_and_skips() -> None:
 
 
 def test_pairing_by_stamp_for_the_echo() -> None:
-    from ssmr_control.bench.latency import TargetResult, _pair
     from ssmr_control.core.laws import make_law
+    from ssmr_lab.bench.latency import TargetResult, _pair
 
     sent = [10, 20, 30]
     rx = [(15, 10, 0.05, 0.1), (27, 20, 0.05, 0.1), (33, 30, 0.05, 0.1)]
@@ -79,7 +79,7 @@ def test_pairing_by_stamp_for_the_echo() -> None:
 
 
 def test_unknown_executor_is_refused() -> None:
-    from ssmr_control.bench.host import make_executor
+    from ssmr_lab.bench.host import make_executor
 
     with pytest.raises(ValueError, match="unknown executor"):
         make_executor("fastest")
@@ -87,10 +87,9 @@ def test_unknown_executor_is_refused() -> None:
 
 def test_cpu_seconds_of_this_process_grows() -> None:
     import os
+    import resource
 
     from ssmr_control.orchestration.procs import cpu_seconds
-
-    import resource
 
     def rusage() -> float:
         r = resource.getrusage(resource.RUSAGE_SELF)

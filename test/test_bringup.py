@@ -9,11 +9,12 @@ import sys
 
 import pytest
 
-from rosutil import MISSIONS, REPO, write_mission
 from ssmr_control.control.closedloop import node_configs, run_configs
 from ssmr_control.core.transforms import Pose
-from ssmr_control.io.mission import load_mission
 from ssmr_control.evaluation.report import METRIC_KEYS
+from ssmr_control.io.mission import load_mission
+
+from rosutil import MISSIONS, REPO, write_mission
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 

@@ -9,8 +9,9 @@ import sys
 
 import pytest
 
-from rosutil import REPO, write_mission
 from ssmr_control.orchestration.bringup import WaypointProgress
+
+from rosutil import REPO, write_mission
 
 SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
 #: Two short way-points, about 10 s of robot time (seconds of wall time in lock-step).

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 import threading
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -105,9 +105,9 @@ def test_a_spawned_robot_that_dies_is_named_with_its_code_and_log(
 def test_stale_odometry_stops_and_aborts(tmp_path: Path) -> None:
     """Odometry for 1 s, gone for 1 s, back for 1 s, then gone for good: zero while it is
     gone (after odom_timeout), moving again when it returns, aborted after stale_abort."""
-    from rosutil import CmdWatch, Harness, OdomSource
-
     from ssmr_control.ros.calibrator import CalibrateOptions, run_calibration
+
+    from rosutil import CmdWatch, Harness, OdomSource
 
     h = Harness("test_calibrate_stale")
     odom = OdomSource(h)

@@ -27,9 +27,8 @@ MISSION = REPO / "config" / "missions" / "paper_case2.yaml"
 
 def test_paper_case2_across_a_low_traction_patch_with_chi_adapt(tmp_path: Path) -> None:
     pytest.importorskip("mujoco")
-    from ssmr_control.bench.chi_adapt import (DEFAULT_PATCH, bag_yaw_tracking, run_case,
-                                              surface_chi)
     from ssmr_control.io.mission import load_mission
+    from ssmr_lab.bench.chi_adapt import DEFAULT_PATCH, bag_yaw_tracking, run_case, surface_chi
 
     patch = tmp_path / "patch.yaml"
     patch.write_text(DEFAULT_PATCH)

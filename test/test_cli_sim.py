@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 import math
 
+from conftest import MISSIONS
 import pytest
 
 from ssmr_control.cli.main import main
-
-from conftest import MISSIONS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 POSTURE_KEYS = {"law", "start", "goal", "sigma_i", "sigma_ss", "tau", "t_end", "converged", "final",

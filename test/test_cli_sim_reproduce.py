@@ -6,17 +6,16 @@ import json
 import math
 import re
 
+from conftest import MISSIONS
 import numpy as np
 import pytest
 
 from ssmr_control.cli.main import main
 from ssmr_control.core import ControlParams, make_law, simulate, simulate_posture
-from ssmr_control.paper.hypotheses import VARIANTS, polar_identity_residuals, run_variant
 from ssmr_control.io.mission import load_mission
-from ssmr_control.paper.reproduction import gamma_switch
 from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS
-
-from conftest import MISSIONS
+from ssmr_lab.paper.hypotheses import VARIANTS, polar_identity_residuals, run_variant
+from ssmr_lab.paper.reproduction import gamma_switch
 
 V = {v.key: v for v in VARIANTS}
 

@@ -17,6 +17,7 @@ import pytest
 
 from ssmr_control.control import runner as runner_module
 from ssmr_control.control.closedloop import node_configs
+from ssmr_control.control.guard import JUMP_FACTOR, JUMP_MARGIN, OdomGuard, Verdict
 from ssmr_control.control.health import (
     ODOMETRY,
     TWIST,
@@ -29,7 +30,6 @@ from ssmr_control.control.health import (
     no_subscriber,
     type_mismatch,
 )
-from ssmr_control.control.guard import JUMP_FACTOR, JUMP_MARGIN, OdomGuard, Verdict
 from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.control.step import ControllerCore
 from ssmr_control.core import Pose, make_law

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from ssmr_control.bench.controllers_report import pareto_points
 from ssmr_control.core.transforms import Pose
 from ssmr_control.evaluation.controllers import (
     cell_metrics,
@@ -18,6 +17,7 @@ from ssmr_control.evaluation.controllers import (
     rhombus_violations,
     t_star,
 )
+from ssmr_lab.bench.controllers_report import pareto_points
 
 C, VMAX, XI = 0.1435, 0.2, 0.045
 
@@ -126,7 +126,7 @@ def test_smoothness_and_rhombus_violations():
 
 
 def test_a_cell_runs_the_nodes_loop_and_reports_every_metric():
-    from ssmr_control.bench.controllers import run_cell, scenarios
+    from ssmr_lab.bench.controllers import run_cell, scenarios
 
     sc = {s.name: s for s in scenarios("smoke")}["table2_case3"]
     for law in ("robust", "mppi"):
@@ -139,8 +139,8 @@ def test_a_cell_runs_the_nodes_loop_and_reports_every_metric():
 
 
 def test_smoke_matrix_writes_json_and_the_page(tmp_path):
-    from ssmr_control.bench.controllers import run_matrix, summarise, write_json
-    from ssmr_control.bench.controllers_report import pareto_figure, write_doc
+    from ssmr_lab.bench.controllers import run_matrix, summarise, write_json
+    from ssmr_lab.bench.controllers_report import pareto_figure, write_doc
 
     only = ("table2_case2", "table2_case3", "reverse1")
     r = run_matrix(("paper", "robust"), ("kinematic",), "smoke", workers=1, only=only)
@@ -179,8 +179,8 @@ def test_a_noisy_plant_runs_each_cell_with_every_noise_seed():
     """On the experiment plant each law and scenario is a sample per noise seed, in seed order;
     the noise-free plant runs once. The seeds are really different runs (the noise differs),
     and the page lists every seed's cell."""
-    from ssmr_control.bench.controllers import count_cells, run_matrix, summarise
-    from ssmr_control.bench.controllers_report import render_markdown
+    from ssmr_lab.bench.controllers import count_cells, run_matrix, summarise
+    from ssmr_lab.bench.controllers_report import render_markdown
 
     r = run_matrix(("robust",), ("kinematic", "experiment"), "smoke", seed=5, workers=1,
                    only=("table2_case3",), fault_seeds=2)

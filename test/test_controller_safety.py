@@ -31,7 +31,16 @@ from std_msgs.msg import String
 
 from ssmr_control.io.mission import load_mission, mission_from_text
 
-from rosutil import LATCHED, Harness, StatusWatch, close_and_stop, qos, start_node, stop_node, write_mission
+from rosutil import (
+    LATCHED,
+    Harness,
+    StatusWatch,
+    close_and_stop,
+    qos,
+    start_node,
+    stop_node,
+    write_mission,
+)
 
 pytestmark = pytest.mark.dds
 

@@ -2,11 +2,12 @@
 
 import math
 
+from conftest import MISSIONS
 import pytest
 
 from ssmr_control.core import (
-    ControlParams,
     LAW_NAMES,
+    ControlParams,
     FollowerStatus,
     MissionSummary,
     Pose,
@@ -15,8 +16,6 @@ from ssmr_control.core import (
     simulate,
 )
 from ssmr_control.io.mission import load_mission
-
-from conftest import MISSIONS
 
 
 def test_follower_switches_at_epsilon_and_stops_at_goal_tolerance():

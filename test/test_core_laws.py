@@ -2,10 +2,10 @@
 
 import math
 
-import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from ssmr_control.core import (
     LAW_NAMES,

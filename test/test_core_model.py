@@ -2,10 +2,10 @@
 
 import math
 
-import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from ssmr_control.core import derivative, euler_step, icr_point, rk4_step, wheel_speeds
 from ssmr_control.core._ops import ARRAY

@@ -2,10 +2,10 @@
 
 import math
 
-import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from ssmr_control.core import Pose, pose_distance, signed_polar, target_frame_error, wrap_angle
 from ssmr_control.core._ops import ARRAY

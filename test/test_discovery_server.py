@@ -8,16 +8,17 @@ stay set (conftest.py). Without a server there, bringup fails loudly, naming wha
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import socket
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
-from rosutil import MISSIONS, REPO
 from ssmr_control.orchestration.procs import start_child
+
+from rosutil import MISSIONS, REPO
 
 pytestmark = pytest.mark.dds
 

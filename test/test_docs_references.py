@@ -1,8 +1,9 @@
 """What the documentation names exists: files of the package and its tests, and Python names.
 
-The README, ``docs/``, ``bags/README.md`` and the package's own docstrings point at modules
-(``ssmr_control/sim/faults.py``, ``sim/plant.py`` inside a layer), at tests
-(``test/test_soak.py``) and at objects (``ssmr_control.control.config.render_params_yaml``).
+The README, ``docs/``, ``bags/README.md`` and the docstrings of the package and of the lab
+point at modules (``ssmr_control/sim/faults.py``, ``lab/ssmr_lab/soak.py``, ``sim/plant.py``
+inside a layer), at tests (``test/test_soak.py``) and at objects
+(``ssmr_control.control.config.render_params_yaml``, ``ssmr_lab.paper.report.write``).
 A module that moves must take its references along; this test names every reference left
 behind.
 """
@@ -17,17 +18,19 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PKG = REPO / "ssmr_control"
+LAB = REPO / "lab" / "ssmr_lab"
 DOCS = [REPO / "README.md", REPO / "bags" / "README.md", *sorted((REPO / "docs").glob("*.md"))]
-SOURCES = sorted(PKG.rglob("*.py"))
+SOURCES = sorted(PKG.rglob("*.py")) + sorted(LAB.rglob("*.py"))
 
-#: ``ssmr_control/sim/faults.py`` (not a share/ or src/ install path: those hold config/).
-PATH = re.compile(r"(?<![\w/.-])ssmr_control/[\w/]+\.(?:py|xml)\b")
+#: ``ssmr_control/sim/faults.py``, ``lab/ssmr_lab/soak.py`` (not a share/ or src/ install path:
+#: those hold config/).
+PATH = re.compile(r"(?<![\w/.-])(?:ssmr_control|lab/ssmr_lab)/[\w/]+\.(?:py|xml)\b")
 #: ``sim/plant.py``: a module named inside its layer (or a file of the repository).
 SHORT = re.compile(r"(?<![\w/.-])(?!test/)[a-z_]+/\w+\.py\b")
 TEST = re.compile(r"(?<![\w/.-])test/\w+\.py\b")
 #: ``ssmr_control.io.bag.Bag``; not inside quotes (a format tag such as
 #: "ssmr_control.progress" is a string, not a name), not the placeholder of ``ros.NAME``.
-DOTTED = re.compile(r"(?<![\w/.\"'-])ssmr_control(?:\.(?!NAME\b)[A-Za-z_]\w*)+")
+DOTTED = re.compile(r"(?<![\w/.\"'-])ssmr_(?:control|lab)(?:\.(?!NAME\b)[A-Za-z_]\w*)+")
 
 
 def _resolves(name: str) -> bool:
@@ -52,7 +55,7 @@ def _missing(files: list[Path]) -> list[str]:
         where = f.relative_to(REPO) if f.is_relative_to(REPO) else f
         bad += [f"{where}: {m}" for m in PATH.findall(text) if not (REPO / m).exists()]
         bad += [f"{where}: {m}" for m in SHORT.findall(text)
-                if not (PKG / m).exists() and not (REPO / m).exists()]
+                if not any((d / m).exists() for d in (PKG, LAB, REPO))]
         bad += [f"{where}: {m}" for m in TEST.findall(text) if not (REPO / m).exists()]
         bad += [f"{where}: {m}" for m in DOTTED.findall(text)
                 if not m.endswith((".py", ".xml", ".yaml")) and not _resolves(m)]
@@ -70,7 +73,8 @@ def test_the_reference_check_sees_a_moved_module(tmp_path):
     doc.write_text("The stages (`ssmr_control/faults.py`, `nodes/plant.py`, `test/test_gone.py`)"
                    " and `ssmr_control.io.bag.NoSuchReader`, but not \"ssmr_control.progress\"."
                    " Present: `ssmr_control/sim/faults.py`, `sim/plant.py`, `test/test_soak.py`,"
-                   " `ssmr_control.io.bag.Bag`.")
+                   " `ssmr_control.io.bag.Bag`, `lab/ssmr_lab/soak.py`, `ssmr_lab.paper.report.write`;"
+                   " moved: `lab/ssmr_lab/gone.py`, `ssmr_lab.paper.nothing`.")
     assert [m.split(": ", 1)[1] for m in _missing([doc])] == [
-        "nodes/plant.py", "ssmr_control.io.bag.NoSuchReader", "ssmr_control/faults.py",
-        "test/test_gone.py"]
+        "lab/ssmr_lab/gone.py", "nodes/plant.py", "ssmr_control.io.bag.NoSuchReader",
+        "ssmr_control/faults.py", "ssmr_lab.paper.nothing", "test/test_gone.py"]

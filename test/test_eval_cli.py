@@ -42,9 +42,9 @@ from ssmr_control.evaluation.run import JSON_KEYS, REFERENCE_KEYS
 from ssmr_control.io.bag_write import write_run_bag
 from ssmr_control.io.export import read_tum
 from ssmr_control.io.mission import load_mission
-from ssmr_control.orchestration.bag_samples import WIFI
 from ssmr_control.sim.fault_config import fault_profile
 from ssmr_control.sim.faults import FaultProfile, parse_faults
+from ssmr_lab.bag_samples import WIFI
 
 REPO = Path(__file__).resolve().parents[1]
 BAGS = REPO / "bags"

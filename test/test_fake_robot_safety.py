@@ -13,8 +13,8 @@ refuses a negative value, the plant treats it as "never".
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
+import re
 import signal
 import time
 from typing import Any

@@ -3,10 +3,12 @@
 import math
 import random
 
+from conftest import MISSIONS
 import pytest
 
 from ssmr_control.control.closedloop import run_mission
 from ssmr_control.core import ControlParams, Pose, make_law
+from ssmr_control.io.mission import load_mission
 from ssmr_control.sim.faults import (
     PROFILES,
     ActuatorLag,
@@ -18,10 +20,7 @@ from ssmr_control.sim.faults import (
     build_stages,
     parse_faults,
 )
-from ssmr_control.io.mission import load_mission
 from ssmr_control.sim.plant import Measurement
-
-from conftest import MISSIONS
 
 REQUIRED = ["drop30", "delay100ms", "noise", "quantize", "xicr+30", "xicr-30", "experiment"]
 
@@ -124,7 +123,7 @@ def test_short_random_missions_finish_thanks_to_the_back_off(fault, gtol):
     finding). The back-off and re-approach finish them, also under x_ICR off by 30 %.
     (Plant step 10 ms, five per 20 Hz command: without the back-off 12, 19 and 28 of the
     30 fail, as at 1 ms.)"""
-    from ssmr_control.orchestration.soak import random_mission
+    from ssmr_lab.soak import random_mission
 
     law = make_law("robust", ControlParams(terminal_radius=0.02))
     rng = random.Random(0)

@@ -16,15 +16,16 @@ from __future__ import annotations
 
 import math
 
-import pytest
 from nav_msgs.msg import Odometry
+import pytest
 
-from rosutil import RELIABLE, Harness, qos
 from ssmr_control.core import ControlParams
 from ssmr_control.evaluation.report import run_metrics
 from ssmr_control.io.mission import load_mission
 from ssmr_control.orchestration.bringup import Bringup, BringupOptions
 from ssmr_control.ros.monitor import TERMINAL
+
+from rosutil import RELIABLE, Harness, qos
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 

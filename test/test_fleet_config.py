@@ -11,7 +11,8 @@ import pytest
 import yaml
 
 from ssmr_control.cli.main import main
-from ssmr_control.io.fleet import (
+from ssmr_control.io.mission import load_mission
+from ssmr_lab.fleet.config import (
     FOOTPRINT_RADIUS,
     FleetError,
     grid_fleet,
@@ -19,8 +20,7 @@ from ssmr_control.io.fleet import (
     parse_fleet,
     shift_mission,
 )
-from ssmr_control.io.mission import load_mission
-from ssmr_control.orchestration.fleet import MAX_HOSTS, auto_hosts, command_latencies, tap_record
+from ssmr_lab.fleet.run import MAX_HOSTS, auto_hosts, command_latencies, tap_record
 
 from rosutil import MISSIONS
 

@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 
 from ssmr_control.control.closedloop import node_configs, run_configs
-from ssmr_control.io.fleet import parse_fleet
-from ssmr_control.orchestration.fleet import INTEGRATION_DT, FleetOptions, run_fleet
 from ssmr_control.orchestration.procs import start_child
+from ssmr_lab.fleet.config import parse_fleet
+from ssmr_lab.fleet.run import INTEGRATION_DT, FleetOptions, run_fleet
 
 from rosutil import MISSIONS, REPO
 
@@ -149,8 +149,8 @@ def test_a_fleet_completes_with_a_discovery_server(tmp_path: Path, monkeypatch) 
 _NOT_DISCOVERED = """
 import sys
 from pathlib import Path
-from ssmr_control.io.fleet import parse_fleet
-from ssmr_control.orchestration.fleet import FleetError, FleetOptions, run_fleet
+from ssmr_lab.fleet.config import parse_fleet
+from ssmr_lab.fleet.run import FleetError, FleetOptions, run_fleet
 fleet = parse_fleet({"robots": [{"namespace": f"tb3_{k}", "mission": sys.argv[1],
                                  "offset": {"x": 0.0, "y": 2.0 * k}} for k in range(2)]})
 try:

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import math
 
-import pytest
+from conftest import MISSIONS
 from hypothesis import given
 from hypothesis import strategies as st
+import pytest
 
-from conftest import MISSIONS
 from ssmr_control.control.geofence import OFF, Geofence, GeofenceError
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission

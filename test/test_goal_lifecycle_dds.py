@@ -10,15 +10,25 @@ from __future__ import annotations
 import math
 import time
 
-import pytest
 from geometry_msgs.msg import PoseStamped
 from lifecycle_msgs.msg import State as LState
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetAvailableTransitions, GetState
 from nav_msgs.msg import Odometry
+import pytest
 from rcl_interfaces.msg import Log
 
-from rosutil import BEST_EFFORT, RELIABLE, CmdWatch, Harness, StatusWatch, close_and_stop, qos, start_node, write_mission
+from rosutil import (
+    BEST_EFFORT,
+    RELIABLE,
+    CmdWatch,
+    Harness,
+    StatusWatch,
+    close_and_stop,
+    qos,
+    start_node,
+    write_mission,
+)
 
 pytestmark = pytest.mark.dds
 

@@ -4,13 +4,13 @@ plant) gives none."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
+from conftest import MISSIONS
 import numpy as np
 import pytest
 
-from conftest import MISSIONS
 from ssmr_control.control.config import NODE_TERMINAL_RADIUS
 from ssmr_control.control.health import (
     GRAPH_HOLD,

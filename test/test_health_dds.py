@@ -8,16 +8,17 @@ goes on, and an odometry excursion stops the robot with a zero command.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
+import time
 from typing import Any
 
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
+import pytest
 
 from ssmr_control.control.health import GRAPH_HOLD, GRAPH_PERIOD, STARTUP_GRACE
+
 from rosutil import (
     RELIABLE,
     CmdWatch,

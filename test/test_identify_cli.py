@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_identify import synthetic_run
 import yaml
 
-from test_identify import synthetic_run
 from ssmr_control.cli.main import main
 from ssmr_control.evaluation.identify import RESULT_KEYS
 from ssmr_control.io.bag import Bag

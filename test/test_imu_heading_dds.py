@@ -17,9 +17,10 @@ import sys
 
 import pytest
 
-from rosutil import MISSIONS, REPO
 from ssmr_control.control.closedloop import node_configs, run_configs
 from ssmr_control.io.mission import load_mission
+
+from rosutil import MISSIONS, REPO
 
 pytestmark = pytest.mark.dds
 

@@ -6,21 +6,22 @@ import importlib.util
 import json
 import math
 import os
+from pathlib import Path
 import py_compile
 import re
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
+from nav_msgs.msg import Odometry
 import pytest
 import yaml
-from nav_msgs.msg import Odometry
 
-from rosutil import REPO, Harness, StatusWatch, start_node, stop_node
 from ssmr_control.control.config import CONTROLLER_PARAMS
 from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 from ssmr_control.orchestration.procs import start_child
+
+from rosutil import REPO, Harness, StatusWatch, start_node, stop_node
 
 PKG = "ssmr_control"
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import re
 
+from conftest import MISSIONS, REPO
 import pytest
 import yaml
 
-from conftest import MISSIONS, REPO
 from ssmr_control.control.config import CONTROLLER_PARAMS
-from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 from ssmr_control.control.launch_args import (
     LAUNCH_ARGUMENTS,
     NODES,
@@ -29,6 +28,7 @@ from ssmr_control.control.launch_args import (
     params_file_from_text,
     read_params_file,
 )
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 from ssmr_control.io.mission import MissionError, load_mission
 
 DEFAULT_MISSION = str(MISSIONS / "paper_case2.yaml")

@@ -11,14 +11,13 @@ has ``is_shutdown``).
 from __future__ import annotations
 
 import importlib.util
+from pathlib import Path
 import sys
 import types
-from pathlib import Path
 from typing import Any
 
-import pytest
-
 from conftest import REPO
+import pytest
 
 
 class _Recorded:

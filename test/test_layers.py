@@ -5,8 +5,11 @@ cannot hide a dependency. The layer of a module is its first package under
 ``ssmr_control``; ``plotting`` is a module of its own. The order (README, Layout)::
 
     core <- coverage <- evaluation <- io (+ plotting) <- sim <- control <- ros <- orchestration <- cli
+         <- lab
 
-``paper`` and ``bench`` may import every layer below ``cli``; only ``cli`` imports them.
+The lab (``lab/ssmr_lab``: bench, paper, fleet, ...) is a layer above ``cli``: it may import
+every layer of the runtime, and no runtime module imports it (``ssmr`` finds the lab's commands
+through entry points). Within the lab only its ``cli`` imports its ``cli``.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "ssmr_control"
+LAB = Path(__file__).resolve().parents[1] / "lab" / "ssmr_lab"
 
 PURE = {"core", "coverage", "sim", "control", "evaluation", "io", "plotting"}
 #: layer -> the layers it may import (itself always).
@@ -31,10 +35,10 @@ ALLOWED: dict[str, set[str]] = {
 }
 ALLOWED["ros"] = PURE - {"ros"}
 ALLOWED["orchestration"] = ALLOWED["ros"] | {"ros"}
-ALLOWED["paper"] = ALLOWED["orchestration"] | {"orchestration"}
-ALLOWED["bench"] = ALLOWED["paper"] | {"cli"}  # it times the command line too
-ALLOWED["cli"] = ALLOWED["orchestration"] | {"orchestration", "paper", "bench"}
+ALLOWED["cli"] = ALLOWED["orchestration"] | {"orchestration"}
 ALLOWED["models"] = set()
+#: The lab imports every runtime layer (bench times the command line too).
+ALLOWED["lab"] = set(ALLOWED) | {"cli"}
 #: Top-level names that mean ROS: rclpy and the message packages.
 ROS = {"rclpy", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "std_srvs",
        "rcl_interfaces", "rosgraph_msgs", "diagnostic_msgs", "visualization_msgs", "tf2_msgs",
@@ -46,10 +50,11 @@ def _layer(path: Path) -> str:
     return "plotting" if rel[0] == "plotting.py" else rel[0]
 
 
-def _imports(path: Path) -> list[tuple[int, str]]:
-    """``(line, absolute module)`` of every import in the file."""
+def _imports(path: Path, root: Path = PKG, name: str = "ssmr_control") -> list[tuple[int, str]]:
+    """``(line, absolute module)`` of every import in the file (of package ``name`` at
+    ``root``)."""
     tree = ast.parse(path.read_text(), str(path))
-    pkg = ["ssmr_control", *path.relative_to(PKG).parts[:-1]]
+    pkg = [name, *path.relative_to(root).parts[:-1]]
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -64,6 +69,7 @@ def _imports(path: Path) -> list[tuple[int, str]]:
 
 
 MODULES = sorted(p for p in PKG.rglob("*.py") if p.parent != PKG or p.name == "plotting.py")
+LAB_MODULES = sorted(LAB.rglob("*.py"))
 
 
 def test_every_module_belongs_to_a_known_layer():
@@ -78,6 +84,8 @@ def violations(layer: str, imports: list[tuple[int, str]]) -> list[str]:
     bad = []
     for line, mod in imports:
         parts = mod.split(".")
+        if parts[0] == "ssmr_lab" and layer != "lab":
+            bad.append(f"line {line}: {mod} (the runtime imports no lab module)")
         if parts[0] == "ssmr_control" and len(parts) > 1:
             target = parts[1]
             if target != layer and target not in ALLOWED[layer]:
@@ -93,6 +101,31 @@ def test_imports_run_one_way(path):
     assert not bad, "\n".join(bad)
 
 
+@pytest.mark.parametrize("path", LAB_MODULES, ids=lambda p: str(p.relative_to(LAB)))
+def test_the_lab_imports_the_runtime_and_only_its_cli_imports_its_cli(path):
+    imports = _imports(path, LAB, "ssmr_lab")
+    bad = violations("lab", imports)
+    if path.relative_to(LAB).parts[0] != "cli":
+        bad += [f"line {line}: {mod} (only the lab's cli imports the lab's cli)"
+                for line, mod in imports if mod.split(".")[:2] == ["ssmr_lab", "cli"]]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_runtime_finds_the_lab_only_through_entry_points():
+    """No runtime module imports ``ssmr_lab``, and the runtime's cli names none of the lab's
+    modules, not even in a string (``importlib.import_module``): ``ssmr`` loads the lab's
+    commands from the ``ssmr_control.commands`` entry points."""
+    assert LAB_MODULES, f"no lab at {LAB}"
+    assert not (PKG / "bench").exists() and not (PKG / "paper").exists()
+    for path in MODULES:
+        assert not [m for _, m in _imports(path) if m.split(".")[0] == "ssmr_lab"], path
+    for path in sorted((PKG / "cli").glob("*.py")):
+        names = [n.value for n in ast.walk(ast.parse(path.read_text()))
+                 if isinstance(n, ast.Constant) and isinstance(n.value, str)
+                 and n.value.split(".")[0].split(":")[0] == "ssmr_lab"]
+        assert names == [], f"{path}: {names}"
+
+
 def test_the_checker_reports_a_forbidden_import():
     """The rule is live: a core module importing the ROS layer or rclpy is reported, as is
     sim importing control; control importing sim is allowed."""
@@ -102,6 +135,9 @@ def test_the_checker_reports_a_forbidden_import():
     # the coverage geometry sits between core and evaluation: one way only
     assert len(violations("coverage", [(1, "ssmr_control.evaluation.run")])) == 1
     assert violations("evaluation", [(1, "ssmr_control.coverage.sweep")]) == []
+    # the runtime's cli may not import the lab; the lab may import the runtime's cli
+    assert len(violations("cli", [(1, "ssmr_lab.bench.stats")])) == 1
+    assert violations("lab", [(1, "ssmr_control.cli.main"), (2, "ssmr_lab.paper")]) == []
 
 
 def test_the_controller_node_imports_no_plant_fault_or_test_loop_module():

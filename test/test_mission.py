@@ -2,6 +2,7 @@
 
 import math
 
+from conftest import MISSIONS
 import pytest
 import yaml
 
@@ -12,8 +13,6 @@ from ssmr_control.io.mission import (
     load_mission,
     mission_from_text,
 )
-
-from conftest import MISSIONS
 
 GOOD = {
     "name": "t",

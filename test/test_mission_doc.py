@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import re
 
+from conftest import REPO
 import pytest
 
-from conftest import REPO
 from ssmr_control.core import mission as core_mission
 from ssmr_control.io.mission import MissionError, mission_from_text
 

@@ -2,9 +2,9 @@
 
 import math
 
-import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import yaml
 
 from ssmr_control.io.mission import (
     MAX_COORD,

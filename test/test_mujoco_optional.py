@@ -12,11 +12,16 @@ import sys
 
 import pytest
 
-from ssmr_control.bench.controllers import available_plants
 from ssmr_control.cli.main import main
 from ssmr_control.control.config import ConfigError
 from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
-from ssmr_control.sim.mujoco_plant import MUJOCO_INSTALL, MujocoMissingError, MujocoPlant, import_mujoco
+from ssmr_control.sim.mujoco_plant import (
+    MUJOCO_INSTALL,
+    MujocoMissingError,
+    MujocoPlant,
+    import_mujoco,
+)
+from ssmr_lab.bench.controllers import available_plants
 
 from rosutil import MISSIONS
 

@@ -394,7 +394,7 @@ def test_rough_ground_lifts_and_tilts_the_robot() -> None:
 @pytest.mark.xdist_group("plant_report")   # one worker computes the report
 def test_cli_plant_report(report, capsys) -> None:
     """``ssmr sim plant``: the checks docs/physics.md quotes, as tables and as JSON."""
-    from ssmr_control.cli.slip import print_plant_report
+    from ssmr_control.cli.plant import print_plant_report
 
     print_plant_report(report)
     text = capsys.readouterr().out

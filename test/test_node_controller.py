@@ -10,13 +10,25 @@ from __future__ import annotations
 import math
 import time
 
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
+import pytest
 from std_msgs.msg import String
 
-from rosutil import BEST_EFFORT, LATCHED, RELIABLE, qos, CmdWatch, Harness, OdomSource, StatusWatch, start_node, stop_node, write_mission
+from rosutil import (
+    BEST_EFFORT,
+    LATCHED,
+    RELIABLE,
+    CmdWatch,
+    Harness,
+    OdomSource,
+    StatusWatch,
+    qos,
+    start_node,
+    stop_node,
+    write_mission,
+)
 
 pytestmark = pytest.mark.dds
 

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import math
 
-import pytest
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+import pytest
 from sensor_msgs.msg import Imu, JointState
+from simclock import stamp_ns
+
+from ssmr_control.core.model import WHEEL_RADIUS
 
 from rosutil import BEST_EFFORT, RELIABLE, Harness, qos, start_node, stop_node
-from simclock import stamp_ns
-from ssmr_control.core.model import WHEEL_RADIUS
 
 pytestmark = pytest.mark.dds
 

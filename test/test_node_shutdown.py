@@ -7,7 +7,15 @@ import time
 
 import pytest
 
-from rosutil import CmdWatch, Harness, OdomSource, StatusWatch, start_node, stop_node, write_mission
+from rosutil import (
+    CmdWatch,
+    Harness,
+    OdomSource,
+    StatusWatch,
+    start_node,
+    stop_node,
+    write_mission,
+)
 
 pytestmark = pytest.mark.dds
 

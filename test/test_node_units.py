@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import math
 
-import pytest
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Path as PathMsg
+import pytest
 
-from rosutil import odom
+from ssmr_control.control.config import CONTROLLER_PARAMS, ConfigError, controller_config
+from ssmr_control.control.guard import CONFIRM, OdomGuard, Verdict
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
+from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.model import rk4_step
 from ssmr_control.core.transforms import Pose
@@ -25,11 +28,9 @@ from ssmr_control.ros.conversions import (
     twist_values,
     yaw_from_quaternion,
 )
-from ssmr_control.control.guard import CONFIRM, OdomGuard, Verdict
-from ssmr_control.control.config import CONTROLLER_PARAMS, ConfigError, controller_config
-from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
 from ssmr_control.sim.plant import Quantize, SkidSteerPlant, WheelSpeedLimit, quantize_centi
-from ssmr_control.control.runner import MissionRunner, State
+
+from rosutil import odom
 
 angles = st.floats(-math.pi + 1e-9, math.pi, allow_nan=False)
 

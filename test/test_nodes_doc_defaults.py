@@ -7,9 +7,9 @@ import math
 import re
 from typing import Any
 
+from conftest import REPO
 import pytest
 
-from conftest import REPO
 from ssmr_control.control.config import CONTROLLER_PARAMS
 from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS
 

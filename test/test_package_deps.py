@@ -10,10 +10,10 @@ that is none of these fails here until it is declared or classified.
 from __future__ import annotations
 
 import ast
+from pathlib import Path
 import re
 import sys
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
 

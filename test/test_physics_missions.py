@@ -17,9 +17,10 @@ import sys
 import numpy as np
 import pytest
 
-from rosutil import MISSIONS, REPO
 from ssmr_control.cli.main import main
-from ssmr_control.paper.robot import hunting
+from ssmr_lab.paper.robot import hunting
+
+from rosutil import MISSIONS, REPO
 
 SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
 

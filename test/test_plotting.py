@@ -159,7 +159,7 @@ def test_figure_bars_marks_missing_values(tmp_path, figs):
 
 
 def test_fleet_scale_figure_draws_each_mode_and_leaves_out_missing_values(tmp_path, figs):
-    from ssmr_control.orchestration.fleet_figure import plot_scale
+    from ssmr_lab.fleet.figure import plot_scale
 
     def row(n, mode, lat99):
         return {"n": n, "mode": mode, "completed": n, "t_end_min": 33.0, "t_end_max": 33.3,

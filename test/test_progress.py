@@ -3,19 +3,19 @@ and a verdict (never an exception) for missing, corrupt and foreign files."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 import json
 import math
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
-from pathlib import Path
-
-import pytest
 
 from conftest import MISSIONS
+import pytest
+
 from ssmr_control.control import progress as pg
 from ssmr_control.control.progress import (
     Outcome,

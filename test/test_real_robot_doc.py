@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import re
 
+from conftest import MISSIONS, REPO
 import yaml
 
-from conftest import MISSIONS, REPO
 from ssmr_control.core.model import HALF_TRACK, WHEEL_RADIUS
 
 DOC = (REPO / "docs" / "real-robot.md").read_text()

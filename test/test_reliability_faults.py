@@ -16,20 +16,21 @@ import subprocess
 import sys
 import time
 
-import pytest
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
+import pytest
 from sensor_msgs.msg import Imu
 
-from rosutil import MISSIONS, REPO, RELIABLE, Harness, qos, start_node, stop_node
 from ssmr_control.control.closedloop import run_mission
+from ssmr_control.control.config import NODE_TERMINAL_RADIUS
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
-from ssmr_control.sim.faults import parse_faults
+from ssmr_control.evaluation.report import METRIC_KEYS
 from ssmr_control.io.mission import load_mission
 from ssmr_control.ros.conversions import stamp_to_sec, yaw_from_quaternion
-from ssmr_control.control.config import NODE_TERMINAL_RADIUS
-from ssmr_control.evaluation.report import METRIC_KEYS
+from ssmr_control.sim.faults import parse_faults
+
+from rosutil import MISSIONS, RELIABLE, REPO, Harness, qos, start_node, stop_node
 
 pytestmark = pytest.mark.dds
 

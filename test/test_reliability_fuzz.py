@@ -13,20 +13,32 @@ import math
 import random
 import time
 
-import pytest
 from geometry_msgs.msg import PoseStamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Path as PathMsg
+import pytest
 from std_msgs.msg import String
 
-from rosutil import LATCHED, RELIABLE, CmdWatch, Harness, OdomSource, StatusWatch, qos, start_node, stop_node, write_mission
 from ssmr_control.io.mission import Mission, MissionError, dump_mission, mission_from_text
 from ssmr_control.ros.conversions import (
     MAX_WAYPOINTS,
     QUAT_NORM_TOL,
     mission_from_path,
     yaw_from_quaternion,
+)
+
+from rosutil import (
+    LATCHED,
+    RELIABLE,
+    CmdWatch,
+    Harness,
+    OdomSource,
+    StatusWatch,
+    qos,
+    start_node,
+    stop_node,
+    write_mission,
 )
 
 FRAME = "odom"

@@ -19,14 +19,25 @@ import math
 import time
 from typing import Any, Callable
 
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
+import pytest
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from rosutil import RELIABLE, CmdWatch, Harness, StatusWatch, odom, qos, start_node, stop_node, write_mission
 from ssmr_control.ros.conversions import sec_to_stamp
+
+from rosutil import (
+    RELIABLE,
+    CmdWatch,
+    Harness,
+    StatusWatch,
+    odom,
+    qos,
+    start_node,
+    stop_node,
+    write_mission,
+)
 
 pytestmark = pytest.mark.dds
 

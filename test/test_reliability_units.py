@@ -6,10 +6,10 @@ import math
 
 import pytest
 
+from ssmr_control.control.config import ConfigError
+from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, build_plant, fake_robot_config
 from ssmr_control.core.transforms import Pose
-from ssmr_control.sim.faults import PROFILES, FaultProfile, build_stages, parse_faults
 from ssmr_control.orchestration.bringup import check_namespace, ros_remaps
-from ssmr_control.control.robot_config import build_plant
 from ssmr_control.sim.fault_config import (
     FAULT_SETTINGS,
     NEUTRAL,
@@ -19,8 +19,7 @@ from ssmr_control.sim.fault_config import (
     fault_profile,
     load_fault_file,
 )
-from ssmr_control.control.config import ConfigError
-from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
+from ssmr_control.sim.faults import PROFILES, FaultProfile, build_stages, parse_faults
 from ssmr_control.sim.plant import Measurement, Quantize
 
 DEFAULTS = {s.name: s.default for s in FAKE_ROBOT_PARAMS}
@@ -173,6 +172,7 @@ def test_namespaces_are_checked_and_lockstep_clocks_move_into_them():
 ])
 def test_bringup_rejects_bad_fault_and_namespace_options_before_starting_anything(capsys, args, words):
     from conftest import MISSIONS
+
     from ssmr_control.cli.main import main
 
     assert main(["bringup", "--mission", str(MISSIONS / "paper_case2.yaml"), *args]) == 2

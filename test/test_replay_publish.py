@@ -11,12 +11,12 @@ every message, and its schedule at ``--rate 5`` takes at least a fifth of the re
 
 from __future__ import annotations
 
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import pytest

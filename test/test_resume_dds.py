@@ -9,27 +9,14 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 import signal
 import time
-from pathlib import Path
 from typing import Any
 
-import pytest
-from nav_msgs.msg import Odometry
-
 from conftest import MISSIONS
-from rosutil import (
-    BEST_EFFORT,
-    CmdWatch,
-    Harness,
-    OdomSource,
-    StatusWatch,
-    close_and_stop,
-    qos,
-    start_node,
-    stop_node,
-    write_mission,
-)
+from nav_msgs.msg import Odometry
+import pytest
 from std_srvs.srv import Trigger
 
 from ssmr_control.control.progress import (
@@ -42,6 +29,19 @@ from ssmr_control.control.progress import (
 )
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import load_mission
+
+from rosutil import (
+    BEST_EFFORT,
+    CmdWatch,
+    Harness,
+    OdomSource,
+    StatusWatch,
+    close_and_stop,
+    qos,
+    start_node,
+    stop_node,
+    write_mission,
+)
 
 pytestmark = pytest.mark.dds
 

@@ -14,10 +14,10 @@ import sys
 import types
 from typing import Any
 
+from conftest import MISSIONS, REPO
 import pytest
 import yaml
 
-from conftest import MISSIONS, REPO
 from ssmr_control.control.launch_args import (
     LAUNCH_ARGUMENTS,
     ROBOT_LAUNCH_ARGUMENTS,

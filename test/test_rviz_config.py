@@ -6,9 +6,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import yaml
-
 from conftest import REPO
+import yaml
 
 RVIZ = REPO / "rviz" / "ssmr_control.rviz"
 NODE_SOURCES = {"controller": REPO / "ssmr_control" / "ros" / "controller.py",

@@ -4,17 +4,16 @@ publish cmd_vel and only the operator send way-points."""
 
 from __future__ import annotations
 
+from importlib import metadata
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
-from importlib import metadata
-from pathlib import Path
-
-import pytest
 
 from conftest import REPO
+import pytest
 
 DOC = REPO / "docs" / "security.md"
 POLICY = REPO / "docs" / "sros2_policy.xml"

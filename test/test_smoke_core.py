@@ -11,7 +11,7 @@ def test_core_has_no_ros_imports():
     must not pull in rclpy (other tests in this process may have imported it)."""
     code = (
         "import sys, ssmr_control.core, ssmr_control.io.mission, ssmr_control.control.closedloop, "
-        "ssmr_control.sim.faults, ssmr_control.paper.reliability\n"
+        "ssmr_control.sim.faults, ssmr_lab.paper.reliability\n"
         "bad = [m for m in sys.modules if m == 'rclpy' or m.startswith(('rclpy.', 'rosidl'))]\n"
         "print(bad); sys.exit(1 if bad else 0)\n"
     )

@@ -16,8 +16,7 @@ import sys
 
 import pytest
 
-from rosutil import MISSIONS, REPO
-from ssmr_control.orchestration.soak import (
+from ssmr_lab.soak import (
     PAPER,
     MissionRecord,
     mission_plan,
@@ -25,6 +24,8 @@ from ssmr_control.orchestration.soak import (
     read_rss_mb,
     summarize,
 )
+
+from rosutil import MISSIONS, REPO
 
 SSMR = "import sys; from ssmr_control.cli.main import main; sys.exit(main())"
 

@@ -49,7 +49,7 @@ def test_gains_are_checked():
 
 
 def test_t_star_of_the_poses_is_the_evaluation_layers():
-    from ssmr_control.bench.tune import t_star_poses
+    from ssmr_lab.bench.tune import t_star_poses
 
     p = ControlParams()
     for law, off in (("robust", p.x_icr), ("paper", 0.0)):
@@ -61,7 +61,7 @@ def test_t_star_of_the_poses_is_the_evaluation_layers():
 
 
 def test_search_never_ends_worse_than_the_table1_gains_it_starts_from():
-    from ssmr_control.bench.tune import evaluate, search, start_poses
+    from ssmr_lab.bench.tune import evaluate, search, start_poses
 
     train = start_poses(6, 3)
     s = search("robust", train, rounds=2, per_round=8, seed=1)
@@ -75,8 +75,8 @@ def test_search_never_ends_worse_than_the_table1_gains_it_starts_from():
 
 
 def test_tune_smoke_writes_a_yaml_the_controller_accepts(tmp_path):
-    from ssmr_control.bench.tune import tune, write_outputs
     from ssmr_control.control.config import CONTROLLER_PARAMS, controller_config
+    from ssmr_lab.bench.tune import tune, write_outputs
 
     r = tune(("robust",), n_train=4, n_test=3, rounds=1, per_round=6, n_check=2, n_node=2)
     x = r["laws"]["robust"]

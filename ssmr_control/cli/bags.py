@@ -7,8 +7,9 @@
   with ``--coverage FIELD.yaml --swath W`` also the sweep of a field (coverage, overlap, ...).
 - ``ssmr replay BAG``: recompute the commands offline from the recorded odometry and
   compare (a regression check); ``--publish [--rate R] [--loop]`` republishes the bag on DDS.
-- ``ssmr bag info BAG`` lists a bag's topics (no ROS needed); ``ssmr bag samples DIR``
-  regenerates the sample bags of ``bags/``.
+- ``ssmr bag info BAG`` lists a bag's topics (no ROS needed); ``ssmr bag simulate`` writes a
+  simulated run as a bag (the lab adds ``ssmr bag samples DIR``, which regenerates the sample
+  bags of ``bags/``).
 
 Bad input (a missing, empty, truncated or corrupt bag, a missing topic, an invalid mission)
 ends with ``ssmr: error: ...`` and exit status 2, no traceback, nothing written.
@@ -153,12 +154,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     bm.add_argument("--twist", action="store_true", help="cmd_vel as Twist (default TwistStamped)")
     _param_args(bm)
     bm.set_defaults(func=cmd_bag_simulate)
-    bs = bsub.add_parser("samples", help="regenerate the sample bags (runs the nodes over DDS)")
-    bs.add_argument("dir", type=Path, nargs="?", default=Path("bags"),
-                    help="output directory (default bags/)")
-    bs.add_argument("--only", nargs="+", metavar="NAME", help="only these samples")
-    bs.add_argument("--force", action="store_true", help="replace existing sample bags")
-    bs.set_defaults(func=cmd_bag_samples)
 
 
 def _topic_args(p: argparse.ArgumentParser) -> None:
@@ -641,20 +636,4 @@ def cmd_bag_simulate(args: argparse.Namespace) -> int:
     print(f"{args.dir}: {args.law} on {mission.name}, {traj.t.size} samples, {traj.t_end:.2f} s, "
           f"{'completed' if traj.completed else 'not completed'} "
           f"({traj.reached}/{len(mission.waypoints)})")
-    return 0
-
-
-@_user_errors
-def cmd_bag_samples(args: argparse.Namespace) -> int:
-    """Regenerate the sample bags (see ``bags/README.md``)."""
-    from ssmr_control.orchestration.bag_samples import SAMPLES, generate
-
-    names = args.only or list(SAMPLES)
-    unknown = [n for n in names if n not in SAMPLES]
-    if unknown:
-        raise CliError(f"unknown sample(s) {', '.join(unknown)}; known: {', '.join(SAMPLES)}")
-    for name in names:
-        path = generate(name, args.dir, force=args.force,
-                        progress=lambda s: print(s, file=sys.stderr))
-        print(path)
     return 0

@@ -1,4 +1,4 @@
-"""What several commands share: option types, option groups, the machine line of a benchmark.
+"""What several commands share: option types, option groups, the command groups.
 
 argparse only (the command modules import this at start-up, so nothing heavy here).
 """
@@ -10,7 +10,7 @@ import math
 from typing import Any, Callable
 
 __all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "namespace",
-           "check_plant", "check_faults", "machine_line"]
+           "check_plant", "check_faults", "command_group"]
 
 #: The fake robot's ``plant`` values.
 ROBOT_PLANTS = ("kinematic", "mujoco")
@@ -121,6 +121,13 @@ def check_faults(faults: str, fault_file: Any) -> None:
         raise CliError("--" + msg if msg.startswith("faults:") else msg) from None
 
 
-def machine_line(m: dict[str, Any]) -> str:
-    """The machine a benchmark ran on (:func:`ssmr_control.bench.stats.machine`), one line."""
-    return f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}"
+def command_group(sub: argparse._SubParsersAction, name: str) -> argparse._SubParsersAction:
+    """The sub-command action of ``ssmr NAME`` (``sim``, ``bag``), registered before: the
+    modules that add a sub-command to a group of another module (``sim plant``, the lab's
+    ``sim reproduce`` or ``bag samples``) add it here.
+    """
+    parser = sub.choices[name]
+    for action in parser._actions:   # noqa: SLF001 - argparse keeps sub-parsers only here
+        if isinstance(action, argparse._SubParsersAction):
+            return action
+    raise RuntimeError(f"ssmr {name} has no sub-commands to add to")

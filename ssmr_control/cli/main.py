@@ -2,30 +2,39 @@
 
 Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 
-- ``sim`` (:mod:`.sim`): closed-loop simulation, paper reproduction, stability maps;
-- ``sim slip`` (:mod:`.slip`): the MuJoCo robot's emergent chi and x_ICR;
-- ``sim robot`` (:mod:`.robot`): the paper missions on the MuJoCo robot, calibrated or not;
+- ``sim`` (:mod:`.sim`): closed-loop simulation and stability maps;
+- ``sim plant`` (:mod:`.plant`): the MuJoCo robot's own checks;
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
-- ``record``, ``eval``, ``replay`` (:mod:`.bags`): rosbag2 recording and offline evaluation;
+- ``record``, ``eval``, ``replay``, ``bag`` (:mod:`.bags`): rosbag2 recording and offline
+  evaluation;
 - ``mission coverage`` (:mod:`.mission`): the sweep of a field as a mission;
-- ``bench`` (:mod:`.bench`): benchmarks;
 - ``discovery-server`` (:mod:`.discovery`): the Fast DDS discovery server;
-- ``fleet`` (:mod:`.fleet`): N namespaced robots over DDS in a bounded number of processes;
 - ``calibrate``, ``identify`` (:mod:`.calibrate`): slip calibration of a robot.
-"""
 
+The lab (``lab/`` in the repository, package ``ssmr_lab``) adds the commands that study the
+controller: ``bench``, ``tune``, ``fleet``, ``soak``, ``sim reproduce``, ``sim robot``, ``sim
+slip`` and ``bag samples``. It registers them through the entry-point group
+:data:`COMMANDS_GROUP` (each entry a ``register(subparsers)``); this package never imports it.
+"""
 from __future__ import annotations
 
 import argparse
 import importlib
+from importlib import metadata
 import math
 import os
 import sys
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
-# slip and robot add `ssmr sim slip` and `ssmr sim robot` to the sim group.
-_MODULES = ("sim", "slip", "robot", "nodes", "bags", "mission", "bench", "calibrate",
-            "discovery", "fleet", "tune")
+# plant adds `ssmr sim plant` to the sim group.
+_MODULES = ("sim", "plant", "nodes", "bags", "mission", "calibrate", "discovery")
+
+#: The entry-point group through which other distributions (the lab) add sub-commands.
+COMMANDS_GROUP = "ssmr_control.commands"
+#: The lab's commands, as the words that name them: without the lab they say where they went.
+LAB_COMMANDS = (("bench",), ("tune",), ("fleet",), ("soak",), ("sim", "reproduce"),
+                ("sim", "robot"), ("sim", "slip"), ("bag", "samples"))
+LAB_MISSING = "part of the lab: lab/ in the repository; `make venv` installs it"
 
 
 class CliError(Exception):
@@ -56,13 +65,43 @@ def _finite_floats(parser: argparse.ArgumentParser) -> None:
                 _finite_floats(child)
 
 
+def command_entries() -> list[Callable[[Any], None]]:
+    """The ``register(subparsers)`` of every entry of :data:`COMMANDS_GROUP`, by entry name
+    (none when the lab is not installed).
+    """
+    return [ep.load() for ep in sorted(metadata.entry_points(group=COMMANDS_GROUP),
+                                       key=lambda ep: ep.name)]
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ssmr", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in _MODULES:
         importlib.import_module(f"{__package__}.{name}").register(sub)
+    for register in command_entries():
+        register(sub)
     _finite_floats(parser)
     return parser
+
+
+def _choices(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
+
+
+def missing_lab_command(parser: argparse.ArgumentParser, argv: Sequence[str]) -> str | None:
+    """``"ssmr bench"`` when ``argv`` names a command of the lab that ``parser`` lacks."""
+    for words in LAB_COMMANDS:
+        if tuple(argv[:len(words)]) != words:
+            continue
+        p: argparse.ArgumentParser | None = parser
+        for w in words:
+            p = _choices(p).get(w) if p is not None else None
+        if p is None:
+            return "ssmr " + " ".join(words)
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -73,6 +112,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return run_node(argv[1], argv[2:])
     parser = build_parser()
+    missing = missing_lab_command(parser, argv)
+    if missing is not None:
+        print(f"{missing}: {LAB_MISSING}", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -1,4 +1,4 @@
-"""``ssmr node NAME [--ros-args ...]``, ``ssmr bringup --mission FILE`` and ``ssmr soak``.
+"""``ssmr node NAME [--ros-args ...]`` and ``ssmr bringup --mission FILE``.
 
 ``node`` runs one of the ROS 2 nodes in this process with the ROS arguments passed through
 unchanged (``ssmr node controller --ros-args -p law:=paper``). ``bringup`` runs the fake
@@ -91,27 +91,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="keep the nodes' logs here (default: a temporary directory)")
     add_node_options(b, "the fake robot", "the controller")
     b.set_defaults(func=bringup)
-
-    from ssmr_control.orchestration.soak import add_arguments
-
-    s = sub.add_parser(
-        "soak",
-        help="many missions back to back over DDS in lock-step; memory and failures",
-        description="Soak: missions back to back over real DDS in lock-step simulated time "
-                    "(paper missions via mission_file, random short ones via ~/waypoints, "
-                    "resets via ~/reset); fails if a mission fails or memory grows.")
-    add_arguments(s)
-    s.set_defaults(func=soak)
-
-
-def soak(args: argparse.Namespace) -> int:
-    """``ssmr soak``: see :mod:`ssmr_control.orchestration.soak`. Exit 0 when it passed, 1 when
-    not.
-    """
-    from ssmr_control.cli.main import CliError
-    from ssmr_control.orchestration.soak import run_from_args
-
-    return run_from_args(args, CliError)
 
 
 def _fault_names() -> list[str]:

@@ -1,1 +1,1 @@
-"""Child processes and the commands that start nodes: bringup, soak, sample bags."""
+"""Child processes and the commands that start nodes: bringup, discovery."""

@@ -115,7 +115,7 @@ class FaultProfile:
 
 
 #: The ``experiment`` profile, calibrated against the paper's experiments (docs/reliability.md,
-#: ``python -m ssmr_control.paper.reliability --calibrate``): Wi-Fi latency on odometry
+#: ``python -m ssmr_lab.paper.reliability --calibrate``): Wi-Fi latency on odometry
 #: (20 ms plus up to 20 ms jitter) and on commands (20 ms), a 0.1 s first-order motor lag, the
 #: OpenCR dead band and 2 mm / 2 mrad odometry noise. With the paper's law it lags the
 #: simulation by 0.3-0.85 s in tau and stops at Sigma_ss of 0.007-0.02 (paper: 0.31-0.67 s,

@@ -1,4 +1,4 @@
-"""``ssmr tune``: the laws' gains against the physical limit t* (:mod:`ssmr_control.bench.tune`).
+"""``ssmr tune``: the laws' gains against the physical limit t* (:mod:`ssmr_lab.bench.tune`).
 
 ::
 
@@ -16,8 +16,9 @@ import json
 from pathlib import Path
 import sys
 
-from ssmr_control.cli.common import machine_line, positive
+from ssmr_control.cli.common import positive
 from ssmr_control.cli.main import CliError
+from ssmr_lab.bench.stats import machine_line
 
 __all__ = ["register"]
 
@@ -25,8 +26,9 @@ __all__ = ["register"]
 def cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from ssmr_control.bench.stats import machine
-    from ssmr_control.bench.tune import (
+    from ssmr_control.sim.runs import to_json
+    from ssmr_lab.bench.stats import machine
+    from ssmr_lab.bench.tune import (
         MPPI_K_RHO,
         MPPI_NOISE_SCALES,
         MPPI_TEMPERATURES,
@@ -34,7 +36,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
         tune,
         write_outputs,
     )
-    from ssmr_control.sim.runs import to_json
 
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
     for law in laws:

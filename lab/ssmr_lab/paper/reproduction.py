@@ -33,12 +33,6 @@ from ssmr_control.core.metrics import tau as tau_of
 from ssmr_control.core.pool import map_jobs
 from ssmr_control.io.mission import Mission, load_mission
 from ssmr_control.io.resources import missions_dir
-from ssmr_control.paper.hypotheses import (
-    VARIANTS,
-    IdentityCheck,
-    polar_identity_residuals,
-    run_variant,
-)
 from ssmr_control.sim.runs import (
     ORIGIN,
     TABLE2_STARTS,
@@ -51,6 +45,12 @@ from ssmr_control.sim.runs import (
     run_posture,
     run_region,
     to_json,
+)
+from ssmr_lab.paper.hypotheses import (
+    VARIANTS,
+    IdentityCheck,
+    polar_identity_residuals,
+    run_variant,
 )
 
 __all__ = [

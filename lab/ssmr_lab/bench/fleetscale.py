@@ -1,16 +1,16 @@
 r"""Fleet scale: ``ssmr fleet`` for several fleet sizes, in real time and in lock-step.
 
-    python -m ssmr_control.bench.fleetscale --sizes 1 10 25 50 --modes realtime lockstep \\
+    python -m ssmr_lab.bench.fleetscale --sizes 1 10 25 50 --modes realtime lockstep \\
         --json fleet_scale.json --plot docs/figures/fleet_scale.png
 
-Each run is :func:`~ssmr_control.orchestration.fleet.run_fleet` on the grid of one mission
-(:func:`~ssmr_control.io.fleet.grid_fleet`). A row per run: completion, t_end (min, max,
+Each run is :func:`~ssmr_lab.fleet.run.run_fleet` on the grid of one mission
+(:func:`~ssmr_lab.fleet.config.grid_fleet`). A row per run: completion, t_end (min, max,
 and the N = 1 run of the same mode as reference), CPU per robot (all hosts, start-up
 included and during the missions only), the command latency p50/p99/max, the real-time
 factor, the hosts' executor and the load average before and after (``/proc/loadavg``: the
 machine is shared, so a loaded run is marked, not hidden). ``--executor single`` measures
 the hosts on ``SingleThreadedExecutor``. The figure is
-:func:`~ssmr_control.orchestration.fleet_figure.plot_scale`.
+:func:`~ssmr_lab.fleet.figure.plot_scale`.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-from ssmr_control.io.fleet import grid_fleet
 from ssmr_control.io.mission import load_mission
-from ssmr_control.orchestration.fleet import FleetOptions, run_fleet
+from ssmr_lab.fleet.config import grid_fleet
+from ssmr_lab.fleet.run import FleetOptions, run_fleet
 
 __all__ = ["run_scale", "main"]
 
@@ -97,7 +97,7 @@ def run_scale(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point (see the module docstring)."""
     ap = argparse.ArgumentParser(
-        prog="python -m ssmr_control.bench.fleetscale", description=__doc__.splitlines()[0]
+        prog="python -m ssmr_lab.bench.fleetscale", description=__doc__.splitlines()[0]
     )
     ap.add_argument("--mission", type=Path, default=Path("config/missions/paper_case2.yaml"))
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 25, 50])
@@ -121,7 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for r in rows:
         print(json.dumps(r))
     if a.plot is not None:
-        from ssmr_control.orchestration.fleet_figure import plot_scale
+        from ssmr_lab.fleet.figure import plot_scale
 
         plot_scale(
             a.plot, rows, title="ssmr fleet on this machine (2 cores): paper_case2, robust law"

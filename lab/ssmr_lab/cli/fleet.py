@@ -6,10 +6,10 @@
 
 The robots run in a bounded number of processes whatever N is: K host every controller,
 K every fake robot (K = one per 50 robots, at most 4 and the cores, or ``--hosts``), this
-one observes (:mod:`ssmr_control.orchestration.fleet`). With ``--robots``
+one observes (:mod:`ssmr_lab.fleet.run`). With ``--robots``
 the mission is repeated on a grid, each copy translated into its own cell
-(:func:`ssmr_control.io.fleet.grid_fleet`); a fleet file gives each robot's namespace, start
-and mission (:mod:`ssmr_control.io.fleet`). Prints per-robot status and metrics and a fleet
+(:func:`ssmr_lab.fleet.config.grid_fleet`); a fleet file gives each robot's namespace, start
+and mission (:mod:`ssmr_lab.fleet.config`). Prints per-robot status and metrics and a fleet
 summary, or with ``--json`` one object with ``robots, completed, t_end, gamma_pos_max,
 wall_s, cpu_s_per_robot`` (then details). Exit status 0 when every robot completed.
 """
@@ -69,8 +69,8 @@ def _text(summary: dict[str, Any], result: Any) -> str:
 def fleet(args: argparse.Namespace) -> int:
     """``ssmr fleet``: see the module docstring."""
     from ssmr_control.cli.main import CliError
-    from ssmr_control.io.fleet import DEFAULT_SPACING, FleetError, grid_fleet, load_fleet
     from ssmr_control.io.mission import MissionError, load_mission
+    from ssmr_lab.fleet.config import DEFAULT_SPACING, FleetError, grid_fleet, load_fleet
 
     if args.fleet_file is not None:
         if args.robots is not None or args.mission is not None or args.spacing is not None:
@@ -105,8 +105,8 @@ def fleet(args: argparse.Namespace) -> int:
     if not 0 <= args.fault_seed < 2**31 - len(fl.robots):
         raise CliError(f"--fault-seed must be in [0, 2^31 - N), got {args.fault_seed}")
 
-    from ssmr_control.orchestration.fleet import FleetError as RunError
-    from ssmr_control.orchestration.fleet import FleetOptions, run_fleet
+    from ssmr_lab.fleet.run import FleetError as RunError
+    from ssmr_lab.fleet.run import FleetOptions, run_fleet
 
     opts = FleetOptions(
         fleet=fl,
@@ -131,7 +131,7 @@ def fleet(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     summary = result.summary()
     if args.plot is not None:
-        from ssmr_control.orchestration.fleet_figure import plot_fleet
+        from ssmr_lab.fleet.figure import plot_fleet
 
         plot_fleet(args.plot, result, fl)
     if args.json:
@@ -152,7 +152,7 @@ def fleet(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``fleet``."""
-    from ssmr_control.io.fleet import DEFAULT_SPACING, MAX_ROBOTS
+    from ssmr_lab.fleet.config import DEFAULT_SPACING, MAX_ROBOTS
 
     p = sub.add_parser(
         "fleet",

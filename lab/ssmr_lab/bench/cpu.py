@@ -29,7 +29,7 @@ def bench_cpu(duration: float = 20.0, rate: float = 20.0,
     if not duration > 0 or not rate > 0:
         raise ValueError("duration and rate must be > 0")
     mission = Mission("bench_cpu", (Pose(20.0, 0.0, 0.0),), start=Pose(0.0, 0.0, 0.0))
-    host = ("ssmr_control.bench.host", "--executor", executor) if executor != "default" else ()
+    host = ("ssmr_lab.bench.host", "--executor", executor) if executor != "default" else ()
     with tempfile.TemporaryDirectory(prefix="ssmr_bench_cpu_") as tmp:
         path = Path(tmp) / "bench_cpu.yaml"
         path.write_text(dump_mission(mission), encoding="utf-8")

@@ -14,15 +14,14 @@ import argparse
 import json
 import sys
 
-from ssmr_control.cli.common import check_plant
-from ssmr_control.cli.slip import _sim_group
+from ssmr_control.cli.common import check_plant, command_group
 
 __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``ssmr sim robot`` to the ``sim`` group."""
-    p = _sim_group(sub).add_parser(
+    p = command_group(sub, "sim").add_parser(
         "robot", help="the paper missions on the MuJoCo robot, calibrated and not",
         description=__doc__.splitlines()[0])
     p.add_argument("--chi", type=float, required=True, help="chi from `ssmr identify`")
@@ -37,7 +36,7 @@ def _run(args: argparse.Namespace) -> int:
     from ssmr_control.cli.main import CliError
     from ssmr_control.io.mission import MissionError, load_mission
     from ssmr_control.io.resources import missions_dir
-    from ssmr_control.paper.robot import markdown, study
+    from ssmr_lab.paper.robot import markdown, study
 
     files = args.missions or [str(missions_dir() / f"paper_case{i}.yaml") for i in (1, 2, 3)]
     try:

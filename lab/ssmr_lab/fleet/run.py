@@ -1,35 +1,37 @@
 """A fleet over DDS: N namespaced robots (fake robot + controller), a bounded number of processes.
 
-Whatever N is, :func:`run_fleet` starts ``2 K`` children (:mod:`.procs`), ``K`` from
-:func:`auto_hosts` (one per 50 robots, at most 4 and the number of cores) or given:
+Whatever N is, :func:`run_fleet` starts ``2 K`` children (:mod:`ssmr_control.orchestration.procs`),
+``K`` from :func:`auto_hosts` (one per 50 robots, at most 4 and the number of cores) or given:
 
-- ``K`` :mod:`~ssmr_control.ros.fleet_host` processes that each run their share of the
+- ``K`` :mod:`~ssmr_lab.fleet.host` processes that each run their share of the
   controller nodes (:class:`~ssmr_control.ros.controller.ControllerNode`), one per
   namespace, on one executor;
 - ``K`` that each run their share of the fake robots
   (:class:`~ssmr_control.ros.fake_robot.FakeRobotNode`);
 
-and this process observes with one :class:`~ssmr_control.ros.monitor.Monitor` per robot in
-one :class:`~.procs.Session`. The nodes are the classes that ``ros2 run`` starts, each with
-its namespace and its own parameters. One rclpy context is one DDS participant, so a fleet
-of any size is ``2 K + 1`` participants (at most 9), below the ~32 that a participant finds
-under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (:data:`~.discovery.PARTICIPANT_LIMIT`).
-Several hosts of a kind let a fleet use several cores (a Python process runs on one core
-at a time), but each host also pays its own discovery and graph upkeep: on two cores, one
-host of each kind costs less CPU up to fifty robots (``docs/fleet.md``).
+and this process observes with one :class:`~ssmr_control.ros.monitor.Monitor` per robot in one
+:class:`~ssmr_control.orchestration.procs.Session`. The nodes are the classes that ``ros2 run``
+starts, each with its namespace and its own parameters. One rclpy context is one DDS participant,
+so a fleet of any size is ``2 K + 1`` participants (at most 9), below the ~32 that a participant
+finds under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
+(:data:`~ssmr_control.orchestration.discovery.PARTICIPANT_LIMIT`). Several hosts of a kind let a
+fleet use several cores (a Python process runs on one core at a time), but each host also pays its
+own discovery and graph upkeep: on two cores, one host of each kind costs less CPU up to fifty
+robots (``docs/fleet.md``).
 
 Each robot's mission is written to a file in the log folder and loaded by its controller
 (``mission_file``, ``autostart:=false``, ``resume:=false``: a simulated fleet always starts
 afresh). In lock-step each fake robot owns ``<namespace>/clock``. Readiness needs no graph
-introspection, as in :class:`~.bringup.Bringup` (so it holds with ``ROS_DISCOVERY_SERVER``
-set): every monitor has odometry and its controller's latched status with the mission, and
-its ``<namespace>/controller/start`` is matched. Robots not ready within the start-up
-timeout are named with what is missing and the likely cause (:func:`~.discovery.likely_causes`).
-Then every controller is started at once.
+introspection, as in :class:`~ssmr_control.orchestration.bringup.Bringup` (so it holds with
+``ROS_DISCOVERY_SERVER`` set): every monitor has odometry and its controller's latched status with
+the mission, and its ``<namespace>/controller/start`` is matched. Robots not ready within the
+start-up timeout are named with what is missing and the likely cause
+(:func:`~ssmr_control.orchestration.discovery.likely_causes`). Then every controller is started at
+once.
 
 Once every robot is up, the monitors keep only the status: the samples come from taps in
 the hosts (each odometry sample and command as published, with its wall time of
-publication; :mod:`~ssmr_control.ros.fleet_host`). An observer subscribed to every robot's
+publication; :mod:`~ssmr_lab.fleet.host`). An observer subscribed to every robot's
 ``odom`` and ``cmd_vel`` would deserialize 40 messages per robot and second and make the
 nodes send each one twice, which at fifty robots costs more CPU than the controllers' own
 work. Per robot: the ``ssmr sim mission`` metrics
@@ -56,7 +58,6 @@ import numpy as np
 from ssmr_control.control.config import law_defaults
 from ssmr_control.core.params import ControlParams
 from ssmr_control.evaluation.report import TERMINAL, RunRecord, run_metrics
-from ssmr_control.io.fleet import Fleet
 from ssmr_control.io.mission import dump_mission
 from ssmr_control.orchestration.discovery import likely_causes
 from ssmr_control.orchestration.procs import (
@@ -66,6 +67,7 @@ from ssmr_control.orchestration.procs import (
     start_child,
     stop_all,
 )
+from ssmr_lab.fleet.config import Fleet
 
 __all__ = [
     "FleetOptions",
@@ -88,7 +90,7 @@ READY_TIMEOUT = 30.0
 READY_PER_ROBOT = 0.5
 #: How long the start services get to answer, together [s].
 START_TIMEOUT = 20.0
-_HOST = "ssmr_control.ros.fleet_host"
+_HOST = "ssmr_lab.fleet.host"
 #: Automatic host count: one host of each kind per this many robots, at most
 #: :data:`MAX_HOSTS` and the number of CPU cores (2 x hosts + 1 participants in all).
 ROBOTS_PER_HOST = 50

@@ -1,3 +1,3 @@
 """The paper reproduction: cases, hypotheses, the report and the reliability tables.
-Nothing in the package imports this.
+Nothing in the runtime (ssmr_control) imports this.
 """

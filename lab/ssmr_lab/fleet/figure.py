@@ -12,14 +12,14 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ssmr_control.evaluation.report import run_series
-from ssmr_control.io.fleet import Fleet
+from ssmr_lab.fleet.config import Fleet
 
 __all__ = ["plot_fleet", "plot_scale"]
 
 
 def plot_fleet(path: str | Path, result: Any, fleet: Fleet, title: str = "") -> Path:
-    """The XY path of every robot of a :class:`~.fleet.FleetResult` (odometry between the
-    start of its mission and its end), its way-points, start (circle) and end (cross);
+    """The XY path of every robot of a :class:`~ssmr_lab.fleet.run.FleetResult` (odometry
+    between the start of its mission and its end), its way-points, start (circle) and end (cross);
     robots that did not complete are drawn red and named.
     """
     from ssmr_control.plotting import COLORS, plot_waypoints, save, subplots

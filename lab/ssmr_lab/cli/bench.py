@@ -14,7 +14,7 @@ Sub-commands::
     ssmr bench adapt [--mission FILE] [--friction-file FILE] [--plot F] [--json]
 
 Every ratio is measured against a baseline in the same run (machines differ); the method
-of each figure is in ``docs/benchmarks.md`` and in :mod:`ssmr_control.bench`. ``--json``
+of each figure is in ``docs/benchmarks.md`` and in :mod:`ssmr_lab.bench`. ``--json``
 prints exactly one JSON object (non-finite numbers as ``null``); otherwise a short table.
 The DDS benchmarks use the caller's ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE``.
 """
@@ -28,9 +28,10 @@ from pathlib import Path
 import sys
 from typing import Any, Callable
 
-from ssmr_control.cli.common import ROBOT_PLANTS, check_plant, machine_line, positive
+from ssmr_control.cli.common import ROBOT_PLANTS, check_plant, positive
 from ssmr_control.cli.main import CliError
 from ssmr_control.core.metrics import fmt
+from ssmr_lab.bench.stats import machine_line
 
 __all__ = ["register"]
 
@@ -64,8 +65,8 @@ def _emit(args: argparse.Namespace, obj: dict[str, Any],
 # -- latency -----------------------------------------------------------------------------------
 
 def cmd_latency(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.latency import LatencyOptions, run_latency
     from ssmr_control.core.laws import LAW_NAMES
+    from ssmr_lab.bench.latency import LatencyOptions, run_latency
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
@@ -78,7 +79,7 @@ def cmd_latency(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
     if args.plot is not None:
-        from ssmr_control.bench.figures import plot_latency_cdf
+        from ssmr_lab.bench.figures import plot_latency_cdf
 
         curves = {"echo (bare rclpy)": raw["echo"],
                   f"controller (control_rate {r['control_rate']:g} Hz)": raw["controller"]}
@@ -105,7 +106,7 @@ def cmd_latency(args: argparse.Namespace) -> int:
 # -- cpu -------------------------------------------------------------------------------------
 
 def cmd_cpu(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.cpu import bench_cpu
+    from ssmr_lab.bench.cpu import bench_cpu
 
     try:
         r = bench_cpu(duration=args.duration, rate=args.rate, executor=args.executor)
@@ -122,8 +123,8 @@ def cmd_cpu(args: argparse.Namespace) -> int:
 # -- sim, region ---------------------------------------------------------------------------------
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.simbench import bench_sim
     from ssmr_control.core.laws import LAW_NAMES
+    from ssmr_lab.bench.simbench import bench_sim
 
     if args.law not in LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
@@ -145,7 +146,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_region(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.simbench import bench_region
+    from ssmr_lab.bench.simbench import bench_region
 
     ref = None if args.ref_dt.lower() == "none" else positive("--ref-dt")(args.ref_dt)
     r = bench_region(args.grid, args.thetas, args.dts, ref_dt=ref, t_max=args.t_max,
@@ -170,7 +171,7 @@ def cmd_region(args: argparse.Namespace) -> int:
 # -- laws ----------------------------------------------------------------------------------------
 
 def cmd_laws(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.lawbench import bench_laws, bench_stateful, profile_step
+    from ssmr_lab.bench.lawbench import bench_laws, bench_stateful, profile_step
 
     r = bench_laws(args.calls, args.repeats)
     r["profile"] = profile_step("robust", args.calls)
@@ -204,7 +205,7 @@ def cmd_laws(args: argparse.Namespace) -> int:
 # -- eval ------------------------------------------------------------------------------------
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.evalbench import bench_eval
+    from ssmr_lab.bench.evalbench import bench_eval
 
     try:
         r = bench_eval(args.messages, args.repeats, cli=not args.no_cli)
@@ -226,9 +227,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def cmd_adapt(args: argparse.Namespace) -> int:
     import tempfile
 
-    from ssmr_control.bench.chi_adapt import DEFAULT_PATCH, figure_adapt, markdown_table, run_all
     from ssmr_control.io.mission import MissionError, load_mission
     from ssmr_control.sim.surface import SurfaceError, load_friction_patches
+    from ssmr_lab.bench.chi_adapt import DEFAULT_PATCH, figure_adapt, markdown_table, run_all
 
     check_plant("mujoco", "ssmr bench adapt")
     try:
@@ -253,9 +254,9 @@ def cmd_adapt(args: argparse.Namespace) -> int:
 
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.lockstep import bench_lockstep
     from ssmr_control.core.laws import ALL_LAW_NAMES
     from ssmr_control.io.mission import MissionError, load_mission
+    from ssmr_lab.bench.lockstep import bench_lockstep
 
     if args.law not in ALL_LAW_NAMES:
         raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(ALL_LAW_NAMES)}")
@@ -288,7 +289,7 @@ def cmd_lockstep(args: argparse.Namespace) -> int:
 # -- controllers -----------------------------------------------------------------------------
 
 def cmd_controllers(args: argparse.Namespace) -> int:
-    from ssmr_control.bench.controllers import (
+    from ssmr_lab.bench.controllers import (
         BENCH_LAWS,
         PLANTS,
         json_object,
@@ -309,7 +310,7 @@ def cmd_controllers(args: argparse.Namespace) -> int:
             raise CliError(f"--plants: unknown plant {p!r}; choose from {', '.join(PLANTS)}")
     from tqdm import tqdm
 
-    from ssmr_control.bench.controllers import FAULT_SEEDS, count_cells
+    from ssmr_lab.bench.controllers import FAULT_SEEDS, count_cells
 
     seeds = FAULT_SEEDS if args.fault_seeds is None else args.fault_seeds
     n_cells = count_cells(laws, plants, args.size, seed=args.seed, fault_seeds=seeds)
@@ -321,7 +322,7 @@ def cmd_controllers(args: argparse.Namespace) -> int:
     if args.out is not None:
         write_json(r, args.out)
     if args.doc is not None:
-        from ssmr_control.bench.controllers_report import write_doc
+        from ssmr_lab.bench.controllers_report import write_doc
 
         cmd = "ssmr bench controllers " + " ".join(sys.argv[3:]) if len(sys.argv) > 3 else ""
         write_doc(r, args.doc, command=cmd.strip() or "ssmr bench controllers",
@@ -355,7 +356,7 @@ def cmd_controllers(args: argparse.Namespace) -> int:
 def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
     """Note the machine (and its load average) before the benchmark starts."""
     def wrapper(args: argparse.Namespace) -> int:
-        from ssmr_control.bench.stats import machine
+        from ssmr_lab.bench.stats import machine
 
         args.machine_at_start = machine()
         return fn(args)
@@ -365,7 +366,7 @@ def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespac
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``bench`` and its sub-commands."""
-    from ssmr_control.bench.host import EXECUTORS
+    from ssmr_lab.bench.host import EXECUTORS
 
     b = sub.add_parser("bench",
                        help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",

@@ -34,8 +34,8 @@ import tempfile
 import time
 from typing import Any
 
-from ssmr_control.bench.stats import latency_summary
 from ssmr_control.orchestration.procs import Child, CpuMeter, start_node
+from ssmr_lab.bench.stats import latency_summary
 
 __all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS",
            "EXECUTOR_CHOICES"]
@@ -127,7 +127,7 @@ def expected_command(law: Any, k: int) -> tuple[float, float]:
 
 def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
     ex = "single" if opts.executor == "default" else opts.executor
-    module: str | None = "ssmr_control.bench.host"
+    module: str | None = "ssmr_lab.bench.host"
     args = [target, "--executor", ex]
     if target == "controller" and opts.executor == "default":
         module, args = None, []          # the node's own main
@@ -148,10 +148,10 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
 
-    from ssmr_control.bench.host import make_executor
     from ssmr_control.core.laws import make_law
     from ssmr_control.orchestration.procs import Session
     from ssmr_control.ros.qos import CMD_QOS, SENSOR_PUB_QOS
+    from ssmr_lab.bench.host import make_executor
 
     if target not in TARGETS:
         raise ValueError(f"unknown target {target!r}")

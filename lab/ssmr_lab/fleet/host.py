@@ -1,6 +1,6 @@
 """Many nodes of one class in one process: the host of ``ssmr fleet``.
 
-``python -m ssmr_control.ros.fleet_host KIND --spec SPEC.json [--results OUT.json]`` builds
+``python -m ssmr_lab.fleet.host KIND --spec SPEC.json [--results OUT.json]`` builds
 one node per robot of the spec, ``KIND`` being ``controller``
 (:class:`~ssmr_control.ros.controller.ControllerNode`) or ``fake_robot``
 (:class:`~ssmr_control.ros.fake_robot.FakeRobotNode`): the same classes that ``ros2 run``
@@ -25,7 +25,7 @@ CLOCK_REALTIME, the same in every process of the machine):
 - ``fake_robot``: each ``odom`` as ``[stamp, wall, x, y, theta]`` (usable samples).
 
 Joined on the odometry stamp, they give the command latency, odometry publication to
-command publication (:func:`ssmr_control.orchestration.fleet.command_latencies`); the
+command publication (:func:`ssmr_lab.fleet.run.command_latencies`); the
 samples are the run's record, as an observer subscribed to every robot would receive them,
 without the cost of one.
 
@@ -181,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ssmr_control.ros.spin import make_executor, spin_nodes
 
     ap = argparse.ArgumentParser(
-        prog="python -m ssmr_control.ros.fleet_host", description=__doc__.splitlines()[0]
+        prog="python -m ssmr_lab.fleet.host", description=__doc__.splitlines()[0]
     )
     ap.add_argument("kind", choices=KINDS)
     ap.add_argument(

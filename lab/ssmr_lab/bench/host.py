@@ -1,6 +1,6 @@
 """Run one node under a chosen executor.
 
-    python -m ssmr_control.bench.host NODE --executor E --ros-args ...
+    python -m ssmr_lab.bench.host NODE --executor E --ros-args ...
 
 Nodes:
 
@@ -55,7 +55,7 @@ def make_node(name: str, context: Any = None) -> Any:
 
         return ControllerNode(context=context)
     if name == "echo":
-        from ssmr_control.bench.echo import EchoNode
+        from ssmr_lab.bench.echo import EchoNode
 
         return EchoNode(context=context)
     if name == "fake_robot":
@@ -77,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         own, ros = argv[:i], argv[i:]
     else:
         own, ros = argv, []
-    ap = argparse.ArgumentParser(prog="python -m ssmr_control.bench.host",
+    ap = argparse.ArgumentParser(prog="python -m ssmr_lab.bench.host",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("node", choices=NODE_NAMES)
     ap.add_argument("--executor", choices=EXECUTORS, default="single")

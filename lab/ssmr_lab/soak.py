@@ -14,7 +14,7 @@ processes for the whole soak; an in-process driver node plays the operator. For 
 The verdict (:func:`summarize`): every mission succeeded, and neither process grew by more
 than ``max_growth_mb`` between the end of the warm-up and the end.
 
-    python -m ssmr_control.orchestration.soak --missions 200 --json soak.json
+    python -m ssmr_lab.soak --missions 200 --json soak.json
     ssmr soak --missions 10
 """
 
@@ -304,7 +304,7 @@ def _text(s: SoakSummary) -> str:
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
-    """The soak's options (``ssmr soak`` and ``python -m ssmr_control.orchestration.soak``)."""
+    """The soak's options (``ssmr soak`` and ``python -m ssmr_lab.soak``)."""
     arg = ap.add_argument
     arg("--missions", type=int, default=200, help="number of missions (default 200)")
     arg("--seed", type=int, default=0, help="seed of the random missions (default 0)")
@@ -378,7 +378,7 @@ def run_from_args(a: argparse.Namespace, error: Callable[[str], Exception]) -> i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m ssmr_control.orchestration.soak",
+    ap = argparse.ArgumentParser(prog="python -m ssmr_lab.soak",
                                  description=__doc__.splitlines()[0])
     add_arguments(ap)
     a = ap.parse_args(argv)

@@ -18,7 +18,7 @@ from typing import Any, Iterable, Sequence
 
 from ssmr_control.core import LAW_NAMES
 from ssmr_control.core.metrics import fmt
-from ssmr_control.paper.reproduction import PAPER, SIGMA_MATCH, TAU_MATCH, Results, closest
+from ssmr_lab.paper.reproduction import PAPER, SIGMA_MATCH, TAU_MATCH, Results, closest
 
 __all__ = ["render", "write", "summary_lines"]
 
@@ -249,7 +249,7 @@ def _fields(r: Results, fig: str) -> dict[str, Any]:
 
 def render(r: Results, fig: str) -> str:
     """The whole report; ``fig`` is the figure folder relative to the report."""
-    text = resources.files("ssmr_control.paper").joinpath("report_template.md").read_text(
+    text = resources.files("ssmr_lab.paper").joinpath("report_template.md").read_text(
         encoding="utf-8")
     return _Formatter().vformat(text, (), _fields(r, fig))
 

@@ -1,4 +1,4 @@
-"""``docs/controllers.md`` from a :func:`ssmr_control.bench.controllers.run_matrix` result.
+"""``docs/controllers.md`` from a :func:`ssmr_lab.bench.controllers.run_matrix` result.
 
 Everything in the page is generated from the result: the tables (one per plant, and every
 cell), the Pareto figure of ``t_end / t*`` against smoothness, the XY overlays of the laws
@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ssmr_control.bench.controllers import summarise
 from ssmr_control.core.metrics import fmt
+from ssmr_lab.bench.controllers import summarise
 
 __all__ = ["render_markdown", "write_figures", "pareto_points", "pareto_figure", "write_doc"]
 
@@ -75,7 +75,7 @@ def pareto_figure(summary: dict[str, dict[str, dict[str, Any]]], path: str | Pat
     """Mean t_end/t* against mean |dω/dt| per law, one panel per plant (a law's colour is the
     same in every panel; beside each point, how many of its cells completed).
 
-    ``summary`` is :func:`~ssmr_control.bench.controllers.summarise`'s result, which the JSON
+    ``summary`` is :func:`~ssmr_lab.bench.controllers.summarise`'s result, which the JSON
     keeps as ``summary``: the figure can be drawn again from the JSON alone.
     """
     from matplotlib.lines import Line2D
@@ -448,7 +448,7 @@ def write_doc(
     figure_subdir: str = "figures",
 ) -> Path:
     """Write the page, its figures (``<doc dir>/figures``) and the JSON next to the page."""
-    from ssmr_control.bench.controllers import write_json
+    from ssmr_lab.bench.controllers import write_json
 
     doc = Path(doc)
     figs = write_figures(result, doc.parent / figure_subdir)

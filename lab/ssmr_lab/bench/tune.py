@@ -22,7 +22,7 @@ first that meets every constraint there too is the one chosen.
 
 The ``mppi`` law is stateful and has no batch path: its temperature and noise are chosen
 on a small grid with the closed loop of the nodes
-(:func:`ssmr_control.bench.controllers.run_cell`), on fewer training poses, and reported the
+(:func:`ssmr_lab.bench.controllers.run_cell`), on fewer training poses, and reported the
 same way.
 """
 
@@ -260,7 +260,7 @@ def _node_check(law: str, gains: dict[str, float], poses: np.ndarray) -> dict[st
 
 def _node_table2(law: str, overrides: dict[str, float]) -> list[dict[str, Any]]:
     """The five Table 2 cases through the nodes' closed loop with these gains."""
-    from ssmr_control.bench.controllers import run_cell, scenarios
+    from ssmr_lab.bench.controllers import run_cell, scenarios
 
     out = []
     for sc in scenarios("smoke")[:5]:
@@ -321,9 +321,9 @@ def _mppi_grid(
 
 def _pose_cell(job: tuple[str, dict[str, float], tuple[float, float, float]]) -> dict[str, Any]:
     """One point-stabilisation run to the origin through the nodes' closed loop."""
-    from ssmr_control.bench.controllers import Scenario, run_cell
     from ssmr_control.core.mission import Mission
     from ssmr_control.core.transforms import Pose
+    from ssmr_lab.bench.controllers import Scenario, run_cell
 
     law, ov, st = job
     m = Mission("pose", (Pose(0.0, 0.0, 0.0),), TOL, TOL, Pose(*map(float, st)))

@@ -3,9 +3,9 @@
 Runs the nodes' loop without DDS (:mod:`ssmr_control.control.closedloop`), deterministic
 per seed, so the numbers in ``docs/reliability.md`` are regenerated exactly by::
 
-    python -m ssmr_control.paper.reliability            # the fault table (markdown)
-    python -m ssmr_control.paper.reliability --calibrate # tau lag and Sigma_ss of ``experiment``
-    python -m ssmr_control.paper.reliability --json      # both, as one JSON object
+    python -m ssmr_lab.paper.reliability            # the fault table (markdown)
+    python -m ssmr_lab.paper.reliability --calibrate # tau lag and Sigma_ss of ``experiment``
+    python -m ssmr_lab.paper.reliability --json      # both, as one JSON object
 """
 
 from __future__ import annotations
@@ -132,7 +132,7 @@ def _markdown_calibration(rows: Sequence[CalibrationRow]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m ssmr_control.paper.reliability",
+    ap = argparse.ArgumentParser(prog="python -m ssmr_lab.paper.reliability",
                                  description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--calibrate", action="store_true",
                     help="print the experiment-profile calibration")

@@ -7,7 +7,7 @@ import os
 import platform
 from typing import Sequence
 
-__all__ = ["percentile", "latency_summary", "machine", "finite_positive"]
+__all__ = ["percentile", "latency_summary", "machine", "machine_line", "finite_positive"]
 
 
 def percentile(values: Sequence[float], q: float) -> float:
@@ -61,3 +61,8 @@ def machine() -> dict[str, object]:
 def finite_positive(x: object) -> bool:
     """True for a finite number > 0 (what the tests expect of every figure)."""
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
+def machine_line(m: dict[str, object]) -> str:
+    """The machine a benchmark ran on (:func:`machine`), one line."""
+    return f"  machine: {m['cpu']}, {m['nproc']} CPUs, load average at start {m['loadavg']}"

@@ -32,7 +32,7 @@ def _run(mission_file: Path, law: str, timeout: float, lockstep: bool, executor:
     from ssmr_control.orchestration.bringup import BringupOptions, run_bringup
 
     mission = load_mission(mission_file)
-    host = ("ssmr_control.bench.host", "--executor", executor) if executor != "default" else ()
+    host = ("ssmr_lab.bench.host", "--executor", executor) if executor != "default" else ()
     robot = [f"plant:={plant}"] if plant != "kinematic" else []
     res = run_bringup(BringupOptions(mission_file, mission, law=law, timeout=timeout,
                                      lockstep=lockstep, host=host, robot_params=robot))

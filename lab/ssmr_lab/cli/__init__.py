@@ -1,0 +1,1 @@
+"""The lab's sub-commands of ``ssmr``, each a ``register(subparsers)`` named in lab/setup.py."""
