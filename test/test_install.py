@@ -118,8 +118,39 @@ def _colcon_build(ws: Path, symlink: bool = False) -> Path:
 
 
 _FIND = ("from ssmr_control.io.resources import missions_dir, package_file;"
-         "print(missions_dir()); print(package_file('models', 'tb3_ssmr.xml'));"
-         "print(package_file('paper', 'report_template.md'))")
+         "print(missions_dir()); print(package_file('models', 'tb3_ssmr.xml'))")
+
+
+def _without_the_lab(venv_site: Path, into: Path) -> Path:
+    """A copy of ``venv_site`` (symlinks) without the lab's distribution, its editable finder
+    and ``.pth``: the libraries of a machine where only the runtime is installed."""
+    into.mkdir()
+    for entry in venv_site.iterdir():
+        if "ssmr_lab" not in entry.name.lower():
+            (into / entry.name).symlink_to(entry)
+    return into
+
+
+def _check_no_lab(ws: Path, prefix: Path, venv_site: Path, run: bool) -> None:
+    """The install tree ships no ``ssmr_lab`` (lab/ is neither a colcon package nor a package
+    of the runtime's setup.py), and (``run``) its ``ssmr bench`` says in one line where it
+    went."""
+    shipped = [os.path.join(d, n) for d, dirs, files in os.walk(ws / "install")
+               for n in dirs + files if "ssmr_lab" in n.lower()]
+    assert shipped == [], shipped
+    assert not (ws / "install" / "ssmr_lab").exists()
+    if not run:
+        return
+    site = prefix / "lib" / PY / "site-packages"
+    runtime_only = _without_the_lab(venv_site, ws / "runtime_only_site")
+    env = dict(os.environ, AMENT_PREFIX_PATH="", PYTHONPATH=f"{site}:{runtime_only}")
+    for argv in (["bench", "latency"], ["sim", "reproduce", "--quick"], ["fleet"]):
+        q = subprocess.run([sys.executable, "-S", str(prefix / "lib" / PKG / "ssmr"), *argv],
+                           env=env, capture_output=True, text=True, timeout=60, cwd=ws)
+        assert q.returncode == 2, (argv, q.stdout, q.stderr)
+        assert q.stdout == "" and q.stderr.splitlines() == [
+            f"ssmr {' '.join(argv[:2] if argv[0] == 'sim' else argv[:1])}: part of the lab: "
+            "lab/ in the repository; `make venv` installs it"], q.stderr
 
 
 @pytest.mark.skipif(_colcon() is None, reason="colcon is not installed (pip install colcon-ros); set SSMR_COLCON")
@@ -127,7 +158,9 @@ _FIND = ("from ssmr_control.io.resources import missions_dir, package_file;"
 def test_colcon_build_gives_the_ros2_run_layout_and_finds_its_resources(tmp_path, symlink):
     """``colcon build`` with and without ``--symlink-install``: the ``ros2 run`` layout, and
     the package finds its missions and package data from the install tree, both with the
-    workspace sourced (ament index) and without (the install prefix from its own location)."""
+    workspace sourced (ament index) and without (the install prefix from its own location).
+    The lab is not in the install tree, and the install's ``ssmr`` says where its commands
+    went."""
     prefix = _colcon_build(tmp_path, symlink)
     site = prefix / "lib" / PY / "site-packages"
     # ``python -S`` with the venv's site-packages on PYTHONPATH: the venv's libraries without
@@ -146,11 +179,13 @@ def test_colcon_build_gives_the_ros2_run_layout_and_finds_its_resources(tmp_path
         q = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60,
                            cwd=tmp_path)
         assert q.returncode == 0, q.stderr
-        missions, model, template = (Path(x) for x in q.stdout.split())
-        assert (missions / "paper_case2.yaml").is_file() and model.is_file() and template.is_file()
+        missions, model = (Path(x) for x in q.stdout.split())
+        assert (missions / "paper_case2.yaml").is_file() and model.is_file()
         # the workspace's package (installed, or symlinked to its src/), never this checkout
         assert str(missions.resolve()).startswith(str(tmp_path)), (how, missions)
         assert str(model.resolve()).startswith(str(tmp_path)), (how, model)
+    # (a symlink install's package is found through a .pth file, which ``python -S`` skips)
+    _check_no_lab(tmp_path, prefix, Path(venv_site), run=not symlink)
 
 
 def _sourced_env(ws: Path, no_mujoco: Path) -> dict[str, str]:
