@@ -89,7 +89,7 @@ def test_cpu_seconds_of_this_process_grows() -> None:
     import os
     import resource
 
-    from ssmr_control.orchestration.procs import cpu_seconds
+    from ssmr_lab.cputime import cpu_seconds
 
     def rusage() -> float:
         r = resource.getrusage(resource.RUSAGE_SELF)

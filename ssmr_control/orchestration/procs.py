@@ -12,13 +12,12 @@
   service clients.
 
 rclpy is imported only when spinning starts, so the child helpers serve ROS-free callers.
-CPU time comes from ``/proc/PID/stat`` (``utime`` + ``stime``), so it is the child's own.
+(The CPU time of a child, for the benchmarks and the fleet, is the lab's: ``ssmr_lab.cputime``.)
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-import os
 from pathlib import Path
 import signal
 import subprocess
@@ -28,11 +27,10 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 __all__ = ["EXIT_GRACE", "Child", "ChildExited", "start_child", "start_node", "node_argv",
            "check_node_params", "stop",
-           "stop_all", "spin_until", "Session", "cpu_seconds", "CpuMeter"]
+           "stop_all", "spin_until", "Session"]
 
 #: Seconds a child gets after SIGINT before SIGTERM, and after SIGTERM before SIGKILL.
 EXIT_GRACE = 10.0
-_TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
 class ChildExited(RuntimeError):
@@ -286,29 +284,3 @@ class Session:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of ``pid`` so far [s] (all its threads), from ``/proc``."""
-    with open(f"/proc/{pid}/stat", encoding="ascii") as f:
-        stat = f.read()
-    # the command name (field 2) may contain spaces; it is parenthesised
-    fields = stat[stat.rindex(")") + 2:].split()
-    return (int(fields[11]) + int(fields[12])) / _TICK
-
-
-class CpuMeter:
-    """CPU use of a process between :meth:`start` and :meth:`stop`, as % of one core."""
-
-    def __init__(self, pid: int) -> None:
-        self.pid = pid
-        self._c0 = self._t0 = 0.0
-        self.percent = float("nan")
-
-    def start(self) -> None:
-        self._c0, self._t0 = cpu_seconds(self.pid), time.monotonic()
-
-    def stop(self) -> float:
-        c1, t1 = cpu_seconds(self.pid), time.monotonic()
-        self.percent = 100.0 * (c1 - self._c0) / max(t1 - self._t0, 1e-9)
-        return self.percent

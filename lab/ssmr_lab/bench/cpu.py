@@ -16,7 +16,7 @@ from typing import Any
 
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import Mission, dump_mission
-from ssmr_control.orchestration.procs import CpuMeter
+from ssmr_lab.cputime import CpuMeter
 
 __all__ = ["bench_cpu"]
 

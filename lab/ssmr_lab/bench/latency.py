@@ -34,8 +34,9 @@ import tempfile
 import time
 from typing import Any
 
-from ssmr_control.orchestration.procs import Child, CpuMeter, start_node
+from ssmr_control.orchestration.procs import Child, start_node
 from ssmr_lab.bench.stats import latency_summary
+from ssmr_lab.cputime import CpuMeter
 
 __all__ = ["LatencyOptions", "TargetResult", "run_target", "run_latency", "TARGETS",
            "EXECUTOR_CHOICES"]

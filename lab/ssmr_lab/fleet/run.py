@@ -63,10 +63,10 @@ from ssmr_control.orchestration.discovery import likely_causes
 from ssmr_control.orchestration.procs import (
     ChildExited,
     Session,
-    cpu_seconds,
     start_child,
     stop_all,
 )
+from ssmr_lab.cputime import cpu_seconds
 from ssmr_lab.fleet.config import Fleet
 
 __all__ = [
