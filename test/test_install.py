@@ -93,6 +93,9 @@ def test_setup_py_install_gives_the_ros2_run_layout(tmp_path):
                        env=env, capture_output=True, text=True, timeout=30)
     assert r.returncode == 2, r.stderr
     assert "k1 must be > 0" in r.stderr
+    # ... and the lab is not part of the install
+    _check_no_lab(tmp_path, prefix, Path(next(p for p in sys.path if p.endswith("site-packages"))),
+                  run=True)
 
 
 def _colcon() -> list[str] | None:

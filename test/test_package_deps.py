@@ -42,8 +42,8 @@ def top_level_imports(path: Path) -> set[str]:
 
 
 def _local(paths: list[Path]) -> set[str]:
-    """Modules that are this repository's own: the package and the test helpers."""
-    return {"ssmr_control"} | {p.stem for p in paths if p.parent.name == "test" or
+    """Modules that are this repository's own: the package, the lab and the test helpers."""
+    return {"ssmr_control", "ssmr_lab"} | {p.stem for p in paths if p.parent.name == "test" or
                                p.parent.parent.name == "test"}
 
 
@@ -73,6 +73,8 @@ def _sources(*parts: str, pattern: str = "*.py") -> list[Path]:
 
 RUN = _sources("ssmr_control") + _sources("launch")
 TEST = _sources("test")
+#: The lab (not installed by colcon; the tests run it, so what it imports is the tests' need).
+LAB = _sources("lab/ssmr_lab")
 
 
 def test_every_imported_ros_package_is_an_exec_depend():
@@ -86,8 +88,10 @@ def test_every_imported_ros_package_is_an_exec_depend():
 
 
 def test_what_the_tests_import_is_declared():
+    """What the tests and the lab they run import."""
+    assert LAB, "no lab sources"
     deps, _ = declared()
-    used = set().union(*(top_level_imports(p) for p in TEST))
+    used = set().union(*(top_level_imports(p) for p in TEST + LAB))
     need = classify(used, _local(TEST) | _local(RUN))
     have = deps.get("exec_depend", set()) | deps.get("depend", set()) | deps.get("test_depend", set())
     missing = sorted((need["ros"] | need["python"]) - have)
