@@ -76,6 +76,23 @@ def test_turn_rate_inverts_the_curve() -> None:
         ControlParams(chi_curve=((0.1, 2.0), (0.2, 0.5)))
 
 
+def test_turn_rate_with_one_chi_a_one_point_curve_and_a_flat_segment() -> None:
+    """The command divided by chi: the constant, a curve of one point (held everywhere), and
+    a flat segment (slope 0: the quadratic degenerates); below and above the curve the end
+    values hold; a scalar gives a float, an array an array."""
+    assert turn_rate(ControlParams(chi=1.6), 0.8) == pytest.approx(0.5)
+    assert turn_rate(ControlParams(chi=1.6), -0.8) == pytest.approx(-0.5)
+    one = ControlParams(chi_curve=((0.3, 2.0),))
+    assert turn_rate(one, 0.1) == pytest.approx(0.05) and turn_rate(one, -3.0) == pytest.approx(-1.5)
+    flat = ControlParams(chi_curve=((0.1, 1.5), (0.5, 1.5), (1.0, 2.0)))
+    for w in (0.02, 0.1, 0.3, 0.5, 0.8, 1.0, 3.0):
+        assert turn_rate(flat, w * chi_at(flat, w)) == pytest.approx(w, abs=1e-12)
+    assert turn_rate(flat, 0.0) == 0.0
+    out = turn_rate(flat, np.array([0.03, 4.0]))
+    assert isinstance(out, np.ndarray) and out == pytest.approx([0.02, 2.0])
+    assert isinstance(turn_rate(flat, 0.3), float)
+
+
 def test_the_robot_with_the_curve_turns_as_the_law_asks() -> None:
     """With the plant's chi the controller's curve, the law's yaw rate is what the robot does:
     the closed loop is the chi = 1 loop (the same path), whatever the curve."""
