@@ -130,3 +130,33 @@ def test_chi_adapt_with_a_chi_curve_is_refused() -> None:
 ])
 def test_wheel_rates_from_joint_states(names, velocity, expected) -> None:
     assert wheel_rates(SimpleNamespace(name=names, velocity=velocity)) == expected
+
+
+def test_the_estimator_starts_at_chi_within_its_bounds_on_the_controller_s_track() -> None:
+    core = _core(chi_adapt=True, chi=1.5, chi_adapt_half_life=2.0, c=0.2)
+    assert core.chi_estimator is not None
+    cfg = core.chi_estimator.config
+    assert (cfg.chi0, cfg.chi_min, cfg.chi_max, cfg.half_life, cfg.wheel_separation) == \
+        (1.5, 1.0, 4.0, 2.0, 0.4)
+    low = _core(chi_adapt=True, chi=0.8).chi_estimator
+    high = _core(chi_adapt=True, chi=5.0).chi_estimator
+    assert low is not None and high is not None
+    assert (low.config.chi_min, low.config.chi_max) == (0.8, 4.0)
+    assert (high.config.chi_min, high.config.chi_max) == (1.0, 5.0)
+
+
+def test_the_samples_are_timed_by_their_stamps() -> None:
+    """joint_states delivered in a burst (one receipt time) but stamped 50 ms apart are
+    learnt from as the robot turned; without stamps they would be one instant."""
+    core = _core(chi_adapt=True)
+    rate = 0.4 * HALF_TRACK / WHEEL_RADIUS
+    now = T0 + 10.0
+    core.on_imu(now, 0.0, stamp=now, rate=0.4 / 2.0)
+    for k in range(120):
+        core.on_joint_states(now, -rate, rate, stamp=T0 + k * DT)
+    assert core.chi_estimate == pytest.approx(2.0, rel=1e-3)
+    burst = _core(chi_adapt=True)
+    burst.on_imu(now, 0.0, stamp=now, rate=0.2)
+    for _ in range(120):
+        burst.on_joint_states(now, -rate, rate)
+    assert burst.chi_estimate == 1.0
