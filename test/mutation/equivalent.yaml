@@ -1,26 +1,26 @@
 # Equivalent mutants of make mutation (test/mutation/run.py; docs/testing.md): changes that no
 # input can tell from the original. Each is named by its file, function, the original line and
 # the mutated line (whitespace collapsed), as run.py prints a survivor, with the reason.
-- file: ssmr_control/control/config.py
+- file: ssmr_control/control/robot_config.py
   function: fake_robot_config
   line: plant = str(values.get("plant", "kinematic"))
   mutant: plant = str(values.get("plant", None))
-  reason: 'the default is never used: _check_ranges has already read every declared parameter, plant included'
-- file: ssmr_control/control/config.py
+  reason: 'the default is never used: check_ranges has already read every declared parameter, plant included'
+- file: ssmr_control/control/robot_config.py
   function: fake_robot_config
   line: plant = str(values.get("plant", "kinematic"))
   mutant: plant = str(values.get("plant", ))
-  reason: 'the default is never used: _check_ranges has already read every declared parameter, plant included'
-- file: ssmr_control/control/config.py
+  reason: 'the default is never used: check_ranges has already read every declared parameter, plant included'
+- file: ssmr_control/control/robot_config.py
   function: fake_robot_config
   line: plant = str(values.get("plant", "kinematic"))
   mutant: plant = str(values.get("plant", "XXkinematicXX"))
-  reason: 'the default is never used: _check_ranges has already read every declared parameter, plant included'
-- file: ssmr_control/control/config.py
+  reason: 'the default is never used: check_ranges has already read every declared parameter, plant included'
+- file: ssmr_control/control/robot_config.py
   function: fake_robot_config
   line: plant = str(values.get("plant", "kinematic"))
   mutant: plant = str(values.get("plant", "KINEMATIC"))
-  reason: 'the default is never used: _check_ranges has already read every declared parameter, plant included'
+  reason: 'the default is never used: check_ranges has already read every declared parameter, plant included'
 - file: ssmr_control/control/config.py
   function: _yaml_value
   line: return '"' + v.replace('"', '\\"') + '"'
@@ -258,8 +258,8 @@
   reason: the restart passes the time only to MissionRunner.restart_after_time_jump, which does not use it
 - file: ssmr_control/control/step.py
   function: ControllerCore.on_imu
-  line: 'def on_imu(self, now: float, yaw: float, problem: str = "") -> None:'
-  mutant: 'def on_imu(self, now: float, yaw: float, problem: str = "XXXX") -> None:'
+  line: 'def on_imu(self, now: float, yaw: float, problem: str = "", stamp: float | None = None,'
+  mutant: 'def on_imu(self, now: float, yaw: float, problem: str = "XXXX", stamp: float | None = None,'
   reason: the default only has to be neither 'nonfinite' nor 'quaternion'
 - file: ssmr_control/control/step.py
   function: ControllerCore.step
