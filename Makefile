@@ -50,8 +50,8 @@ test: lint
 test-fast: $(STAMP)
 	$(VPY) -m pytest -q -m "not dds"
 
-# Mutation testing of core/ and control/ against the DDS-free tests (docs/testing.md; over an
-# hour on two shared cores). Not part of `make test`. Prints one JSON line last.
+# Mutation testing of core/ and control/ against the DDS-free tests (docs/testing.md; about 50
+# minutes on two cores). Not part of `make test`. Prints one JSON line last.
 mutation: $(STAMP)
 	nice -n 15 $(VPY) test/mutation/run.py
 
