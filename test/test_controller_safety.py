@@ -431,6 +431,14 @@ def test_the_imu_heading_is_aligned_to_the_odometry_heading_and_steers_its_chang
     ref = n.sim.run(3, pose=(0.0, 0.0, 0.05), **kw)[-1]
     assert ref[1] < -0.01, ref  # turn right, toward the target
     aligned = n.sim.run(6, pose=(0.0, 0.0, 0.0), imu_yaw=0.5, **kw)[1:]
+    # the controller may match the IMU publisher after this driver did (discovery is not
+    # symmetric) and lose the first IMU samples: tick on until it has aligned to one
+    said = "IMU heading aligned to the odometry's: offset -0.5000 rad"
+    for _ in range(100):
+        if n.sim.h.spin_until(lambda: said in n.sim.tail(400), 0.05):
+            break
+        aligned += n.sim.run(1, pose=(0.0, 0.0, 0.0), imu_yaw=0.5, **kw)
+    assert said in n.sim.tail(400), n.sim.tail()
     assert all(_ahead(*c) for c in aligned), aligned   # heading 0, as the odometry's
     # the IMU turns by 0.05 rad (below imu_yaw_tolerance: no jump), the odometry does not
     with_imu = n.sim.run(8, pose=(0.0, 0.0, 0.0), imu_yaw=0.55, **kw)[1:]

@@ -115,13 +115,13 @@ def test_sigkill_after_waypoint_k_then_restart_completes_without_heading_back(tm
 
 @pytest.mark.slow
 def test_sigint_then_the_same_command_waits_until_resume_is_called(tmp_path):
-    """An operator's Ctrl-C two way-points into a 12 m line of way-points (lock-step: the
-    mission runs on for some 50 s of simulated time, seconds of wall time, so the signal comes
-    while it runs): the file says so, and the same command line then publishes no motion (the
+    """An operator's Ctrl-C two way-points into a 40 m line of way-points (lock-step: the
+    mission runs on for some 200 s of simulated time, several seconds of wall time even at 30x
+    real time, so the signal comes while it runs; a 12 m line ended first on a quiet machine): the file says so, and the same command line then publishes no motion (the
     robot, carried back to the start, stays there) until ``~/resume``, which continues at the
     saved way-point."""
     mission_file = write_mission(tmp_path / "line.yaml",
-                                 [(float(i), 0.0, 0.0) for i in range(1, 13)], name="line")
+                                 [(float(i), 0.0, 0.0) for i in range(1, 41)], name="line")
     m = load_mission(mission_file)
     k = 2
     state = tmp_path / "progress.json"
