@@ -26,46 +26,6 @@ byte-compiled by the tests) where ``launch`` is not installed.
 
 from __future__ import annotations
 
-import atexit
-import os
-import tempfile
-
-
-def _remove(path: str) -> None:
-    try:
-        os.unlink(path)
-    except OSError:
-        pass
-
-
-def _write_overrides(text: str) -> str:
-    """The overrides as a parameter file, removed when ``ros2 launch`` exits."""
-    fd, path = tempfile.mkstemp(prefix="ssmr_robot_launch_controller_", suffix=".yaml")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(text)
-    atexit.register(_remove, path)
-    return path
-
-
-def _restarting(make_node, policy):  # noqa: ANN001, ANN202
-    """The controller's ``on_exit``: restart it through ``make_node`` after ``RESPAWN_DELAY``
-    while ``policy`` (a :class:`Respawn`) allows, else log and stop the launch.
-    """
-    from launch.actions import LogInfo, Shutdown, TimerAction
-
-    from ssmr_control.control.launch_args import RESPAWN_DELAY
-
-    def on_exit(event, context):  # noqa: ANN001, ANN202
-        restart, stop, message = policy.after_exit(event.returncode, context.is_shutdown)
-        actions = [LogInfo(msg=message)] if message else []
-        if restart:
-            actions.append(TimerAction(period=RESPAWN_DELAY, actions=[make_node()]))
-        elif stop:
-            actions.append(Shutdown(reason=message))
-        return actions
-
-    return on_exit
-
 
 def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved arguments -> nodes)
     from launch.actions import LogInfo
@@ -78,6 +38,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         given_arguments,
         read_params_file,
         robot_launch_plan,
+        write_overrides,
     )
 
     given = given_arguments({a.name: LaunchConfiguration(a.name).perform(context)
@@ -87,13 +48,14 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
     parameters: list = [params_file] if params_file else []
     text = plan.override_yaml()
     if text:
-        parameters.append(_write_overrides(text))     # after the params file: it wins
+        # after the params file: it wins
+        parameters.append(write_overrides("ssmr_robot_launch_controller_", text))
     policy = Respawn(launch_file="robot.launch.py")
 
     def make_controller():  # noqa: ANN202  (a fresh action per start: an action runs once)
         return Node(package="ssmr_control", executable="controller", name="controller",
                     namespace=plan.namespace, output="screen", parameters=parameters,
-                    on_exit=_restarting(make_controller, policy))
+                    on_exit=policy.on_exit(make_controller))
 
     return [LogInfo(msg="ssmr_control robot.launch.py: " + plan.summary()), make_controller()]
 

@@ -38,43 +38,6 @@ import shutil
 import tempfile
 
 
-def _remove(path: str) -> None:
-    try:
-        os.unlink(path)
-    except OSError:
-        pass
-
-
-def _write_overrides(node: str, text: str) -> str:
-    """The overrides of ``node`` as a parameter file, removed when ``ros2 launch`` exits."""
-    fd, path = tempfile.mkstemp(prefix=f"ssmr_launch_{node}_", suffix=".yaml")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(text)
-    atexit.register(_remove, path)
-    return path
-
-
-def _restarting(make_node, policy):  # noqa: ANN001, ANN202
-    """The controller's ``on_exit`` (launch's ExecuteProcess ``on_exit``: called with the
-    ProcessExited event and the launch context): restart it through ``make_node`` after
-    ``RESPAWN_DELAY`` while ``policy`` (a :class:`Respawn`) allows, else log and stop the launch.
-    """
-    from launch.actions import LogInfo, Shutdown, TimerAction
-
-    from ssmr_control.control.launch_args import RESPAWN_DELAY
-
-    def on_exit(event, context):  # noqa: ANN001, ANN202
-        restart, stop, message = policy.after_exit(event.returncode, context.is_shutdown)
-        actions = [LogInfo(msg=message)] if message else []
-        if restart:
-            actions.append(TimerAction(period=RESPAWN_DELAY, actions=[make_node()]))
-        elif stop:
-            actions.append(Shutdown(reason=message))
-        return actions
-
-    return on_exit
-
-
 def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved arguments -> nodes)
     from ament_index_python.packages import get_package_share_directory
     from launch.actions import LogInfo
@@ -88,6 +51,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         given_arguments,
         launch_plan,
         read_params_file,
+        write_overrides,
     )
 
     share = get_package_share_directory("ssmr_control")
@@ -107,7 +71,8 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         parameters: list = [params_file] if params_file else []
         text = plan.override_yaml(node)
         if text:
-            parameters.append(_write_overrides(node, text))   # after the params file: it wins
+            # after the params file: it wins
+            parameters.append(write_overrides(f"ssmr_launch_{node}_", text))
         if node != "controller":
             actions.append(Node(package="ssmr_control", executable=node, name=node,
                                 output="screen", parameters=parameters))
@@ -121,7 +86,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
             # leaves a parameter error (exit status 2) and a clean end alone.
             return Node(package="ssmr_control", executable="controller", name="controller",
                         output="screen", parameters=parameters,
-                        on_exit=_restarting(make_controller, policy))
+                        on_exit=policy.on_exit(make_controller))
 
         policy = Respawn()
         actions.append(make_controller())

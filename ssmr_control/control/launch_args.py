@@ -31,10 +31,13 @@ user's file would beat.)
 
 from __future__ import annotations
 
+import atexit
 from dataclasses import dataclass, field
 import math
+import os
 from pathlib import Path
 import re
+import tempfile
 from typing import Any, Callable, Mapping
 
 import yaml
@@ -64,6 +67,7 @@ __all__ = [
     "effective_parameters",
     "RESPAWN_MAX",
     "RESPAWN_DELAY",
+    "write_overrides",
     "EXIT_BAD_PARAMETERS",
     "Respawn",
     "ROBOT_LAUNCH_ARGUMENTS",
@@ -602,6 +606,43 @@ class Respawn:
         return True, False, (f"{self.launch_file}: the controller died ({how}): restarting it in "
                              f"{RESPAWN_DELAY:g} s (restart {self.restarts} of at most "
                              f"{self.max_restarts}); it resumes its mission from its state file")
+
+    def on_exit(self, make_node: Callable[[], Any]) -> Callable[[Any, Any], list[Any]]:
+        """The controller's ``on_exit`` for a launch file (launch's ExecuteProcess ``on_exit``:
+        called with the ProcessExited event and the launch context): restart it through
+        ``make_node`` after :data:`RESPAWN_DELAY` while :meth:`after_exit` allows, else log and
+        stop the launch. ``launch`` is imported only here (it is not on PyPI).
+        """
+        def on_exit(event: Any, context: Any) -> list[Any]:
+            from launch.actions import LogInfo, Shutdown, TimerAction  # type: ignore[import-not-found]
+
+            restart, stop, message = self.after_exit(event.returncode, context.is_shutdown)
+            actions: list[Any] = [LogInfo(msg=message)] if message else []
+            if restart:
+                actions.append(TimerAction(period=RESPAWN_DELAY, actions=[make_node()]))
+            elif stop:
+                actions.append(Shutdown(reason=message))
+            return actions
+
+        return on_exit
+
+
+def write_overrides(prefix: str, text: str) -> str:
+    """``text`` as a parameter file (``<prefix>....yaml`` in the temporary folder), removed when
+    the process (``ros2 launch``) exits; its path.
+    """
+    fd, path = tempfile.mkstemp(prefix=prefix, suffix=".yaml")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text)
+    atexit.register(_remove, path)
+    return path
+
+
+def _remove(path: str) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
 
 
 # --- robot.launch.py: the controller alone ----------------------------------------------------
