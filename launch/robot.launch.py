@@ -40,6 +40,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         robot_launch_plan,
         write_overrides,
     )
+    from ssmr_control.ros.launch_actions import restarting
 
     given = given_arguments({a.name: LaunchConfiguration(a.name).perform(context)
                              for a in ROBOT_LAUNCH_ARGUMENTS}, ROBOT_LAUNCH_ARGUMENTS)
@@ -55,7 +56,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
     def make_controller():  # noqa: ANN202  (a fresh action per start: an action runs once)
         return Node(package="ssmr_control", executable="controller", name="controller",
                     namespace=plan.namespace, output="screen", parameters=parameters,
-                    on_exit=policy.on_exit(make_controller))
+                    on_exit=restarting(make_controller, policy))
 
     return [LogInfo(msg="ssmr_control robot.launch.py: " + plan.summary()), make_controller()]
 

@@ -53,6 +53,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
         read_params_file,
         write_overrides,
     )
+    from ssmr_control.ros.launch_actions import restarting
 
     share = get_package_share_directory("ssmr_control")
     given = given_arguments({a.name: LaunchConfiguration(a.name).perform(context)
@@ -86,7 +87,7 @@ def _nodes(context):  # noqa: ANN001, ANN202  (an OpaqueFunction: resolved argum
             # leaves a parameter error (exit status 2) and a clean end alone.
             return Node(package="ssmr_control", executable="controller", name="controller",
                         output="screen", parameters=parameters,
-                        on_exit=policy.on_exit(make_controller))
+                        on_exit=restarting(make_controller, policy))
 
         policy = Respawn()
         actions.append(make_controller())

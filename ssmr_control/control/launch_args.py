@@ -607,25 +607,6 @@ class Respawn:
                              f"{RESPAWN_DELAY:g} s (restart {self.restarts} of at most "
                              f"{self.max_restarts}); it resumes its mission from its state file")
 
-    def on_exit(self, make_node: Callable[[], Any]) -> Callable[[Any, Any], list[Any]]:
-        """The controller's ``on_exit`` for a launch file (launch's ExecuteProcess ``on_exit``:
-        called with the ProcessExited event and the launch context): restart it through
-        ``make_node`` after :data:`RESPAWN_DELAY` while :meth:`after_exit` allows, else log and
-        stop the launch. ``launch`` is imported only here (it is not on PyPI).
-        """
-        def on_exit(event: Any, context: Any) -> list[Any]:
-            from launch.actions import LogInfo, Shutdown, TimerAction  # type: ignore[import-not-found]
-
-            restart, stop, message = self.after_exit(event.returncode, context.is_shutdown)
-            actions: list[Any] = [LogInfo(msg=message)] if message else []
-            if restart:
-                actions.append(TimerAction(period=RESPAWN_DELAY, actions=[make_node()]))
-            elif stop:
-                actions.append(Shutdown(reason=message))
-            return actions
-
-        return on_exit
-
 
 def write_overrides(prefix: str, text: str) -> str:
     """``text`` as a parameter file (``<prefix>....yaml`` in the temporary folder), removed when
