@@ -23,8 +23,8 @@ controller:
     k_beta: 2.0
     # half the track width, eq. 20 [m] [0, 2]
     c: 0.1435
-    # wheel speed limit of Algorithm 2 [m/s] [0, 10]
-    v_max: 0.2
+    # wheel speed limit of Algorithm 2 [m/s]; keep it below the drive's top speed (TurtleBot3 XL430 at 11.1 V: 0.194) [0, 10]
+    v_max: 0.19
     # lift commands past this speed dead band [m/s]; 0 = off; 0.01 = the TurtleBot3 bridge's int32(v*100) [0, 1]
     deadband_v: 0.01
     # lift commands past this yaw-rate dead band [rad/s]; 0 = off; 0.01 = the TurtleBot3 bridge's int32(w*100) [0, 1]

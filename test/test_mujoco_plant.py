@@ -408,3 +408,27 @@ def test_cli_plant_report(report, capsys) -> None:
     # the top speed follows the battery: 47, 57, 61 rev/min at 9, 11.1, 12 V
     speeds = [row["wheel_rate"] for row in r["top_speed"]]
     assert speeds == sorted(speeds) and speeds[0] < 0.9 * speeds[2]
+
+
+def _yaw_rate_at(v: float, w: float) -> float:
+    """The MuJoCo robot's true yaw rate [rad/s] held at the command (v, w), defaults (11.1 V)."""
+    plant = MujocoPlant(MujocoParams(), cmd_timeout=0.0)
+    plant.command(v, w, 0.0)
+    plant.advance(2.0)
+    th0 = plant.ground_truth.theta
+    plant.advance(5.0)
+    return (plant.ground_truth.theta - th0) / 3.0
+
+
+def test_the_node_v_max_leaves_the_drive_room_to_steer() -> None:
+    """At the controller node's default v_max a small steering command turns the robot; at the
+    paper's 0.2 m/s, above what the drive delivers at 11.1 V, both wheels are at their limit
+    and the same command does not."""
+    from ssmr_control.control.config import CONTROLLER_PARAMS
+    from ssmr_control.core.params import ControlParams
+
+    v_node = next(s.default for s in CONTROLLER_PARAMS if s.name == "v_max")
+    w = 0.02
+    # the robot's chi (about 1.8) turns it at about w / chi when nothing saturates
+    assert _yaw_rate_at(v_node, w) > 0.35 * w
+    assert abs(_yaw_rate_at(ControlParams().v_max, w)) < 0.1 * w

@@ -10,12 +10,18 @@ from hypothesis import strategies as st
 from nav_msgs.msg import Path as PathMsg
 import pytest
 
-from ssmr_control.control.config import CONTROLLER_PARAMS, ConfigError, controller_config
+from ssmr_control.control.config import (
+    CONTROLLER_PARAMS,
+    NODE_V_MAX,
+    ConfigError,
+    controller_config,
+)
 from ssmr_control.control.guard import CONFIRM, OdomGuard, Verdict
 from ssmr_control.control.robot_config import FAKE_ROBOT_PARAMS, fake_robot_config
 from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.model import rk4_step
+from ssmr_control.core.params import ControlParams
 from ssmr_control.core.transforms import Pose
 from ssmr_control.io.mission import MissionError, parse_mission
 from ssmr_control.ros.conversions import (
@@ -256,8 +262,11 @@ def _defaults(specs):
 
 def test_default_parameters_are_valid_and_are_table1():
     cfg = controller_config(_defaults(CONTROLLER_PARAMS))
-    assert (cfg.law, cfg.control.k1, cfg.control.v_max, cfg.control_rate, cfg.odom_timeout) == \
-        ("robust", 1.2, 0.2, 20.0, 0.5)
+    assert (cfg.law, cfg.control.k1, cfg.control_rate, cfg.odom_timeout) == \
+        ("robust", 1.2, 20.0, 0.5)
+    # v_max is the node's: below the paper's 0.2, which the TurtleBot3's drive cannot reach at
+    # its nominal battery voltage (test_mujoco_plant.py shows the effect on steering)
+    assert cfg.control.v_max == NODE_V_MAX < ControlParams().v_max
     assert cfg.use_stamped_cmd_vel and cfg.use_imu_yaw
     fr = fake_robot_config(_defaults(FAKE_ROBOT_PARAMS))
     assert fr.cmd_timeout == 1.0 and fr.publish_rate == 20.0 and not fr.quantize

@@ -32,6 +32,7 @@ __all__ = [
     "ControllerConfig",
     "CONTROLLER_PARAMS",
     "NODE_TERMINAL_RADIUS",
+    "NODE_V_MAX",
     "NODE_X_ICR",
     "ODOM_POINTS",
     "controller_config",
@@ -51,6 +52,11 @@ _CONTROL_FIELDS = ("x_icr", "k1", "k2", "k_rho", "k_alpha", "k_beta", "c", "v_ma
 #: int32(v * 100), so without the lift a mission stops about 1 cm short (the core's default
 #: is 0: the paper's law as printed).
 NODE_DEADBAND = 0.01
+#: The controller node's default wheel speed limit [m/s]. The core's default is the paper's
+#: 0.2 (Table 1); a TurtleBot3's XL430 drive delivers about 0.194 m/s under load at the 3S
+#: battery's nominal 11.1 V, and a command the wheels cannot reach leaves no speed difference
+#: to steer with (docs/coverage.md, docs/physics.md). Lower it further for a low battery.
+NODE_V_MAX = 0.19
 #: The points the kinematic fake robot's odometry can report (``odom_point``).
 ODOM_POINTS = ("icr", "cog")
 
@@ -166,7 +172,8 @@ CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("k_alpha", _T.k_alpha, "bearing gain of the polar laws [1/s]", 0.0, 100.0),
     ParamSpec("k_beta", _T.k_beta, "approach-angle weight of the polar laws [-]", 0.0, 100.0),
     ParamSpec("c", _T.c, "half the track width, eq. 20 [m]", 0.0, 2.0),
-    ParamSpec("v_max", _T.v_max, "wheel speed limit of Algorithm 2 [m/s]", 0.0, 10.0),
+    ParamSpec("v_max", NODE_V_MAX, "wheel speed limit of Algorithm 2 [m/s]; keep it below the "
+              "drive's top speed (TurtleBot3 XL430 at 11.1 V: 0.194)", 0.0, 10.0),
     ParamSpec("deadband_v", NODE_DEADBAND, "lift commands past this speed dead band [m/s]; "
               "0 = off; 0.01 = the TurtleBot3 bridge's int32(v*100)", 0.0, 1.0),
     ParamSpec("deadband_w", NODE_DEADBAND, "lift commands past this yaw-rate dead band [rad/s]; "
