@@ -2,7 +2,7 @@
 parameter error, with a progress file of its own per launch.
 
 ``launch`` and ``launch_ros`` are not installed here: the test gives the launch file minimal
-stand-ins that record what it asks for (the actions and their arguments) and checks that. The
+stand-ins (launch_stubs.py) that record what it asks for (the actions and their arguments) and checks that. The
 controller's exits are played through the ``on_exit`` callable it hands launch_ros's ``Node``
 (launch calls it with the ProcessExited event, which has ``returncode``, and the context, which
 has ``is_shutdown``).
@@ -10,58 +10,17 @@ has ``is_shutdown``).
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
-import sys
 import types
 from typing import Any
 
-from conftest import REPO
+from launch_stubs import load_launch_file
 import pytest
 
 
-class _Recorded:
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args, self.kwargs = args, kwargs
-
-
-class _Config:
-    values: dict[str, str] = {}
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def perform(self, context: Any) -> str:
-        return self.values.get(self.name, "")
-
-
-def _stub(monkeypatch: pytest.MonkeyPatch, name: str, **attrs: Any) -> None:
-    mod = types.ModuleType(name)
-    for k, v in attrs.items():
-        setattr(mod, k, v)
-    monkeypatch.setitem(sys.modules, name, mod)
-
-
 def _actions(monkeypatch: pytest.MonkeyPatch, given: dict[str, str]) -> list[Any]:
-    _stub(monkeypatch, "launch")
-    _stub(monkeypatch, "launch.actions", LogInfo=_Recorded, TimerAction=_Recorded,
-          Shutdown=_Recorded)
-    _stub(monkeypatch, "launch.substitutions", LaunchConfiguration=_Config)
-    _stub(monkeypatch, "launch_ros")
-    _stub(monkeypatch, "launch_ros.actions", Node=_Recorded)
-    _stub(monkeypatch, "ament_index_python")
-    _stub(
-        monkeypatch, "ament_index_python.packages", get_package_share_directory=lambda p: str(REPO)
-    )
-    monkeypatch.setattr(_Config, "values", given)
-    spec = importlib.util.spec_from_file_location(
-        "sim_launch_respawn", REPO / "launch" / "sim.launch.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    context = types.SimpleNamespace(launch_configurations={})
-    return mod._nodes(context)
+    mod = load_launch_file(monkeypatch, "sim.launch.py", given)
+    return mod._nodes(types.SimpleNamespace(launch_configurations={}))
 
 
 def _node(actions: list[Any], name: str) -> dict[str, Any]:
@@ -152,12 +111,7 @@ def test_the_launch_description_declares_every_argument_unset_then_the_nodes(mon
     nodes (``_nodes``) from the resolved arguments."""
     from ssmr_control.control.launch_args import LAUNCH_ARGUMENTS, NOT_GIVEN
 
-    _stub(monkeypatch, "launch", LaunchDescription=_Recorded)
-    _stub(monkeypatch, "launch.actions", DeclareLaunchArgument=_Recorded, OpaqueFunction=_Recorded)
-    spec = importlib.util.spec_from_file_location("sim_launch_ld", REPO / "launch" / "sim.launch.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_launch_file(monkeypatch, "sim.launch.py", {})
     (entities,) = mod.generate_launch_description().args
     *declared, opaque = entities
     assert [d.args for d in declared] == [(a.name,) for a in LAUNCH_ARGUMENTS]

@@ -1,20 +1,19 @@
 """``launch/robot.launch.py``: the controller alone for the remote PC, against turtlebot3_node.
 
-``launch`` and ``launch_ros`` are not installed here: as in ``test_launch_respawn.py`` the test
-gives the launch file minimal stand-ins that record what it asks for and checks that: its
+``launch`` and ``launch_ros`` are not installed here: the test gives the launch file the
+stand-ins of ``launch_stubs.py`` that record what it asks for and checks that: its
 arguments, that it starts the controller and no fake robot, and which parameters reach it.
 """
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 import re
-import sys
 import types
 from typing import Any
 
 from conftest import MISSIONS, REPO
+from launch_stubs import load_launch_file
 import pytest
 import yaml
 
@@ -28,42 +27,8 @@ from ssmr_control.control.launch_args import (
 )
 
 
-class _Recorded:
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args, self.kwargs = args, kwargs
-
-
-class _Config:
-    values: dict[str, str] = {}
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def perform(self, context: Any) -> str:
-        return self.values.get(self.name, "")
-
-
-def _stub(monkeypatch: pytest.MonkeyPatch, name: str, **attrs: Any) -> None:
-    mod = types.ModuleType(name)
-    for k, v in attrs.items():
-        setattr(mod, k, v)
-    monkeypatch.setitem(sys.modules, name, mod)
-
-
 def _launch_file(monkeypatch: pytest.MonkeyPatch, given: dict[str, str]) -> Any:
-    _stub(monkeypatch, "launch", LaunchDescription=_Recorded)
-    _stub(monkeypatch, "launch.actions", LogInfo=_Recorded, TimerAction=_Recorded,
-          Shutdown=_Recorded, DeclareLaunchArgument=_Recorded, OpaqueFunction=_Recorded)
-    _stub(monkeypatch, "launch.substitutions", LaunchConfiguration=_Config)
-    _stub(monkeypatch, "launch_ros")
-    _stub(monkeypatch, "launch_ros.actions", Node=_Recorded)
-    monkeypatch.setattr(_Config, "values", given)
-    spec = importlib.util.spec_from_file_location("robot_launch", REPO / "launch" /
-                                                  "robot.launch.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_launch_file(monkeypatch, "robot.launch.py", given)
 
 
 def _nodes(monkeypatch: pytest.MonkeyPatch, given: dict[str, str]) -> list[dict[str, Any]]:
