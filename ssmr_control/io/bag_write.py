@@ -42,6 +42,85 @@ def _stamp(ts: Any, ns: int) -> Any:
                                                    nanosec=int(ns % 1_000_000_000))
 
 
+def _open_writer(path: str | Path, storage: str) -> tuple[Path, Any]:
+    """A rosbags ``Writer`` for a new bag at ``path`` (zstd-compressed when ``mcap``)."""
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+
+    plugins = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+    if storage not in plugins:
+        raise BagError(f"unknown storage {storage!r}")
+    p = Path(path)
+    if p.exists():
+        raise BagError(f"{p}: already exists; a bag is never overwritten")
+    writer = Writer(p, version=Writer.VERSION_LATEST, storage_plugin=plugins[storage])
+    if storage == "mcap":
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    return p, writer
+
+
+def _odom_msg(ts: Any, stamp_ns: int, x: float, y: float, q: Any, lin: Any, ang: Any) -> Any:
+    """``nav_msgs/Odometry`` (``odom`` -> ``base_footprint``) with the pose and body twist."""
+    T = ts.types
+    zeros36 = np.zeros(36)
+    return T["nav_msgs/msg/Odometry"](
+        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, stamp_ns), frame_id="odom"),
+        child_frame_id="base_footprint",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                orientation=q),
+            covariance=zeros36),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](
+            twist=T["geometry_msgs/msg/Twist"](linear=lin, angular=ang),
+            covariance=zeros36),
+    )
+
+
+def _imu_msg(ts: Any, ns: int, q: Any, ang: Any) -> Any:
+    """``sensor_msgs/Imu`` (``imu_link``) with the heading, the yaw rate and gravity."""
+    T = ts.types
+    zeros9 = np.zeros(9)
+    return T["sensor_msgs/msg/Imu"](
+        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns), frame_id="imu_link"),
+        orientation=q, orientation_covariance=zeros9,
+        angular_velocity=ang, angular_velocity_covariance=zeros9,
+        linear_acceleration=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=9.80665),
+        linear_acceleration_covariance=zeros9,
+    )
+
+
+def _cmd_msg(ts: Any, ns: int, v: float, ang: Any, stamped: bool) -> Any:
+    """The command as ``geometry_msgs/TwistStamped`` (``base_footprint``) or ``Twist``."""
+    T = ts.types
+    tw = T["geometry_msgs/msg/Twist"](
+        linear=T["geometry_msgs/msg/Vector3"](x=v, y=0.0, z=0.0),
+        angular=ang)
+    if not stamped:
+        return tw
+    return T["geometry_msgs/msg/TwistStamped"](
+        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns),
+                                        frame_id="base_footprint"), twist=tw)
+
+
+def _string_events(
+    ts: Any, t0_ns: int, c_mission: Any, mission_yaml: str | None, c_status: Any,
+    status: Sequence[tuple[float, dict[str, Any]]] | None,
+) -> list[tuple[int, int, Any, str]]:
+    """The ``/controller/mission`` message (before the first sample) and the status JSONs."""
+    T = ts.types
+    events: list[tuple[int, int, Any, str]] = []
+    if c_mission is not None and mission_yaml:
+        events.append((t0_ns - 1000, -2, c_mission,
+                       ts.serialize_cdr(T["std_msgs/msg/String"](data=mission_yaml),
+                                        "std_msgs/msg/String")))
+    for ts_s, d in status or ():
+        ns = t0_ns + int(round(ts_s * 1e9))
+        events.append((ns, -1, c_status,
+                       ts.serialize_cdr(T["std_msgs/msg/String"](data=json.dumps(d)),
+                                        "std_msgs/msg/String")))
+    return events
+
+
 def write_run_bag(
     path: str | Path,
     t: Sequence[float] | np.ndarray,
@@ -69,7 +148,6 @@ def write_run_bag(
         stamp_offsets_ns: added to each odometry ``header.stamp`` only (to build bags whose
             header stamps disagree with their receive times, e.g. out of order).
     """
-    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
@@ -78,15 +156,7 @@ def write_run_bag(
     n = t.size
     v = np.zeros(n) if v is None else np.asarray(v, float)
     w = np.zeros(n) if w is None else np.asarray(w, float)
-    plugins = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-    if storage not in plugins:
-        raise BagError(f"unknown storage {storage!r}")
-    p = Path(path)
-    if p.exists():
-        raise BagError(f"{p}: already exists; a bag is never overwritten")
-    writer = Writer(p, version=Writer.VERSION_LATEST, storage_plugin=plugins[storage])
-    if storage == "mcap":
-        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    p, writer = _open_writer(path, storage)
     events: list[tuple[int, int, Any, str]] = []
     with writer:
         c_odom = writer.add_connection(odom_topic, "nav_msgs/msg/Odometry", typestore=ts)
@@ -98,8 +168,6 @@ def write_run_bag(
                                           typestore=ts) if mission_yaml else None
         c_status = writer.add_connection("/controller/status", "std_msgs/msg/String",
                                          typestore=ts) if status else None
-        zeros36 = np.zeros(36)
-        zeros9 = np.zeros(9)
         for k in range(n):
             ns = t0_ns + int(round(t[k] * 1e9))
             stamp_ns = ns + (int(stamp_offsets_ns[k]) if stamp_offsets_ns is not None else 0)
@@ -107,48 +175,15 @@ def write_run_bag(
             q = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
             lin = T["geometry_msgs/msg/Vector3"](x=float(v[k]), y=-x_icr * float(w[k]), z=0.0)
             ang = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(w[k]))
-            odom = T["nav_msgs/msg/Odometry"](
-                header=T["std_msgs/msg/Header"](stamp=_stamp(ts, stamp_ns), frame_id="odom"),
-                child_frame_id="base_footprint",
-                pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                    pose=T["geometry_msgs/msg/Pose"](
-                        position=T["geometry_msgs/msg/Point"](x=float(x[k]), y=float(y[k]), z=0.0),
-                        orientation=q),
-                    covariance=zeros36),
-                twist=T["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=T["geometry_msgs/msg/Twist"](linear=lin, angular=ang),
-                    covariance=zeros36),
-            )
+            odom = _odom_msg(ts, stamp_ns, float(x[k]), float(y[k]), q, lin, ang)
             events.append((ns, 0, c_odom, ts.serialize_cdr(odom, "nav_msgs/msg/Odometry")))
             if c_imu is not None:
-                imu = T["sensor_msgs/msg/Imu"](
-                    header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns), frame_id="imu_link"),
-                    orientation=q, orientation_covariance=zeros9,
-                    angular_velocity=ang, angular_velocity_covariance=zeros9,
-                    linear_acceleration=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=9.80665),
-                    linear_acceleration_covariance=zeros9,
-                )
+                imu = _imu_msg(ts, ns, q, ang)
                 events.append((ns + 1000, 1, c_imu, ts.serialize_cdr(imu, "sensor_msgs/msg/Imu")))
             if c_cmd is not None:
-                tw = T["geometry_msgs/msg/Twist"](
-                    linear=T["geometry_msgs/msg/Vector3"](x=float(v[k]), y=0.0, z=0.0),
-                    angular=ang)
-                if stamped:
-                    cmd = T["geometry_msgs/msg/TwistStamped"](
-                        header=T["std_msgs/msg/Header"](stamp=_stamp(ts, ns + 2000),
-                                                        frame_id="base_footprint"), twist=tw)
-                else:
-                    cmd = tw
+                cmd = _cmd_msg(ts, ns + 2000, float(v[k]), ang, stamped)
                 events.append((ns + 2000, 2, c_cmd, ts.serialize_cdr(cmd, cmd_type)))
-        if c_mission is not None and mission_yaml:
-            events.append((t0_ns - 1000, -2, c_mission,
-                           ts.serialize_cdr(T["std_msgs/msg/String"](data=mission_yaml),
-                                            "std_msgs/msg/String")))
-        for ts_s, d in status or ():
-            ns = t0_ns + int(round(ts_s * 1e9))
-            events.append((ns, -1, c_status,
-                           ts.serialize_cdr(T["std_msgs/msg/String"](data=json.dumps(d)),
-                                            "std_msgs/msg/String")))
+        events += _string_events(ts, t0_ns, c_mission, mission_yaml, c_status, status)
         events.sort(key=lambda e: (e[0], e[1]))
         for ns, _, conn, data in events:
             writer.write(conn, ns, data)
