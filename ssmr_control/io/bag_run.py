@@ -191,6 +191,102 @@ def _window_from_status(
     return t_start, t_stop
 
 
+def _read_bag(
+    path: str | Path, given: dict[str, str | None], use_imu_yaw: bool,
+) -> tuple[dict[str, str | None], dict[str, Any], str, dict[str, Any]]:
+    """The topic of each role, its decoded series (one read), the storage and the topics."""
+    with Bag(path) as bag:
+        bag.require_messages()
+        roles = select_topics(bag, given, use_imu_yaw)
+        wanted = [n for n in roles.values() if n]
+        raw = bag.read_raw(wanted)
+        series = {role: bag.decode(name, *raw[name]) for role, name in roles.items() if name}
+        return roles, series, bag.storage, bag.topics
+
+
+def _relative(ns: np.ndarray, origin: int) -> np.ndarray:
+    """Nanosecond times as seconds since ``origin`` (the first odometry sample)."""
+    return (np.asarray(ns, np.int64) - origin).astype(float) * 1e-9
+
+
+def _check_odometry(p: Path, name: str | None, odom: OdomSeries | PoseSeries) -> None:
+    """Odometry must hold messages whose receive times and header stamps do not go back."""
+    if len(odom) == 0:
+        raise BagError(f"{p}: odometry topic {name} has no messages")
+    check_monotonic(odom.t_ns, f"{p}: {name} receive times")
+    if odom.has_stamps:
+        check_monotonic(odom.stamp_ns, f"{p}: {name} header stamps")
+
+
+def _imu_heading(
+    p: Path, name: str | None, imu: Any, odom: OdomSeries | PoseSeries, t: np.ndarray,
+    header: bool, origin: int,
+) -> np.ndarray:
+    """``--use-imu-yaw``: the IMU heading held at the odometry times, aligned to the odometry
+    heading as the controller aligns it (core.heading); the odometry's where it has none.
+    """
+    assert isinstance(imu, ImuSeries)
+    if len(imu) == 0:
+        raise BagError(f"{p}: --use-imu-yaw: IMU topic {name} has no messages")
+    imu_ns = imu.stamp_ns if (header and imu.has_stamps) else imu.t_ns
+    assert imu_ns is not None
+    if header and imu.has_stamps:
+        check_monotonic(imu_ns, f"{p}: {name} header stamps")
+    yaw_imu = imu.yaw
+    ok = np.isfinite(yaw_imu)
+    t_imu = _relative(imu_ns, origin)
+    held = hold(t, t_imu[ok], yaw_imu[ok], before=math.nan)
+    offsets = aligned_headings(t, odom.yaw, t_imu[ok], yaw_imu[ok], rate_imu=imu.wz[ok])
+    theta = np.arctan2(np.sin(held + offsets), np.cos(held + offsets))
+    return np.where(np.isfinite(theta), theta, odom.yaw)
+
+
+def _commands(cmd: Any, header: bool, origin: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The commands ``(t_cmd, v_cmd, w_cmd)`` in time order (empty without a command topic)."""
+    if not (isinstance(cmd, TwistSeries) and len(cmd)):
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    cmd_ns = cmd.stamp_ns if (header and cmd.has_stamps) else cmd.t_ns
+    assert cmd_ns is not None
+    t_cmd = _relative(cmd_ns, origin)
+    order = np.argsort(t_cmd, kind="stable")
+    return t_cmd[order], cmd.vx[order], cmd.wz[order]
+
+
+def _status_series(st: Any, header: bool, origin: int) -> list[tuple[float, dict[str, Any]]]:
+    """The status JSONs with their times (by ``header``: the status's own ``t``)."""
+    if not (isinstance(st, TextSeries) and len(st)):
+        return []
+    status = _parse_status(st, _relative(st.t_ns, origin))
+    if header:  # the controller's own clock, as the odometry stamps (same machine)
+        status = [
+            (float(d["t"]) - origin * 1e-9, d) if isinstance(d.get("t"), (int, float))
+            else (tk, d)
+            for tk, d in status
+        ]
+    return status
+
+
+def _recorded_mission(
+    p: Path, name: str | None, ms: Any, t_start: float | None, origin: int, notes: list[str],
+) -> Mission | None:
+    """The mission last published before the run starts (the first one without a start)."""
+    if not (isinstance(ms, TextSeries) and len(ms)):
+        return None
+    tm = _relative(ms.t_ns, origin)
+    k = 0
+    if t_start is not None:
+        before = np.flatnonzero(tm <= t_start)
+        k = int(before[-1]) if before.size else 0
+    try:
+        mission = mission_from_text(ms.texts[k], f"{p}:{name}")
+    except MissionError as exc:
+        raise BagError(f"the mission recorded in the bag is invalid: {exc}") from None
+    if len(set(ms.texts)) > 1:
+        notes.append(f"{name} holds {len(set(ms.texts))} different missions; "
+                     f"using message {k}")
+    return mission
+
+
 def load_run(
     path: str | Path,
     *,
@@ -205,26 +301,16 @@ def load_run(
     """Open the bag at ``path`` and return its run (see the module docstring)."""
     if time_source not in ("receive", "header"):
         raise BagError(f"unknown time source {time_source!r}; use receive or header")
-    with Bag(path) as bag:
-        bag.require_messages()
-        roles = select_topics(
-            bag,
-            {"odom": odom_topic, "imu": imu_topic, "cmd": cmd_topic, "status": status_topic,
-             "mission": mission_topic},
-            use_imu_yaw,
-        )
-        wanted = [n for n in roles.values() if n]
-        raw = bag.read_raw(wanted)
-        series = {role: bag.decode(name, *raw[name]) for role, name in roles.items() if name}
-        storage, topics = bag.storage, bag.topics
+    roles, series, storage, topics = _read_bag(
+        path,
+        {"odom": odom_topic, "imu": imu_topic, "cmd": cmd_topic, "status": status_topic,
+         "mission": mission_topic},
+        use_imu_yaw,
+    )
     p = Path(path)
     odom = series["odom"]
     assert isinstance(odom, (OdomSeries, PoseSeries))
-    if len(odom) == 0:
-        raise BagError(f"{p}: odometry topic {roles['odom']} has no messages")
-    check_monotonic(odom.t_ns, f"{p}: {roles['odom']} receive times")
-    if odom.has_stamps:
-        check_monotonic(odom.stamp_ns, f"{p}: {roles['odom']} header stamps")
+    _check_odometry(p, roles["odom"], odom)
     imu = series.get("imu")
     cmd = series.get("cmd")
     notes: list[str] = []
@@ -237,26 +323,10 @@ def load_run(
     assert odom_ns is not None
     origin = int(odom_ns[0])
 
-    def rel(ns: np.ndarray) -> np.ndarray:
-        return (np.asarray(ns, np.int64) - origin).astype(float) * 1e-9
-
-    t = rel(odom_ns)
+    t = _relative(odom_ns, origin)
     theta = odom.yaw
     if use_imu_yaw:
-        assert isinstance(imu, ImuSeries)
-        if len(imu) == 0:
-            raise BagError(f"{p}: --use-imu-yaw: IMU topic {roles['imu']} has no messages")
-        imu_ns = imu.stamp_ns if (header and imu.has_stamps) else imu.t_ns
-        assert imu_ns is not None
-        if header and imu.has_stamps:
-            check_monotonic(imu_ns, f"{p}: {roles['imu']} header stamps")
-        yaw_imu = imu.yaw
-        ok = np.isfinite(yaw_imu)
-        held = hold(t, rel(imu_ns)[ok], yaw_imu[ok], before=math.nan)
-        # aligned to the odometry heading, as the controller aligns it (core.heading)
-        offsets = aligned_headings(t, odom.yaw, rel(imu_ns)[ok], yaw_imu[ok], rate_imu=imu.wz[ok])
-        theta = np.arctan2(np.sin(held + offsets), np.cos(held + offsets))
-        theta = np.where(np.isfinite(theta), theta, odom.yaw)
+        theta = _imu_heading(p, roles["imu"], imu, odom, t, header, origin)
     finite = np.isfinite(odom.x) & np.isfinite(odom.y) & np.isfinite(theta)
     dropped = int(np.size(finite) - np.count_nonzero(finite))
     if not np.any(finite):
@@ -264,44 +334,12 @@ def load_run(
     if dropped:
         notes.append(f"{dropped} non-finite odometry sample(s) ignored")
 
-    if isinstance(cmd, TwistSeries) and len(cmd):
-        cmd_ns = cmd.stamp_ns if (header and cmd.has_stamps) else cmd.t_ns
-        assert cmd_ns is not None
-        t_cmd = rel(cmd_ns)
-        order = np.argsort(t_cmd, kind="stable")
-        t_cmd, v_cmd, w_cmd = t_cmd[order], cmd.vx[order], cmd.wz[order]
-    else:
-        t_cmd = v_cmd = w_cmd = np.zeros(0)
-
-    status: list[tuple[float, dict[str, Any]]] = []
-    st = series.get("status")
-    if isinstance(st, TextSeries) and len(st):
-        status = _parse_status(st, rel(st.t_ns))
-        if header:  # the controller's own clock, as the odometry stamps (same machine)
-            status = [
-                (float(d["t"]) - origin * 1e-9, d) if isinstance(d.get("t"), (int, float))
-                else (tk, d)
-                for tk, d in status
-            ]
+    t_cmd, v_cmd, w_cmd = _commands(cmd, header, origin)
+    status = _status_series(series.get("status"), header, origin)
     t_start, t_stop = _window_from_status(status)
     if t_start is None and t_cmd.size:
         t_start = float(t_cmd[0])
-
-    mission = None
-    ms = series.get("mission")
-    if isinstance(ms, TextSeries) and len(ms):
-        tm = rel(ms.t_ns)
-        k = 0
-        if t_start is not None:
-            before = np.flatnonzero(tm <= t_start)
-            k = int(before[-1]) if before.size else 0
-        try:
-            mission = mission_from_text(ms.texts[k], f"{p}:{roles['mission']}")
-        except MissionError as exc:
-            raise BagError(f"the mission recorded in the bag is invalid: {exc}") from None
-        if len(set(ms.texts)) > 1:
-            notes.append(f"{roles['mission']} holds {len(set(ms.texts))} different missions; "
-                         f"using message {k}")
+    mission = _recorded_mission(p, roles["mission"], series.get("mission"), t_start, origin, notes)
 
     run = RunData(
         t=t[finite], x=odom.x[finite], y=odom.y[finite], theta=theta[finite],
