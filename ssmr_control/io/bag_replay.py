@@ -162,6 +162,97 @@ def _expected_zero(t_cmd: np.ndarray,
     return out
 
 
+@dataclass
+class _Candidates:
+    """The poses the controller may have had: the odometry samples (receive times ``t_od``,
+    relative to the run's origin), each with the IMU yaws around it and the controller's
+    IMU-to-odometry heading offset after it.
+    """
+
+    t_od: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    offsets: np.ndarray
+    t_imu: np.ndarray
+    yaw_imu: np.ndarray
+    odom_timeout: float
+
+    def imu_yaws(self, t_ref: float) -> list[float | None]:
+        """The fresh IMU yaws around ``t_ref``; None stands for the odometry heading."""
+        t_imu, yaw_imu, odom_timeout = self.t_imu, self.yaw_imu, self.odom_timeout
+        if t_imu.size == 0:
+            return [None]
+        m = int(np.searchsorted(t_imu, t_ref, side="right")) - 1
+        out: list[float | None] = []
+        for d in IMU_NEIGHBOURS:
+            i = m + d
+            fresh = (0 <= i < t_imu.size and math.isfinite(yaw_imu[i])
+                     and abs(t_ref - t_imu[i]) <= odom_timeout)
+            if fresh:
+                out.append(float(yaw_imu[i]))
+        # The controller falls back to the odometry heading while it has no fresh IMU sample:
+        # at the start (the first IMU sample may reach it just after this command) or when stale.
+        if m < 1 or t_ref - t_imu[max(m, 0)] > odom_timeout:
+            out.append(None)
+        return out or [None]
+
+    def best_step(
+        self, follower: WaypointFollower, tc: float, v_rec: float, w_rec: float,
+    ) -> tuple[float, Any, float, float] | None:
+        """Step a copy of ``follower`` with each candidate pose for the command recorded at
+        ``tc``: ``(error, stepped follower, v, w)`` of the closest, None without a candidate.
+        """
+        j = int(np.searchsorted(self.t_od, tc, side="right")) - 1
+        ox, oy, oyaw, offsets = self.x, self.y, self.yaw, self.offsets
+        best: tuple[float, Any, float, float] | None = None
+        for d in NEIGHBOURS:
+            i = j + d
+            if not 0 <= i < self.t_od.size or not (math.isfinite(ox[i]) and math.isfinite(oy[i])):
+                continue
+            for yaw in self.imu_yaws(max(tc, float(self.t_od[i]))):
+                aligned = yaw is not None and math.isfinite(offsets[i])
+                th = wrap_angle(yaw + float(offsets[i])) if aligned else float(oyaw[i])
+                trial = copy.copy(follower)
+                out = trial.step(Pose(float(ox[i]), float(oy[i]), th))
+                err = max(abs(out.command.v - v_rec), abs(out.command.w - w_rec))
+                if best is None or err < best[0]:
+                    best = (err, trial, out.command.v, out.command.w)
+                if err == 0.0:
+                    break
+            if best is not None and best[0] == 0.0:
+                break
+        return best
+
+
+def _candidates(
+    loaded: LoadedRun, use_imu_yaw: bool, odom_timeout: float, imu_yaw_tolerance: float,
+    imu_yaw_time_constant: float,
+) -> _Candidates:
+    """The odometry and (with ``use_imu_yaw``) IMU samples of ``loaded`` as candidates."""
+    odom = loaded.odom
+    t0_ns = loaded.run.t_origin_ns
+    t_od = (odom.t_ns - t0_ns) * 1e-9
+    imu = loaded.imu
+    if use_imu_yaw and imu is not None and len(imu):
+        t_imu = (imu.t_ns - t0_ns) * 1e-9
+        yaw_imu = imu.yaw
+    else:
+        t_imu = np.zeros(0)
+        yaw_imu = np.zeros(0)
+    # The controller's IMU-to-odometry offset after each odometry sample (NaN before the first):
+    # paired by header stamps, with the IMU's yaw rate, as the controller pairs them.
+    stamps = (imu is not None and t_imu.size > 0 and odom.has_stamps and imu.has_stamps)
+    offsets = aligned_headings(
+        t_od, odom.yaw, t_imu, yaw_imu, tolerance=imu_yaw_tolerance,
+        time_constant=imu_yaw_time_constant,
+        stamp_odom=(odom.stamp_ns - t0_ns) * 1e-9 if stamps else None,
+        stamp_imu=(imu.stamp_ns - t0_ns) * 1e-9 if stamps and imu is not None else None,
+        rate_imu=imu.wz if imu is not None and t_imu.size else None)
+    return _Candidates(t_od=t_od, x=odom.x, y=odom.y, yaw=odom.yaw, offsets=offsets,
+                       t_imu=t_imu, yaw_imu=yaw_imu, odom_timeout=odom_timeout)
+
+
 def replay_offline(
     loaded: LoadedRun,
     waypoints: Sequence[Pose],
@@ -186,26 +277,9 @@ def replay_offline(
     ``imu_yaw_tolerance`` and ``imu_yaw_time_constant``).
     """
     run = loaded.run
-    odom = loaded.odom
-    t0_ns = run.t_origin_ns
-    t_od = (odom.t_ns - t0_ns) * 1e-9
-    ox, oy, oyaw = odom.x, odom.y, odom.yaw
-    imu = loaded.imu
-    if use_imu_yaw and imu is not None and len(imu):
-        t_imu = (imu.t_ns - t0_ns) * 1e-9
-        yaw_imu = imu.yaw
-    else:
-        t_imu = np.zeros(0)
-        yaw_imu = np.zeros(0)
-    # The controller's IMU-to-odometry offset after each odometry sample (NaN before the first):
-    # paired by header stamps, with the IMU's yaw rate, as the controller pairs them.
-    stamps = (imu is not None and t_imu.size > 0 and odom.has_stamps and imu.has_stamps)
-    offsets = aligned_headings(
-        t_od, oyaw, t_imu, yaw_imu, tolerance=imu_yaw_tolerance,
-        time_constant=imu_yaw_time_constant,
-        stamp_odom=(odom.stamp_ns - t0_ns) * 1e-9 if stamps else None,
-        stamp_imu=(imu.stamp_ns - t0_ns) * 1e-9 if stamps and imu is not None else None,
-        rate_imu=imu.wz if imu is not None and t_imu.size else None)
+    cands = _candidates(loaded, use_imu_yaw, odom_timeout, imu_yaw_tolerance,
+                        imu_yaw_time_constant)
+    t_od = cands.t_od
     t_start = run.t_start if run.t_start is not None else float(t_od[0])
     keep = run.t_cmd >= t_start - 1e-9
     t_cmd, v_rec, w_rec = run.t_cmd[keep], run.v_cmd[keep], run.w_cmd[keep]
@@ -213,45 +287,8 @@ def replay_offline(
     follower = WaypointFollower(waypoints, make_law(law, params), tolerance, goal_tolerance)
     v_new = np.zeros(t_cmd.size)
     w_new = np.zeros(t_cmd.size)
-    n_od = t_od.size
-
-    def imu_candidates(t_ref: float) -> list[float | None]:
-        if t_imu.size == 0:
-            return [None]
-        m = int(np.searchsorted(t_imu, t_ref, side="right")) - 1
-        out: list[float | None] = []
-        for d in IMU_NEIGHBOURS:
-            i = m + d
-            fresh = (0 <= i < t_imu.size and math.isfinite(yaw_imu[i])
-                     and abs(t_ref - t_imu[i]) <= odom_timeout)
-            if fresh:
-                out.append(float(yaw_imu[i]))
-        # The controller falls back to the odometry heading while it has no fresh IMU sample:
-        # at the start (the first IMU sample may reach it just after this command) or when stale.
-        if m < 1 or t_ref - t_imu[max(m, 0)] > odom_timeout:
-            out.append(None)
-        return out or [None]
-
     for k in range(t_cmd.size):
-        tc = float(t_cmd[k])
-        j = int(np.searchsorted(t_od, tc, side="right")) - 1
-        best: tuple[float, Any, float, float] | None = None
-        for d in NEIGHBOURS:
-            i = j + d
-            if not 0 <= i < n_od or not (math.isfinite(ox[i]) and math.isfinite(oy[i])):
-                continue
-            for yaw in imu_candidates(max(tc, float(t_od[i]))):
-                aligned = yaw is not None and math.isfinite(offsets[i])
-                th = wrap_angle(yaw + float(offsets[i])) if aligned else float(oyaw[i])
-                trial = copy.copy(follower)
-                out = trial.step(Pose(float(ox[i]), float(oy[i]), th))
-                err = max(abs(out.command.v - v_rec[k]), abs(out.command.w - w_rec[k]))
-                if best is None or err < best[0]:
-                    best = (err, trial, out.command.v, out.command.w)
-                if err == 0.0:
-                    break
-            if best is not None and best[0] == 0.0:
-                break
+        best = cands.best_step(follower, float(t_cmd[k]), v_rec[k], w_rec[k])
         if best is None:
             v_new[k], w_new[k] = math.nan, math.nan
             continue
