@@ -62,6 +62,78 @@ def play_qos(name: str, msgtype: str, offered: Iterable[Any] = ()) -> tuple[QoSP
                       reliability=ReliabilityPolicy.RELIABLE), "reliable"
 
 
+def _read_bag(path: str | Path, topics: Iterable[str] | None) -> tuple[list[str], Any, Any]:
+    """The topics to play (default all), their serialized messages and their connections."""
+    with Bag(path) as bag:
+        bag.require_messages()
+        names = list(bag.topics) if topics is None else [bag.resolve(t) for t in topics]
+        raw = bag.read_raw(names)
+        conns = {n: bag.connection(n) for n in names}
+    return names, raw, conns
+
+
+def _create_publishers(
+    node: Node, names: list[str], raw: Any, conns: Any, say: Callable[[str], None],
+) -> dict[str, Any]:
+    """A publisher per topic with its :func:`play_qos`; a topic of an unknown type is skipped."""
+    pubs: dict[str, Any] = {}
+    for name in names:
+        msgtype = bag_type = conns[name].msgtype
+        try:
+            cls = message_class(bag_type)
+        except BagError as exc:
+            say(f"play: skipping {name}: {exc}")
+            continue
+        qos, qos_name = play_qos(name, msgtype, getattr(conns[name].ext, "offered_qos_profiles",
+                                                        ()))
+        pubs[name] = node.create_publisher(cls, name, qos)
+        say(f"play: {name} [{msgtype}] {raw[name][0].size} messages ({qos_name})")
+    return pubs
+
+
+def _wait_for_subscribers(
+    pubs: dict[str, Any], wait_matched: float, stop: threading.Event,
+    say: Callable[[str], None],
+) -> bool:
+    """Wait (at most ``wait_matched`` [s]) until every publisher has a subscriber; False if
+    stopped meanwhile.
+    """
+    deadline = time.monotonic() + wait_matched
+    while not all(p.get_subscription_count() > 0 for p in pubs.values()):
+        if time.monotonic() >= deadline:
+            lonely = [n for n, p in pubs.items() if p.get_subscription_count() == 0]
+            say(f"play: no subscriber after {wait_matched:g} s on {', '.join(lonely)}; "
+                f"playing anyway")
+            break
+        if stop.wait(0.02):
+            return False
+    return True
+
+
+def _play_once(
+    events: list[tuple[int, str, Any]], pubs: dict[str, Any], counts: dict[str, int],
+    clock_pub: Any, clock_hz: float, rate: float, stop: threading.Event,
+) -> None:
+    """One pass over ``events`` at their times scaled by ``rate``, with ``/clock`` between them
+    when ``clock_pub`` is given; returns early when ``stop`` is set.
+    """
+    t_first = events[0][0]
+    start = time.monotonic()
+    next_clock = t_first
+    clock_step = int(1e9 / clock_hz) if clock_pub is not None else 0
+    for t_ns, name, data in events:
+        if clock_pub is not None:
+            while next_clock <= t_ns:
+                if not _wait_until(start + (next_clock - t_first) * 1e-9 / rate, stop):
+                    break
+                _publish_clock(clock_pub, next_clock)
+                next_clock += clock_step
+        if not _wait_until(start + (t_ns - t_first) * 1e-9 / rate, stop):
+            break
+        pubs[name].publish(bytes(data))
+        counts[name] += 1
+
+
 def play_bag(
     node: Node,
     path: str | Path,
@@ -96,23 +168,8 @@ def play_bag(
         raise BagError(f"--rate must be > 0, got {rate}")
     say = on_event or (lambda s: node.get_logger().info(s))
     stop = stop or threading.Event()
-    with Bag(path) as bag:
-        bag.require_messages()
-        names = list(bag.topics) if topics is None else [bag.resolve(t) for t in topics]
-        raw = bag.read_raw(names)
-        conns = {n: bag.connection(n) for n in names}
-    pubs: dict[str, Any] = {}
-    for name in names:
-        msgtype = bag_type = conns[name].msgtype
-        try:
-            cls = message_class(bag_type)
-        except BagError as exc:
-            say(f"play: skipping {name}: {exc}")
-            continue
-        qos, qos_name = play_qos(name, msgtype, getattr(conns[name].ext, "offered_qos_profiles",
-                                                        ()))
-        pubs[name] = node.create_publisher(cls, name, qos)
-        say(f"play: {name} [{msgtype}] {raw[name][0].size} messages ({qos_name})")
+    names, raw, conns = _read_bag(path, topics)
+    pubs = _create_publishers(node, names, raw, conns, say)
     # (receive time, topic, bytes) in time order; ties keep the bag's topic order.
     events = sorted(
         ((int(t), name, d) for name in pubs for t, d in zip(raw[name][0], raw[name][1])),
@@ -126,37 +183,15 @@ def play_bag(
         from rosgraph_msgs.msg import Clock
 
         clock_pub = node.create_publisher(Clock, "/clock", 10)
-    t_first = events[0][0]
     wall0 = time.monotonic()
     if stop.wait(max(0.0, delay)):
         result.interrupted = True
         return result
-    if wait_matched > 0.0:
-        deadline = time.monotonic() + wait_matched
-        while not all(p.get_subscription_count() > 0 for p in pubs.values()):
-            if time.monotonic() >= deadline:
-                lonely = [n for n, p in pubs.items() if p.get_subscription_count() == 0]
-                say(f"play: no subscriber after {wait_matched:g} s on {', '.join(lonely)}; "
-                    f"playing anyway")
-                break
-            if stop.wait(0.02):
-                result.interrupted = True
-                return result
+    if wait_matched > 0.0 and not _wait_for_subscribers(pubs, wait_matched, stop, say):
+        result.interrupted = True
+        return result
     while not stop.is_set():
-        start = time.monotonic()
-        next_clock = t_first
-        clock_step = int(1e9 / clock_hz) if clock_pub is not None else 0
-        for t_ns, name, data in events:
-            if clock_pub is not None:
-                while next_clock <= t_ns:
-                    if not _wait_until(start + (next_clock - t_first) * 1e-9 / rate, stop):
-                        break
-                    _publish_clock(clock_pub, next_clock)
-                    next_clock += clock_step
-            if not _wait_until(start + (t_ns - t_first) * 1e-9 / rate, stop):
-                break
-            pubs[name].publish(bytes(data))
-            result.counts[name] += 1
+        _play_once(events, pubs, result.counts, clock_pub, clock_hz, rate, stop)
         if stop.is_set():
             result.interrupted = True
             break
