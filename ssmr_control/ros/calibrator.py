@@ -293,6 +293,113 @@ def _progress_bar(total: float, enabled: bool) -> Any:
         return None
 
 
+def _create_node(opts: CalibrateOptions, context: Any) -> CalibratorNode:
+    """The calibrator node in ``context``: in the robot's namespace (its ``/clock`` too in
+    lock-step), on ``use_sim_time`` in lock-step.
+    """
+    overrides = [Parameter("use_sim_time", value=True)] if opts.lockstep else []
+    remaps: list[str] = []
+    if opts.namespace:
+        remaps = ["-r", f"__ns:={opts.namespace}"]
+        if opts.lockstep:
+            remaps += ["-r", f"/clock:={opts.namespace}/clock"]
+    return CalibratorNode(
+        opts,
+        context=context,
+        parameter_overrides=overrides,
+        cli_args=["--ros-args", *remaps] if remaps else None,
+    )
+
+
+def _check_alive(alive: Callable[[], str | None] | None, what: str) -> None:
+    """Raise :class:`CalibrationError` when ``alive`` reports a reason."""
+    why = alive() if alive is not None else None
+    if why:
+        raise CalibrationError(f"{why} ({what})")
+
+
+def _spin_for(executor: SingleThreadedExecutor, seconds: float) -> None:
+    """Spin ``executor`` for ``seconds`` of wall time."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.02)
+
+
+def _wait_for_robot(
+    node: CalibratorNode, executor: SingleThreadedExecutor, opts: CalibrateOptions,
+    alive: Callable[[], str | None] | None,
+) -> None:
+    """Spin until odometry has arrived and the robot subscribes to ``cmd_vel``."""
+    cmd_topic = node.resolve_topic_name("cmd_vel")
+    deadline = time.monotonic() + opts.ready_timeout
+    while (
+        node.odom_count == 0 or node.count_subscribers(cmd_topic) < 2
+    ):  # the robot + the recorder
+        _check_alive(alive, "waiting for the robot")
+        if time.monotonic() > deadline:
+            odom = node.resolve_topic_name("odom")
+            raise CalibrationError(
+                f"nothing came up within {opts.ready_timeout:g} s: odometry on {odom}: "
+                f"{node.odom_count} msgs, subscribers of {cmd_topic}: "
+                f"{node.count_subscribers(cmd_topic) - 1}"
+                " (is the robot running, in this ROS_DOMAIN_ID and namespace?)"
+            )
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _wait_for_ground_truth(
+    executor: SingleThreadedExecutor, recorder: Any, gt_name: str, opts: CalibrateOptions,
+    say: Callable[[str], None],
+) -> str:
+    """``gt_name`` once the recorder has it (spinning at most ``ground_truth_wait``), else
+    ``""`` (said).
+    """
+    gt_deadline = time.monotonic() + opts.ground_truth_wait
+    while gt_name in recorder.pending and time.monotonic() < gt_deadline:
+        executor.spin_once(timeout_sec=0.05)
+    if gt_name in recorder.pending:
+        say(f"no ground truth on {gt_name}: x_icr will be unobservable from this bag")
+        return ""
+    return gt_name
+
+
+def _drive(
+    node: CalibratorNode, executor: SingleThreadedExecutor, opts: CalibrateOptions,
+    alive: Callable[[], str | None] | None, bar: Any, result: CalibrateResult,
+) -> None:
+    """Spin through the excitation until it finishes (``completed``) or ``alive`` or stale
+    odometry aborts it (``result.reason``); then the zero command out.
+    """
+    wall0 = time.monotonic()
+    shown = 0.0
+    while not node.finished:
+        why = alive() if alive is not None else None
+        if why:
+            result.reason = why
+            break
+        if time.monotonic() - node.odom_wall > opts.stale_abort:
+            result.reason = f"no odometry for {opts.stale_abort:g} s (wall time): aborted"
+            break
+        executor.spin_once(timeout_sec=0.05)
+        if bar is not None and node.t_exc - shown >= 0.1:
+            bar.update(round(node.t_exc - shown, 1))
+            shown = node.t_exc
+    else:
+        result.state = "completed"
+    if not node.finished:
+        node.halt()
+    # the zero command out, the last samples in flight in
+    _spin_for(executor, 0.2 if result.reason else 0.1)
+    result.wall_time = time.monotonic() - wall0
+    ex = node.excitation
+    result.excitation_time = min(node.t_exc, ex.total)
+    result.sim_time = node.sim_time
+    result.max_excursion = ex.max_excursion
+    result.max_rhombus = node.max_rhombus
+    result.reversals = ex.reversals
+    result.stale_ticks = node.stale_ticks
+
+
 def run_calibration(
     opts: CalibrateOptions,
     progress: Callable[[str], None] | None = None,
@@ -321,18 +428,7 @@ def run_calibration(
     bar = None
     result = CalibrateResult(bag=opts.out, state="aborted")
     try:
-        overrides = [Parameter("use_sim_time", value=True)] if opts.lockstep else []
-        remaps: list[str] = []
-        if opts.namespace:
-            remaps = ["-r", f"__ns:={opts.namespace}"]
-            if opts.lockstep:
-                remaps += ["-r", f"/clock:={opts.namespace}/clock"]
-        node = CalibratorNode(
-            opts,
-            context=context,
-            parameter_overrides=overrides,
-            cli_args=["--ros-args", *remaps] if remaps else None,
-        )
+        node = _create_node(opts, context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         recorder = BagRecorder(
@@ -344,35 +440,9 @@ def run_calibration(
             on_event=say,
         )
         gt_name = str(recorded_topics(opts)[-1]) if opts.ground_truth else ""
-
-        def check_alive(what: str) -> None:
-            why = alive() if alive is not None else None
-            if why:
-                raise CalibrationError(f"{why} ({what})")
-
-        cmd_topic = node.resolve_topic_name("cmd_vel")
-        deadline = time.monotonic() + opts.ready_timeout
-        while (
-            node.odom_count == 0 or node.count_subscribers(cmd_topic) < 2
-        ):  # the robot + the recorder
-            check_alive("waiting for the robot")
-            if time.monotonic() > deadline:
-                odom = node.resolve_topic_name("odom")
-                raise CalibrationError(
-                    f"nothing came up within {opts.ready_timeout:g} s: odometry on {odom}: "
-                    f"{node.odom_count} msgs, subscribers of {cmd_topic}: "
-                    f"{node.count_subscribers(cmd_topic) - 1}"
-                    " (is the robot running, in this ROS_DOMAIN_ID and namespace?)"
-                )
-            executor.spin_once(timeout_sec=0.05)
+        _wait_for_robot(node, executor, opts, alive)
         if gt_name:
-            gt_deadline = time.monotonic() + opts.ground_truth_wait
-            while gt_name in recorder.pending and time.monotonic() < gt_deadline:
-                executor.spin_once(timeout_sec=0.05)
-            if gt_name in recorder.pending:
-                say(f"no ground truth on {gt_name}: x_icr will be unobservable from this bag")
-            else:
-                result.ground_truth = gt_name
+            result.ground_truth = _wait_for_ground_truth(executor, recorder, gt_name, opts, say)
         node.start()
         say(
             f"excitation: {node.excitation.total:.1f} s, {len(node.excitation.schedule)} "
@@ -381,36 +451,7 @@ def run_calibration(
             + (" (lock-step)" if opts.lockstep else "")
         )
         bar = _progress_bar(node.excitation.total, show_bar)
-        wall0 = time.monotonic()
-        shown = 0.0
-        while not node.finished:
-            why = alive() if alive is not None else None
-            if why:
-                result.reason = why
-                break
-            if time.monotonic() - node.odom_wall > opts.stale_abort:
-                result.reason = f"no odometry for {opts.stale_abort:g} s (wall time): aborted"
-                break
-            executor.spin_once(timeout_sec=0.05)
-            if bar is not None and node.t_exc - shown >= 0.1:
-                bar.update(round(node.t_exc - shown, 1))
-                shown = node.t_exc
-        else:
-            result.state = "completed"
-        if not node.finished:
-            node.halt()
-        # the zero command out, the last samples in flight in
-        end = time.monotonic() + (0.2 if result.reason else 0.1)
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.02)
-        result.wall_time = time.monotonic() - wall0
-        ex = node.excitation
-        result.excitation_time = min(node.t_exc, ex.total)
-        result.sim_time = node.sim_time
-        result.max_excursion = ex.max_excursion
-        result.max_rhombus = node.max_rhombus
-        result.reversals = ex.reversals
-        result.stale_ticks = node.stale_ticks
+        _drive(node, executor, opts, alive, bar, result)
     finally:
         if bar is not None:
             bar.close()
@@ -418,9 +459,7 @@ def run_calibration(
             # interrupted (Ctrl-C, an exception): the robot must not keep the last command
             try:
                 node.halt()
-                end = time.monotonic() + 0.1
-                while time.monotonic() < end:
-                    executor.spin_once(timeout_sec=0.02)
+                _spin_for(executor, 0.1)
             except Exception:  # pragma: no cover - best effort on the way out
                 pass
         if recorder is not None:
