@@ -496,6 +496,106 @@ def _as_sorted(t: np.ndarray, *cols: np.ndarray) -> tuple[np.ndarray, ...]:
     return tuple(a[keep] for a in out)
 
 
+def _overlapping_samples(
+    t_wheels: np.ndarray, v_left: np.ndarray, v_right: np.ndarray, t_imu: np.ndarray,
+    yaw_rate: np.ndarray, opt: IdentifyOptions,
+) -> tuple[np.ndarray, ...]:
+    """The wheel speeds ``(tw, vl, vr)`` and the yaw rates inside their span ``(ti, wz)``,
+    each in time order.
+
+    Raises:
+        IdentifyError: too few samples of either, or too few yaw rates inside the span.
+    """
+    tw, vl, vr = _as_sorted(t_wheels, v_left, v_right)
+    ti, wz = _as_sorted(t_imu, yaw_rate)
+    if tw.size < opt.min_samples:
+        raise IdentifyError(
+            f"not enough wheel-speed samples (joint_states): {tw.size}, need {opt.min_samples}"
+        )
+    if ti.size < opt.min_samples:
+        raise IdentifyError(
+            f"not enough yaw-rate samples (imu): {ti.size}, need {opt.min_samples}"
+        )
+    inside = (ti >= tw[0]) & (ti <= tw[-1])
+    if int(inside.sum()) < opt.min_samples:
+        raise IdentifyError(
+            f"the imu and joint_states samples barely overlap in time ({int(inside.sum())} imu "
+            "samples "
+            f"inside the joint_states span {tw[0]:.3f}..{tw[-1]:.3f} s): different clocks?"
+        )
+    return tw, vl, vr, ti[inside], wz[inside]
+
+
+def _steady_turns(
+    ti: np.ndarray, wz: np.ndarray, tw: np.ndarray, vl: np.ndarray, vr: np.ndarray, S: float,
+    opt: IdentifyOptions,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The wheel-speed difference ``(v_R - v_L) / S`` at the IMU times and the samples of
+    steady turning that fit chi.
+
+    Raises:
+        IdentifyError: fewer than ``min_samples`` such samples.
+    """
+    d = (np.interp(ti, tw, vr) - np.interp(ti, tw, vl)) / S
+    steady = steady_mask(ti, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
+    turning = np.abs(d) >= opt.min_turn_rate
+    used = steady & turning & np.isfinite(wz)
+    n_used = int(used.sum())
+    if n_used < opt.min_samples:
+        raise IdentifyError(
+            f"not enough turning to identify chi: {n_used} of {ti.size} samples have a steady "
+            f"wheel-speed difference |v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
+            f"{opt.settle_time:g} s ({int(turning.sum())} turning, {int(steady.sum())} steady); "
+            f"need {opt.min_samples}: record turns on the spot and arcs in both directions "
+            "(ssmr calibrate)"
+        )
+    return d, used
+
+
+def _ground_truth_turns(
+    poses: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tw: np.ndarray,
+    vl: np.ndarray, vr: np.ndarray, S: float, opt: IdentifyOptions,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The body velocities of the ground truth ``(t, v_y, w)`` and its samples of steady
+    turning inside the wheel-speed span, that fit x_ICR.
+
+    Raises:
+        IdentifyError: too few poses, a span shorter than the central difference, or fewer
+            than ``min_samples`` samples of steady turning.
+    """
+    tg, xg, yg, thg = _as_sorted(*poses)
+    if tg.size < opt.min_samples:
+        raise IdentifyError(f"not enough ground-truth poses: {tg.size}, need {opt.min_samples}")
+    tm, _vx, vy, wg, tend = body_velocity_from_poses(tg, xg, yg, thg, opt.diff_half_window)
+    if tm.size == 0:
+        raise IdentifyError(
+            f"the ground-truth poses span {tg[-1] - tg[0]:.3f} s, shorter than the central "
+            "difference "
+            f"(2 x {opt.diff_half_window:g} s)"
+        )
+    in_wheels = (tm >= tw[0]) & (tend <= tw[-1])
+    dg = (np.interp(tm, tw, vr) - np.interp(tm, tw, vl)) / S
+    g_used = (
+        in_wheels
+        & (np.abs(dg) >= opt.min_turn_rate)
+        & steady_mask(tend, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
+    )
+    g_n = int(g_used.sum())
+    if g_n < opt.min_samples:
+        raise IdentifyError(
+            f"not enough turning in the ground truth to identify x_icr: {g_n} of {tm.size} pose "
+            "samples "
+            f"fall in steady turns (|v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
+            f"{opt.settle_time:g} s) inside the joint_states span; need {opt.min_samples}"
+            + (
+                " (the ground truth and joint_states do not overlap in time: different clocks?)"
+                if not in_wheels.any()
+                else ""
+            )
+        )
+    return tm, vy, wg, g_used
+
+
 def identify(
     t_wheels: np.ndarray,
     v_left: np.ndarray,
@@ -527,37 +627,8 @@ def identify(
     S = float(wheel_separation)
     if not (math.isfinite(S) and S > 0.0):
         raise IdentifyError(f"wheel separation must be > 0, got {wheel_separation}")
-    tw, vl, vr = _as_sorted(t_wheels, v_left, v_right)
-    ti, wz = _as_sorted(t_imu, yaw_rate)
-    if tw.size < opt.min_samples:
-        raise IdentifyError(
-            f"not enough wheel-speed samples (joint_states): {tw.size}, need {opt.min_samples}"
-        )
-    if ti.size < opt.min_samples:
-        raise IdentifyError(
-            f"not enough yaw-rate samples (imu): {ti.size}, need {opt.min_samples}"
-        )
-    inside = (ti >= tw[0]) & (ti <= tw[-1])
-    if int(inside.sum()) < opt.min_samples:
-        raise IdentifyError(
-            f"the imu and joint_states samples barely overlap in time ({int(inside.sum())} imu "
-            "samples "
-            f"inside the joint_states span {tw[0]:.3f}..{tw[-1]:.3f} s): different clocks?"
-        )
-    ti, wz = ti[inside], wz[inside]
-    d = (np.interp(ti, tw, vr) - np.interp(ti, tw, vl)) / S
-    steady = steady_mask(ti, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
-    turning = np.abs(d) >= opt.min_turn_rate
-    used = steady & turning & np.isfinite(wz)
-    n_used = int(used.sum())
-    if n_used < opt.min_samples:
-        raise IdentifyError(
-            f"not enough turning to identify chi: {n_used} of {ti.size} samples have a steady "
-            f"wheel-speed difference |v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
-            f"{opt.settle_time:g} s ({int(turning.sum())} turning, {int(steady.sum())} steady); "
-            f"need {opt.min_samples}: record turns on the spot and arcs in both directions "
-            "(ssmr calibrate)"
-        )
+    tw, vl, vr, ti, wz = _overlapping_samples(t_wheels, v_left, v_right, t_imu, yaw_rate, opt)
+    d, used = _steady_turns(ti, wz, tw, vl, vr, S, opt)
     fit = fit_through_origin(d, wz, used)
     notes: list[str] = []
     if not fit.slope > 0.0:
@@ -571,7 +642,7 @@ def identify(
         chi_ci95=chi_ci,
         x_icr=None,
         x_icr_ci95=None,
-        samples={"chi": n_used, "x_icr": None},
+        samples={"chi": int(used.sum()), "x_icr": None},
         duration=float(ti[-1] - ti[0]),
         residual_rms={"yaw_rate": fit.residual_rms, "lateral_velocity": None},
         chi_fit=fit,
@@ -586,42 +657,13 @@ def identify(
     if poses is None:
         notes.append("x_icr is unobservable without a ground-truth pose topic")
         return result
-    tg, xg, yg, thg = _as_sorted(*poses)
-    if tg.size < opt.min_samples:
-        raise IdentifyError(f"not enough ground-truth poses: {tg.size}, need {opt.min_samples}")
-    tm, _vx, vy, wg, tend = body_velocity_from_poses(tg, xg, yg, thg, opt.diff_half_window)
-    if tm.size == 0:
-        raise IdentifyError(
-            f"the ground-truth poses span {tg[-1] - tg[0]:.3f} s, shorter than the central "
-            "difference "
-            f"(2 x {opt.diff_half_window:g} s)"
-        )
-    in_wheels = (tm >= tw[0]) & (tend <= tw[-1])
-    dg = (np.interp(tm, tw, vr) - np.interp(tm, tw, vl)) / S
-    g_used = (
-        in_wheels
-        & (np.abs(dg) >= opt.min_turn_rate)
-        & steady_mask(tend, tw, vl, vr, opt.settle_time, opt.steady_tolerance)
-    )
-    g_n = int(g_used.sum())
-    if g_n < opt.min_samples:
-        raise IdentifyError(
-            f"not enough turning in the ground truth to identify x_icr: {g_n} of {tm.size} pose "
-            "samples "
-            f"fall in steady turns (|v_R - v_L|/S >= {opt.min_turn_rate:g} rad/s held for "
-            f"{opt.settle_time:g} s) inside the joint_states span; need {opt.min_samples}"
-            + (
-                " (the ground truth and joint_states do not overlap in time: different clocks?)"
-                if not in_wheels.any()
-                else ""
-            )
-        )
+    tm, vy, wg, g_used = _ground_truth_turns(poses, tw, vl, vr, S, opt)
     gfit = fit_through_origin(wg, vy, g_used)
     lo, hi = gfit.ci95
     result.x_icr = -gfit.slope
     result.x_icr_ci95 = (-hi, -lo)
     result.x_icr_fit = gfit
-    result.samples["x_icr"] = g_n
+    result.samples["x_icr"] = int(g_used.sum())
     result.residual_rms["lateral_velocity"] = gfit.residual_rms
     result.gt_t, result.gt_yaw_rate, result.gt_v_y, result.gt_used = tm, wg, vy, g_used
     return result
