@@ -63,6 +63,54 @@ def _velocity_from_positions(t: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return np.gradient(pos, t, axis=0) if t.size >= 2 else np.full_like(pos, np.nan)
 
 
+def _resolve_topics(
+    bag: Bag, bag_path: Path, joint_states: str, imu: str, ground_truth: str | None,
+) -> dict[str, str]:
+    """The topic of ``joint_states``, ``imu`` and (when asked) ``ground_truth`` in ``bag``.
+
+    Raises:
+        IdentifyError: a topic is missing (all missing ones named at once) or has no messages.
+    """
+    missing: list[str] = []
+    names: dict[str, str] = {}
+    wanted: list[tuple[str, str, tuple[str, ...], str, str]] = [
+        ("joint_states", joint_states, (JOINT_STATE,), "--joint-states", "wheel speeds"),
+        ("imu", imu, (IMU,), "--imu", "the yaw rate"),
+    ]
+    if ground_truth:
+        wanted.append(("ground_truth", ground_truth, (POSE_STAMPED, ODOMETRY),
+                       "--ground-truth", "the ground-truth poses for x_icr"))
+    for key, name, types, flag, why in wanted:
+        try:
+            names[key] = bag.resolve(name, types, what=f"{key} topic")
+        except BagError as exc:
+            text = str(exc).split(": ", 1)[1].split("; it has:")[0]
+            missing.append(f"{text} ({' or '.join(types)}, for {why}; set {flag})")
+    if missing:
+        raise IdentifyError(
+            f"{bag_path}: " + "; ".join(missing) + f"; the bag has: {bag.topics_text()}")
+    for key, name in names.items():
+        if bag.topics[name].count == 0:
+            raise IdentifyError(f"{bag_path}: {key} topic {name} has no messages")
+    return names
+
+
+def _wheel_speeds(
+    js: JointStateSeries, t: np.ndarray, wheel_radius: float, notes: list[str],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t, v_left, v_right)`` of the finite wheel speeds: the joint velocities, or the
+    differentiated positions when the joints carry none (noted in ``notes``).
+    """
+    vel = js.velocity
+    if vel.size == 0 or not np.isfinite(vel).any():
+        vel = _velocity_from_positions(t, js.position)
+        notes.append(
+            "joint_states carries no velocities: wheel speeds from differentiated positions")
+    vl, vr = wheel_speeds_from_joints(js.names, vel, wheel_radius)
+    ok = np.isfinite(vl) & np.isfinite(vr)
+    return t[ok], vl[ok], vr[ok]
+
+
 def load_bag_data(
     bag_path: Path,
     *,
@@ -81,27 +129,7 @@ def load_bag_data(
     out = BagData()
     with Bag(bag_path) as bag:
         bag.require_messages()
-        missing: list[str] = []
-        names: dict[str, str] = {}
-        wanted: list[tuple[str, str, tuple[str, ...], str, str]] = [
-            ("joint_states", joint_states, (JOINT_STATE,), "--joint-states", "wheel speeds"),
-            ("imu", imu, (IMU,), "--imu", "the yaw rate"),
-        ]
-        if ground_truth:
-            wanted.append(("ground_truth", ground_truth, (POSE_STAMPED, ODOMETRY),
-                           "--ground-truth", "the ground-truth poses for x_icr"))
-        for key, name, types, flag, why in wanted:
-            try:
-                names[key] = bag.resolve(name, types, what=f"{key} topic")
-            except BagError as exc:
-                text = str(exc).split(": ", 1)[1].split("; it has:")[0]
-                missing.append(f"{text} ({' or '.join(types)}, for {why}; set {flag})")
-        if missing:
-            raise IdentifyError(
-                f"{bag_path}: " + "; ".join(missing) + f"; the bag has: {bag.topics_text()}")
-        for key, name in names.items():
-            if bag.topics[name].count == 0:
-                raise IdentifyError(f"{bag_path}: {key} topic {name} has no messages")
+        names = _resolve_topics(bag, bag_path, joint_states, imu, ground_truth)
         raw = bag.read_raw(names.values())
         series = {key: bag.decode(name, *raw[name]) for key, name in names.items()}
         if not ground_truth:
@@ -118,14 +146,8 @@ def load_bag_data(
     sec = {k: (v - t0).astype(float) * 1e-9 for k, v in times.items()}
     js, imu_s, gt_s = series["joint_states"], series["imu"], series.get("ground_truth")
     assert isinstance(js, JointStateSeries) and isinstance(imu_s, ImuSeries)
-    vel = js.velocity
-    if vel.size == 0 or not np.isfinite(vel).any():
-        vel = _velocity_from_positions(sec["joint_states"], js.position)
-        out.notes.append(
-            "joint_states carries no velocities: wheel speeds from differentiated positions")
-    vl, vr = wheel_speeds_from_joints(js.names, vel, wheel_radius)
-    ok = np.isfinite(vl) & np.isfinite(vr)
-    out.t_wheels, out.v_left, out.v_right = sec["joint_states"][ok], vl[ok], vr[ok]
+    out.t_wheels, out.v_left, out.v_right = _wheel_speeds(js, sec["joint_states"], wheel_radius,
+                                                          out.notes)
     out.t_imu, out.yaw_rate = sec["imu"], np.asarray(imu_s.wz, float)
     if gt_s is not None:
         assert isinstance(gt_s, (PoseSeries, OdomSeries))
