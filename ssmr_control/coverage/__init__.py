@@ -5,6 +5,9 @@ Between ``core`` and ``evaluation`` in the layers: shapely and numpy, no ROS, no
 
 - :mod:`.field`: the field as data (boundary, keep-outs, start, lane heading), validated;
 - :mod:`.plan`: :func:`~.plan.plan_coverage`, a field and a swath to a way-point mission;
+  its steps in :mod:`.settings` (the constants, :class:`~.settings.PlanSettings`),
+  :mod:`.region` (the way-point region, contours, lanes), :mod:`.tour` (the order of
+  the contours and lanes, the transits) and :mod:`.turns` (the way-points at the turns);
 - :mod:`.sweep`: :func:`~.sweep.sweep_metrics`, the coverage, overlap and keep-out path of a run.
 """
 
