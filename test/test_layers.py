@@ -2,7 +2,7 @@
 
 Read from the source with :mod:`ast` (function-level imports included), so a lazy import
 cannot hide a dependency. The layer of a module is its first package under
-``ssmr_control``; ``plotting`` is a module of its own. The order (README, Layout)::
+``ssmr_control``. The order (README, Layout)::
 
     core <- coverage <- evaluation <- io (+ plotting) <- sim <- control <- ros <- orchestration <- cli
          <- lab
@@ -46,8 +46,7 @@ ROS = {"rclpy", "geometry_msgs", "nav_msgs", "sensor_msgs", "std_msgs", "std_srv
 
 
 def _layer(path: Path) -> str:
-    rel = path.relative_to(PKG).parts
-    return "plotting" if rel[0] == "plotting.py" else rel[0]
+    return path.relative_to(PKG).parts[0]
 
 
 def _imports(path: Path, root: Path = PKG, name: str = "ssmr_control") -> list[tuple[int, str]]:
@@ -68,14 +67,14 @@ def _imports(path: Path, root: Path = PKG, name: str = "ssmr_control") -> list[t
     return out
 
 
-MODULES = sorted(p for p in PKG.rglob("*.py") if p.parent != PKG or p.name == "plotting.py")
+MODULES = sorted(p for p in PKG.rglob("*.py") if p.parent != PKG)
 LAB_MODULES = sorted(LAB.rglob("*.py"))
 
 
 def test_every_module_belongs_to_a_known_layer():
     layers = {_layer(p) for p in MODULES}
     assert layers <= set(ALLOWED), f"modules outside the layers: {sorted(layers - set(ALLOWED))}"
-    loose = sorted(p.name for p in PKG.glob("*.py") if p.name not in ("__init__.py", "plotting.py"))
+    loose = sorted(p.name for p in PKG.glob("*.py") if p.name != "__init__.py")
     assert not loose, f"modules loose at the package root: {loose}"
 
 

@@ -34,7 +34,8 @@ def _shape(path):
 
 @pytest.fixture
 def figs(monkeypatch):
-    """The figures the plotting functions write, kept for inspection."""
+    """The figures the plotting functions write, kept for inspection (``save`` is wrapped in
+    the package and in each of its modules that calls it)."""
     kept = []
     real = plotting.save
 
@@ -42,7 +43,10 @@ def figs(monkeypatch):
         kept.append(fig)
         return real(fig, path, **kw)
 
-    monkeypatch.setattr(plotting, "save", keep)
+    for name, mod in list(sys.modules.items()):
+        if name.split(".")[:2] == ["ssmr_control", "plotting"] and \
+                getattr(mod, "save", None) is real:
+            monkeypatch.setattr(mod, "save", keep)
     return kept
 
 

@@ -75,7 +75,7 @@ def cmd_slip(args: argparse.Namespace) -> int:
     except MujocoPlantError as exc:
         raise CliError(str(exc)) from None
     if args.plot is not None:
-        from ssmr_control.plotting import figure_slip
+        from ssmr_lab.slip import figure_slip
 
         report["plot"] = str(figure_slip(args.plot, report))
     if args.json:
