@@ -31,11 +31,11 @@ way-point :class:`~ssmr_control.core.mission.Mission`:
    than a tolerance short of it, which would offset the next lane) and the turn (the new
    heading, ``P`` a tolerance along the new leg: the law turns towards it at full rate and
    drives onto the leg along its axis). A long leg gets one more way-point
-   :data:`ALIGN` along it, where the law's short-range authority removes the heading error
-   left by the turn (towards a goal metres away, Algorithm 2 scales the yaw rate down with
-   the speed and the error becomes a lateral drift of a centimetre or two). Legs are driven
-   forwards unless ``PlanSettings.reverse`` allows either way (then whichever needs less
-   rotation, by dynamic programming over the legs).
+   :data:`~ssmr_control.coverage.settings.ALIGN` along it, where the law's short-range
+   authority removes the heading error left by the turn (towards a goal metres away,
+   Algorithm 2 scales the yaw rate down with the speed and the error becomes a lateral drift
+   of a centimetre or two). Legs are driven forwards unless ``PlanSettings.reverse`` allows
+   either way (then whichever needs less rotation, by dynamic programming over the legs).
 
 The mission's ``tolerance`` applies at every pass-through way-point, ``goal_tolerance`` at
 the last. Units: metres and radians, in the odometry frame. docs/coverage.md has the

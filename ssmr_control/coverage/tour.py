@@ -147,7 +147,8 @@ def _direction(a: Sequence[float], b: Sequence[float]) -> float:
 def _turn(a: float, b: float, reverse: bool) -> float:
     """Rotation between two directions of motion [rad], 0 if either is undefined. With
     ``reverse`` a leg may be driven backwards (at most ``pi/2``); without, a turn sharper than
-    :data:`MAX_TURN` costs ``pi`` more (it is split, see :func:`_split_sharp_corners`).
+    :data:`MAX_TURN` costs ``pi`` more (it is split, see
+    :func:`~ssmr_control.coverage.turns._split_sharp_corners`).
     """
     if not (math.isfinite(a) and math.isfinite(b)):
         return 0.0
