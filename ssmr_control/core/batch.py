@@ -2,8 +2,9 @@
 
 The arithmetic is the scalar :func:`ssmr_control.core.sim.simulate` with one way-point
 (:func:`~ssmr_control.core.sim.simulate_posture`), written on numpy arrays: at each
-control step every robot samples its pose, computes eq. 10, the law and Algorithm 2 (the
-same functions with ``ops=ARRAY``; the optional dead-band lift in array form), stops once
+control step every robot samples its pose, computes eq. 10, the law and the follower's
+output stage (Algorithm 2, chi, the optional dead-band lift: the same functions with
+``ops=ARRAY``, :func:`~ssmr_control.core.saturation.output_stage`), stops once
 ``Sigma < tol`` (its pose is then frozen and ``t_end`` recorded), otherwise holds the
 command for ``control_dt`` while eq. 2 is integrated with ``dt``. Final poses, ``t_end``,
 ``tau`` and ``converged`` agree with the scalar simulator to rounding (tested to 1e-9).
@@ -29,7 +30,7 @@ from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.pool import map_jobs
-from ssmr_control.core.saturation import DEADBAND_MARGIN, saturate_chi, turn_rate
+from ssmr_control.core.saturation import output_stage, turn_rate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples", "GAIN_NAMES"]
@@ -176,20 +177,7 @@ def simulate_batch(
         hunting_radius: count the yaw-rate sign changes within this distance of the goal [m]
             (:attr:`BatchResult.hunting`).
     """
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"unknown integrator {integrator!r}; choose one of "
-                         f"{', '.join(INTEGRATORS)}")
-    if law.params.terminal_radius > 0.0:
-        raise ValueError("simulate_batch runs the posture law without the follower's final "
-                         "alignment: terminal_radius must be 0 (use core.sim.simulate)")
-    if not (dt > 0.0 and math.isfinite(dt)) or not (t_max >= 0.0 and math.isfinite(t_max)):
-        raise ValueError("dt must be > 0 and t_max >= 0, both finite")
-    if control_dt is not None and not (control_dt > 0.0 and math.isfinite(control_dt)):
-        raise ValueError("control_dt must be > 0 and finite")
-    if not tol > 0.0:
-        raise ValueError("tol must be > 0")
-    if chunk < 1:
-        raise ValueError("chunk must be >= 1")
+    _check_arguments(law, integrator, dt, t_max, control_dt, tol, chunk)
     st = _as_starts(starts)
     n = st.shape[0]
     gain_arrays = _check_gains(gains, n, law)
@@ -202,29 +190,8 @@ def simulate_batch(
             tol=tol, dt=dt, control_dt=control_dt, t_max=t_max, integrator=integrator,
             x_icr_plant=x_icr_plant, chunk=chunk, hunting_radius=hunting_radius), gain_arrays)
     h = dt * n_sub
-    out = {
-        "converged": np.zeros(n, bool),
-        "t_end": np.full(n, (n_max - 1) * h),
-        "tau": np.full(n, np.nan),
-        "sigma_i": np.full(n, np.nan),
-        "sigma_ss": np.full(n, np.nan),
-        "x": st[:, 0].copy(),
-        "y": st[:, 1].copy(),
-        "theta": st[:, 2].copy(),
-        "max_wheel_speed": np.zeros(n),
-        "path_length": np.zeros(n),
-    }
-    if hunting_radius is not None:
-        out["hunting"] = np.zeros(n, int)
-    rec = None
-    if record_every is not None:
-        if record_every < 1:
-            raise ValueError("record_every must be >= 1")
-        robots = np.arange(n) if record_robots is None else np.asarray(record_robots, int).ravel()
-        ks = np.arange(0, n_max, record_every)
-        shape = (ks.size, robots.size)
-        rec = {"robots": robots, "ks": ks,
-               **{name: np.full(shape, np.nan) for name in ("x", "y", "theta", "sigma")}}
+    out = _new_summaries(st, n_max, h, hunting_radius is not None)
+    rec = _new_record(n, n_max, record_every, record_robots)
     with np.errstate(all="ignore"):
         for lo in range(0, n, chunk):
             _run_chunk(law, st, lo, min(n, lo + chunk), goal, tol, dt, n_sub, n_max, h,
@@ -241,6 +208,193 @@ def simulate_batch(
     )
 
 
+def _check_arguments(
+    law: Law, integrator: str, dt: float, t_max: float, control_dt: float | None, tol: float,
+    chunk: int,
+) -> None:
+    """Refuse what :func:`simulate_batch` cannot run (``ValueError`` with the reason)."""
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {integrator!r}; choose one of "
+                         f"{', '.join(INTEGRATORS)}")
+    if law.params.terminal_radius > 0.0:
+        raise ValueError("simulate_batch runs the posture law without the follower's final "
+                         "alignment: terminal_radius must be 0 (use core.sim.simulate)")
+    if not (dt > 0.0 and math.isfinite(dt)) or not (t_max >= 0.0 and math.isfinite(t_max)):
+        raise ValueError("dt must be > 0 and t_max >= 0, both finite")
+    if control_dt is not None and not (control_dt > 0.0 and math.isfinite(control_dt)):
+        raise ValueError("control_dt must be > 0 and finite")
+    if not tol > 0.0:
+        raise ValueError("tol must be > 0")
+    if chunk < 1:
+        raise ValueError("chunk must be >= 1")
+
+
+def _new_summaries(st: np.ndarray, n_max: int, h: float, hunting: bool) -> dict[str, np.ndarray]:
+    """The per-robot summaries before the run: a robot that never stops keeps its start
+    pose until it is written, and ends at the last sample, ``(n_max - 1) h`` [s].
+    """
+    n = st.shape[0]
+    out = {
+        "converged": np.zeros(n, bool),
+        "t_end": np.full(n, (n_max - 1) * h),
+        "tau": np.full(n, np.nan),
+        "sigma_i": np.full(n, np.nan),
+        "sigma_ss": np.full(n, np.nan),
+        "x": st[:, 0].copy(),
+        "y": st[:, 1].copy(),
+        "theta": st[:, 2].copy(),
+        "max_wheel_speed": np.zeros(n),
+        "path_length": np.zeros(n),
+    }
+    if hunting:
+        out["hunting"] = np.zeros(n, int)
+    return out
+
+
+def _new_record(
+    n: int, n_max: int, record_every: int | None, record_robots: Any
+) -> dict[str, Any] | None:
+    """The record's arrays, all nan (``None`` without ``record_every``): one row every
+    ``record_every`` control samples, one column per recorded robot.
+    """
+    if record_every is None:
+        return None
+    if record_every < 1:
+        raise ValueError("record_every must be >= 1")
+    robots = np.arange(n) if record_robots is None else np.asarray(record_robots, int).ravel()
+    ks = np.arange(0, n_max, record_every)
+    shape = (ks.size, robots.size)
+    return {"robots": robots, "ks": ks,
+            **{name: np.full(shape, np.nan) for name in ("x", "y", "theta", "sigma")}}
+
+
+class _Working:
+    """The robots of a chunk that are still moving: their poses and running summaries,
+    one element each. :meth:`keep` drops the ones that stopped.
+    """
+
+    _ARRAYS = ("idx", "x", "y", "th", "tau_thr", "tau", "pending", "vmax", "plen", "h_count",
+               "h_last", "rmap")
+
+    def __init__(self, st: np.ndarray, lo: int, hi: int,
+                 gain_arrays: dict[str, np.ndarray] | None, rec: dict[str, Any] | None) -> None:
+        m = hi - lo
+        self.idx = np.arange(lo, hi)             # the robots' indices in the batch
+        self.x = st[lo:hi, 0].copy()
+        self.y = st[lo:hi, 1].copy()
+        self.th = st[lo:hi, 2].copy()
+        self.px = self.py = self.x               # the previous sample, for the path length
+        self.tau_thr = np.full(m, np.nan)        # TAU_FRACTION * Sigma_i, set at k = 0
+        self.tau = np.full(m, np.nan)            # nan until reached
+        self.pending = np.ones(m, bool)          # tau not reached yet
+        self.vmax = np.zeros(m)                  # max wheel speed so far [m/s]
+        self.plen = np.zeros(m)                  # path length so far [m]
+        self.h_count = np.zeros(m, int)          # yaw-rate sign changes near the goal
+        self.h_last = np.zeros(m)                # the last non-zero sign there, 0 outside
+        self.rmap = np.full(m, -1)               # record column of each robot, -1 if none
+        if rec is not None:
+            col = np.full(st.shape[0], -1)
+            col[rec["robots"]] = np.arange(rec["robots"].size)
+            self.rmap = col[self.idx]
+        self.gains = None if not gain_arrays else {
+            k: a[lo:hi].copy() for k, a in gain_arrays.items()}
+
+    def keep(self, keep: np.ndarray) -> None:
+        """Only the robots where ``keep`` is true go on."""
+        for name in self._ARRAYS:
+            setattr(self, name, getattr(self, name)[keep])
+        if self.gains is not None:
+            self.gains = {k: a[keep] for k, a in self.gains.items()}
+
+    def observe(self, k: int, h: float, s: np.ndarray, v: np.ndarray, w: np.ndarray, c: float,
+                sigma_i: np.ndarray) -> None:
+        """Sample ``k`` (Sigma ``s`` and the command sent): Sigma_i at ``k = 0`` (written into
+        ``sigma_i``), the path since the previous sample, tau, the largest wheel speed.
+        """
+        if k == 0:
+            self.tau_thr = TAU_FRACTION * s
+            sigma_i[self.idx] = s
+        else:
+            ddx = self.x - self.px
+            ddy = self.y - self.py
+            self.plen += np.sqrt(ddx * ddx + ddy * ddy)  # np.hypot is several times slower
+        new = self.pending & (s <= self.tau_thr)
+        if new.any():
+            self.tau[new] = k * h
+            self.pending &= ~new
+        # max(|v - c w|, |v + c w|) of eq. 20 is |v| + c |w|
+        self.vmax = np.maximum(self.vmax, np.abs(v) + c * np.abs(w))
+
+    def count_hunting(self, w: np.ndarray, goal: Pose, r2: float) -> None:
+        """Count the yaw-rate sign changes within ``sqrt(r2)`` [m] of the goal (zero commands
+        skipped, leaving the disc breaks the chain).
+        """
+        inside = (self.x - goal.x) ** 2 + (self.y - goal.y) ** 2 <= r2
+        sw = np.where(w > 1e-9, 1.0, np.where(w < -1e-9, -1.0, 0.0))
+        self.h_count += inside & (sw != 0.0) & (self.h_last != 0.0) & (sw != self.h_last)
+        self.h_last = np.where(inside, np.where(sw != 0.0, sw, self.h_last), 0.0)
+
+    def record(self, rec: dict[str, Any], j: int, s: np.ndarray) -> None:
+        """Row ``j`` of the record: the recorded robots' poses and Sigma."""
+        m = self.rmap >= 0
+        if m.any():
+            cols = self.rmap[m]
+            rec["x"][j, cols] = self.x[m]
+            rec["y"][j, cols] = self.y[m]
+            rec["theta"][j, cols] = self.th[m]
+            rec["sigma"][j, cols] = s[m]
+
+    def retire(self, stop: np.ndarray, done: np.ndarray, s: np.ndarray, t: float,
+               out: dict[str, np.ndarray]) -> None:
+        """Write the summaries of the robots where ``stop`` is true, stopping at ``t`` [s]."""
+        ids = self.idx[stop]
+        out["converged"][ids] = done[stop]
+        out["t_end"][ids] = t
+        out["sigma_ss"][ids] = s[stop]
+        out["tau"][ids] = self.tau[stop]
+        out["x"][ids] = self.x[stop]
+        out["y"][ids] = self.y[stop]
+        out["theta"][ids] = self.th[stop]
+        out["max_wheel_speed"][ids] = self.vmax[stop]
+        out["path_length"][ids] = self.plen[stop]
+        if "hunting" in out:
+            out["hunting"][ids] = self.h_count[stop]
+
+
+def _command(
+    law: Law, gains: dict[str, np.ndarray] | None, ex: np.ndarray, ey: np.ndarray,
+    eth: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The command each robot sends for its error: the law (with the per-robot gains, if
+    any), then the follower's own output stage on arrays.
+    """
+    p = law.params
+    if gains is None:
+        v, w = law.batch(ex, ey, eth)
+    else:
+        v, w = LAWS[law.name](ex, ey, eth, _Gains(p, gains), ARRAY)
+    v, w, _ = output_stage(v, w, p, ARRAY)
+    return v, w
+
+
+def _stop_rule(
+    s: np.ndarray, v: np.ndarray, w: np.ndarray, done: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """A robot that stopped (``done``) commands zero; a non-finite pose or command is zero as
+    well. Returns the commands and whether any robot is done.
+    """
+    # The sum is finite exactly when all three are (|v| and |w| are finite values of the
+    # output stage, far from overflow), and the common case (all finite, none done) needs no
+    # masking.
+    fin = np.isfinite(s + v + w)
+    any_done = bool(done.any())
+    if any_done or not fin.all():
+        ok = fin & ~done
+        v = np.where(ok, v, 0.0)
+        w = np.where(ok, w, 0.0)
+    return v, w, any_done
+
+
 def _run_chunk(
     law: Law, st: np.ndarray, lo: int, hi: int, goal: Pose, tol: float, dt: float, n_sub: int,
     n_max: int, h: float, step_fn: Any, x_icr: float, out: dict[str, np.ndarray],
@@ -249,143 +403,49 @@ def _run_chunk(
 ) -> None:
     """Simulate robots ``lo:hi`` to completion, writing their summaries into ``out``."""
     p = law.params
-    gw = None if not gain_arrays else {k: a[lo:hi].copy() for k, a in gain_arrays.items()}
-    fn = LAWS[law.name] if gw is not None else None
-    hunt = hunting_radius is not None
     r2 = 0.0 if hunting_radius is None else float(hunting_radius) ** 2  # [m^2]
-    h_count = np.zeros(hi - lo, int)
-    h_last = np.zeros(hi - lo)
-    c, chi = p.c, p.chi
     curve = p if p.chi_curve else None
-    lift = p.deadband_v > 0.0 or p.deadband_w > 0.0
-    idx = np.arange(lo, hi)
-    x = st[lo:hi, 0].copy()
-    y = st[lo:hi, 1].copy()
-    th = st[lo:hi, 2].copy()
-    tau_thr = np.empty(0)
-    tau_w = np.full(hi - lo, np.nan)  # tau of the working robots, nan until reached
-    pending = np.ones(hi - lo, bool)
-    vmax_w = np.zeros(hi - lo)
-    plen = np.zeros(hi - lo)
-    px = py = None  # previous sample, for the path length
-    rmap: np.ndarray = np.empty(0, int)  # record column of each working robot, -1 if none
-    every = 0  # record every this many control samples
-    if rec is not None:
-        assert record_every is not None, "a record is kept only with record_every"
-        every = record_every
-        col = np.full(st.shape[0], -1)
-        col[rec["robots"]] = np.arange(rec["robots"].size)
-        rmap = col[idx]
+    wk = _Working(st, lo, hi, gain_arrays, rec)
     reported = 0
     for k in range(n_max):
-        if idx.size == 0:
+        if wk.idx.size == 0:
             break
-        ex, ey, eth = target_frame_error(x, y, th, goal.x, goal.y, goal.theta, ARRAY)
+        ex, ey, eth = target_frame_error(wk.x, wk.y, wk.th, goal.x, goal.y, goal.theta, ARRAY)
         s = np.sqrt(ex * ex + ey * ey + eth * eth)
-        if gw is None:
-            v, w = law.batch(ex, ey, eth)
-        else:
-            assert fn is not None  # set together with gw
-            v, w = fn(ex, ey, eth, _Gains(p, gw), ARRAY)
-        v, w, _, _ = saturate_chi(v, w, p, ARRAY)  # the bridge's command (follower._finish)
-        if lift:
-            v, w = _lift_deadband(v, w, p.deadband_v, p.deadband_w)
         done = s < tol
-        # a stopped robot commands zero; a non-finite pose or command is zero as well. The sum
-        # is finite exactly when all three are (|v|, |w| are bounded by the rhombus, so it
-        # cannot overflow), and the common case (all finite, none done) needs no masking.
-        fin = np.isfinite(s + v + w)
-        any_done = bool(done.any())
-        if any_done or not fin.all():
-            ok = fin & ~done
-            v = np.where(ok, v, 0.0)
-            w = np.where(ok, w, 0.0)
-        if k == 0:
-            tau_thr = TAU_FRACTION * s
-            out["sigma_i"][idx] = s
-        else:
-            ddx = x - px
-            ddy = y - py
-            plen += np.sqrt(ddx * ddx + ddy * ddy)  # np.hypot is several times slower
-        new = pending & (s <= tau_thr)
-        if new.any():
-            tau_w[new] = k * h
-            pending &= ~new
-        # max(|v - c w|, |v + c w|) of eq. 20 is |v| + c |w|
-        vmax_w = np.maximum(vmax_w, np.abs(v) + c * np.abs(w))
-        if hunt:
-            inside = (x - goal.x) ** 2 + (y - goal.y) ** 2 <= r2
-            sw = np.where(w > 1e-9, 1.0, np.where(w < -1e-9, -1.0, 0.0))
-            h_count += inside & (sw != 0.0) & (h_last != 0.0) & (sw != h_last)
-            h_last = np.where(inside, np.where(sw != 0.0, sw, h_last), 0.0)
-        if rec is not None and k % every == 0:
-            j = k // every
-            m = rmap >= 0
-            if m.any():
-                cols = rmap[m]
-                rec["x"][j, cols] = x[m]
-                rec["y"][j, cols] = y[m]
-                rec["theta"][j, cols] = th[m]
-                rec["sigma"][j, cols] = s[m]
+        v, w, any_done = _stop_rule(s, *_command(law, wk.gains, ex, ey, eth), done)
+        wk.observe(k, h, s, v, w, p.c, out["sigma_i"])
+        if hunting_radius is not None:
+            wk.count_hunting(w, goal, r2)
+        if rec is not None and record_every is not None and k % record_every == 0:
+            wk.record(rec, k // record_every, s)
         last = k == n_max - 1
         if any_done or last:
             stop = np.ones_like(done) if last else done
-            ids = idx[stop]
-            out["converged"][ids] = done[stop]
-            out["t_end"][ids] = k * h
-            out["sigma_ss"][ids] = s[stop]
-            out["tau"][ids] = tau_w[stop]
-            out["x"][ids] = x[stop]
-            out["y"][ids] = y[stop]
-            out["theta"][ids] = th[stop]
-            out["max_wheel_speed"][ids] = vmax_w[stop]
-            out["path_length"][ids] = plen[stop]
-            if hunt:
-                out["hunting"][ids] = h_count[stop]
+            wk.retire(stop, done, s, k * h, out)
             if rec is not None:
-                _fill_record_tail(rec, rmap[stop], x[stop], y[stop], th[stop], k, record_every)
+                _fill_record_tail(rec, wk.rmap[stop], wk.x[stop], wk.y[stop], wk.th[stop], k,
+                                  record_every)
             if progress is not None:
                 # stopped robots account for their remaining steps
-                n_stop = int(np.count_nonzero(stop))
-                progress(n_stop * (n_max - k))
+                progress(int(np.count_nonzero(stop)) * (n_max - k))
             keep = ~stop
-            idx, x, y, th, v, w = idx[keep], x[keep], y[keep], th[keep], v[keep], w[keep]
-            tau_thr, vmax_w, plen = tau_thr[keep], vmax_w[keep], plen[keep]
-            tau_w, pending = tau_w[keep], pending[keep]
-            if hunt:
-                h_count, h_last = h_count[keep], h_last[keep]
-            if gw is not None:
-                gw = {kk: a[keep] for kk, a in gw.items()}
-            if rec is not None:
-                rmap = rmap[keep]
-            if idx.size == 0:
+            wk.keep(keep)
+            v, w = v[keep], w[keep]
+            if wk.idx.size == 0:
                 break
-        px, py = x, y
+        wk.px, wk.py = wk.x, wk.y
         # the robot turns at w / chi (with a chi_curve: at the chi of the rate it turns at)
-        w_plant = w / chi if curve is None else turn_rate(curve, w)
+        w_plant = w / p.chi if curve is None else turn_rate(curve, w)
         for _ in range(n_sub):
-            x, y, th = step_fn(x, y, th, v, w_plant, x_icr, dt, ARRAY)
+            wk.x, wk.y, wk.th = step_fn(wk.x, wk.y, wk.th, v, w_plant, x_icr, dt, ARRAY)
         if progress is not None:
-            reported += idx.size
+            reported += wk.idx.size
             if reported >= 1 << 18:
                 progress(reported)
                 reported = 0
     if progress is not None and reported:
         progress(reported)
-
-
-def _lift_deadband(
-    v: np.ndarray, w: np.ndarray, deadband_v: float, deadband_w: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Array form of :func:`ssmr_control.core.saturation.lift_deadband`, same arithmetic."""
-    m = np.zeros_like(v)
-    if deadband_v > 0.0:
-        m = np.abs(v) / (deadband_v * (1.0 + DEADBAND_MARGIN))
-    if deadband_w > 0.0:
-        m = np.maximum(m, np.abs(w) / (deadband_w * (1.0 + DEADBAND_MARGIN)))
-    up = (m > 0.0) & (m < 1.0)
-    safe = np.where(up, m, 1.0)
-    return np.where(up, v / safe, v), np.where(up, w / safe, w)
 
 
 def _fill_record_tail(

@@ -8,7 +8,7 @@ import math
 from typing import Sequence
 
 from ssmr_control.core.laws import Law, icr_error
-from ssmr_control.core.saturation import lift_deadband, saturate_chi
+from ssmr_control.core.saturation import output_stage
 from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = [
@@ -38,14 +38,13 @@ ZERO = Command(0.0, 0.0, 1.0, 0.0)
 
 
 def _finish(v: float, w: float, law: Law, sigma: float) -> Command:
-    """Algorithm 2, the slip compensation ``chi`` (or ``chi_curve``), the optional dead-band
-    lift, and a last finiteness check. ``w`` in the result is what the bridge is sent: ``chi``
-    times the law's yaw rate (:func:`~ssmr_control.core.saturation.saturate_chi`).
+    """The law's ``(v, w)`` through the output stage
+    (:func:`~ssmr_control.core.saturation.output_stage`: Algorithm 2 at ``chi c``, the chi
+    scaling, the optional dead-band lift), then the core's finiteness check: a non-finite
+    command is a stop. ``w`` in the result is what the bridge is sent: ``chi`` times the law's
+    yaw rate.
     """
-    p = law.params
-    v, w, zeta, _ = saturate_chi(v, w, p)
-    if p.deadband_v > 0.0 or p.deadband_w > 0.0:
-        v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w)
+    v, w, zeta = output_stage(v, w, law.params)
     if not (math.isfinite(v) and math.isfinite(w)):
         return Command(0.0, 0.0, 1.0, sigma)
     return Command(v, w, zeta, sigma)

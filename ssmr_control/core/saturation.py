@@ -9,8 +9,8 @@ import numpy as np
 from ssmr_control.core._ops import SCALAR, Ops, Real
 from ssmr_control.core.params import ControlParams
 
-__all__ = ["saturate", "saturate_chi", "chi_at", "turn_rate", "lift_deadband", "in_rhombus",
-           "SHRINK", "DEADBAND_MARGIN"]
+__all__ = ["saturate", "saturate_chi", "chi_at", "turn_rate", "lift_deadband", "output_stage",
+           "in_rhombus", "SHRINK", "DEADBAND_MARGIN"]
 
 #: Algorithm 2 scales by ``zeta = v_max / v_req``. We scale by ``zeta * SHRINK`` so that
 #: floating-point rounding can never put the result a few ulps outside the rhombus.
@@ -112,22 +112,47 @@ def in_rhombus(v: float, w: float, c: float, v_max: float) -> bool:
 DEADBAND_MARGIN = 1e-4
 
 
-def lift_deadband(v: float, w: float, deadband_v: float, deadband_w: float) -> tuple[float, float]:
+def lift_deadband(
+    v: Real, w: Real, deadband_v: float, deadband_w: float, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real]:
     """Scale a non-zero command that would vanish in the bridge's dead band just past it.
 
     The TurtleBot3 bridge sends ``int32(v * 100)`` and ``int32(w * 100)`` to the board, so
     commands under 0.01 m/s and 0.01 rad/s become zero and the robot stops short of the goal
     (Sigma_ss about 0.01, the paper's experimental value). When both components are inside
     their dead bands, the command is multiplied by the smallest factor that puts the larger
-    relative component just past its band: the direction (path curvature) is kept, and the
-    result is far inside the rhombus. A zero band disables the lift for that component; both
-    zero disables it entirely. Not part of the paper.
+    relative component just past its band: the direction (path curvature) is kept. A zero
+    band disables the lift for that component; both zero disables it entirely. Not part of
+    the paper.
+
+    With both bands on, the result is far inside the rhombus; with one band off, the other
+    component decides the factor alone and the lifted command may leave it (the node's
+    :func:`~ssmr_control.control.step.last_line_guard` bounds what is sent).
     """
-    m = 0.0
+    m: Real | float = 0.0
     if deadband_v > 0.0:
-        m = abs(v) / (deadband_v * (1.0 + DEADBAND_MARGIN))
+        m = ops.fabs(v) / (deadband_v * (1.0 + DEADBAND_MARGIN))
     if deadband_w > 0.0:
-        m = max(m, abs(w) / (deadband_w * (1.0 + DEADBAND_MARGIN)))
-    if 0.0 < m < 1.0:
-        return v / m, w / m
-    return v, w
+        m = ops.maximum(m, ops.fabs(w) / (deadband_w * (1.0 + DEADBAND_MARGIN)))
+    up = (m > 0.0) & (m < 1.0)
+    safe = ops.where(up, m, 1.0)
+    return ops.where(up, v / safe, v), ops.where(up, w / safe, w)
+
+
+def output_stage(
+    v: Real, w: Real, p: ControlParams, ops: Ops[Real] = SCALAR
+) -> tuple[Real, Real, Real]:
+    """The follower's last stage, from the law's ``(v, w)`` to the command for the bridge.
+
+    Algorithm 2 in the rhombus ``|v| + chi c |w| <= v_max`` and the yaw rate scaled by chi
+    (:func:`saturate_chi`), then, when a dead band is set, :func:`lift_deadband`. The same
+    code for a float (the follower, :func:`~ssmr_control.core.follower.posture_command`) and
+    for an array of robots (the batch simulator, ``ops=ARRAY``).
+
+    Returns ``(v, w_cmd, zeta)``: the speed [m/s], the yaw rate to send [rad/s] and the
+    Algorithm 2 factor.
+    """
+    v, w, zeta, _ = saturate_chi(v, w, p, ops)
+    if p.deadband_v > 0.0 or p.deadband_w > 0.0:
+        v, w = lift_deadband(v, w, p.deadband_v, p.deadband_w, ops)
+    return v, w, zeta
