@@ -33,7 +33,13 @@ from ssmr_control.control.health import (
 from ssmr_control.control.runner import MissionRunner, State
 from ssmr_control.control.step import ControllerCore
 from ssmr_control.core import Pose, make_law
-from ssmr_control.core.follower import Command, FollowerStatus, FollowerStep
+from ssmr_control.core.follower import (
+    Command,
+    FollowerStatus,
+    FollowerStep,
+    WaypointFollower,
+    posture_command,
+)
 from ssmr_control.core.mission import Mission
 from ssmr_control.core.saturation import in_rhombus
 
@@ -202,7 +208,7 @@ def test_without_use_imu_yaw_the_heading_is_odometry_s():
     assert core.control_pose(T0).theta == 0.1
 
 
-# -- the output path's own checks -----------------------------------------------------------
+# -- the output path's own checks: last_line_guard, the one place on the way out -------------
 
 @pytest.mark.parametrize("v, w", [(math.nan, 0.0), (0.1, math.inf), (-math.inf, math.nan)])
 def test_the_output_path_turns_a_non_finite_command_into_zero_and_counts_it(v, w):
@@ -231,30 +237,44 @@ def test_the_output_path_applies_algorithm_2(v, w):
     assert core.runner.counters.nonfinite_cmd == 0
 
 
-class _BrokenFollower:
-    """A follower whose command is not finite (a stand-in for a numerical failure inside)."""
+def test_the_last_line_guard_bounds_the_dead_band_lift_with_one_band_off():
+    """With only the yaw-rate band on, the follower's lift scales a nearly straight command
+    by the yaw rate alone, far out of the rhombus; what leaves the controller is inside it,
+    in the command's direction (the guard is not the follower's saturation applied twice)."""
+    core = _core(deadband_v=0.0, deadband_w=0.01)
+    p = core.cfg.control
+    pose = Pose(0.0, 0.0, 5e-4)              # 5 m short of the goal, heading off by 0.5 mrad
+    lifted = posture_command(core.runner.law, pose, FAR.waypoints[0])
+    assert not in_rhombus(lifted.v, lifted.w, p.c, p.v_max)     # why the guard is there
+    out = core.on_odom(T0, T0, pose)
+    assert out is not None and in_rhombus(out.v, out.w, p.c, p.v_max)
+    assert abs(out.v) + p.c * abs(out.w) == pytest.approx(p.v_max, rel=1e-9)
+    assert out.v * lifted.w == pytest.approx(out.w * lifted.v, rel=1e-9)
 
-    def __init__(self, waypoints, law, tolerance, goal_tolerance) -> None:
-        self.total = len(waypoints)
-        self.index = 0
 
-    def reset(self) -> None:
-        pass
+class _BrokenFollower(WaypointFollower):
+    """A follower whose command is not finite (a stand-in for a numerical failure inside that
+    breaks the core's contract)."""
 
     def step(self, pose: Pose) -> FollowerStep:
         return FollowerStep(Command(math.nan, 0.2, 1.0, 1.0), 0, 0, FollowerStatus.RUNNING)
 
 
-def test_the_runner_turns_a_non_finite_follower_command_into_zero(monkeypatch):
-    """The runner's own check, without the follower's: a non-finite command is zero, counted,
-    and the mission goes on."""
+def test_a_non_finite_command_of_the_loop_is_stopped_and_counted_once_on_the_way_out(
+        monkeypatch):
+    """The runner passes the follower's command on as it is; the output path turns it into a
+    zero and counts it once per step (not once per layer), and the mission goes on."""
     monkeypatch.setattr(runner_module, "WaypointFollower", _BrokenFollower)
     r = MissionRunner(make_law("robust"))
     r.set_mission(FAR, autostart=True, now=0.0)
-    assert r.tick(0.0, Pose(0.0, 0.0, 0.0), 0.0) == (0.0, 0.0)
-    assert r.counters.nonfinite_cmd == 1 and r.state is State.RUNNING
-    assert r.tick(0.05, Pose(0.0, 0.0, 0.0), 0.0) == (0.0, 0.0)
-    assert r.counters.nonfinite_cmd == 2
+    v, w = r.tick(0.0, Pose(0.0, 0.0, 0.0), 0.0)
+    assert math.isnan(v) and w == 0.2 and r.counters.nonfinite_cmd == 0
+    core = _core()
+    for k in (1, 2):
+        out = core.on_odom(T0 + 0.05 * k, T0 + 0.05 * k, Pose(0.0, 0.0, 0.0))
+        assert out is not None and (out.v, out.w) == (0.0, 0.0)
+        assert core.runner.counters.nonfinite_cmd == k
+    assert core.runner.state is State.RUNNING
 
 
 # -- graph health: the findings' words, the grace, the board ---------------------------------

@@ -12,7 +12,9 @@ Safety, as the node needs it:
 - ``mission_timeout`` [s] > 0: a mission still running that long after its first control
   step with odometry fails;
 - the command comes from :func:`~ssmr_control.core.follower.posture_command`, which never
-  returns a non-finite value; :meth:`tick` checks once more.
+  returns a non-finite value; :meth:`tick` passes it on as it is: the controller's output
+  path (:func:`~ssmr_control.control.step.last_line_guard`) turns any non-finite command
+  into a stop and counts it (``nonfinite_cmd``).
 """
 
 from __future__ import annotations
@@ -254,8 +256,4 @@ class MissionRunner:
         if out.status is FollowerStatus.SUCCEEDED:
             self.state, self.reason = State.SUCCEEDED, f"all {self.total} way-points reached"
             return 0.0, 0.0
-        v, w = out.command.v, out.command.w
-        if not (math.isfinite(v) and math.isfinite(w)):
-            self.counters.nonfinite_cmd += 1
-            return 0.0, 0.0
-        return v, w
+        return out.command.v, out.command.w

@@ -2,10 +2,10 @@
 
 :class:`ControllerCore` owns the mission runner (Algorithm 1 and the safety rules), the
 odometry guard, the choice of heading source, the timing rule that decides when a control
-step runs, and the single output path (finite, saturated by Algorithm 2, stamped). The
-ROS node (:mod:`ssmr_control.ros.controller`) only converts messages and calls it; the
-DDS-free closed loop (:mod:`ssmr_control.control.closedloop`) calls it with the same events in
-simulated time, so both run the same code.
+step runs, and the single output path (:func:`last_line_guard`: finite, inside the
+rhombus; stamped). The ROS node (:mod:`ssmr_control.ros.controller`) only converts messages
+and calls it; the DDS-free closed loop (:mod:`ssmr_control.control.closedloop`) calls it
+with the same events in simulated time, so both run the same code.
 
 Timing rule (``control_on_odom``, the default): every accepted odometry sample is answered
 by a control step at once; the timer is a watchdog that steps only when no odometry was
@@ -43,7 +43,7 @@ from ssmr_control.core.mission import Mission
 from ssmr_control.core.saturation import saturate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
-__all__ = ["ControllerCore", "Output", "Log"]
+__all__ = ["ControllerCore", "Output", "Log", "last_line_guard"]
 
 #: ``log(level, message)`` with level ``"info"``, ``"warning"`` or ``"error"``.
 Log = Callable[[str, str], None]
@@ -66,6 +66,28 @@ class Output:
     v: float
     w: float
     stamp: float
+
+
+def last_line_guard(v: float, w: float, c: float, v_max: float) -> tuple[float, float, bool]:
+    """The last line between a command and the bridge: finite, and inside the rhombus of the
+    wheel speeds the bridge computes with the geometric track, ``|v| + c |w| <= v_max``.
+
+    A non-finite ``v`` or ``w`` becomes a stop ``(0, 0)``; anything else is scaled by
+    :func:`~ssmr_control.core.saturation.saturate` (Algorithm 2 at ``c``: the curvature is
+    kept, a command inside is returned as it is). This is not the law's saturation, which is
+    the follower's (:func:`~ssmr_control.core.saturation.output_stage`, at ``chi c`` before
+    the chi scaling, the same rhombus for the command sent); it bounds what the follower's
+    stage does not: the dead-band lift with one band off scales by the other component
+    alone and may leave the rhombus, and a command from outside the loop
+    (:meth:`ControllerCore.output`) never went through the follower.
+
+    Returns ``(v, w, nonfinite)``: the command to send and whether it was a stop for a
+    non-finite one.
+    """
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return 0.0, 0.0, True
+    v, w, _ = saturate(v, w, c, v_max)
+    return v, w, False
 
 
 #: The online chi replaces the one in use when it has moved by more than this fraction [-].
@@ -441,17 +463,17 @@ class ControllerCore:
         return self.zero(now)
 
     def output(self, v: float, w: float, now: float) -> Output:
-        """The only output path: finite, inside the rhombus (Algorithm 2), stamped.
+        """The only output path: every command that leaves the controller (the loop's, a
+        zero, one from outside the loop) passes :func:`last_line_guard` here, which is where a
+        non-finite command becomes a stop (counted in ``nonfinite_cmd``); then it is stamped.
 
         ``w`` is the yaw rate to send to the bridge, which already includes ``chi`` (the
-        follower applies it); the rhombus here bounds the wheel speeds that the bridge
-        computes with the geometric track, ``|v| + c |w| <= v_max``.
+        follower applies it).
         """
-        if not (math.isfinite(v) and math.isfinite(w)):
-            self.runner.counters.nonfinite_cmd += 1
-            v, w = 0.0, 0.0
         p = self.cfg.control
-        v, w, _ = saturate(v, w, p.c, p.v_max)
+        v, w, nonfinite = last_line_guard(v, w, p.c, p.v_max)
+        if nonfinite:
+            self.runner.counters.nonfinite_cmd += 1
         # In simulated time the state at t arrives before /clock = t: the command answers
         # that state, so it carries its time (lock-step waits for an answer stamped >= t).
         self.cmd_stamp = self.odom_stamp if self._ahead(now) else now
