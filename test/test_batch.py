@@ -65,8 +65,16 @@ def test_batch_equals_scalar_euler_and_held_command(name):
     _check(law, STARTS[::3], t_max=12.0, dt=2e-3, control_dt=1e-2, x_icr_plant=0.05)
 
 
-def test_batch_equals_scalar_with_deadband_lift():
-    law = make_law("robust", ControlParams(deadband_v=0.01, deadband_w=0.01))
+@pytest.mark.parametrize("params", [
+    dict(deadband_v=0.01, deadband_w=0.01),
+    dict(deadband_v=0.01),                       # one band: the lift's other branches
+    dict(deadband_w=0.01),
+    dict(chi=1.6, deadband_v=0.02, deadband_w=0.005),   # chi scales the yaw rate sent
+])
+def test_batch_equals_scalar_through_the_output_stage(params):
+    """Both simulators send the follower's output stage (Algorithm 2 at chi c, chi, the lift):
+    a batch that skipped or changed any of it would leave the scalar run's poses."""
+    law = make_law("robust", ControlParams(**params))
     _check(law, STARTS[::2], t_max=30.0, dt=1e-2)
 
 

@@ -328,6 +328,21 @@
   reason: 'eq. 2 does not depend on the position: derivative() ignores x and y'
 - file: ssmr_control/core/saturation.py
   function: lift_deadband
-  line: 'if 0.0 < m < 1.0:'
-  mutant: 'if 0.0 < m <= 1.0:'
+  line: 'up = (m > 0.0) & (m < 1.0)'
+  mutant: 'up = (m > 0.0) & (m <= 1.0)'
   reason: 'at m = 1 the lift divides by 1: the command is unchanged either way'
+- file: ssmr_control/core/saturation.py
+  function: lift_deadband
+  line: 'safe = ops.where(up, m, 1.0)'
+  mutant: 'safe = ops.where(up, m, 2.0)'
+  reason: 'the divisor where no lift applies only makes the quotient that ops.where then discards'
+- file: ssmr_control/core/saturation.py
+  function: output_stage
+  line: 'if p.deadband_v > 0.0 or p.deadband_w > 0.0:'
+  mutant: 'if p.deadband_v >= 0.0 or p.deadband_w > 0.0:'
+  reason: 'with both bands 0 the lift finds no factor (m = 0) and returns the command as it is'
+- file: ssmr_control/core/saturation.py
+  function: output_stage
+  line: 'if p.deadband_v > 0.0 or p.deadband_w > 0.0:'
+  mutant: 'if p.deadband_v > 0.0 or p.deadband_w >= 0.0:'
+  reason: 'with both bands 0 the lift finds no factor (m = 0) and returns the command as it is'
