@@ -30,7 +30,8 @@ from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.pool import map_jobs
-from ssmr_control.core.saturation import output_stage, turn_rate
+from ssmr_control.core.saturation import output_stage
+from ssmr_control.core.sim import n_samples, plant_turn_rate
 from ssmr_control.core.transforms import Pose, target_frame_error
 
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples", "GAIN_NAMES"]
@@ -43,17 +44,6 @@ GAIN_NAMES = ("k1", "k2", "k_rho", "k_alpha", "k_beta")
 DEFAULT_CHUNK = 2048  # robots per block: fits the caches (ssmr bench fastpaths)
 
 ProgressFn = Callable[[int], None]
-
-
-def n_samples(t_max: float, dt: float, control_dt: float | None = None) -> tuple[int, int]:
-    """``(n_max, n_sub)`` as in :func:`~ssmr_control.core.sim.simulate`.
-
-    ``n_sub`` integration steps of ``dt`` per control step, ``n_max`` control samples
-    including ``t = 0``.
-    """
-    n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
-    n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
-    return n_max, n_sub
 
 
 @dataclass(frozen=True)
@@ -404,7 +394,6 @@ def _run_chunk(
     """Simulate robots ``lo:hi`` to completion, writing their summaries into ``out``."""
     p = law.params
     r2 = 0.0 if hunting_radius is None else float(hunting_radius) ** 2  # [m^2]
-    curve = p if p.chi_curve else None
     wk = _Working(st, lo, hi, gain_arrays, rec)
     reported = 0
     for k in range(n_max):
@@ -435,8 +424,7 @@ def _run_chunk(
             if wk.idx.size == 0:
                 break
         wk.px, wk.py = wk.x, wk.y
-        # the robot turns at w / chi (with a chi_curve: at the chi of the rate it turns at)
-        w_plant = w / p.chi if curve is None else turn_rate(curve, w)
+        w_plant = plant_turn_rate(p, w)
         for _ in range(n_sub):
             wk.x, wk.y, wk.th = step_fn(wk.x, wk.y, wk.th, v, w_plant, x_icr, dt, ARRAY)
         if progress is not None:

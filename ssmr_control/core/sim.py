@@ -12,16 +12,18 @@ from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
+from ssmr_control.core._ops import Real
 from ssmr_control.core.follower import FollowerStatus, FollowerStep, WaypointFollower
 from ssmr_control.core.laws import Law
 from ssmr_control.core.metrics import Gamma, gamma, max_wheel_speed, path_length, tau
 from ssmr_control.core.model import HALF_TRACK, INTEGRATORS
+from ssmr_control.core.params import ControlParams
 from ssmr_control.core.saturation import turn_rate
 from ssmr_control.core.transforms import Pose
 
 __all__ = [
     "Trajectory", "Follower", "FollowerFactory", "Stepper", "simulate", "simulate_posture",
-    "PostureSummary", "MissionSummary",
+    "PostureSummary", "MissionSummary", "n_samples", "plant_turn_rate",
 ]
 
 
@@ -92,6 +94,29 @@ FollowerFactory = Callable[[Sequence[Pose], Law, float, float], Follower]
 Stepper = Callable[[float, float, float, float, float, float, float], tuple[float, float, float]]
 
 
+def n_samples(t_max: float, dt: float, control_dt: float | None = None) -> tuple[int, int]:
+    """``(n_max, n_sub)`` of a run of :func:`simulate` (and of the batch simulator).
+
+    ``n_sub`` integration steps of ``dt`` per control step, ``n_max`` control samples
+    including ``t = 0``.
+    """
+    n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
+    n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
+    return n_max, n_sub
+
+
+def plant_turn_rate(p: ControlParams, w_cmd: Real, chi_plant: float | None = None) -> Real:
+    """The simulators' plant: the yaw rate [rad/s] of a robot sent ``w_cmd`` [rad/s].
+
+    It turns at ``w_cmd / chi_plant``; by default at the controller's chi, or with its
+    ``chi_curve`` at the chi of the rate it turns at
+    (:func:`~ssmr_control.core.saturation.turn_rate`).
+    """
+    if chi_plant is None and p.chi_curve:
+        return turn_rate(p, w_cmd)
+    return w_cmd / (p.chi if chi_plant is None else chi_plant)
+
+
 def simulate(
     law: Law,
     start: Pose,
@@ -129,12 +154,9 @@ def simulate(
         plant: the plant step, instead of ``integrator`` on eq. 2 (it may keep its own state).
     """
     step_fn = plant or INTEGRATORS[integrator]
-    n_sub = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
+    n_max, n_sub = n_samples(t_max, dt, control_dt)
     x_icr = law.params.x_icr if x_icr_plant is None else x_icr_plant
-    chi = law.params.chi if chi_plant is None else chi_plant
-    curve = chi_plant is None and bool(law.params.chi_curve)
     alg1 = follower(waypoints, law, tolerance, goal_tolerance)
-    n_max = int(math.floor(t_max / (dt * n_sub) + 1e-9)) + 1
     rows = np.empty((n_max, 8))
     x, y, th = float(start.x), float(start.y), float(start.theta)
     h = dt * n_sub
@@ -146,8 +168,7 @@ def simulate(
         k += 1
         if out.status is FollowerStatus.SUCCEEDED or k >= n_max:
             break
-        # the robot turns at w / chi (a controller's chi_curve: at the chi of the rate it turns at)
-        w_plant = turn_rate(law.params, c.w) if curve else c.w / chi
+        w_plant = plant_turn_rate(law.params, c.w, chi_plant)
         for _ in range(n_sub):
             x, y, th = step_fn(x, y, th, c.v, w_plant, x_icr, dt)
     done = out.status is FollowerStatus.SUCCEEDED
