@@ -29,6 +29,7 @@ import pytest
 from simclock import DT_NS, NAN_POSE, SimDriver
 from std_msgs.msg import String
 
+from ssmr_control.control.config import NODE_V_MAX
 from ssmr_control.io.mission import load_mission, mission_from_text
 
 from rosutil import (
@@ -45,7 +46,7 @@ from rosutil import (
 pytestmark = pytest.mark.dds
 
 C = "/controller"
-V_MAX = 0.2  # the default wheel speed limit [m/s]
+V_MAX = NODE_V_MAX  # the node's default wheel speed limit [m/s]
 FAR = (3.0, 0.0, 0.0)
 #: Odometry timeout of these tests: not a multiple of the tick, so no tick lies on it [s].
 ODOM_TIMEOUT = 0.52
