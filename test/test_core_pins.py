@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from hypothesis import given
+from hypothesis import strategies as st
 import pytest
 
 from ssmr_control.core import ControlParams, Pose, WaypointFollower, make_law
@@ -20,6 +22,7 @@ from ssmr_control.core.laws import (
     Law,
     icr_error,
 )
+from ssmr_control.core.model import HALF_TRACK
 
 GOAL = Pose(1.0, 0.0, 0.0)
 
@@ -378,17 +381,32 @@ def test_yaw_from_a_tilted_quaternion_is_the_zyx_yaw():
 def test_the_deadband_lift_with_one_band_off():
     from ssmr_control.core.saturation import DEADBAND_MARGIN, lift_deadband
 
-    # only the yaw-rate band: a turn inside it is lifted just past it, the speed scaled alike
-    v, w = lift_deadband(0.001, 0.002, 0.0, 0.01)
-    k = 0.01 * (1 + DEADBAND_MARGIN) / 0.002
-    assert (v, w) == pytest.approx((0.001 * k, 0.002 * k), rel=1e-12)
+    # only the yaw-rate band: a pure turn inside it is lifted just past it
+    v, w = lift_deadband(0.0, 0.002, 0.0, 0.01)
+    assert (v, w) == pytest.approx((0.0, 0.01 * (1 + DEADBAND_MARGIN)), rel=1e-12)
+    # a speed without a band passes the bridge: the robot moves, nothing is lifted (the
+    # yaw-rate band alone would scale the speed 500 times, to 0.5 m/s)
+    assert lift_deadband(0.001, 0.00002, 0.0, 0.01) == (0.001, 0.00002)
     # only the speed band
-    v, w = lift_deadband(0.004, 0.5, 0.01, 0.0)     # w has no band: the speed decides
-    k = 0.01 * (1 + DEADBAND_MARGIN) / 0.004
-    assert (v, w) == pytest.approx((0.004 * k, 0.5 * k), rel=1e-12)
+    assert lift_deadband(0.004, 0.5, 0.01, 0.0) == (0.004, 0.5)   # the turn passes
     v, w = lift_deadband(0.004, 0.0, 0.01, 0.0)
     assert v == pytest.approx(0.01 * (1 + DEADBAND_MARGIN), rel=1e-12) and w == 0.0
     assert lift_deadband(0.004, 0.0, 0.0, 0.0) == (0.004, 0.0)      # both off
+    assert lift_deadband(0.0, 0.0, 0.01, 0.01) == (0.0, 0.0)        # a stop stays a stop
+
+
+@given(v=st.floats(-0.3, 0.3), w=st.floats(-3.0, 3.0),
+       bv=st.sampled_from([0.0, 0.01, 0.02]), bw=st.sampled_from([0.0, 0.01, 0.02]))
+def test_the_deadband_lift_never_leaves_the_rhombus_it_started_in(v, w, bv, bw):
+    """Whatever the bands, a lifted command is no larger than its bands or the command was:
+    the lift never creates speed beyond what the bridge needs to see motion."""
+    from ssmr_control.core.saturation import DEADBAND_MARGIN, lift_deadband
+
+    lv, lw = lift_deadband(v, w, bv, bw)
+    bound = max(abs(v) + HALF_TRACK * abs(w),
+                (bv + HALF_TRACK * bw) * (1 + DEADBAND_MARGIN) * (1 + 1e-9))
+    assert abs(lv) + HALF_TRACK * abs(lw) <= bound
+    assert (lv, lw) == (v, w) or (lv * w - lw * v) == pytest.approx(0.0, abs=1e-12)
 
 
 # -- the final alignment and its back-off ---------------------------------------------------------

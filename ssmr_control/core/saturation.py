@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -122,18 +123,20 @@ def lift_deadband(
     (Sigma_ss about 0.01, the paper's experimental value). When both components are inside
     their dead bands, the command is multiplied by the smallest factor that puts the larger
     relative component just past its band: the direction (path curvature) is kept. A zero
-    band disables the lift for that component; both zero disables it entirely. Not part of
-    the paper.
+    band means the bridge passes that component as it is: a non-zero component there keeps
+    the robot moving, so the command is not lifted (a lift decided by the other band alone
+    would scale it without bound: ``v`` 0.002 m/s with ``w`` 1e-5 rad/s and a yaw-rate band
+    of 0.01 would become 2 m/s). Both bands zero disable the lift. Not part of the paper.
 
-    With both bands on, the result is far inside the rhombus; with one band off, the other
-    component decides the factor alone and the lifted command may leave it (the node's
-    :func:`~ssmr_control.control.step.last_line_guard` bounds what is sent).
+    The lifted command stays far inside the rhombus: each component ends at most at its band
+    (times ``1 + DEADBAND_MARGIN``).
     """
     m: Real | float = 0.0
-    if deadband_v > 0.0:
-        m = ops.fabs(v) / (deadband_v * (1.0 + DEADBAND_MARGIN))
-    if deadband_w > 0.0:
-        m = ops.maximum(m, ops.fabs(w) / (deadband_w * (1.0 + DEADBAND_MARGIN)))
+    for x, band in ((v, deadband_v), (w, deadband_w)):
+        # the component's share of its band; without a band, any motion passes (inf)
+        share = (ops.fabs(x) / (band * (1.0 + DEADBAND_MARGIN)) if band > 0.0
+                 else ops.where(ops.fabs(x) > 0.0, math.inf, 0.0))
+        m = ops.maximum(m, share)
     up = (m > 0.0) & (m < 1.0)
     safe = ops.where(up, m, 1.0)
     return ops.where(up, v / safe, v), ops.where(up, w / safe, w)
