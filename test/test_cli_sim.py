@@ -87,7 +87,6 @@ def test_posture_plot_is_a_png(tmp_path, capsys):
         (["posture", "--start", "1", "2", "0", "--tol", "0"], "--tol"),
         (["posture", "--start", "1", "2", "0", "--k1", "nan"], "--k1"),
         (["posture", "--start", "1", "2", "0", "--v-max", "0"], "v_max"),
-        (["posture", "--start", "1", "2", "0", "--law", "nope"], "unknown law"),
         (["posture", "--start", "1", "2", "0", "--t-max", "1e9"], "too many"),
         (["posture", "--start", "1", "2", "0", "--plot", "x.pdf"], ".png"),
         (["region", "--grid", "4.5"], "--grid"),

@@ -32,8 +32,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ssmr_control.cli.common import add_law_option
 from ssmr_control.cli.main import CliError
-from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.core.laws import ALL_LAW_NAMES
 from ssmr_control.core.metrics import fmt
 from ssmr_control.core.params import ControlParams
 
@@ -42,6 +43,13 @@ __all__ = ["register"]
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``record``, ``eval``, ``replay`` and ``bag`` to the ``ssmr`` parser."""
+    _add_record(sub)
+    _add_eval(sub)
+    _add_replay(sub)
+    _add_bag(sub)
+
+
+def _add_record(sub: argparse._SubParsersAction) -> None:
     r = sub.add_parser("record", help="record a live system into a rosbag2 bag",
                        description="Record topics into a new rosbag2 bag until SIGINT/SIGTERM or "
                                    "--duration.")
@@ -60,6 +68,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "as they appear (default 2)")
     r.set_defaults(func=cmd_record)
 
+
+def _add_eval(sub: argparse._SubParsersAction) -> None:
     e = sub.add_parser("eval", help="evaluate a recorded run (metrics, figures, export)",
                        description="The paper's metrics of a run recorded in a rosbag2 bag.")
     e.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
@@ -88,6 +98,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     _param_args(e)
     e.set_defaults(func=cmd_eval)
 
+
+def _add_replay(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("replay",
                        help="replay a bag: recompute its commands offline, or republish it on DDS",
                        description="Offline: feed the recorded odometry (and IMU yaw) through the "
@@ -95,8 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "core and compare with the recorded commands. --publish: play "
                                    "on DDS.")
     p.add_argument("bag", type=Path, help="bag directory, .mcap or .db3 file")
-    p.add_argument("--law", choices=LAW_NAMES,
-                   help="posture law (default: the one in the recorded status)")
+    add_law_option(p, "posture law (default: the one in the recorded status)", default=None)
     p.add_argument("--mission", type=Path, metavar="FILE",
                    help="mission YAML (default: the one recorded in the bag)")
     _topic_args(p)
@@ -126,6 +137,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     _param_args(p)
     p.set_defaults(func=cmd_replay)
 
+
+def _add_bag(sub: argparse._SubParsersAction) -> None:
     b = sub.add_parser("bag", help="bag utilities: info, samples")
     bsub = b.add_subparsers(dest="bag_command", metavar="ACTION", required=True)
     bi = bsub.add_parser("info",
@@ -133,6 +146,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     bi.add_argument("bag", type=Path)
     bi.add_argument("--json", action="store_true")
     bi.set_defaults(func=cmd_bag_info)
+    _add_bag_simulate(bsub)
+
+
+def _add_bag_simulate(bsub: argparse._SubParsersAction) -> None:
     bm = bsub.add_parser("simulate",
                          help="simulate a mission with the core and write it as a bag (a "
                               "--reference)",
@@ -142,8 +159,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                      "status.")
     bm.add_argument("mission", type=Path, help="mission YAML")
     bm.add_argument("dir", type=Path, help="bag directory to create")
-    bm.add_argument("--law", choices=LAW_NAMES, default="robust",
-                    help="posture law (default robust)")
+    add_law_option(bm, "posture law (default robust)")
     bm.add_argument("--rate", type=float, default=20.0, metavar="HZ",
                     help="control and odometry rate (default 20)")
     bm.add_argument("--t-max", type=float, default=120.0, metavar="S",
@@ -517,9 +533,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
                        + ", ".join(loaded.bag_topics))
     settings = _settings(loaded, cli)
     law = args.law or settings.get("law")
-    if law not in LAW_NAMES:
+    if law not in ALL_LAW_NAMES:
         raise CliError(f"{args.bag}: no law recorded in the controller status; give --law "
-                       f"({', '.join(LAW_NAMES)})")
+                       f"({', '.join(ALL_LAW_NAMES)})")
     params = control_params(settings, str(args.bag))
     tol = float(settings.get("tolerance", mission.tolerance))
     gtol = float(settings.get("goal_tolerance", mission.goal_tolerance))

@@ -9,8 +9,8 @@ import argparse
 import math
 from typing import Any, Callable
 
-__all__ = ["ROBOT_PLANTS", "positive", "add_node_options", "node_params", "namespace",
-           "check_plant", "check_faults", "command_group"]
+__all__ = ["ROBOT_PLANTS", "positive", "add_law_option", "add_node_options", "node_params",
+           "namespace", "check_plant", "check_faults", "command_group"]
 
 #: The fake robot's ``plant`` values.
 ROBOT_PLANTS = ("kinematic", "mujoco")
@@ -36,6 +36,18 @@ def positive(
         return v
 
     return parse
+
+
+def add_law_option(
+    p: argparse.ArgumentParser, text: str, default: str | None = "robust"
+) -> argparse.Action:
+    """``--law NAME`` with the names of every command and of the controller node's ``law``
+    parameter: :data:`~ssmr_control.core.laws.ALL_LAW_NAMES` (a command that cannot run one
+    of them, as the batch simulator cannot run ``mppi``, says so when it runs).
+    """
+    from ssmr_control.core.laws import ALL_LAW_NAMES
+
+    return p.add_argument("--law", default=default, choices=ALL_LAW_NAMES, help=text)
 
 
 def add_node_options(

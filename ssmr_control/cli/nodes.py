@@ -16,8 +16,13 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-from ssmr_control.cli.common import add_node_options, check_faults, namespace, node_params
-from ssmr_control.core.laws import ALL_LAW_NAMES
+from ssmr_control.cli.common import (
+    add_law_option,
+    add_node_options,
+    check_faults,
+    namespace,
+    node_params,
+)
 from ssmr_control.core.metrics import fmt
 
 __all__ = ["register", "run_node", "NODES"]
@@ -55,8 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "line per way-point reached, and report the metrics of "
                                    "`ssmr sim mission` computed from what travelled over DDS.")
     b.add_argument("--mission", required=True, type=Path, help="mission YAML file")
-    b.add_argument("--law", default="robust", choices=ALL_LAW_NAMES,
-                   help="posture law (default: robust)")
+    add_law_option(b, "posture law (default: robust)")
     b.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
                    help="fake robot start pose [m m rad] (default: the mission's start, else 0 0 "
                         "0)")

@@ -11,8 +11,11 @@ The lab adds ``ssmr sim reproduce`` (the paper reproduction), ``sim robot`` and 
 
 Defaults are the paper's Table 1 parameters (:class:`ControlParams`), RK4 and dt = 1e-3 s
 (``region`` uses dt = 1e-2 s; ``docs/reproduction.md`` measures the difference).
-``--json`` prints exactly one JSON object on stdout. Bad input (a non-finite number, an
-unknown law, a malformed mission) is a :class:`CliError`: one line, exit status 2.
+``--json`` prints exactly one JSON object on stdout. Bad input (a non-finite number, a
+malformed mission, a law the command cannot run) is a :class:`CliError`: one line, exit
+status 2. ``--law`` takes the names of every ``ssmr`` command and of the controller node
+(:data:`~ssmr_control.core.laws.ALL_LAW_NAMES`); another name is a usage error (exit 2).
+``region`` runs the batch simulator, which takes the pure laws only (not ``mppi``).
 """
 
 from __future__ import annotations
@@ -26,9 +29,11 @@ import re
 import sys
 from typing import Any, Sequence
 
+from ssmr_control.cli.common import add_law_option
 from ssmr_control.cli.main import CliError
 from ssmr_control.core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
 from ssmr_control.core.batch import n_samples
+from ssmr_control.core.laws import ALL_LAW_NAMES
 from ssmr_control.core.metrics import fmt
 from ssmr_control.io.mission import MissionError, load_mission
 
@@ -94,12 +99,6 @@ def _pose(opt: str, values: Sequence[str] | None) -> Pose | None:
         for name, v, lim in zip(("X", "Y", "THETA"), values, (MAX_COORD, MAX_COORD, 100.0))
     )
     return Pose(x, y, th)
-
-
-def _law_name(text: str) -> str:
-    if text not in LAW_NAMES:
-        raise CliError(f"--law: unknown law {text!r}; choose one of {', '.join(LAW_NAMES)}")
-    return text
 
 
 def _params(args: argparse.Namespace) -> ControlParams:
@@ -215,7 +214,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                          "stability maps and the paper reproduction. Defaults: paper Table 1, "
                          "RK4, dt = 1e-3 s.")
     s = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
+    for add in (_add_posture, _add_mission, _add_region, _add_compare):
+        _accept_negative_numbers(add(s))
 
+
+def _add_posture(s: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = s.add_parser("posture", help="point stabilisation from one start pose (Tables 2-3)",
                      description="Point stabilisation (paper Section 5.2): drive the robot from "
                      "--start to --goal and report Sigma_i, Sigma_ss, tau (Tables 2-3).")
@@ -223,33 +226,36 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="start pose [m m rad]")
     p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"),
                    help="goal pose (default 0 0 0)")
-    p.add_argument("--law", default="robust",
-                   help=f"one of {', '.join(LAW_NAMES)} (default robust)")
+    add_law_option(p, "default robust")
     _add_params(p)
     _add_sim(p, dt="1e-3", t_max="60")
     _add_out(p)
     p.set_defaults(func=cmd_posture)
-    _accept_negative_numbers(p)
+    return p
 
+
+def _add_mission(s: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = s.add_parser("mission",
                      help="way-point following over a mission file (Algorithm 1, Table 5)",
                      description="Run Algorithm 1 over a mission YAML file and report the "
                      "way-points reached and gamma (Table 5) in both readings.")
     p.add_argument("file", metavar="FILE.yaml", help="mission file (config/missions/*.yaml)")
-    p.add_argument("--law", default="robust", help="default robust")
+    add_law_option(p, "default robust")
     p.add_argument("--start", nargs=3, metavar=("X", "Y", "THETA"),
                    help="start pose (default: the file's start, else the origin)")
     _add_params(p)
     _add_sim(p, dt="1e-3", t_max="300", tol=False)
     _add_out(p)
     p.set_defaults(func=cmd_mission)
-    _accept_negative_numbers(p)
+    return p
 
+
+def _add_region(s: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = s.add_parser("region", help="stability map over start poses (batch simulator)",
                      description="Point stabilisation to --goal from a grid of start poses: "
                                  "X, Y in [-L, L] around the goal, M headings. Uses the numpy "
                                  "batch simulator.")
-    p.add_argument("--law", default="robust", help="default robust")
+    add_law_option(p, f"default robust; the batch simulator runs {', '.join(LAW_NAMES)}")
     p.add_argument("--grid", default="41", metavar="N", help="N x N start positions (default 41)")
     p.add_argument("--thetas", default="8", metavar="M", help="M start headings (default 8)")
     p.add_argument("--extent", default="4", metavar="L",
@@ -262,8 +268,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_sim(p, dt="1e-2", t_max="60")
     _add_out(p)
     p.set_defaults(func=cmd_region)
-    _accept_negative_numbers(p)
+    return p
 
+
+def _add_compare(s: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = s.add_parser("compare", help="all laws on one mission, or on the five Table 2 cases",
                      description="Run several laws on the same mission file, or on the five "
                      "Table 2 point-stabilisation cases (--table2).")
@@ -271,12 +279,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--table2", action="store_true",
                    help="the five Table 2 cases instead of a file")
     p.add_argument("--laws", default=",".join(LAW_NAMES), metavar="A,B",
-                   help=f"comma-separated laws (default {','.join(LAW_NAMES)})")
+                   help=f"comma-separated laws of {','.join(ALL_LAW_NAMES)} "
+                        f"(default {','.join(LAW_NAMES)})")
     _add_params(p)
     _add_sim(p, dt="1e-3", t_max="60 (Table 2) or 300 (mission)")
     _add_out(p)
     p.set_defaults(func=cmd_compare)
-    _accept_negative_numbers(p)
+    return p
 
 
 # --------------------------------------------------------------------------- commands
@@ -286,7 +295,7 @@ def cmd_posture(args: argparse.Namespace) -> int:
     """``ssmr sim posture``."""
     from ssmr_control.sim.runs import ORIGIN, run_posture
 
-    law = make_law(_law_name(args.law), _params(args))
+    law = make_law(args.law, _params(args))
     start = _pose("--start", args.start)
     goal = _pose("--goal", args.goal) or ORIGIN
     tol = _number("--tol", args.tol, positive=True)
@@ -337,7 +346,7 @@ def cmd_mission(args: argparse.Namespace) -> int:
     """``ssmr sim mission``."""
     from ssmr_control.sim.runs import run_mission
 
-    law = make_law(_law_name(args.law), _params(args))
+    law = make_law(args.law, _params(args))
     mission = _load(args.file)
     start = _pose("--start", args.start)
     kw = _sim_kwargs(args, 300.0)
@@ -402,7 +411,10 @@ def cmd_region(args: argparse.Namespace) -> int:
     """``ssmr sim region``."""
     from ssmr_control.sim.runs import ORIGIN, region_stats, region_total_steps, run_region
 
-    law = make_law(_law_name(args.law), _params(args))
+    if args.law not in LAW_NAMES:
+        raise CliError(f"--law {args.law}: region runs the batch simulator, which takes the pure "
+                       f"laws only ({', '.join(LAW_NAMES)}); `ssmr sim posture` runs {args.law}")
+    law = make_law(args.law, _params(args))
     grid = _integer("--grid", args.grid, 1, 2001)
     thetas = _integer("--thetas", args.thetas, 1, 360)
     extent = _number("--extent", args.extent, positive=True, max_abs=MAX_COORD)
@@ -466,51 +478,66 @@ def _laws(text: str) -> list[str]:
     if not names:
         raise CliError("--laws: give at least one law")
     for n in names:
-        if n not in LAW_NAMES:
-            raise CliError(f"--laws: unknown law {n!r}; choose from {', '.join(LAW_NAMES)}")
+        if n not in ALL_LAW_NAMES:
+            raise CliError(f"--laws: unknown law {n!r}; choose from {', '.join(ALL_LAW_NAMES)}")
     return list(dict.fromkeys(names))
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """``ssmr sim compare``."""
-    from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, PostureRun, run_mission, run_posture
-
     if args.table2 == (args.file is not None):
         raise CliError("compare: give either a mission FILE.yaml or --table2")
     names = _laws(args.laws)
     params = _params(args)
     plot = _plot_path(args)
     if args.table2:
-        tol = _number("--tol", args.tol, positive=True)
-        kw = _sim_kwargs(args, 60.0)
-        per_law: dict[str, list[PostureRun]] = {}
-        trajs: dict[str, list[Any]] = {}
-        for name in names:
-            law = make_law(name, params)
-            out = [run_posture(law, s, ORIGIN, tol=tol, **kw) for s in TABLE2_STARTS]
-            trajs[name] = [o[0] for o in out]
-            per_law[name] = [o[1] for o in out]
-        if plot is not None:
-            from ssmr_control import plotting
+        return _compare_table2(args, names, params, plot)
+    return _compare_mission(args, names, params, plot)
 
-            cases = [(f"Table 2 case {i + 1}: ({s.x:g}, {s.y:g}, {s.theta:.3g})",
-                      {n: trajs[n][i] for n in names}, [ORIGIN])
-                     for i, s in enumerate(TABLE2_STARTS)]
-            plotting.figure_cases(plot, cases, title="point stabilisation to the origin, all laws")
-        if args.json:
-            _emit({"table2": {"starts": [list(s) for s in TABLE2_STARTS], "laws": per_law}})
-            return 0
-        print("Table 2 cases, Sigma_ss / tau [s] / converged "
-              f"(Sigma < {tol:g} within {kw['t_max']:g} s):")
-        print("  " + "law".ljust(13) + "".join(f"case {i + 1}".ljust(27) for i in range(5)))
-        for name in names:
-            cells = [f"{r.sigma_ss:.2e} / {fmt(r.tau, '.2f', missing='never')} / "
-                     f"{'yes' if r.converged else 'no'}"
-                     for r in (p.summary for p in per_law[name])]
-            print("  " + name.ljust(13) + "".join(c.ljust(27) for c in cells))
-        if plot is not None:
-            print(f"  figure: {plot}")
+
+def _compare_table2(args: argparse.Namespace, names: list[str], params: ControlParams,
+                    plot: Path | None) -> int:
+    """``ssmr sim compare --table2``: every law from the five Table 2 starts."""
+    from ssmr_control.sim.runs import ORIGIN, TABLE2_STARTS, PostureRun, run_posture
+
+    tol = _number("--tol", args.tol, positive=True)
+    kw = _sim_kwargs(args, 60.0)
+    per_law: dict[str, list[PostureRun]] = {}
+    trajs: dict[str, list[Any]] = {}
+    for name in names:
+        # a law per run: a stateful one (mppi) starts each case afresh
+        out = [run_posture(make_law(name, params), s, ORIGIN, tol=tol, **kw)
+               for s in TABLE2_STARTS]
+        trajs[name] = [o[0] for o in out]
+        per_law[name] = [o[1] for o in out]
+    if plot is not None:
+        from ssmr_control import plotting
+
+        cases = [(f"Table 2 case {i + 1}: ({s.x:g}, {s.y:g}, {s.theta:.3g})",
+                  {n: trajs[n][i] for n in names}, [ORIGIN])
+                 for i, s in enumerate(TABLE2_STARTS)]
+        plotting.figure_cases(plot, cases, title="point stabilisation to the origin, all laws")
+    if args.json:
+        _emit({"table2": {"starts": [list(s) for s in TABLE2_STARTS], "laws": per_law}})
         return 0
+    print("Table 2 cases, Sigma_ss / tau [s] / converged "
+          f"(Sigma < {tol:g} within {kw['t_max']:g} s):")
+    print("  " + "law".ljust(13) + "".join(f"case {i + 1}".ljust(27) for i in range(5)))
+    for name in names:
+        cells = [f"{r.sigma_ss:.2e} / {fmt(r.tau, '.2f', missing='never')} / "
+                 f"{'yes' if r.converged else 'no'}"
+                 for r in (p.summary for p in per_law[name])]
+        print("  " + name.ljust(13) + "".join(c.ljust(27) for c in cells))
+    if plot is not None:
+        print(f"  figure: {plot}")
+    return 0
+
+
+def _compare_mission(args: argparse.Namespace, names: list[str], params: ControlParams,
+                     plot: Path | None) -> int:
+    """``ssmr sim compare FILE.yaml``: every law over one mission."""
+    from ssmr_control.sim.runs import run_mission
+
     mission = _load(args.file)
     kw = _sim_kwargs(args, 300.0)
     recs = {}

@@ -28,7 +28,7 @@ from pathlib import Path
 import sys
 from typing import Any, Callable
 
-from ssmr_control.cli.common import ROBOT_PLANTS, check_plant, positive
+from ssmr_control.cli.common import ROBOT_PLANTS, add_law_option, check_plant, positive
 from ssmr_control.cli.main import CliError
 from ssmr_control.core.metrics import fmt
 from ssmr_lab.bench.stats import machine_line
@@ -69,7 +69,9 @@ def cmd_latency(args: argparse.Namespace) -> int:
     from ssmr_lab.bench.latency import LatencyOptions, run_latency
 
     if args.law not in LAW_NAMES:
-        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+        raise CliError(f"--law {args.law}: the latency bench pairs each command with its "
+                       "odometry by value, which takes a law of the error alone "
+                       f"({', '.join(LAW_NAMES)})")
     opts = LatencyOptions(rate=args.rate, duration=args.duration, executor=args.executor,
                           law=args.law, control_rate=args.control_rate, warmup=args.warmup,
                           driver_executor=args.driver_executor)
@@ -127,7 +129,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from ssmr_lab.bench.simbench import bench_sim
 
     if args.law not in LAW_NAMES:
-        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(LAW_NAMES)}")
+        raise CliError(f"--law {args.law}: the batch simulator takes the pure laws only "
+                       f"({', '.join(LAW_NAMES)})")
     r = bench_sim(args.n, args.t_sim, n_scalar=args.n_scalar, law=args.law, dt=args.dt,
                   workers=args.workers, rounds=args.rounds)
     return _emit(args, r, lambda r: (
@@ -254,12 +257,9 @@ def cmd_adapt(args: argparse.Namespace) -> int:
 
 
 def cmd_lockstep(args: argparse.Namespace) -> int:
-    from ssmr_control.core.laws import ALL_LAW_NAMES
     from ssmr_control.io.mission import MissionError, load_mission
     from ssmr_lab.bench.lockstep import bench_lockstep
 
-    if args.law not in ALL_LAW_NAMES:
-        raise CliError(f"--law {args.law!r} is unknown; choose one of {', '.join(ALL_LAW_NAMES)}")
     check_plant(args.plant)
     try:
         load_mission(args.mission)
@@ -390,7 +390,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(SingleThreadedExecutor)")
     p.add_argument("--control-rate", type=positive("--control-rate", high=1000.0), metavar="HZ",
                    help="controller control_rate [Hz] (default: --rate)")
-    p.add_argument("--law", default="robust", help="controller law (default robust)")
+    add_law_option(p, "controller law (default robust)")
     p.add_argument("--warmup", type=positive("--warmup", high=60.0), default=1.0, metavar="S",
                    help="unmeasured seconds after the first answer (default 1)")
     p.add_argument("--driver-executor", choices=("single", "events"), default="single",
@@ -424,7 +424,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="robots run by the scalar loop: the first M poses (default 8)")
     p.add_argument("--dt", type=positive("--dt", high=1.0), default=1e-3,
                    help="step [s] (default 1e-3)")
-    p.add_argument("--law", default="robust", help="law (default robust)")
+    add_law_option(p, "law (default robust)")
     p.add_argument("--workers", type=positive("--workers", int, high=256), default=1,
                    help="batch processes (default 1: the same single core as the scalar loop)")
     p.add_argument("--rounds", type=positive("--rounds", int, high=100), default=3,
@@ -509,7 +509,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                   "simulation as fast as the controller answers (needs the "
                                   "fake robot's lock-step mode).")
     p.add_argument("--mission", type=Path, required=True, help="mission YAML")
-    p.add_argument("--law", default="robust", help="controller law (default robust)")
+    add_law_option(p, "controller law (default robust)")
     p.add_argument("--timeout", type=positive("--timeout", high=36000.0), default=300.0,
                    metavar="S", help="wall-time bound per run [s] (default 300)")
     g = p.add_mutually_exclusive_group()

@@ -23,8 +23,7 @@ from pathlib import Path
 import sys
 from typing import Any
 
-from ssmr_control.cli.common import add_node_options, check_faults, node_params
-from ssmr_control.core.laws import LAW_NAMES
+from ssmr_control.cli.common import add_law_option, add_node_options, check_faults, node_params
 from ssmr_control.core.metrics import fmt
 
 __all__ = ["register"]
@@ -178,9 +177,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"clearance between the grid cells of neighbouring robots [m] "
         f"(default {DEFAULT_SPACING:g})",
     )
-    p.add_argument(
-        "--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)"
-    )
+    add_law_option(p, "posture law (default: robust)")
     p.add_argument(
         "--lockstep",
         action="store_true",
