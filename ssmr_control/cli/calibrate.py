@@ -19,7 +19,7 @@ from pathlib import Path
 import signal
 import sys
 import tempfile
-from typing import Any
+from typing import Any, Callable
 
 from ssmr_control.cli.common import add_node_options, namespace, node_params
 from ssmr_control.core.model import HALF_TRACK
@@ -134,9 +134,49 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
     """``ssmr calibrate``: see the module docstring. Exit 0 when the excitation completed."""
     from ssmr_control.cli.main import CliError
     from ssmr_control.io.bag import BagError
-    from ssmr_control.orchestration.bringup import ros_remaps
-    from ssmr_control.orchestration.procs import Child, start_node
     from ssmr_control.ros.calibrator import CalibrateOptions, CalibrationError, run_calibration
+
+    ns, robot_params = _check_calibrate(args)
+    opts = CalibrateOptions(
+        out=args.out,
+        duration=args.duration,
+        v_max=args.v_max,
+        c=args.c,
+        stamped=not args.twist,
+        lockstep=args.lockstep,
+        namespace=ns,
+        ground_truth=args.ground_truth,
+        odom_timeout=args.odom_timeout,
+    )
+    say = (lambda s: print(s, file=sys.stderr)) if not args.json else None
+    child = _spawn_fake_robot(args, ns, robot_params, say) if args.spawn_fake_robot else None
+
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # the driver's cleanup sends the zero command and closes the bag
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        result = run_calibration(opts, progress=say, alive=child.exited if child else None,
+                                 show_bar=not args.json)
+    except (CalibrationError, BagError) as exc:  # a BagError from the recorder: no traceback
+        raise CliError(str(exc)) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if child is not None:
+            child.stop()
+    if args.json:
+        print(json.dumps(result.as_dict()))
+    else:
+        print(_calibration_text(result))
+    return 0 if result.state == "completed" else 1
+
+
+def _check_calibrate(args: argparse.Namespace) -> tuple[str, list[str]]:
+    """The checked options of ``ssmr calibrate``: its namespace and the fake robot's
+    parameters (a :class:`~ssmr_control.cli.main.CliError` for the first bad one; a warning
+    on stderr for a ``--duration`` too short to identify from).
+    """
+    from ssmr_control.cli.main import CliError
 
     _positive("--duration", args.duration)
     _positive("--v-max", args.v_max)
@@ -157,65 +197,52 @@ def calibrate_cmd(args: argparse.Namespace) -> int:
             "into the steady turns that `ssmr identify` fits",
             file=sys.stderr,
         )
-    opts = CalibrateOptions(
-        out=args.out,
-        duration=args.duration,
-        v_max=args.v_max,
-        c=args.c,
-        stamped=not args.twist,
-        lockstep=args.lockstep,
-        namespace=ns,
-        ground_truth=args.ground_truth,
-        odom_timeout=args.odom_timeout,
-    )
-    say = (lambda s: print(s, file=sys.stderr)) if not args.json else None
-    child: Child | None = None
-    if args.spawn_fake_robot:
-        log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_calibrate_"))
-        log_dir.mkdir(parents=True, exist_ok=True)
-        params = [f"use_stamped_cmd_vel:={'false' if args.twist else 'true'}"]
-        if args.lockstep:
-            params.append("lockstep:=true")
-        if args.plant != "kinematic":
-            params.append(f"plant:={args.plant}")
-        params += robot_params
-        log = log_dir / "fake_robot.log"
-        child = start_node("fake_robot", params, log, ros_remaps(ns, args.lockstep))
-        if say:
-            say(f"started fake_robot ({args.plant}; log {log})")
+    return ns, robot_params
 
-    def on_term(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt  # the driver's cleanup sends the zero command and closes the bag
 
-    previous = signal.signal(signal.SIGTERM, on_term)
-    try:
-        result = run_calibration(opts, progress=say, alive=child.exited if child else None,
-                                 show_bar=not args.json)
-    except (CalibrationError, BagError) as exc:  # a BagError from the recorder: no traceback
-        raise CliError(str(exc)) from None
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        if child is not None:
-            child.stop()
-    if args.json:
-        print(json.dumps(result.as_dict()))
-    else:
-        print(f"calibrate: {result.state}" + (f" ({result.reason})" if result.reason else ""))
-        print(
-            f"  excitation {result.excitation_time:.1f} s ({result.wall_time:.1f} s wall), "
-            f"max excursion {result.max_excursion:.3f} m from the start, max |v| + c|w| "
-            f"{result.max_rhombus:.3f} m/s,"
-            f" {result.reversals} reversals at the edge, {result.stale_ticks} stale ticks"
-        )
-        for name, n in result.counts.items():
-            print(f"  {name}: {n} messages")
-        gt = f" --ground-truth {result.ground_truth}" if result.ground_truth else ""
-        print(f"  bag: {result.bag}\n  next: ssmr identify {result.bag}{gt}")
-    return 0 if result.state == "completed" else 1
+def _spawn_fake_robot(args: argparse.Namespace, ns: str, robot_params: list[str],
+                      say: Callable[[str], None] | None) -> Any:
+    """``--spawn-fake-robot``: the fake robot as a child process (its log in ``--log-dir``)."""
+    from ssmr_control.orchestration.bringup import ros_remaps
+    from ssmr_control.orchestration.procs import start_node
+
+    log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="ssmr_calibrate_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    params = [f"use_stamped_cmd_vel:={'false' if args.twist else 'true'}"]
+    if args.lockstep:
+        params.append("lockstep:=true")
+    if args.plant != "kinematic":
+        params.append(f"plant:={args.plant}")
+    params += robot_params
+    log = log_dir / "fake_robot.log"
+    child = start_node("fake_robot", params, log, ros_remaps(ns, args.lockstep))
+    if say:
+        say(f"started fake_robot ({args.plant}; log {log})")
+    return child
+
+
+def _calibration_text(result: Any) -> str:
+    """The text report of ``ssmr calibrate`` (without ``--json``)."""
+    lines = [
+        f"calibrate: {result.state}" + (f" ({result.reason})" if result.reason else ""),
+        f"  excitation {result.excitation_time:.1f} s ({result.wall_time:.1f} s wall), "
+        f"max excursion {result.max_excursion:.3f} m from the start, max |v| + c|w| "
+        f"{result.max_rhombus:.3f} m/s,"
+        f" {result.reversals} reversals at the edge, {result.stale_ticks} stale ticks",
+    ]
+    lines += [f"  {name}: {n} messages" for name, n in result.counts.items()]
+    gt = f" --ground-truth {result.ground_truth}" if result.ground_truth else ""
+    lines.append(f"  bag: {result.bag}\n  next: ssmr identify {result.bag}{gt}")
+    return "\n".join(lines)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``calibrate`` and ``identify``."""
+    _add_identify(sub)
+    _add_calibrate(sub)
+
+
+def _add_identify(sub: argparse._SubParsersAction) -> None:
     i = sub.add_parser(
         "identify",
         help="estimate chi and x_ICR from a calibration bag",
@@ -275,6 +302,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     i.set_defaults(func=identify_cmd)
 
+
+def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser(
         "calibrate",
         help="drive a calibration excitation on cmd_vel and record a bag",

@@ -128,34 +128,17 @@ def bringup(args: argparse.Namespace) -> int:
     """``ssmr bringup``: see the module docstring. Exit 0 when the mission completed, else 1."""
     from ssmr_control.cli.main import CliError
     from ssmr_control.core.transforms import Pose
-    from ssmr_control.io.mission import MissionError, load_mission
 
-    try:
-        mission = load_mission(args.mission)
-    except MissionError as exc:
-        raise CliError(str(exc)) from None
-    if args.timeout <= 0 or not math.isfinite(args.timeout):
-        raise CliError(f"--timeout must be > 0, got {args.timeout}")
-    if args.start is not None and not all(math.isfinite(v) for v in args.start):
-        raise CliError("--start must be three finite numbers")
+    mission = _checked_mission(args)
     start = mission.start_pose(Pose(*args.start) if args.start is not None else None)
     if args.record is not None and args.record.exists() and any(args.record.iterdir()):
         raise CliError(f"--record {args.record}: already exists; a bag is never overwritten")
-    cparams, rparams = node_params(args)
-    if args.goal_tolerance is not None:
-        if not args.goal_tolerance > 0:
-            raise CliError(f"--goal-tolerance must be > 0, got {args.goal_tolerance}")
-        cparams.append(f"goal_tolerance:={float(args.goal_tolerance)!r}")
-    if args.quantize:
-        rparams.append("quantize:=true")
-    if args.plant != "kinematic":
-        rparams.append(f"plant:={args.plant}")
+    cparams, rparams = _bringup_params(args)
     check_faults(args.faults, args.fault_file)
     if not 0 <= args.fault_seed < 2 ** 31:
         raise CliError(f"--fault-seed must be in [0, 2^31), got {args.fault_seed}")
     ns = namespace(args)
 
-    from ssmr_control.core.params import ControlParams
     from ssmr_control.evaluation.report import run_metrics
     from ssmr_control.orchestration.bringup import BringupError, BringupOptions, run_bringup
 
@@ -175,16 +158,65 @@ def bringup(args: argparse.Namespace) -> int:
         result = run_bringup(opts, progress)
     except (BringupError, BagError) as exc:   # a child died, a node was not discovered, the bag
         raise CliError(str(exc)) from None
-    c = ControlParams().c
-    for p in cparams:
-        if p.startswith("c:="):
-            c = float(p.split(":=", 1)[1])
     metrics = run_metrics(result.record, law=args.law, mission=mission.name,
-                          waypoints=mission.waypoints, c=c)
+                          waypoints=mission.waypoints, c=_half_track(cparams))
     if args.plot is not None:
         from ssmr_control.orchestration.figure import plot_run
 
         plot_run(args.plot, result.record, mission, law=args.law, start=start)
+    _report(args, metrics, result)
+    return 0 if metrics["completed"] else 1
+
+
+def _checked_mission(args: argparse.Namespace) -> Any:
+    """The mission of ``--mission``, with ``--timeout`` and ``--start`` checked."""
+    from ssmr_control.cli.main import CliError
+    from ssmr_control.io.mission import MissionError, load_mission
+
+    try:
+        mission = load_mission(args.mission)
+    except MissionError as exc:
+        raise CliError(str(exc)) from None
+    if args.timeout <= 0 or not math.isfinite(args.timeout):
+        raise CliError(f"--timeout must be > 0, got {args.timeout}")
+    if args.start is not None and not all(math.isfinite(v) for v in args.start):
+        raise CliError("--start must be three finite numbers")
+    return mission
+
+
+def _bringup_params(args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """The controller's and the fake robot's parameters: ``-p``/``--robot-param`` and what
+    ``--goal-tolerance``, ``--quantize`` and ``--plant`` add.
+    """
+    from ssmr_control.cli.main import CliError
+
+    cparams, rparams = node_params(args)
+    if args.goal_tolerance is not None:
+        if not args.goal_tolerance > 0:
+            raise CliError(f"--goal-tolerance must be > 0, got {args.goal_tolerance}")
+        cparams.append(f"goal_tolerance:={float(args.goal_tolerance)!r}")
+    if args.quantize:
+        rparams.append("quantize:=true")
+    if args.plant != "kinematic":
+        rparams.append(f"plant:={args.plant}")
+    return cparams, rparams
+
+
+def _half_track(cparams: list[str]) -> float:
+    """The controller's half track c: the last ``c:=`` given, else the default."""
+    from ssmr_control.core.params import ControlParams
+
+    c = ControlParams().c
+    for p in cparams:
+        if p.startswith("c:="):
+            c = float(p.split(":=", 1)[1])
+    return c
+
+
+def _report(args: argparse.Namespace, metrics: dict[str, Any], result: Any) -> None:
+    """The JSON object or the text summary on stdout; a mission that did not succeed also
+    names the node logs on stderr.
+    """
     if args.json:
         print(json.dumps(metrics))
     else:
@@ -197,4 +229,3 @@ def bringup(args: argparse.Namespace) -> int:
     if result.state != "succeeded":
         print(f"ssmr bringup: mission ended as {result.state}; node logs in {result.log_dir}",
               file=sys.stderr)
-    return 0 if metrics["completed"] else 1
