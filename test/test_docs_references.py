@@ -78,3 +78,32 @@ def test_the_reference_check_sees_a_moved_module(tmp_path):
     assert [m.split(": ", 1)[1] for m in _missing([doc])] == [
         "lab/ssmr_lab/gone.py", "nodes/plant.py", "ssmr_control.io.bag.NoSuchReader",
         "ssmr_control/faults.py", "ssmr_lab.paper.nothing", "test/test_gone.py"]
+
+
+
+#: ``:class:`~.config.ParamSpec```: a reference relative to the module's package.
+RELATIVE = re.compile(r":(?:mod|class|func|data|meth|attr|exc):`~?(\.+[A-Za-z_][\w.]*)`")
+
+
+def _relative_missing(package: str, text: str) -> list[str]:
+    """The relative references of ``text``, in a module of ``package``, that do not resolve."""
+    bad = []
+    for ref in RELATIVE.findall(text):
+        up = len(ref) - len(ref.lstrip("."))
+        base = package.rsplit(".", up - 1)[0] if up > 1 else package
+        if not _resolves(f"{base}.{ref.lstrip('.')}"):
+            bad.append(ref)
+    return bad
+
+
+def test_every_relative_reference_of_the_package_resolves_from_its_package():
+    """``:class:`~.params.ControllerConfig``` in ``ros/`` names ``ssmr_control.ros.params``: a
+    module that moved to another layer is named in full (``ssmr_control.control.config``)."""
+    bad = []
+    for f in sorted(PKG.rglob("*.py")):
+        package = ".".join(f.relative_to(REPO).parts[:-1])   # of a module and an __init__
+        bad += [f"{f.relative_to(REPO)}: {r}" for r in _relative_missing(package, f.read_text())]
+    assert not bad, "relative references to what is not there:\n" + "\n".join(bad)
+    assert _relative_missing("ssmr_control.ros", ":class:`~.params.ControllerConfig`, "
+                             ":mod:`.conversions`, :func:`..core.metrics.tau`") == [
+        ".params.ControllerConfig"]

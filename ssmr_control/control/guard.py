@@ -2,7 +2,8 @@
 
 The controller drops and counts samples that cannot be true:
 
-- non-finite values, and quaternions that are not normalised (see :mod:`.conversions`);
+- non-finite values, and quaternions that are not normalised (see
+  :mod:`ssmr_control.ros.conversions`);
 - position jumps far beyond what the speed limit allows between two samples. The COG of
   eq. 2 moves at ``|v| + |x_ICR| |w|`` at most, and Algorithm 2 keeps
   ``|v| + c |w| <= v_max``, so ``speed <= v_max (1 + |x_ICR| / c)``. A jump is larger than

@@ -12,7 +12,7 @@ Safety, as the node needs it:
 - ``mission_timeout`` [s] > 0: a mission still running that long after its first control
   step with odometry fails;
 - the command comes from :func:`~ssmr_control.core.follower.posture_command`, which never
-  returns a non-finite value; :meth:`tick` checks once more.
+  returns a non-finite value; :meth:`MissionRunner.tick` checks once more.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """What ``ssmr bringup`` makes of the samples received over DDS: the ``ssmr sim mission`` metrics.
 
-No ROS here: :class:`RunRecord` holds plain tuples that :class:`~.monitor.Monitor` fills.
+No ROS here: :class:`RunRecord` holds plain tuples that
+:class:`~ssmr_control.ros.monitor.Monitor` fills.
 """
 
 from __future__ import annotations

@@ -10,13 +10,14 @@ measured alike:
 - ``sigma_i`` = Sigma at the start of the window (to way-point 1), ``sigma_ss`` = Sigma to
   the last way-point at the end of the window, :data:`SETTLE` after the controller reported
   the end (the pose the robot came to rest at);
-- ``tau``: the first time with ``Sigma <= 0.03 Sigma_i`` (:data:`~.core.metrics.TAU_FRACTION`).
-  For a posture run (one way-point) that is the paper's tau. For a mission it is the time to
-  arrive at the last way-point, the same 3 % rule applied to its leg (``Sigma_i`` taken when
-  it became active);
+- ``tau``: the first time with ``Sigma <= 0.03 Sigma_i``
+  (:data:`~ssmr_control.core.metrics.TAU_FRACTION`). For a posture run (one way-point) that is
+  the paper's tau. For a mission it is the time to arrive at the last way-point, the same 3 %
+  rule applied to its leg (``Sigma_i`` taken when it became active);
 - ``reached``: way-points passed by Algorithm 1, plus the last once ``Sigma < goal_tolerance``;
-- ``gamma`` per way-point, both readings (:class:`~.core.metrics.Gamma`): ``gamma_pos`` the
-  XY distance [m] and ``gamma_pose`` the full pose error, to the nearest path sample;
+- ``gamma`` per way-point, both readings (:class:`~ssmr_control.core.metrics.Gamma`):
+  ``gamma_pos`` the XY distance [m] and ``gamma_pose`` the full pose error, to the nearest path
+  sample;
 - against a reference run: ``Drift_max`` [m], the largest normal distance between the two
   XY paths, and ``delay`` = ``tau - tau_ref`` [s], how far this run lags the reference
   (the paper's tau_exp - tau_sim);
@@ -240,8 +241,9 @@ def reached_count(sigma: np.ndarray, index: np.ndarray, total: int, goal_toleran
 
 def arrival_tau(t: np.ndarray, sigma: np.ndarray, index: np.ndarray, total: int,
                 fraction: float = TAU_FRACTION) -> float | None:
-    """Tau of the last leg, from the window start [s]: :func:`~.core.metrics.tau` on the samples
-    where the last way-point is active, timed from ``t[0]``. None if never reached.
+    """Tau of the last leg, from the window start [s]: :func:`~ssmr_control.core.metrics.tau`
+    on the samples where the last way-point is active, timed from ``t[0]``. None if never
+    reached.
 
     For one way-point this is exactly the paper's tau.
     """

@@ -188,7 +188,8 @@ def spin_until(spinner: Any, cond: Callable[[], bool], timeout: float, *, step: 
 class Session:
     """An rclpy context, a node and an executor for a driver process.
 
-    ``node``: the node's name, or a factory ``context -> node`` (a :class:`~.monitor.Monitor`).
+    ``node``: the node's name, or a factory ``context -> node`` (a
+    :class:`~ssmr_control.ros.monitor.Monitor`).
     The context does not install signal handlers and does not read ``sys.argv``.
     ``children`` are watched by :meth:`spin_until`. ``executor``: called with ``context=``
     to make the executor (default ``SingleThreadedExecutor``). A context manager;

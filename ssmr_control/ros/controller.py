@@ -1,8 +1,9 @@
 """``controller``: way-point following (Algorithm 1) for a skid-steering robot over ROS 2.
 
-Thin by design: parameters -> :class:`~.params.ControllerConfig` -> the pure core (through
-:class:`~.runner.MissionRunner`) -> messages (:mod:`.conversions`). Topics, QoS and safety
-rules are described in ``docs/nodes.md``.
+Thin by design: parameters -> :class:`~ssmr_control.control.config.ControllerConfig` -> the
+pure core (through :class:`~ssmr_control.control.runner.MissionRunner`) -> messages
+(:mod:`ssmr_control.ros.conversions`). Topics, QoS and safety rules are described in
+``docs/nodes.md``.
 
 Run it as ``ros2 run ssmr_control controller`` or ``ssmr node controller --ros-args ...``.
 """

@@ -1,9 +1,9 @@
 """``fake_robot``: a kinematic skid-steering TurtleBot3 stand-in (eq. 2) on ROS 2.
 
-It subscribes ``cmd_vel`` (Twist or TwistStamped), integrates eq. 2 with its own ``x_icr``
-at ``integration_dt`` (:class:`~.plant.SkidSteerPlant`) and publishes, at ``publish_rate``,
-what ``turtlebot3_node`` publishes: ``odom`` (``odom`` -> ``base_footprint``, twist in the
-child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
+It subscribes ``cmd_vel`` (Twist or TwistStamped), integrates eq. 2 with its own ``x_icr`` at
+``integration_dt`` (:class:`~ssmr_control.sim.plant.SkidSteerPlant`) and publishes, at
+``publish_rate``, what ``turtlebot3_node`` publishes: ``odom`` (``odom`` -> ``base_footprint``,
+twist in the child frame with the lateral ``v_y = -x_ICR w``), ``imu`` (``imu_link``) and
 ``joint_states`` (four wheels from the eq. 20 track speeds). Optionally ``/tf``. As a
 motion-capture system would, it also publishes the true pose, before any sensor fault
 (``faults``), as ``ground_truth/pose`` (PoseStamped in ``world``, which is ``odom`` at start

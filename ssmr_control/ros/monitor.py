@@ -1,7 +1,8 @@
 """An in-process observer for ``ssmr bringup``: records what travels over DDS.
 
 It subscribes ``odom``, ``cmd_vel`` and the controller's latched ``~/status`` into a
-:class:`~.report.RunRecord`; :func:`~.report.run_metrics` turns it into the numbers of
+:class:`~ssmr_control.evaluation.report.RunRecord`;
+:func:`~ssmr_control.evaluation.report.run_metrics` turns it into the numbers of
 ``ssmr sim mission``.
 """
 

@@ -1,11 +1,13 @@
-"""Declare :class:`~.params.ParamSpec` tables on an rclpy node, with descriptors and ranges.
+"""Declare :class:`~ssmr_control.control.config.ParamSpec` tables on an rclpy node, with
+descriptors and ranges.
 
 Start-up values (``--ros-args -p NAME:=VALUE``, a params file) are checked before rclpy sees
-them (:meth:`ParamSpec.check`): a wrong type or an out-of-range value is one
-:class:`~ssmr_control.control.config.ConfigError` line naming the parameter, the value and what
-is allowed (the node then exits with status 2), and an integer given for a floating-point
-parameter (``-p k1:=2``, ``k1: 2`` in a file) is taken as that number. The same conversion
-applies at run time (``ros2 param set /controller k1 2``) through a pre-set callback.
+them (:meth:`~ssmr_control.control.config.ParamSpec.check`): a wrong type or an out-of-range
+value is one :class:`~ssmr_control.control.config.ConfigError` line naming the parameter, the
+value and what is allowed (the node then exits with status 2), and an integer given for a
+floating-point parameter (``-p k1:=2``, ``k1: 2`` in a file) is taken as that number. The same
+conversion applies at run time (``ros2 param set /controller k1 2``) through a pre-set
+callback.
 """
 
 from __future__ import annotations
@@ -62,7 +64,8 @@ def as_declared(spec: ParamSpec, param: Parameter) -> Parameter:
 def declare_all(node: Node, specs: Sequence[ParamSpec]) -> None:
     """Declare every parameter (overrides from ``--ros-args`` apply here).
 
-    Each start-up value is checked first (:meth:`ParamSpec.check`, raising
+    Each start-up value is checked first (:meth:`~ssmr_control.control.config.ParamSpec.check`,
+    raising
     :class:`ConfigError`: one line), integers become floats where a float is declared, and
     rclpy's own refusals (which would escape as tracebacks) become :class:`ConfigError` too.
     An override that names no parameter of the node is logged as a warning (a typo would

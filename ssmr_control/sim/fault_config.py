@@ -1,8 +1,8 @@
 """The fake robot's fault settings: parameters and YAML -> a
 :class:`~ssmr_control.sim.faults.FaultProfile`.
 
-No ROS here. The fake robot (:mod:`.fake_robot`) takes its faults from three places, which
-combine:
+No ROS here. The fake robot (:mod:`ssmr_control.ros.fake_robot`) takes its faults from three
+places, which combine:
 
 - ``faults``: profile names, comma-separated (``drop30,noise``): the built-in profiles of
   :data:`ssmr_control.sim.faults.PROFILES` and those of ``fault_file``;

@@ -1,4 +1,5 @@
-"""A physics plant: the TurtleBot3-SSMR in MuJoCo, with the interface of :class:`SkidSteerPlant`.
+"""A physics plant: the TurtleBot3-SSMR in MuJoCo, with the interface of
+:class:`~ssmr_control.sim.plant.SkidSteerPlant`.
 
 The kinematic plant integrates eq. 2 with a constant ``x_ICR``. Here nobody sets ``x_ICR`` or
 the effective track ``chi``: the robot is four servo-driven wheels on compliant tyres on a
@@ -307,7 +308,8 @@ class _Odometry:
 
 
 class MujocoPlant:
-    """The TurtleBot3-SSMR in MuJoCo behind the same interface as :class:`SkidSteerPlant`.
+    """The TurtleBot3-SSMR in MuJoCo behind the same interface as
+    :class:`~ssmr_control.sim.plant.SkidSteerPlant`.
 
     Args:
         params: the physical parameters (friction, centre of mass, drive, sensors, ground).
