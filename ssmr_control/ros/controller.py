@@ -1,7 +1,8 @@
 """``controller``: way-point following (Algorithm 1) for a skid-steering robot over ROS 2.
 
 Thin by design: parameters -> :class:`~ssmr_control.control.config.ControllerConfig` -> the
-pure core (through :class:`~ssmr_control.control.runner.MissionRunner`) -> messages
+controller without ROS (:class:`~ssmr_control.control.step.ControllerCore`, which runs the
+pure core through :class:`~ssmr_control.control.runner.MissionRunner`) -> messages
 (:mod:`ssmr_control.ros.conversions`). Topics, QoS and safety rules are described in
 ``docs/nodes.md``.
 
