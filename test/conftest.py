@@ -216,6 +216,17 @@ def pytest_configure_node(node) -> None:  # type: ignore[no-untyped-def]
     node.workerinput["ssmr_loadgroup"] = getattr(node.config.option, "dist", None) == "loadgroup"
 
 
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # type: ignore[no-untyped-def]
+    """After a session that ran test_code_size.py, print the size report (code_size.py)."""
+    ran = any(getattr(r, "nodeid", "").startswith("test/test_code_size.py")
+              for reports in terminalreporter.stats.values() for r in reports)
+    if ran and not hasattr(config, "workerinput"):
+        from code_size import report
+
+        terminalreporter.write_sep("-", "size of the runtime and the lab")
+        terminalreporter.write_line(report())
+
+
 #: A mutant's tests (make mutation, docs/testing.md): the quickest that reach it, up to this
 #: much of their time in mutmut's timing run [s] (``SSMR_MUTANT_BUDGET`` changes it).
 MUTANT_BUDGET = float(os.environ.get("SSMR_MUTANT_BUDGET", "3.0"))

@@ -12,9 +12,9 @@ Safety, as the node needs it:
 - ``mission_timeout`` [s] > 0: a mission still running that long after its first control
   step with odometry fails;
 - the command comes from :func:`~ssmr_control.core.follower.posture_command`, which never
-  returns a non-finite value; :meth:`MissionRunner.tick` passes it on as it is: the controller's output
-  path (:func:`~ssmr_control.control.step.last_line_guard`) turns any non-finite command
-  into a stop and counts it (``nonfinite_cmd``).
+  returns a non-finite value; :meth:`MissionRunner.tick` passes it on as it is: the
+  controller's output path (:func:`~ssmr_control.control.step.last_line_guard`) turns any
+  non-finite command into a stop and counts it (``nonfinite_cmd``).
 """
 
 from __future__ import annotations
