@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -164,97 +164,114 @@ def write_figures(
     return files
 
 
+def _best_per_group(result: dict[str, Any], plant: str, groups: Sequence[str]) -> str:
+    """The verdict line of ``plant``: per group, the law with the lowest mean t_end/t* among
+    those that completed every cell of it, and the runner-up.
+    """
+    best: list[str] = []
+    for g in groups:
+        means = {law: _group_mean(result, plant, law, g) for law in result["laws"]}
+        # a law counts for a group only if it completed every cell of it
+        full = {
+            law: m
+            for law, (m, done, n) in means.items()
+            if n and done == n and math.isfinite(m)
+        }
+        if not full:
+            best.append(f"{_GROUP_TITLE[g]}: no law completed every cell")
+            continue
+        win = min(full, key=lambda k: full[k])
+        ranked = sorted(full, key=lambda k: full[k])
+        second = f", then {ranked[1]} {full[ranked[1]]:.2f}" if len(ranked) > 1 else ""
+        best.append(f"{_GROUP_TITLE[g]}: **{win}** ({full[win]:.2f}{second})")
+    return (
+        f"- **{plant}**, lowest mean t_end/t* among the laws that completed every cell "
+        f"of a group: " + "; ".join(best) + "."
+    )
+
+
+def _mppi_line(plant: str, s: dict[str, dict[str, Any]]) -> str:
+    """The verdict line on mppi of one plant's summary ``s``: completion against robust and
+    paper, smoothness against the smoothest law, hunting and failures of every law.
+    """
+    m = s["mppi"]
+    others = {k: v for k, v in s.items() if k != "mppi"}
+    fail = [k for k, v in s.items() if v["completed"] < v["cells"]]
+    smooth = min(others, key=lambda k: others[k]["dw_dt_mean"]) if others else None
+    hunt = [k for k, v in s.items() if v["hunting_max"] > 1]
+    txt = (
+        f"- **{plant}**: mppi completed {m['completed']}/{m['cells']} cells "
+        f"(mean t_end/t* {fmt(m['t_ratio_mean'], '.2f')}); "
+    )
+    if "robust" in s:
+        r = s["robust"]
+        txt += (
+            f"robust {r['completed']}/{r['cells']} ({fmt(r['t_ratio_mean'], '.2f')}), "
+            f"paper {s['paper']['completed']}/{s['paper']['cells']} "
+            f"({fmt(s['paper']['t_ratio_mean'], '.2f')}). "
+            if "paper" in s
+            else ". "
+        )
+    if smooth is not None:
+        txt += (
+            f"Smoothness: mppi's mean |dω/dt| is {fmt(m['dw_dt_mean'], '.2f')} rad/s², "
+            f"{m['dw_dt_mean'] / max(others[smooth]['dw_dt_mean'], 1e-9):.0f}x that of the "
+            f"smoothest law ({smooth}, {fmt(others[smooth]['dw_dt_mean'], '.3f')}). "
+        )
+    txt += (
+        "Laws with more than one ω sign change within 0.1 m of a goal in some cell: "
+        + (", ".join(f"{k} (max {s[k]['hunting_max']})" for k in hunt) if hunt else "none")
+        + ". "
+    )
+    if fail:
+        txt += (
+            "Laws that failed some cell: "
+            + ", ".join(f"{k} ({s[k]['cells'] - s[k]['completed']})" for k in fail)
+            + "."
+        )
+    return txt
+
+
+def _compute_line(result: dict[str, Any], k: dict[str, dict[str, Any]]) -> str:
+    """The verdict line on the CPU time of an mppi step against the closed-form laws', from
+    the first plant's summary ``k``.
+    """
+    cheap = [
+        v["step_p50_us"]
+        for n, v in k.items()
+        if n != "mppi" and math.isfinite(v["step_p50_us"])
+    ]
+    cheap_us = float(np.median(cheap)) if cheap else 1.0
+    mp = k["mppi"]
+    budget = "within" if mp["step_p99_us"] <= 10_000.0 else "over"
+    rate = result["control_rate_hz"]  # [Hz]
+    return (
+        f"- **Compute**: an mppi control step takes {fmt(mp['step_p50_us'], '.0f')} µs "
+        f"of CPU at the median and {fmt(mp['step_p99_us'], '.0f')} µs at the worst cell's "
+        f"p99 ({result['plants'][0]} plant; wall-time p99 on this shared machine "
+        f"{fmt(mp.get('step_wall_p99_us'), '.0f')} µs), "
+        f"against {fmt(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the "
+        f"closed-form laws: about {mp['step_p50_us'] / max(cheap_us, 1e-9):.0f}x; "
+        f"the CPU p99 is {budget} the 10 ms budget "
+        f"(the period at {rate:g} Hz is {1e3 / rate:g} ms)."
+    )
+
+
 def _verdict(result: dict[str, Any]) -> list[str]:
     """Sentences from rules on the numbers."""
     summ = summarise(result)
-    lines: list[str] = []
     groups = [
         g
         for g in ("table2", "paper", "random", "reverse")
         if any(s["group"] == g for s in result["scenarios"])
     ]
-    for plant in result["plants"]:
-        best: list[str] = []
-        for g in groups:
-            means = {law: _group_mean(result, plant, law, g) for law in result["laws"]}
-            # a law counts for a group only if it completed every cell of it
-            full = {
-                law: m
-                for law, (m, done, n) in means.items()
-                if n and done == n and math.isfinite(m)
-            }
-            if not full:
-                best.append(f"{_GROUP_TITLE[g]}: no law completed every cell")
-                continue
-            win = min(full, key=lambda k: full[k])
-            ranked = sorted(full, key=lambda k: full[k])
-            second = f", then {ranked[1]} {full[ranked[1]]:.2f}" if len(ranked) > 1 else ""
-            best.append(f"{_GROUP_TITLE[g]}: **{win}** ({full[win]:.2f}{second})")
-        lines.append(
-            f"- **{plant}**, lowest mean t_end/t* among the laws that completed every cell "
-            f"of a group: " + "; ".join(best) + "."
-        )
-    for plant in result["plants"]:
-        s = summ[plant]
-        if "mppi" not in s:
-            continue
-        m = s["mppi"]
-        others = {k: v for k, v in s.items() if k != "mppi"}
-        fail = [k for k, v in s.items() if v["completed"] < v["cells"]]
-        smooth = min(others, key=lambda k: others[k]["dw_dt_mean"]) if others else None
-        hunt = [k for k, v in s.items() if v["hunting_max"] > 1]
-        txt = (
-            f"- **{plant}**: mppi completed {m['completed']}/{m['cells']} cells "
-            f"(mean t_end/t* {fmt(m['t_ratio_mean'], '.2f')}); "
-        )
-        if "robust" in s:
-            r = s["robust"]
-            txt += (
-                f"robust {r['completed']}/{r['cells']} ({fmt(r['t_ratio_mean'], '.2f')}), "
-                f"paper {s['paper']['completed']}/{s['paper']['cells']} "
-                f"({fmt(s['paper']['t_ratio_mean'], '.2f')}). "
-                if "paper" in s
-                else ". "
-            )
-        if smooth is not None:
-            txt += (
-                f"Smoothness: mppi's mean |dω/dt| is {fmt(m['dw_dt_mean'], '.2f')} rad/s², "
-                f"{m['dw_dt_mean'] / max(others[smooth]['dw_dt_mean'], 1e-9):.0f}x that of the "
-                f"smoothest law ({smooth}, {fmt(others[smooth]['dw_dt_mean'], '.3f')}). "
-            )
-        txt += (
-            "Laws with more than one ω sign change within 0.1 m of a goal in some cell: "
-            + (", ".join(f"{k} (max {s[k]['hunting_max']})" for k in hunt) if hunt else "none")
-            + ". "
-        )
-        if fail:
-            txt += (
-                "Laws that failed some cell: "
-                + ", ".join(f"{k} ({s[k]['cells'] - s[k]['completed']})" for k in fail)
-                + "."
-            )
-        lines.append(txt)
+    lines = [_best_per_group(result, plant, groups) for plant in result["plants"]]
+    lines += [
+        _mppi_line(plant, summ[plant]) for plant in result["plants"] if "mppi" in summ[plant]
+    ]
     k = summ[result["plants"][0]] if result["plants"] else {}
     if "mppi" in k:
-        cheap = [
-            v["step_p50_us"]
-            for n, v in k.items()
-            if n != "mppi" and math.isfinite(v["step_p50_us"])
-        ]
-        cheap_us = float(np.median(cheap)) if cheap else 1.0
-        mp = k["mppi"]
-        budget = "within" if mp["step_p99_us"] <= 10_000.0 else "over"
-        rate = result["control_rate_hz"]  # [Hz]
-        lines.append(
-            f"- **Compute**: an mppi control step takes {fmt(mp['step_p50_us'], '.0f')} µs "
-            f"of CPU at the median and {fmt(mp['step_p99_us'], '.0f')} µs at the worst cell's "
-            f"p99 ({result['plants'][0]} plant; wall-time p99 on this shared machine "
-            f"{fmt(mp.get('step_wall_p99_us'), '.0f')} µs), "
-            f"against {fmt(float(np.median(cheap)) if cheap else math.nan, '.0f')} µs for the "
-            f"closed-form laws: about {mp['step_p50_us'] / max(cheap_us, 1e-9):.0f}x; "
-            f"the CPU p99 is {budget} the 10 ms budget "
-            f"(the period at {rate:g} Hz is {1e3 / rate:g} ms)."
-        )
+        lines.append(_compute_line(result, k))
     return lines
 
 
@@ -287,17 +304,8 @@ def _cell_text(c: dict[str, Any]) -> str:
     return txt
 
 
-def render_markdown(
-    result: dict[str, Any],
-    figures: dict[str, str],
-    *,
-    figure_dir: str = "figures",
-    command: str = "",
-    machine: dict[str, Any] | None = None,
-) -> str:
-    """The page as Markdown; figures are linked relative to the page (``figure_dir``)."""
-    summ = summarise(result)
-    laws = result["laws"]
+def _head(result: dict[str, Any], command: str, machine: dict[str, Any] | None) -> list[str]:
+    """The title, the command that generated the page, and the machine and run time."""
     L: list[str] = [
         "# Controller benchmark: every law against an MPPI peer and the physical limit",
         "",
@@ -314,7 +322,12 @@ def render_markdown(
             f"{result['wall_s']:.0f} s.",
             "",
         ]
-    L += [
+    return L
+
+
+def _measured(result: dict[str, Any]) -> list[str]:
+    """``What is measured``: a cell, each column, the plants and seeds, the plants not run."""
+    L = [
         "## What is measured",
         "",
         "Each cell runs one law on one scenario on one plant through the nodes' own control step "
@@ -352,8 +365,12 @@ def render_markdown(
         for p, why in result["skipped_plants"].items():
             L.append(f"- Plant `{p}` was not run: {why}.")
         L.append("")
-    L += ["## Verdict", ""] + _verdict(result) + [""]
-    L += ["## Summary per plant", ""]
+    return L
+
+
+def _summary_tables(result: dict[str, Any], summ: dict[str, dict[str, Any]]) -> list[str]:
+    """``Summary per plant``: one table per plant, a row per law."""
+    L = ["## Summary per plant", ""]
     for plant in result["plants"]:
         L += [
             f"### {plant}",
@@ -363,7 +380,7 @@ def render_markdown(
             "[µs] |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for law in laws:
+        for law in result["laws"]:
             s = summ[plant][law]
             g = []
             for grp in ("table2", "paper", "random", "reverse"):
@@ -380,6 +397,12 @@ def render_markdown(
                 f"{fmt(s.get('step_wall_p99_us'), '.0f')} |"
             )
         L.append("")
+    return L
+
+
+def _figure_links(result: dict[str, Any], figures: dict[str, str], figure_dir: str) -> list[str]:
+    """The Pareto figure and the XY overlays of each plant, those that were drawn."""
+    L = []
     if "pareto" in figures:
         L += [
             "## Time against smoothness",
@@ -391,7 +414,15 @@ def render_markdown(
     for plant in result["plants"]:
         if f"xy_{plant}" in figures:
             L += [f"![XY paths, {plant}]({figure_dir}/{figures[f'xy_{plant}']})", ""]
-    L += [
+    return L
+
+
+def _every_cell(result: dict[str, Any]) -> list[str]:
+    """``Every cell``: per plant, a row per scenario and a column per law; then the cells
+    that raised.
+    """
+    laws = result["laws"]
+    L = [
         "## Every cell",
         "",
         "t_end/t* of each cell; ✗ marks a cell that did not complete (its t_end/t* is the time "
@@ -426,16 +457,34 @@ def render_markdown(
             + [f"- {c['law']} / {c['scenario']} / {c['plant']}: {c['error']}" for c in errs]
             + [""]
         )
-    L += [
-        "## Reproduce",
-        "",
-        "```",
-        "ssmr bench controllers --workers 2 --doc docs/controllers.md   # this page, its figures "
-        "and JSON",
-        "ssmr bench controllers --size smoke --plants kinematic --json    # a quick look",
-        "```",
-        "",
-    ]
+    return L
+
+
+_REPRODUCE = [
+    "## Reproduce",
+    "",
+    "```",
+    "ssmr bench controllers --workers 2 --doc docs/controllers.md   # this page, its figures "
+    "and JSON",
+    "ssmr bench controllers --size smoke --plants kinematic --json    # a quick look",
+    "```",
+    "",
+]
+
+
+def render_markdown(
+    result: dict[str, Any],
+    figures: dict[str, str],
+    *,
+    figure_dir: str = "figures",
+    command: str = "",
+    machine: dict[str, Any] | None = None,
+) -> str:
+    """The page as Markdown; figures are linked relative to the page (``figure_dir``)."""
+    L = _head(result, command, machine) + _measured(result)
+    L += ["## Verdict", ""] + _verdict(result) + [""]
+    L += _summary_tables(result, summarise(result))
+    L += _figure_links(result, figures, figure_dir) + _every_cell(result) + _REPRODUCE
     return "\n".join(L)
 
 
