@@ -364,18 +364,8 @@ def _run(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespac
     return wrapper
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``bench`` and its sub-commands."""
-    from ssmr_lab.bench.host import EXECUTORS
-
-    b = sub.add_parser("bench",
-                       help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
-                       description="Benchmarks of the loop, the simulator, the laws and the "
-                                   "evaluator; every ratio against a baseline measured in the "
-                                   "same run.")
-    bs = b.add_subparsers(dest="bench", metavar="BENCH", required=True)
-    ex_choices = ("default", *EXECUTORS)
-
+def _add_latency(bs: argparse._SubParsersAction, ex_choices: tuple[str, ...]) -> None:
+    """``ssmr bench latency``: odom -> cmd_vel latency over DDS against a bare rclpy echo."""
     p = bs.add_parser("latency",
                       help="odom -> cmd_vel latency of the controller vs a bare rclpy echo",
                       description="Drive the controller and a bare rclpy echo node with "
@@ -400,6 +390,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_latency))
 
+
+def _add_cpu(bs: argparse._SubParsersAction, ex_choices: tuple[str, ...]) -> None:
+    """``ssmr bench cpu``: CPU use of the nodes during a mission."""
     p = bs.add_parser("cpu", help="CPU use of the controller and the fake robot during a mission",
                       description="CPU % of one core of each node, from /proc/PID/stat, while a "
                                   "mission runs.")
@@ -412,6 +405,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_cpu))
 
+
+def _add_sim(bs: argparse._SubParsersAction) -> None:
+    """``ssmr bench sim``: the batch simulator against the scalar loop."""
     p = bs.add_parser("sim", help="batch simulator vs the scalar loop, robot-steps per second",
                       description="The batch simulator and the scalar closed loop on the same "
                                   "start poses.")
@@ -432,6 +428,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_sim))
 
+
+def _add_region(bs: argparse._SubParsersAction) -> None:
+    """``ssmr bench region``: the region map's wall time per dt."""
     p = bs.add_parser("region",
                       help="`ssmr sim region` wall time per dt and agreement with a reference dt",
                       description="Time the region map at several dt and compare each start pose "
@@ -451,6 +450,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_region))
 
+
+def _add_laws(bs: argparse._SubParsersAction) -> None:
+    """``ssmr bench laws``: µs per control step of each law."""
     p = bs.add_parser("laws",
                       help="µs per control step of each law on the scalar path, with hot spots")
     p.add_argument("--calls", type=positive("--calls", int, high=10_000_000), default=20000,
@@ -463,6 +465,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_laws))
 
+
+def _add_controllers(bs: argparse._SubParsersAction) -> None:
+    """``ssmr bench controllers``: the controller benchmark matrix."""
     p = bs.add_parser("controllers",
                       help="every law x scenario x plant against the physical limit t*",
                       description="The controller benchmark matrix through the nodes' DDS-free "
@@ -491,6 +496,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_controllers))
 
+
+def _add_eval(bs: argparse._SubParsersAction) -> None:
+    """``ssmr bench eval``: ``ssmr eval`` throughput against a raw rosbags read."""
     p = bs.add_parser("eval", help="`ssmr eval` throughput vs a raw rosbags read of the same bag")
     p.add_argument("--messages", type=positive("--messages", int, high=10_000_000),
                    default=100_000,
@@ -503,6 +511,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_eval))
 
+
+def _add_lockstep(bs: argparse._SubParsersAction, ex_choices: tuple[str, ...]) -> None:
+    """``ssmr bench lockstep``: a mission over DDS in lock-step sim time."""
     p = bs.add_parser("lockstep",
                       help="a mission over DDS in lock-step sim time: wall time and RTF",
                       description="Run a mission over DDS with the fake robot stepping the "
@@ -524,6 +535,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_lockstep))
 
+
+def _add_adapt(bs: argparse._SubParsersAction) -> None:
+    """``ssmr bench adapt``: chi on the MuJoCo robot across a friction patch."""
     p = bs.add_parser("adapt",
                       help="a mission on the MuJoCo robot across a friction patch: chi = 1, "
                            "identified, chi_curve, online (chi_adapt)",
@@ -541,3 +555,25 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write the figure (paths, chi, yaw-rate error)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run(cmd_adapt))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``bench`` and its sub-commands."""
+    from ssmr_lab.bench.host import EXECUTORS
+
+    b = sub.add_parser("bench",
+                       help="benchmarks (latency over DDS, CPU, simulator, laws, eval, lock-step)",
+                       description="Benchmarks of the loop, the simulator, the laws and the "
+                                   "evaluator; every ratio against a baseline measured in the "
+                                   "same run.")
+    bs = b.add_subparsers(dest="bench", metavar="BENCH", required=True)
+    ex_choices = ("default", *EXECUTORS)
+    _add_latency(bs, ex_choices)
+    _add_cpu(bs, ex_choices)
+    _add_sim(bs)
+    _add_region(bs)
+    _add_laws(bs)
+    _add_controllers(bs)
+    _add_eval(bs)
+    _add_lockstep(bs, ex_choices)
+    _add_adapt(bs)
