@@ -66,8 +66,10 @@ def _text(summary: dict[str, Any], result: Any) -> str:
     return "\n".join(lines)
 
 
-def fleet(args: argparse.Namespace) -> int:
-    """``ssmr fleet``: see the module docstring."""
+def _fleet_of(args: argparse.Namespace) -> Any:
+    """The :class:`~ssmr_lab.fleet.config.Fleet` of FLEET.yaml, or of ``--robots N
+    --mission FILE [--spacing M]``; CliError for both, neither or a bad one.
+    """
     from ssmr_control.cli.main import CliError
     from ssmr_control.io.mission import MissionError, load_mission
     from ssmr_lab.fleet.config import DEFAULT_SPACING, FleetError, grid_fleet, load_fleet
@@ -78,22 +80,27 @@ def fleet(args: argparse.Namespace) -> int:
                 "give either FLEET.yaml or --robots N --mission FILE [--spacing M], not both"
             )
         try:
-            fl = load_fleet(args.fleet_file)
+            return load_fleet(args.fleet_file)
         except FleetError as exc:
             raise CliError(str(exc)) from None
-    else:
-        if args.robots is None or args.mission is None:
-            raise CliError("give FLEET.yaml, or --robots N and --mission FILE")
-        try:
-            fl = grid_fleet(
-                load_mission(args.mission),
-                args.robots,
-                DEFAULT_SPACING if args.spacing is None else args.spacing,
-            )
-        except MissionError as exc:
-            raise CliError(str(exc)) from None
-        except FleetError as exc:
-            raise CliError(f"--{exc}") from None
+    if args.robots is None or args.mission is None:
+        raise CliError("give FLEET.yaml, or --robots N and --mission FILE")
+    try:
+        return grid_fleet(
+            load_mission(args.mission),
+            args.robots,
+            DEFAULT_SPACING if args.spacing is None else args.spacing,
+        )
+    except MissionError as exc:
+        raise CliError(str(exc)) from None
+    except FleetError as exc:
+        raise CliError(f"--{exc}") from None
+
+
+def _options(args: argparse.Namespace, fl: Any) -> Any:
+    """The checked :class:`~ssmr_lab.fleet.run.FleetOptions` of fleet ``fl``."""
+    from ssmr_control.cli.main import CliError
+
     if not 0 <= args.hosts <= 16:
         raise CliError(f"--hosts must be in 1..16 (0: automatic), got {args.hosts}")
     for name in ("timeout", "ready_timeout"):
@@ -105,10 +112,9 @@ def fleet(args: argparse.Namespace) -> int:
     if not 0 <= args.fault_seed < 2**31 - len(fl.robots):
         raise CliError(f"--fault-seed must be in [0, 2^31 - N), got {args.fault_seed}")
 
-    from ssmr_lab.fleet.run import FleetError as RunError
-    from ssmr_lab.fleet.run import FleetOptions, run_fleet
+    from ssmr_lab.fleet.run import FleetOptions
 
-    opts = FleetOptions(
+    return FleetOptions(
         fleet=fl,
         law=args.law,
         plant=args.plant,
@@ -124,6 +130,18 @@ def fleet(args: argparse.Namespace) -> int:
         hosts=args.hosts,
         log_dir=args.log_dir,
     )
+
+
+def fleet(args: argparse.Namespace) -> int:
+    """``ssmr fleet``: see the module docstring."""
+    from ssmr_control.cli.main import CliError
+
+    fl = _fleet_of(args)
+    opts = _options(args, fl)
+
+    from ssmr_lab.fleet.run import FleetError as RunError
+    from ssmr_lab.fleet.run import run_fleet
+
     say = (lambda s: print(s, file=sys.stderr)) if not args.json else None
     try:
         result = run_fleet(opts, say, bar=not args.json)
@@ -150,16 +168,10 @@ def fleet(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``fleet``."""
+def _add_fleet_options(p: argparse.ArgumentParser) -> None:
+    """The robots: FLEET.yaml, or ``--robots N --mission FILE [--spacing M]``."""
     from ssmr_lab.fleet.config import DEFAULT_SPACING, MAX_ROBOTS
 
-    p = sub.add_parser(
-        "fleet",
-        help="run N namespaced robots (fake robot + controller) over DDS",
-        description=__doc__.splitlines()[0],
-        epilog="docs/fleet.md: the fleet file, the discovery server, scale.",
-    )
     p.add_argument(
         "fleet_file",
         nargs="?",
@@ -178,14 +190,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"clearance between the grid cells of neighbouring robots [m] "
         f"(default {DEFAULT_SPACING:g})",
     )
-    p.add_argument(
-        "--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)"
-    )
-    p.add_argument(
-        "--lockstep",
-        action="store_true",
-        help="simulated time: each fake robot owns NS/clock and steps as its controller answers",
-    )
+
+
+def _add_fault_options(p: argparse.ArgumentParser) -> None:
+    """The fake robots' fault profiles and their seeds."""
     p.add_argument(
         "--faults",
         default="",
@@ -199,6 +207,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--fault-file", type=Path, metavar="FILE.yaml", help="YAML file of named fault profiles"
     )
+
+
+def _add_timeouts(p: argparse.ArgumentParser) -> None:
+    """The wall-time bounds of the missions and of the start-up."""
     p.add_argument(
         "--timeout",
         type=float,
@@ -210,7 +222,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         help="wall time for every robot to be discovered [s] (default 30 + 0.5 per robot)",
     )
-    add_node_options(p, "every fake robot", "every controller")
+
+
+def _add_host_options(p: argparse.ArgumentParser) -> None:
+    """The host processes: their executor and how many."""
     p.add_argument(
         "--executor",
         choices=("events", "single"),
@@ -224,6 +239,29 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="processes for the controllers, and as many for the fake robots "
         "(default: one per 50 robots, at most 4 and the CPU cores)",
     )
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``fleet``."""
+    p = sub.add_parser(
+        "fleet",
+        help="run N namespaced robots (fake robot + controller) over DDS",
+        description=__doc__.splitlines()[0],
+        epilog="docs/fleet.md: the fleet file, the discovery server, scale.",
+    )
+    _add_fleet_options(p)
+    p.add_argument(
+        "--law", default="robust", choices=LAW_NAMES, help="posture law (default: robust)"
+    )
+    p.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="simulated time: each fake robot owns NS/clock and steps as its controller answers",
+    )
+    _add_fault_options(p)
+    _add_timeouts(p)
+    add_node_options(p, "every fake robot", "every controller")
+    _add_host_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
         "--plot", type=Path, metavar="FILE.png", help="draw every robot's path on one figure"

@@ -15,12 +15,57 @@ import argparse
 import json
 from pathlib import Path
 import sys
+from typing import Any
 
 from ssmr_control.cli.common import positive
 from ssmr_control.cli.main import CliError
 from ssmr_lab.bench.stats import machine_line
 
 __all__ = ["register"]
+
+
+def _laws(text: str) -> list[str]:
+    """The laws of ``--laws A,B``; CliError for one that cannot be tuned."""
+    from ssmr_lab.bench.tune import TUNABLE
+
+    laws = [s.strip() for s in text.split(",") if s.strip()]
+    for law in laws:
+        if law not in TUNABLE:
+            raise CliError(
+                f"--laws: {law!r} cannot be tuned; choose from {', '.join(TUNABLE)} (and --mppi)"
+            )
+    return laws
+
+
+def _print_summary(r: dict[str, Any]) -> None:
+    """Per law the gains, the held-out means in both regimes and Table 2 through the nodes;
+    then mppi's, if tuned.
+    """
+    for law, x in r["laws"].items():
+        hb, hn = x["held_out"], x["held_out_node"]
+        print(
+            f"{law}: gains "
+            + ", ".join(f"{k}={v:.3g}" for k, v in {**x["gains"], **x["node_overrides"]}.items())
+        )
+        print(
+            f"  held out, batch: mean t/t* {hb['default']['mean_ratio']:.3f} (Table 1) -> "
+            f"{hb['tuned']['mean_ratio']:.3f} ({100 * x['improvement']:.1f} %), feasible "
+            f"{hb['tuned']['feasible']}"
+        )
+        print(
+            f"  held out, node:  mean t/t* {hn['default']['mean_ratio']:.3f} (Table 1) -> "
+            f"{hn['tuned']['mean_ratio']:.3f} ({100 * x['improvement_node']:.1f} %), feasible "
+            f"{hn['tuned']['feasible']}"
+        )
+        print(
+            "  Table 2, node: "
+            + ", ".join(f"{c['t_ratio']:.2f}" for c in x["table2_node"]["tuned"])
+        )
+    if "mppi" in r:
+        print(
+            f"mppi: {r['mppi']['gains']}; Table 2, node: "
+            + ", ".join(f"{c['t_ratio']:.2f}" for c in r["mppi"]["table2_node"]["tuned"])
+        )
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -32,17 +77,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
         MPPI_K_RHO,
         MPPI_NOISE_SCALES,
         MPPI_TEMPERATURES,
-        TUNABLE,
         tune,
         write_outputs,
     )
 
-    laws = [s.strip() for s in args.laws.split(",") if s.strip()]
-    for law in laws:
-        if law not in TUNABLE:
-            raise CliError(
-                f"--laws: {law!r} cannot be tuned; choose from {', '.join(TUNABLE)} (and --mppi)"
-            )
+    laws = _laws(args.laws)
     m0 = machine()
     total = len(laws) * args.rounds + (
         len(MPPI_TEMPERATURES) * len(MPPI_NOISE_SCALES) * len(MPPI_K_RHO) * args.mppi_poses
@@ -70,31 +109,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         slim = {k: v for k, v in r.items() if k not in ("train_poses", "test_poses")}
         print(json.dumps(to_json(slim)))
         return 0
-    for law, x in r["laws"].items():
-        hb, hn = x["held_out"], x["held_out_node"]
-        print(
-            f"{law}: gains "
-            + ", ".join(f"{k}={v:.3g}" for k, v in {**x["gains"], **x["node_overrides"]}.items())
-        )
-        print(
-            f"  held out, batch: mean t/t* {hb['default']['mean_ratio']:.3f} (Table 1) -> "
-            f"{hb['tuned']['mean_ratio']:.3f} ({100 * x['improvement']:.1f} %), feasible "
-            f"{hb['tuned']['feasible']}"
-        )
-        print(
-            f"  held out, node:  mean t/t* {hn['default']['mean_ratio']:.3f} (Table 1) -> "
-            f"{hn['tuned']['mean_ratio']:.3f} ({100 * x['improvement_node']:.1f} %), feasible "
-            f"{hn['tuned']['feasible']}"
-        )
-        print(
-            "  Table 2, node: "
-            + ", ".join(f"{c['t_ratio']:.2f}" for c in x["table2_node"]["tuned"])
-        )
-    if "mppi" in r:
-        print(
-            f"mppi: {r['mppi']['gains']}; Table 2, node: "
-            + ", ".join(f"{c['t_ratio']:.2f}" for c in r["mppi"]["table2_node"]["tuned"])
-        )
+    _print_summary(r)
     print(machine_line(m0))
     return 0
 
