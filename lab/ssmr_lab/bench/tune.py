@@ -34,7 +34,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ssmr_control.core.metrics import fmt
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.pool import map_jobs
 from ssmr_control.sim.runs import to_json
@@ -349,6 +348,111 @@ def _node_summary(cells: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _choose(
+    law: str, s: dict[str, Any], poses: np.ndarray, n_check: int
+) -> tuple[dict[str, float] | None, dict[str, float], list[dict[str, Any]]]:
+    """The first of the best ``n_check`` batch candidates of search ``s`` that meets every
+    constraint in the nodes' closed loop on ``poses``: its gains (``None`` if none does), the
+    node overrides it needs, and every check made.
+
+    The batch runs the pure law; the node adds its final alignment and dead-band lift, so the
+    best batch candidates are checked in the nodes' loop and the first that passes wins.
+    """
+    names = list(TUNABLE[law])
+    order = np.argsort(np.asarray(s["scores"]))
+    checks = []
+    # first with the node's defaults; if no candidate passes, without the dead-band lift
+    # (the final alignment and the lift can lock into a limit cycle at higher gains)
+    for variant in ({}, NO_LIFT):
+        seen: list[dict[str, float]] = []
+        for i in order[:n_check]:
+            if s["scores"][i] >= 1e5:
+                break
+            g = {k: float(s["tried"][k][i]) for k in names}
+            if any(all(abs(g[k] - c[k]) < 1e-12 for k in names) for c in seen):
+                continue
+            seen.append(g)
+            chk = _node_check(law, {**g, **variant}, poses)
+            checks.append(
+                {
+                    "gains": g,
+                    "overrides": dict(variant),
+                    "batch_score": float(s["scores"][i]),
+                    **chk,
+                }
+            )
+            if chk["feasible"]:
+                return g, dict(variant), checks
+    return None, {}, checks
+
+
+def _scored(
+    law: str,
+    s: dict[str, Any],
+    test: np.ndarray,
+    workers: int,
+    extra: dict[str, float],
+    checks: list[dict[str, Any]],
+    passed: bool,
+) -> dict[str, Any]:
+    """The chosen gains ``s["best"]`` (with the node overrides ``extra``) against the Table 1
+    gains: held out and on the Table 2 poses, in the batch and through the nodes' loop; with
+    the node ``checks`` that chose them and whether one ``passed``.
+    """
+    p0 = ControlParams()
+    names = list(TUNABLE[law])
+    default = {k: float(getattr(p0, k)) for k in names}
+    both = {k: np.array([default[k], s["best"][k]]) for k in names}
+    held = evaluate(law, both, test, workers=workers)
+    t2 = evaluate(law, both, TABLE2, workers=1)
+    node_held = {}
+    for which, g in (("default", default), ("tuned", {**s["best"], **extra})):
+        node_held[which] = _node_summary(
+            map_jobs(_pose_cell, [(law, g, tuple(map(float, st))) for st in test], workers)
+        )
+    return {
+        "gains": s["best"],
+        "default_gains": default,
+        "search": {k: v for k, v in s.items() if k != "tried"},
+        "node_checks": checks,
+        "node_check_passed": passed,
+        "held_out": {"default": _summary(held, 0), "tuned": _summary(held, 1)},
+        "table2": {"default": _summary(t2, 0), "tuned": _summary(t2, 1)},
+        "table2_node": {
+            "default": _node_table2(law, {}),
+            "tuned": _node_table2(law, {**s["best"], **extra}),
+        },
+        "node_overrides": extra,
+        "held_out_node": node_held,
+        "improvement": 1.0 - held["mean_ratio"][1] / held["mean_ratio"][0],
+        "improvement_node": 1.0
+        - node_held["tuned"]["mean_ratio"] / node_held["default"]["mean_ratio"],
+    }
+
+
+def _mppi_result(
+    train: np.ndarray, workers: int, progress: Callable[[int], None] | None
+) -> dict[str, Any]:
+    """The MPPI grid on ``train``, its best cell as node parameters, and Table 2 with them."""
+    p0 = ControlParams()
+    g = _mppi_grid(train, workers, progress)
+    b = g["best"]
+    ov = {
+        "mppi_temperature": b["temperature"],
+        "mppi_noise_v": p0.mppi_noise_v * b["noise_scale"],
+        "mppi_noise_w": p0.mppi_noise_w * b["noise_scale"],
+        "k_rho": b["k_rho"],
+    }
+    return {
+        **g,
+        "gains": ov,
+        "table2_node": {
+            "default": _node_table2("mppi", {}),
+            "tuned": _node_table2("mppi", ov),
+        },
+    }
+
+
 def tune(
     laws: Sequence[str] = ("robust",),
     *,
@@ -375,7 +479,6 @@ def tune(
             raise ValueError(f"law {law!r} cannot be tuned here; choose from {', '.join(TUNABLE)}")
     train = start_poses(n_train, seed)
     test = start_poses(n_test, seed + 1000)
-    p0 = ControlParams()
     out: dict[str, Any] = {
         "seed": seed,
         "n_train": n_train,
@@ -400,86 +503,13 @@ def tune(
             workers=workers,
             progress=progress,
         )
-        names = list(TUNABLE[law])
-        # the batch runs the pure law; the node adds its final alignment and dead-band lift, so
-        # the best batch candidates are checked in the nodes' loop and the first that passes wins
-        order = np.argsort(np.asarray(s["scores"]))
-        checks = []
-        chosen = None
-        extra: dict[str, float] = {}
-        # first with the node's defaults; if no candidate passes, without the dead-band lift
-        # (the final alignment and the lift can lock into a limit cycle at higher gains)
-        for variant in ({}, NO_LIFT):
-            seen: list[dict[str, float]] = []
-            for i in order[:n_check]:
-                if s["scores"][i] >= 1e5:
-                    break
-                g = {k: float(s["tried"][k][i]) for k in names}
-                if any(all(abs(g[k] - c[k]) < 1e-12 for k in names) for c in seen):
-                    continue
-                seen.append(g)
-                chk = _node_check(law, {**g, **variant}, train[:n_node])
-                checks.append(
-                    {
-                        "gains": g,
-                        "overrides": dict(variant),
-                        "batch_score": float(s["scores"][i]),
-                        **chk,
-                    }
-                )
-                if chk["feasible"]:
-                    chosen, extra = g, dict(variant)
-                    break
-            if chosen is not None:
-                break
+        chosen, extra, checks = _choose(law, s, train[:n_node], n_check)
         if chosen is not None:
             s["best"] = chosen
-        default = {k: float(getattr(p0, k)) for k in names}
-        both = {k: np.array([default[k], s["best"][k]]) for k in names}
-        held = evaluate(law, both, test, workers=workers)
-        t2 = evaluate(law, both, TABLE2, workers=1)
-        node_held = {}
-        for which, g in (("default", default), ("tuned", {**s["best"], **extra})):
-            node_held[which] = _node_summary(
-                map_jobs(_pose_cell, [(law, g, tuple(map(float, st))) for st in test], workers)
-            )
-        out["laws"][law] = {
-            "gains": s["best"],
-            "default_gains": default,
-            "search": {k: v for k, v in s.items() if k != "tried"},
-            "node_checks": checks,
-            "node_check_passed": chosen is not None,
-            "held_out": {"default": _summary(held, 0), "tuned": _summary(held, 1)},
-            "table2": {"default": _summary(t2, 0), "tuned": _summary(t2, 1)},
-            "table2_node": {
-                "default": _node_table2(law, {}),
-                "tuned": _node_table2(law, {**s["best"], **extra}),
-            },
-            "node_overrides": extra,
-            "held_out_node": node_held,
-            "improvement": 1.0 - held["mean_ratio"][1] / held["mean_ratio"][0],
-            "improvement_node": 1.0
-            - node_held["tuned"]["mean_ratio"] / node_held["default"]["mean_ratio"],
-        }
+        out["laws"][law] = _scored(law, s, test, workers, extra, checks, chosen is not None)
     if mppi:
-        train_m = train[:n_mppi]
-        g = _mppi_grid(train_m, workers, progress)
-        b = g["best"]
-        ov = {
-            "mppi_temperature": b["temperature"],
-            "mppi_noise_v": p0.mppi_noise_v * b["noise_scale"],
-            "mppi_noise_w": p0.mppi_noise_w * b["noise_scale"],
-            "k_rho": b["k_rho"],
-        }
         out["n_mppi"] = n_mppi
-        out["mppi"] = {
-            **g,
-            "gains": ov,
-            "table2_node": {
-                "default": _node_table2("mppi", {}),
-                "tuned": _node_table2("mppi", ov),
-            },
-        }
+        out["mppi"] = _mppi_result(train[:n_mppi], workers, progress)
     return out
 
 
@@ -507,6 +537,7 @@ def write_outputs(
     import json
 
     from ssmr_control.plotting import save, subplots
+    from ssmr_lab.bench.tune_report import render_markdown
 
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -555,180 +586,7 @@ def write_outputs(
         name = f"tuning_{law}_held_out.png"
         save(fig, out / "figures" / name, tight_layout=True, dpi=100)
         figs.append((law, name))
-    md = _report(result, figs, command, machine)
+    md = render_markdown(result, figs, command, machine)
     (out / "tuning.md").write_text(md)
     files["report"] = out / "tuning.md"
     return files
-
-
-def _node_row(who: str, which: str, node: Sequence[dict[str, Any]]) -> tuple[str, list[float]]:
-    """The Table 2 row of the node's cells (t/t*, ✗ where not completed) and its ratios."""
-    nr = [c["t_ratio"] for c in node]
-    cells = [
-        (fmt(c["t_ratio"], ".2f") if c["completed"] else f"{fmt(c['t_ratio'], '.2f')} ✗")
-        for c in node
-    ]
-    return f"| {who} | {which} | node | " + " | ".join(cells) + f" | {fmt(max(nr), '.2f')} |", nr
-
-
-def _report(
-    result: dict[str, Any],
-    figs: list[tuple[str, str]],
-    command: str,
-    machine: dict[str, Any] | None,
-) -> str:
-    L = [
-        "# Tuned gains: `ssmr tune`",
-        "",
-        f"Generated by `{command or 'ssmr tune'}`; do not edit by hand.",
-        "",
-    ]
-    if machine:
-        L += [
-            f"Machine: {machine.get('cpu')}, {machine.get('nproc')} CPUs, load average at start "
-            f"{machine.get('loadavg')}.",
-            "",
-        ]
-    L += [
-        f"Objective: mean t_end/t* over {result['n_train']} training start poses (seed "
-        f"{result['seed']}; "
-        f"point stabilisation to the origin, Σ < {result['tol']:g}, the law at "
-        f"{1 / result['control_dt_s']:g} Hz "
-        f"on eq. 2, RK4 at {result['dt_s']:g} s, limit {result['t_max_s']:g} s), with the batch "
-        f"simulator over "
-        f"gain candidates x poses ({result['rounds']} rounds of {result['per_round']} "
-        f"candidates). Constraints on "
-        f"every training pose: converged (final Σ within the tolerance), no command outside the "
-        f"rhombus, at most "
-        f"{MAX_HUNTING} yaw-rate sign change within {HUNTING_RADIUS} m of the goal. Scored on "
-        f"{result['n_test']} "
-        f"held-out poses (seed {result['seed'] + 1000}) against the Table 1 gains.",
-        "",
-        "Held-out means are over converged runs; *feasible* means every held-out run converged, "
-        "hunted at "
-        "most once and stayed in the rhombus. *node* is the same poses through the nodes' closed "
-        "loop "
-        "(final alignment and dead-band lift on), the regime the gains are for.",
-        "",
-        "| law | tuned gains (Table 1) | regime | held-out mean t/t*, Table 1 | tuned | "
-        "improvement | "
-        "Table 1: conv, max hunting | tuned: conv, max hunting, violations | tuned feasible |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for law, r in result["laws"].items():
-        g = ", ".join(f"{k} {v:.3g}" for k, v in r["gains"].items())
-        g0 = ", ".join(f"{k} {v:.3g}" for k, v in r["default_gains"].items())
-        for regime, key, imp in (
-            ("batch", "held_out", "improvement"),
-            ("node", "held_out_node", "improvement_node"),
-        ):
-            d, t = r[key]["default"], r[key]["tuned"]
-            L.append(
-                f"| {law} | {g} ({g0}) | {regime} | {fmt(d['mean_ratio'], '.3f')} | "
-                f"{fmt(t['mean_ratio'], '.3f')} | "
-                f"{100 * r[imp]:.1f} % | {100 * d['converged']:.0f} %, {d['max_hunting']} | "
-                f"{100 * t['converged']:.0f} %, {t['max_hunting']}, {t['violations']} | "
-                f"{t['feasible']} |"
-            )
-        if not r.get("node_check_passed", True):
-            L.append(
-                f"| {law} | no batch candidate passed the node check; the batch best is shown | "
-                f"| | | | | | |"
-            )
-    L += [
-        "",
-        "## Table 2 cases",
-        "",
-        "t_end/t* per case, in the batch regime above (pure law) and through the nodes' closed "
-        "loop "
-        "(the controller's core with its default final alignment and dead-band lift, `ssmr bench "
-        "controllers`).",
-        "",
-        "| law | gains | regime | case 1 | case 2 | case 3 | case 4 | case 5 | max |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    best_case = [math.inf] * 5
-    best_who = [""] * 5
-    for law, r in result["laws"].items():
-        for which in ("default", "tuned"):
-            rat = r["table2"][which]["ratios"]
-            conv = r["table2"][which]["conv"]
-            cells = [(fmt(x, ".2f") if c else f"{fmt(x, '.2f')} ✗") for x, c in zip(rat, conv)]
-            L.append(f"| {law} | {which} | batch | " + " | ".join(cells)
-                     + f" | {fmt(max(rat), '.2f')} |")
-            node = r["table2_node"][which]
-            row, nr = _node_row(law, which, node)
-            L.append(row)
-            for i in range(5):
-                for val, ok, regime in (
-                    (rat[i], conv[i], "batch"),
-                    (nr[i], node[i]["completed"], "node"),
-                ):
-                    if ok and val < best_case[i]:
-                        best_case[i], best_who[i] = val, f"{law} {which} ({regime})"
-    if "mppi" in result:
-        for which in ("default", "tuned"):
-            node = result["mppi"]["table2_node"][which]
-            row, nr = _node_row("mppi", which, node)
-            L.append(row)
-            for i in range(5):
-                if node[i]["completed"] and nr[i] < best_case[i]:
-                    best_case[i], best_who[i] = nr[i], f"mppi {which} (node)"
-    L += [
-        "",
-        "Best per case: "
-        + "; ".join(f"case {i + 1}: {fmt(best_case[i], '.2f')} ({best_who[i]})" for i in range(5))
-        + f". Target t_end/t* <= 1.2 in every case: "
-          f"{'met' if max(best_case) <= 1.2 else 'not met'}.",
-        "",
-    ]
-    if "mppi" in result:
-        m = result["mppi"]
-        L += [
-            "## MPPI temperature and noise",
-            "",
-            f"A grid through the nodes' closed loop on the first {result.get('n_mppi', 6)} "
-            f"training poses "
-            "(mppi has no batch path).",
-            "",
-            "| temperature | noise scale | k_rho (final alignment) | mean t/t* | converged | max "
-            "hunting | feasible |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for row in m["grid"]:
-            L.append(
-                f"| {row['temperature']:g} | {row['noise_scale']:g} | {row['k_rho']:g} | "
-                f"{fmt(row['mean_ratio'], '.3f')} | "
-                f"{100 * row['converged']:.0f} % | {row['max_hunting']} | {row['feasible']} |"
-            )
-        L += [
-            "",
-            f"Chosen: {m['gains']} ("
-            + ("feasible" if m["feasible_found"]
-               else "no candidate met every constraint; the best converging one")
-            + ").",
-            "",
-        ]
-    L += ["## Held-out poses", ""]
-    for law, name in figs:
-        L += [f"![{law} held out](figures/{name})", ""]
-    L += ["## Search", ""]
-    for law, r in result["laws"].items():
-        L.append(
-            f"- {law}: "
-            + "; ".join(
-                f"round {h['round']}: {h['feasible']}/{h['candidates']} feasible, "
-                f"best {fmt(h['best_score'], '.3f')}"
-                for h in r["search"]["history"]
-            )
-        )
-    L += [
-        "",
-        "## Use",
-        "",
-        "```",
-        "ros2 run ssmr_control controller --ros-args --params-file docs/tuning/robust.yaml",
-        "```",
-        "",
-    ]
-    return "\n".join(L)
