@@ -58,6 +58,8 @@ __all__ = [
 ]
 
 Log = Callable[[str], None]
+#: Names a figure file and returns its path.
+Fig = Callable[[str], Path]
 Floats = tuple[float, ...]
 MISSION_FILES = ("paper_case1.yaml", "paper_case2.yaml", "paper_case3.yaml")
 #: A Table 2 run "matches" the paper's Sigma_ss when below this (the paper prints <= 1.2e-3).
@@ -502,15 +504,27 @@ def reproduce(out_dir: str | Path, *, quick: bool = False, workers: int = 1,
 def _figures(out: Path, res: Results, t2_traj: Mapping[str, list[Trajectory]],
              m_traj: Mapping[str, list[Trajectory]], missions: Sequence[Mission],
              maps: Mapping[str, Region]) -> tuple[str, ...]:
-    from ssmr_control import plotting
-
+    """Write every ``repro_*.png`` into ``out``; returns their names in order."""
     names: list[str] = []
 
     def fig(name: str) -> Path:
         names.append(name)
         return out / name
 
-    dt, P = res.settings.dt, res.paper
+    _table2_figures(fig, res, t2_traj)
+    _mission_figures(fig, m_traj, missions)
+    _table_figures(fig, res)
+    _heading_freeze_figure(fig, t2_traj["paper"])
+    _region_figures(fig, res, maps)
+    _gamma_figure(fig, res, missions)
+    return tuple(names)
+
+
+def _table2_figures(fig: Fig, res: Results, t2_traj: Mapping[str, list[Trajectory]]) -> None:
+    """The Table 2 paths of every law, and each case's run of robust against paper."""
+    from ssmr_control import plotting
+
+    dt = res.settings.dt
     cases = [(f"case {i + 1}: start ({s.x:g}, {s.y:g}, {s.theta:.3g})",
               {n: t2_traj[n][i] for n in LAW_NAMES}, [ORIGIN])
              for i, s in enumerate(TABLE2_STARTS)]
@@ -527,11 +541,27 @@ def _figures(out: Path, res: Results, t2_traj: Mapping[str, list[Trajectory]],
             labels=("robust", "paper (eq. 16-17 as printed)"),
             title=f"Table 2 case {i + 1}: from ({s.x:g}, {s.y:g}, {s.theta:.3g}) to the origin",
         )
+
+
+def _mission_figures(fig: Fig, m_traj: Mapping[str, list[Trajectory]],
+                     missions: Sequence[Mission]) -> None:
+    """Every law on each paper mission."""
+    from ssmr_control import plotting
+
     for i, m in enumerate(missions):
         plotting.figure_compare(fig(f"repro_mission{i + 1}.png"),
                                 {n: m_traj[n][i] for n in LAW_NAMES}, m.waypoints,
                                 title=f"{m.name}: every law (epsilon = {m.tolerance:g})",
                                 tolerance=m.tolerance)
+
+
+def _table_figures(fig: Fig, res: Results) -> None:
+    """The tau and Sigma_ss per Table 2 case and law against the paper's, and the hypotheses'
+    Sigma_ss per variant and case.
+    """
+    from ssmr_control import plotting
+
+    P = res.paper
     groups = [f"case {i + 1}" for i in range(5)]
 
     def per_law(get: Callable[[Any], float | None]) -> dict[str, list[float]]:
@@ -554,8 +584,14 @@ def _figures(out: Path, res: Results, t2_traj: Mapping[str, list[Trajectory]],
         cbar_label=r"$\Sigma_{ss}$", good_below=SIGMA_MATCH,
         title=r"Hypotheses: $\Sigma_{ss}$ of the paper law per variant (bold: < 2e-3, "
               "paper: about 1e-3 in every case)")
+
+
+def _heading_freeze_figure(fig: Fig, paper_traj: Sequence[Trajectory]) -> None:
+    """The paper law's heading error against the distance to the goal, per Table 2 case."""
+    from ssmr_control import plotting
+
     series = {}
-    for i, tr in enumerate(t2_traj["paper"]):
+    for i, tr in enumerate(paper_traj):
         rho = np.hypot(tr.x, tr.y)
         keep = rho > 1e-9
         series[f"case {i + 1}"] = (rho[keep],
@@ -565,6 +601,12 @@ def _figures(out: Path, res: Results, t2_traj: Mapping[str, list[Trajectory]],
         ylabel=r"heading error $|\tilde\theta|$ [rad]", logx=True, logy=True, invert_x=True,
         ylim=(1e-8, 10.0), hlines=[(math.pi, r"$\pi$")],
         title=r"eq. 16-17: $\rho \to 0$ exponentially, the heading error freezes")
+
+
+def _region_figures(fig: Fig, res: Results, maps: Mapping[str, Region]) -> None:
+    """Each stability map, on one tau colour scale."""
+    from ssmr_control import plotting
+
     tmax = max(r.tau.max or 0.0 for r in res.regions.values())
     for key, reg in maps.items():
         plotting.figure_region(
@@ -572,6 +614,13 @@ def _figures(out: Path, res: Results, t2_traj: Mapping[str, list[Trajectory]],
             reg.grid("tau"), tau_max=tmax or None,
             title=f"law {reg.law}, x_ICR = {reg.params.x_icr:g} m (dt = {reg.result.dt:g} s, "
                   f"t_max = {reg.result.t_max:g} s):")
+
+
+def _gamma_figure(fig: Fig, res: Results, missions: Sequence[Mission]) -> None:
+    """The robust law's gamma_pos and gamma_switch per way-point of each mission."""
+    from ssmr_control import plotting
+
+    dt, P = res.settings.dt, res.paper
     pos, sw = {}, {}
     for m, row in zip(missions, res.missions["robust"]):
         wp = np.arange(1, len(m.waypoints) + 1)
@@ -586,4 +635,3 @@ def _figures(out: Path, res: Results, t2_traj: Mapping[str, list[Trajectory]],
              markers=True, title=r"switch reading: $|\epsilon - \Sigma|$ at the sample that "
              "reached it", hlines=[(max(P.gamma_max_sim), "paper's largest gamma_max (sim.)")]),
     ], title=f"robust law, gamma per way-point (cf. paper Fig. 24), dt = {dt:g} s")
-    return tuple(names)
