@@ -144,14 +144,54 @@ def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
     return start_node(target, params, log_dir / f"{target}.log", module=module, args=args)
 
 
-def run_target(target: str, opts: LatencyOptions) -> TargetResult:
-    """Start ``target`` as a child, drive it, and pair commands with odometry."""
+def _drive(node: Any, rate: float) -> tuple[list[int], list[tuple[int, int, float, float]],
+                                           list[bool]]:
+    """On the driver ``node``: odometry at ``rate`` [Hz] along x from (X0, Y0), each stamped
+    with its wall time of publication, and a record of every command received.
+
+    Returns the stamps [ns] of the samples sent (sample k at index k), the commands received
+    as (receipt [ns], stamp [ns], v, w), and the flag that stops the sending when set False.
+    """
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
 
+    from ssmr_control.ros.qos import CMD_QOS, SENSOR_PUB_QOS
+
+    pub = node.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
+    sent_stamp: list[int] = []          # stamp [ns] of sample k
+    rx: list[tuple[int, int, float, float]] = []   # (receipt [ns], stamp [ns], v, w)
+    sending = [True]
+
+    def on_cmd(msg: TwistStamped) -> None:
+        t = time.time_ns()
+        st = msg.header.stamp
+        stamp = st.sec * 1_000_000_000 + st.nanosec
+        rx.append((t, stamp, msg.twist.linear.x, msg.twist.angular.z))
+
+    node.create_subscription(TwistStamped, "cmd_vel", on_cmd, CMD_QOS)
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = "odom", "base_footprint"
+    msg.pose.pose.orientation.w = 1.0
+    msg.pose.pose.position.y = Y0
+
+    def on_timer() -> None:
+        if not sending[0]:
+            return
+        k = len(sent_stamp)
+        msg.pose.pose.position.x = X0 + k * DX
+        t = time.time_ns()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
+        pub.publish(msg)
+        sent_stamp.append(t)
+
+    node.create_timer(1.0 / rate, on_timer)
+    return sent_stamp, rx, sending
+
+
+def run_target(target: str, opts: LatencyOptions) -> TargetResult:
+    """Start ``target`` as a child, drive it, and pair commands with odometry."""
     from ssmr_control.core.laws import make_law
     from ssmr_control.orchestration.procs import Session
-    from ssmr_control.ros.qos import CMD_QOS, SENSOR_PUB_QOS
     from ssmr_lab.bench.host import make_executor
 
     if target not in TARGETS:
@@ -167,35 +207,7 @@ def run_target(target: str, opts: LatencyOptions) -> TargetResult:
         return make_executor(opts.driver_executor, context)
 
     with Session("ssmr_bench_driver", executor=executor) as s:
-        node = s.node
-        pub = node.create_publisher(Odometry, "odom", SENSOR_PUB_QOS)
-        sent_stamp: list[int] = []          # stamp [ns] of sample k
-        rx: list[tuple[int, int, float, float]] = []   # (receipt [ns], stamp [ns], v, w)
-        sending = [True]
-
-        def on_cmd(msg: TwistStamped) -> None:
-            t = time.time_ns()
-            st = msg.header.stamp
-            stamp = st.sec * 1_000_000_000 + st.nanosec
-            rx.append((t, stamp, msg.twist.linear.x, msg.twist.angular.z))
-
-        node.create_subscription(TwistStamped, "cmd_vel", on_cmd, CMD_QOS)
-        msg = Odometry()
-        msg.header.frame_id, msg.child_frame_id = "odom", "base_footprint"
-        msg.pose.pose.orientation.w = 1.0
-        msg.pose.pose.position.y = Y0
-
-        def on_timer() -> None:
-            if not sending[0]:
-                return
-            k = len(sent_stamp)
-            msg.pose.pose.position.x = X0 + k * DX
-            t = time.time_ns()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
-            pub.publish(msg)
-            sent_stamp.append(t)
-
-        node.create_timer(1.0 / opts.rate, on_timer)
+        sent_stamp, rx, sending = _drive(s.node, opts.rate)
         child = _child(target, opts, log_dir)
         s.children.append(child)
         try:

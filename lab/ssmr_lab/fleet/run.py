@@ -487,6 +487,95 @@ def _load_taps(paths: Sequence[Path]) -> dict[str, list[list[float]]]:
     return out
 
 
+def _start_missions(obs: _Observer) -> None:
+    """Call every robot's ``controller/start`` at once; FleetError if one does not answer in
+    :data:`START_TIMEOUT` or refuses.
+    """
+    from std_srvs.srv import Trigger
+
+    futures = {
+        ns: m.start_client.call_async(Trigger.Request()) for ns, m in obs.monitors.items()
+    }
+    if not obs.session.spin_until(
+        lambda: all(f.done() for f in futures.values()),
+        START_TIMEOUT,
+        "starting the missions",
+    ):
+        late = [ns for ns, f in futures.items() if not f.done()]
+        raise FleetError(
+            f"{len(late)} start service(s) did not answer within "
+            f"{START_TIMEOUT:g} s: {', '.join(late[:5])}"
+        )
+    refused = {
+        ns: (f.result().message if f.result() else "no answer")
+        for ns, f in futures.items()
+        if not (f.result() and f.result().success)
+    }
+    if refused:
+        raise FleetError(
+            "start refused: "
+            + "; ".join(f"{ns}/controller/start: {why}" for ns, why in refused.items())
+        )
+
+
+def _wait_finished(obs: _Observer, n: int, timeout: float, bar: bool) -> None:
+    """Spin until the controllers of all ``n`` robots are in a terminal state, or ``timeout``
+    [s]; with ``bar``, a tqdm bar of finished robots on stderr.
+    """
+    done: set[str] = set()
+    tq = None
+    if bar:
+        from tqdm import tqdm
+
+        tq = tqdm(
+            total=n, desc="robots finished", unit="robot", file=sys.stderr, leave=False
+        )
+
+    def all_done() -> bool:
+        for ns in obs.monitors:
+            if ns not in done and obs.state(ns) in TERMINAL:
+                done.add(ns)
+                if tq is not None:
+                    tq.update(1)
+        return len(done) == n
+
+    try:
+        obs.session.spin_until(all_done, timeout, "running", step=0.1)
+    finally:
+        if tq is not None:
+            tq.close()
+
+
+def _robot_results(opts: FleetOptions, obs: _Observer, log_dir: Path) -> list[RobotResult]:
+    """Per robot: its final state, the metrics of its run from the hosts' taps and its
+    status, and its command latencies.
+    """
+    ctrl_taps = _load_taps(sorted(log_dir.glob("controller_taps_*.json")))
+    robot_taps = _load_taps(sorted(log_dir.glob("fake_robot_taps_*.json")))
+    c = ControlParams().c
+    for p in opts.controller_params:
+        if p.startswith("c:="):
+            c = float(p.split(":=", 1)[1])
+    results = []
+    for r in opts.fleet.robots:
+        ns = r.namespace
+        ctrl_rows, robot_rows = ctrl_taps.get(ns, []), robot_taps.get(ns, [])
+        rec = tap_record(obs.monitors[ns].record.status, ctrl_rows, robot_rows)
+        st = obs.state(ns)
+        results.append(
+            RobotResult(
+                ns,
+                st if st in TERMINAL else "timeout",
+                run_metrics(
+                    rec, law=opts.law, mission=r.mission.name, waypoints=r.mission.waypoints, c=c
+                ),
+                rec,
+                command_latencies(ctrl_rows, robot_rows),
+            )
+        )
+    return results
+
+
 def run_fleet(
     opts: FleetOptions, progress: Callable[[str], None] | None = None, bar: bool = False
 ) -> FleetResult:
@@ -521,55 +610,10 @@ def run_fleet(
                 raise _fail_ready(obs, ready_timeout, log_dir)
             say(f"all {n} robot(s) up after {time.monotonic() - t0:.1f} s; starting")
             obs.drop_samples()
-            from std_srvs.srv import Trigger
-
             cpu0 = _cpu(children)
             t_run = time.monotonic()
-            futures = {
-                ns: m.start_client.call_async(Trigger.Request()) for ns, m in obs.monitors.items()
-            }
-            if not session.spin_until(
-                lambda: all(f.done() for f in futures.values()),
-                START_TIMEOUT,
-                "starting the missions",
-            ):
-                late = [ns for ns, f in futures.items() if not f.done()]
-                raise FleetError(
-                    f"{len(late)} start service(s) did not answer within "
-                    f"{START_TIMEOUT:g} s: {', '.join(late[:5])}"
-                )
-            refused = {
-                ns: (f.result().message if f.result() else "no answer")
-                for ns, f in futures.items()
-                if not (f.result() and f.result().success)
-            }
-            if refused:
-                raise FleetError(
-                    "start refused: "
-                    + "; ".join(f"{ns}/controller/start: {why}" for ns, why in refused.items())
-                )
-            done: set[str] = set()
-            tq = None
-            if bar:
-                from tqdm import tqdm
-
-                tq = tqdm(
-                    total=n, desc="robots finished", unit="robot", file=sys.stderr, leave=False
-                )
-
-            def all_done() -> bool:
-                for ns in obs.monitors:
-                    if ns not in done and obs.state(ns) in TERMINAL:
-                        done.add(ns)
-                        if tq is not None:
-                            tq.update(1)
-                return len(done) == n
-
-            try:
-                session.spin_until(all_done, opts.timeout, "running", step=0.1)
-            finally:
-                if tq is not None:
-                    tq.close()
+            _start_missions(obs)
+            _wait_finished(obs, n, opts.timeout, bar)
             mission_wall = time.monotonic() - t_run
             session.spin_for(0.3)  # the last samples in flight
             cpu1 = _cpu(children)
@@ -582,31 +626,8 @@ def run_fleet(
             exit_codes = stop_all(children)
             children.clear()
         obs.close()
-    ctrl_taps = _load_taps(sorted(log_dir.glob("controller_taps_*.json")))
-    robot_taps = _load_taps(sorted(log_dir.glob("fake_robot_taps_*.json")))
-    c = ControlParams().c
-    for p in opts.controller_params:
-        if p.startswith("c:="):
-            c = float(p.split(":=", 1)[1])
-    results = []
-    for r in opts.fleet.robots:
-        ns = r.namespace
-        ctrl_rows, robot_rows = ctrl_taps.get(ns, []), robot_taps.get(ns, [])
-        rec = tap_record(obs.monitors[ns].record.status, ctrl_rows, robot_rows)
-        st = obs.state(ns)
-        results.append(
-            RobotResult(
-                ns,
-                st if st in TERMINAL else "timeout",
-                run_metrics(
-                    rec, law=opts.law, mission=r.mission.name, waypoints=r.mission.waypoints, c=c
-                ),
-                rec,
-                command_latencies(ctrl_rows, robot_rows),
-            )
-        )
     return FleetResult(
-        results,
+        _robot_results(opts, obs, log_dir),
         opts.lockstep,
         time.monotonic() - t0,
         mission_wall,
