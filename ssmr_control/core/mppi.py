@@ -32,7 +32,11 @@ One call (:meth:`Mppi.command`):
    - way-point progress: with the next way-point and the switching tolerance epsilon of
      Algorithm 1, a rollout whose COG comes within epsilon of the active target is scored
      against the next one from then on (``PathFollowCritic``'s role);
-   - prefer forward: reversing distance ``max(0, -v) dt`` (``PreferForwardCritic``);
+   - prefer forward: reversing distance ``max(0, -v) dt``, only while the ICR point is
+     farther than ``forward_radius`` from the target (``PreferForwardCritic``, with Nav2's
+     ``threshold_to_consider``): near a way-point a short reverse is often the only way in,
+     and penalising it parks the robot beside the target (a lateral offset with the heading
+     aligned is then a local minimum of the other critics);
    - constraint: the rhombus, by projection (``ConstraintCritic``'s role, here exact).
 
    The angle critics are multiplied by a length scale, so far away the distance dominates
@@ -91,6 +95,8 @@ class MppiConfig:
         w_progress: scale of the next way-point's cost once a rollout reached the active
             one [-]; 0 disables the progress critic.
         w_forward: prefer-forward weight on the reversing distance [-].
+        forward_radius: the prefer-forward critic acts only while P is farther than this
+            from its target [m] (Nav2's ``threshold_to_consider``).
         w_terminal: weight of the last state's cost, in seconds of stage cost [s].
         length_scale: length that turns the angle critics into metres [m]; below it the
             size of the problem takes its place, down to ``length_floor`` [m].
@@ -114,6 +120,7 @@ class MppiConfig:
     w_goal_angle: float = 1.0
     w_progress: float = 1.0
     w_forward: float = 0.5
+    forward_radius: float = 0.5
     w_terminal: float = 0.5
     length_scale: float = 0.1
     length_floor: float = 0.1
@@ -146,6 +153,7 @@ class MppiConfig:
             "w_goal_angle",
             "w_progress",
             "w_forward",
+            "forward_radius",
             "w_terminal",
         ):
             v = getattr(self, name)
@@ -450,7 +458,7 @@ class Mppi:
         if ahead and cfg.w_progress > 0.0 and tolerance > 0.0:
             q = self._progress(q, x, y, th, cth, sth, ath, ahead[0], tolerance)
         s = q.sum(axis=0, dtype=np.float64) * dt + cfg.w_terminal * q[-1]
-        if cfg.w_forward > 0.0:
+        if cfg.w_forward > 0.0 and math.hypot(px, py) > cfg.forward_radius:
             rev = np.negative(v, out=wk.a)
             np.maximum(rev, f32(0.0), out=rev)
             s += cfg.w_forward * dt * rev.sum(axis=0, dtype=np.float64)
