@@ -122,7 +122,7 @@ def expected_command(law: Any, k: int) -> tuple[float, float]:
 
     p = law.params
     cmd = posture_command(law, Pose(X0 + k * DX, Y0, 0.0), Pose(*TARGET_POSE))
-    v, w, _ = saturate(cmd.v, cmd.w, p.c, p.v_max)   # ControllerNode.publish_cmd saturates again
+    v, w, _ = saturate(cmd.v, cmd.w, p.c, p.v_max)   # as the node's last_line_guard does
     return float(v), float(w)
 
 
@@ -132,7 +132,7 @@ def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
     args = [target, "--executor", ex]
     if target == "controller" and opts.executor == "default":
         module, args = None, []          # the node's own main
-    # The controller computes with the driver's law (the core's parameters, x_icr included); the
+    # The controller computes with the driver's law (the core's parameters, x_icr and v_max); the
     # odometry is the driver's script, not a robot's response: no progress check.
     from ssmr_control.core.params import ControlParams
 
@@ -140,7 +140,8 @@ def _child(target: str, opts: LatencyOptions, log_dir: Path) -> Child:
         f"mission_file:={_mission_file(log_dir)}", f"law:={opts.law}",
         f"control_rate:={float(opts.control_rate or opts.rate)!r}", "autostart:=true",
         "use_imu_yaw:=false", "use_stamped_cmd_vel:=true",
-        f"x_icr:={ControlParams().x_icr!r}", "progress_timeout:=0.0"]
+        f"x_icr:={ControlParams().x_icr!r}", f"v_max:={ControlParams().v_max!r}",
+        "progress_timeout:=0.0"]
     return start_node(target, params, log_dir / f"{target}.log", module=module, args=args)
 
 
