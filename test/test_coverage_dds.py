@@ -2,13 +2,12 @@
 --lockstep --record`` on both plants, then ``ssmr eval --coverage``.
 
 - the kinematic fake robot on a small field (about 150 s simulated, 10-30 s of wall);
-- the MuJoCo robot on the sample field (6 m x 4 m, one keep-out, swath 0.3 m; about 615 s
-  simulated, 1.5 min of wall on a quiet machine), calibrated as in docs/physics.md (the
-  identified chi; its x_icr for the odometry is 0, the controller's default): the criteria
-  on the odometry the controller runs on (coverage >= 0.99, overlap <= 0.15, no path in the
-  keep-out, t_end <= 1.3 t*), and the ground truth's sweep, which the wheel odometry's drift
-  lowers. With the controller's defaults (chi 1) the MuJoCo robot does not meet them: it
-  covers 0.982 in 1.43 t* (docs/coverage.md says why).
+- the MuJoCo robot on the sample field (6 m x 4 m, one keep-out, swath 0.3 m; about 630 s
+  simulated, 9 min of wall for this module at load 15-24) with the controller's defaults
+  (chi 1, x_icr 0, v_max 0.19, below what the drive delivers): the criteria on the odometry
+  the controller runs on (coverage >= 0.99, overlap <= 0.15, no path in the keep-out, t_end
+  <= 1.3 t*), and the ground truth's sweep, which the wheel odometry's drift lowers
+  (docs/coverage.md: 0.9988, 0.123, 0 and 1.28 t*; the ground truth 0.975).
 """
 
 from __future__ import annotations
@@ -25,8 +24,6 @@ pytestmark = [pytest.mark.dds, pytest.mark.slow]
 REPO = Path(__file__).resolve().parents[1]
 SSMR = [sys.executable, "-c", "import sys; from ssmr_control.cli.main import main; sys.exit(main())"]
 SAMPLE = REPO / "config" / "fields" / "sample_field.yaml"
-#: chi of the MuJoCo robot as ``ssmr identify`` finds it (docs/physics.md, calibration).
-CHI_IDENTIFIED = 1.788291
 SMALL = """name: small
 boundary: [[0, 0], [2.0, 0], [2.0, 1.5], [0, 1.5]]
 keep_out: [[[0.9, 0.6], [1.2, 0.6], [1.2, 0.9], [0.9, 0.9]]]
@@ -75,8 +72,7 @@ def test_the_sample_field_on_the_mujoco_robot(tmp_path: Path) -> None:
     assert plan["x_icr"] == 0.0
     bag = tmp_path / "run"
     live = _ssmr("bringup", "--mission", str(tmp_path / "m.yaml"), "--lockstep", "--plant",
-                 "mujoco", "--controller-param", f"chi:={CHI_IDENTIFIED}", "--record", str(bag),
-                 "--json", "--timeout", "1500", timeout=1600)
+                 "mujoco", "--record", str(bag), "--json", "--timeout", "1500", timeout=1600)
     assert live.returncode == 0, live.stderr[-3000:]
     m = json.loads(live.stdout.strip().splitlines()[-1])
     assert m["completed"] and m["t_end"] <= 1.3 * plan["t_star"]
