@@ -237,19 +237,18 @@ def test_the_output_path_applies_algorithm_2(v, w):
     assert core.runner.counters.nonfinite_cmd == 0
 
 
-def test_the_last_line_guard_bounds_the_dead_band_lift_with_one_band_off():
-    """With only the yaw-rate band on, the follower's lift scales a nearly straight command
-    by the yaw rate alone, far out of the rhombus; what leaves the controller is inside it,
-    in the command's direction (the guard is not the follower's saturation applied twice)."""
+def test_with_one_band_off_a_moving_command_is_not_lifted_and_leaves_unchanged():
+    """With only the yaw-rate band on, a nearly straight command moves the robot (the speed has
+    no band): the follower does not lift it (it once scaled it by the yaw rate alone, far out
+    of the rhombus), and the last-line guard passes it as it is."""
     core = _core(deadband_v=0.0, deadband_w=0.01)
     p = core.cfg.control
     pose = Pose(0.0, 0.0, 5e-4)              # 5 m short of the goal, heading off by 0.5 mrad
-    lifted = posture_command(core.runner.law, pose, FAR.waypoints[0])
-    assert not in_rhombus(lifted.v, lifted.w, p.c, p.v_max)     # why the guard is there
+    cmd = posture_command(core.runner.law, pose, FAR.waypoints[0])
+    assert in_rhombus(cmd.v, cmd.w, p.c, p.v_max) and abs(cmd.w) < 0.01
     out = core.on_odom(T0, T0, pose)
-    assert out is not None and in_rhombus(out.v, out.w, p.c, p.v_max)
-    assert abs(out.v) + p.c * abs(out.w) == pytest.approx(p.v_max, rel=1e-9)
-    assert out.v * lifted.w == pytest.approx(out.w * lifted.v, rel=1e-9)
+    assert out is not None
+    assert (out.v, out.w) == pytest.approx((cmd.v, cmd.w), rel=1e-12)
 
 
 class _BrokenFollower(WaypointFollower):

@@ -76,10 +76,10 @@ def last_line_guard(v: float, w: float, c: float, v_max: float) -> tuple[float, 
     :func:`~ssmr_control.core.saturation.saturate` (Algorithm 2 at ``c``: the curvature is
     kept, a command inside is returned as it is). This is not the law's saturation, which is
     the follower's (:func:`~ssmr_control.core.saturation.output_stage`, at ``chi c`` before
-    the chi scaling, the same rhombus for the command sent); it bounds what the follower's
-    stage does not: the dead-band lift with one band off scales by the other component
-    alone and may leave the rhombus, and a command from outside the loop
-    (:meth:`ControllerCore.output`) never went through the follower.
+    the chi scaling, the same rhombus for the command sent, and its dead-band lift stays far
+    inside it); it bounds what the follower never saw: a command from outside the loop
+    (:meth:`ControllerCore.output`: services, shutdown) and any future stage after the
+    follower's. Defence in depth on the one path to the wheels.
 
     Returns ``(v, w, nonfinite)``: the command to send and whether it was a stop for a
     non-finite one.
