@@ -1,7 +1,8 @@
 """The lab of ssmr_control: what studies the controller, apart from what runs a robot.
 
-``ssmr_lab`` holds the benchmarks and the tuner, the paper reproduction, the fleet scale
-studies, the soak, the sample-bag generation and the slip sweep. It imports the runtime
+``ssmr_lab`` holds the benchmarks and the tuner, the paper reproduction and its stability maps
+(the batch simulator), the fleet scale studies, the soak, the sample-bag generation and the slip
+sweep. It imports the runtime
 (``ssmr_control``, installed first); the runtime never imports it. Its commands join ``ssmr``
 through the ``ssmr_control.commands`` entry-point group. ``make venv`` installs it editable;
 ``colcon build`` skips this directory (``COLCON_IGNORE``).
@@ -26,6 +27,7 @@ setup(
             "bag_samples = ssmr_lab.cli.samples:register",
             "bench = ssmr_lab.cli.bench:register",
             "fleet = ssmr_lab.cli.fleet:register",
+            "sim_region = ssmr_lab.cli.region:register",
             "sim_reproduce = ssmr_lab.cli.reproduce:register",
             "sim_robot = ssmr_lab.cli.robot:register",
             "sim_slip = ssmr_lab.cli.slip:register",

@@ -15,7 +15,7 @@ from ssmr_control.core import (
     make_law,
     simulate_posture,
 )
-from ssmr_control.core.batch import n_samples, simulate_batch
+from ssmr_lab.batch import n_samples, simulate_batch
 
 TABLE2 = [(3.0, 2.0, 1.0), (-2.5, 1.5, -1.0), (1.0, 0.0, math.pi / 2), (2.0, 1.0, 0.0), (-1.0, -2.0, math.pi)]
 EDGE = [

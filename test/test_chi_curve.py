@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from ssmr_control.core import ControlParams, Pose, make_law
-from ssmr_control.core.batch import simulate_batch
 from ssmr_control.core.follower import posture_command
 from ssmr_control.core.params import ParamError
 from ssmr_control.core.saturation import chi_at, saturate_chi, turn_rate
 from ssmr_control.core.sim import PostureSummary, simulate_posture
+from ssmr_lab.batch import simulate_batch
 
 CURVE = ((0.05, 2.0), (0.3, 1.8), (0.8, 1.5))
 

@@ -100,7 +100,7 @@ def _random_starts(n, seed):
 def _batch_failures(law, starts):
     """Starts that do not reach Sigma < 1e-3 within 120 s, with the vectorised simulator
     (the same eq. 2 and law as ``simulate_posture``; test_batch checks it against it)."""
-    from ssmr_control.core.batch import simulate_batch
+    from ssmr_lab.batch import simulate_batch
 
     r = simulate_batch(law, np.array([tuple(s) for s in starts]), t_max=120.0, dt=5e-3)
     return [(starts[i], float(r.sigma_ss[i])) for i in np.flatnonzero(~r.converged)]

@@ -2,8 +2,8 @@
 where they went.
 
 The lab (``lab/``, package ``ssmr_lab``) registers ``bench``, ``tune``, ``fleet``, ``soak``,
-``sim reproduce``, ``sim robot``, ``sim slip`` and ``bag samples`` in the entry-point group
-``ssmr_control.commands``; ``ssmr_control.cli.main`` loads the group. With the group empty
+``sim region``, ``sim reproduce``, ``sim robot``, ``sim slip`` and ``bag samples`` in the
+entry-point group ``ssmr_control.commands``; ``ssmr_control.cli.main`` loads the group. With the group empty
 (a runtime installed on its own: hidden here by replacing the loader) each of them prints one
 line naming the lab and exits 2, and the runtime's own commands still run.
 """
@@ -24,6 +24,7 @@ ARGV = {
     ("tune",): ["tune", "--help"],
     ("fleet",): ["fleet", "--help"],
     ("soak",): ["soak", "--help"],
+    ("sim", "region"): ["sim", "region", "--help"],
     ("sim", "reproduce"): ["sim", "reproduce", "--help"],
     ("sim", "robot"): ["sim", "robot", "--help"],
     ("sim", "slip"): ["sim", "slip", "--help"],

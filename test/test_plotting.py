@@ -18,6 +18,7 @@ import pytest
 
 from ssmr_control import plotting
 from ssmr_control.core import Pose, make_law, simulate_posture
+from ssmr_lab import figures
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -35,7 +36,7 @@ def _shape(path):
 @pytest.fixture
 def figs(monkeypatch):
     """The figures the plotting functions write, kept for inspection (``save`` is wrapped in
-    the package and in each of its modules that calls it)."""
+    the package, in each of its modules that calls it and in the lab's figures)."""
     kept = []
     real = plotting.save
 
@@ -44,8 +45,8 @@ def figs(monkeypatch):
         return real(fig, path, **kw)
 
     for name, mod in list(sys.modules.items()):
-        if name.split(".")[:2] == ["ssmr_control", "plotting"] and \
-                getattr(mod, "save", None) is real:
+        if (name.split(".")[:2] == ["ssmr_control", "plotting"] or name == figures.__name__) \
+                and getattr(mod, "save", None) is real:
             monkeypatch.setattr(mod, "save", keep)
     return kept
 
@@ -131,7 +132,7 @@ def test_figure_compare_and_region(tmp_path, run, figs):
     conv[0, 2, 2] = True
     tau[0, 2, 2] = 3.0
     tau[1, 0, 0] = 5.0                          # reached 3 % but did not converge: grey
-    _shape(plotting.figure_region(tmp_path / "reg.png", xs, xs, th, conv, tau, title="r"))
+    _shape(figures.figure_region(tmp_path / "reg.png", xs, xs, th, conv, tau, title="r"))
     fig = figs[-1]
     panels = [ax for ax in fig.axes if ax.get_visible() and ax.images]
     assert len(panels) == 3
@@ -143,12 +144,12 @@ def test_figure_compare_and_region(tmp_path, run, figs):
     fail = np.ma.filled(panels[1].images[1].get_array().astype(float), np.nan)
     assert fail[0, 0] == 0.0 and fail[1, 1] == 1.0               # grey (partial) vs red (failed)
     assert "of 75 starts" in fig._suptitle.get_text()
-    _shape(plotting.figure_region(tmp_path / "none.png", xs, xs, th, np.zeros_like(conv), tau))
+    _shape(figures.figure_region(tmp_path / "none.png", xs, xs, th, np.zeros_like(conv), tau))
 
 
 def test_figure_bars_marks_missing_values(tmp_path, figs):
-    p = plotting.figure_bars(tmp_path / "b.png", ["1", "2"], {"a": [1.0, math.nan], "b": [1e-3, 2.0]},
-                             ylabel="x", log=True, hline=1e-3)
+    p = figures.figure_bars(tmp_path / "b.png", ["1", "2"], {"a": [1.0, math.nan], "b": [1e-3, 2.0]},
+                            ylabel="x", log=True, hline=1e-3)
     _shape(p)
     (fig,) = figs
     (ax,) = fig.axes

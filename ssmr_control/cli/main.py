@@ -2,7 +2,7 @@
 
 Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 
-- ``sim`` (:mod:`.sim`): closed-loop simulation and stability maps;
+- ``sim`` (:mod:`.sim`): closed-loop simulation;
 - ``sim plant`` (:mod:`.plant`): the MuJoCo robot's own checks;
 - ``node`` and ``bringup`` (:mod:`.nodes`): the ROS 2 nodes and a one-command run over DDS;
 - ``record``, ``eval``, ``replay``, ``bag`` (:mod:`.bags`): rosbag2 recording and offline
@@ -12,8 +12,8 @@ Sub-commands live in their own modules, each exposing ``register(subparsers)``:
 - ``calibrate``, ``identify`` (:mod:`.calibrate`): slip calibration of a robot.
 
 The lab (``lab/`` in the repository, package ``ssmr_lab``) adds the commands that study the
-controller: ``bench``, ``tune``, ``fleet``, ``soak``, ``sim reproduce``, ``sim robot``, ``sim
-slip`` and ``bag samples``. It registers them through the entry-point group
+controller: ``bench``, ``tune``, ``fleet``, ``soak``, ``sim region``, ``sim reproduce``, ``sim
+robot``, ``sim slip`` and ``bag samples``. It registers them through the entry-point group
 :data:`COMMANDS_GROUP` (each entry a ``register(subparsers)``); this package never imports it.
 """
 from __future__ import annotations
@@ -32,8 +32,8 @@ _MODULES = ("sim", "plant", "nodes", "bags", "mission", "calibrate", "discovery"
 #: The entry-point group through which other distributions (the lab) add sub-commands.
 COMMANDS_GROUP = "ssmr_control.commands"
 #: The lab's commands, as the words that name them: without the lab they say where they went.
-LAB_COMMANDS = (("bench",), ("tune",), ("fleet",), ("soak",), ("sim", "reproduce"),
-                ("sim", "robot"), ("sim", "slip"), ("bag", "samples"))
+LAB_COMMANDS = (("bench",), ("tune",), ("fleet",), ("soak",), ("sim", "region"),
+                ("sim", "reproduce"), ("sim", "robot"), ("sim", "slip"), ("bag", "samples"))
 LAB_MISSING = "part of the lab: lab/ in the repository; `make venv` installs it"
 
 

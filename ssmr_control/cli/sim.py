@@ -1,21 +1,20 @@
-"""``ssmr sim``: closed-loop simulation and stability maps.
+"""``ssmr sim``: closed-loop simulation.
 
 Sub-commands::
 
     ssmr sim posture --start X Y THETA [--goal X Y THETA] [--law NAME] [params] [--plot F] [--json]
     ssmr sim mission FILE.yaml [--law NAME] [--start X Y THETA] [--t-max S] [--plot F] [--json]
-    ssmr sim region [--law NAME] [--grid N] [--thetas M] [--extent L] [--plot F] [--json]
     ssmr sim compare FILE.yaml | --table2 [--laws a,b] [--plot F] [--json]
 
-The lab adds ``ssmr sim reproduce`` (the paper reproduction), ``sim robot`` and ``sim slip``.
+The lab adds ``ssmr sim region`` (stability maps over start poses, the batch simulator, with
+this module's options), ``sim reproduce`` (the paper reproduction), ``sim robot`` and
+``sim slip``.
 
-Defaults are the paper's Table 1 parameters (:class:`ControlParams`), RK4 and dt = 1e-3 s
-(``region`` uses dt = 1e-2 s; ``docs/reproduction.md`` measures the difference).
+Defaults are the paper's Table 1 parameters (:class:`ControlParams`), RK4 and dt = 1e-3 s.
 ``--json`` prints exactly one JSON object on stdout. Bad input (a non-finite number, a
 malformed mission, a law the command cannot run) is a :class:`CliError`: one line, exit
 status 2. ``--law`` takes the names of every ``ssmr`` command and of the controller node
 (:data:`~ssmr_control.core.laws.ALL_LAW_NAMES`); another name is a usage error (exit 2).
-``region`` runs the batch simulator, which takes the pure laws only (not ``mppi``).
 """
 
 from __future__ import annotations
@@ -23,26 +22,22 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 from pathlib import Path
 import re
-import sys
 from typing import Any, Sequence
 
 from ssmr_control.cli.common import add_law_option
 from ssmr_control.cli.main import CliError
 from ssmr_control.core import LAW_NAMES, ControlParams, ParamError, Pose, make_law
-from ssmr_control.core.batch import n_samples
 from ssmr_control.core.laws import ALL_LAW_NAMES
 from ssmr_control.core.metrics import fmt
+from ssmr_control.core.sim import n_samples
 from ssmr_control.io.mission import MissionError, load_mission
 
 __all__ = ["register"]
 
 #: Longest run the scalar simulator is allowed to allocate, in control samples.
 MAX_SAMPLES = 5_000_000
-#: Largest stability map, in start poses.
-MAX_REGION = 5_000_000
 #: Plausibility bound on positions given on the command line [m] (as for missions).
 MAX_COORD = 1e4
 
@@ -214,7 +209,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                          "stability maps and the paper reproduction. Defaults: paper Table 1, "
                          "RK4, dt = 1e-3 s.")
     s = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", required=True)
-    for add in (_add_posture, _add_mission, _add_region, _add_compare):
+    for add in (_add_posture, _add_mission, _add_compare):
         _accept_negative_numbers(add(s))
 
 
@@ -247,27 +242,6 @@ def _add_mission(s: argparse._SubParsersAction) -> argparse.ArgumentParser:
     _add_sim(p, dt="1e-3", t_max="300", tol=False)
     _add_out(p)
     p.set_defaults(func=cmd_mission)
-    return p
-
-
-def _add_region(s: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    p = s.add_parser("region", help="stability map over start poses (batch simulator)",
-                     description="Point stabilisation to --goal from a grid of start poses: "
-                                 "X, Y in [-L, L] around the goal, M headings. Uses the numpy "
-                                 "batch simulator.")
-    add_law_option(p, f"default robust; the batch simulator runs {', '.join(LAW_NAMES)}")
-    p.add_argument("--grid", default="41", metavar="N", help="N x N start positions (default 41)")
-    p.add_argument("--thetas", default="8", metavar="M", help="M start headings (default 8)")
-    p.add_argument("--extent", default="4", metavar="L",
-                   help="half width L of the square [m] (default 4)")
-    p.add_argument("--goal", nargs=3, metavar=("X", "Y", "THETA"),
-                   help="goal pose (default 0 0 0)")
-    p.add_argument("--workers", metavar="K", help="processes (default: the number of CPUs)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    _add_params(p)
-    _add_sim(p, dt="1e-2", t_max="60")
-    _add_out(p)
-    p.set_defaults(func=cmd_region)
     return p
 
 
@@ -382,95 +356,6 @@ def cmd_mission(args: argparse.Namespace) -> int:
     if plot is not None:
         print(f"  figure: {plot}")
     return 0
-
-
-def _workers(text: Any) -> int:
-    if text is None:
-        return max(1, min(8, os.cpu_count() or 1))
-    return _integer("--workers", text, 1, 64)
-
-
-class _Progress:
-    """A tqdm bar on stderr fed with robot-steps; silent when disabled or not a terminal."""
-
-    def __init__(self, total: int, desc: str, disable: bool) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=total, desc=desc, unit="robot-step", unit_scale=True,
-                        file=sys.stderr,
-                        disable=True if disable else None, leave=False, dynamic_ncols=True)
-
-    def __call__(self, n: int) -> None:
-        self.bar.update(n)
-
-    def close(self) -> None:
-        self.bar.close()
-
-
-def cmd_region(args: argparse.Namespace) -> int:
-    """``ssmr sim region``."""
-    from ssmr_control.sim.runs import ORIGIN, region_stats, region_total_steps, run_region
-
-    if args.law not in LAW_NAMES:
-        raise CliError(f"--law {args.law}: region runs the batch simulator, which takes the pure "
-                       f"laws only ({', '.join(LAW_NAMES)}); `ssmr sim posture` runs {args.law}")
-    law = make_law(args.law, _params(args))
-    grid = _integer("--grid", args.grid, 1, 2001)
-    thetas = _integer("--thetas", args.thetas, 1, 360)
-    extent = _number("--extent", args.extent, positive=True, max_abs=MAX_COORD)
-    tol = _number("--tol", args.tol, positive=True)
-    goal = _pose("--goal", args.goal) or ORIGIN
-    kw = _sim_kwargs(args, 60.0)
-    kw.pop("x_icr_plant")
-    if args.x_icr_plant is not None:
-        raise CliError("--x-icr-plant is not supported by region (the batch map uses the law's "
-                       "x_ICR)")
-    n = grid * grid * thetas
-    if n > MAX_REGION:
-        raise CliError(f"--grid / --thetas: {n} start poses is too many (at most {MAX_REGION})")
-    plot = _plot_path(args)
-    bar = _Progress(region_total_steps(n, kw["t_max"], kw["dt"], kw["control_dt"]),
-                    f"region {law.name}", args.no_progress)
-    try:
-        region = run_region(law, grid=grid, thetas=thetas, extent=extent, goal=goal, tol=tol,
-                            workers=_workers(args.workers), progress=bar, **kw)
-    finally:
-        bar.close()
-    rec = region_stats(region)
-    if plot is not None:
-        from ssmr_control import plotting
-
-        plotting.figure_region(
-            plot, region.xs, region.ys, region.thetas, region.grid("converged"),
-            region.grid("tau"),
-            goal=goal,
-            title=f"law {law.name} (x_ICR = {law.params.x_icr:g} m, dt = {kw['dt']:g} s, "
-                  f"t_max = {kw['t_max']:g} s)",
-        )
-    if args.json:
-        _emit(rec)
-        return 0
-    print(f"region, law {law.name}: {grid} x {grid} positions in [-{extent:g}, {extent:g}] m, "
-          f"{thetas} headings, {n} starts, dt = {kw['dt']:g} s, t_max = {kw['t_max']:g} s")
-    hp = rec.half_plane
-    print(f"  converged (Sigma < {tol:g}): {100 * rec.converged_fraction:.2f} %"
-          f"  (X0 > 0: {_pct(hp['x_pos'])}, X0 < 0: {_pct(hp['x_neg'])})")
-    print(f"  reached 3 % of Sigma_i: {100 * rec.reached_3pct_fraction:.2f} %, "
-          f"ended facing backwards: {100 * rec.heading_flipped_fraction:.2f} %")
-    t = rec.tau
-    print(f"  tau over converged starts: median {fmt(t.median, '.2f', missing='never')} s, "
-          f"p95 {fmt(t.p95, '.2f', missing='never')} s, "
-          f"max {fmt(t.max, '.2f', missing='never')} s")
-    for ph in rec.per_heading:
-        print(f"    theta0 = {ph.theta:+.3f} rad: {100 * ph.converged_fraction:6.2f} % converged, "
-              f"median tau {fmt(ph.tau_median, '.2f', missing='never')} s")
-    if plot is not None:
-        print(f"  figure: {plot}")
-    return 0
-
-
-def _pct(x: float | None) -> str:
-    return "n/a" if x is None else f"{100 * x:.2f} %"
 
 
 def _laws(text: str) -> list[str]:

@@ -14,9 +14,6 @@ figures live by what they draw:
   :func:`figure_run` (one run, optionally against a reference run on the same axes,
   simulation vs experiment as the paper plots them), :func:`figure_compare` (several laws on
   one mission), :func:`figure_cases` (one panel per case);
-- :mod:`.studies`: :func:`figure_region` (stability maps over start poses: converged or not,
-  and tau), :func:`figure_bars`, :func:`figure_heatmap`, :func:`figure_lines`,
-  :func:`figure_panels`;
 - :mod:`.calibration`: :func:`figure_identification` (``ssmr identify``'s residuals);
 - :mod:`.fields`: :func:`figure_plan` and :func:`figure_coverage` (a coverage plan, a swept
   area).
@@ -40,16 +37,6 @@ from ssmr_control.plotting.runs import (
     plot_waypoints,
     plot_xy,
 )
-from ssmr_control.plotting.studies import (
-    _line_panel as _line_panel,  # not public: the lab's fleet figure draws its panels with it
-)
-from ssmr_control.plotting.studies import (
-    figure_bars,
-    figure_heatmap,
-    figure_lines,
-    figure_panels,
-    figure_region,
-)
 
 __all__ = [
     "DPI",
@@ -61,12 +48,7 @@ __all__ = [
     "plot_commands",
     "figure_run",
     "figure_compare",
-    "figure_region",
-    "figure_bars",
     "figure_cases",
-    "figure_heatmap",
-    "figure_lines",
-    "figure_panels",
     "figure_identification",
     "figure_coverage",
     "figure_plan",

@@ -42,8 +42,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ssmr_control.core.mission import Mission
-from ssmr_control.core.pool import map_jobs
 from ssmr_control.core.transforms import Pose
+from ssmr_lab.pool import map_jobs
 
 __all__ = [
     "BENCH_LAWS",

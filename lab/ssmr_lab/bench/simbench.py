@@ -2,7 +2,7 @@
 
 **sim.** The same start poses, law, goal, ``dt`` and ``t_max`` go through the scalar
 closed loop (:func:`ssmr_control.core.sim.simulate_posture`, one robot at a time) and the
-numpy batch simulator (:func:`ssmr_control.core.batch.simulate_batch`, all at once, one
+numpy batch simulator (:func:`ssmr_lab.batch.simulate_batch`, all at once, one
 process). The figure of merit is robot-control-steps per second: each robot contributes
 the number of control samples it was simulated for (``len(traj.t)`` in the scalar loop,
 ``t_end / control_dt + 1`` in the batch; robots stop once ``Sigma < tol``). The scalar loop
@@ -10,7 +10,7 @@ runs on the first ``n_scalar`` of the poses only (it is the slow side; a rate do
 depend on how many robots are measured); the batch results for those poses are checked
 against the scalar ones, so both did the same work.
 
-**region.** ``ssmr sim region`` (:func:`ssmr_control.sim.runs.run_region`, the function the
+**region.** ``ssmr sim region`` (:func:`ssmr_lab.region.run_region`, the function the
 command calls) on a ``grid x grid x thetas`` map, timed at several ``dt`` and compared, start
 by start, with a reference ``dt`` (1e-3 s, the scalar default): converged flags, ``tau``
 and ``t_end``.
@@ -45,10 +45,10 @@ def bench_sim(n: int = 4096, t_sim: float = 10.0, *, n_scalar: int = 8, law: str
     disturbed measure of each side, and alternating exposes both to the same conditions. Every
     round's own ratio is reported too (``ratio_rounds``).
     """
-    from ssmr_control.core.batch import simulate_batch
     from ssmr_control.core.laws import make_law
     from ssmr_control.core.sim import simulate_posture
     from ssmr_control.core.transforms import Pose
+    from ssmr_lab.batch import simulate_batch
 
     if n < 1 or n_scalar < 1 or not t_sim > 0 or not dt > 0 or rounds < 1:
         raise ValueError("n, n_scalar, t_sim, dt and rounds must be positive")
@@ -122,7 +122,7 @@ def bench_region(
 ) -> dict[str, Any]:
     """Wall time of the region map at each ``dt``, and agreement with ``ref_dt`` start by start."""
     from ssmr_control.core.laws import make_law
-    from ssmr_control.sim.runs import run_region
+    from ssmr_lab.region import run_region
 
     lw = make_law(law)
     runs: dict[float, tuple[Any, float]] = {}

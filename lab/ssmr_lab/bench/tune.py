@@ -11,7 +11,7 @@ converges (so the final Sigma is within the tolerance), never leaves the rhombus
 of the goal). Infeasible candidates are ranked after every feasible one.
 
 **How.** Every candidate x every pose is one run of the batch simulator
-(:func:`ssmr_control.core.batch.simulate_batch` with per-robot ``gains``): round 1 draws
+(:func:`ssmr_lab.batch.simulate_batch` with per-robot ``gains``): round 1 draws
 candidates log-uniformly in each gain's range (plus the Table 1 gains), the next rounds
 draw around the best feasible candidate with a shrinking log-normal spread. The chosen
 gains are then scored on a *held-out* set of poses drawn with another seed, against the
@@ -35,8 +35,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ssmr_control.core.params import ControlParams
-from ssmr_control.core.pool import map_jobs
 from ssmr_control.sim.runs import to_json
+from ssmr_lab.pool import map_jobs
 
 __all__ = ["TUNABLE", "start_poses", "t_star_poses", "evaluate", "search", "tune", "write_outputs"]
 
@@ -114,8 +114,8 @@ def evaluate(
     (fraction), ``max_hunting``, ``violations`` (poses that left the rhombus), ``feasible``,
     and the per-pose ``ratio`` matrix (M, P).
     """
-    from ssmr_control.core.batch import simulate_batch
     from ssmr_control.core.laws import make_law
+    from ssmr_lab.batch import simulate_batch
 
     p = base or ControlParams()
     names = list(cands)

@@ -13,7 +13,8 @@ import sys
 
 from ssmr_control.cli.common import command_group
 from ssmr_control.cli.main import CliError
-from ssmr_control.cli.sim import _emit, _workers
+from ssmr_control.cli.sim import _emit
+from ssmr_lab.cli.region import workers
 
 __all__ = ["register"]
 
@@ -55,7 +56,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         if report.suffix.lower() != ".md":
             raise CliError(f"--report: {report} must end in .md")
     log = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    results = reproduce(out_dir, quick=args.quick, workers=_workers(args.workers), log=log)
+    results = reproduce(out_dir, quick=args.quick, workers=workers(args.workers), log=log)
     out = results.as_dict()
     if report is not None:
         out["report"] = str(paper_report.write(results, report, out_dir))

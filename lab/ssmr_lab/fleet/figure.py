@@ -165,7 +165,8 @@ def plot_scale(path: str | Path, rows: Sequence[Mapping[str, Any]], title: str =
             hlines=[(20.0, "20 ms")],
         ),
     ]
-    from ssmr_control.plotting import _line_panel, save, subplots
+    from ssmr_control.plotting import save, subplots
+    from ssmr_lab.figures import _line_panel
 
     fig, axs = subplots(2, 2, figsize=(11.0, 8.0))
     for ax, spec in zip(axs.ravel(), panels):

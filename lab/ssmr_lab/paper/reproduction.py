@@ -30,7 +30,6 @@ from ssmr_control.core._ops import ARRAY
 from ssmr_control.core.metrics import finite_or_none
 from ssmr_control.core.metrics import gamma as gamma_of
 from ssmr_control.core.metrics import tau as tau_of
-from ssmr_control.core.pool import map_jobs
 from ssmr_control.io.mission import Mission, load_mission
 from ssmr_control.io.resources import missions_dir
 from ssmr_control.sim.runs import (
@@ -38,12 +37,8 @@ from ssmr_control.sim.runs import (
     TABLE2_STARTS,
     MissionRun,
     PostureRun,
-    Region,
-    RegionStats,
-    region_stats,
     run_mission,
     run_posture,
-    run_region,
     to_json,
 )
 from ssmr_lab.paper.hypotheses import (
@@ -52,6 +47,8 @@ from ssmr_lab.paper.hypotheses import (
     polar_identity_residuals,
     run_variant,
 )
+from ssmr_lab.pool import map_jobs
+from ssmr_lab.region import Region, RegionStats, region_stats, run_region
 
 __all__ = [
     "PAPER", "SIGMA_MATCH", "TAU_MATCH", "Results", "reproduce", "gamma_switch", "closest",
@@ -559,7 +556,7 @@ def _table_figures(fig: Fig, res: Results) -> None:
     """The tau and Sigma_ss per Table 2 case and law against the paper's, and the hypotheses'
     Sigma_ss per variant and case.
     """
-    from ssmr_control import plotting
+    from ssmr_lab import figures
 
     P = res.paper
     groups = [f"case {i + 1}" for i in range(5)]
@@ -568,17 +565,17 @@ def _table_figures(fig: Fig, res: Results) -> None:
         return {n: [np.nan if (x := get(r.summary)) is None else x for r in res.table2[n]]
                 for n in LAW_NAMES}
 
-    plotting.figure_bars(fig("repro_tau.png"), groups,
-                         {"paper's tau_sim": list(P.tau_sim), **per_law(lambda s: s.tau)},
-                         ylabel=r"$\tau$ [s]", title=r"Table 3: $\tau$ (first time "
-                         r"$\Sigma \leq 0.03\,\Sigma_i$); n/a: never")
-    plotting.figure_bars(fig("repro_sigma_ss.png"), groups,
-                         {"paper's Sigma_ss (sim)": list(P.sigma_ss_sim),
-                          **per_law(lambda s: finite_or_none(s.sigma_ss))},
-                         ylabel=r"$\Sigma_{ss}$ [-]", log=True, hline=1e-3,
-                         title=r"Table 2-3: $\Sigma_{ss}$ at the end of the run (dashed: 1e-3)")
+    figures.figure_bars(fig("repro_tau.png"), groups,
+                        {"paper's tau_sim": list(P.tau_sim), **per_law(lambda s: s.tau)},
+                        ylabel=r"$\tau$ [s]", title=r"Table 3: $\tau$ (first time "
+                        r"$\Sigma \leq 0.03\,\Sigma_i$); n/a: never")
+    figures.figure_bars(fig("repro_sigma_ss.png"), groups,
+                        {"paper's Sigma_ss (sim)": list(P.sigma_ss_sim),
+                         **per_law(lambda s: finite_or_none(s.sigma_ss))},
+                        ylabel=r"$\Sigma_{ss}$ [-]", log=True, hline=1e-3,
+                        title=r"Table 2-3: $\Sigma_{ss}$ at the end of the run (dashed: 1e-3)")
     hyp = res.hypotheses
-    plotting.figure_heatmap(
+    figures.figure_heatmap(
         fig("repro_hypotheses.png"), [f"{k}: {h.title}" for k, h in hyp.items()], groups,
         [[np.nan if c.sigma_ss is None else c.sigma_ss for c in h.table2] for h in hyp.values()],
         cbar_label=r"$\Sigma_{ss}$", good_below=SIGMA_MATCH,
@@ -588,7 +585,7 @@ def _table_figures(fig: Fig, res: Results) -> None:
 
 def _heading_freeze_figure(fig: Fig, paper_traj: Sequence[Trajectory]) -> None:
     """The paper law's heading error against the distance to the goal, per Table 2 case."""
-    from ssmr_control import plotting
+    from ssmr_lab import figures
 
     series = {}
     for i, tr in enumerate(paper_traj):
@@ -596,7 +593,7 @@ def _heading_freeze_figure(fig: Fig, paper_traj: Sequence[Trajectory]) -> None:
         keep = rho > 1e-9
         series[f"case {i + 1}"] = (rho[keep],
                                    np.maximum(np.abs(wrap_angle(tr.theta[keep], ARRAY)), 1e-8))
-    plotting.figure_lines(
+    figures.figure_lines(
         fig("repro_heading_freeze.png"), series, xlabel=r"distance to the goal $|\rho|$ [m]",
         ylabel=r"heading error $|\tilde\theta|$ [rad]", logx=True, logy=True, invert_x=True,
         ylim=(1e-8, 10.0), hlines=[(math.pi, r"$\pi$")],
@@ -605,11 +602,11 @@ def _heading_freeze_figure(fig: Fig, paper_traj: Sequence[Trajectory]) -> None:
 
 def _region_figures(fig: Fig, res: Results, maps: Mapping[str, Region]) -> None:
     """Each stability map, on one tau colour scale."""
-    from ssmr_control import plotting
+    from ssmr_lab import figures
 
     tmax = max(r.tau.max or 0.0 for r in res.regions.values())
     for key, reg in maps.items():
-        plotting.figure_region(
+        figures.figure_region(
             fig(f"repro_region_{key}.png"), reg.xs, reg.ys, reg.thetas, reg.grid("converged"),
             reg.grid("tau"), tau_max=tmax or None,
             title=f"law {reg.law}, x_ICR = {reg.params.x_icr:g} m (dt = {reg.result.dt:g} s, "
@@ -618,7 +615,7 @@ def _region_figures(fig: Fig, res: Results, maps: Mapping[str, Region]) -> None:
 
 def _gamma_figure(fig: Fig, res: Results, missions: Sequence[Mission]) -> None:
     """The robust law's gamma_pos and gamma_switch per way-point of each mission."""
-    from ssmr_control import plotting
+    from ssmr_lab import figures
 
     dt, P = res.settings.dt, res.paper
     pos, sw = {}, {}
@@ -627,7 +624,7 @@ def _gamma_figure(fig: Fig, res: Results, missions: Sequence[Mission]) -> None:
         g = [finite_or_none(x) for x in row.run.summary.gamma_pos]
         pos[m.name] = (wp, np.array([np.nan if not x else x for x in g]))
         sw[m.name] = (wp, np.array([np.nan if x is None else x for x in row.gamma_switch]))
-    plotting.figure_panels(fig("repro_gamma.png"), [
+    figures.figure_panels(fig("repro_gamma.png"), [
         dict(series=pos, xlabel="way-point", ylabel=r"$\gamma_{pos}$ [m]", logy=True,
              markers=True, title="position reading: XY distance to the nearest path sample",
              hlines=[(0.1, "epsilon")]),

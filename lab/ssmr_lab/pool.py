@@ -1,6 +1,6 @@
 """Independent simulation jobs in spawned worker processes, results in job order.
 
-The one process pool of the package: the batch simulator's blocks of robots, the
+The one process pool of the lab: the batch simulator's blocks of robots, the
 reproduction's experiments and the benchmarks' cells all run through :func:`map_jobs`
 (standard library only). Spawned, not forked: a child gets a fresh interpreter (no inherited
 threads, locks or DDS participants of the parent). ``fn`` and the jobs must therefore be

@@ -1,5 +1,6 @@
-"""Figures of studies, drawn from tables of numbers rather than runs: the stability map over
-start poses, grouped bars, a table as a heat map, line plots.
+"""The lab's figures of studies, drawn from tables of numbers rather than runs: the stability
+map over start poses, grouped bars, a table as a heat map, line plots. They draw on the
+runtime's canvas (:mod:`ssmr_control.plotting.canvas`: Agg, no pyplot, the colours).
 
 - :func:`figure_region`: stability maps over start poses (converged or not, and tau);
 - :func:`figure_bars`: one bar per series (e.g. a law) for each group (e.g. a Table 2 case);

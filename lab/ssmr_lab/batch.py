@@ -13,7 +13,9 @@ Memory is bounded: only per-robot summaries are kept (a few arrays of length N),
 that have stopped are dropped from the working set, and work proceeds in chunks of
 robots. Sub-sampled trajectories can be recorded on request.
 
-numpy only; no ROS imports.
+The lab's (the stability maps, the tuner, the benchmarks): it is the array form of the
+runtime's loop, not a copy of it, so the law, the output stage and the plant's turn rate are
+the runtime's own. numpy only; no ROS imports.
 """
 
 from __future__ import annotations
@@ -29,10 +31,10 @@ from ssmr_control.core.laws import LAWS, Law
 from ssmr_control.core.metrics import TAU_FRACTION
 from ssmr_control.core.model import INTEGRATORS
 from ssmr_control.core.params import ControlParams
-from ssmr_control.core.pool import map_jobs
 from ssmr_control.core.saturation import output_stage
 from ssmr_control.core.sim import n_samples, plant_turn_rate
 from ssmr_control.core.transforms import Pose, target_frame_error
+from ssmr_lab.pool import map_jobs
 
 __all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples", "GAIN_NAMES"]
 
