@@ -124,6 +124,11 @@ _FIND = ("from ssmr_control.io.resources import missions_dir, package_file;"
          "print(missions_dir()); print(package_file('models', 'tb3_ssmr.xml'))")
 
 
+#: Modules that moved from the runtime to the lab (the batch simulator, the process pool, the
+#: studies' figures): an install of the runtime ships none of them.
+MOVED_TO_LAB = ("core/batch.py", "core/pool.py", "plotting/studies.py")
+
+
 def _without_the_lab(venv_site: Path, into: Path) -> Path:
     """A copy of ``venv_site`` (symlinks) without the lab's distribution, its editable finder
     and ``.pth``: the libraries of a machine where only the runtime is installed."""
@@ -136,8 +141,8 @@ def _without_the_lab(venv_site: Path, into: Path) -> Path:
 
 def _check_no_lab(ws: Path, prefix: Path, venv_site: Path, run: bool) -> None:
     """The install tree ships no ``ssmr_lab`` (lab/ is neither a colcon package nor a package
-    of the runtime's setup.py), and (``run``) its ``ssmr bench`` says in one line where it
-    went."""
+    of the runtime's setup.py), and (``run``) none of the modules that moved to the lab, and
+    its ``ssmr bench`` (``sim region``, ...) says in one line where it went."""
     shipped = [os.path.join(d, n) for d, dirs, files in os.walk(ws / "install")
                for n in dirs + files if "ssmr_lab" in n.lower()]
     assert shipped == [], shipped
@@ -145,9 +150,12 @@ def _check_no_lab(ws: Path, prefix: Path, venv_site: Path, run: bool) -> None:
     if not run:
         return
     site = prefix / "lib" / PY / "site-packages"
+    assert (site / PKG / "core" / "sim.py").is_file()
+    assert [m for m in MOVED_TO_LAB if (site / PKG / m).exists()] == []
     runtime_only = _without_the_lab(venv_site, ws / "runtime_only_site")
     env = dict(os.environ, AMENT_PREFIX_PATH="", PYTHONPATH=f"{site}:{runtime_only}")
-    for argv in (["bench", "latency"], ["sim", "reproduce", "--quick"], ["fleet"]):
+    for argv in (["bench", "latency"], ["sim", "reproduce", "--quick"], ["fleet"],
+                 ["sim", "region", "--grid", "3", "--json"]):
         q = subprocess.run([sys.executable, "-S", str(prefix / "lib" / PKG / "ssmr"), *argv],
                            env=env, capture_output=True, text=True, timeout=60, cwd=ws)
         assert q.returncode == 2, (argv, q.stdout, q.stderr)
