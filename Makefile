@@ -33,7 +33,7 @@ $(STAMP): requirements.txt setup.py lab/setup.py | $(VPY)
 venv: $(STAMP)
 
 # The ament_flake8 / ament_pep257 equivalent (ruff.toml) on the package and the lab, pyflakes
-# on the tests, and mypy on the pure layers (setup.cfg [mypy]).
+# on the tests, and mypy on the pure layers and the lab's batch simulator (setup.cfg [mypy]).
 lint: $(STAMP)
 	$(VENV)/bin/ruff check ssmr_control lab launch setup.py
 	$(VENV)/bin/ruff check --select F test

@@ -9,15 +9,9 @@ import numpy as np
 import pytest
 
 from ssmr_control.core.transforms import Pose
-from ssmr_control.evaluation.controllers import (
-    cell_metrics,
-    hunting,
-    mean_abs_dw_dt,
-    regulated_x_icr,
-    rhombus_violations,
-    t_star,
-)
+from ssmr_control.evaluation.controllers import regulated_x_icr, t_star
 from ssmr_lab.bench.controllers_report import pareto_points
+from ssmr_lab.bench.metrics import cell_metrics, hunting, mean_abs_dw_dt, rhombus_violations
 
 C, VMAX, XI = 0.1435, 0.2, 0.045
 

@@ -12,8 +12,9 @@ from ssmr_control.core.laws import make_law
 from ssmr_control.core.params import ControlParams
 from ssmr_control.core.sim import simulate_posture
 from ssmr_control.core.transforms import Pose
-from ssmr_control.evaluation.controllers import hunting, t_star
+from ssmr_control.evaluation.controllers import t_star
 from ssmr_lab.batch import simulate_batch
+from ssmr_lab.bench.metrics import hunting
 
 STARTS = np.array([[1.0, 0.5, 0.3], [-1.0, -1.0, 2.0], [0.5, -1.0, -2.5]])
 

@@ -22,7 +22,7 @@ Plants: ``kinematic`` (eq. 2, the fake robot's default), ``experiment`` (the sam
 a cell of its own: with a dead band and the bridge's truncation, one noisy run is one sample
 of a distribution, not a measurement.
 
-The metrics are :func:`ssmr_control.evaluation.controllers.cell_metrics`. The compute
+The metrics are :func:`ssmr_lab.bench.metrics.cell_metrics`. The compute
 time of a control step is measured around the controller's part of each lock-step tick
 (from the plant's measurement to the command reaching the plant: the sensor stages, the
 guard, the runner, the law and Algorithm 2), by a thin wrapper around the plant, as CPU
@@ -222,7 +222,8 @@ def run_cell(
     """One cell: run, measure, and return the metrics, the XY path and the run's settings."""
     from ssmr_control.control.closedloop import node_configs, run_configs
     from ssmr_control.control.robot_config import build_plant
-    from ssmr_control.evaluation.controllers import cell_metrics, regulated_x_icr, t_star
+    from ssmr_control.evaluation.controllers import regulated_x_icr, t_star
+    from ssmr_lab.bench.metrics import cell_metrics
 
     m = scenario.mission
     start = m.start_pose(None)
