@@ -76,16 +76,6 @@ def _number(opt: str, text: Any, *, positive: bool = False, nonneg: bool = False
     return value
 
 
-def _integer(opt: str, text: Any, lo: int, hi: int) -> int:
-    try:
-        value = int(str(text), 10)
-    except (TypeError, ValueError):
-        raise CliError(f"{opt}: expected an integer, got {text!r}") from None
-    if not lo <= value <= hi:
-        raise CliError(f"{opt}: must be between {lo} and {hi}, got {value}")
-    return value
-
-
 def _pose(opt: str, values: Sequence[str] | None) -> Pose | None:
     if values is None:
         return None

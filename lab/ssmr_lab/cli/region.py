@@ -25,7 +25,6 @@ from ssmr_control.cli.sim import (
     _add_params,
     _add_sim,
     _emit,
-    _integer,
     _number,
     _params,
     _plot_path,
@@ -62,6 +61,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_out(p)
     p.set_defaults(func=cmd_region)
     _accept_negative_numbers(p)
+
+
+def _integer(opt: str, text: Any, lo: int, hi: int) -> int:
+    try:
+        value = int(str(text), 10)
+    except (TypeError, ValueError):
+        raise CliError(f"{opt}: expected an integer, got {text!r}") from None
+    if not lo <= value <= hi:
+        raise CliError(f"{opt}: must be between {lo} and {hi}, got {value}")
+    return value
 
 
 def workers(text: Any) -> int:
