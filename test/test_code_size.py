@@ -15,8 +15,10 @@ from code_size import FUNCTION_TARGET, MODULE_TARGET, code_lines, measure_all, r
 
 #: Ceilings for the totals [lines of code]: today's size plus a little room. Lower them when
 #: the code shrinks; raising one needs a reason in the commit that does it.
-RUNTIME_CEILING = 14_500
-LAB_CEILING = 6_300
+RUNTIME_CEILING = 13_600
+#: (raised from 6_300 when ``ssmr sim region``, the batch simulator, the process pool, the
+#: studies' figures and the benchmark's metrics moved from the runtime, about 950 lines)
+LAB_CEILING = 7_100
 
 
 def test_the_counter_skips_docstrings_comments_and_blank_lines() -> None:
