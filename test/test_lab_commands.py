@@ -90,3 +90,21 @@ def test_without_the_lab_the_runtime_commands_still_run(no_lab, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["no-such-command"])
     assert exc.value.code == 2
+
+
+def test_a_lab_entry_that_does_not_load_leaves_the_other_commands_running(monkeypatch, capsys):
+    """A lab installed from another checkout may name a module this one does not have: that
+    entry is left out with one warning, every other command (and the lab's others) still run,
+    and its own command says it is part of the lab."""
+    real = list(metadata.entry_points(group=COMMANDS_GROUP))
+    broken = metadata.EntryPoint(name="zz_gone", value="ssmr_lab.cli.no_such_module:register",
+                                 group=COMMANDS_GROUP)
+    monkeypatch.setattr(cli_main.metadata, "entry_points",
+                        lambda group: [*real, broken] if group == COMMANDS_GROUP else [])
+    registers = cli_main.command_entries()
+    assert len(registers) == len(real)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'zz_gone'" in err and "make venv" in err
+    with pytest.raises(SystemExit) as exc:
+        main(["sim", "reproduce", "--help"])
+    assert exc.value.code == 0

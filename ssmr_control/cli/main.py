@@ -68,9 +68,20 @@ def _finite_floats(parser: argparse.ArgumentParser) -> None:
 def command_entries() -> list[Callable[[Any], None]]:
     """The ``register(subparsers)`` of every entry of :data:`COMMANDS_GROUP`, by entry name
     (none when the lab is not installed).
+
+    An entry that does not load (a lab installed from another checkout than the runtime's) is
+    left out with one line on stderr, so the other commands still run; its command then says
+    it is part of the lab.
     """
-    return [ep.load() for ep in sorted(metadata.entry_points(group=COMMANDS_GROUP),
-                                       key=lambda ep: ep.name)]
+    out = []
+    for ep in sorted(metadata.entry_points(group=COMMANDS_GROUP), key=lambda ep: ep.name):
+        try:
+            out.append(ep.load())
+        except (ImportError, AttributeError) as exc:
+            print(f"ssmr: warning: the command entry {ep.name!r} ({ep.value}) does not load "
+                  f"({type(exc).__name__}: {exc}); reinstall the lab (make venv)",
+                  file=sys.stderr)
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
