@@ -316,9 +316,12 @@ def test_exports_and_figures(
     assert not any(p.name.startswith(".") for p in plots.iterdir())  # no temporary left
 
 
-def test_header_clock_gives_the_same_run(capsys: pytest.CaptureFixture[str]) -> None:
-    a = _json(capsys, BAGS / "paper_case1")
-    b = _json(capsys, BAGS / "paper_case1", "--time", "header")
+@pytest.mark.parametrize("name", ["paper_case1", "paper_case2_sim"])
+def test_header_clock_gives_the_same_run(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """A recorded run and a simulated one (``ssmr bag simulate``: its status times are on its
+    stamps' clock, as a node's are)."""
+    a = _json(capsys, BAGS / name)
+    b = _json(capsys, BAGS / name, "--time", "header")
     assert (a["reached"], a["total"]) == (b["reached"], b["total"])
     assert np.allclose(a["gamma_pos"], b["gamma_pos"], atol=1e-3)
     assert a["tau"] == pytest.approx(b["tau"], abs=0.1)

@@ -115,6 +115,8 @@ def _string_events(
                                         "std_msgs/msg/String")))
     for ts_s, d in status or ():
         ns = t0_ns + int(round(ts_s * 1e9))
+        if isinstance(d.get("t"), (int, float)):   # a node's status time is on the stamps' clock
+            d = {**d, "t": t0_ns * 1e-9 + float(d["t"])}
         events.append((ns, -1, c_status,
                        ts.serialize_cdr(T["std_msgs/msg/String"](data=json.dumps(d)),
                                         "std_msgs/msg/String")))
