@@ -107,3 +107,39 @@ def test_every_relative_reference_of_the_package_resolves_from_its_package():
     assert _relative_missing("ssmr_control.ros", ":class:`~.params.ControllerConfig`, "
                              ":mod:`.conversions`, :func:`..core.metrics.tau`") == [
         ".params.ControllerConfig"]
+
+
+#: ``test_the_robot_stops_when_odometry_goes_stale`` in backticks; a trailing ``_`` names a
+#: family of tests by their common prefix.
+TEST_NAME = re.compile(r"`[^`\n]*?\b(test_\w+)(?!\.py)\b[^`\n]*`")
+
+
+def _test_names() -> set[str]:
+    names: set[str] = set()
+    for p in (REPO / "test").rglob("*.py"):
+        names |= set(re.findall(r"def (test_\w+)", p.read_text()))
+    return names
+
+
+def _missing_tests(texts: dict[str, str], names: set[str]) -> list[str]:
+    bad = []
+    for where, text in texts.items():
+        for m in TEST_NAME.finditer(text):
+            name = m.group(1)
+            known = any(n.startswith(name) for n in names) if name.endswith("_") else (
+                name in names or (REPO / "test" / f"{name}.py").exists())
+            if not known:
+                bad.append(f"{where}: {name}")
+    return sorted(set(bad))
+
+
+def test_every_test_the_docs_name_exists():
+    texts = {str(f.relative_to(REPO)): f.read_text() for f in DOCS}
+    assert _missing_tests(texts, _test_names()) == []
+
+
+def test_the_test_name_check_sees_a_renamed_test():
+    names = {"test_the_robot_stops", "test_a_family_one", "test_a_family_two"}
+    text = ("`test_the_robot_stops` and `test_x.py::test_a_family_` pass; "
+            "`test_a_renamed_one` does not exist")
+    assert _missing_tests({"doc": text}, names) == ["doc: test_a_renamed_one"]
