@@ -17,7 +17,7 @@ import sys
 from typing import Sequence
 
 from ssmr_control.control.closedloop import run_mission
-from ssmr_control.control.config import NODE_DEADBAND, NODE_TERMINAL_RADIUS
+from ssmr_control.control.config import NODE_DEADBAND, NODE_TERMINAL_RADIUS, NODE_V_MAX
 from ssmr_control.core.laws import make_law
 from ssmr_control.core.metrics import fmt, sigma_series, tau
 from ssmr_control.core.params import ControlParams
@@ -32,8 +32,9 @@ FAULTS = ("none", "drop30", "delay100ms", "noise", "quantize", "quantize+lift", 
           "xicr-30", "lag", "slip", "imu", "experiment", "drop30,delay100ms,noise")
 #: ``+lift``: the same fault with the controller's dead-band lift on (0.01 m/s, 0.01 rad/s).
 LIFT = NODE_DEADBAND
-#: The controller as the node runs it by default: robust law with the final alignment latch.
-NODE_PARAMS = ControlParams(terminal_radius=NODE_TERMINAL_RADIUS)
+#: The controller as the node runs it by default: robust law with the final alignment latch, at
+#: the node's wheel speed limit.
+NODE_PARAMS = ControlParams(terminal_radius=NODE_TERMINAL_RADIUS, v_max=NODE_V_MAX)
 PAPER_TAU_EXP_LAG = (0.311, 0.309, 0.454, 0.573, 0.67)
 
 
