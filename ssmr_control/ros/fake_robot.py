@@ -27,7 +27,9 @@ within ``lockstep_wait`` of wall time it steps anyway, so time never runs slower
 time (an idle controller sends nothing). While the last answer commanded motion (or a late
 answer did, one for a step already taken without it) it waits up to ``lockstep_patience``
 instead (with a warning when that runs out): a controller slowed down by a loaded machine is
-waited for, so a mission's simulated course does not depend on the machine's load. A mission
+waited for, so a mission's simulated course does not depend on the machine's load. A sample
+that the sensor faults dropped (``drop30``) is not waited for beyond ``lockstep_wait``: a
+controller that steps on odometry has nothing to answer, and the last command holds. A mission
 then runs as fast as the round trip allows.
 
 **Cost per tick**: a topic with no matched subscriber is not built or serialised (all of them
@@ -101,6 +103,7 @@ class FakeRobotNode(Node):
         self._step_ns = int(round(cfg.lockstep_dt * 1e9))
         self._awaiting = time.monotonic()
         self._moving = False  # the last lock-step answer commanded motion
+        self._lost = False    # the sensor faults dropped the sample of this lock-step tick
         self.steps = 0
         self.plant, self.sensors = build_plant(cfg, self._now())
         self._pending: FakeRobotConfig | None = None
@@ -148,7 +151,7 @@ class FakeRobotNode(Node):
     # -- lock-step -----------------------------------------------------------------------
     def _lock_publish(self, m: Measurement) -> None:
         """State at t first, then /clock = t: the controller's step at t sees this state."""
-        self._publish(m)
+        self._lost = not self._publish(m)
         clock = self._clock_msg
         set_stamp(clock.clock, self._t_ns * 1e-9)
         self._clock_pub.publish(clock)
@@ -162,9 +165,12 @@ class FakeRobotNode(Node):
     def _on_lock_wait(self) -> None:
         cfg = self._cfg
         waited = time.monotonic() - self._awaiting
-        if waited < (cfg.lockstep_patience if self._moving else cfg.lockstep_wait):
+        # A sample the sensor faults dropped gets no answer from a controller that steps on
+        # odometry: it costs at most lockstep_wait, and the last command holds, as on a robot.
+        patient = self._moving and not self._lost
+        if waited < (cfg.lockstep_patience if patient else cfg.lockstep_wait):
             return
-        if self._moving:
+        if patient:
             self.get_logger().warning(
                 f"lock-step: no command for t = {self._t_ns * 1e-9:.3f} s within "
                 f"lockstep_patience ({cfg.lockstep_patience:g} s of wall time); stepping on "
@@ -265,16 +271,18 @@ class FakeRobotNode(Node):
             from geometry_msgs.msg import TransformStamped
             self._tf_msg = self._tf_type(transforms=[TransformStamped()])
 
-    def _publish(self, m: Measurement) -> None:
+    def _publish(self, m: Measurement) -> bool:
         """Publish ``m`` as the sensors report it: nothing when dropped; a delayed sample with
         its own (older) stamp; the IMU heading with the IMU's bias and drift. A topic with no
         matched subscriber is skipped (the sensor stages run all the same).
+
+        Returns whether a sample went out (False when the faults dropped it).
         """
         if self._truth_pub.get_subscription_count():
             self._publish_truth(m)     # motion capture: a separate system, no sensor faults
         sensed = self.sensors(m)
         if sensed is None:
-            return
+            return False
         m, imu_theta = sensed
         cfg = self._cfg
         qz, qw = math.sin(0.5 * m.pose.theta), math.cos(0.5 * m.pose.theta)  # yaw about z
@@ -323,6 +331,7 @@ class FakeRobotNode(Node):
             tf.transform.translation.y = float(m.pose.y)
             tf.transform.rotation.z, tf.transform.rotation.w = qz, qw
             self._tf_pub.publish(self._tf_msg)
+        return True
 
     def _publish_truth(self, m: Measurement) -> None:
         """``ground_truth/pose``: the true pose of base_footprint (MuJoCo) or of the tracked
