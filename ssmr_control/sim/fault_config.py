@@ -27,8 +27,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import yaml
-
+from ssmr_control.io.mission import read_text, yaml_data
 from ssmr_control.sim.faults import PROFILES, FaultError, FaultProfile, ImuYawError
 from ssmr_control.sim.plant import Measurement, MeasurementStage, apply_measurement_stages
 
@@ -86,12 +85,7 @@ def load_fault_file(path: str | Path) -> dict[str, FaultProfile]:
             an unknown setting or an out-of-range value (naming the profile and the setting).
     """
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FaultConfigError(f"{p}: cannot read: {exc}") from None
-    except yaml.YAMLError as exc:
-        raise FaultConfigError(f"{p}: not valid YAML: {exc}") from None
+    data = yaml_data(read_text(p, FaultConfigError), str(p), FaultConfigError)
     well_formed = (
         isinstance(data, Mapping)
         and set(data) == {"profiles"}

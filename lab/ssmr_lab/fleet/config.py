@@ -31,11 +31,9 @@ from pathlib import Path
 import re
 from typing import Any, Mapping, Sequence
 
-import yaml
-
 from ssmr_control.core.mission import Mission, MissionError, parse_mission
 from ssmr_control.core.transforms import Pose
-from ssmr_control.io.mission import load_mission
+from ssmr_control.io.mission import load_mission, read_text, yaml_data
 from ssmr_control.io.resources import missions_dir
 
 __all__ = [
@@ -277,10 +275,5 @@ def parse_fleet(data: Any, source: str = "<memory>", base: Path | None = None) -
 def load_fleet(path: str | Path) -> Fleet:
     """Load and validate a fleet file."""
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FleetError(f"{p}: cannot read: {exc}") from None
-    except yaml.YAMLError as exc:
-        raise FleetError(f"{p}: not valid YAML: {exc}") from None
+    data = yaml_data(read_text(p, FleetError), str(p), FleetError)
     return parse_fleet(data, str(p), p.parent)
