@@ -424,7 +424,8 @@ class Mppi:
         # the size of the problem, as the lower bound of the time to go times v_max [m]:
         # below length_scale the angle critics shrink with it (down to length_floor), below
         # noise_radius the noise does
-        size = math.hypot(px, py) + self.c * abs(eth)
+        dist = math.hypot(px, py)    # of P from its target [m]
+        size = dist + self.c * abs(eth)
         ell = min(cfg.length_scale, max(cfg.length_floor, size))
         scale = min(1.0, max(cfg.noise_floor, size / cfg.noise_radius))
         # smooth noise: unit knots, interpolated; then scaled and added to the mean
@@ -458,7 +459,7 @@ class Mppi:
         if ahead and cfg.w_progress > 0.0 and tolerance > 0.0:
             q = self._progress(q, x, y, th, cth, sth, ath, ahead[0], tolerance)
         s = q.sum(axis=0, dtype=np.float64) * dt + cfg.w_terminal * q[-1]
-        if cfg.w_forward > 0.0 and math.hypot(px, py) > cfg.forward_radius:
+        if cfg.w_forward > 0.0 and dist > cfg.forward_radius:
             rev = np.negative(v, out=wk.a)
             np.maximum(rev, f32(0.0), out=rev)
             s += cfg.w_forward * dt * rev.sum(axis=0, dtype=np.float64)
