@@ -15,7 +15,8 @@ from ssmr_control.core import (
     make_law,
     simulate_posture,
 )
-from ssmr_lab.batch import n_samples, simulate_batch
+from ssmr_control.core.sim import n_samples
+from ssmr_lab.batch import simulate_batch
 
 TABLE2 = [(3.0, 2.0, 1.0), (-2.5, 1.5, -1.0), (1.0, 0.0, math.pi / 2), (2.0, 1.0, 0.0), (-1.0, -2.0, math.pi)]
 EDGE = [

@@ -36,7 +36,7 @@ from ssmr_control.core.sim import n_samples, plant_turn_rate
 from ssmr_control.core.transforms import Pose, target_frame_error
 from ssmr_lab.pool import map_jobs
 
-__all__ = ["BatchResult", "BatchRecord", "simulate_batch", "n_samples", "GAIN_NAMES"]
+__all__ = ["BatchResult", "BatchRecord", "simulate_batch", "GAIN_NAMES"]
 
 #: Gains that may differ from robot to robot (``simulate_batch(gains=...)``): a sweep over
 #: gain candidates x start poses is one batch.
