@@ -13,6 +13,7 @@ import ast
 import io
 import tokenize
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,7 +97,9 @@ def measure(name: str, root: Path) -> TreeSize:
     return size
 
 
+@lru_cache(maxsize=1)
 def measure_all() -> dict[str, TreeSize]:
+    """Both trees, measured once per process (the files do not change during a session)."""
     return {name: measure(name, root) for name, root in TREES.items()}
 
 
